@@ -1,0 +1,469 @@
+//! The seed paper's leg (its second solution) as a [`Linkage`]: 5 moving links, 7 revolute
+//! joints, one crank.
+//!
+//! Solve order, as Assur groups: the crank D-E gives E; the RRR dyad (A, E) with links
+//! (AB, BE) gives B; C follows on link 3 (E lies on the bar BC) and the knee F on the femur;
+//! the RRR dyad (F, C) with links (FG, CG) gives G; the ankle M follows on the tibia.
+
+use super::{AssemblyMode, CrankGrid, Cycle, Linkage, LinkageBuilder, LinkageError, TurnCheck};
+use nalgebra::Point2;
+use std::f64::consts::PI;
+
+/// Joint indices of the leg, in solve order.
+pub mod joints {
+    /// Hip (on the frame, the origin).
+    pub const A: usize = 0;
+    /// Crank pivot (on the frame).
+    pub const D: usize = 1;
+    /// Crank pin.
+    pub const E: usize = 2;
+    /// Apex of the first dyad: femur and link 3.
+    pub const B: usize = 3;
+    /// End of link 3, beyond E.
+    pub const C: usize = 4;
+    /// Knee.
+    pub const F: usize = 5;
+    /// Apex of the second dyad: tibia and link 4.
+    pub const G: usize = 6;
+    /// Ankle.
+    pub const M: usize = 7;
+    /// Names in index order.
+    pub const NAMES: [&str; 8] = ["A", "D", "E", "B", "C", "F", "G", "M"];
+}
+
+/// Which way of the problem's x axis the wearer walks.
+///
+/// The human target and the flexion angles live in a frame with x forward (DESIGN.md §2); a
+/// problem written in another frame says so, and only these conversions know about it.
+///
+/// ```
+/// use exosynth::linkage::leg::Forward;
+/// use nalgebra::Point2;
+/// assert_eq!(Forward::MinusX.to_human(Point2::new(3.0, -1.0)), Point2::new(-3.0, -1.0));
+/// assert_eq!(Forward::PlusX.to_human(Point2::new(3.0, -1.0)), Point2::new(3.0, -1.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Forward {
+    /// The wearer walks towards +x.
+    PlusX,
+    /// The wearer walks towards -x (the seed paper's frame, see problems/paper-leg.toml).
+    MinusX,
+}
+
+impl Forward {
+    /// +1 for `PlusX`, -1 for `MinusX`.
+    ///
+    /// ```
+    /// assert_eq!(exosynth::linkage::leg::Forward::MinusX.sign(), -1.0);
+    /// ```
+    pub fn sign(self) -> f64 {
+        match self {
+            Forward::PlusX => 1.0,
+            Forward::MinusX => -1.0,
+        }
+    }
+
+    /// The problem-file spelling, `"+x"` or `"-x"`.
+    ///
+    /// ```
+    /// assert_eq!(exosynth::linkage::leg::Forward::PlusX.as_str(), "+x");
+    /// ```
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Forward::PlusX => "+x",
+            Forward::MinusX => "-x",
+        }
+    }
+
+    /// A point of the problem's frame in the human frame (x forward, y up).
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::Forward;
+    /// assert_eq!(Forward::MinusX.to_human(nalgebra::Point2::new(1.0, 2.0)).x, -1.0);
+    /// ```
+    pub fn to_human(self, p: Point2<f64>) -> Point2<f64> {
+        Point2::new(self.sign() * p.x, p.y)
+    }
+}
+
+/// The wearable band of hip flexion over a whole turn, degrees (DESIGN.md §4).
+pub const WEARABLE_HIP_DEG: (f64, f64) = (-30.0, 90.0);
+/// The wearable band of knee flexion over a whole turn, degrees (DESIGN.md §4).
+pub const WEARABLE_KNEE_DEG: (f64, f64) = (-5.0, 110.0);
+
+/// The dimensions of one leg, with the paper's joint-pair names.
+///
+/// ```
+/// use exosynth::linkage::leg::LegDesign;
+/// let paper = LegDesign::paper();
+/// assert_eq!((paper.ab, paper.af, paper.fm), (100.0, 450.0, 440.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegDesign {
+    /// Crank D-E, mm.
+    pub de: f64,
+    /// Femur A-B, mm.
+    pub ab: f64,
+    /// Femur module A-F (hip to knee), mm.
+    pub af: f64,
+    /// Link 3, B-E, mm.
+    pub be: f64,
+    /// Link 3, C-E (beyond E), mm; zero puts C on E.
+    pub ce: f64,
+    /// Tibia F-G, mm.
+    pub fg: f64,
+    /// Link 4, C-G, mm.
+    pub cg: f64,
+    /// Tibia module F-M (knee to ankle), mm.
+    pub fm: f64,
+    /// Crank pivot D, mm, in the problem's frame (A is the origin).
+    pub d: Point2<f64>,
+    /// Angle from ray A->F to ray A->B, degrees, counterclockwise.
+    pub offset_b_deg: f64,
+    /// Angle from ray B->E (continued beyond E) to ray E->C, degrees.
+    pub offset_c_deg: f64,
+    /// Angle from ray F->M to ray F->G, degrees.
+    pub offset_g_deg: f64,
+    /// Assembly mode of the dyad that gives B (base A->E).
+    pub mode_b: AssemblyMode,
+    /// Assembly mode of the dyad that gives G (base F->C).
+    pub mode_g: AssemblyMode,
+    /// Which way the wearer walks in the problem's frame.
+    pub forward: Forward,
+    /// Crank speed, rad/s; one turn is one gait cycle.
+    pub omega_rad_s: f64,
+}
+
+impl LegDesign {
+    /// The second solution exactly as the paper publishes it, in the wearable assembly mode
+    /// and the paper's frame (forward is -x; see problems/paper-leg.toml for the evidence).
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::{LegDesign, Forward};
+    /// let p = LegDesign::paper();
+    /// assert_eq!(p.forward, Forward::MinusX);
+    /// assert_eq!((p.d.x, p.d.y), (71.0, -252.0));
+    /// ```
+    pub fn paper() -> Self {
+        LegDesign {
+            de: 12.5,
+            ab: 100.0,
+            af: 450.0,
+            be: 180.0,
+            ce: 120.0,
+            fg: 190.0,
+            cg: 290.0,
+            fm: 440.0,
+            d: Point2::new(71.0, -252.0),
+            offset_b_deg: 0.0,
+            offset_c_deg: 0.0,
+            offset_g_deg: 0.0,
+            mode_b: AssemblyMode::Minus,
+            mode_g: AssemblyMode::Minus,
+            forward: Forward::MinusX,
+            omega_rad_s: 3.0,
+        }
+    }
+
+    /// The same design in other assembly modes.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, AssemblyMode};
+    /// let d = LegDesign::paper().with_modes(AssemblyMode::Plus, AssemblyMode::Minus);
+    /// assert_eq!(d.mode_b, AssemblyMode::Plus);
+    /// ```
+    pub fn with_modes(self, mode_b: AssemblyMode, mode_g: AssemblyMode) -> Self {
+        LegDesign {
+            mode_b,
+            mode_g,
+            ..self
+        }
+    }
+
+    /// The leg as a linkage with joints A, D, E, B, C, F, G, M (see [`joints`]).
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// let mut bad = LegDesign::paper();
+    /// bad.fg = -1.0;
+    /// assert!(bad.linkage().is_err());
+    /// ```
+    pub fn linkage(&self) -> Result<Linkage, LinkageError> {
+        let r = f64::to_radians;
+        LinkageBuilder::new()
+            .fixed("A", Point2::origin())?
+            .fixed("D", self.d)?
+            .crank("E", "D", self.de, 0.0)?
+            .dyad("B", "A", "E", self.ab, self.be, self.mode_b)?
+            .on_link("C", "E", "B", self.ce, PI + r(self.offset_c_deg))?
+            .on_link("F", "A", "B", self.af, -r(self.offset_b_deg))?
+            .dyad("G", "F", "C", self.fg, self.cg, self.mode_g)?
+            .on_link("M", "F", "G", self.fm, -r(self.offset_g_deg))?
+            .build()
+    }
+
+    /// Seconds per crank turn (per gait cycle).
+    ///
+    /// ```
+    /// let t = exosynth::linkage::leg::LegDesign::paper().period_s();
+    /// assert!((t - 2.0 * std::f64::consts::PI / 3.0).abs() < 1e-15);
+    /// ```
+    pub fn period_s(&self) -> f64 {
+        std::f64::consts::TAU / self.omega_rad_s
+    }
+}
+
+/// Angle of the ray `from -> to`, radians, counterclockwise from +x.
+fn heading(from: Point2<f64>, to: Point2<f64>) -> f64 {
+    let v = to - from;
+    v.y.atan2(v.x)
+}
+
+/// Wraps an angle in radians into (-pi, pi].
+fn wrap_pi(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > PI { w - std::f64::consts::TAU } else { w }
+}
+
+/// Hip flexion of one pose, degrees: the femur A->F from the downward vertical, positive
+/// forward (DESIGN.md §2).
+///
+/// ```
+/// use exosynth::linkage::leg::{hip_flexion_deg, Forward};
+/// use nalgebra::Point2;
+/// let f = Point2::new(100.0, -100.0); // 45 deg ahead of the hip when +x is forward
+/// assert!((hip_flexion_deg(Point2::origin(), f, Forward::PlusX) - 45.0).abs() < 1e-12);
+/// assert!((hip_flexion_deg(Point2::origin(), f, Forward::MinusX) + 45.0).abs() < 1e-12);
+/// ```
+pub fn hip_flexion_deg(hip: Point2<f64>, knee: Point2<f64>, forward: Forward) -> f64 {
+    let v = knee - hip;
+    (forward.sign() * v.x).atan2(-v.y).to_degrees()
+}
+
+/// Knee flexion of one pose, degrees: the tibia F->M relative to the femur A->F, positive
+/// when the shank swings back (DESIGN.md §2), wrapped to (-180, 180].
+///
+/// ```
+/// use exosynth::linkage::leg::{knee_flexion_deg, Forward};
+/// use nalgebra::Point2;
+/// let (a, f) = (Point2::origin(), Point2::new(0.0, -450.0));
+/// let m = Point2::new(-440.0 * 0.5, -450.0 - 440.0 * 0.75f64.sqrt()); // shank 30 deg back
+/// assert!((knee_flexion_deg(a, f, m, Forward::PlusX) - 30.0).abs() < 1e-9);
+/// ```
+pub fn knee_flexion_deg(
+    hip: Point2<f64>,
+    knee: Point2<f64>,
+    ankle: Point2<f64>,
+    forward: Forward,
+) -> f64 {
+    let s = forward.sign();
+    let femur = knee - hip;
+    let shank = ankle - knee;
+    let h = (s * femur.x).atan2(-femur.y);
+    let t = (s * shank.x).atan2(-shank.y);
+    wrap_pi(h - t).to_degrees()
+}
+
+/// Unwraps a sequence of angles (radians) into a continuous curve in degrees, starting in
+/// (-180, 180].
+///
+/// ```
+/// use exosynth::linkage::leg::unwrap_deg;
+/// let a = [3.1, -3.1, -3.0]; // crosses the seam at 180 deg
+/// let u = unwrap_deg(a.iter().copied());
+/// assert!(u[1] > 180.0 && u[2] > u[1]);
+/// ```
+pub fn unwrap_deg(angles_rad: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    let mut prev: Option<f64> = None;
+    for a in angles_rad {
+        let v = match prev {
+            None => wrap_pi(a),
+            Some(p) => p + wrap_pi(a - p),
+        };
+        out.push(v);
+        prev = Some(v);
+    }
+    out.into_iter().map(f64::to_degrees).collect()
+}
+
+/// The leg's angle curves over a simulated cycle, all in degrees and continuous.
+///
+/// phi1 to phi5 are the directions of links 1 to 5 as we read the paper: counterclockwise
+/// from the problem's +x axis, of the crank D->E, the femur A->B, link 3 B->C, link 4 C->G
+/// and the tibia F->G.
+///
+/// ```
+/// use exosynth::linkage::leg::{LegDesign, LegCurves};
+/// use exosynth::linkage::CrankGrid;
+/// let design = LegDesign::paper();
+/// let grid = CrankGrid::uniform(360);
+/// let cycle = design.linkage().unwrap().simulate(&grid);
+/// let curves = LegCurves::new(&design, &cycle);
+/// assert_eq!(curves.hip_flexion_deg.len(), 360);
+/// assert!((curves.phi[0][90] - curves.phi[0][0] - 90.0).abs() < 1e-9); // the crank turns
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct LegCurves {
+    /// phi1 to phi5, each over the cycle.
+    pub phi: [Vec<f64>; 5],
+    /// Hip flexion over the cycle.
+    pub hip_flexion_deg: Vec<f64>,
+    /// Knee flexion over the cycle.
+    pub knee_flexion_deg: Vec<f64>,
+}
+
+impl LegCurves {
+    /// Computes the curves of `cycle`, a simulation of `design`'s linkage.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::{LegDesign, LegCurves}, CrankGrid};
+    /// let d = LegDesign::paper();
+    /// let c = LegCurves::new(&d, &d.linkage().unwrap().simulate(&CrankGrid::uniform(36)));
+    /// assert!(c.knee_flexion_deg.iter().all(|k| *k > 0.0));
+    /// ```
+    pub fn new(design: &LegDesign, cycle: &Cycle) -> Self {
+        use joints::*;
+        let n = cycle.len();
+        let link = |from: usize, to: usize| {
+            unwrap_deg((0..n).map(|i| heading(cycle.joint(i, from), cycle.joint(i, to))))
+        };
+        let phi = [link(D, E), link(A, B), link(B, C), link(C, G), link(F, G)];
+        let hip = (0..n)
+            .map(|i| hip_flexion_deg(cycle.joint(i, A), cycle.joint(i, F), design.forward))
+            .collect();
+        let knee = unwrap_deg((0..n).map(|i| {
+            knee_flexion_deg(
+                cycle.joint(i, A),
+                cycle.joint(i, F),
+                cycle.joint(i, M),
+                design.forward,
+            )
+            .to_radians()
+        }));
+        LegCurves {
+            phi,
+            hip_flexion_deg: hip,
+            knee_flexion_deg: knee,
+        }
+    }
+}
+
+/// Smallest and largest value of a curve.
+///
+/// ```
+/// assert_eq!(exosynth::linkage::leg::extent(&[2.0, -1.0, 5.0]), (-1.0, 5.0));
+/// ```
+pub fn extent(values: &[f64]) -> (f64, f64) {
+    values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
+}
+
+/// One assembly mode of a design, analysed over a full turn.
+///
+/// ```
+/// use exosynth::linkage::leg::{LegDesign, analyse_modes};
+/// let modes = analyse_modes(&LegDesign::paper(), 360).unwrap();
+/// assert_eq!(modes.len(), 4);
+/// assert_eq!(modes.iter().filter(|m| m.wearable).count(), 1);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeSummary {
+    /// The mode of the dyad that gives B.
+    pub mode_b: AssemblyMode,
+    /// The mode of the dyad that gives G.
+    pub mode_g: AssemblyMode,
+    /// Full-turn assembly margin and transmission angle.
+    pub turn: TurnCheck,
+    /// Hip flexion (min, max) over the sampled turn, degrees.
+    pub hip_deg: (f64, f64),
+    /// Knee flexion (min, max) over the sampled turn, degrees.
+    pub knee_deg: (f64, f64),
+    /// M's x (min, max) in the problem's frame, mm.
+    pub m_x_mm: (f64, f64),
+    /// M's y (min, max), mm.
+    pub m_y_mm: (f64, f64),
+    /// Assembles over the whole turn with the femur and knee in the wearable bands.
+    pub wearable: bool,
+}
+
+impl ModeSummary {
+    /// Analyses `design` (in its own modes) on `samples` crank angles.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::{LegDesign, ModeSummary};
+    /// let m = ModeSummary::new(&LegDesign::paper(), 360).unwrap();
+    /// assert!(m.wearable && m.turn.assembles());
+    /// ```
+    pub fn new(design: &LegDesign, samples: usize) -> Result<Self, LinkageError> {
+        use joints::M;
+        let linkage = design.linkage()?;
+        let grid = CrankGrid::uniform(samples);
+        let cycle = linkage.simulate(&grid);
+        let turn = linkage.check_turn(&grid, &cycle);
+        let curves = LegCurves::new(design, &cycle);
+        let hip_deg = extent(&curves.hip_flexion_deg);
+        let knee_deg = extent(&curves.knee_flexion_deg);
+        let mx: Vec<f64> = (0..cycle.len()).map(|i| cycle.joint(i, M).x).collect();
+        let my: Vec<f64> = (0..cycle.len()).map(|i| cycle.joint(i, M).y).collect();
+        let within = |(lo, hi): (f64, f64), (blo, bhi): (f64, f64)| lo >= blo && hi <= bhi;
+        let wearable = turn.assembles()
+            && within(hip_deg, WEARABLE_HIP_DEG)
+            && within(knee_deg, WEARABLE_KNEE_DEG);
+        Ok(ModeSummary {
+            mode_b: design.mode_b,
+            mode_g: design.mode_g,
+            turn,
+            hip_deg,
+            knee_deg,
+            m_x_mm: extent(&mx),
+            m_y_mm: extent(&my),
+            wearable,
+        })
+    }
+
+    /// Hip range of motion, degrees.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::{LegDesign, ModeSummary};
+    /// assert!(ModeSummary::new(&LegDesign::paper(), 360).unwrap().hip_rom_deg() > 0.0);
+    /// ```
+    pub fn hip_rom_deg(&self) -> f64 {
+        self.hip_deg.1 - self.hip_deg.0
+    }
+
+    /// Knee range of motion, degrees.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::{LegDesign, ModeSummary};
+    /// assert!(ModeSummary::new(&LegDesign::paper(), 360).unwrap().knee_rom_deg() > 0.0);
+    /// ```
+    pub fn knee_rom_deg(&self) -> f64 {
+        self.knee_deg.1 - self.knee_deg.0
+    }
+}
+
+/// All four assembly modes of a design, in the order (+,+), (+,-), (-,+), (-,-).
+///
+/// ```
+/// use exosynth::linkage::leg::{LegDesign, analyse_modes};
+/// use exosynth::linkage::AssemblyMode::Minus;
+/// let modes = analyse_modes(&LegDesign::paper(), 360).unwrap();
+/// let wearable: Vec<_> = modes.iter().filter(|m| m.wearable).collect();
+/// assert_eq!((wearable[0].mode_b, wearable[0].mode_g), (Minus, Minus));
+/// ```
+pub fn analyse_modes(design: &LegDesign, samples: usize) -> Result<Vec<ModeSummary>, LinkageError> {
+    let mut out = Vec::with_capacity(4);
+    for mode_b in AssemblyMode::BOTH {
+        for mode_g in AssemblyMode::BOTH {
+            out.push(ModeSummary::new(
+                &design.with_modes(mode_b, mode_g),
+                samples,
+            )?);
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,649 @@
+//! Planar kinematics: a linkage as an ordered list of steps, each of which places one joint.
+//!
+//! A step is a fixed point, a crank, an RRR dyad or a point on an existing link. Solving the
+//! steps in order is solving the Assur groups in turn, as the seed paper does for its leg:
+//! the crank gives E, the dyad (A, E) gives B, and so on. The linkage knows nothing of gait.
+
+mod cycle;
+mod dyad;
+pub mod leg;
+mod turn;
+
+pub use cycle::{CrankGrid, Cycle};
+pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos};
+pub use turn::{TurnCheck, TurnExtreme};
+
+use nalgebra::{Point2, Vector2};
+use std::collections::HashMap;
+
+/// Index of a joint in a [`Linkage`], in the order its steps were added.
+pub type JointId = usize;
+
+/// The most joints a linkage may have. Poses are solved in stack buffers of this size, so the
+/// hot path never allocates.
+pub const MAX_JOINTS: usize = 32;
+
+/// One step of a linkage: it places exactly one new joint.
+///
+/// ```
+/// use exosynth::linkage::{Step, AssemblyMode};
+/// use nalgebra::Point2;
+/// let s = Step::Dyad { p: 0, q: 1, r_p: 100.0, r_q: 180.0, mode: AssemblyMode::Minus };
+/// assert!(matches!(s, Step::Dyad { .. }));
+/// let f = Step::Fixed { at: Point2::new(0.0, 0.0) };
+/// assert!(matches!(f, Step::Fixed { .. }));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// A joint on the frame.
+    Fixed {
+        /// Its position in mm.
+        at: Point2<f64>,
+    },
+    /// The driven crank: the new joint is `pivot + length * (cos, sin)(crank angle + phase)`.
+    Crank {
+        /// A fixed joint.
+        pivot: JointId,
+        /// Crank length in mm.
+        length: f64,
+        /// Angle of the crank, in radians, at crank angle zero.
+        phase_rad: f64,
+    },
+    /// An RRR dyad: the new joint (the apex) is `r_p` from `p` and `r_q` from `q`.
+    Dyad {
+        /// First known joint; the base is directed from `p` to `q`.
+        p: JointId,
+        /// Second known joint.
+        q: JointId,
+        /// Link length from `p` to the apex, mm.
+        r_p: f64,
+        /// Link length from `q` to the apex, mm.
+        r_q: f64,
+        /// Which side of the directed base the apex lies on.
+        mode: AssemblyMode,
+    },
+    /// A further point of the link that carries `origin` and `toward`: at `distance` from
+    /// `origin`, along the ray `origin -> toward` turned counterclockwise by `angle_rad`.
+    OnLink {
+        /// The joint the point is measured from.
+        origin: JointId,
+        /// The joint that sets the reference direction.
+        toward: JointId,
+        /// Distance from `origin`, mm.
+        distance: f64,
+        /// Counterclockwise angle from the ray `origin -> toward`, radians.
+        angle_rad: f64,
+    },
+}
+
+/// Why a linkage description was refused.
+///
+/// ```
+/// use exosynth::linkage::{LinkageBuilder, LinkageError};
+/// let err = LinkageBuilder::new().crank("E", "D", 10.0, 0.0).unwrap_err();
+/// assert!(matches!(err, LinkageError::UnknownJoint { .. }));
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinkageError {
+    /// A step names a joint that no earlier step placed.
+    #[error("joint `{name}` is used before any step places it")]
+    UnknownJoint {
+        /// The joint's name.
+        name: String,
+    },
+    /// Two steps place joints of the same name.
+    #[error("joint `{name}` is placed twice")]
+    DuplicateJoint {
+        /// The joint's name.
+        name: String,
+    },
+    /// A length is zero, negative or not finite (`CE` may be zero: a point on a joint).
+    #[error("length `{what}` must be a finite number > 0, got {value}")]
+    BadLength {
+        /// Which length.
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+    /// An angle is not finite.
+    #[error("angle `{what}` must be finite, got {value}")]
+    BadAngle {
+        /// Which angle.
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A crank's pivot is not on the frame.
+    #[error("crank pivot `{name}` must be a fixed joint")]
+    PivotNotFixed {
+        /// The pivot's name.
+        name: String,
+    },
+    /// A linkage with no crank, or with more than one (the chain must have one input).
+    #[error("a linkage needs exactly one crank, found {count}")]
+    CrankCount {
+        /// How many cranks were given.
+        count: usize,
+    },
+    /// A point-on-link step whose two joints share no link.
+    #[error("joints `{origin}` and `{toward}` are not on one link")]
+    NotOnOneLink {
+        /// The origin joint.
+        origin: String,
+        /// The direction joint.
+        toward: String,
+    },
+    /// A step refers to the same joint twice.
+    #[error("step placing `{name}` refers to joint `{joint}` twice")]
+    SameJointTwice {
+        /// The new joint.
+        name: String,
+        /// The repeated joint.
+        joint: String,
+    },
+    /// More joints than [`MAX_JOINTS`].
+    #[error("a linkage may have at most {max} joints")]
+    TooManyJoints {
+        /// The limit.
+        max: usize,
+    },
+}
+
+/// Builds a [`Linkage`] step by step, naming joints.
+///
+/// ```
+/// use exosynth::linkage::{LinkageBuilder, AssemblyMode};
+/// use nalgebra::Point2;
+/// // A crank-rocker four-bar with a coupler point P.
+/// let four_bar = LinkageBuilder::new()
+///     .fixed("A0", Point2::new(0.0, 0.0)).unwrap()
+///     .fixed("B0", Point2::new(100.0, 0.0)).unwrap()
+///     .crank("A", "A0", 30.0, 0.0).unwrap()
+///     .dyad("B", "A", "B0", 110.0, 80.0, AssemblyMode::Plus).unwrap()
+///     .on_link("P", "A", "B", 60.0, 0.5).unwrap()
+///     .build().unwrap();
+/// assert_eq!(four_bar.mobility(), 1);
+/// assert_eq!(four_bar.joint("P"), Some(4));
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct LinkageBuilder {
+    names: Vec<String>,
+    index: HashMap<String, JointId>,
+    steps: Vec<Step>,
+}
+
+fn check_length(what: &str, value: f64, allow_zero: bool) -> Result<(), LinkageError> {
+    let ok = value.is_finite() && (value > 0.0 || (allow_zero && value == 0.0));
+    if ok {
+        Ok(())
+    } else {
+        Err(LinkageError::BadLength {
+            what: what.to_string(),
+            value,
+        })
+    }
+}
+
+fn check_angle(what: &str, value: f64) -> Result<(), LinkageError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(LinkageError::BadAngle {
+            what: what.to_string(),
+            value,
+        })
+    }
+}
+
+impl LinkageBuilder {
+    /// An empty description.
+    ///
+    /// ```
+    /// let b = exosynth::linkage::LinkageBuilder::new();
+    /// assert!(b.build().is_err()); // no crank yet
+    /// ```
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn id(&self, name: &str) -> Result<JointId, LinkageError> {
+        self.index
+            .get(name)
+            .copied()
+            .ok_or_else(|| LinkageError::UnknownJoint {
+                name: name.to_string(),
+            })
+    }
+
+    fn push(mut self, name: &str, step: Step) -> Result<Self, LinkageError> {
+        if self.index.contains_key(name) {
+            return Err(LinkageError::DuplicateJoint {
+                name: name.to_string(),
+            });
+        }
+        if self.names.len() == MAX_JOINTS {
+            return Err(LinkageError::TooManyJoints { max: MAX_JOINTS });
+        }
+        self.index.insert(name.to_string(), self.names.len());
+        self.names.push(name.to_string());
+        self.steps.push(step);
+        Ok(self)
+    }
+
+    fn distinct(&self, name: &str, a: &str, b: &str) -> Result<(), LinkageError> {
+        if a == b {
+            Err(LinkageError::SameJointTwice {
+                name: name.to_string(),
+                joint: a.to_string(),
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Adds a joint on the frame.
+    ///
+    /// ```
+    /// use exosynth::linkage::LinkageBuilder;
+    /// use nalgebra::Point2;
+    /// let b = LinkageBuilder::new().fixed("A", Point2::new(0.0, 0.0)).unwrap();
+    /// assert!(b.fixed("A", Point2::new(1.0, 0.0)).is_err()); // duplicate name
+    /// ```
+    pub fn fixed(self, name: &str, at: Point2<f64>) -> Result<Self, LinkageError> {
+        check_angle(&format!("{name}.x"), at.x)?;
+        check_angle(&format!("{name}.y"), at.y)?;
+        self.push(name, Step::Fixed { at })
+    }
+
+    /// Adds the crank joint `name`, driven about the fixed joint `pivot`.
+    ///
+    /// ```
+    /// use exosynth::linkage::LinkageBuilder;
+    /// use nalgebra::Point2;
+    /// let b = LinkageBuilder::new().fixed("D", Point2::new(71.0, -252.0)).unwrap();
+    /// assert!(b.clone().crank("E", "D", -1.0, 0.0).is_err());
+    /// assert!(b.crank("E", "D", 12.5, 0.0).is_ok());
+    /// ```
+    pub fn crank(
+        self,
+        name: &str,
+        pivot: &str,
+        length: f64,
+        phase_rad: f64,
+    ) -> Result<Self, LinkageError> {
+        let pivot_id = self.id(pivot)?;
+        if !matches!(self.steps[pivot_id], Step::Fixed { .. }) {
+            return Err(LinkageError::PivotNotFixed {
+                name: pivot.to_string(),
+            });
+        }
+        check_length(&format!("{pivot}{name}"), length, false)?;
+        check_angle(&format!("{name} phase"), phase_rad)?;
+        self.push(
+            name,
+            Step::Crank {
+                pivot: pivot_id,
+                length,
+                phase_rad,
+            },
+        )
+    }
+
+    /// Adds the apex `name` of an RRR dyad on the known joints `p` and `q`.
+    ///
+    /// ```
+    /// use exosynth::linkage::{LinkageBuilder, AssemblyMode};
+    /// use nalgebra::Point2;
+    /// let b = LinkageBuilder::new()
+    ///     .fixed("A", Point2::new(0.0, 0.0)).unwrap()
+    ///     .fixed("Q", Point2::new(5.0, 0.0)).unwrap();
+    /// assert!(b.clone().dyad("B", "A", "Q", 0.0, 4.0, AssemblyMode::Plus).is_err());
+    /// assert!(b.dyad("B", "A", "Q", 3.0, 4.0, AssemblyMode::Plus).is_ok());
+    /// ```
+    pub fn dyad(
+        self,
+        name: &str,
+        p: &str,
+        q: &str,
+        r_p: f64,
+        r_q: f64,
+        mode: AssemblyMode,
+    ) -> Result<Self, LinkageError> {
+        self.distinct(name, p, q)?;
+        let (p_id, q_id) = (self.id(p)?, self.id(q)?);
+        check_length(&format!("{p}{name}"), r_p, false)?;
+        check_length(&format!("{q}{name}"), r_q, false)?;
+        self.push(
+            name,
+            Step::Dyad {
+                p: p_id,
+                q: q_id,
+                r_p,
+                r_q,
+                mode,
+            },
+        )
+    }
+
+    /// Adds the point `name` on the link that carries `origin` and `toward`. A zero distance
+    /// is allowed: it puts the point on `origin`.
+    ///
+    /// ```
+    /// use exosynth::linkage::LinkageBuilder;
+    /// use nalgebra::Point2;
+    /// let b = LinkageBuilder::new()
+    ///     .fixed("A", Point2::new(0.0, 0.0)).unwrap()
+    ///     .fixed("B", Point2::new(1.0, 0.0)).unwrap();
+    /// assert!(b.on_link("P", "A", "B", 2.0, 0.0).is_ok());
+    /// ```
+    pub fn on_link(
+        self,
+        name: &str,
+        origin: &str,
+        toward: &str,
+        distance: f64,
+        angle_rad: f64,
+    ) -> Result<Self, LinkageError> {
+        self.distinct(name, origin, toward)?;
+        let (o, t) = (self.id(origin)?, self.id(toward)?);
+        check_length(&format!("{origin}{name}"), distance, true)?;
+        check_angle(&format!("{name} angle"), angle_rad)?;
+        self.push(
+            name,
+            Step::OnLink {
+                origin: o,
+                toward: t,
+                distance,
+                angle_rad,
+            },
+        )
+    }
+
+    /// Checks the description as a whole and compiles it for fast solving.
+    ///
+    /// ```
+    /// use exosynth::linkage::{LinkageBuilder, LinkageError};
+    /// use nalgebra::Point2;
+    /// let err = LinkageBuilder::new().fixed("A", Point2::origin()).unwrap().build().unwrap_err();
+    /// assert_eq!(err, LinkageError::CrankCount { count: 0 });
+    /// ```
+    pub fn build(self) -> Result<Linkage, LinkageError> {
+        let cranks = self
+            .steps
+            .iter()
+            .filter(|s| matches!(s, Step::Crank { .. }))
+            .count();
+        if cranks != 1 {
+            return Err(LinkageError::CrankCount { count: cranks });
+        }
+        let links = links_of(&self.steps).map_err(|(o, t)| LinkageError::NotOnOneLink {
+            origin: self.names[o].clone(),
+            toward: self.names[t].clone(),
+        })?;
+        let ops = self.steps.iter().map(Op::compile).collect();
+        let dyads = self
+            .steps
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| matches!(s, Step::Dyad { .. }))
+            .map(|(i, _)| i)
+            .collect();
+        Ok(Linkage {
+            names: self.names,
+            steps: self.steps,
+            ops,
+            dyads,
+            links,
+        })
+    }
+}
+
+/// The links of a description, as sets of joints; link 0 is the frame. Errors with the
+/// offending pair where a point-on-link step names two joints that share no link.
+fn links_of(steps: &[Step]) -> Result<Vec<Vec<JointId>>, (JointId, JointId)> {
+    let mut links: Vec<Vec<JointId>> = vec![Vec::new()];
+    for (j, step) in steps.iter().enumerate() {
+        match *step {
+            Step::Fixed { .. } => links[0].push(j),
+            Step::Crank { pivot, .. } => links.push(vec![pivot, j]),
+            Step::Dyad { p, q, .. } => {
+                links.push(vec![p, j]);
+                links.push(vec![q, j]);
+            }
+            Step::OnLink { origin, toward, .. } => {
+                let link = links
+                    .iter_mut()
+                    .find(|l| l.contains(&origin) && l.contains(&toward))
+                    .ok_or((origin, toward))?;
+                link.push(j);
+            }
+        }
+    }
+    Ok(links)
+}
+
+/// A step with its trigonometry done once, for the hot path.
+#[derive(Debug, Clone, Copy)]
+enum Op {
+    Fixed(Point2<f64>),
+    Crank {
+        pivot: JointId,
+        // length * (cos, sin)(phase): the crank vector at crank angle zero.
+        arm: Vector2<f64>,
+    },
+    Dyad {
+        p: JointId,
+        q: JointId,
+        r_p: f64,
+        r_q: f64,
+        mode: AssemblyMode,
+    },
+    OnLink {
+        origin: JointId,
+        toward: JointId,
+        // distance * (cos, sin)(angle), applied in the frame of the unit ray origin -> toward.
+        arm: Vector2<f64>,
+    },
+}
+
+impl Op {
+    fn compile(step: &Step) -> Op {
+        match *step {
+            Step::Fixed { at } => Op::Fixed(at),
+            Step::Crank {
+                pivot,
+                length,
+                phase_rad,
+            } => Op::Crank {
+                pivot,
+                arm: Vector2::new(phase_rad.cos(), phase_rad.sin()) * length,
+            },
+            Step::Dyad {
+                p,
+                q,
+                r_p,
+                r_q,
+                mode,
+            } => Op::Dyad {
+                p,
+                q,
+                r_p,
+                r_q,
+                mode,
+            },
+            Step::OnLink {
+                origin,
+                toward,
+                distance,
+                angle_rad,
+            } => Op::OnLink {
+                origin,
+                toward,
+                arm: Vector2::new(angle_rad.cos(), angle_rad.sin()) * distance,
+            },
+        }
+    }
+}
+
+/// A validated planar linkage with one crank.
+///
+/// ```
+/// use exosynth::linkage::leg::LegDesign;
+/// let leg = LegDesign::paper().linkage().unwrap();
+/// assert_eq!(leg.mobility(), 1);
+/// assert_eq!(leg.joint_names(), ["A", "D", "E", "B", "C", "F", "G", "M"]);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Linkage {
+    names: Vec<String>,
+    steps: Vec<Step>,
+    ops: Vec<Op>,
+    dyads: Vec<JointId>,
+    links: Vec<Vec<JointId>>,
+}
+
+impl Linkage {
+    /// Joint names in step order.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// assert_eq!(LegDesign::paper().linkage().unwrap().joint_names().len(), 8);
+    /// ```
+    pub fn joint_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The joint of that name.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// assert_eq!(l.joint("M"), Some(7));
+    /// assert_eq!(l.joint("Z"), None);
+    /// ```
+    pub fn joint(&self, name: &str) -> Option<JointId> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// The steps as described.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, Step};
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// assert!(matches!(l.steps()[0], Step::Fixed { .. }));
+    /// ```
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+
+    /// Number of joints.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// assert_eq!(LegDesign::paper().linkage().unwrap().joint_count(), 8);
+    /// ```
+    pub fn joint_count(&self) -> usize {
+        self.names.len()
+    }
+
+    /// The apex joint of each dyad, in solve order.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let apexes: Vec<&str> = l.dyad_apexes().iter().map(|&j| l.joint_names()[j].as_str()).collect();
+    /// assert_eq!(apexes, ["B", "G"]);
+    /// ```
+    pub fn dyad_apexes(&self) -> &[JointId] {
+        &self.dyads
+    }
+
+    /// The links as sets of joints; the first is the frame.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// // frame, crank, femur, link 3, link 4 and tibia
+    /// assert_eq!(LegDesign::paper().linkage().unwrap().links().len(), 6);
+    /// ```
+    pub fn links(&self) -> &[Vec<JointId>] {
+        &self.links
+    }
+
+    /// Mobility by the planar Chebychev-Grubler-Kutzbach count, M = 3n - 2 c5, with n the
+    /// moving links and c5 the revolute joints (a joint that pins k links together counts k-1).
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// assert_eq!(LegDesign::paper().linkage().unwrap().mobility(), 1);
+    /// ```
+    pub fn mobility(&self) -> i64 {
+        let moving = self.links.len() as i64 - 1;
+        let joints: i64 = (0..self.names.len())
+            .map(|j| {
+                let k = self.links.iter().filter(|l| l.contains(&j)).count() as i64;
+                (k - 1).max(0)
+            })
+            .sum();
+        3 * moving - 2 * joints
+    }
+
+    /// Solves one pose. `crank_dir` is `(cos, sin)` of the crank angle; `joints` receives every
+    /// joint (at least [`Linkage::joint_count`] long) and `dyads` each dyad's solution (at
+    /// least as long as [`Linkage::dyad_apexes`]). No allocation, no failure: a dyad that
+    /// cannot assemble reports a negative margin.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, DyadSolution, MAX_JOINTS};
+    /// use nalgebra::{Point2, Vector2};
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let mut joints = [Point2::origin(); MAX_JOINTS];
+    /// let mut dyads = [DyadSolution { apex: Point2::origin(), margin: 0.0, cos_apex: 0.0 }; 2];
+    /// l.pose(Vector2::new(1.0, 0.0), &mut joints, &mut dyads);
+    /// assert!((joints[2] - Point2::new(83.5, -252.0)).norm() < 1e-12); // E = D + (12.5, 0)
+    /// assert!(dyads.iter().all(|d| d.margin > 0.0));
+    /// ```
+    #[inline]
+    pub fn pose(
+        &self,
+        crank_dir: Vector2<f64>,
+        joints: &mut [Point2<f64>],
+        dyads: &mut [DyadSolution],
+    ) {
+        let mut k = 0;
+        for (j, op) in self.ops.iter().enumerate() {
+            joints[j] = match *op {
+                Op::Fixed(at) => at,
+                Op::Crank { pivot, arm } => {
+                    // rotate the zero-angle arm by the crank angle
+                    joints[pivot]
+                        + Vector2::new(
+                            arm.x * crank_dir.x - arm.y * crank_dir.y,
+                            arm.x * crank_dir.y + arm.y * crank_dir.x,
+                        )
+                }
+                Op::Dyad {
+                    p,
+                    q,
+                    r_p,
+                    r_q,
+                    mode,
+                } => {
+                    let s = solve_dyad(joints[p], joints[q], r_p, r_q, mode);
+                    dyads[k] = s;
+                    k += 1;
+                    s.apex
+                }
+                Op::OnLink {
+                    origin,
+                    toward,
+                    arm,
+                } => {
+                    let o = joints[origin];
+                    let ray = joints[toward] - o;
+                    let u = ray / ray.norm().max(1e-300);
+                    o + Vector2::new(arm.x * u.x - arm.y * u.y, arm.x * u.y + arm.y * u.x)
+                }
+            };
+        }
+    }
+}

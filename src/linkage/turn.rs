@@ -1,0 +1,242 @@
+//! Full-turn checks that sampling cannot fool: the smallest assembly margin and the smallest
+//! transmission angle over a whole crank turn.
+//!
+//! Sampled values are refined by golden-section search around every sampled local minimum that
+//! could hide a lower value between its neighbours. The test is the one a smooth function or a
+//! V-shaped kink obeys: between two samples `h` apart, a function cannot dip below the lower
+//! sample by more than the change it shows over the neighbouring step of length `h` (a
+//! parabola changes by at least its dip over one step; a kink by its slope times `h`). We
+//! refine wherever the sampled minimum lies within twice that change of the best value found.
+
+use super::{CrankGrid, Cycle, DyadSolution, Linkage, MAX_JOINTS};
+use nalgebra::{Point2, Vector2};
+use std::f64::consts::TAU;
+
+/// The smallest value of a quantity over a turn, where it occurs and which dyad holds it.
+///
+/// ```
+/// use exosynth::linkage::{leg::LegDesign, CrankGrid};
+/// let leg = LegDesign::paper().linkage().unwrap();
+/// let grid = CrankGrid::uniform(360);
+/// let check = leg.check_turn(&grid, &leg.simulate(&grid));
+/// assert!(check.margin.value > 0.0);
+/// assert!(check.margin.crank_rad >= 0.0 && check.margin.crank_rad < std::f64::consts::TAU);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurnExtreme {
+    /// The smallest value (mm for margins, degrees for transmission angles).
+    pub value: f64,
+    /// The crank angle where it occurs, radians in [0, 2 pi).
+    pub crank_rad: f64,
+    /// Index, in solve order, of the dyad that holds it.
+    pub dyad: usize,
+}
+
+/// The full-turn assembly and transmission check of one linkage.
+///
+/// ```
+/// use exosynth::linkage::{leg::LegDesign, CrankGrid};
+/// let leg = LegDesign::paper().linkage().unwrap();
+/// let grid = CrankGrid::uniform(64);
+/// let check = leg.check_turn(&grid, &leg.simulate(&grid));
+/// assert!(check.assembles());
+/// assert!(check.transmission.value > 0.0 && check.transmission.value <= 90.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurnCheck {
+    /// Smallest assembly margin over the turn, mm; negative means the chain locks.
+    pub margin: TurnExtreme,
+    /// Smallest transmission angle over the turn, degrees in [0, 90].
+    pub transmission: TurnExtreme,
+}
+
+impl TurnCheck {
+    /// True when every dyad assembles over the whole turn.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
+    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// let grid = CrankGrid::uniform(16);
+    /// assert!(leg.check_turn(&grid, &leg.simulate(&grid)).assembles());
+    /// ```
+    pub fn assembles(&self) -> bool {
+        self.margin.value >= 0.0
+    }
+}
+
+/// Smallest margin of a pose and the dyad that holds it.
+fn margin_of(dyads: &[DyadSolution]) -> (f64, usize) {
+    let mut best = (f64::INFINITY, 0);
+    for (k, d) in dyads.iter().enumerate() {
+        if d.margin < best.0 {
+            best = (d.margin, k);
+        }
+    }
+    best
+}
+
+/// Largest |cos| of an apex angle (clamped to 1), as a value to minimise: its negation.
+/// The smallest transmission angle belongs to the largest |cos|.
+fn transmission_key(dyads: &[DyadSolution]) -> (f64, usize) {
+    let mut best = (f64::INFINITY, 0);
+    for (k, d) in dyads.iter().enumerate() {
+        let key = -d.cos_apex.abs().min(1.0);
+        if key < best.0 {
+            best = (key, k);
+        }
+    }
+    best
+}
+
+/// Golden-section search for the minimum of `f` on `[a, b]`, given `f` at both ends.
+fn golden_min(
+    mut a: f64,
+    mut b: f64,
+    fa: (f64, usize),
+    fb: (f64, usize),
+    f: &mut impl FnMut(f64) -> (f64, usize),
+) -> (f64, (f64, usize)) {
+    const INV_PHI: f64 = 0.618_033_988_749_894_9;
+    let mut best = if fa.0 <= fb.0 { (a, fa) } else { (b, fb) };
+    let mut c = b - INV_PHI * (b - a);
+    let mut d = a + INV_PHI * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    // 1e-10 rad: the minimum value is then exact to far below a micrometre.
+    while b - a > 1e-10 {
+        if fc.0 < fd.0 {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - INV_PHI * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + INV_PHI * (b - a);
+            fd = f(d);
+        }
+        for (x, fx) in [(c, fc), (d, fd)] {
+            if fx.0 < best.1.0 {
+                best = (x, fx);
+            }
+        }
+    }
+    best
+}
+
+/// The minimum over a turn of a quantity sampled at `angles` (sorted, spanning less than a
+/// turn, periodic), refined between samples. `sampled(i)` gives the value at sample `i`;
+/// `eval(theta)` evaluates it anywhere.
+fn periodic_minimum(
+    angles: &[f64],
+    sampled: impl Fn(usize) -> (f64, usize),
+    mut eval: impl FnMut(f64) -> (f64, usize),
+) -> (f64, (f64, usize)) {
+    let n = angles.len();
+    let mut best = (angles[0], sampled(0));
+    for i in 1..n {
+        let v = sampled(i);
+        if v.0 < best.1.0 {
+            best = (angles[i], v);
+        }
+    }
+    if n < 3 {
+        return best;
+    }
+    let level = best.1.0;
+    for i in 0..n {
+        let (prev, next) = ((i + n - 1) % n, (i + 1) % n);
+        let (vp, vi, vn) = (sampled(prev), sampled(i), sampled(next));
+        if vi.0 > vp.0 || vi.0 > vn.0 {
+            continue;
+        }
+        let step = (vp.0 - vi.0).max(vn.0 - vi.0);
+        if vi.0 - level > 2.0 * step {
+            continue;
+        }
+        // Unwrap the bracket across the seam of the turn.
+        let mut lo = angles[prev];
+        let mut hi = angles[next];
+        if lo > angles[i] {
+            lo -= TAU;
+        }
+        if hi < angles[i] {
+            hi += TAU;
+        }
+        let found = golden_min(lo, hi, vp, vn, &mut eval);
+        if found.1.0 < best.1.0 {
+            best = (found.0.rem_euclid(TAU), found.1);
+        }
+    }
+    best
+}
+
+impl Linkage {
+    /// The smallest assembly margin and transmission angle over the whole turn.
+    ///
+    /// `cycle` must be this linkage simulated on `grid`, and `grid` must be sorted and lie
+    /// within one turn. Values between samples are found by refinement (see the module
+    /// notes), so a lock-up between two samples is still caught.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
+    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// let coarse = CrankGrid::uniform(24);
+    /// let fine = CrankGrid::uniform(20_000);
+    /// let a = leg.check_turn(&coarse, &leg.simulate(&coarse)).margin.value;
+    /// let b = leg.check_turn(&fine, &leg.simulate(&fine)).margin.value;
+    /// assert!((a - b).abs() < 1e-6);
+    /// ```
+    pub fn check_turn(&self, grid: &CrankGrid, cycle: &Cycle) -> TurnCheck {
+        let nd = cycle.dyad_count();
+        let solve = |theta: f64| {
+            let mut joints = [Point2::origin(); MAX_JOINTS];
+            let mut dyads = [DyadSolution {
+                apex: Point2::origin(),
+                margin: 0.0,
+                cos_apex: 0.0,
+            }; MAX_JOINTS];
+            let (s, c) = theta.sin_cos();
+            self.pose(Vector2::new(c, s), &mut joints, &mut dyads);
+            dyads
+        };
+        if nd == 0 || grid.is_empty() {
+            let none = TurnExtreme {
+                value: f64::INFINITY,
+                crank_rad: 0.0,
+                dyad: 0,
+            };
+            return TurnCheck {
+                margin: none,
+                transmission: TurnExtreme {
+                    value: 90.0,
+                    ..none
+                },
+            };
+        }
+        let angles = grid.angles();
+        let (m_at, (m, m_k)) = periodic_minimum(
+            angles,
+            |i| margin_of(cycle.dyads(i)),
+            |t| margin_of(&solve(t)[..nd]),
+        );
+        let (t_at, (t, t_k)) = periodic_minimum(
+            angles,
+            |i| transmission_key(cycle.dyads(i)),
+            |th| transmission_key(&solve(th)[..nd]),
+        );
+        TurnCheck {
+            margin: TurnExtreme {
+                value: m,
+                crank_rad: m_at.rem_euclid(TAU),
+                dyad: m_k,
+            },
+            transmission: TurnExtreme {
+                value: (-t).acos().to_degrees(),
+                crank_rad: t_at.rem_euclid(TAU),
+                dyad: t_k,
+            },
+        }
+    }
+}

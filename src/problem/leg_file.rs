@@ -1,0 +1,222 @@
+//! The leg design file: the paper's joint pairs as keys.
+//!
+//! ```toml
+//! DE = 12.5
+//! AB = 100.0
+//! AF = 450.0
+//! BE = 180.0
+//! CE = 120.0
+//! FG = 190.0
+//! CG = 290.0
+//! FM = 440.0
+//! D = [71.0, -252.0]
+//! omega_rad_s = 3.0
+//! forward = "-x"      # optional, default "+x"
+//! mode_B = -1         # optional: without modes, the wearable one is analysed
+//! mode_G = -1
+//! offset_B_deg = 0.0  # optional, as are offset_C_deg and offset_G_deg
+//! ```
+
+use super::{ProblemError, line_of};
+use crate::linkage::AssemblyMode;
+use crate::linkage::leg::{Forward, LegDesign};
+use nalgebra::Point2;
+use serde::Deserialize;
+use std::path::Path;
+use toml::Spanned;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct RawLeg {
+    name: Option<Spanned<String>>,
+    description: Option<String>,
+    forward: Option<Spanned<String>>,
+    omega_rad_s: Spanned<f64>,
+    DE: Spanned<f64>,
+    AB: Spanned<f64>,
+    AF: Spanned<f64>,
+    BE: Spanned<f64>,
+    CE: Spanned<f64>,
+    FG: Spanned<f64>,
+    CG: Spanned<f64>,
+    FM: Spanned<f64>,
+    D: Spanned<Vec<f64>>,
+    offset_B_deg: Option<Spanned<f64>>,
+    offset_C_deg: Option<Spanned<f64>>,
+    offset_G_deg: Option<Spanned<f64>>,
+    mode_B: Option<Spanned<i64>>,
+    mode_G: Option<Spanned<i64>>,
+}
+
+/// A validated leg design file.
+///
+/// ```
+/// use exosynth::problem::parse_leg_problem;
+/// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
+/// let p = parse_leg_problem("problems/paper-leg.toml", &text).unwrap();
+/// assert_eq!(p.name, "paper-leg");
+/// assert!(p.modes_given);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct LegProblem {
+    /// The problem's name: its `name` key, else the file's stem. Results go to
+    /// `results/<name>/`.
+    pub name: String,
+    /// The design.
+    pub design: LegDesign,
+    /// True when the file fixes both assembly modes; otherwise the wearable mode is chosen.
+    pub modes_given: bool,
+}
+
+/// Parses and validates a leg design file. `file` is only used in messages and for the name.
+///
+/// ```
+/// use exosynth::problem::parse_leg_problem;
+/// let bad = "DE = 12.5\nAB = -100\n";
+/// let err = parse_leg_problem("x.toml", bad).unwrap_err();
+/// assert!(err.to_string().starts_with("x.toml"));
+/// ```
+pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProblem, ProblemError> {
+    let file = file.as_ref();
+    let raw: RawLeg = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| line_of(text, s.start));
+        ProblemError::new(file, line, None, e.message().trim().to_string())
+    })?;
+    let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
+    let length = |key: &str, v: &Spanned<f64>, allow_zero: bool| {
+        let x = *v.get_ref();
+        let ok = x.is_finite() && (x > 0.0 || (allow_zero && x == 0.0));
+        if ok {
+            Ok(x)
+        } else {
+            let need = if allow_zero { ">= 0" } else { "> 0" };
+            Err(ProblemError::new(
+                file,
+                at(&v.span()),
+                Some(key),
+                format!("a length must be a finite number {need} mm, got {x}"),
+            ))
+        }
+    };
+    let angle = |key: &str, v: &Option<Spanned<f64>>| match v {
+        None => Ok(0.0),
+        Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
+        Some(s) => Err(ProblemError::new(
+            file,
+            at(&s.span()),
+            Some(key),
+            format!("an angle must be a finite number of degrees, got {}", s.get_ref()),
+        )),
+    };
+    let mode = |key: &str, v: &Option<Spanned<i64>>| match v {
+        None => Ok(None),
+        Some(s) => AssemblyMode::from_sign(*s.get_ref()).map(Some).ok_or_else(|| {
+            ProblemError::new(
+                file,
+                at(&s.span()),
+                Some(key),
+                format!("an assembly mode is +1 or -1, got {}", s.get_ref()),
+            )
+        }),
+    };
+    let d = match raw.D.get_ref().as_slice() {
+        [x, y] if x.is_finite() && y.is_finite() => Point2::new(*x, *y),
+        other => {
+            return Err(ProblemError::new(
+                file,
+                at(&raw.D.span()),
+                Some("D"),
+                format!("the crank pivot is two finite numbers [x, y] in mm, got {other:?}"),
+            ));
+        }
+    };
+    let forward = match raw.forward.as_ref() {
+        None => Forward::PlusX,
+        Some(s) => match s.get_ref().as_str() {
+            "+x" => Forward::PlusX,
+            "-x" => Forward::MinusX,
+            other => {
+                return Err(ProblemError::new(
+                    file,
+                    at(&s.span()),
+                    Some("forward"),
+                    format!("the walking direction is \"+x\" or \"-x\", got {other:?}"),
+                ));
+            }
+        },
+    };
+    let omega = length("omega_rad_s", &raw.omega_rad_s, false).map_err(|e| ProblemError {
+        reason: format!(
+            "the crank speed must be a finite number > 0 rad/s, got {}",
+            raw.omega_rad_s.get_ref()
+        ),
+        ..e
+    })?;
+    let mode_b = mode("mode_B", &raw.mode_B)?;
+    let mode_g = mode("mode_G", &raw.mode_G)?;
+    let modes_given = match (mode_b, mode_g) {
+        (Some(_), Some(_)) => true,
+        (None, None) => false,
+        (Some(_), None) | (None, Some(_)) => {
+            let (key, span) = match (&raw.mode_B, &raw.mode_G) {
+                (Some(s), None) => ("mode_G", s.span()),
+                (_, Some(s)) => ("mode_B", s.span()),
+                _ => ("mode_B", 0..0),
+            };
+            return Err(ProblemError::new(
+                file,
+                at(&span),
+                Some(key),
+                "give both mode_B and mode_G, or neither (then the wearable mode is chosen)",
+            ));
+        }
+    };
+    let design = LegDesign {
+        de: length("DE", &raw.DE, false)?,
+        ab: length("AB", &raw.AB, false)?,
+        af: length("AF", &raw.AF, false)?,
+        be: length("BE", &raw.BE, false)?,
+        ce: length("CE", &raw.CE, true)?,
+        fg: length("FG", &raw.FG, false)?,
+        cg: length("CG", &raw.CG, false)?,
+        fm: length("FM", &raw.FM, false)?,
+        d,
+        offset_b_deg: angle("offset_B_deg", &raw.offset_B_deg)?,
+        offset_c_deg: angle("offset_C_deg", &raw.offset_C_deg)?,
+        offset_g_deg: angle("offset_G_deg", &raw.offset_G_deg)?,
+        mode_b: mode_b.unwrap_or(AssemblyMode::Minus),
+        mode_g: mode_g.unwrap_or(AssemblyMode::Minus),
+        forward,
+        omega_rad_s: omega,
+    };
+    let _ = raw.description;
+    let name = match raw.name {
+        Some(n) => {
+            let s = n.get_ref();
+            let ok = !s.is_empty()
+                && s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
+                && !s.starts_with('.');
+            if !ok {
+                return Err(ProblemError::new(
+                    file,
+                    at(&n.span()),
+                    Some("name"),
+                    "a name is letters, digits, '-', '_' and '.', and does not start with '.'",
+                ));
+            }
+            s.clone()
+        }
+        None => file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| !s.is_empty())
+            .unwrap_or_else(|| "problem".to_string()),
+    };
+    Ok(LegProblem {
+        name,
+        design,
+        modes_given,
+    })
+}
