@@ -37,7 +37,7 @@ pub struct LegAnalysis {
 fn lock_description(m: &ModeSummary) -> String {
     let dyad = ["B", "G"].get(m.turn.margin.dyad).copied().unwrap_or("?");
     format!(
-        "mode_B {:+} mode_G {:+} locks at crank {:.2} deg (dyad {dyad} misses by {:.3} mm)",
+        "mode_B {:+} mode_G {:+} locks (worst at crank {:.2} deg, where dyad {dyad} misses by {:.3} mm)",
         m.mode_b.as_int(),
         m.mode_g.as_int(),
         m.turn.margin.crank_rad.to_degrees(),
@@ -79,9 +79,8 @@ pub fn analyse_leg(
             ),
         ));
     }
-    let given = |m: &ModeSummary| {
-        m.mode_b == problem.design.mode_b && m.mode_g == problem.design.mode_g
-    };
+    let given =
+        |m: &ModeSummary| m.mode_b == problem.design.mode_b && m.mode_g == problem.design.mode_g;
     let chosen = if problem.modes_given {
         let i = modes.iter().position(given).unwrap_or(0);
         if !modes[i].turn.assembles() {

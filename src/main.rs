@@ -58,7 +58,9 @@ fn analyse(file: &Path, json: bool, samples: usize, out: &Path) -> Result<(), ex
     let analysis = analyse_leg(file, problem, samples)?;
     let command = format!(
         "exosynth analyse {} --samples {samples}",
-        file.file_name().map(|f| f.to_string_lossy()).unwrap_or_default()
+        file.file_name()
+            .map(|f| f.to_string_lossy())
+            .unwrap_or_default()
     );
     let provenance = Provenance::new(command, text.as_bytes());
     let files = report::leg_result_files(&analysis, &provenance)?;

@@ -154,7 +154,6 @@ pub fn transmission_deg_from_cos(cos_apex: f64) -> f64 {
 /// let down = solve_dyad(Point2::origin(), Point2::new(5.0, 0.0), 3.0, 4.0, AssemblyMode::Minus);
 /// assert!((down.apex - Point2::new(1.8, -2.4)).norm() < 1e-12);
 /// ```
-#[inline]
 pub fn solve_dyad(
     p: Point2<f64>,
     q: Point2<f64>,
@@ -162,23 +161,141 @@ pub fn solve_dyad(
     r_q: f64,
     mode: AssemblyMode,
 ) -> DyadSolution {
-    let base: Vector2<f64> = q - p;
-    let d2 = base.norm_squared();
-    let d = d2.sqrt();
-    // Coincident joints can only assemble when r_p == r_q, and then the apex is anywhere on a
-    // circle: the margin is <= 0 there, so a tiny floor on d just keeps the numbers finite.
-    let inv_d = 1.0 / d.max(1e-300);
-    let rp2 = r_p * r_p;
-    let a = (rp2 - r_q * r_q + d2) * 0.5 * inv_d;
-    let h = (rp2 - a * a).max(0.0).sqrt();
-    let u = base * inv_d;
-    let left = Vector2::new(-u.y, u.x);
-    let apex = p + u * a + left * (mode.sign() * h);
-    let margin = (r_p + r_q - d).min(d - (r_p - r_q).abs());
-    let cos_apex = (rp2 + r_q * r_q - d2) / (2.0 * r_p * r_q);
-    DyadSolution {
-        apex,
-        margin,
-        cos_apex,
+    DyadConstants::new(r_p, r_q, mode).solve(p, q)
+}
+
+/// A dyad's lengths with everything that does not depend on the pose computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DyadConstants {
+    rp2: f64,
+    rq2: f64,
+    sum: f64,
+    diff: f64,
+    inv_2rr: f64,
+    sign: f64,
+}
+
+impl DyadConstants {
+    pub(crate) fn new(r_p: f64, r_q: f64, mode: AssemblyMode) -> Self {
+        DyadConstants {
+            rp2: r_p * r_p,
+            rq2: r_q * r_q,
+            sum: r_p + r_q,
+            diff: (r_p - r_q).abs(),
+            inv_2rr: 0.5 / (r_p * r_q),
+            sign: mode.sign(),
+        }
+    }
+
+    /// Two square roots and one division: the whole cost of a dyad. The apex is written in
+    /// multiples of the base vector and its normal, which needs 1/d^2 rather than 1/d, so
+    /// the division does not wait for a square root: the critical path is one division and
+    /// one square root.
+    #[inline(always)]
+    pub(crate) fn solve(&self, p: Point2<f64>, q: Point2<f64>) -> DyadSolution {
+        let base: Vector2<f64> = q - p;
+        let d2 = base.norm_squared();
+        // Coincident joints can only assemble when r_p == r_q, and then the apex is anywhere
+        // on a circle: the margin is <= 0 there, so a tiny floor keeps the numbers finite.
+        let inv_d2 = 1.0 / d2.max(1e-300);
+        // along = a / d and across = h / d, with a and h the apex's distances along and
+        // across the base.
+        let along = (self.rp2 - self.rq2 + d2) * 0.5 * inv_d2;
+        let across = (self.rp2 * inv_d2 - along * along).max(0.0).sqrt();
+        let normal = Vector2::new(-base.y, base.x);
+        let d = d2.sqrt();
+        DyadSolution {
+            apex: p + base * along + normal * (self.sign * across),
+            margin: (self.sum - d).min(d - self.diff),
+            cos_apex: (self.rp2 + self.rq2 - d2) * self.inv_2rr,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(x: f64, y: f64) -> Point2<f64> {
+        Point2::new(x, y)
+    }
+
+    // Each expected apex below is solved by hand from the triangle, not by this code.
+
+    #[test]
+    fn right_triangle_3_4_5_both_modes() {
+        // |PA| = 3, |QA| = 4, |PQ| = 5: the foot of the altitude is 9/5 along the base and
+        // the altitude is 12/5.
+        let up = solve_dyad(p(0.0, 0.0), p(5.0, 0.0), 3.0, 4.0, AssemblyMode::Plus);
+        assert!((up.apex - p(1.8, 2.4)).norm() < 1e-12);
+        let down = solve_dyad(p(0.0, 0.0), p(5.0, 0.0), 3.0, 4.0, AssemblyMode::Minus);
+        assert!((down.apex - p(1.8, -2.4)).norm() < 1e-12);
+        assert!((up.transmission_deg() - 90.0).abs() < 1e-9);
+        // margin: min(3 + 4 - 5, 5 - 1) = 2
+        assert!((up.margin - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn left_of_a_directed_base_that_points_up() {
+        // Base from (1,1) up to (1,6): "left" is -x.
+        let s = solve_dyad(p(1.0, 1.0), p(1.0, 6.0), 3.0, 4.0, AssemblyMode::Plus);
+        assert!((s.apex - p(1.0 - 2.4, 1.0 + 1.8)).norm() < 1e-12);
+        // Reversing the base flips the side for the same mode.
+        let r = solve_dyad(p(1.0, 6.0), p(1.0, 1.0), 4.0, 3.0, AssemblyMode::Plus);
+        assert!((r.apex - p(1.0 + 2.4, 1.0 + 1.8)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn equilateral_triangle_has_60_degree_transmission() {
+        let s = solve_dyad(p(0.0, 0.0), p(2.0, 0.0), 2.0, 2.0, AssemblyMode::Plus);
+        assert!((s.apex - p(1.0, 3f64.sqrt())).norm() < 1e-12);
+        assert!((s.transmission_deg() - 60.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn obtuse_apex_folds_into_0_90() {
+        // Sides 1, 1 and base sqrt(3): the apex angle is 120 deg, folded to 60.
+        let s = solve_dyad(
+            p(0.0, 0.0),
+            p(3f64.sqrt(), 0.0),
+            1.0,
+            1.0,
+            AssemblyMode::Minus,
+        );
+        assert!((s.apex - p(3f64.sqrt() / 2.0, -0.5)).norm() < 1e-12);
+        assert!((s.transmission_deg() - 60.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn dead_point_is_zero_margin_and_zero_transmission() {
+        let s = solve_dyad(p(0.0, 0.0), p(7.0, 0.0), 3.0, 4.0, AssemblyMode::Plus);
+        assert!(s.assembles());
+        assert!(s.margin.abs() < 1e-12);
+        assert!((s.apex - p(3.0, 0.0)).norm() < 1e-6);
+        assert!(s.transmission_deg() < 1e-6);
+    }
+
+    #[test]
+    fn circles_too_far_apart_give_a_finite_negative_margin() {
+        let s = solve_dyad(p(0.0, 0.0), p(10.0, 0.0), 3.0, 4.0, AssemblyMode::Plus);
+        assert!(!s.assembles());
+        assert!((s.margin - (7.0 - 10.0)).abs() < 1e-12);
+        assert!(s.apex.x.is_finite() && s.apex.y.is_finite());
+        assert_eq!(s.transmission_deg(), 0.0);
+    }
+
+    #[test]
+    fn one_circle_inside_the_other_gives_a_negative_margin() {
+        // |r_p - r_q| = 5 > d = 1.
+        let s = solve_dyad(p(0.0, 0.0), p(1.0, 0.0), 8.0, 3.0, AssemblyMode::Minus);
+        assert!((s.margin - (1.0 - 5.0)).abs() < 1e-12);
+        assert!(s.apex.x.is_finite() && s.apex.y.is_finite());
+    }
+
+    #[test]
+    fn coincident_joints_stay_finite() {
+        let s = solve_dyad(p(2.0, 2.0), p(2.0, 2.0), 3.0, 4.0, AssemblyMode::Plus);
+        assert!((s.margin + 1.0).abs() < 1e-12);
+        assert!(s.apex.x.is_finite() && s.apex.y.is_finite() && s.cos_apex.is_finite());
     }
 }

@@ -10,6 +10,7 @@ pub mod leg;
 mod turn;
 
 pub use cycle::{CrankGrid, Cycle};
+use dyad::DyadConstants;
 pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos};
 pub use turn::{TurnCheck, TurnExtreme};
 
@@ -380,7 +381,11 @@ impl LinkageBuilder {
             origin: self.names[o].clone(),
             toward: self.names[t].clone(),
         })?;
-        let ops = self.steps.iter().map(Op::compile).collect();
+        let ops = self
+            .steps
+            .iter()
+            .map(|s| Op::compile(&self.steps, s))
+            .collect();
         let dyads = self
             .steps
             .iter()
@@ -434,20 +439,45 @@ enum Op {
     Dyad {
         p: JointId,
         q: JointId,
-        r_p: f64,
-        r_q: f64,
-        mode: AssemblyMode,
+        constants: DyadConstants,
     },
+    /// A point on a link whose reference ray has a length fixed by the description (a dyad
+    /// link, the crank, or two fixed joints): no normalisation at run time.
+    OnRigidRay {
+        origin: JointId,
+        toward: JointId,
+        // distance / |ray| * (cos, sin)(angle), applied to the ray origin -> toward itself.
+        arm: Vector2<f64>,
+    },
+    /// A point on a link whose reference ray has no fixed length known here.
     OnLink {
         origin: JointId,
         toward: JointId,
-        // distance * (cos, sin)(angle), applied in the frame of the unit ray origin -> toward.
+        // distance * (cos, sin)(angle), applied to the unit ray origin -> toward.
         arm: Vector2<f64>,
     },
 }
 
+/// The distance between two joints where the description fixes it: the two ends of a crank
+/// or a dyad link, an on-link point and its origin, or two fixed joints.
+fn fixed_distance(steps: &[Step], a: JointId, b: JointId) -> Option<f64> {
+    let known = |j: JointId, other: JointId| match steps[j] {
+        Step::Crank { pivot, length, .. } if pivot == other => Some(length),
+        Step::Dyad { p, r_p, .. } if p == other => Some(r_p),
+        Step::Dyad { q, r_q, .. } if q == other => Some(r_q),
+        Step::OnLink {
+            origin, distance, ..
+        } if origin == other => Some(distance),
+        _ => None,
+    };
+    match (&steps[a], &steps[b]) {
+        (Step::Fixed { at: pa }, Step::Fixed { at: pb }) => Some((pa - pb).norm()),
+        _ => known(a, b).or_else(|| known(b, a)),
+    }
+}
+
 impl Op {
-    fn compile(step: &Step) -> Op {
+    fn compile(steps: &[Step], step: &Step) -> Op {
         match *step {
             Step::Fixed { at } => Op::Fixed(at),
             Step::Crank {
@@ -467,20 +497,28 @@ impl Op {
             } => Op::Dyad {
                 p,
                 q,
-                r_p,
-                r_q,
-                mode,
+                constants: DyadConstants::new(r_p, r_q, mode),
             },
             Step::OnLink {
                 origin,
                 toward,
                 distance,
                 angle_rad,
-            } => Op::OnLink {
-                origin,
-                toward,
-                arm: Vector2::new(angle_rad.cos(), angle_rad.sin()) * distance,
-            },
+            } => {
+                let arm = Vector2::new(angle_rad.cos(), angle_rad.sin()) * distance;
+                match fixed_distance(steps, origin, toward) {
+                    Some(len) if len > 0.0 => Op::OnRigidRay {
+                        origin,
+                        toward,
+                        arm: arm / len,
+                    },
+                    _ => Op::OnLink {
+                        origin,
+                        toward,
+                        arm,
+                    },
+                }
+            }
         }
     }
 }
@@ -621,17 +659,22 @@ impl Linkage {
                             arm.x * crank_dir.y + arm.y * crank_dir.x,
                         )
                 }
-                Op::Dyad {
-                    p,
-                    q,
-                    r_p,
-                    r_q,
-                    mode,
-                } => {
-                    let s = solve_dyad(joints[p], joints[q], r_p, r_q, mode);
+                Op::Dyad { p, q, constants } => {
+                    let s = constants.solve(joints[p], joints[q]);
                     dyads[k] = s;
                     k += 1;
                     s.apex
+                }
+                Op::OnRigidRay {
+                    origin,
+                    toward,
+                    arm,
+                } => {
+                    // Where a dyad cannot assemble its apex is not at its link length; the
+                    // point is then wrong but finite, and the pose is already infeasible.
+                    let o = joints[origin];
+                    let ray = joints[toward] - o;
+                    o + Vector2::new(arm.x * ray.x - arm.y * ray.y, arm.x * ray.y + arm.y * ray.x)
                 }
                 Op::OnLink {
                     origin,

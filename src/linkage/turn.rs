@@ -101,8 +101,9 @@ fn golden_min(
     let mut c = b - INV_PHI * (b - a);
     let mut d = a + INV_PHI * (b - a);
     let (mut fc, mut fd) = (f(c), f(d));
-    // 1e-10 rad: the minimum value is then exact to far below a micrometre.
-    while b - a > 1e-10 {
+    // The minima refined here are smooth (a minimum of several margins is a kink only at
+    // their maxima), so 1e-7 rad puts the value within ~1e-12 of the true minimum.
+    while b - a > 1e-7 {
         if fc.0 < fd.0 {
             b = d;
             d = c;
@@ -135,10 +136,10 @@ fn periodic_minimum(
 ) -> (f64, (f64, usize)) {
     let n = angles.len();
     let mut best = (angles[0], sampled(0));
-    for i in 1..n {
+    for (i, &angle) in angles.iter().enumerate().skip(1) {
         let v = sampled(i);
         if v.0 < best.1.0 {
-            best = (angles[i], v);
+            best = (angle, v);
         }
     }
     if n < 3 {

@@ -80,7 +80,11 @@ pub struct LegProblem {
 pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProblem, ProblemError> {
     let file = file.as_ref();
     let raw: RawLeg = toml::from_str(text).map_err(|e| {
-        let line = e.span().map(|s| line_of(text, s.start));
+        // A missing key has no line of its own (its span is the whole table).
+        let line = e
+            .span()
+            .filter(|_| !e.message().starts_with("missing field"))
+            .map(|s| line_of(text, s.start));
         ProblemError::new(file, line, None, e.message().trim().to_string())
     })?;
     let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
@@ -106,19 +110,24 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
             file,
             at(&s.span()),
             Some(key),
-            format!("an angle must be a finite number of degrees, got {}", s.get_ref()),
+            format!(
+                "an angle must be a finite number of degrees, got {}",
+                s.get_ref()
+            ),
         )),
     };
     let mode = |key: &str, v: &Option<Spanned<i64>>| match v {
         None => Ok(None),
-        Some(s) => AssemblyMode::from_sign(*s.get_ref()).map(Some).ok_or_else(|| {
-            ProblemError::new(
-                file,
-                at(&s.span()),
-                Some(key),
-                format!("an assembly mode is +1 or -1, got {}", s.get_ref()),
-            )
-        }),
+        Some(s) => AssemblyMode::from_sign(*s.get_ref())
+            .map(Some)
+            .ok_or_else(|| {
+                ProblemError::new(
+                    file,
+                    at(&s.span()),
+                    Some(key),
+                    format!("an assembly mode is +1 or -1, got {}", s.get_ref()),
+                )
+            }),
     };
     let d = match raw.D.get_ref().as_slice() {
         [x, y] if x.is_finite() && y.is_finite() => Point2::new(*x, *y),

@@ -72,7 +72,11 @@ impl std::error::Error for ProblemError {}
 /// ```
 pub fn line_of(text: &str, offset: usize) -> usize {
     let end = offset.min(text.len());
-    text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 /// Reads a problem file, mapping I/O failure to a [`ProblemError`].

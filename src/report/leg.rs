@@ -143,8 +143,7 @@ pub fn analysis_table(a: &LegAnalysis) -> String {
         if i == a.chosen {
             marks.push("<- curves and plots");
         }
-        let _ = writeln!(
-            s,
+        let row = format!(
             "{:>+6} {:>+6}  {:>9} {:>10.2} {:>10.1}  {:>21}  {:>21}  {:>7.1} {:>7.1}  {}",
             m.mode_b.as_int(),
             m.mode_g.as_int(),
@@ -157,6 +156,7 @@ pub fn analysis_table(a: &LegAnalysis) -> String {
             m.m_y_mm.1 - m.m_y_mm.0,
             marks.join(", ")
         );
+        let _ = writeln!(s, "{}", row.trim_end());
     }
     s
 }
@@ -216,7 +216,10 @@ pub fn curves_csv(a: &LegAnalysis, provenance: &Provenance) -> String {
 /// let files = leg_result_files(&a, &Provenance::new("cmd", text.as_bytes())).unwrap();
 /// assert!(files.iter().any(|f| f.name == "fig8-m-path.svg"));
 /// ```
-pub fn leg_result_files(a: &LegAnalysis, provenance: &Provenance) -> Result<Vec<ResultFile>, Error> {
+pub fn leg_result_files(
+    a: &LegAnalysis,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
     let t: Vec<f64> = a
         .grid
         .angles()
@@ -224,7 +227,10 @@ pub fn leg_result_files(a: &LegAnalysis, provenance: &Provenance) -> Result<Vec<
         .map(|th| th / a.design.omega_rad_s)
         .collect();
     let series = |k: usize| -> Vec<(f64, f64)> {
-        t.iter().copied().zip(a.curves.phi[k].iter().copied()).collect()
+        t.iter()
+            .copied()
+            .zip(a.curves.phi[k].iter().copied())
+            .collect()
     };
     let joint = |j: usize, y: bool| -> Vec<(f64, f64)> {
         (0..a.cycle.len())
@@ -245,17 +251,25 @@ pub fn leg_result_files(a: &LegAnalysis, provenance: &Provenance) -> Result<Vec<
             "fig3-phi2-phi3.svg",
             title("link angles phi2 (femur AB) and phi3 (link BC), cf. paper Fig. 3"),
             "link angle from +x axis (deg)",
-            vec![("phi2 femur A->B", series(1)), ("phi3 link B->C", series(2))],
+            vec![
+                ("phi2 femur A->B", series(1)),
+                ("phi3 link B->C", series(2)),
+            ],
         ),
         (
             "fig4-phi4-phi5.svg",
             title("link angles phi4 (link CG) and phi5 (tibia FG), cf. paper Fig. 4"),
             "link angle from +x axis (deg)",
-            vec![("phi4 link C->G", series(3)), ("phi5 tibia F->G", series(4))],
+            vec![
+                ("phi4 link C->G", series(3)),
+                ("phi5 tibia F->G", series(4)),
+            ],
         ),
         (
             "fig5-m-xy.svg",
-            title(&format!("ankle M coordinates, cf. paper Fig. 5 ({walking})")),
+            title(&format!(
+                "ankle M coordinates, cf. paper Fig. 5 ({walking})"
+            )),
             "position relative to hip A (mm)",
             vec![
                 ("x of M", joint(joints::M, false)),
@@ -264,15 +278,18 @@ pub fn leg_result_files(a: &LegAnalysis, provenance: &Provenance) -> Result<Vec<
         ),
     ];
     for (name, caption, y_desc, lines) in figs {
-        let svg = plots::line_chart(&caption, "time t (s)", y_desc, &lines, provenance)
-            .map_err(|reason| Error::Plot {
+        let svg = plots::line_chart(&caption, "time t (s)", y_desc, &lines, provenance).map_err(
+            |reason| Error::Plot {
                 name: name.to_string(),
                 reason,
-            })?;
+            },
+        )?;
         files.push(ResultFile::new(name, svg));
     }
     let svg = plots::linkage_poses(
-        &title(&format!("path of ankle M and the leg at 8 poses, cf. paper Fig. 8 ({walking})")),
+        &title(&format!(
+            "path of ankle M and the leg at 8 poses, cf. paper Fig. 8 ({walking})"
+        )),
         &a.cycle,
         &LEG_LINKS,
         &joints::NAMES,
@@ -292,5 +309,12 @@ pub fn leg_result_files(a: &LegAnalysis, provenance: &Provenance) -> Result<Vec<
 /// link 4 C-G, tibia F-G-M.
 const LEG_LINKS: [&[usize]; 6] = {
     use joints::*;
-    [&[A, D], &[D, E], &[A, B, F], &[B, E, C], &[C, G], &[F, G, M]]
+    [
+        &[A, D],
+        &[D, E],
+        &[A, B, F],
+        &[B, E, C],
+        &[C, G],
+        &[F, G, M],
+    ]
 };

@@ -24,7 +24,10 @@ fn escape_xml(s: &str) -> String {
 /// Puts the provenance into an SVG document right after its opening tag.
 fn with_provenance(svg: String, provenance: &Provenance) -> String {
     let desc = format!("<desc>{}</desc>\n", escape_xml(&provenance.line()));
-    match svg.find("<svg").and_then(|i| svg[i..].find('>').map(|j| i + j + 1)) {
+    match svg
+        .find("<svg")
+        .and_then(|i| svg[i..].find('>').map(|j| i + j + 1))
+    {
         Some(at) => {
             let mut out = String::with_capacity(svg.len() + desc.len() + 1);
             out.push_str(&svg[..at]);
@@ -95,7 +98,9 @@ pub fn line_chart(
                 .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
                 .map_err(plot_err)?
                 .label(*label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -160,12 +165,20 @@ pub fn linkage_poses(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(plot_err)?;
-        let path: Vec<(f64, f64)> = (0..=n).map(|i| cycle.joint(i % n, traced)).map(|p| (p.x, p.y)).collect();
+        let path: Vec<(f64, f64)> = (0..=n)
+            .map(|i| cycle.joint(i % n, traced))
+            .map(|p| (p.x, p.y))
+            .collect();
         chart
             .draw_series(LineSeries::new(path, PALETTE[1].stroke_width(3)))
             .map_err(plot_err)?
-            .label(format!("path of {}", names.get(traced).copied().unwrap_or("?")))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], PALETTE[1].stroke_width(3)));
+            .label(format!(
+                "path of {}",
+                names.get(traced).copied().unwrap_or("?")
+            ))
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], PALETTE[1].stroke_width(3))
+            });
         for k in 0..poses.min(n) {
             let i = k * n / poses.min(n).max(1);
             let pose = cycle.pose(i);
@@ -176,22 +189,38 @@ pub fn linkage_poses(
             };
             for link in links {
                 let pts: Vec<(f64, f64)> = link.iter().map(|&j| (pose[j].x, pose[j].y)).collect();
-                chart.draw_series(std::iter::once(PathElement::new(pts, style))).map_err(plot_err)?;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(pts, style)))
+                    .map_err(plot_err)?;
             }
-            let dots = pose.iter().map(|p| Circle::new((p.x, p.y), if k == 0 { 4 } else { 2 }, style.filled()));
+            let dots = pose
+                .iter()
+                .map(|p| Circle::new((p.x, p.y), if k == 0 { 4 } else { 2 }, style.filled()));
             chart.draw_series(dots).map_err(plot_err)?;
             if k == 0 {
                 let labels = pose.iter().zip(names).map(|(p, name)| {
-                    Text::new(name.to_string(), (p.x, p.y), ("sans-serif", 16).into_font().color(&BLACK))
+                    Text::new(
+                        name.to_string(),
+                        (p.x, p.y),
+                        ("sans-serif", 16).into_font().color(&BLACK),
+                    )
                 });
                 chart.draw_series(labels).map_err(plot_err)?;
             }
         }
         chart
-            .draw_series(std::iter::once(PathElement::new(vec![(xs.0, ys.0), (xs.0, ys.0)], PALETTE[0].stroke_width(3))))
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(xs.0, ys.0), (xs.0, ys.0)],
+                PALETTE[0].stroke_width(3),
+            )))
             .map_err(plot_err)?
-            .label(format!("the linkage at {} poses (first in bold)", poses.min(n)))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], PALETTE[0].stroke_width(3)));
+            .label(format!(
+                "the linkage at {} poses (first in bold)",
+                poses.min(n)
+            ))
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], PALETTE[0].stroke_width(3))
+            });
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.9))

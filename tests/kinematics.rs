@@ -1,0 +1,492 @@
+//! Kinematics checked against things other than itself: the paper's closed forms, the
+//! Freudenstein equation, rigid-body distances, a closed-form lock-up and dense sampling.
+
+use exosynth::linkage::leg::{LegCurves, LegDesign, analyse_modes, joints::*};
+use exosynth::linkage::{AssemblyMode, CrankGrid, LinkageBuilder};
+use nalgebra::Point2;
+use proptest::prelude::*;
+use std::f64::consts::{PI, TAU};
+
+fn dist(a: Point2<f64>, b: Point2<f64>) -> f64 {
+    (a - b).norm()
+}
+
+// ---------------------------------------------------------------------------------------
+// The paper's own closed forms.
+//
+// Each dyad is the loop equation A cos(phi) + B sin(phi) = C of one link angle, solved with the
+// half-angle substitution t = tan(phi / 2): (A + C) t^2 - 2 B t + (C - A) = 0, so
+// phi = 2 atan((B +- sqrt(A^2 + B^2 - C^2)) / (A + C)); the +- is the assembly mode (Eq. 6).
+// For the first dyad, with (a1, b1) = E - A:
+//   femur angle phi2:  A = 2 l_AB a1, B = 2 l_AB b1, C = a1^2 + b1^2 + l_AB^2 - l_BE^2
+//   link-3 angle phi3 (direction B->E), eliminating phi2 instead:
+//                      A = -2 a1 l_BE, B = -2 b1 l_BE, C = l_AB^2 - a1^2 - b1^2 - l_BE^2
+// (Eq. 7; the paper prints l_BC in B3, a typo: the link from B to E is l_BE.) C and F follow
+// on their links (Eq. 10), the second dyad F-G-C gives phi5 and phi4 the same way (Eq. 14) and
+// M follows on the tibia (Eq. 16). These are written here from the loop equations, with no
+// code shared with the library's circle-circle solver.
+// ---------------------------------------------------------------------------------------
+
+/// Both half-angle roots of A cos(phi) + B sin(phi) = C.
+fn half_angle_roots(a: f64, b: f64, c: f64) -> [f64; 2] {
+    let disc = (a * a + b * b - c * c).sqrt();
+    assert!(disc.is_finite(), "the paper's design assembles everywhere");
+    let den = a + c;
+    // The paper's form divides by (A + C); it is never near zero on the paper's design
+    // (checked below), so the plain quotient is what the paper computes.
+    assert!(den.abs() > 1e-6, "half-angle form singular");
+    [
+        2.0 * ((b + disc) / den).atan(),
+        2.0 * ((b - disc) / den).atan(),
+    ]
+}
+
+fn unit(phi: f64) -> nalgebra::Vector2<f64> {
+    nalgebra::Vector2::new(phi.cos(), phi.sin())
+}
+
+/// The leg by the paper's closed forms, choosing the root of each dyad by `root_b`/`root_g`.
+fn paper_closed_form(d: &LegDesign, theta: f64, root_b: usize, root_g: usize) -> [Point2<f64>; 8] {
+    let a = Point2::origin();
+    let e = d.d + unit(theta) * d.de;
+    let (a1, b1) = (e.x - a.x, e.y - a.y);
+    // Eq. 6: femur angle
+    let phi2 = half_angle_roots(
+        2.0 * d.ab * a1,
+        2.0 * d.ab * b1,
+        a1 * a1 + b1 * b1 + d.ab * d.ab - d.be * d.be,
+    )[root_b];
+    let b = a + unit(phi2) * d.ab;
+    // Eq. 7: link-3 angle (direction B->E); its root is the one that closes the loop with phi2.
+    let phi3_roots = half_angle_roots(
+        -2.0 * a1 * d.be,
+        -2.0 * b1 * d.be,
+        d.ab * d.ab - a1 * a1 - b1 * b1 - d.be * d.be,
+    );
+    let phi3 = *phi3_roots
+        .iter()
+        .min_by(|x, y| {
+            let ex = dist(b + unit(**x) * d.be, e);
+            let ey = dist(b + unit(**y) * d.be, e);
+            ex.total_cmp(&ey)
+        })
+        .unwrap();
+    // Eq. 10: C beyond E on link 3, F on the femur
+    let c = b + unit(phi3) * (d.be + d.ce);
+    let f = a + unit(phi2) * d.af;
+    // Eq. 14: tibia angle phi5 from the loop F + l_FG u(phi5) = C + l_CG u(phi4)
+    let (a2, b2) = (c.x - f.x, c.y - f.y);
+    let phi5 = half_angle_roots(
+        2.0 * d.fg * a2,
+        2.0 * d.fg * b2,
+        a2 * a2 + b2 * b2 + d.fg * d.fg - d.cg * d.cg,
+    )[root_g];
+    let g = f + unit(phi5) * d.fg;
+    // Eq. 16: the ankle on the tibia
+    let m = f + unit(phi5) * d.fm;
+    let dd = d.d;
+    [a, dd, e, b, c, f, g, m]
+}
+
+#[test]
+fn paper_closed_forms_agree_with_circle_intersection() {
+    let design = LegDesign::paper();
+    let grid = CrankGrid::uniform(360);
+    for mode_b in AssemblyMode::BOTH {
+        for mode_g in AssemblyMode::BOTH {
+            let d = design.with_modes(mode_b, mode_g);
+            let cycle = d.linkage().unwrap().simulate(&grid);
+            // Which half-angle root is which mode is found once, at the first angle, then must
+            // hold over the whole turn.
+            let mut roots = None;
+            'pick: for rb in 0..2 {
+                for rg in 0..2 {
+                    let cf = paper_closed_form(&d, 0.0, rb, rg);
+                    if (0..8).all(|j| dist(cf[j], cycle.joint(0, j)) < 1e-9) {
+                        roots = Some((rb, rg));
+                        break 'pick;
+                    }
+                }
+            }
+            let (rb, rg) = roots.expect("a root pair matches the circle intersection");
+            for (i, &theta) in grid.angles().iter().enumerate() {
+                let cf = paper_closed_form(&d, theta, rb, rg);
+                for (j, &p) in cf.iter().enumerate() {
+                    let err = dist(p, cycle.joint(i, j));
+                    assert!(
+                        err < 1e-9,
+                        "mode {mode_b:?}/{mode_g:?} joint {j} at {i} deg: {err}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Rigid links: every distance within a link holds over the turn.
+// ---------------------------------------------------------------------------------------
+
+/// Largest change, over every pose that assembles, of any distance between two joints of one
+/// link, against its value in the first pose.
+fn rigidity_error(linkage: &exosynth::linkage::Linkage, grid: &CrankGrid) -> (f64, usize) {
+    let cycle = linkage.simulate(grid);
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    for i in 0..cycle.len() {
+        if cycle.margin(i) <= 1e-6 {
+            continue;
+        }
+        checked += 1;
+        for link in linkage.links() {
+            for (x, &p) in link.iter().enumerate() {
+                for &q in &link[x + 1..] {
+                    let d0 = dist(cycle.joint(0, p), cycle.joint(0, q));
+                    let di = dist(cycle.joint(i, p), cycle.joint(i, q));
+                    worst = worst.max((di - d0).abs());
+                }
+            }
+        }
+    }
+    (worst, checked)
+}
+
+#[test]
+fn paper_leg_links_are_rigid_and_lengths_hold() {
+    let d = LegDesign::paper();
+    let grid = CrankGrid::uniform(360);
+    let linkage = d.linkage().unwrap();
+    let (err, checked) = rigidity_error(&linkage, &grid);
+    assert_eq!(checked, 360);
+    assert!(err < 1e-9, "{err}");
+    // and the distances are the published ones
+    let c = linkage.simulate(&grid);
+    for i in [0, 90, 200, 359] {
+        let j = |k| c.joint(i, k);
+        for (got, want) in [
+            (dist(j(D), j(E)), d.de),
+            (dist(j(A), j(B)), d.ab),
+            (dist(j(A), j(F)), d.af),
+            (dist(j(B), j(E)), d.be),
+            (dist(j(C), j(E)), d.ce),
+            (dist(j(B), j(C)), d.be + d.ce),
+            (dist(j(F), j(G)), d.fg),
+            (dist(j(C), j(G)), d.cg),
+            (dist(j(F), j(M)), d.fm),
+        ] {
+            assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        }
+    }
+}
+
+/// Random legs built from random joint positions at crank angle zero: they assemble there by
+/// construction, and usually over part of the turn.
+fn random_leg() -> impl Strategy<Value = LegDesign> {
+    (
+        (-150.0..150.0f64, -350.0..-150.0f64, 5.0..40.0f64, 0.0..TAU),
+        (-200.0..200.0f64, -150.0..0.0f64),
+        (
+            0.0..150.0f64,
+            -60.0..60.0f64,
+            -60.0..60.0f64,
+            -60.0..60.0f64,
+        ),
+        (
+            300.0..500.0f64,
+            300.0..500.0f64,
+            -300.0..300.0f64,
+            -700.0..-400.0f64,
+        ),
+        (any::<bool>(), any::<bool>()),
+    )
+        .prop_map(
+            |((dx, dy, de, _), (bx, by), (ce, ob, oc, og), (af, fm, gx, gy), (mb, mg))| {
+                let dpt = Point2::new(dx, dy);
+                let e = dpt + nalgebra::Vector2::new(de, 0.0);
+                let b = Point2::new(bx, by);
+                let g = Point2::new(gx, gy);
+                let mode = |m: bool| {
+                    if m {
+                        AssemblyMode::Plus
+                    } else {
+                        AssemblyMode::Minus
+                    }
+                };
+                LegDesign {
+                    de,
+                    ab: dist(Point2::origin(), b).max(1.0),
+                    af,
+                    be: dist(b, e).max(1.0),
+                    ce,
+                    fg: 0.0,
+                    cg: 0.0,
+                    fm,
+                    d: dpt,
+                    offset_b_deg: ob,
+                    offset_c_deg: oc,
+                    offset_g_deg: og,
+                    mode_b: mode(mb),
+                    mode_g: mode(mg),
+                    forward: exosynth::linkage::leg::Forward::PlusX,
+                    omega_rad_s: 3.0,
+                }
+                .with_g_at(g)
+            },
+        )
+}
+
+trait WithG {
+    fn with_g_at(self, g: Point2<f64>) -> LegDesign;
+}
+
+impl WithG for LegDesign {
+    /// Sets FG and CG so that G can sit at `g` in the pose at crank angle zero.
+    fn with_g_at(mut self, g: Point2<f64>) -> LegDesign {
+        self.fg = 1.0;
+        self.cg = 1.0;
+        let c = self.linkage().unwrap().simulate(&CrankGrid::uniform(1));
+        self.fg = dist(c.joint(0, F), g).max(1.0);
+        self.cg = dist(c.joint(0, C), g).max(1.0);
+        self
+    }
+}
+
+proptest! {
+    // A fixed seed: the same 200 random legs on every run and machine.
+    #![proptest_config(ProptestConfig {
+        cases: 200,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20261214),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn loop_closure_holds_on_random_legs(d in random_leg()) {
+        let linkage = d.linkage().unwrap();
+        let (err, checked) = rigidity_error(&linkage, &CrankGrid::uniform(360));
+        prop_assume!(checked > 0);
+        prop_assert!(err < 1e-9, "rigidity error {err} mm over {checked} poses");
+    }
+
+    #[test]
+    fn refined_turn_minimum_matches_dense_sampling(d in random_leg()) {
+        let linkage = d.linkage().unwrap();
+        let coarse = CrankGrid::uniform(36);
+        let check = linkage.check_turn(&coarse, &linkage.simulate(&coarse));
+        let dense = CrankGrid::uniform(200_000);
+        let cycle = linkage.simulate(&dense);
+        let dense_min = (0..cycle.len()).map(|i| cycle.margin(i)).fold(f64::INFINITY, f64::min);
+        // Refinement finds the continuous minimum, so it is never above dense sampling, and it
+        // agrees on whether the chain locks.
+        prop_assert!(check.margin.value <= dense_min + 1e-9,
+            "refined {} vs dense {dense_min}", check.margin.value);
+        prop_assert_eq!(check.margin.value < 0.0, dense_min < 0.0);
+        // Where the chain assembles the margin is smooth, and dense sampling (3e-5 rad apart)
+        // is itself within ~1e-7 mm of the minimum: the two must then agree closely. (Where it
+        // locks, downstream joints of a failed dyad have cusps and only the sign is meaningful.)
+        if dense_min > 0.0 {
+            prop_assert!(check.margin.value >= dense_min - 1e-6,
+                "refined {} vs dense {dense_min}", check.margin.value);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// A four-bar with a coupler point, against Freudenstein's equation.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn four_bar_with_coupler_point_obeys_freudenstein() {
+    // ground d = 100, crank a = 30, coupler b = 110, rocker c = 80: Grashof crank-rocker.
+    let (a, b, c, d) = (30.0, 110.0, 80.0, 100.0);
+    let four_bar = LinkageBuilder::new()
+        .fixed("A0", Point2::new(0.0, 0.0))
+        .unwrap()
+        .fixed("B0", Point2::new(d, 0.0))
+        .unwrap()
+        .crank("A", "A0", a, 0.0)
+        .unwrap()
+        .dyad("B", "A", "B0", b, c, AssemblyMode::Plus)
+        .unwrap()
+        .on_link("P", "A", "B", 60.0, 0.5)
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(four_bar.mobility(), 1);
+    let grid = CrankGrid::uniform(720);
+    let cycle = four_bar.simulate(&grid);
+    let (k1, k2, k3) = (
+        d / a,
+        d / c,
+        (a * a - b * b + c * c + d * d) / (2.0 * a * c),
+    );
+    for (i, &t2) in grid.angles().iter().enumerate() {
+        let bp = cycle.joint(i, 3);
+        let t4 = (bp.y).atan2(bp.x - d);
+        let residual = k1 * t4.cos() - k2 * t2.cos() + k3 - (t2 - t4).cos();
+        assert!(
+            residual.abs() < 1e-12,
+            "Freudenstein residual {residual} at {i}"
+        );
+        // The coupler point is 60 mm from A at 0.5 rad from A->B.
+        let ap = cycle.joint(i, 2);
+        let p = cycle.joint(i, 4);
+        assert!((dist(ap, p) - 60.0).abs() < 1e-9);
+        let ang = ((p - ap).y.atan2((p - ap).x) - (bp - ap).y.atan2((bp - ap).x)).rem_euclid(TAU);
+        assert!((ang - 0.5).abs() < 1e-9);
+    }
+    // Transmission angle of a four-bar, textbook form: cos mu = (b^2 + c^2 - d^2 - a^2 +
+    // 2 a d cos t2) / (2 b c); its folded minimum is at t2 = 0 or pi.
+    let fold = |t2: f64| {
+        let cos_mu = (b * b + c * c - d * d - a * a + 2.0 * a * d * f64::cos(t2)) / (2.0 * b * c);
+        cos_mu.abs().acos().to_degrees()
+    };
+    let expected = fold(0.0).min(fold(PI));
+    let check = four_bar.check_turn(
+        &CrankGrid::uniform(7),
+        &four_bar.simulate(&CrankGrid::uniform(7)),
+    );
+    assert!(
+        (check.transmission.value - expected).abs() < 1e-6,
+        "{} vs {expected}",
+        check.transmission.value
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Mobility.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn mobility_counts() {
+    // The leg: 5 moving links, 7 revolute joints: 3*5 - 2*7 = 1.
+    let leg = LegDesign::paper().linkage().unwrap();
+    assert_eq!(leg.links().len() - 1, 5);
+    assert_eq!(leg.mobility(), 1);
+    // A bare crank: 1 link, 1 joint: 3 - 2 = 1.
+    let crank = LinkageBuilder::new()
+        .fixed("O", Point2::origin())
+        .unwrap()
+        .crank("P", "O", 1.0, 0.0)
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(crank.mobility(), 1);
+    // A point on an existing link adds no link and no joint.
+    let leg_links: usize = leg.links().iter().map(Vec::len).sum();
+    assert_eq!(leg_links, 2 + 2 + 3 + 3 + 2 + 3);
+}
+
+// ---------------------------------------------------------------------------------------
+// Lock-up between two samples.
+// ---------------------------------------------------------------------------------------
+
+/// The crank and the first dyad of a leg alone: A, D, E, B.
+fn first_dyad_only(d: &LegDesign) -> exosynth::linkage::Linkage {
+    LinkageBuilder::new()
+        .fixed("A", Point2::origin())
+        .unwrap()
+        .fixed("D", d.d)
+        .unwrap()
+        .crank("E", "D", d.de, 0.0)
+        .unwrap()
+        .dyad("B", "A", "E", d.ab, d.be, d.mode_b)
+        .unwrap()
+        .build()
+        .unwrap()
+}
+
+#[test]
+fn lock_up_between_two_samples_is_found() {
+    // The first dyad's base |AE| peaks at |AD| + DE when the crank points along A->D. Put D
+    // at -82.5 deg, midway between the samples at 270 and 285 deg of a 24-sample grid, and
+    // make AB + BE fall 0.01 mm short of that peak: the chain locks only within about 2.3 deg
+    // of the peak, where no sample looks.
+    let mut d = LegDesign::paper();
+    let ad = 261.8;
+    let at = (-82.5f64).to_radians();
+    d.d = Point2::new(ad * at.cos(), ad * at.sin());
+    let shortfall = 0.01;
+    d.be = ad + d.de - d.ab - shortfall;
+    let linkage = first_dyad_only(&d);
+    let grid = CrankGrid::uniform(24);
+    let cycle = linkage.simulate(&grid);
+    let sampled_min = (0..24)
+        .map(|i| cycle.margin(i))
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        sampled_min > 0.0,
+        "the samples alone must miss it: {sampled_min}"
+    );
+    let check = linkage.check_turn(&grid, &cycle);
+    assert!(!check.assembles());
+    assert_eq!(check.margin.dyad, 0);
+    // Closed form: the smallest margin is AB + BE - (|AD| + DE) = -shortfall, at the crank
+    // angle of D.
+    assert!(
+        (check.margin.value + shortfall).abs() < 1e-9,
+        "{}",
+        check.margin.value
+    );
+    let want = at.rem_euclid(TAU);
+    assert!(
+        (check.margin.crank_rad - want).abs() < 1e-4,
+        "{} vs {want}",
+        check.margin.crank_rad
+    );
+}
+
+#[test]
+fn first_dyad_full_turn_margin_matches_its_closed_form() {
+    // |AE| ranges over [|AD| - DE, |AD| + DE]; the first dyad's smallest margin over a turn is
+    // min(AB + BE - (|AD| + DE), |AD| - DE - |AB - BE|).
+    let d = LegDesign::paper();
+    let ad = d.d.coords.norm();
+    let expected = (d.ab + d.be - (ad + d.de)).min(ad - d.de - (d.ab - d.be).abs());
+    let linkage = d.linkage().unwrap();
+    let grid = CrankGrid::uniform(12);
+    let cycle = linkage.simulate(&grid);
+    let only_b = first_dyad_only(&d);
+    let check_b = only_b.check_turn(&grid, &only_b.simulate(&grid));
+    assert!(
+        (check_b.margin.value - expected).abs() < 1e-9,
+        "{} vs {expected}",
+        check_b.margin.value
+    );
+    // and the whole leg's margin is no larger
+    assert!(linkage.check_turn(&grid, &cycle).margin.value <= expected + 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------
+// The paper's frame and wearable mode.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn only_one_mode_of_the_paper_leg_is_wearable_and_it_is_minus_minus() {
+    let modes = analyse_modes(&LegDesign::paper(), 360).unwrap();
+    let wearable: Vec<_> = modes.iter().filter(|m| m.wearable).collect();
+    assert_eq!(wearable.len(), 1);
+    assert_eq!(
+        (wearable[0].mode_b, wearable[0].mode_g),
+        (AssemblyMode::Minus, AssemblyMode::Minus)
+    );
+    // The femur hangs near the vertical: the hip rests near 0 deg.
+    assert!(wearable[0].hip_deg.0.abs() < 2.0);
+}
+
+#[test]
+fn flexion_matches_a_hand_computed_pose() {
+    // Crank angle 0 of the paper leg, hand-checked joint positions from the solved pose:
+    // hip = atan2(-F.x, -F.y) with -x forward; knee = hip - atan2(-(M-F).x, -(M-F).y).
+    let d = LegDesign::paper();
+    let cycle = d.linkage().unwrap().simulate(&CrankGrid::uniform(4));
+    let curves = LegCurves::new(&d, &cycle);
+    let (f, m) = (cycle.joint(0, F), cycle.joint(0, M));
+    let hip = (-f.x).atan2(-f.y).to_degrees();
+    let knee = hip - (-(m.x - f.x)).atan2(-(m.y - f.y)).to_degrees();
+    assert!((curves.hip_flexion_deg[0] - hip).abs() < 1e-12);
+    assert!((curves.knee_flexion_deg[0] - knee).abs() < 1e-12);
+    // With the femur along A->B: F = (450/100) * B.
+    let b = cycle.joint(0, B);
+    assert!(dist(f, Point2::from(b.coords * 4.5)) < 1e-9);
+}
