@@ -13,6 +13,7 @@
 pub mod analysis;
 mod error;
 pub mod linkage;
+pub mod numeric;
 pub mod problem;
 pub mod report;
 

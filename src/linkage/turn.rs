@@ -1,7 +1,7 @@
 //! Full-turn checks that sampling cannot fool: the smallest assembly margin and the smallest
 //! transmission angle over a whole crank turn.
 //!
-//! Sampled values are refined by golden-section search around every sampled local minimum that
+//! Sampled values are refined by Brent's method (argmin) around every sampled local minimum that
 //! could hide a lower value between its neighbours. The test is the one a smooth function or a
 //! V-shaped kink obeys: between two samples `h` apart, a function cannot dip below the lower
 //! sample by more than the change it shows over the neighbouring step of length `h` (a
@@ -9,6 +9,7 @@
 //! refine wherever the sampled minimum lies within twice that change of the best value found.
 
 use super::{CrankGrid, Cycle, DyadSolution, Linkage, MAX_JOINTS};
+use crate::numeric::minimise_on;
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 
@@ -88,44 +89,6 @@ fn transmission_key(dyads: &[DyadSolution]) -> (f64, usize) {
     best
 }
 
-/// Golden-section search for the minimum of `f` on `[a, b]`, given `f` at both ends.
-fn golden_min(
-    mut a: f64,
-    mut b: f64,
-    fa: (f64, usize),
-    fb: (f64, usize),
-    f: &mut impl FnMut(f64) -> (f64, usize),
-) -> (f64, (f64, usize)) {
-    const INV_PHI: f64 = 0.618_033_988_749_894_9;
-    let mut best = if fa.0 <= fb.0 { (a, fa) } else { (b, fb) };
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    // The minima refined here are smooth (a minimum of several margins is a kink only at
-    // their maxima), so 1e-7 rad puts the value within ~1e-12 of the true minimum.
-    while b - a > 1e-7 {
-        if fc.0 < fd.0 {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - INV_PHI * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + INV_PHI * (b - a);
-            fd = f(d);
-        }
-        for (x, fx) in [(c, fc), (d, fd)] {
-            if fx.0 < best.1.0 {
-                best = (x, fx);
-            }
-        }
-    }
-    best
-}
-
 /// The minimum over a turn of a quantity sampled at `angles` (sorted, spanning less than a
 /// turn, periodic), refined between samples. `sampled(i)` gives the value at sample `i`;
 /// `eval(theta)` evaluates it anywhere.
@@ -165,9 +128,9 @@ fn periodic_minimum(
         if hi < angles[i] {
             hi += TAU;
         }
-        let found = golden_min(lo, hi, vp, vn, &mut eval);
-        if found.1.0 < best.1.0 {
-            best = (found.0.rem_euclid(TAU), found.1);
+        let found = minimise_on(lo, hi, |t| eval(t).0);
+        if found.value < best.1.0 {
+            best = (found.x.rem_euclid(TAU), eval(found.x));
         }
     }
     best
