@@ -1,9 +1,109 @@
 //! `exosynth analyse`: one leg design over a full crank turn, in each of its assembly modes.
 
+use crate::fit::{Fit, evaluate};
+use crate::gait::{Target, ThighReference};
 use crate::linkage::leg::{LegCurves, LegDesign, ModeSummary, analyse_modes, joints};
 use crate::linkage::{CrankGrid, Cycle};
-use crate::problem::{LegProblem, ProblemError};
-use std::path::Path;
+use crate::problem::{GaitSource, LegProblem, PatientSpec, ProblemError};
+use std::path::{Path, PathBuf};
+
+/// Patient settings from the command line; each given one overrides the file's `[patient]`.
+/// Any size flag replaces all of the file's sizes (a height given on the command line is not
+/// mixed with a thigh measured in the file).
+///
+/// ```
+/// use exosynth::analysis::PatientOverrides;
+/// assert!(PatientOverrides::default().is_empty());
+/// ```
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PatientOverrides {
+    /// `--height-mm`.
+    pub height_mm: Option<f64>,
+    /// `--thigh-mm`.
+    pub thigh_mm: Option<f64>,
+    /// `--shank-mm`.
+    pub shank_mm: Option<f64>,
+    /// `--gait`.
+    pub gait: Option<PathBuf>,
+    /// `--thigh-reference`.
+    pub reference: Option<ThighReference>,
+}
+
+impl PatientOverrides {
+    /// True when no flag is given.
+    ///
+    /// ```
+    /// use exosynth::analysis::PatientOverrides;
+    /// let o = PatientOverrides { height_mm: Some(1700.0), ..Default::default() };
+    /// assert!(!o.is_empty());
+    /// ```
+    pub fn is_empty(&self) -> bool {
+        *self == PatientOverrides::default()
+    }
+
+    /// The patient to fit: the file's, with these flags applied; `None` when neither the file
+    /// nor the flags describe one.
+    ///
+    /// ```
+    /// use exosynth::analysis::PatientOverrides;
+    /// let o = PatientOverrides { height_mm: Some(1700.0), ..Default::default() };
+    /// let spec = o.apply(None).unwrap().unwrap();
+    /// assert_eq!(spec.height_mm, Some(1700.0));
+    /// ```
+    pub fn apply(&self, file: Option<&PatientSpec>) -> Result<Option<PatientSpec>, ProblemError> {
+        let sizes_given =
+            self.height_mm.is_some() || self.thigh_mm.is_some() || self.shank_mm.is_some();
+        let mut spec = match (file, sizes_given) {
+            (None, false) if self.is_empty() => return Ok(None),
+            (None, false) => {
+                return Err(ProblemError::new(
+                    "command line",
+                    None,
+                    Some("--height-mm"),
+                    "a gait or thigh reference without a patient: give --height-mm, or --thigh-mm and --shank-mm",
+                ));
+            }
+            (Some(f), _) => f.clone(),
+            (None, true) => PatientSpec {
+                source: "command line".into(),
+                height_mm: None,
+                thigh_mm: None,
+                shank_mm: None,
+                gait: GaitSource::Normative,
+                reference: ThighReference::Pelvis,
+            },
+        };
+        if sizes_given {
+            spec.source = "command line".into();
+            spec.height_mm = self.height_mm;
+            spec.thigh_mm = self.thigh_mm;
+            spec.shank_mm = self.shank_mm;
+            // name the flag, not a file key, in messages
+            spec.patient().map_err(|e| ProblemError {
+                key: e.key.map(|k| format!("--{}", k.replace('_', "-"))),
+                ..e
+            })?;
+        }
+        if let Some(g) = &self.gait {
+            spec.gait = GaitSource::File(g.clone());
+        }
+        if let Some(r) = self.reference {
+            spec.reference = r;
+        }
+        Ok(Some(spec))
+    }
+}
+
+/// The chosen mode's fit to a patient.
+#[derive(Debug, Clone)]
+pub struct PatientFit {
+    /// The patient as resolved.
+    pub spec: PatientSpec,
+    /// The patient's target.
+    pub target: Target,
+    /// The design's fit to it.
+    pub fit: Fit,
+}
 
 /// The analysis of one leg design file.
 ///
@@ -11,8 +111,8 @@ use std::path::Path;
 /// use exosynth::analysis::analyse_leg;
 /// use exosynth::problem::parse_leg_problem;
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let p = parse_leg_problem("paper-leg.toml", &text).unwrap();
-/// let a = analyse_leg("paper-leg.toml", p, 360).unwrap();
+/// let p = parse_leg_problem("problems/paper-leg.toml", &text).unwrap();
+/// let a = analyse_leg("problems/paper-leg.toml", p, 360, &Default::default()).unwrap();
 /// assert!(a.modes[a.chosen].wearable);
 /// ```
 #[derive(Debug, Clone)]
@@ -32,6 +132,8 @@ pub struct LegAnalysis {
     pub cycle: Cycle,
     /// Link angles and flexion of the chosen mode.
     pub curves: LegCurves,
+    /// The chosen mode's fit to the patient, where one is given.
+    pub patient: Option<PatientFit>,
 }
 
 fn lock_description(m: &ModeSummary) -> String {
@@ -54,17 +156,21 @@ fn lock_description(m: &ModeSummary) -> String {
 /// use exosynth::analysis::analyse_leg;
 /// use exosynth::problem::parse_leg_problem;
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let mut p = parse_leg_problem("paper-leg.toml", &text).unwrap();
+/// let mut p = parse_leg_problem("problems/paper-leg.toml", &text).unwrap();
 /// p.design.de = 200.0; // a crank far too long for the dyads
-/// let err = analyse_leg("paper-leg.toml", p, 360).unwrap_err();
+/// let err = analyse_leg("problems/paper-leg.toml", p, 360, &Default::default()).unwrap_err();
 /// assert!(err.to_string().contains("assembles in no mode"));
 /// ```
 pub fn analyse_leg(
     file: impl AsRef<Path>,
     problem: LegProblem,
     samples: usize,
+    overrides: &PatientOverrides,
 ) -> Result<LegAnalysis, ProblemError> {
     let file = file.as_ref();
+    // The patient first: bad patient input fails before any work.
+    let spec = overrides.apply(problem.patient.as_ref())?;
+    let target = spec.as_ref().map(PatientSpec::target).transpose()?;
     let modes = analyse_modes(&problem.design, samples)
         .map_err(|e| ProblemError::new(file, None, None, e.to_string()))?;
     if !modes.iter().any(|m| m.turn.assembles()) {
@@ -112,6 +218,14 @@ pub fn analyse_leg(
     let grid = CrankGrid::uniform(samples);
     let cycle = linkage.simulate(&grid);
     let curves = LegCurves::new(&design, &cycle);
+    let patient = match (spec, target) {
+        (Some(spec), Some(target)) => {
+            let fit = evaluate(&design, &target)
+                .map_err(|e| ProblemError::new(file, None, None, e.to_string()))?;
+            Some(PatientFit { spec, target, fit })
+        }
+        _ => None,
+    };
     Ok(LegAnalysis {
         problem,
         modes,
@@ -120,5 +234,6 @@ pub fn analyse_leg(
         grid,
         cycle,
         curves,
+        patient,
     })
 }

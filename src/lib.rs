@@ -12,6 +12,8 @@
 
 pub mod analysis;
 mod error;
+pub mod fit;
+pub mod gait;
 pub mod linkage;
 pub mod numeric;
 pub mod problem;

@@ -1,7 +1,9 @@
 //! The exosynth command line: parse, load, call the library, print, map errors to exit codes.
 
-use clap::{Parser, Subcommand};
-use exosynth::analysis::analyse_leg;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use exosynth::analysis::{PatientOverrides, analyse_leg};
+use exosynth::gait::ThighReference;
+use exosynth::gait::recording::{Recording, average};
 use exosynth::problem::{parse_leg_problem, read_text};
 use exosynth::report::{self, Provenance};
 use std::path::{Path, PathBuf};
@@ -19,9 +21,9 @@ const DEFAULT_PROBLEM: &str = "problems/paper-leg.toml";
     long_about = "Dimensional synthesis of a single-actuator leg exoskeleton: the closed 5-link, \
                   7-joint chain of \"Kinematics and Design of a New Leg Exoskeleton for Human \
                   Motion Assistance\", driven by one crank.\n\nWith no command it analyses \
-                  problems/paper-leg.toml, the paper's published design.\n\nExit codes: 0 done, \
-                  2 bad input (the message names the file, the key and the reason), 1 any other \
-                  failure."
+                  problems/paper-leg.toml, the paper's published design, against its patient.\n\n\
+                  Exit codes: 0 done, 2 bad input (the message names the file, the key and the \
+                  reason; nothing is written), 1 any other failure."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -30,38 +32,140 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a leg design over a full crank turn in all four assembly modes.
+    /// Simulate a leg design over a full crank turn in all four assembly modes, and fit it to a
+    /// patient.
     ///
     /// Prints a table per mode (hip and knee ranges, M's extent, the smallest transmission
-    /// angle, full-turn assembly) and writes results/<name>/ for the chosen mode (the file's
-    /// own modes, else the wearable one): curves.csv and SVG figures that redo the paper's
-    /// Figs. 3, 4, 5 and 8.
+    /// angle, full-turn assembly; the wearable mode is marked) and writes results/<name>/ for
+    /// the chosen mode (the file's own modes, else the wearable one): curves.csv and SVG
+    /// figures that redo the paper's Figs. 3, 4, 5 and 8. With a patient (the file's [patient]
+    /// section or the flags below) it adds the fit: path_rms_mm, path_max_mm, shape_mm, the
+    /// ranges against the target's, hip_rms_deg, knee_rms_deg, min_transmission_deg,
+    /// assembly_margin_mm, phase_offset_deg and direction, and draws fit-path.svg and
+    /// fit-angles.svg.
     Analyse {
         /// The design file (TOML with the paper's joint pairs as keys, see README).
         file: PathBuf,
         /// Print the table as JSON instead.
         #[arg(long)]
         json: bool,
-        /// Crank angles per turn.
+        /// Crank angles per turn for the curves and the mode table.
         #[arg(long, default_value_t = 360, value_parser = clap::value_parser!(u32).range(8..=1_000_000))]
         samples: u32,
-        /// Folder that receives results/<name>/ (the result folder itself is <out>/<name>).
+        /// Folder that receives the result folder <out>/<name>.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        #[command(flatten)]
+        patient: PatientArgs,
+    },
+    /// Gait data: turn recordings into gait tables.
+    Gait {
+        #[command(subcommand)]
+        command: GaitCommand,
     },
 }
 
-fn analyse(file: &Path, json: bool, samples: usize, out: &Path) -> Result<(), exosynth::Error> {
+#[derive(Subcommand)]
+enum GaitCommand {
+    /// Average a raw recording of many strides into a mean cycle with an SD band.
+    ///
+    /// The recording is a CSV time series with columns time_s, hip_deg and knee_deg (blank or
+    /// NaN cells are missing samples). Cycles are detected from the hip, each is normalised to
+    /// 0-100 %, and their mean and SD are written as a gait table that `analyse --gait`
+    /// accepts, with an SVG of every cycle and the mean beside it (MEAN.svg).
+    Average {
+        /// The recording.
+        recording: PathBuf,
+        /// The gait table to write.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Samples per cycle in the table (phases k/N, 0 to (N-1)/N).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(8..=10_000))]
+        samples: u32,
+    },
+}
+
+#[derive(Args)]
+struct PatientArgs {
+    /// Patient height in mm (thigh = 0.245 H, shank = 0.246 H). Any size flag replaces all
+    /// of the file's patient sizes.
+    #[arg(long, value_name = "H")]
+    height_mm: Option<f64>,
+    /// Measured thigh (hip joint to knee joint), mm.
+    #[arg(long, value_name = "T")]
+    thigh_mm: Option<f64>,
+    /// Measured shank (knee joint to ankle joint), mm.
+    #[arg(long, value_name = "S")]
+    shank_mm: Option<f64>,
+    /// The patient's gait table (CSV; see problems/gait/README.md). Default: the file's, else
+    /// the built-in normative table.
+    #[arg(long, value_name = "FILE")]
+    gait: Option<PathBuf>,
+    /// What the table's hip flexion is measured against; "vertical" subtracts the table's
+    /// pelvic tilt.
+    #[arg(long, value_enum)]
+    thigh_reference: Option<Reference>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Reference {
+    Pelvis,
+    Vertical,
+}
+
+impl PatientArgs {
+    fn overrides(&self) -> PatientOverrides {
+        PatientOverrides {
+            height_mm: self.height_mm,
+            thigh_mm: self.thigh_mm,
+            shank_mm: self.shank_mm,
+            gait: self.gait.clone(),
+            reference: self.thigh_reference.map(|r| match r {
+                Reference::Pelvis => ThighReference::Pelvis,
+                Reference::Vertical => ThighReference::Vertical,
+            }),
+        }
+    }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+fn analyse(
+    file: &Path,
+    json: bool,
+    samples: usize,
+    out: &Path,
+    overrides: &PatientOverrides,
+) -> Result<(), exosynth::Error> {
     let text = read_text(file)?;
     let problem = parse_leg_problem(file, &text)?;
     let name = problem.name.clone();
-    let analysis = analyse_leg(file, problem, samples)?;
-    let command = format!(
-        "exosynth analyse {} --samples {samples}",
-        file.file_name()
-            .map(|f| f.to_string_lossy())
-            .unwrap_or_default()
-    );
+    let analysis = analyse_leg(file, problem, samples, overrides)?;
+    let mut command = format!("exosynth analyse {} --samples {samples}", file_name(file));
+    for (flag, v) in [
+        ("--height-mm", overrides.height_mm),
+        ("--thigh-mm", overrides.thigh_mm),
+        ("--shank-mm", overrides.shank_mm),
+    ] {
+        if let Some(v) = v {
+            command.push_str(&format!(" {flag} {v}"));
+        }
+    }
+    if let Some(g) = &overrides.gait {
+        command.push_str(&format!(" --gait {}", file_name(g)));
+    }
+    if let Some(r) = overrides.reference {
+        let r = if r == ThighReference::Vertical {
+            "vertical"
+        } else {
+            "pelvis"
+        };
+        command.push_str(&format!(" --thigh-reference {r}"));
+    }
     let provenance = Provenance::new(command, text.as_bytes());
     let files = report::leg_result_files(&analysis, &provenance)?;
     let dir = out.join(&name);
@@ -75,6 +179,29 @@ fn analyse(file: &Path, json: bool, samples: usize, out: &Path) -> Result<(), ex
     Ok(())
 }
 
+fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), exosynth::Error> {
+    let text = read_text(recording)?;
+    let rec = Recording::parse(recording, &text)?;
+    let avg = average(&rec, samples)?;
+    let command = format!(
+        "exosynth gait average {} -o {} --samples {samples}",
+        file_name(recording),
+        file_name(output)
+    );
+    let (csv, svg) = report::gait_average_files(&avg, &Provenance::new(command, text.as_bytes()))?;
+    let plot = output.with_extension("svg");
+    report::write_atomic(output, csv.as_bytes())?;
+    report::write_atomic(&plot, svg.as_bytes())?;
+    println!(
+        "averaged {} strides ({} rejected) into {} and {}",
+        avg.strides.len(),
+        avg.rejected,
+        output.display(),
+        plot.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -83,8 +210,23 @@ fn main() -> ExitCode {
             json,
             samples,
             out,
-        }) => analyse(&file, json, samples as usize, &out),
-        None => analyse(Path::new(DEFAULT_PROBLEM), false, 360, Path::new("results")),
+            patient,
+        }) => analyse(&file, json, samples as usize, &out, &patient.overrides()),
+        Some(Command::Gait {
+            command:
+                GaitCommand::Average {
+                    recording,
+                    output,
+                    samples,
+                },
+        }) => gait_average(&recording, &output, samples as usize),
+        None => analyse(
+            Path::new(DEFAULT_PROBLEM),
+            false,
+            360,
+            Path::new("results"),
+            &PatientOverrides::default(),
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

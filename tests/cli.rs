@@ -4,6 +4,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const PAPER: &str = include_str!("../problems/paper-leg.toml");
+const NORMATIVE: &str = include_str!("../problems/gait/normative.csv");
+
+/// Lays out `dir` like the repository: problems/paper-leg.toml and its gait table.
+fn repo_like(dir: &Path) {
+    std::fs::create_dir_all(dir.join("problems/gait")).unwrap();
+    std::fs::write(dir.join("problems/paper-leg.toml"), PAPER).unwrap();
+    std::fs::write(dir.join("problems/gait/normative.csv"), NORMATIVE).unwrap();
+}
 
 fn exosynth(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_exosynth"))
@@ -26,6 +34,9 @@ fn with_problem(text: &str) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("problem.toml");
     std::fs::write(&path, text).unwrap();
+    // the paper file's patient walks by gait/normative.csv, next to it
+    std::fs::create_dir_all(dir.path().join("gait")).unwrap();
+    std::fs::write(dir.path().join("gait/normative.csv"), NORMATIVE).unwrap();
     (dir, path)
 }
 
@@ -144,8 +155,7 @@ fn analyse_json_has_the_documented_keys() {
 #[test]
 fn no_arguments_analyses_the_paper_leg() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::create_dir(dir.path().join("problems")).unwrap();
-    std::fs::write(dir.path().join("problems/paper-leg.toml"), PAPER).unwrap();
+    repo_like(dir.path());
     let o = exosynth(dir.path(), &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(dir.path().join("results/paper-leg/curves.csv").is_file());
@@ -172,19 +182,26 @@ fn results_are_byte_identical_across_runs() {
             .success()
     );
     assert_eq!(first, read_all(dir.path()));
-    assert_eq!(first.len(), 5);
+    assert_eq!(first.len(), 7);
 }
 
 /// Runs `analyse` on a broken file and checks: exit code 2, one message naming the file and
 /// every expected fragment, and no result written at all.
 fn refuses(text: &str, expected: &[&str]) {
+    refuses_with(text, &[], "problem.toml", expected)
+}
+
+/// As [`refuses`], with extra arguments, and the file the message must name.
+fn refuses_with(text: &str, args: &[&str], file: &str, expected: &[&str]) {
     let (dir, _) = with_problem(text);
-    let o = exosynth(dir.path(), &["analyse", "problem.toml"]);
+    let mut all = vec!["analyse", "problem.toml"];
+    all.extend_from_slice(args);
+    let o = exosynth(dir.path(), &all);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "stderr: {err}");
     assert!(
-        err.contains("problem.toml"),
-        "message does not name the file: {err}"
+        err.contains(file),
+        "message does not name the file {file}: {err}"
     );
     for e in expected {
         assert!(err.contains(e), "message lacks {e:?}: {err}");
@@ -328,8 +345,7 @@ fn shipped_results_are_regenerated_bit_for_bit() {
     // results/paper-leg/ in the repository must be exactly what the tool writes today.
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
-    std::fs::create_dir(dir.path().join("problems")).unwrap();
-    std::fs::write(dir.path().join("problems/paper-leg.toml"), PAPER).unwrap();
+    repo_like(dir.path());
     let o = exosynth(dir.path(), &["analyse", "problems/paper-leg.toml"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let made = files_below(&dir.path().join("results/paper-leg"));
@@ -343,4 +359,236 @@ fn shipped_results_are_regenerated_bit_for_bit() {
             s.display()
         );
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Patients and the fit.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn analyse_json_has_the_fit_keys_and_flags_override_the_file() {
+    let (dir, _) = with_problem(PAPER);
+    let o = exosynth(dir.path(), &["analyse", "problem.toml", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let fit = &v["fit"];
+    for key in [
+        "path_rms_mm",
+        "path_max_mm",
+        "shape_mm",
+        "hip_rom_deg",
+        "knee_rom_deg",
+        "target_hip_rom_deg",
+        "target_knee_rom_deg",
+        "hip_rms_deg",
+        "knee_rms_deg",
+        "min_transmission_deg",
+        "assembly_margin_mm",
+        "phase_offset_deg",
+        "direction",
+    ] {
+        assert!(fit[key].is_number(), "fit key {key} missing: {fit}");
+    }
+    assert_eq!(fit["patient"]["thigh_mm"], 450.0);
+    // the normative table's own ranges
+    assert!((fit["target_hip_rom_deg"].as_f64().unwrap() - 44.152).abs() < 1e-9);
+    for f in ["fit-path.svg", "fit-angles.svg"] {
+        assert!(dir.path().join("results/problem").join(f).is_file());
+    }
+    // a height flag replaces the file's measured sizes
+    let o = exosynth(
+        dir.path(),
+        &["analyse", "problem.toml", "--json", "--height-mm", "1600"],
+    );
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!((v["fit"]["patient"]["thigh_mm"].as_f64().unwrap() - 0.245 * 1600.0).abs() < 1e-9);
+    // without a patient there is no fit
+    let bare: String = PAPER.split("[patient]").next().unwrap().to_string();
+    let (dir, _) = with_problem(&bare);
+    let o = exosynth(dir.path(), &["analyse", "problem.toml", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v["fit"].is_null());
+    assert!(!dir.path().join("results/problem/fit-path.svg").exists());
+}
+
+#[test]
+fn implausible_patients_are_refused() {
+    refuses_with(
+        PAPER,
+        &["--height-mm", "17500"],
+        "command line",
+        &["--height-mm", "[1200, 2200]"],
+    );
+    refuses_with(
+        PAPER,
+        &["--thigh-mm", "450"],
+        "command line",
+        &["--shank-mm", "height_mm"],
+    );
+    let bad_ratio = PAPER.replace("shank_mm = 440.0", "shank_mm = 300.0");
+    refuses(
+        &bad_ratio,
+        &["thigh-to-shank ratio", "[0.8, 1.25]", "patient.thigh_mm"],
+    );
+    let tiny = PAPER.replace("thigh_mm = 450.0", "thigh_mm = 45.0");
+    let line = tiny
+        .lines()
+        .position(|l| l.starts_with("thigh_mm"))
+        .unwrap()
+        + 1;
+    refuses(
+        &tiny,
+        &["patient.thigh_mm", "[260, 600]", &format!(":{line}")],
+    );
+    let unknown = PAPER.replace("thigh_mm = 450.0", "thigh = 450.0");
+    refuses(&unknown, &["unknown field", "thigh"]);
+    let reference = PAPER.replace("thigh_reference = \"pelvis\"", "thigh_reference = \"sky\"");
+    refuses(
+        &reference,
+        &["thigh_reference", "\"pelvis\" or \"vertical\""],
+    );
+}
+
+#[test]
+fn bad_gait_tables_are_refused() {
+    // missing gait file
+    let missing = PAPER.replace("gait = \"gait/normative.csv\"", "gait = \"gait/nope.csv\"");
+    refuses_with(&missing, &[], "nope.csv", &["cannot read"]);
+    // a table without pelvic tilt cannot give thigh angles relative to the vertical
+    let (dir, _) = with_problem(PAPER);
+    std::fs::write(
+        dir.path().join("g.csv"),
+        "phase_pct,hip_deg,knee_deg\n0,30,0\n25,10,10\n50,-10,5\n75,20,60\n",
+    )
+    .unwrap();
+    let o = exosynth(
+        dir.path(),
+        &[
+            "analyse",
+            "problem.toml",
+            "--gait",
+            "g.csv",
+            "--thigh-reference",
+            "vertical",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("g.csv") && stderr(&o).contains("pelvic_tilt_deg"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(files_below(&dir.path().join("results")).is_empty());
+    // phases that do not increase, named by line and column
+    std::fs::write(
+        dir.path().join("g.csv"),
+        "phase_pct,hip_deg,knee_deg\n0,30,0\n25,10,10\n20,-10,5\n75,20,60\n",
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["analyse", "problem.toml", "--gait", "g.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("g.csv:4: `phase_pct`: phase 20 does not increase"),
+        "{}",
+        stderr(&o)
+    );
+    // a cell that is not a number
+    std::fs::write(
+        dir.path().join("g.csv"),
+        "phase_pct,hip_deg,knee_deg\n0,30,0\n25,ten,10\n50,-10,5\n75,20,60\n",
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["analyse", "problem.toml", "--gait", "g.csv"]);
+    assert!(
+        stderr(&o).contains("g.csv:3: `hip_deg`: not a number"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(files_below(&dir.path().join("results")).is_empty());
+}
+
+/// A clean recording: `strides` strides of 1 s of a hip and knee cycle at 100 Hz.
+fn recording(strides: usize) -> String {
+    let mut s = String::from("time_s,hip_deg,knee_deg\n");
+    for i in 0..strides * 100 {
+        let t = i as f64 * 0.01;
+        let w = std::f64::consts::TAU * t;
+        s += &format!(
+            "{t:.2},{:.4},{:.4}\n",
+            12.0 + 22.0 * w.sin(),
+            30.0 - 30.0 * (w + 0.5).cos()
+        );
+    }
+    s
+}
+
+#[test]
+fn gait_average_writes_a_table_that_analyse_accepts() {
+    let (dir, _) = with_problem(PAPER);
+    std::fs::write(dir.path().join("rec.csv"), recording(8)).unwrap();
+    let o = exosynth(
+        dir.path(),
+        &["gait", "average", "rec.csv", "-o", "mean.csv"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // 8 s of strides starting at a cut: 7 cuts inside, 6 whole cycles between them
+    assert!(stdout(&o).contains("averaged 6 strides"), "{}", stdout(&o));
+    let mean = std::fs::read_to_string(dir.path().join("mean.csv")).unwrap();
+    assert!(mean.starts_with("# exosynth"));
+    assert!(dir.path().join("mean.svg").is_file());
+    // 50 samples, hip within the generated range
+    let rows: Vec<&str> = mean
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .collect();
+    assert_eq!(rows.len(), 50);
+    let o = exosynth(
+        dir.path(),
+        &["analyse", "problem.toml", "--json", "--gait", "mean.csv"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(
+        v["fit"]["patient"]["gait"]
+            .as_str()
+            .unwrap()
+            .ends_with("mean.csv")
+    );
+    // the sine's range of motion survives averaging (44 deg)
+    assert!((v["fit"]["target_hip_rom_deg"].as_f64().unwrap() - 44.0).abs() < 0.2);
+}
+
+/// Runs `gait average` on a broken recording: exit 2, the message names the recording and
+/// the reason, and neither output file is written.
+fn average_refuses(text: &str, expected: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rec.csv"), text).unwrap();
+    let o = exosynth(
+        dir.path(),
+        &["gait", "average", "rec.csv", "-o", "mean.csv"],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("rec.csv"), "{err}");
+    for e in expected {
+        assert!(err.contains(e), "message lacks {e:?}: {err}");
+    }
+    assert!(!dir.path().join("mean.csv").exists() && !dir.path().join("mean.svg").exists());
+}
+
+#[test]
+fn gait_average_refuses_bad_recordings() {
+    average_refuses(&recording(2), &["at least 3"]);
+    let mut unsorted: Vec<String> = recording(8).lines().map(str::to_string).collect();
+    unsorted.swap(100, 101);
+    average_refuses(&unsorted.join("\n"), &["rec.csv:102", "not sorted in time"]);
+    average_refuses(
+        &recording(8).replace("knee_deg", "ankle_deg"),
+        &["no knee_deg column"],
+    );
+    average_refuses(
+        &recording(8).replace("time_s", "clock"),
+        &["no time_s column"],
+    );
 }

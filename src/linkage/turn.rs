@@ -9,7 +9,7 @@
 //! refine wherever the sampled minimum lies within twice that change of the best value found.
 
 use super::{CrankGrid, Cycle, DyadSolution, Linkage, MAX_JOINTS};
-use crate::numeric::minimise_on;
+use crate::numeric::periodic_minimum;
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 
@@ -84,53 +84,6 @@ fn transmission_key(dyads: &[DyadSolution]) -> (f64, usize) {
         let key = -d.cos_apex.abs().min(1.0);
         if key < best.0 {
             best = (key, k);
-        }
-    }
-    best
-}
-
-/// The minimum over a turn of a quantity sampled at `angles` (sorted, spanning less than a
-/// turn, periodic), refined between samples. `sampled(i)` gives the value at sample `i`;
-/// `eval(theta)` evaluates it anywhere.
-fn periodic_minimum(
-    angles: &[f64],
-    sampled: impl Fn(usize) -> (f64, usize),
-    mut eval: impl FnMut(f64) -> (f64, usize),
-) -> (f64, (f64, usize)) {
-    let n = angles.len();
-    let mut best = (angles[0], sampled(0));
-    for (i, &angle) in angles.iter().enumerate().skip(1) {
-        let v = sampled(i);
-        if v.0 < best.1.0 {
-            best = (angle, v);
-        }
-    }
-    if n < 3 {
-        return best;
-    }
-    let level = best.1.0;
-    for i in 0..n {
-        let (prev, next) = ((i + n - 1) % n, (i + 1) % n);
-        let (vp, vi, vn) = (sampled(prev), sampled(i), sampled(next));
-        if vi.0 > vp.0 || vi.0 > vn.0 {
-            continue;
-        }
-        let step = (vp.0 - vi.0).max(vn.0 - vi.0);
-        if vi.0 - level > 2.0 * step {
-            continue;
-        }
-        // Unwrap the bracket across the seam of the turn.
-        let mut lo = angles[prev];
-        let mut hi = angles[next];
-        if lo > angles[i] {
-            lo -= TAU;
-        }
-        if hi < angles[i] {
-            hi += TAU;
-        }
-        let found = minimise_on(lo, hi, |t| eval(t).0);
-        if found.value < best.1.0 {
-            best = (found.x.rem_euclid(TAU), eval(found.x));
         }
     }
     best

@@ -17,7 +17,8 @@
 //! offset_B_deg = 0.0  # optional, as are offset_C_deg and offset_G_deg
 //! ```
 
-use super::{ProblemError, line_of};
+use super::{GaitSource, PatientSpec, ProblemError, line_of};
+use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
 use crate::linkage::leg::{Forward, LegDesign};
 use nalgebra::Point2;
@@ -47,6 +48,17 @@ struct RawLeg {
     offset_G_deg: Option<Spanned<f64>>,
     mode_B: Option<Spanned<i64>>,
     mode_G: Option<Spanned<i64>>,
+    patient: Option<RawPatient>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPatient {
+    height_mm: Option<Spanned<f64>>,
+    thigh_mm: Option<Spanned<f64>>,
+    shank_mm: Option<Spanned<f64>>,
+    gait: Option<Spanned<String>>,
+    thigh_reference: Option<Spanned<String>>,
 }
 
 /// A validated leg design file.
@@ -67,6 +79,8 @@ pub struct LegProblem {
     pub design: LegDesign,
     /// True when the file fixes both assembly modes; otherwise the wearable mode is chosen.
     pub modes_given: bool,
+    /// The `[patient]` section, where the file has one.
+    pub patient: Option<PatientSpec>,
 }
 
 /// Parses and validates a leg design file. `file` is only used in messages and for the name.
@@ -223,9 +237,59 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
             .filter(|s| !s.is_empty())
             .unwrap_or_else(|| "problem".to_string()),
     };
+    let patient = raw
+        .patient
+        .map(|p| parse_patient(file, text, &p))
+        .transpose()?;
     Ok(LegProblem {
         name,
         design,
         modes_given,
+        patient,
     })
+}
+
+fn parse_patient(file: &Path, text: &str, raw: &RawPatient) -> Result<PatientSpec, ProblemError> {
+    let line = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| line_of(text, v.span().start));
+    let value = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| *v.get_ref());
+    let spec = PatientSpec {
+        source: file.to_path_buf(),
+        height_mm: value(&raw.height_mm),
+        thigh_mm: value(&raw.thigh_mm),
+        shank_mm: value(&raw.shank_mm),
+        gait: match &raw.gait {
+            None => GaitSource::Normative,
+            // A gait file is found relative to the problem file, wherever it is run from.
+            Some(g) => GaitSource::File(file.parent().unwrap_or(Path::new("")).join(g.get_ref())),
+        },
+        reference: match &raw.thigh_reference {
+            None => ThighReference::Pelvis,
+            Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {
+                ProblemError::new(
+                    file,
+                    Some(line_of(text, r.span().start)),
+                    Some("thigh_reference"),
+                    format!(
+                        "thigh angles are relative to \"pelvis\" or \"vertical\", got {:?}",
+                        r.get_ref()
+                    ),
+                )
+            })?,
+        },
+    };
+    // Check the sizes now, so a bad patient fails before anything runs, with its line.
+    spec.patient().map_err(|e| {
+        let at = match e.key.as_deref() {
+            Some("height_mm") => line(&raw.height_mm),
+            Some("thigh_mm") => line(&raw.thigh_mm).or(line(&raw.height_mm)),
+            Some("shank_mm") => line(&raw.shank_mm).or(line(&raw.height_mm)),
+            _ => None,
+        };
+        ProblemError {
+            line: at,
+            key: e.key.map(|k| format!("patient.{k}")),
+            ..e
+        }
+    })?;
+    Ok(spec)
 }

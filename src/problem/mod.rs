@@ -2,8 +2,10 @@
 //! line where it can, and the reason.
 
 mod leg_file;
+mod patient;
 
 pub use leg_file::{LegProblem, parse_leg_problem};
+pub use patient::{GaitSource, PatientSpec};
 
 use std::fmt;
 use std::path::{Path, PathBuf};

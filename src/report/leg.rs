@@ -3,7 +3,8 @@
 use super::plots;
 use super::{Provenance, ResultFile};
 use crate::Error;
-use crate::analysis::LegAnalysis;
+use crate::analysis::{LegAnalysis, PatientFit};
+use crate::gait::ThighReference;
 use crate::linkage::leg::{ModeSummary, joints};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -39,6 +40,45 @@ struct AnalysisJson {
     samples: usize,
     chosen: ChosenJson,
     modes: Vec<ModeJson>,
+    fit: Option<FitJson>,
+}
+
+#[derive(Serialize)]
+struct PatientJson {
+    height_mm: Option<f64>,
+    thigh_mm: f64,
+    shank_mm: f64,
+    gait: String,
+    gait_samples: usize,
+    thigh_reference: &'static str,
+}
+
+#[derive(Serialize)]
+struct FitJson {
+    patient: PatientJson,
+    #[serde(flatten)]
+    metrics: crate::fit::Metrics,
+}
+
+fn fit_json(p: &PatientFit) -> FitJson {
+    FitJson {
+        patient: PatientJson {
+            height_mm: p.target.patient.height_mm,
+            thigh_mm: p.target.patient.thigh_mm,
+            shank_mm: p.target.patient.shank_mm,
+            gait: p.spec.gait.describe(),
+            gait_samples: p.target.len(),
+            thigh_reference: reference_name(p.target.reference),
+        },
+        metrics: p.fit.metrics,
+    }
+}
+
+fn reference_name(r: ThighReference) -> &'static str {
+    match r {
+        ThighReference::Pelvis => "pelvis",
+        ThighReference::Vertical => "vertical",
+    }
 }
 
 #[derive(Serialize)]
@@ -80,7 +120,7 @@ fn mode_json(m: &ModeSummary) -> ModeJson {
 /// ```
 /// use exosynth::{analysis::analyse_leg, problem::parse_leg_problem, report::analysis_json};
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let a = analyse_leg("p.toml", parse_leg_problem("p.toml", &text).unwrap(), 90).unwrap();
+/// let a = analyse_leg("problems/paper-leg.toml", parse_leg_problem("problems/paper-leg.toml", &text).unwrap(), 90, &Default::default()).unwrap();
 /// let v: serde_json::Value = serde_json::from_str(&analysis_json(&a)).unwrap();
 /// assert_eq!(v["modes"].as_array().unwrap().len(), 4);
 /// ```
@@ -94,6 +134,7 @@ pub fn analysis_json(a: &LegAnalysis) -> String {
             mode_G: a.design.mode_g.as_int(),
         },
         modes: a.modes.iter().map(mode_json).collect(),
+        fit: a.patient.as_ref().map(fit_json),
     };
     // Serialising plain numbers and strings cannot fail.
     serde_json::to_string_pretty(&json).unwrap_or_default()
@@ -104,7 +145,7 @@ pub fn analysis_json(a: &LegAnalysis) -> String {
 /// ```
 /// use exosynth::{analysis::analyse_leg, problem::parse_leg_problem, report::analysis_table};
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let a = analyse_leg("p.toml", parse_leg_problem("p.toml", &text).unwrap(), 90).unwrap();
+/// let a = analyse_leg("problems/paper-leg.toml", parse_leg_problem("problems/paper-leg.toml", &text).unwrap(), 90, &Default::default()).unwrap();
 /// assert!(analysis_table(&a).contains("wearable"));
 /// ```
 pub fn analysis_table(a: &LegAnalysis) -> String {
@@ -158,7 +199,92 @@ pub fn analysis_table(a: &LegAnalysis) -> String {
         );
         let _ = writeln!(s, "{}", row.trim_end());
     }
+    if let Some(p) = &a.patient {
+        s.push_str(&fit_table(p));
+    }
     s
+}
+
+/// The fit-to-patient section of the table.
+fn fit_table(p: &PatientFit) -> String {
+    let m = &p.fit.metrics;
+    let pat = &p.target.patient;
+    let mut s = String::new();
+    let height = pat
+        .height_mm
+        .map(|h| format!("height {h} mm, "))
+        .unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "\nfit of the chosen mode to the patient: {height}thigh {:.1} mm, shank {:.1} mm; gait: {} ({} samples); thigh angles relative to the {}",
+        pat.thigh_mm,
+        pat.shank_mm,
+        p.spec.gait.describe(),
+        p.target.len(),
+        reference_name(p.target.reference)
+    );
+    let rows: [(&str, String, &str); 12] = [
+        (
+            "path_rms_mm",
+            format!("{:.2}", m.path_rms_mm),
+            "RMS distance of M from the ankle over the samples",
+        ),
+        (
+            "path_max_mm",
+            format!("{:.2}", m.path_max_mm),
+            "largest such distance",
+        ),
+        (
+            "shape_mm",
+            format!("{:.2}", m.shape_mm),
+            "symmetric mean closest-point distance of the paths (timing-free)",
+        ),
+        ("hip_rom_deg", format!("{:.2}", m.hip_rom_deg), ""),
+        (
+            "target_hip_rom_deg",
+            format!("{:.2}", m.target_hip_rom_deg),
+            "",
+        ),
+        ("knee_rom_deg", format!("{:.2}", m.knee_rom_deg), ""),
+        (
+            "target_knee_rom_deg",
+            format!("{:.2}", m.target_knee_rom_deg),
+            "",
+        ),
+        (
+            "hip_rms_deg",
+            format!("{:.2}", m.hip_rms_deg),
+            "hip flexion against the target, same timing",
+        ),
+        (
+            "knee_rms_deg",
+            format!("{:.2}", m.knee_rms_deg),
+            "knee flexion against the target, same timing",
+        ),
+        (
+            "min_transmission_deg",
+            format!("{:.2}", m.min_transmission_deg),
+            "over a full turn",
+        ),
+        (
+            "assembly_margin_mm",
+            format!("{:.3}", m.assembly_margin_mm),
+            "over a full turn",
+        ),
+        (
+            "phase_offset_deg",
+            format!("{:.3}", m.phase_offset_deg),
+            if m.direction > 0 {
+                "crank angle at gait phase 0; direction +1 (phase advances with the crank)"
+            } else {
+                "crank angle at gait phase 0; direction -1 (phase runs against the crank)"
+            },
+        ),
+    ];
+    for (key, value, note) in rows {
+        let _ = writeln!(s, "  {key:<22} {value:>10}  {note}").map(|_| ());
+    }
+    s.lines().map(|l| format!("{}\n", l.trim_end())).collect()
 }
 
 /// `curves.csv` of the chosen mode: time, crank angle, every joint, phi2..phi5, hip and knee
@@ -168,7 +294,7 @@ pub fn analysis_table(a: &LegAnalysis) -> String {
 /// use exosynth::{analysis::analyse_leg, problem::parse_leg_problem};
 /// use exosynth::report::{curves_csv, Provenance};
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let a = analyse_leg("p.toml", parse_leg_problem("p.toml", &text).unwrap(), 36).unwrap();
+/// let a = analyse_leg("problems/paper-leg.toml", parse_leg_problem("problems/paper-leg.toml", &text).unwrap(), 36, &Default::default()).unwrap();
 /// let csv = curves_csv(&a, &Provenance::new("exosynth analyse p.toml", text.as_bytes()));
 /// assert_eq!(csv.lines().count(), 1 + 1 + 36);
 /// assert!(csv.lines().nth(1).unwrap().starts_with("t_s,crank_deg,A_x_mm,A_y_mm"));
@@ -212,7 +338,7 @@ pub fn curves_csv(a: &LegAnalysis, provenance: &Provenance) -> String {
 /// use exosynth::{analysis::analyse_leg, problem::parse_leg_problem};
 /// use exosynth::report::{leg_result_files, Provenance};
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let a = analyse_leg("p.toml", parse_leg_problem("p.toml", &text).unwrap(), 72).unwrap();
+/// let a = analyse_leg("problems/paper-leg.toml", parse_leg_problem("problems/paper-leg.toml", &text).unwrap(), 72, &Default::default()).unwrap();
 /// let files = leg_result_files(&a, &Provenance::new("cmd", text.as_bytes())).unwrap();
 /// assert!(files.iter().any(|f| f.name == "fig8-m-path.svg"));
 /// ```
@@ -302,6 +428,9 @@ pub fn leg_result_files(
         reason,
     })?;
     files.push(ResultFile::new("fig8-m-path.svg", svg));
+    if let Some(p) = &a.patient {
+        files.extend(fit_files(a, p, provenance)?);
+    }
     Ok(files)
 }
 
@@ -318,3 +447,117 @@ const LEG_LINKS: [&[usize]; 6] = {
         &[F, G, M],
     ]
 };
+
+/// The fit plots: M's path over the ankle path, and hip and knee against gait phase.
+fn fit_files(
+    a: &LegAnalysis,
+    p: &PatientFit,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let xy =
+        |v: &[nalgebra::Point2<f64>]| -> Vec<(f64, f64)> { v.iter().map(|q| (q.x, q.y)).collect() };
+    let m = &p.fit.metrics;
+    let series = [
+        plots::PathSeries {
+            label: "human ankle path".into(),
+            points: xy(&p.target.dense_ankle_path(crate::fit::TURN_SAMPLES)),
+            closed: true,
+            dots: false,
+        },
+        plots::PathSeries {
+            label: format!("ankle at the {} gait samples", p.target.len()),
+            points: xy(&p.target.ankle),
+            closed: true,
+            dots: true,
+        },
+        plots::PathSeries {
+            label: "exoskeleton M over a crank turn".into(),
+            points: xy(&p.fit.path),
+            closed: true,
+            dots: false,
+        },
+        plots::PathSeries {
+            label: "M at the samples' crank angles".into(),
+            points: xy(&p.fit.ankle),
+            closed: true,
+            dots: true,
+        },
+    ];
+    let links: Vec<_> = p
+        .fit
+        .ankle
+        .iter()
+        .zip(&p.target.ankle)
+        .map(|(q, t)| ((q.x, q.y), (t.x, t.y)))
+        .collect();
+    let caption = format!(
+        "{}: ankle M against the patient's ankle, relative to the hip (path RMS {:.1} mm, shape {:.1} mm)",
+        a.problem.name, m.path_rms_mm, m.shape_mm
+    );
+    let path_svg = plots::path_overlay(
+        &caption,
+        "forward (mm)",
+        "up (mm)",
+        &series,
+        &links,
+        provenance,
+    )
+    .map_err(|reason| Error::Plot {
+        name: "fit-path.svg".into(),
+        reason,
+    })?;
+    let pct: Vec<f64> = p.target.phase.iter().map(|x| 100.0 * x).collect();
+    let line =
+        |v: &[f64]| -> Vec<(f64, f64)> { pct.iter().copied().zip(v.iter().copied()).collect() };
+    let band = |mean: &[f64], spread: &Option<Vec<f64>>| {
+        spread.as_ref().map(|sd| {
+            (
+                "target +- the table's spread column".to_string(),
+                pct.iter()
+                    .zip(mean)
+                    .zip(sd)
+                    .map(|((&x, &m), &s)| (x, m - s, m + s))
+                    .collect::<Vec<_>>(),
+            )
+        })
+    };
+    let panels = [
+        plots::Panel {
+            title: format!("hip flexion (RMS difference {:.1} deg)", m.hip_rms_deg),
+            y_desc: "hip flexion (deg)".into(),
+            band: band(&p.target.hip_deg, &p.target.hip_spread_deg),
+            thin: None,
+            lines: vec![
+                ("target mean".into(), line(&p.target.hip_deg)),
+                ("exoskeleton".into(), line(&p.fit.hip_deg)),
+            ],
+        },
+        plots::Panel {
+            title: format!("knee flexion (RMS difference {:.1} deg)", m.knee_rms_deg),
+            y_desc: "knee flexion (deg)".into(),
+            band: band(&p.target.knee_deg, &p.target.knee_spread_deg),
+            thin: None,
+            lines: vec![
+                ("target mean".into(), line(&p.target.knee_deg)),
+                ("exoskeleton".into(), line(&p.fit.knee_deg)),
+            ],
+        },
+    ];
+    let angles_svg = plots::panels_chart(
+        &format!(
+            "{}: joint angles against gait phase, at the best timing",
+            a.problem.name
+        ),
+        "gait phase (% of cycle)",
+        &panels,
+        provenance,
+    )
+    .map_err(|reason| Error::Plot {
+        name: "fit-angles.svg".into(),
+        reason,
+    })?;
+    Ok(vec![
+        ResultFile::new("fit-path.svg", path_svg),
+        ResultFile::new("fit-angles.svg", angles_svg),
+    ])
+}

@@ -2,9 +2,11 @@
 //! committed file by file through a temporary name, so a failure or a kill never leaves a
 //! half-written result.
 
+mod gait;
 mod leg;
 pub mod plots;
 
+pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
 
 use crate::Error;

@@ -57,6 +57,44 @@ fn plot_err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
 
+/// A point of a chart, (x, y).
+pub type Xy = (f64, f64);
+/// A line between two chart points.
+pub type Segment = (Xy, Xy);
+/// A band as (x, low, high) triples.
+pub type Band = Vec<(f64, f64, f64)>;
+
+const LABEL_W: f64 = 80.0;
+const LABEL_H: f64 = 56.0;
+
+/// Axis ranges and a canvas size that give both axes the same scale (mm per pixel), for
+/// drawings of mechanisms and paths.
+fn equal_scale(
+    points: impl Iterator<Item = nalgebra::Point2<f64>> + Clone,
+    plot_w: f64,
+) -> ((f64, f64), (f64, f64), (u32, u32)) {
+    let xs = padded(points.clone().map(|p| p.x), 0.06);
+    let mut ys = padded(points.map(|p| p.y), 0.06);
+    let top = 60.0;
+    let min_h = 260.0;
+    let mut plot_h = plot_w * (ys.1 - ys.0) / (xs.1 - xs.0);
+    if plot_h < min_h {
+        // A flat drawing: keep it readable by showing more of y, at the same scale.
+        let grow = 0.5 * ((xs.1 - xs.0) * min_h / plot_w - (ys.1 - ys.0));
+        ys = (ys.0 - grow, ys.1 + grow);
+        plot_h = min_h;
+    }
+    // A tall drawing: narrow the plot rather than squash it.
+    let (plot_w, plot_h) = if plot_h > 1100.0 {
+        (plot_w * 1100.0 / plot_h, 1100.0)
+    } else {
+        (plot_w, plot_h)
+    };
+    let width = (plot_w + LABEL_W + 40.0) as u32;
+    let height = (plot_h + LABEL_H + top) as u32;
+    (xs, ys, (width, height))
+}
+
 /// A line chart of several labelled series against a common x.
 ///
 /// ```
@@ -140,13 +178,8 @@ pub fn linkage_poses(
 ) -> Result<String, String> {
     let n = cycle.len();
     let all = || (0..n).flat_map(|i| cycle.pose(i).iter().copied());
-    let xs = padded(all().map(|p| p.x), 0.06);
-    let ys = padded(all().map(|p| p.y), 0.06);
-    // Equal scale on both axes: size the plot area to the data's aspect.
-    let (plot_w, label_w, label_h, top) = (720.0, 80.0, 56.0, 60.0);
-    let plot_h = (plot_w * (ys.1 - ys.0) / (xs.1 - xs.0)).clamp(200.0, 1400.0);
-    let width = (plot_w + label_w + 40.0) as u32;
-    let height = (plot_h + label_h + top) as u32;
+    let (xs, ys, (width, height)) = equal_scale(all(), 720.0);
+    let (label_w, label_h) = (LABEL_W, LABEL_H);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
@@ -229,6 +262,232 @@ pub fn linkage_poses(
             .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(with_provenance(svg, provenance))
+}
+
+/// One closed or open curve to draw in a [`path_overlay`].
+#[derive(Debug, Clone)]
+pub struct PathSeries {
+    /// Legend label.
+    pub label: String,
+    /// The points, mm.
+    pub points: Vec<(f64, f64)>,
+    /// Join the last point to the first.
+    pub closed: bool,
+    /// Mark each point with a dot.
+    pub dots: bool,
+}
+
+/// Curves in the plane on axes of equal scale, with optional thin lines joining pairs of
+/// points (the error of each sample, say).
+///
+/// ```
+/// use exosynth::report::{plots::{path_overlay, PathSeries}, Provenance};
+/// let sq = PathSeries { label: "square".into(), points: vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)], closed: true, dots: true };
+/// let svg = path_overlay("t", "x (mm)", "y (mm)", &[sq], &[((0.0, 0.0), (1.0, 1.0))], &Provenance::new("c", b"")).unwrap();
+/// assert!(svg.contains("square"));
+/// ```
+pub fn path_overlay(
+    caption: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[PathSeries],
+    links: &[Segment],
+    provenance: &Provenance,
+) -> Result<String, String> {
+    let all = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|&(x, y)| nalgebra::Point2::new(x, y)));
+    let (xs, ys, size) = equal_scale(all, 900.0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(16)
+            .x_label_area_size(LABEL_H as u32)
+            .y_label_area_size(LABEL_W as u32)
+            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(plot_err)?;
+        let grey = RGBColor(150, 150, 150);
+        if !links.is_empty() {
+            chart
+                .draw_series(
+                    links
+                        .iter()
+                        .map(|&(a, b)| PathElement::new(vec![a, b], grey.stroke_width(1))),
+                )
+                .map_err(plot_err)?
+                .label("error of each sample")
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], grey.stroke_width(1))
+                });
+        }
+        for (k, s) in series.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            let mut pts = s.points.clone();
+            if s.closed && !pts.is_empty() {
+                pts.push(pts[0]);
+            }
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                });
+            if s.dots {
+                chart
+                    .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                    .map_err(plot_err)?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(with_provenance(svg, provenance))
+}
+
+/// One panel of a [`panels_chart`]: a band, many thin lines and a few labelled lines.
+#[derive(Debug, Clone, Default)]
+pub struct Panel {
+    /// The panel's title.
+    pub title: String,
+    /// The y axis label, with unit.
+    pub y_desc: String,
+    /// A shaded band, as (x, low, high), with its legend label.
+    pub band: Option<(String, Band)>,
+    /// Thin grey lines (one per stride, say), with one legend label for them all.
+    pub thin: Option<(String, Vec<Vec<Xy>>)>,
+    /// Labelled lines, drawn on top.
+    pub lines: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Panels stacked vertically, sharing the x axis description.
+///
+/// ```
+/// use exosynth::report::{plots::{panels_chart, Panel}, Provenance};
+/// let p = Panel { title: "hip".into(), y_desc: "deg".into(),
+///     lines: vec![("mean".into(), vec![(0.0, 1.0), (1.0, 2.0)])], ..Default::default() };
+/// let svg = panels_chart("t", "phase (%)", &[p], &Provenance::new("c", b"")).unwrap();
+/// assert!(svg.contains("mean"));
+/// ```
+pub fn panels_chart(
+    caption: &str,
+    x_desc: &str,
+    panels: &[Panel],
+    provenance: &Provenance,
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let height = 60 + 380 * panels.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut svg, (960, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let root = root.titled(caption, ("sans-serif", 20)).map_err(plot_err)?;
+        let areas = root.split_evenly((panels.len().max(1), 1));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let xs = padded(
+                panel
+                    .lines
+                    .iter()
+                    .flat_map(|(_, l)| l.iter().map(|p| p.0))
+                    .chain(panel.band.iter().flat_map(|(_, b)| b.iter().map(|p| p.0))),
+                0.0,
+            );
+            let ys = padded(
+                panel
+                    .lines
+                    .iter()
+                    .flat_map(|(_, l)| l.iter().map(|p| p.1))
+                    .chain(
+                        panel
+                            .band
+                            .iter()
+                            .flat_map(|(_, b)| b.iter().flat_map(|p| [p.1, p.2])),
+                    )
+                    .chain(
+                        panel
+                            .thin
+                            .iter()
+                            .flat_map(|(_, t)| t.iter().flatten().map(|p| p.1)),
+                    ),
+                0.08,
+            );
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 16))
+                .margin(12)
+                .x_label_area_size(44)
+                .y_label_area_size(68)
+                .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+                .map_err(plot_err)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_desc)
+                .y_desc(panel.y_desc.as_str())
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(plot_err)?;
+            if let Some((label, band)) = &panel.band {
+                let shade = PALETTE[0].mix(0.2);
+                let mut poly: Vec<(f64, f64)> = band.iter().map(|p| (p.0, p.2)).collect();
+                poly.extend(band.iter().rev().map(|p| (p.0, p.1)));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(poly, shade.filled())))
+                    .map_err(plot_err)?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 24, y + 5)], shade.filled())
+                    });
+            }
+            if let Some((label, thin)) = &panel.thin {
+                let grey = RGBColor(120, 120, 120).mix(0.5);
+                for (i, line) in thin.iter().enumerate() {
+                    let s = chart
+                        .draw_series(LineSeries::new(line.iter().copied(), grey.stroke_width(1)))
+                        .map_err(plot_err)?;
+                    if i == 0 {
+                        s.label(label.as_str()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 24, y)], grey.stroke_width(1))
+                        });
+                    }
+                }
+            }
+            for (k, (label, line)) in panel.lines.iter().enumerate() {
+                let color = PALETTE[k % PALETTE.len()];
+                chart
+                    .draw_series(LineSeries::new(line.iter().copied(), color.stroke_width(2)))
+                    .map_err(plot_err)?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.9))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(plot_err)?;
+        }
         root.present().map_err(plot_err)?;
     }
     Ok(with_provenance(svg, provenance))

@@ -1,0 +1,62 @@
+//! The full metric set of one design against the shipped target (the paper's design and the
+//! paper-leg patient: thigh 450 mm, shank 440 mm, normative gait), including the continuous
+//! phase search, and its parts.
+//!
+//! Run: `cargo bench --bench fit`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use exosynth::fit::{TURN_SAMPLES, best_phase, evaluate, shape_distance};
+use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+use exosynth::linkage::leg::{LegDesign, joints};
+use exosynth::linkage::{CrankGrid, DyadSolution, MAX_JOINTS};
+use nalgebra::Point2;
+use std::hint::black_box;
+
+fn fit(c: &mut Criterion) {
+    let table = GaitTable::from_path("problems/gait/normative.csv").expect("shipped table");
+    let patient = Patient::new("bench", None, Some(450.0), Some(440.0)).expect("plausible");
+    let target = Target::new(patient, &table, ThighReference::Pelvis).expect("target");
+    let design = LegDesign::paper();
+    c.bench_function("full metric set (evaluate)", |b| {
+        b.iter(|| black_box(evaluate(black_box(&design), &target).expect("valid design")))
+    });
+    let linkage = design.linkage().expect("valid");
+    let grid = CrankGrid::uniform(TURN_SAMPLES);
+    let cycle = linkage.simulate(&grid);
+    let path: Vec<Point2<f64>> = (0..cycle.len())
+        .map(|i| design.forward.to_human(cycle.joint(i, joints::M)))
+        .collect();
+    c.bench_function(
+        "phase search alone (coarse + Brent, both directions)",
+        |b| {
+            b.iter(|| {
+                black_box(best_phase(
+                    &target.phase,
+                    &target.ankle,
+                    &path,
+                    72,
+                    |dirs, out| {
+                        out.clear();
+                        out.extend(dirs.iter().map(|&d| {
+                            let mut j = [Point2::origin(); MAX_JOINTS];
+                            let mut s = [DyadSolution {
+                                apex: Point2::origin(),
+                                margin: 0.0,
+                                cos_apex: 0.0,
+                            }; MAX_JOINTS];
+                            linkage.pose(d, &mut j, &mut s);
+                            design.forward.to_human(j[joints::M])
+                        }));
+                    },
+                ))
+            })
+        },
+    );
+    let dense = target.dense_ankle_path(400);
+    c.bench_function("shape metric alone (360 vs 400 points)", |b| {
+        b.iter(|| black_box(shape_distance(black_box(&path), &dense)))
+    });
+}
+
+criterion_group!(benches, fit);
+criterion_main!(benches);

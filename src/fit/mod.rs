@@ -1,0 +1,262 @@
+//! Metrics and constraints of a leg design against a patient's target (DESIGN.md §4),
+//! computed the same way everywhere. The fit knows linkages and targets, nothing of
+//! optimisers.
+//!
+//! The mechanism is evaluated at the exact crank angle of each gait sample,
+//! `offset + direction * 2 pi * phase`; the offset is found continuously and the direction is
+//! the better of the two. Assembly, transmission and the flexion extremes are taken over the
+//! whole turn.
+
+mod phase;
+mod shape;
+
+pub use phase::{PhaseFit, best_phase, crank_dirs, phase_units};
+pub use shape::{mean_closest_distance, shape_distance};
+
+use crate::gait::Target;
+use crate::linkage::leg::{LegCurves, LegDesign, hip_flexion_deg, joints, knee_flexion_deg};
+use crate::linkage::{
+    CrankGrid, Cycle, DyadSolution, Linkage, LinkageError, MAX_JOINTS, TurnCheck,
+};
+use crate::numeric::periodic_minimum;
+use nalgebra::{Point2, Vector2};
+use serde::Serialize;
+
+/// Crank angles per turn for the full-turn checks, the dense path and the shape metric.
+pub const TURN_SAMPLES: usize = 360;
+/// Offsets scored in the coarse pass of the phase search (every 5 deg).
+pub const COARSE_OFFSETS: usize = 72;
+
+/// Every metric of one design against one target. Field names are the `--json` keys.
+///
+/// ```
+/// use exosynth::fit::{evaluate, Metrics};
+/// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+/// use exosynth::linkage::leg::LegDesign;
+/// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// let patient = Patient::new("p", None, Some(450.0), Some(440.0)).unwrap();
+/// let target = Target::new(patient, &table, ThighReference::Pelvis).unwrap();
+/// let m: Metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// assert!(m.path_rms_mm > 100.0); // the published design is far from a walking ankle
+/// assert!(m.path_max_mm >= m.path_rms_mm);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Metrics {
+    /// RMS over the samples of the distance between M and the ankle, mm.
+    pub path_rms_mm: f64,
+    /// Largest such distance, mm.
+    pub path_max_mm: f64,
+    /// Symmetric mean closest-point distance between M's path and the ankle path, mm.
+    pub shape_mm: f64,
+    /// Hip flexion range over a turn, deg.
+    pub hip_rom_deg: f64,
+    /// Knee flexion range over a turn, deg.
+    pub knee_rom_deg: f64,
+    /// The target's hip range over its samples, deg.
+    pub target_hip_rom_deg: f64,
+    /// The target's knee range over its samples, deg.
+    pub target_knee_rom_deg: f64,
+    /// hip_rom_deg - target_hip_rom_deg.
+    pub hip_rom_error_deg: f64,
+    /// knee_rom_deg - target_knee_rom_deg.
+    pub knee_rom_error_deg: f64,
+    /// RMS of hip flexion against the target at the samples (same timing as the path), deg.
+    pub hip_rms_deg: f64,
+    /// RMS of knee flexion against the target, deg.
+    pub knee_rms_deg: f64,
+    /// Smallest transmission angle of either dyad over a turn, deg.
+    pub min_transmission_deg: f64,
+    /// Smallest hip flexion over a turn, deg.
+    pub hip_flexion_min_deg: f64,
+    /// Largest hip flexion over a turn, deg.
+    pub hip_flexion_max_deg: f64,
+    /// Smallest knee flexion over a turn, deg.
+    pub knee_flexion_min_deg: f64,
+    /// Largest knee flexion over a turn, deg.
+    pub knee_flexion_max_deg: f64,
+    /// Smallest distance of either dyad from its assembly limit over a turn, mm (negative:
+    /// the chain locks).
+    pub assembly_margin_mm: f64,
+    /// Crank angle at gait phase 0, deg in [0, 360).
+    pub phase_offset_deg: f64,
+    /// +1 when gait phase advances with the crank angle, -1 against it.
+    pub direction: i8,
+}
+
+/// A design's fit: its metrics and the curves behind them.
+///
+/// ```
+/// # use exosynth::fit::evaluate;
+/// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+/// # use exosynth::linkage::leg::LegDesign;
+/// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let fit = evaluate(&LegDesign::paper(), &target).unwrap();
+/// assert_eq!(fit.ankle.len(), target.len());
+/// assert_eq!(fit.path.len(), exosynth::fit::TURN_SAMPLES);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    /// All metrics.
+    pub metrics: Metrics,
+    /// M at each sample's crank angle, human frame, mm.
+    pub ankle: Vec<Point2<f64>>,
+    /// Hip flexion at each sample, deg.
+    pub hip_deg: Vec<f64>,
+    /// Knee flexion at each sample, deg.
+    pub knee_deg: Vec<f64>,
+    /// M over a whole turn at [`TURN_SAMPLES`] equally spaced crank angles, human frame.
+    pub path: Vec<Point2<f64>>,
+    /// The full-turn assembly and transmission check.
+    pub turn: TurnCheck,
+}
+
+/// RMS difference of two equally long series.
+///
+/// ```
+/// assert!((exosynth::fit::rms_difference(&[0.0, 0.0], &[3.0, 4.0]) - 12.5f64.sqrt()).abs() < 1e-12);
+/// ```
+pub fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()).max(1);
+    (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / n as f64).sqrt()
+}
+
+/// One pose of a linkage at `(cos, sin)` of a crank angle, into stack buffers.
+fn pose_at(linkage: &Linkage, dir: Vector2<f64>) -> [Point2<f64>; MAX_JOINTS] {
+    let mut joints = [Point2::origin(); MAX_JOINTS];
+    let mut dyads = [DyadSolution {
+        apex: Point2::origin(),
+        margin: 0.0,
+        cos_apex: 0.0,
+    }; MAX_JOINTS];
+    linkage.pose(dir, &mut joints, &mut dyads);
+    joints
+}
+
+/// The extremes of a flexion curve over the whole turn: sampled, then refined around every
+/// sampled extreme that could hide a larger one (see [`periodic_minimum`]). `at(theta)` gives
+/// the flexion anywhere; `sampled` is the curve on `grid`, unwrapped.
+fn turn_extremes(grid: &CrankGrid, sampled: &[f64], at: impl Fn(f64) -> f64) -> (f64, f64) {
+    let n = sampled.len();
+    // Unwrap a freshly computed angle onto the branch of the nearest sample.
+    let near = |theta: f64| {
+        let i = ((theta.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU) * n as f64)
+            .round() as usize
+            % n;
+        let v = at(theta);
+        v + 360.0 * ((sampled[i] - v) / 360.0).round()
+    };
+    let angles = grid.angles();
+    let (_, (lo, _)) = periodic_minimum(angles, |i| (sampled[i], 0), |t| (near(t), 0));
+    let (_, (neg_hi, _)) = periodic_minimum(angles, |i| (-sampled[i], 0), |t| (-near(t), 0));
+    (lo, -neg_hi)
+}
+
+/// Evaluates a design against a target: every metric of DESIGN.md §4.
+///
+/// Fails only if the design's dimensions are not a valid linkage; a design that locks is a
+/// value (negative `assembly_margin_mm`), never an error.
+///
+/// ```
+/// use exosynth::fit::evaluate;
+/// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+/// use exosynth::linkage::leg::LegDesign;
+/// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let m = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// assert!(m.assembly_margin_mm > 0.0 && m.min_transmission_deg > 20.0);
+/// ```
+pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError> {
+    let linkage = design.linkage()?;
+    let forward = design.forward;
+    let grid = CrankGrid::uniform(TURN_SAMPLES);
+    let mut cycle = Cycle::default();
+    linkage.simulate_into(&grid, &mut cycle);
+    let turn = linkage.check_turn(&grid, &cycle);
+    let path: Vec<Point2<f64>> = (0..cycle.len())
+        .map(|i| forward.to_human(cycle.joint(i, joints::M)))
+        .collect();
+    let phase = best_phase(
+        &target.phase,
+        &target.ankle,
+        &path,
+        COARSE_OFFSETS,
+        |dirs, out| {
+            out.clear();
+            out.extend(
+                dirs.iter()
+                    .map(|&d| forward.to_human(pose_at(&linkage, d)[joints::M])),
+            );
+        },
+    );
+    // The samples at the best timing.
+    let mut dirs = Vec::new();
+    crank_dirs(
+        &phase_units(&target.phase),
+        phase.offset_rad,
+        phase.direction,
+        &mut dirs,
+    );
+    let poses: Vec<[Point2<f64>; MAX_JOINTS]> =
+        dirs.iter().map(|&d| pose_at(&linkage, d)).collect();
+    let ankle: Vec<Point2<f64>> = poses
+        .iter()
+        .map(|p| forward.to_human(p[joints::M]))
+        .collect();
+    let hip_deg: Vec<f64> = poses
+        .iter()
+        .map(|p| hip_flexion_deg(p[joints::A], p[joints::F], forward))
+        .collect();
+    let knee_deg: Vec<f64> = poses
+        .iter()
+        .map(|p| knee_flexion_deg(p[joints::A], p[joints::F], p[joints::M], forward))
+        .collect();
+    // Whole-turn flexion extremes.
+    let curves = LegCurves::new(design, &cycle);
+    let theta_pose = |t: f64| {
+        let (s, c) = t.sin_cos();
+        pose_at(&linkage, Vector2::new(c, s))
+    };
+    let (hip_min, hip_max) = turn_extremes(&grid, &curves.hip_flexion_deg, |t| {
+        let p = theta_pose(t);
+        hip_flexion_deg(p[joints::A], p[joints::F], forward)
+    });
+    let (knee_min, knee_max) = turn_extremes(&grid, &curves.knee_flexion_deg, |t| {
+        let p = theta_pose(t);
+        knee_flexion_deg(p[joints::A], p[joints::F], p[joints::M], forward)
+    });
+    // A whole number of points per sample interval, so the target's polyline passes through
+    // its own samples (and the shape metric does not depend on where the table starts) --
+    // exact for uniformly spaced tables.
+    let dense_target = target.dense_ankle_path(target.len() * TURN_SAMPLES.div_ceil(target.len()));
+    let (hip_rom, knee_rom) = (hip_max - hip_min, knee_max - knee_min);
+    let metrics = Metrics {
+        path_rms_mm: phase.rms_mm,
+        path_max_mm: phase.max_mm,
+        shape_mm: shape_distance(&path, &dense_target),
+        hip_rom_deg: hip_rom,
+        knee_rom_deg: knee_rom,
+        target_hip_rom_deg: target.hip_rom_deg(),
+        target_knee_rom_deg: target.knee_rom_deg(),
+        hip_rom_error_deg: hip_rom - target.hip_rom_deg(),
+        knee_rom_error_deg: knee_rom - target.knee_rom_deg(),
+        hip_rms_deg: rms_difference(&hip_deg, &target.hip_deg),
+        knee_rms_deg: rms_difference(&knee_deg, &target.knee_deg),
+        min_transmission_deg: turn.transmission.value,
+        hip_flexion_min_deg: hip_min,
+        hip_flexion_max_deg: hip_max,
+        knee_flexion_min_deg: knee_min,
+        knee_flexion_max_deg: knee_max,
+        assembly_margin_mm: turn.margin.value,
+        phase_offset_deg: phase.offset_rad.to_degrees(),
+        direction: phase.direction,
+    };
+    Ok(Fit {
+        metrics,
+        ankle,
+        hip_deg,
+        knee_deg,
+        path,
+        turn,
+    })
+}

@@ -1,0 +1,362 @@
+//! Gait targets and fit metrics, checked against hand calculations, closed forms and
+//! synthetic data whose answer is known.
+
+use exosynth::fit::{best_phase, evaluate, rms_difference, shape_distance};
+use exosynth::gait::recording::{Recording, average};
+use exosynth::gait::{GaitTable, Patient, PeriodicSpline, Target, ThighReference, ankle_position};
+use exosynth::linkage::leg::LegDesign;
+use exosynth::numeric::minimise_on;
+use nalgebra::{Point2, Vector2};
+use std::f64::consts::TAU;
+
+fn normative() -> GaitTable {
+    GaitTable::from_path("problems/gait/normative.csv").unwrap()
+}
+
+fn target_1750() -> Target {
+    Target::new(
+        Patient::from_height("p", 1750.0).unwrap(),
+        &normative(),
+        ThighReference::Pelvis,
+    )
+    .unwrap()
+}
+
+/// The dense path of a "mechanism" given as a function of crank angle.
+fn dense_of(f: &impl Fn(f64) -> Point2<f64>) -> Vec<Point2<f64>> {
+    (0..360).map(|j| f(TAU * j as f64 / 360.0)).collect()
+}
+
+fn angle_of(d: &Vector2<f64>) -> f64 {
+    d.y.atan2(d.x)
+}
+
+#[test]
+fn a_mechanism_that_traces_the_target_has_zero_error_whatever_its_timing() {
+    let t = target_1750();
+    for &(offset_deg, direction) in &[(0.0, 1.0), (37.3, 1.0), (123.456, -1.0), (301.0, -1.0)] {
+        let psi0 = f64::to_radians(offset_deg);
+        // M(theta) = ankle at phase direction * (theta - psi0) / 2 pi
+        let m = |theta: f64| t.ankle_at(direction * (theta - psi0) / TAU);
+        let fit = best_phase(&t.phase, &t.ankle, &dense_of(&m), 72, |dirs, out| {
+            out.clear();
+            out.extend(dirs.iter().map(|d| m(angle_of(d))));
+        });
+        assert!(fit.rms_mm < 1e-6, "offset {offset_deg}: rms {}", fit.rms_mm);
+        assert!(fit.max_mm < 1e-6);
+        assert_eq!(f64::from(fit.direction), direction);
+        let got = fit.offset_rad.to_degrees();
+        assert!(
+            (got - offset_deg).abs() < 1e-4,
+            "offset {offset_deg} found {got}"
+        );
+    }
+}
+
+#[test]
+fn a_translated_circle_is_off_by_exactly_the_translation() {
+    // Target: 24 samples on a circle of radius 100. Mechanism: the same circle moved by
+    // (3, 4). Over uniform samples sum_k u(p_k + d) = 0, so the cost is
+    // n (2 R^2 (1 - cos 2 pi d) + 25), smallest at d = 0: RMS and max are both 5 mm.
+    let phases: Vec<f64> = (0..24).map(|k| k as f64 / 24.0).collect();
+    let circle = |p: f64| Point2::new(100.0 * (TAU * p).cos(), 100.0 * (TAU * p).sin());
+    let target: Vec<Point2<f64>> = phases.iter().map(|&p| circle(p)).collect();
+    let m = |theta: f64| circle(theta / TAU) + Vector2::new(3.0, 4.0);
+    let fit = best_phase(&phases, &target, &dense_of(&m), 72, |dirs, out| {
+        out.clear();
+        out.extend(dirs.iter().map(|d| m(angle_of(d))));
+    });
+    assert!((fit.rms_mm - 5.0).abs() < 1e-9, "{}", fit.rms_mm);
+    assert!((fit.max_mm - 5.0).abs() < 1e-9);
+    assert!(fit.offset_rad.min(TAU - fit.offset_rad) < 1e-6);
+}
+
+#[test]
+fn shifting_the_targets_phase_leaves_the_best_error_unchanged() {
+    let table = normative();
+    let p = Patient::new("p", None, Some(450.0), Some(440.0)).unwrap();
+    let base = Target::new(p, &table, ThighReference::Pelvis).unwrap();
+    let design = LegDesign::paper();
+    let m0 = evaluate(&design, &base).unwrap().metrics;
+    for shift in [7usize, 23, 41] {
+        // The same cycle starting `shift` samples later.
+        let n = table.len();
+        let rot = |v: &[f64]| -> Vec<f64> { (0..n).map(|k| v[(k + shift) % n]).collect() };
+        let shifted = GaitTable {
+            hip_deg: rot(&table.hip_deg),
+            knee_deg: rot(&table.knee_deg),
+            ..table.clone()
+        };
+        let t = Target::new(p, &shifted, ThighReference::Pelvis).unwrap();
+        let m = evaluate(&design, &t).unwrap().metrics;
+        assert!(
+            (m.path_rms_mm - m0.path_rms_mm).abs() < 1e-7,
+            "{} vs {}",
+            m.path_rms_mm,
+            m0.path_rms_mm
+        );
+        assert!((m.shape_mm - m0.shape_mm).abs() < 1e-9);
+        assert_eq!(m.direction, m0.direction);
+        // and the offset moves by the shift, in the crank's direction
+        let moved = (m.phase_offset_deg
+            - m0.phase_offset_deg
+            - f64::from(m.direction) * 360.0 * shift as f64 / n as f64)
+            .rem_euclid(360.0);
+        assert!(moved.min(360.0 - moved) < 1e-4, "offset moved by {moved}");
+    }
+}
+
+#[test]
+fn resampling_round_trips() {
+    let table = normative();
+    let (hip, knee) = table.splines();
+    // through the samples exactly
+    for k in 0..table.len() {
+        assert!((hip.eval(table.phase[k]) - table.hip_deg[k]).abs() < 1e-12);
+        assert!((knee.eval(table.phase[k]) - table.knee_deg[k]).abs() < 1e-12);
+    }
+    // to a fine grid that does not contain the samples, and back
+    let fine: Vec<f64> = (0..997).map(|i| (i as f64 + 0.37) / 997.0).collect();
+    let fine_hip = PeriodicSpline::new(&fine, &hip.resample(&fine)).unwrap();
+    let back = fine_hip.resample(&table.phase);
+    let err = rms_difference(&back, &table.hip_deg);
+    assert!(err < 1e-4, "round trip error {err} deg");
+    // and the table itself round-trips through its CSV form
+    let again = GaitTable::parse("again.csv", &table.to_csv(&[])).unwrap();
+    assert_eq!(again.hip_deg, table.hip_deg);
+    assert_eq!(again.knee_spread_deg, table.knee_spread_deg);
+    assert!(
+        again
+            .phase
+            .iter()
+            .zip(&table.phase)
+            .all(|(a, b)| (a - b).abs() < 1e-15)
+    );
+}
+
+#[test]
+fn a_table_in_fractions_with_a_repeated_last_row_reads_the_same() {
+    let t = GaitTable::parse(
+        "f.csv",
+        "phase_frac,hip_deg,knee_deg\n0,30,0\n0.25,10,10\n0.5,-10,5\n0.75,20,60\n1.0,30,0\n",
+    )
+    .unwrap();
+    assert_eq!(t.phase, vec![0.0, 0.25, 0.5, 0.75]);
+    let pct = GaitTable::parse(
+        "p.csv",
+        "phase,HIP,Knee\n0,30,0\n25,10,10\n50,-10,5\n75,20,60\n",
+    )
+    .unwrap();
+    assert_eq!(pct.phase, t.phase);
+    assert_eq!(pct.hip_deg, t.hip_deg);
+}
+
+#[test]
+fn target_ankle_path_matches_hand_computed_poses() {
+    let t = target_1750();
+    let (thigh, shank) = (0.245 * 1750.0, 0.246 * 1750.0);
+    // 0 %: hip 33.546, knee 0.384 (table row 1)
+    let (h, k) = (33.546f64.to_radians(), (33.546f64 - 0.384).to_radians());
+    let want = Point2::new(
+        thigh * h.sin() + shank * k.sin(),
+        -thigh * h.cos() - shank * k.cos(),
+    );
+    assert!((t.ankle[0] - want).norm() < 1e-9);
+    // straight leg, hand check: ankle directly below at thigh + shank
+    assert!((ankle_position(428.75, 430.5, 0.0, 0.0) - Point2::new(0.0, -859.25)).norm() < 1e-12);
+    // DESIGN.md §3: about 760 mm forward-back and 150 mm up-down for 1750 mm
+    let xs: Vec<f64> = t.ankle.iter().map(|p| p.x).collect();
+    let ys: Vec<f64> = t.ankle.iter().map(|p| p.y).collect();
+    let span = |v: &[f64]| {
+        v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+    };
+    assert!((span(&xs) - 760.0).abs() < 15.0, "{}", span(&xs));
+    assert!((span(&ys) - 150.0).abs() < 15.0, "{}", span(&ys));
+}
+
+#[test]
+fn thigh_angles_relative_to_the_vertical_subtract_pelvic_tilt() {
+    let table = normative();
+    let p = Patient::from_height("p", 1750.0).unwrap();
+    let pelvis = Target::new(p, &table, ThighReference::Pelvis).unwrap();
+    let vertical = Target::new(p, &table, ThighReference::Vertical).unwrap();
+    // row 1: hip 33.546, tilt 10.891
+    assert!((vertical.hip_deg[0] - (33.546 - 10.891)).abs() < 1e-12);
+    assert_eq!(vertical.knee_deg, pelvis.knee_deg);
+}
+
+#[test]
+fn metrics_of_the_paper_design_against_closed_forms_and_dense_sampling() {
+    let table = normative();
+    let p = Patient::new("p", None, Some(450.0), Some(440.0)).unwrap();
+    let t = Target::new(p, &table, ThighReference::Pelvis).unwrap();
+    let design = LegDesign::paper();
+    let fit = evaluate(&design, &t).unwrap();
+    let m = fit.metrics;
+    // The smallest margin is the first dyad's, in closed form AB + BE - (|AD| + DE).
+    let closed = 100.0 + 180.0 - (71f64.hypot(252.0) + 12.5);
+    assert!(
+        (m.assembly_margin_mm - closed).abs() < 1e-9,
+        "{} vs {closed}",
+        m.assembly_margin_mm
+    );
+    // Flexion extremes and transmission agree with 200,000 samples of the turn.
+    let linkage = design.linkage().unwrap();
+    let grid = exosynth::linkage::CrankGrid::uniform(200_000);
+    let cycle = linkage.simulate(&grid);
+    let curves = exosynth::linkage::leg::LegCurves::new(&design, &cycle);
+    let (lo, hi) = exosynth::linkage::leg::extent(&curves.hip_flexion_deg);
+    assert!((m.hip_flexion_min_deg - lo).abs() < 1e-7 && (m.hip_flexion_max_deg - hi).abs() < 1e-7);
+    let (lo, hi) = exosynth::linkage::leg::extent(&curves.knee_flexion_deg);
+    assert!(
+        (m.knee_flexion_min_deg - lo).abs() < 1e-7 && (m.knee_flexion_max_deg - hi).abs() < 1e-7
+    );
+    let min_tr = (0..cycle.len())
+        .flat_map(|i| cycle.dyads(i).iter().map(|d| d.transmission_deg()))
+        .fold(f64::INFINITY, f64::min);
+    assert!((m.min_transmission_deg - min_tr).abs() < 1e-6);
+    // The errors are plain differences of the curves behind them.
+    assert!((m.hip_rms_deg - rms_difference(&fit.hip_deg, &t.hip_deg)).abs() < 1e-12);
+    let d: Vec<f64> = fit
+        .ankle
+        .iter()
+        .zip(&t.ankle)
+        .map(|(a, b)| (a - b).norm())
+        .collect();
+    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+    assert!((m.path_rms_mm - rms).abs() < 1e-9);
+    assert!((m.hip_rom_error_deg - (m.hip_rom_deg - t.hip_rom_deg())).abs() < 1e-12);
+    // The continuous offset is no worse than every one of 3600 offsets tried by brute force.
+    let units = exosynth::fit::phase_units(&t.phase);
+    let mut dirs = Vec::new();
+    let mut best = f64::INFINITY;
+    for direction in [1i8, -1] {
+        for k in 0..3600 {
+            exosynth::fit::crank_dirs(&units, TAU * k as f64 / 3600.0, direction, &mut dirs);
+            let mut s = 0.0;
+            for (dir, a) in dirs.iter().zip(&t.ankle) {
+                let c = linkage.simulate(&exosynth::linkage::CrankGrid::from_angles(vec![
+                    dir.y.atan2(dir.x),
+                ]));
+                let mpt = design.forward.to_human(c.joint(0, 7));
+                s += (mpt - a).norm_squared();
+            }
+            best = best.min((s / t.len() as f64).sqrt());
+        }
+    }
+    assert!(
+        m.path_rms_mm <= best + 1e-9,
+        "{} vs brute force {best}",
+        m.path_rms_mm
+    );
+    assert!(
+        m.path_rms_mm > best - 0.05,
+        "{} vs brute force {best}",
+        m.path_rms_mm
+    );
+}
+
+#[test]
+fn shape_of_concentric_circles_is_their_gap() {
+    let circle = |r: f64, n: usize| -> Vec<Point2<f64>> {
+        (0..n)
+            .map(|i| {
+                Point2::new(
+                    r * (TAU * i as f64 / n as f64).cos(),
+                    r * (TAU * i as f64 / n as f64).sin(),
+                )
+            })
+            .collect()
+    };
+    // Each vertex of one lies 10 mm from the other circle; the other's polygon cuts chords at
+    // most r (1 - cos(pi / n)) inside it (0.0042 mm for r = 110, n = 360).
+    let s = shape_distance(&circle(100.0, 360), &circle(110.0, 360));
+    assert!((s - 10.0).abs() < 0.005, "{s}");
+}
+
+/// A small deterministic generator (SplitMix64), so the synthetic recording is the same on
+/// every machine.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.next().max(1e-300), self.next());
+        (-2.0 * u.ln()).sqrt() * (TAU * v).cos()
+    }
+}
+
+#[test]
+fn a_noisy_recording_averages_back_to_its_generating_cycle() {
+    // 12 strides of the normative cycle, stride times 1.1 s +- 10 %, 1 deg noise at 100 Hz,
+    // a few missing cells and a NaN.
+    let (hip, knee) = normative().splines();
+    let mut rng = Rng(7);
+    let durations: Vec<f64> = (0..12)
+        .map(|_| 1.1 * (1.0 + 0.1 * (2.0 * rng.next() - 1.0)))
+        .collect();
+    let mut csv = String::from("time_s,hip_deg,knee_deg\n");
+    let (mut t, mut start, mut stride) = (0.0, 0.0, 0);
+    let mut row = 0;
+    while stride < durations.len() {
+        let phase = (t - start) / durations[stride];
+        let h = hip.eval(phase) + rng.normal();
+        let k = knee.eval(phase) + rng.normal();
+        let hip_cell = if row % 173 == 50 {
+            String::new()
+        } else {
+            format!("{h:.4}")
+        };
+        let knee_cell = if row % 211 == 90 {
+            "NaN".to_string()
+        } else {
+            format!("{k:.4}")
+        };
+        csv += &format!("{t:.4},{hip_cell},{knee_cell}\n");
+        row += 1;
+        t += 0.01;
+        if t - start >= durations[stride] {
+            start += durations[stride];
+            stride += 1;
+        }
+    }
+    assert!(csv.contains(",,") && csv.contains("NaN"));
+    let rec = Recording::parse("synthetic.csv", &csv).unwrap();
+    let avg = average(&rec, 50).unwrap();
+    assert!(avg.strides.len() >= 10, "{} strides", avg.strides.len());
+    // The averaged cycle starts at mid-swing, not heel strike: align it to the generator by
+    // the best continuous phase shift, then compare.
+    let mean = &avg.table;
+    let misfit = |shift: f64| -> f64 {
+        let e: f64 = (0..mean.len())
+            .map(|k| {
+                let p = mean.phase[k] + shift;
+                (hip.eval(p) - mean.hip_deg[k]).powi(2) + (knee.eval(p) - mean.knee_deg[k]).powi(2)
+            })
+            .sum();
+        (e / (2.0 * mean.len() as f64)).sqrt()
+    };
+    let coarse = (0..1000)
+        .map(|i| i as f64 / 1000.0)
+        .min_by(|a, b| misfit(*a).total_cmp(&misfit(*b)))
+        .unwrap();
+    let best = minimise_on(coarse - 0.001, coarse + 0.001, 1e-9, misfit);
+    assert!(
+        best.value < 1.0,
+        "averaged cycle is {} deg RMS from the generator",
+        best.value
+    );
+    // and the SD band reflects the 1 deg noise
+    let sd = mean.hip_spread_deg.as_ref().unwrap();
+    let mean_sd = sd.iter().sum::<f64>() / sd.len() as f64;
+    assert!(mean_sd > 0.7 && mean_sd < 3.0, "{mean_sd}");
+    // stride times come out as generated
+    let gen_mean = durations.iter().sum::<f64>() / 12.0;
+    let got = avg.strides.iter().map(|s| s.duration_s).sum::<f64>() / avg.strides.len() as f64;
+    assert!((got - gen_mean).abs() < 0.03, "{got} vs {gen_mean}");
+}
