@@ -16,6 +16,7 @@ pub mod fit;
 pub mod gait;
 pub mod linkage;
 pub mod numeric;
+pub mod optimise;
 pub mod problem;
 pub mod report;
 

@@ -4,7 +4,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use exosynth::analysis::{PatientOverrides, analyse_leg};
 use exosynth::gait::ThighReference;
 use exosynth::gait::recording::{Recording, average};
-use exosynth::problem::{parse_leg_problem, read_text};
+use exosynth::problem::{parse_leg_problem, parse_synthesis_problem, read_text};
 use exosynth::report::{self, Provenance};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -57,6 +57,33 @@ enum Command {
         out: PathBuf,
         #[command(flatten)]
         patient: PatientArgs,
+    },
+    /// Search a synthesis problem's link lengths for the patient: a ranked list of designs.
+    ///
+    /// Runs differential evolution (one run per assembly mode and crank direction, on all
+    /// cores, deterministic for a given seed) under the problem's constraints, re-checks the
+    /// best designs with the full metrics, and writes results/<name>/: designs.csv (the top K
+    /// distinct designs), design-<rank>.toml (each a file `analyse` accepts), manifest.json
+    /// (version, problem sha256, seed, settings, evaluations, wall time, why each start
+    /// stopped) and SVG plots of the best design and of convergence.
+    Optimise {
+        /// The synthesis problem (TOML, see problems/leg-synthesis.toml).
+        file: PathBuf,
+        /// Print the ranked summary as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Override the problem's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override the problem's evaluation budget.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        evaluations: Option<u64>,
+        /// Folder that receives the result folder <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Gait data: turn recordings into gait tables.
     Gait {
@@ -179,6 +206,129 @@ fn analyse(
     Ok(())
 }
 
+fn optimise_command(
+    file: &Path,
+    json: bool,
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), exosynth::Error> {
+    use std::io::IsTerminal;
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let text = read_text(file)?;
+    let mut problem = parse_synthesis_problem(file, &text)?;
+    if let Some(s) = seed {
+        problem.budget.seed = s;
+    }
+    if let Some(e) = evaluations {
+        problem.budget.evaluations = e;
+    }
+    let target = problem.patient.target()?;
+    let mut command = format!("exosynth optimise {}", file_name(file));
+    if let Some(s) = seed {
+        command.push_str(&format!(" --seed {s}"));
+    }
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    let provenance = Provenance::new(command, text.as_bytes());
+    let counter = AtomicU64::new(0);
+    let done = AtomicBool::new(false);
+    let started = std::time::Instant::now();
+    let total = problem.budget.evaluations;
+    let show_bar = !quiet && std::io::stderr().is_terminal();
+    let outcome = std::thread::scope(|scope| {
+        if show_bar {
+            scope.spawn(|| {
+                let bar = indicatif::ProgressBar::new(total);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{spinner} global search [{bar:40}] {human_pos}/{human_len} evaluations, {per_sec}, ETA {eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+                );
+                while !done.load(Ordering::Relaxed) {
+                    bar.set_position(counter.load(Ordering::Relaxed).min(total));
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                }
+                bar.finish_and_clear();
+            });
+        }
+        let result = exosynth::optimise::optimise(&problem, &target, &counter);
+        done.store(true, Ordering::Relaxed);
+        result
+    })?;
+    let wall = started.elapsed().as_secs_f64();
+    let mut files = report::synthesis_files(&problem, &target, &outcome, &provenance)?;
+    files.push(report::ResultFile::new(
+        "manifest.json",
+        report::manifest_json(
+            &problem,
+            &file_name(file),
+            &provenance,
+            &outcome,
+            wall,
+            rayon::current_num_threads(),
+        ),
+    ));
+    let dir = out.join(&problem.name);
+    report::write_result_files(&dir, &files)?;
+    if quiet {
+        return Ok(());
+    }
+    if json {
+        println!("{}", report::ranked_json(&outcome));
+        return Ok(());
+    }
+    println!(
+        "{}: {} evaluations in {:.1} s on {} threads",
+        problem.name,
+        outcome.evaluations,
+        wall,
+        rayon::current_num_threads()
+    );
+    for s in &outcome.stages {
+        let best = if s.best < 1e6 {
+            format!("best path RMS {:.2} mm", s.best)
+        } else {
+            format!("no feasible design (misses by {:.3})", s.best - 1e6)
+        };
+        println!(
+            "  start {:<38} {:>8} evaluations  {best}  ({})",
+            s.start.label(),
+            s.evaluations,
+            s.stopped
+        );
+    }
+    println!(
+        "{:>4} {:>10} {:>8} {:>8} {:>9} {:>9} {:>8}  feasible",
+        "rank", "path_rms", "shape", "min_tr", "hip_rom", "knee_rom", "modes"
+    );
+    for (i, d) in outcome.designs.iter().enumerate() {
+        let m = &d.metrics;
+        println!(
+            "{:>4} {:>10.2} {:>8.2} {:>8.2} {:>+9.2} {:>+9.2} {:>+4}{:>+4}  {}",
+            i + 1,
+            m.path_rms_mm,
+            m.shape_mm,
+            m.min_transmission_deg,
+            m.hip_rom_error_deg,
+            m.knee_rom_error_deg,
+            d.design.mode_b.as_int(),
+            d.design.mode_g.as_int(),
+            if d.feasible() {
+                "yes".to_string()
+            } else {
+                format!("NO, misses by {:.4}", d.violation)
+            }
+        );
+    }
+    println!("results: {}", dir.display());
+    Ok(())
+}
+
 fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), exosynth::Error> {
     let text = read_text(recording)?;
     let rec = Recording::parse(recording, &text)?;
@@ -212,6 +362,14 @@ fn main() -> ExitCode {
             out,
             patient,
         }) => analyse(&file, json, samples as usize, &out, &patient.overrides()),
+        Some(Command::Optimise {
+            file,
+            json,
+            seed,
+            evaluations,
+            out,
+            quiet,
+        }) => optimise_command(&file, json, seed, evaluations, &out, quiet),
         Some(Command::Gait {
             command:
                 GaitCommand::Average {

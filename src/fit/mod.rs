@@ -8,9 +8,11 @@
 //! whole turn.
 
 mod phase;
+mod quick;
 mod shape;
 
 pub use phase::{PhaseFit, best_phase, crank_dirs, phase_units};
+pub use quick::{QuickFit, QuickScore};
 pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;
@@ -26,6 +28,138 @@ use serde::Serialize;
 pub const TURN_SAMPLES: usize = 360;
 /// Offsets scored in the coarse pass of the phase search (every 5 deg).
 pub const COARSE_OFFSETS: usize = 72;
+
+/// The constraints every design must meet (DESIGN.md §4 and the optimiser issue's defaults).
+///
+/// ```
+/// use exosynth::fit::Constraints;
+/// let c = Constraints::default();
+/// assert_eq!((c.rom_tolerance_deg, c.min_transmission_deg), (2.0, 30.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Constraints {
+    /// Hip and knee ranges within this many degrees of the target's.
+    pub rom_tolerance_deg: f64,
+    /// Smallest transmission angle over the turn, deg.
+    pub min_transmission_deg: f64,
+    /// Smallest assembly margin over the turn, mm.
+    pub min_assembly_margin_mm: f64,
+    /// Knee flexion band over the whole turn, deg.
+    pub knee_flexion_deg: (f64, f64),
+    /// Hip flexion band over the whole turn, deg.
+    pub hip_flexion_deg: (f64, f64),
+}
+
+impl Default for Constraints {
+    fn default() -> Self {
+        Constraints {
+            rom_tolerance_deg: 2.0,
+            min_transmission_deg: 30.0,
+            min_assembly_margin_mm: 1.0,
+            knee_flexion_deg: (-5.0, 110.0),
+            hip_flexion_deg: (-30.0, 90.0),
+        }
+    }
+}
+
+/// How far a design misses the constraints: the sum, in degrees and millimetres, of each
+/// constraint's shortfall (zero when it is met).
+///
+/// ```
+/// use exosynth::fit::{Constraints, ConstraintValues};
+/// let c = Constraints::default();
+/// let v = ConstraintValues {
+///     hip_rom_error_deg: 3.0, knee_rom_error_deg: -1.0, min_transmission_deg: 25.0,
+///     assembly_margin_mm: 2.0, hip_flexion_deg: (-10.0, 30.0), knee_flexion_deg: (-7.0, 60.0),
+/// };
+/// // hip range 1 deg too far, transmission 5 deg short, knee 2 deg too far forward
+/// assert!((c.violation(&v) - 8.0).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConstraintValues {
+    /// Mechanism's hip range minus the target's, deg.
+    pub hip_rom_error_deg: f64,
+    /// Mechanism's knee range minus the target's, deg.
+    pub knee_rom_error_deg: f64,
+    /// Smallest transmission angle, deg.
+    pub min_transmission_deg: f64,
+    /// Smallest assembly margin, mm.
+    pub assembly_margin_mm: f64,
+    /// Hip flexion (min, max), deg.
+    pub hip_flexion_deg: (f64, f64),
+    /// Knee flexion (min, max), deg.
+    pub knee_flexion_deg: (f64, f64),
+}
+
+impl Constraints {
+    /// The same constraints, each made stricter by `by` (deg or mm). The global search sees
+    /// the turn only at the gait samples, where extremes and ranges can only look smaller than
+    /// they are between samples; searching with a little slack left keeps its designs feasible
+    /// when the full metrics refine those values.
+    ///
+    /// ```
+    /// use exosynth::fit::Constraints;
+    /// let t = Constraints::default().tightened(0.25);
+    /// assert_eq!((t.rom_tolerance_deg, t.min_transmission_deg), (1.75, 30.25));
+    /// assert_eq!(t.knee_flexion_deg, (-4.75, 109.75));
+    /// ```
+    pub fn tightened(&self, by: f64) -> Constraints {
+        Constraints {
+            rom_tolerance_deg: (self.rom_tolerance_deg - by).max(0.0),
+            min_transmission_deg: self.min_transmission_deg + by,
+            min_assembly_margin_mm: self.min_assembly_margin_mm + by,
+            knee_flexion_deg: (self.knee_flexion_deg.0 + by, self.knee_flexion_deg.1 - by),
+            hip_flexion_deg: (self.hip_flexion_deg.0 + by, self.hip_flexion_deg.1 - by),
+        }
+    }
+
+    /// The total shortfall; zero for a feasible design. Never NaN: a NaN input counts as a
+    /// large miss.
+    ///
+    /// ```
+    /// use exosynth::fit::{Constraints, ConstraintValues};
+    /// let ok = ConstraintValues {
+    ///     hip_rom_error_deg: 0.5, knee_rom_error_deg: -1.5, min_transmission_deg: 40.0,
+    ///     assembly_margin_mm: 3.0, hip_flexion_deg: (-10.0, 30.0), knee_flexion_deg: (0.0, 60.0),
+    /// };
+    /// assert_eq!(Constraints::default().violation(&ok), 0.0);
+    /// ```
+    pub fn violation(&self, v: &ConstraintValues) -> f64 {
+        let over = |x: f64| if x.is_nan() { 1e6 } else { x.max(0.0) };
+        over(v.hip_rom_error_deg.abs() - self.rom_tolerance_deg)
+            + over(v.knee_rom_error_deg.abs() - self.rom_tolerance_deg)
+            + over(self.min_transmission_deg - v.min_transmission_deg)
+            + over(self.min_assembly_margin_mm - v.assembly_margin_mm)
+            + over(self.hip_flexion_deg.0 - v.hip_flexion_deg.0)
+            + over(v.hip_flexion_deg.1 - self.hip_flexion_deg.1)
+            + over(self.knee_flexion_deg.0 - v.knee_flexion_deg.0)
+            + over(v.knee_flexion_deg.1 - self.knee_flexion_deg.1)
+    }
+}
+
+impl Metrics {
+    /// The values the constraints are checked on.
+    ///
+    /// ```
+    /// # use exosynth::fit::evaluate;
+    /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+    /// # use exosynth::linkage::leg::LegDesign;
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let m = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// assert_eq!(m.constraint_values().assembly_margin_mm, m.assembly_margin_mm);
+    /// ```
+    pub fn constraint_values(&self) -> ConstraintValues {
+        ConstraintValues {
+            hip_rom_error_deg: self.hip_rom_error_deg,
+            knee_rom_error_deg: self.knee_rom_error_deg,
+            min_transmission_deg: self.min_transmission_deg,
+            assembly_margin_mm: self.assembly_margin_mm,
+            hip_flexion_deg: (self.hip_flexion_min_deg, self.hip_flexion_max_deg),
+            knee_flexion_deg: (self.knee_flexion_min_deg, self.knee_flexion_max_deg),
+        }
+    }
+}
 
 /// Every metric of one design against one target. Field names are the `--json` keys.
 ///

@@ -64,10 +64,15 @@ pub fn crank_dirs(
     let (so, co) = offset_rad.sin_cos();
     let d = f64::from(direction);
     out.clear();
-    out.extend(units.iter().map(|u| {
-        let sp = d * u.y;
-        Vector2::new(co * u.x - so * sp, so * u.x + co * sp)
-    }));
+    out.extend(units.iter().map(|u| crank_dir(*u, so, co, d)));
+}
+
+/// `(cos, sin)` of `offset + d * 2 pi * phase`, from the phase's unit vector `u` and the
+/// offset's sine and cosine: a rotation, no trigonometry.
+#[inline(always)]
+pub(crate) fn crank_dir(u: Vector2<f64>, so: f64, co: f64, d: f64) -> Vector2<f64> {
+    let sp = d * u.y;
+    Vector2::new(co * u.x - so * sp, so * u.x + co * sp)
 }
 
 /// Finds the offset and direction that bring `path` closest, in RMS over the samples, to

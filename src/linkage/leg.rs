@@ -202,6 +202,65 @@ impl LegDesign {
             .build()
     }
 
+    /// Writes this design's dimensions into `linkage`, which must be a leg built by
+    /// [`LegDesign::linkage`] (any dimensions): the same steps with new numbers, and no
+    /// allocation. Lengths must be positive (CE may be zero) and finite; an optimiser's
+    /// bounds guarantee it.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
+    /// let mut l = LegDesign::paper().linkage().unwrap();
+    /// let mut other = LegDesign::paper();
+    /// other.de = 20.0;
+    /// other.retune(&mut l);
+    /// let fresh = other.linkage().unwrap();
+    /// let g = CrankGrid::uniform(8);
+    /// assert_eq!(l.simulate(&g).joint(3, 7), fresh.simulate(&g).joint(3, 7));
+    /// ```
+    pub fn retune(&self, linkage: &mut Linkage) {
+        use super::Step;
+        let r = f64::to_radians;
+        let steps = linkage.steps_mut();
+        if steps.len() != 8 {
+            return;
+        }
+        steps[joints::D] = Step::Fixed { at: self.d };
+        if let Step::Crank { length, .. } = &mut steps[joints::E] {
+            *length = self.de;
+        }
+        if let Step::Dyad { r_p, r_q, mode, .. } = &mut steps[joints::B] {
+            (*r_p, *r_q, *mode) = (self.ab, self.be, self.mode_b);
+        }
+        if let Step::OnLink {
+            distance,
+            angle_rad,
+            ..
+        } = &mut steps[joints::C]
+        {
+            (*distance, *angle_rad) = (self.ce, PI + r(self.offset_c_deg));
+        }
+        if let Step::OnLink {
+            distance,
+            angle_rad,
+            ..
+        } = &mut steps[joints::F]
+        {
+            (*distance, *angle_rad) = (self.af, -r(self.offset_b_deg));
+        }
+        if let Step::Dyad { r_p, r_q, mode, .. } = &mut steps[joints::G] {
+            (*r_p, *r_q, *mode) = (self.fg, self.cg, self.mode_g);
+        }
+        if let Step::OnLink {
+            distance,
+            angle_rad,
+            ..
+        } = &mut steps[joints::M]
+        {
+            (*distance, *angle_rad) = (self.fm, -r(self.offset_g_deg));
+        }
+        linkage.recompile();
+    }
+
     /// Seconds per crank turn (per gait cycle).
     ///
     /// ```

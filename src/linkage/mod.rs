@@ -607,6 +607,20 @@ impl Linkage {
         &self.links
     }
 
+    /// The steps, for changing their numbers (not their structure) in place; call
+    /// [`Linkage::recompile`] afterwards. Lets an optimiser try a design without building a
+    /// linkage anew.
+    pub(crate) fn steps_mut(&mut self) -> &mut [Step] {
+        &mut self.steps
+    }
+
+    /// Redoes the precomputation of every step after [`Linkage::steps_mut`]; no allocation.
+    pub(crate) fn recompile(&mut self) {
+        for i in 0..self.steps.len() {
+            self.ops[i] = Op::compile(&self.steps, &self.steps[i]);
+        }
+    }
+
     /// Mobility by the planar Chebychev-Grubler-Kutzbach count, M = 3n - 2 c5, with n the
     /// moving links and c5 the revolute joints (a joint that pins k links together counts k-1).
     ///

@@ -3,9 +3,13 @@
 
 mod leg_file;
 mod patient;
+mod synthesis;
 
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use patient::{GaitSource, PatientSpec};
+pub use synthesis::{
+    Budget, Dimension, ModeChoice, PARAMETERS, SynthesisProblem, parse_synthesis_problem,
+};
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -5,9 +5,11 @@
 mod gait;
 mod leg;
 pub mod plots;
+mod synthesis;
 
 pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
+pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
 
 use crate::Error;
 use sha2::{Digest, Sha256};

@@ -1,0 +1,183 @@
+//! The optimiser's inner-loop objective: path RMS and constraint shortfall of one design at one
+//! timing, from the gait samples' poses alone. No allocation, no phase search (the offset is a
+//! variable of the search), no refinement between samples: for a uniformly sampled table the
+//! samples are a uniform grid over the crank turn, and the final ranking re-checks every kept
+//! design with the full metrics of [`crate::fit::evaluate`].
+
+use super::phase::crank_dir;
+use super::{ConstraintValues, Constraints, phase_units};
+use crate::gait::Target;
+use crate::linkage::leg::{Forward, hip_flexion_deg, joints, knee_flexion_deg};
+use crate::linkage::{DyadSolution, Linkage, MAX_JOINTS};
+use nalgebra::{Point2, Vector2};
+
+/// A design's quick score.
+///
+/// ```
+/// let s = exosynth::fit::QuickScore { path_rms_mm: 40.0, violation: 0.0 };
+/// assert!(s.feasible());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuickScore {
+    /// RMS distance of M from the ankle over the samples, mm.
+    pub path_rms_mm: f64,
+    /// Total constraint shortfall, deg + mm (0 when feasible).
+    pub violation: f64,
+}
+
+impl QuickScore {
+    /// True when every constraint holds at the samples.
+    ///
+    /// ```
+    /// assert!(!exosynth::fit::QuickScore { path_rms_mm: 1.0, violation: 0.1 }.feasible());
+    /// ```
+    pub fn feasible(&self) -> bool {
+        self.violation <= 0.0
+    }
+
+    /// One number that orders scores by the feasibility rules (Deb): any feasible design
+    /// beats any infeasible one, feasible designs compare by path RMS, infeasible ones by how
+    /// far they miss. The offset 1e6 exceeds any path RMS a leg can have.
+    ///
+    /// ```
+    /// use exosynth::fit::QuickScore;
+    /// let good = QuickScore { path_rms_mm: 500.0, violation: 0.0 };
+    /// let bad = QuickScore { path_rms_mm: 10.0, violation: 0.01 };
+    /// assert!(good.rank_key() < bad.rank_key());
+    /// ```
+    pub fn rank_key(&self) -> f64 {
+        if self.feasible() {
+            self.path_rms_mm
+        } else {
+            1e6 + self.violation
+        }
+    }
+}
+
+/// The target's samples prepared for quick scoring.
+///
+/// ```
+/// use exosynth::fit::{QuickFit, Constraints};
+/// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+/// use exosynth::linkage::leg::LegDesign;
+/// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// let t = Target::new(Patient::new("p", None, Some(450.0), Some(440.0)).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let q = QuickFit::new(&t, Constraints::default());
+/// let d = LegDesign::paper();
+/// let m = exosynth::fit::evaluate(&d, &t).unwrap().metrics;
+/// let s = q.score(&d.linkage().unwrap(), d.forward, m.phase_offset_deg.to_radians(), m.direction);
+/// assert!((s.path_rms_mm - m.path_rms_mm).abs() < 1e-9); // same timing, same samples
+/// ```
+#[derive(Debug, Clone)]
+pub struct QuickFit {
+    units: Vec<Vector2<f64>>,
+    ankle: Vec<Point2<f64>>,
+    hip_rom: f64,
+    knee_rom: f64,
+    constraints: Constraints,
+}
+
+impl QuickFit {
+    /// Prepares `target` for scoring under `constraints`.
+    ///
+    /// ```
+    /// # use exosynth::fit::{QuickFit, Constraints};
+    /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let q = QuickFit::new(&t, Constraints::default());
+    /// assert_eq!(q.samples(), 50);
+    /// ```
+    pub fn new(target: &Target, constraints: Constraints) -> Self {
+        QuickFit {
+            units: phase_units(&target.phase),
+            ankle: target.ankle.clone(),
+            hip_rom: target.hip_rom_deg(),
+            knee_rom: target.knee_rom_deg(),
+            constraints,
+        }
+    }
+
+    /// Number of gait samples.
+    ///
+    /// ```
+    /// # use exosynth::fit::{QuickFit, Constraints};
+    /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// assert_eq!(QuickFit::new(&t, Constraints::default()).samples(), t.len());
+    /// ```
+    pub fn samples(&self) -> usize {
+        self.units.len()
+    }
+
+    /// Scores a leg linkage at one timing: gait sample k at crank angle
+    /// `offset_rad + direction * 2 pi * phase_k`.
+    ///
+    /// ```
+    /// # use exosynth::fit::{QuickFit, Constraints};
+    /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+    /// # use exosynth::linkage::leg::LegDesign;
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let q = QuickFit::new(&t, Constraints::default());
+    /// let d = LegDesign::paper();
+    /// let s = q.score(&d.linkage().unwrap(), d.forward, 1.0, 1);
+    /// assert!(!s.feasible()); // the paper's design misses the ranges by far
+    /// ```
+    pub fn score(
+        &self,
+        linkage: &Linkage,
+        forward: Forward,
+        offset_rad: f64,
+        direction: i8,
+    ) -> QuickScore {
+        let (so, co) = offset_rad.sin_cos();
+        let d = f64::from(direction);
+        let mut joints_buf = [Point2::origin(); MAX_JOINTS];
+        let mut dyads = [DyadSolution {
+            apex: Point2::origin(),
+            margin: 0.0,
+            cos_apex: 0.0,
+        }; MAX_JOINTS];
+        let n_dyads = linkage.dyad_apexes().len();
+        let mut sum2: f64 = 0.0;
+        let (mut hip_lo, mut hip_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut knee_lo, mut knee_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut margin = f64::INFINITY;
+        let mut max_cos: f64 = 0.0;
+        for (u, a) in self.units.iter().zip(&self.ankle) {
+            linkage.pose(crank_dir(*u, so, co, d), &mut joints_buf, &mut dyads);
+            let m = forward.to_human(joints_buf[joints::M]);
+            sum2 += (m - a).norm_squared();
+            let hip = hip_flexion_deg(joints_buf[joints::A], joints_buf[joints::F], forward);
+            let knee = knee_flexion_deg(
+                joints_buf[joints::A],
+                joints_buf[joints::F],
+                joints_buf[joints::M],
+                forward,
+            );
+            hip_lo = hip_lo.min(hip);
+            hip_hi = hip_hi.max(hip);
+            knee_lo = knee_lo.min(knee);
+            knee_hi = knee_hi.max(knee);
+            for s in &dyads[..n_dyads] {
+                margin = margin.min(s.margin);
+                max_cos = max_cos.max(s.cos_apex.abs());
+            }
+        }
+        let values = ConstraintValues {
+            hip_rom_error_deg: (hip_hi - hip_lo) - self.hip_rom,
+            knee_rom_error_deg: (knee_hi - knee_lo) - self.knee_rom,
+            min_transmission_deg: max_cos.min(1.0).acos().to_degrees(),
+            assembly_margin_mm: margin,
+            hip_flexion_deg: (hip_lo, hip_hi),
+            knee_flexion_deg: (knee_lo, knee_hi),
+        };
+        let rms = (sum2 / self.units.len().max(1) as f64).sqrt();
+        QuickScore {
+            path_rms_mm: if rms.is_finite() { rms } else { 1e6 },
+            violation: self.constraints.violation(&values),
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! The optimiser: from a synthesis problem and its patient's target to a ranked list of
+//! distinct leg designs.
+//!
+//! Global stage: one differential-evolution run per start, a start being an assembly mode of
+//! each dyad and a crank direction (the phase offset is a searched variable). Each run has its
+//! own seed, derived from the problem's, and its own share of the evaluation budget, so the
+//! runs are independent: rayon spreads them over the cores and the outcome is the same on one
+//! thread or many. Constraints are handled by feasibility rules (Deb): a feasible design beats
+//! any infeasible one, feasible designs compare by path RMS, infeasible ones by their total
+//! shortfall. No penalty weights to tune, and a search always returns its least-bad design.
+//!
+//! The global stage checks constraints at the gait samples only, a little stricter than the
+//! problem states them (0.1 deg or mm), because extremes between samples can only widen.
+//!
+//! Ranking: the best members of every run's final population are re-evaluated with the full
+//! metrics of [`crate::fit::evaluate`] (continuous timing, checks refined between samples)
+//! and ranked by the same rules; designs closer than 5 % of the bounds' span to a better one in
+//! the same modes are dropped as duplicates.
+
+mod de;
+
+pub use de::{DeError, DifferentialEvolution};
+
+use crate::fit::{Metrics, QuickFit, evaluate};
+use crate::gait::Target;
+use crate::linkage::leg::LegDesign;
+use crate::linkage::{AssemblyMode, Linkage};
+use crate::problem::{ProblemError, SynthesisProblem};
+use argmin::core::{CostFunction, Error as ArgminError, Executor, TerminationStatus};
+use rayon::prelude::*;
+use std::cell::RefCell;
+use std::f64::consts::TAU;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// One global-search start: the modes and the crank direction it searches.
+///
+/// ```
+/// use exosynth::optimise::Start;
+/// use exosynth::linkage::AssemblyMode::*;
+/// let s = Start { mode_b: Minus, mode_g: Plus, direction: -1, seed: 3 };
+/// assert_eq!(s.label(), "mode_B -1, mode_G +1, direction -1");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Start {
+    /// Mode of the dyad that gives B.
+    pub mode_b: AssemblyMode,
+    /// Mode of the dyad that gives G.
+    pub mode_g: AssemblyMode,
+    /// Crank direction against gait phase.
+    pub direction: i8,
+    /// The run's seed.
+    pub seed: u64,
+}
+
+impl Start {
+    /// A readable name.
+    ///
+    /// ```
+    /// # use exosynth::optimise::Start;
+    /// # use exosynth::linkage::AssemblyMode::*;
+    /// assert!(Start { mode_b: Plus, mode_g: Plus, direction: 1, seed: 0 }.label().starts_with("mode_B +1"));
+    /// ```
+    pub fn label(&self) -> String {
+        format!(
+            "mode_B {:+}, mode_G {:+}, direction {:+}",
+            self.mode_b.as_int(),
+            self.mode_g.as_int(),
+            self.direction
+        )
+    }
+}
+
+/// What one start did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageReport {
+    /// The start.
+    pub start: Start,
+    /// Objective evaluations it spent.
+    pub evaluations: u64,
+    /// Why it stopped.
+    pub stopped: String,
+    /// Its best rank key (path RMS in mm when feasible, 1e6 + shortfall otherwise).
+    pub best: f64,
+    /// (evaluations, best rank key) after each generation.
+    pub history: Vec<(u64, f64)>,
+}
+
+/// A design in the ranked output.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankedDesign {
+    /// The leg.
+    pub design: LegDesign,
+    /// Its full metrics.
+    pub metrics: Metrics,
+    /// Total constraint shortfall by the full metrics (0 when feasible).
+    pub violation: f64,
+}
+
+impl RankedDesign {
+    /// True when every constraint holds by the full metrics.
+    ///
+    /// ```
+    /// # use exosynth::optimise::RankedDesign;
+    /// # fn check(d: &RankedDesign) { assert_eq!(d.feasible(), d.violation == 0.0); }
+    /// ```
+    pub fn feasible(&self) -> bool {
+        self.violation <= 0.0
+    }
+
+    /// The ranking key: path RMS when feasible, 1e6 + shortfall otherwise.
+    ///
+    /// ```
+    /// # use exosynth::optimise::RankedDesign;
+    /// # fn check(d: &RankedDesign) { assert!(d.rank_key() >= 0.0); }
+    /// ```
+    pub fn rank_key(&self) -> f64 {
+        if self.feasible() {
+            self.metrics.path_rms_mm
+        } else {
+            1e6 + self.violation
+        }
+    }
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// The distinct designs, best first, at most `budget.keep`.
+    pub designs: Vec<RankedDesign>,
+    /// One report per start, in start order.
+    pub stages: Vec<StageReport>,
+    /// Total objective evaluations of the global stage.
+    pub evaluations: u64,
+}
+
+/// The global stage's objective for one start: the searched dimensions plus the phase offset
+/// in, the feasibility-rule key out.
+struct GlobalCost<'a> {
+    problem: &'a SynthesisProblem,
+    quick: &'a QuickFit,
+    thigh_mm: f64,
+    shank_mm: f64,
+    start: Start,
+    linkage: RefCell<Linkage>,
+    counter: &'a AtomicU64,
+}
+
+impl GlobalCost<'_> {
+    fn design(&self, x: &[f64]) -> LegDesign {
+        let nfree = x.len().saturating_sub(1);
+        let all = self.problem.full_parameters(&x[..nfree]);
+        self.problem.design(
+            &all,
+            self.thigh_mm,
+            self.shank_mm,
+            self.start.mode_b,
+            self.start.mode_g,
+        )
+    }
+}
+
+impl CostFunction for GlobalCost<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, ArgminError> {
+        let design = self.design(x);
+        let mut linkage = self.linkage.borrow_mut();
+        design.retune(&mut linkage);
+        let offset = x.last().copied().unwrap_or(0.0);
+        let score = self
+            .quick
+            .score(&linkage, design.forward, offset, self.start.direction);
+        self.counter.fetch_add(1, Ordering::Relaxed);
+        Ok(score.rank_key())
+    }
+}
+
+/// The starts of a problem: every candidate mode pair, both crank directions.
+///
+/// ```
+/// use exosynth::optimise::starts;
+/// use exosynth::problem::parse_synthesis_problem;
+/// let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+/// assert_eq!(starts(&p).len(), 8);
+/// ```
+pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
+    let mut out = Vec::new();
+    for mode_b in problem.mode_b.candidates() {
+        for mode_g in problem.mode_g.candidates() {
+            for direction in [1i8, -1] {
+                // A seed per start, spread by a large odd multiplier so neighbouring problem
+                // seeds do not share streams.
+                let seed = problem
+                    .budget
+                    .seed
+                    .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                    .wrapping_add(out.len() as u64);
+                out.push(Start {
+                    mode_b,
+                    mode_g,
+                    direction,
+                    seed,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// How much stricter (deg, mm) the global stage's sampled constraints are than the problem's.
+const SAMPLING_SLACK: f64 = 0.03;
+/// Members of each run's final population re-evaluated with the full metrics.
+const CANDIDATES_PER_START: usize = 16;
+/// Designs closer than this (in the unit box of the bounds) are the same design.
+const DISTINCT: f64 = 0.05;
+
+/// Runs the optimiser. `progress` counts objective evaluations as they happen (for a progress
+/// bar); it does not influence the outcome.
+///
+/// ```no_run
+/// use exosynth::optimise::optimise;
+/// use exosynth::problem::parse_synthesis_problem;
+/// let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+/// let target = p.patient.target().unwrap();
+/// let out = optimise(&p, &target, &Default::default()).unwrap();
+/// assert!(out.designs[0].feasible());
+/// ```
+pub fn optimise(
+    problem: &SynthesisProblem,
+    target: &Target,
+    progress: &AtomicU64,
+) -> Result<Outcome, ProblemError> {
+    let sizes = problem.patient.patient()?;
+    let quick = QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK));
+    let starts = starts(problem);
+    let mut bounds = problem.free_bounds();
+    bounds.push((0.0, TAU)); // the phase offset
+    let deadline = problem
+        .budget
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let mut template = problem.design(
+        &problem.full_parameters(&[]),
+        sizes.thigh_mm,
+        sizes.shank_mm,
+        AssemblyMode::Plus,
+        AssemblyMode::Plus,
+    );
+    for l in [
+        &mut template.de,
+        &mut template.ab,
+        &mut template.be,
+        &mut template.fg,
+        &mut template.cg,
+    ] {
+        *l = l.max(1.0);
+    }
+    // Round 1: every start gets an equal share of half the budget. Round 2: the best
+    // quarter of the starts (at least 2) continue their populations with the other half.
+    // Which starts continue depends only on round 1's results, so the run stays
+    // deterministic.
+    let first = problem.budget.evaluations / 2 / starts.len() as u64;
+    let run_start = |start: Start,
+                     solver: Option<DifferentialEvolution>,
+                     budget: u64|
+     -> Result<DifferentialEvolution, ProblemError> {
+        let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
+        // Any valid leg serves as the template; its numbers are rewritten per design.
+        let linkage = template.linkage().map_err(|e| bad(e.to_string()))?;
+        let cost = GlobalCost {
+            problem,
+            quick: &quick,
+            thigh_mm: sizes.thigh_mm,
+            shank_mm: sizes.shank_mm,
+            start,
+            linkage: RefCell::new(linkage),
+            counter: progress,
+        };
+        let mut de = match solver {
+            Some(s) => s,
+            None => DifferentialEvolution::new(bounds.clone(), start.seed)
+                .and_then(|d| d.with_periodic(bounds.len() - 1))
+                .map_err(|e| bad(e.to_string()))?,
+        };
+        if let Some(d) = deadline {
+            de = de.with_deadline(d);
+        }
+        let fresh = de.history().is_empty();
+        let pop = de.population_size() as u64;
+        let generations = (budget / pop).saturating_sub(u64::from(fresh)).max(1);
+        let res = Executor::new(cost, de)
+            .configure(|s| s.max_iters(generations))
+            .timer(false)
+            .run()
+            .map_err(|e| bad(e.to_string()))?;
+        let stopped = match &res.state().termination_status {
+            TerminationStatus::Terminated(r) => format!("{r:?}"),
+            TerminationStatus::NotTerminated => "not terminated".into(),
+        };
+        let mut solver = res.solver;
+        solver.note_stop(stopped);
+        Ok(solver)
+    };
+    let round1: Vec<DifferentialEvolution> = starts
+        .par_iter()
+        .map(|&start| run_start(start, None, first))
+        .collect::<Result<_, _>>()?;
+    let best_of =
+        |s: &DifferentialEvolution| s.history().last().map(|h| h.1).unwrap_or(f64::INFINITY);
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|&a, &b| best_of(&round1[a]).total_cmp(&best_of(&round1[b])));
+    let continuing = (starts.len() / 4).max(2).min(starts.len());
+    let second = (problem.budget.evaluations - first * starts.len() as u64) / continuing as u64;
+    let mut solvers: Vec<Option<DifferentialEvolution>> = round1.into_iter().map(Some).collect();
+    let again: Vec<(usize, DifferentialEvolution)> = order[..continuing]
+        .iter()
+        .map(|&i| (i, solvers[i].take().expect("each start once")))
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|(i, s)| run_start(starts[i], Some(s), second).map(|s| (i, s)))
+        .collect::<Result<_, _>>()?;
+    for (i, s) in again {
+        solvers[i] = Some(s);
+    }
+    let mut stages = Vec::with_capacity(starts.len());
+    let mut pool: Vec<(Start, Vec<f64>)> = Vec::new();
+    for (start, solver) in starts.iter().zip(solvers.into_iter().flatten()) {
+        let history = solver.history().to_vec();
+        pool.extend(
+            solver
+                .ranked_population()
+                .into_iter()
+                .take(CANDIDATES_PER_START)
+                .map(|(_, x)| (*start, x)),
+        );
+        stages.push(StageReport {
+            start: *start,
+            evaluations: history.last().map(|h| h.0).unwrap_or(0),
+            stopped: solver.stops().join(", then "),
+            best: history.last().map(|h| h.1).unwrap_or(f64::INFINITY),
+            history,
+        });
+    }
+    // Full metrics for every candidate, in parallel, order kept.
+    let ranked: Vec<(Start, Vec<f64>, RankedDesign)> = pool
+        .into_par_iter()
+        .filter_map(|(start, x)| {
+            let nfree = x.len() - 1;
+            let all = problem.full_parameters(&x[..nfree]);
+            let design = problem.design(
+                &all,
+                sizes.thigh_mm,
+                sizes.shank_mm,
+                start.mode_b,
+                start.mode_g,
+            );
+            let fit = evaluate(&design, target).ok()?;
+            let violation = problem
+                .constraints
+                .violation(&fit.metrics.constraint_values());
+            Some((
+                start,
+                x,
+                RankedDesign {
+                    design,
+                    metrics: fit.metrics,
+                    violation,
+                },
+            ))
+        })
+        .collect();
+    let mut ranked = ranked;
+    // Stable sort by key, ties by start order then position: deterministic.
+    ranked.sort_by(|a, b| a.2.rank_key().total_cmp(&b.2.rank_key()));
+    let spans: Vec<f64> = problem
+        .free_bounds()
+        .iter()
+        .map(|(lo, hi)| (hi - lo).max(1e-12))
+        .collect();
+    let mut kept: Vec<(Start, Vec<f64>, RankedDesign)> = Vec::new();
+    for cand in ranked {
+        let duplicate = kept.iter().any(|(s, x, _)| {
+            s.mode_b == cand.0.mode_b
+                && s.mode_g == cand.0.mode_g
+                && x.iter()
+                    .zip(&cand.1)
+                    .zip(&spans)
+                    .map(|((a, b), span)| ((a - b) / span).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    < DISTINCT
+        });
+        if !duplicate {
+            kept.push(cand);
+        }
+        if kept.len() == problem.budget.keep {
+            break;
+        }
+    }
+    Ok(Outcome {
+        designs: kept.into_iter().map(|(_, _, d)| d).collect(),
+        evaluations: stages.iter().map(|s| s.evaluations).sum(),
+        stages,
+    })
+}

@@ -1,0 +1,717 @@
+//! Synthesis problem files: the leg's topology, which of its dimensions are searched and within
+//! what bounds, the femur and tibia modules, the patient, the objective, the constraints and the
+//! budget.
+//!
+//! ```toml
+//! name = "leg-synthesis"
+//! forward = "+x"
+//! omega_rad_s = 3.0
+//!
+//! [patient]
+//! height_mm = 1750.0
+//!
+//! [free]                      # searched, with bounds [lo, hi]
+//! DE = [5.0, 150.0]
+//! "D.x" = [-300.0, 300.0]
+//! # ...
+//!
+//! [fixed]                     # every leg parameter that is not free
+//! offset_B_deg = 0.0
+//!
+//! [modules]                   # adjustment ranges; AF = thigh, FM = shank of the patient
+//! AF = [350.0, 550.0]
+//! FM = [350.0, 550.0]
+//!
+//! [modes]                     # "search", +1 or -1
+//! mode_B = "search"
+//! mode_G = "search"
+//!
+//! [constraints]
+//! rom_tolerance_deg = 2.0
+//! min_transmission_deg = 30.0
+//! min_assembly_margin_mm = 1.0
+//! knee_flexion_deg = [-5.0, 110.0]
+//! hip_flexion_deg = [-30.0, 90.0]
+//!
+//! [budget]
+//! evaluations = 2000000
+//! seed = 1
+//! keep = 10
+//! ```
+
+use super::{GaitSource, PatientSpec, ProblemError, line_of};
+use crate::fit::Constraints;
+use crate::gait::ThighReference;
+use crate::linkage::AssemblyMode;
+use crate::linkage::leg::{Forward, LegDesign};
+use nalgebra::Point2;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+use toml::Spanned;
+
+/// The leg's dimensions a synthesis problem may search or fix, in vector order. AF and FM are
+/// not among them: they are the femur and tibia modules, set to the patient's thigh and shank.
+pub const PARAMETERS: [&str; 11] = [
+    "DE",
+    "AB",
+    "BE",
+    "CE",
+    "FG",
+    "CG",
+    "D.x",
+    "D.y",
+    "offset_B_deg",
+    "offset_C_deg",
+    "offset_G_deg",
+];
+
+/// Whether a parameter is a length (must stay positive; CE may be zero).
+fn is_length(name: &str) -> bool {
+    matches!(name, "DE" | "AB" | "BE" | "CE" | "FG" | "CG")
+}
+
+/// A dimension: searched within bounds, or fixed.
+///
+/// ```
+/// use exosynth::problem::Dimension;
+/// assert!(matches!(Dimension::Free { lo: 1.0, hi: 2.0 }, Dimension::Free { .. }));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Dimension {
+    /// Searched in `[lo, hi]`.
+    Free {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// Held at this value.
+    Fixed(f64),
+}
+
+/// How an assembly mode is chosen.
+///
+/// ```
+/// use exosynth::problem::ModeChoice;
+/// assert_eq!(ModeChoice::Search.candidates().len(), 2);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModeChoice {
+    /// Both modes are searched (each gets its own starts).
+    Search,
+    /// This mode only.
+    Fixed(AssemblyMode),
+}
+
+impl ModeChoice {
+    /// The modes to start from.
+    ///
+    /// ```
+    /// use exosynth::{problem::ModeChoice, linkage::AssemblyMode};
+    /// assert_eq!(ModeChoice::Fixed(AssemblyMode::Minus).candidates(), vec![AssemblyMode::Minus]);
+    /// ```
+    pub fn candidates(self) -> Vec<AssemblyMode> {
+        match self {
+            ModeChoice::Search => AssemblyMode::BOTH.to_vec(),
+            ModeChoice::Fixed(m) => vec![m],
+        }
+    }
+}
+
+/// The search budget.
+///
+/// ```
+/// use exosynth::problem::Budget;
+/// let b = Budget { evaluations: 1000, seconds: None, seed: 1, keep: 10 };
+/// assert!(b.reproducible());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Budget {
+    /// Objective evaluations of the global stage, over all starts.
+    pub evaluations: u64,
+    /// A wall-clock limit, s; a run stopped by it depends on the machine's speed.
+    pub seconds: Option<f64>,
+    /// The seed of every random choice.
+    pub seed: u64,
+    /// How many distinct designs to keep.
+    pub keep: usize,
+}
+
+impl Budget {
+    /// True when the outcome depends only on the problem and the seed (no time limit).
+    ///
+    /// ```
+    /// use exosynth::problem::Budget;
+    /// assert!(!Budget { evaluations: 1, seconds: Some(5.0), seed: 1, keep: 1 }.reproducible());
+    /// ```
+    pub fn reproducible(&self) -> bool {
+        self.seconds.is_none()
+    }
+}
+
+/// A validated synthesis problem.
+///
+/// ```
+/// use exosynth::problem::parse_synthesis_problem;
+/// let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+/// assert_eq!(p.free_count(), 8);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthesisProblem {
+    /// Name; results go to results/<name>/.
+    pub name: String,
+    /// Walking direction in the problem's frame.
+    pub forward: Forward,
+    /// Crank speed, rad/s.
+    pub omega_rad_s: f64,
+    /// Each of [`PARAMETERS`], free or fixed.
+    pub dimensions: [Dimension; 11],
+    /// Femur module (AF) adjustment range, mm.
+    pub femur_range_mm: (f64, f64),
+    /// Tibia module (FM) adjustment range, mm.
+    pub tibia_range_mm: (f64, f64),
+    /// Mode of the dyad that gives B.
+    pub mode_b: ModeChoice,
+    /// Mode of the dyad that gives G.
+    pub mode_g: ModeChoice,
+    /// The patient.
+    pub patient: PatientSpec,
+    /// The constraints.
+    pub constraints: Constraints,
+    /// The budget.
+    pub budget: Budget,
+}
+
+impl SynthesisProblem {
+    /// Number of searched dimensions.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_synthesis_problem;
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
+    /// let p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
+    /// assert_eq!(p.free_count(), 10);
+    /// ```
+    pub fn free_count(&self) -> usize {
+        self.dimensions
+            .iter()
+            .filter(|d| matches!(d, Dimension::Free { .. }))
+            .count()
+    }
+
+    /// Bounds of the searched dimensions, in [`PARAMETERS`] order.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_synthesis_problem;
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+    /// assert_eq!(p.free_bounds()[0], (5.0, 150.0)); // DE
+    /// ```
+    pub fn free_bounds(&self) -> Vec<(f64, f64)> {
+        self.dimensions
+            .iter()
+            .filter_map(|d| match d {
+                Dimension::Free { lo, hi } => Some((*lo, *hi)),
+                Dimension::Fixed(_) => None,
+            })
+            .collect()
+    }
+
+    /// Names of the searched dimensions.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_synthesis_problem;
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+    /// assert_eq!(p.free_names()[6], "D.x");
+    /// ```
+    pub fn free_names(&self) -> Vec<&'static str> {
+        PARAMETERS
+            .iter()
+            .zip(&self.dimensions)
+            .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
+            .map(|(n, _)| *n)
+            .collect()
+    }
+
+    /// The full parameter vector (all of [`PARAMETERS`]) with `free` in the searched slots.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_synthesis_problem;
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+    /// let all = p.full_parameters(&[10.0, 100.0, 200.0, 50.0, 150.0, 250.0, 20.0, -200.0]);
+    /// assert_eq!(all[8], 0.0); // offset_B_deg is fixed at 0
+    /// ```
+    pub fn full_parameters(&self, free: &[f64]) -> [f64; 11] {
+        let mut out = [0.0; 11];
+        let mut k = 0;
+        for (slot, d) in out.iter_mut().zip(&self.dimensions) {
+            *slot = match d {
+                Dimension::Fixed(v) => *v,
+                Dimension::Free { .. } => {
+                    let v = free.get(k).copied().unwrap_or(0.0);
+                    k += 1;
+                    v
+                }
+            };
+        }
+        out
+    }
+
+    /// The leg design of a full parameter vector for a patient's thigh and shank.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_synthesis_problem;
+    /// # use exosynth::linkage::AssemblyMode::Minus;
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+    /// let all = p.full_parameters(&[10.0, 100.0, 200.0, 50.0, 150.0, 250.0, 20.0, -200.0]);
+    /// let d = p.design(&all, 428.75, 430.5, Minus, Minus);
+    /// assert_eq!((d.af, d.fm, d.d.x), (428.75, 430.5, 20.0));
+    /// ```
+    pub fn design(
+        &self,
+        all: &[f64; 11],
+        thigh_mm: f64,
+        shank_mm: f64,
+        mode_b: AssemblyMode,
+        mode_g: AssemblyMode,
+    ) -> LegDesign {
+        LegDesign {
+            de: all[0],
+            ab: all[1],
+            af: thigh_mm,
+            be: all[2],
+            ce: all[3],
+            fg: all[4],
+            cg: all[5],
+            fm: shank_mm,
+            d: Point2::new(all[6], all[7]),
+            offset_b_deg: all[8],
+            offset_c_deg: all[9],
+            offset_g_deg: all[10],
+            mode_b,
+            mode_g,
+            forward: self.forward,
+            omega_rad_s: self.omega_rad_s,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSynthesis {
+    name: Option<Spanned<String>>,
+    description: Option<String>,
+    forward: Option<Spanned<String>>,
+    omega_rad_s: Option<Spanned<f64>>,
+    patient: RawPatientSection,
+    free: BTreeMap<String, Spanned<Vec<f64>>>,
+    #[serde(default)]
+    fixed: BTreeMap<String, Spanned<f64>>,
+    modules: RawModules,
+    modes: Option<RawModes>,
+    constraints: Option<RawConstraints>,
+    budget: RawBudget,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPatientSection {
+    height_mm: Option<Spanned<f64>>,
+    thigh_mm: Option<Spanned<f64>>,
+    shank_mm: Option<Spanned<f64>>,
+    gait: Option<Spanned<String>>,
+    thigh_reference: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct RawModules {
+    AF: Spanned<Vec<f64>>,
+    FM: Spanned<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct RawModes {
+    mode_B: Option<Spanned<toml::Value>>,
+    mode_G: Option<Spanned<toml::Value>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConstraints {
+    rom_tolerance_deg: Option<Spanned<f64>>,
+    min_transmission_deg: Option<Spanned<f64>>,
+    min_assembly_margin_mm: Option<Spanned<f64>>,
+    knee_flexion_deg: Option<Spanned<Vec<f64>>>,
+    hip_flexion_deg: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBudget {
+    evaluations: Option<Spanned<i64>>,
+    seconds: Option<Spanned<f64>>,
+    seed: Option<Spanned<i64>>,
+    keep: Option<Spanned<i64>>,
+}
+
+/// Parses and validates a synthesis problem; `file` names it in messages, and relative gait
+/// paths are found from its folder. The patient's sizes are checked here, and that the module
+/// ranges can hold them.
+///
+/// ```
+/// use exosynth::problem::parse_synthesis_problem;
+/// let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// let bad = text.replace("DE = [5.0, 150.0]", "DE = [150.0, 5.0]");
+/// let e = parse_synthesis_problem("p.toml", &bad).unwrap_err();
+/// assert!(e.to_string().contains("`free.DE`"));
+/// ```
+pub fn parse_synthesis_problem(
+    file: impl AsRef<Path>,
+    text: &str,
+) -> Result<SynthesisProblem, ProblemError> {
+    let file = file.as_ref();
+    let raw: RawSynthesis = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .filter(|_| !e.message().starts_with("missing field"))
+            .map(|s| line_of(text, s.start));
+        ProblemError::new(file, line, None, e.message().trim().to_string())
+    })?;
+    let _ = &raw.description;
+    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
+    let err = |span: std::ops::Range<usize>, key: &str, reason: String| {
+        ProblemError::new(file, at(span), Some(key), reason)
+    };
+    let pair = |key: &str, v: &Spanned<Vec<f64>>| -> Result<(f64, f64), ProblemError> {
+        match v.get_ref().as_slice() {
+            [lo, hi] if lo.is_finite() && hi.is_finite() => {
+                if lo > hi {
+                    Err(err(
+                        v.span(),
+                        key,
+                        format!("bounds [{lo}, {hi}] have lo > hi"),
+                    ))
+                } else {
+                    Ok((*lo, *hi))
+                }
+            }
+            other => Err(err(
+                v.span(),
+                key,
+                format!("expected two finite numbers [lo, hi], got {other:?}"),
+            )),
+        }
+    };
+    // Dimensions: each free or fixed, never both, never neither.
+    for (name, v) in &raw.free {
+        if !PARAMETERS.contains(&name.as_str()) {
+            return Err(err(
+                v.span(),
+                &format!("free.{name}"),
+                format!(
+                    "no such parameter; the leg's parameters are {} (AF and FM are [modules])",
+                    PARAMETERS.join(", ")
+                ),
+            ));
+        }
+    }
+    for (name, v) in &raw.fixed {
+        if !PARAMETERS.contains(&name.as_str()) {
+            return Err(err(
+                v.span(),
+                &format!("fixed.{name}"),
+                format!(
+                    "no such parameter; the leg's parameters are {}",
+                    PARAMETERS.join(", ")
+                ),
+            ));
+        }
+    }
+    let mut dimensions = [Dimension::Fixed(0.0); 11];
+    for (slot, name) in dimensions.iter_mut().zip(PARAMETERS) {
+        *slot = match (raw.free.get(name), raw.fixed.get(name)) {
+            (Some(b), None) => {
+                let key = format!("free.{name}");
+                let (lo, hi) = pair(&key, b)?;
+                if is_length(name) && (lo < 0.0 || (lo == 0.0 && name != "CE") || hi <= 0.0) {
+                    return Err(err(
+                        b.span(),
+                        &key,
+                        format!(
+                            "a length's bounds must be > 0 (CE may start at 0), got [{lo}, {hi}]"
+                        ),
+                    ));
+                }
+                Dimension::Free { lo, hi }
+            }
+            (None, Some(v)) => {
+                let x = *v.get_ref();
+                let bad =
+                    !x.is_finite() || (is_length(name) && (x < 0.0 || (x == 0.0 && name != "CE")));
+                if bad {
+                    return Err(err(
+                        v.span(),
+                        &format!("fixed.{name}"),
+                        format!("not a valid value: {x}"),
+                    ));
+                }
+                Dimension::Fixed(x)
+            }
+            (Some(b), Some(_)) => {
+                return Err(err(
+                    b.span(),
+                    &format!("free.{name}"),
+                    "is both free and fixed".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(ProblemError::new(
+                    file,
+                    None,
+                    Some(name),
+                    "is neither free (in [free]) nor fixed (in [fixed])".to_string(),
+                ));
+            }
+        };
+    }
+    let femur = pair("modules.AF", &raw.modules.AF)?;
+    let tibia = pair("modules.FM", &raw.modules.FM)?;
+    let forward = match raw
+        .forward
+        .as_ref()
+        .map(|s| (s.get_ref().as_str(), s.span()))
+    {
+        None | Some(("+x", _)) => Forward::PlusX,
+        Some(("-x", _)) => Forward::MinusX,
+        Some((other, span)) => {
+            return Err(err(
+                span,
+                "forward",
+                format!("\"+x\" or \"-x\", got {other:?}"),
+            ));
+        }
+    };
+    let omega = match &raw.omega_rad_s {
+        None => 3.0,
+        Some(v) if v.get_ref().is_finite() && *v.get_ref() > 0.0 => *v.get_ref(),
+        Some(v) => {
+            return Err(err(
+                v.span(),
+                "omega_rad_s",
+                "must be a finite number > 0".into(),
+            ));
+        }
+    };
+    let mode = |key: &str, v: &Option<Spanned<toml::Value>>| -> Result<ModeChoice, ProblemError> {
+        match v {
+            None => Ok(ModeChoice::Search),
+            Some(s) => match s.get_ref() {
+                toml::Value::String(t) if t == "search" => Ok(ModeChoice::Search),
+                toml::Value::Integer(i) => AssemblyMode::from_sign(*i)
+                    .map(ModeChoice::Fixed)
+                    .ok_or_else(|| {
+                        err(
+                            s.span(),
+                            key,
+                            format!("an assembly mode is +1, -1 or \"search\", got {i}"),
+                        )
+                    }),
+                other => Err(err(
+                    s.span(),
+                    key,
+                    format!("an assembly mode is +1, -1 or \"search\", got {other}"),
+                )),
+            },
+        }
+    };
+    let (mode_b, mode_g) = match &raw.modes {
+        None => (ModeChoice::Search, ModeChoice::Search),
+        Some(m) => (
+            mode("modes.mode_B", &m.mode_B)?,
+            mode("modes.mode_G", &m.mode_G)?,
+        ),
+    };
+    let d = Constraints::default();
+    let constraints = match &raw.constraints {
+        None => d,
+        Some(c) => {
+            let num = |key: &str, v: &Option<Spanned<f64>>, default: f64| match v {
+                None => Ok(default),
+                Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
+                Some(s) => Err(err(s.span(), key, "must be a finite number".into())),
+            };
+            let band = |key: &str, v: &Option<Spanned<Vec<f64>>>, default: (f64, f64)| match v {
+                None => Ok(default),
+                Some(s) => pair(key, s),
+            };
+            Constraints {
+                rom_tolerance_deg: num(
+                    "constraints.rom_tolerance_deg",
+                    &c.rom_tolerance_deg,
+                    d.rom_tolerance_deg,
+                )?,
+                min_transmission_deg: num(
+                    "constraints.min_transmission_deg",
+                    &c.min_transmission_deg,
+                    d.min_transmission_deg,
+                )?,
+                min_assembly_margin_mm: num(
+                    "constraints.min_assembly_margin_mm",
+                    &c.min_assembly_margin_mm,
+                    d.min_assembly_margin_mm,
+                )?,
+                knee_flexion_deg: band(
+                    "constraints.knee_flexion_deg",
+                    &c.knee_flexion_deg,
+                    d.knee_flexion_deg,
+                )?,
+                hip_flexion_deg: band(
+                    "constraints.hip_flexion_deg",
+                    &c.hip_flexion_deg,
+                    d.hip_flexion_deg,
+                )?,
+            }
+        }
+    };
+    let positive =
+        |key: &str, v: &Option<Spanned<i64>>, default: i64| -> Result<i64, ProblemError> {
+            match v {
+                None => Ok(default),
+                Some(s) if *s.get_ref() > 0 => Ok(*s.get_ref()),
+                Some(s) => Err(err(
+                    s.span(),
+                    key,
+                    format!("must be a whole number > 0, got {}", s.get_ref()),
+                )),
+            }
+        };
+    let seconds = match &raw.budget.seconds {
+        None => None,
+        Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Some(*s.get_ref()),
+        Some(s) => {
+            return Err(err(
+                s.span(),
+                "budget.seconds",
+                format!("must be a number > 0, got {}", s.get_ref()),
+            ));
+        }
+    };
+    if raw.budget.evaluations.is_none() && seconds.is_none() {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("budget.evaluations"),
+            "a budget needs evaluations (reproducible) and/or seconds",
+        ));
+    }
+    let budget = Budget {
+        evaluations: positive("budget.evaluations", &raw.budget.evaluations, i64::MAX)? as u64,
+        seconds,
+        seed: match &raw.budget.seed {
+            None => 1,
+            Some(s) if *s.get_ref() >= 0 => *s.get_ref() as u64,
+            Some(s) => {
+                return Err(err(
+                    s.span(),
+                    "budget.seed",
+                    "must be a whole number >= 0".into(),
+                ));
+            }
+        },
+        keep: positive("budget.keep", &raw.budget.keep, 10)? as usize,
+    };
+    // The patient, resolved now so that bad sizes fail before any search.
+    let p = &raw.patient;
+    let value = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| *v.get_ref());
+    let patient = PatientSpec {
+        source: file.to_path_buf(),
+        height_mm: value(&p.height_mm),
+        thigh_mm: value(&p.thigh_mm),
+        shank_mm: value(&p.shank_mm),
+        gait: match &p.gait {
+            None => GaitSource::Normative,
+            Some(g) => GaitSource::File(file.parent().unwrap_or(Path::new("")).join(g.get_ref())),
+        },
+        reference: match &p.thigh_reference {
+            None => ThighReference::Pelvis,
+            Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {
+                err(
+                    r.span(),
+                    "patient.thigh_reference",
+                    format!("\"pelvis\" or \"vertical\", got {:?}", r.get_ref()),
+                )
+            })?,
+        },
+    };
+    let sizes = patient.patient().map_err(|e| ProblemError {
+        key: e.key.map(|k| format!("patient.{k}")),
+        ..e
+    })?;
+    for (key, span, (lo, hi), need, what) in [
+        (
+            "modules.AF",
+            raw.modules.AF.span(),
+            femur,
+            sizes.thigh_mm,
+            "thigh",
+        ),
+        (
+            "modules.FM",
+            raw.modules.FM.span(),
+            tibia,
+            sizes.shank_mm,
+            "shank",
+        ),
+    ] {
+        if !(lo..=hi).contains(&need) {
+            return Err(err(
+                span,
+                key,
+                format!(
+                    "the module's range [{lo}, {hi}] mm cannot hold the patient's {what} of {need} mm"
+                ),
+            ));
+        }
+    }
+    let name = match raw.name {
+        Some(n) => n.into_inner(),
+        None => file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "synthesis".into()),
+    };
+    if name.is_empty()
+        || name.starts_with('.')
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("name"),
+            "a name is letters, digits, '-', '_' and '.'",
+        ));
+    }
+    Ok(SynthesisProblem {
+        name,
+        forward,
+        omega_rad_s: omega,
+        dimensions,
+        femur_range_mm: femur,
+        tibia_range_mm: tibia,
+        mode_b,
+        mode_g,
+        patient,
+        constraints,
+        budget,
+    })
+}

@@ -1,0 +1,476 @@
+//! The report of `exosynth optimise`: the ranked designs (CSV), each as a design file that
+//! `analyse` accepts, the manifest, and plots of the best design and of convergence.
+
+use super::plots;
+use super::{Provenance, ResultFile};
+use crate::Error;
+use crate::fit::{Metrics, evaluate};
+use crate::gait::{Target, ThighReference};
+use crate::linkage::leg::LegDesign;
+use crate::optimise::{Outcome, RankedDesign};
+use crate::problem::{GaitSource, SynthesisProblem};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// The metric columns of designs.csv, in order: the `--json` names of [`Metrics`].
+pub const METRIC_COLUMNS: [&str; 19] = [
+    "path_rms_mm",
+    "path_max_mm",
+    "shape_mm",
+    "hip_rom_deg",
+    "knee_rom_deg",
+    "target_hip_rom_deg",
+    "target_knee_rom_deg",
+    "hip_rom_error_deg",
+    "knee_rom_error_deg",
+    "hip_rms_deg",
+    "knee_rms_deg",
+    "min_transmission_deg",
+    "hip_flexion_min_deg",
+    "hip_flexion_max_deg",
+    "knee_flexion_min_deg",
+    "knee_flexion_max_deg",
+    "assembly_margin_mm",
+    "phase_offset_deg",
+    "direction",
+];
+
+fn metric_values(m: &Metrics) -> [f64; 19] {
+    [
+        m.path_rms_mm,
+        m.path_max_mm,
+        m.shape_mm,
+        m.hip_rom_deg,
+        m.knee_rom_deg,
+        m.target_hip_rom_deg,
+        m.target_knee_rom_deg,
+        m.hip_rom_error_deg,
+        m.knee_rom_error_deg,
+        m.hip_rms_deg,
+        m.knee_rms_deg,
+        m.min_transmission_deg,
+        m.hip_flexion_min_deg,
+        m.hip_flexion_max_deg,
+        m.knee_flexion_min_deg,
+        m.knee_flexion_max_deg,
+        m.assembly_margin_mm,
+        m.phase_offset_deg,
+        f64::from(m.direction),
+    ]
+}
+
+/// The design's parameters under their problem-file names.
+fn parameter_columns(d: &LegDesign) -> [(&'static str, f64); 13] {
+    [
+        ("DE", d.de),
+        ("AB", d.ab),
+        ("AF", d.af),
+        ("BE", d.be),
+        ("CE", d.ce),
+        ("FG", d.fg),
+        ("CG", d.cg),
+        ("FM", d.fm),
+        ("D.x", d.d.x),
+        ("D.y", d.d.y),
+        ("offset_B_deg", d.offset_b_deg),
+        ("offset_C_deg", d.offset_c_deg),
+        ("offset_G_deg", d.offset_g_deg),
+    ]
+}
+
+/// designs.csv: one row per kept design, best first. Numbers are written in full (shortest
+/// round-trip form) so a design file re-read gives the same design bit for bit.
+///
+/// ```
+/// # fn check(o: &exosynth::optimise::Outcome, p: &exosynth::report::Provenance) {
+/// let csv = exosynth::report::designs_csv(o, p);
+/// assert!(csv.lines().nth(1).unwrap().starts_with("rank,DE,AB,AF"));
+/// # }
+/// ```
+pub fn designs_csv(outcome: &Outcome, provenance: &Provenance) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}", provenance.line());
+    let mut header: Vec<&str> = vec!["rank"];
+    header.extend(
+        parameter_columns(&LegDesign::paper())
+            .iter()
+            .map(|(n, _)| *n),
+    );
+    header.extend(["mode_B", "mode_G"]);
+    header.extend(METRIC_COLUMNS);
+    header.extend(["violation", "feasible"]);
+    let _ = writeln!(s, "{}", header.join(","));
+    for (i, d) in outcome.designs.iter().enumerate() {
+        let mut row = vec![(i + 1).to_string()];
+        row.extend(
+            parameter_columns(&d.design)
+                .iter()
+                .map(|(_, v)| format!("{v}")),
+        );
+        row.push(d.design.mode_b.as_int().to_string());
+        row.push(d.design.mode_g.as_int().to_string());
+        row.extend(metric_values(&d.metrics).iter().map(|v| format!("{v}")));
+        row.push(format!("{}", d.violation));
+        row.push(d.feasible().to_string());
+        let _ = writeln!(s, "{}", row.join(","));
+    }
+    s
+}
+
+/// One design as a file `exosynth analyse` accepts, with the problem's patient.
+fn design_toml(
+    problem: &SynthesisProblem,
+    d: &RankedDesign,
+    rank: usize,
+    gait_file: Option<&str>,
+    provenance: &Provenance,
+) -> String {
+    let g = &d.design;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Design {rank} of {}: {}",
+        problem.name,
+        provenance.line()
+    );
+    let _ = writeln!(
+        s,
+        "# path_rms_mm {:.3}, {} (constraint shortfall {:.6})",
+        d.metrics.path_rms_mm,
+        if d.feasible() {
+            "meets every constraint"
+        } else {
+            "MISSES the constraints"
+        },
+        d.violation
+    );
+    let _ = writeln!(s, "name = \"{}-design-{rank}\"", problem.name);
+    let _ = writeln!(s, "forward = \"{}\"", g.forward.as_str());
+    let _ = writeln!(s, "omega_rad_s = {}", g.omega_rad_s);
+    for (key, v) in [
+        ("DE", g.de),
+        ("AB", g.ab),
+        ("AF", g.af),
+        ("BE", g.be),
+        ("CE", g.ce),
+        ("FG", g.fg),
+        ("CG", g.cg),
+        ("FM", g.fm),
+    ] {
+        let _ = writeln!(s, "{key} = {}", toml_float(v));
+    }
+    let _ = writeln!(s, "D = [{}, {}]", toml_float(g.d.x), toml_float(g.d.y));
+    let _ = writeln!(s, "offset_B_deg = {}", toml_float(g.offset_b_deg));
+    let _ = writeln!(s, "offset_C_deg = {}", toml_float(g.offset_c_deg));
+    let _ = writeln!(s, "offset_G_deg = {}", toml_float(g.offset_g_deg));
+    let _ = writeln!(s, "mode_B = {}", g.mode_b.as_int());
+    let _ = writeln!(s, "mode_G = {}", g.mode_g.as_int());
+    let _ = writeln!(s, "\n[patient]");
+    if let Some(h) = problem.patient.height_mm {
+        let _ = writeln!(s, "height_mm = {}", toml_float(h));
+    }
+    let _ = writeln!(s, "thigh_mm = {}", toml_float(g.af));
+    let _ = writeln!(s, "shank_mm = {}", toml_float(g.fm));
+    if let Some(f) = gait_file {
+        let _ = writeln!(s, "gait = \"{f}\"");
+    }
+    let r = match problem.patient.reference {
+        ThighReference::Pelvis => "pelvis",
+        ThighReference::Vertical => "vertical",
+    };
+    let _ = writeln!(s, "thigh_reference = \"{r}\"");
+    s
+}
+
+/// A float as TOML: always with a decimal point or exponent, shortest round-trip digits.
+fn toml_float(v: f64) -> String {
+    let s = format!("{v:?}");
+    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
+        s
+    } else {
+        format!("{s}.0")
+    }
+}
+
+#[derive(Serialize)]
+struct StageJson {
+    start: String,
+    seed: u64,
+    evaluations: u64,
+    stopped: String,
+    best_rank_key: f64,
+}
+
+/// manifest.json: how the run was made. The only file with times in it.
+pub fn manifest_json(
+    problem: &SynthesisProblem,
+    problem_file: &str,
+    provenance: &Provenance,
+    outcome: &Outcome,
+    wall_s: f64,
+    threads: usize,
+) -> String {
+    let json = serde_json::json!({
+        "tool": "exosynth",
+        "version": env!("CARGO_PKG_VERSION"),
+        "problem_file": problem_file,
+        "problem_sha256": provenance.problem_sha256,
+        "command": provenance.command,
+        "seed": problem.budget.seed,
+        "reproducible": problem.budget.reproducible(),
+        "settings": {
+            "budget": problem.budget,
+            "constraints": problem.constraints,
+            "global_stage": "differential evolution (current-to-pbest/1/bin, argmin Solver), one run per start; half the budget shared by all starts, half by the best quarter",
+            "starts": outcome.stages.len(),
+            "local_refinement": "none yet",
+        },
+        "evaluations": outcome.evaluations,
+        "wall_time_s": wall_s,
+        "threads": threads,
+        "stages": outcome.stages.iter().map(|s| StageJson {
+            start: s.start.label(),
+            seed: s.start.seed,
+            evaluations: s.evaluations,
+            stopped: s.stopped.clone(),
+            best_rank_key: s.best,
+        }).collect::<Vec<_>>(),
+    });
+    serde_json::to_string_pretty(&json).unwrap_or_default()
+}
+
+/// The ranked summary for `--json`.
+///
+/// ```
+/// # fn check(o: &exosynth::optimise::Outcome) {
+/// let v: serde_json::Value = serde_json::from_str(&exosynth::report::ranked_json(o)).unwrap();
+/// assert!(v["designs"].is_array());
+/// # }
+/// ```
+pub fn ranked_json(outcome: &Outcome) -> String {
+    let designs: Vec<serde_json::Value> = outcome
+        .designs
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let mut obj = serde_json::Map::new();
+            obj.insert("rank".into(), (i + 1).into());
+            for (k, v) in parameter_columns(&d.design) {
+                obj.insert(k.into(), v.into());
+            }
+            obj.insert("mode_B".into(), d.design.mode_b.as_int().into());
+            obj.insert("mode_G".into(), d.design.mode_g.as_int().into());
+            if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(d.metrics) {
+                obj.extend(m);
+            }
+            obj.insert("violation".into(), d.violation.into());
+            obj.insert("feasible".into(), d.feasible().into());
+            serde_json::Value::Object(obj)
+        })
+        .collect();
+    serde_json::to_string_pretty(
+        &serde_json::json!({ "evaluations": outcome.evaluations, "designs": designs }),
+    )
+    .unwrap_or_default()
+}
+
+/// Every result file of a run except the manifest: designs.csv, design-<rank>.toml, the gait
+/// table they refer to (when it is not the built-in one), and SVG plots of the best design and
+/// of convergence.
+pub fn synthesis_files(
+    problem: &SynthesisProblem,
+    target: &Target,
+    outcome: &Outcome,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let mut files = vec![ResultFile::new(
+        "designs.csv",
+        designs_csv(outcome, provenance),
+    )];
+    let gait_file = match &problem.patient.gait {
+        GaitSource::Normative => None,
+        GaitSource::File(p) => {
+            let table = std::fs::read(p).map_err(|source| Error::Write {
+                path: p.clone(),
+                source,
+            })?;
+            files.push(ResultFile::new("gait.csv", table));
+            Some("gait.csv")
+        }
+    };
+    for (i, d) in outcome.designs.iter().enumerate() {
+        files.push(ResultFile::new(
+            format!("design-{}.toml", i + 1),
+            design_toml(problem, d, i + 1, gait_file, provenance),
+        ));
+    }
+    if let Some(best) = outcome.designs.first() {
+        let fit = evaluate(&best.design, target).map_err(|e| Error::Plot {
+            name: "best design".into(),
+            reason: e.to_string(),
+        })?;
+        let xy = |v: &[nalgebra::Point2<f64>]| -> Vec<(f64, f64)> {
+            v.iter().map(|q| (q.x, q.y)).collect()
+        };
+        let series = [
+            plots::PathSeries {
+                label: "human ankle path".into(),
+                points: xy(&target.dense_ankle_path(crate::fit::TURN_SAMPLES)),
+                closed: true,
+                dots: false,
+            },
+            plots::PathSeries {
+                label: "ankle at the gait samples".into(),
+                points: xy(&target.ankle),
+                closed: true,
+                dots: true,
+            },
+            plots::PathSeries {
+                label: "M of design 1 over a crank turn".into(),
+                points: xy(&fit.path),
+                closed: true,
+                dots: false,
+            },
+            plots::PathSeries {
+                label: "M at the samples' crank angles".into(),
+                points: xy(&fit.ankle),
+                closed: true,
+                dots: true,
+            },
+        ];
+        let links: Vec<_> = fit
+            .ankle
+            .iter()
+            .zip(&target.ankle)
+            .map(|(q, t)| ((q.x, q.y), (t.x, t.y)))
+            .collect();
+        let svg = plots::path_overlay(
+            &format!(
+                "{} design 1: M against the ankle (path RMS {:.1} mm)",
+                problem.name, best.metrics.path_rms_mm
+            ),
+            "forward (mm)",
+            "up (mm)",
+            &series,
+            &links,
+            provenance,
+        )
+        .map_err(|reason| Error::Plot {
+            name: "best-path.svg".into(),
+            reason,
+        })?;
+        files.push(ResultFile::new("best-path.svg", svg));
+        let pct: Vec<f64> = target.phase.iter().map(|x| 100.0 * x).collect();
+        let line =
+            |v: &[f64]| -> Vec<(f64, f64)> { pct.iter().copied().zip(v.iter().copied()).collect() };
+        let panels = [
+            plots::Panel {
+                title: format!(
+                    "hip flexion (RMS difference {:.1} deg)",
+                    best.metrics.hip_rms_deg
+                ),
+                y_desc: "hip flexion (deg)".into(),
+                band: None,
+                thin: None,
+                lines: vec![
+                    ("target".into(), line(&target.hip_deg)),
+                    ("design 1".into(), line(&fit.hip_deg)),
+                ],
+            },
+            plots::Panel {
+                title: format!(
+                    "knee flexion (RMS difference {:.1} deg)",
+                    best.metrics.knee_rms_deg
+                ),
+                y_desc: "knee flexion (deg)".into(),
+                band: None,
+                thin: None,
+                lines: vec![
+                    ("target".into(), line(&target.knee_deg)),
+                    ("design 1".into(), line(&fit.knee_deg)),
+                ],
+            },
+        ];
+        let svg = plots::panels_chart(
+            &format!("{} design 1: joint angles against gait phase", problem.name),
+            "gait phase (% of cycle)",
+            &panels,
+            provenance,
+        )
+        .map_err(|reason| Error::Plot {
+            name: "best-angles.svg".into(),
+            reason,
+        })?;
+        files.push(ResultFile::new("best-angles.svg", svg));
+        let linkage = best.design.linkage().map_err(|e| Error::Plot {
+            name: "best-linkage.svg".into(),
+            reason: e.to_string(),
+        })?;
+        let cycle = linkage.simulate(&crate::linkage::CrankGrid::uniform(
+            crate::fit::TURN_SAMPLES,
+        ));
+        let links: [&[usize]; 6] = {
+            use crate::linkage::leg::joints::*;
+            [
+                &[A, D],
+                &[D, E],
+                &[A, B, F],
+                &[B, E, C],
+                &[C, G],
+                &[F, G, M],
+            ]
+        };
+        let svg = plots::linkage_poses(
+            &format!(
+                "{} design 1 at 8 poses (walking towards {})",
+                problem.name,
+                best.design.forward.as_str()
+            ),
+            &cycle,
+            &links,
+            &crate::linkage::leg::joints::NAMES,
+            crate::linkage::leg::joints::M,
+            8,
+            provenance,
+        )
+        .map_err(|reason| Error::Plot {
+            name: "best-linkage.svg".into(),
+            reason,
+        })?;
+        files.push(ResultFile::new("best-linkage.svg", svg));
+    }
+    // Convergence: each start's best feasible path RMS against evaluations.
+    let lines: Vec<(String, Vec<(f64, f64)>)> = outcome
+        .stages
+        .iter()
+        .map(|s| {
+            (
+                s.start.label(),
+                s.history
+                    .iter()
+                    .filter(|h| h.1 < 1e6)
+                    .map(|h| (h.0 as f64, h.1))
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .filter(|(_, l)| !l.is_empty())
+        .collect();
+    let refs: Vec<(&str, Vec<(f64, f64)>)> =
+        lines.iter().map(|(l, v)| (l.as_str(), v.clone())).collect();
+    let svg = plots::line_chart(
+        &format!(
+            "{}: global stage, best feasible path RMS of each start",
+            problem.name
+        ),
+        "objective evaluations of that start",
+        "best path RMS (mm)",
+        &refs,
+        provenance,
+    )
+    .map_err(|reason| Error::Plot {
+        name: "convergence.svg".into(),
+        reason,
+    })?;
+    files.push(ResultFile::new("convergence.svg", svg));
+    Ok(files)
+}
