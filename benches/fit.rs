@@ -52,6 +52,20 @@ fn fit(c: &mut Criterion) {
             })
         },
     );
+    // The optimiser's inner loop: write a design into a reused linkage, score it at one timing.
+    let quick = exosynth::fit::QuickFit::new(&target, exosynth::fit::Constraints::default());
+    let mut reused = design.linkage().expect("valid");
+    let mut variant = design;
+    c.bench_function(
+        "global-stage objective: retune + quick score, 50 samples",
+        |b| {
+            b.iter(|| {
+                variant.de = black_box(12.5);
+                variant.retune(&mut reused);
+                black_box(quick.score(&reused, design.forward, black_box(1.0), 1))
+            })
+        },
+    );
     let dense = target.dense_ankle_path(400);
     c.bench_function("shape metric alone (360 vs 400 points)", |b| {
         b.iter(|| black_box(shape_distance(black_box(&path), &dense)))

@@ -592,3 +592,198 @@ fn gait_average_refuses_bad_recordings() {
         &["no time_s column"],
     );
 }
+
+// ---------------------------------------------------------------------------------------
+// The optimiser.
+// ---------------------------------------------------------------------------------------
+
+const SYNTHESIS: &str = include_str!("../problems/leg-synthesis.toml");
+
+/// A folder with problems/leg-synthesis.toml (as given) and its gait table.
+fn synthesis_dir(text: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    repo_like(dir.path());
+    std::fs::write(dir.path().join("problems/leg-synthesis.toml"), text).unwrap();
+    dir
+}
+
+fn optimise_with_threads(dir: &Path, threads: &str, evaluations: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args([
+            "optimise",
+            "problems/leg-synthesis.toml",
+            "--evaluations",
+            evaluations,
+        ])
+        .env("RAYON_NUM_THREADS", threads)
+        .current_dir(dir)
+        .output()
+        .expect("run exosynth")
+}
+
+#[test]
+fn optimise_is_byte_identical_on_one_and_two_threads() {
+    let one = synthesis_dir(SYNTHESIS);
+    let two = synthesis_dir(SYNTHESIS);
+    let o1 = optimise_with_threads(one.path(), "1", "40000");
+    assert!(o1.status.success(), "{}", stderr(&o1));
+    let o2 = optimise_with_threads(two.path(), "2", "40000");
+    assert!(o2.status.success(), "{}", stderr(&o2));
+    let files = |d: &Path| -> Vec<(String, Vec<u8>)> {
+        files_below(&d.join("results/leg-synthesis"))
+            .into_iter()
+            .filter(|p| p.file_name().is_some_and(|n| n != "manifest.json"))
+            .map(|p| {
+                (
+                    p.file_name().unwrap().to_string_lossy().into_owned(),
+                    std::fs::read(&p).unwrap(),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (files(one.path()), files(two.path()));
+    assert!(
+        a.len() >= 6,
+        "{:?}",
+        a.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    assert_eq!(a.len(), b.len());
+    for ((na, ba), (nb, bb)) in a.iter().zip(&b) {
+        assert_eq!(na, nb);
+        assert!(ba == bb, "{na} differs between 1 and 2 threads");
+    }
+    // the manifest says how it was made
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(two.path().join("results/leg-synthesis/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(m["threads"], 2);
+    assert_eq!(m["reproducible"], true);
+    assert_eq!(m["problem_sha256"].as_str().unwrap().len(), 64);
+    assert!(
+        m["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["stopped"].is_string())
+    );
+}
+
+#[test]
+fn every_kept_design_is_a_file_analyse_accepts_with_the_same_metrics() {
+    let dir = synthesis_dir(SYNTHESIS);
+    let o = optimise_with_threads(dir.path(), "2", "40000");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("results/leg-synthesis");
+    let csv = std::fs::read_to_string(out.join("designs.csv")).unwrap();
+    let mut lines = csv.lines().skip(1);
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for row in lines {
+        let cells: Vec<&str> = row.split(',').collect();
+        let rank = cells[0];
+        let a = exosynth(
+            &out,
+            &[
+                "analyse",
+                &format!("design-{rank}.toml"),
+                "--json",
+                "--out",
+                "check",
+            ],
+        );
+        assert!(a.status.success(), "design {rank}: {}", stderr(&a));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&a)).unwrap();
+        for key in [
+            "path_rms_mm",
+            "shape_mm",
+            "min_transmission_deg",
+            "assembly_margin_mm",
+            "knee_flexion_min_deg",
+        ] {
+            let want: f64 = cells[col(key)].parse().unwrap();
+            let got = v["fit"][key].as_f64().unwrap();
+            assert!(
+                (got - want).abs() < 1e-9,
+                "design {rank} {key}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+/// `optimise` on a broken problem: exit 2, the message names the key and the reason, no
+/// results.
+fn optimise_refuses(text: &str, expected: &[&str]) {
+    let dir = synthesis_dir(text);
+    let o = optimise_with_threads(dir.path(), "1", "1000");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("leg-synthesis.toml"), "{err}");
+    for e in expected {
+        assert!(err.contains(e), "message lacks {e:?}: {err}");
+    }
+    assert!(files_below(&dir.path().join("results")).is_empty());
+}
+
+#[test]
+fn bad_synthesis_problems_are_refused() {
+    optimise_refuses(
+        &SYNTHESIS.replace("AB = [30.0, 300.0]", "AB = [300.0, 30.0]"),
+        &["`free.AB`", "lo > hi"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace("AB = [30.0, 300.0]", "AX = [30.0, 300.0]"),
+        &["`free.AX`", "no such parameter"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace("AF = [350.0, 550.0]", "AF = [350.0, 400.0]"),
+        &[
+            "`modules.AF`",
+            "cannot hold the patient's thigh of 428.75 mm",
+        ],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace("evaluations = 2000000", "evaluations = 0"),
+        &["`budget.evaluations`", "> 0"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace("offset_C_deg = 0.0\n", ""),
+        &["`offset_C_deg`", "neither free"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace("height_mm = 1750.0", "height_mm = 175.0"),
+        &["patient.height_mm", "[1200, 2200]"],
+    );
+}
+
+#[test]
+fn shipped_synthesis_results_are_regenerated_bit_for_bit() {
+    // results/leg-synthesis*/ in the repository must be what the tool writes today, with the
+    // problems' default budgets (the manifest, with its wall time, excepted).
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for name in ["leg-synthesis", "leg-synthesis-offsets"] {
+        let dir = tempfile::tempdir().unwrap();
+        repo_like(dir.path());
+        let problem = std::fs::read_to_string(repo.join(format!("problems/{name}.toml"))).unwrap();
+        std::fs::write(dir.path().join(format!("problems/{name}.toml")), problem).unwrap();
+        let o = exosynth(
+            dir.path(),
+            &["optimise", &format!("problems/{name}.toml"), "--quiet"],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let made = files_below(&dir.path().join("results").join(name));
+        let shipped = files_below(&repo.join("results").join(name));
+        assert_eq!(made.len(), shipped.len(), "{name}");
+        for (m, s) in made.iter().zip(&shipped) {
+            assert_eq!(m.file_name(), s.file_name());
+            if m.file_name().is_some_and(|n| n == "manifest.json") {
+                continue;
+            }
+            assert!(
+                std::fs::read(m).unwrap() == std::fs::read(s).unwrap(),
+                "{} differs",
+                s.display()
+            );
+        }
+    }
+}

@@ -6,13 +6,15 @@ use crate::linkage::Cycle;
 use plotters::prelude::*;
 
 /// The series colours, distinguishable in print and for the common colour blindnesses.
-pub const PALETTE: [RGBColor; 6] = [
+pub const PALETTE: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
     RGBColor(204, 121, 167),
     RGBColor(86, 180, 233),
     RGBColor(230, 159, 0),
+    RGBColor(0, 0, 0),
+    RGBColor(153, 153, 153),
 ];
 
 fn escape_xml(s: &str) -> String {
