@@ -17,7 +17,7 @@
 //! offset_B_deg = 0.0  # optional, as are offset_C_deg and offset_G_deg
 //! ```
 
-use super::{GaitSource, PatientSpec, ProblemError, line_of};
+use super::{GaitSource, PatientSpec, ProblemError, line_of, toml_error};
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
 use crate::linkage::leg::{Forward, LegDesign};
@@ -93,14 +93,7 @@ pub struct LegProblem {
 /// ```
 pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProblem, ProblemError> {
     let file = file.as_ref();
-    let raw: RawLeg = toml::from_str(text).map_err(|e| {
-        // A missing key has no line of its own (its span is the whole table).
-        let line = e
-            .span()
-            .filter(|_| !e.message().starts_with("missing field"))
-            .map(|s| line_of(text, s.start));
-        ProblemError::new(file, line, None, e.message().trim().to_string())
-    })?;
+    let raw: RawLeg = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
     let length = |key: &str, v: &Spanned<f64>, allow_zero: bool| {
         let x = *v.get_ref();

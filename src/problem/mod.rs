@@ -96,3 +96,13 @@ pub fn read_text(path: impl AsRef<Path>) -> Result<String, ProblemError> {
     std::fs::read_to_string(path)
         .map_err(|e| ProblemError::new(path, None, None, format!("cannot read: {e}")))
 }
+
+/// A TOML parse error as a [`ProblemError`] naming the file and the line; a missing key has no
+/// line of its own (its span is the whole table), so none is given for it.
+pub(crate) fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> ProblemError {
+    let line = e
+        .span()
+        .filter(|_| !e.message().starts_with("missing field"))
+        .map(|s| line_of(text, s.start));
+    ProblemError::new(file, line, None, e.message().trim().to_string())
+}

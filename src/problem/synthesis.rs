@@ -39,7 +39,7 @@
 //! keep = 10
 //! ```
 
-use super::{GaitSource, PatientSpec, ProblemError, line_of};
+use super::{GaitSource, PatientSpec, ProblemError, line_of, toml_error};
 use crate::fit::Constraints;
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
@@ -378,13 +378,7 @@ pub fn parse_synthesis_problem(
     text: &str,
 ) -> Result<SynthesisProblem, ProblemError> {
     let file = file.as_ref();
-    let raw: RawSynthesis = toml::from_str(text).map_err(|e| {
-        let line = e
-            .span()
-            .filter(|_| !e.message().starts_with("missing field"))
-            .map(|s| line_of(text, s.start));
-        ProblemError::new(file, line, None, e.message().trim().to_string())
-    })?;
+    let raw: RawSynthesis = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let _ = &raw.description;
     let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
     let err = |span: std::ops::Range<usize>, key: &str, reason: String| {

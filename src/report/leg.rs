@@ -436,7 +436,7 @@ pub fn leg_result_files(
 
 /// The leg's links as joint chains to draw: frame A-D, crank D-E, femur A-B-F, link 3 B-E-C,
 /// link 4 C-G, tibia F-G-M.
-const LEG_LINKS: [&[usize]; 6] = {
+pub(crate) const LEG_LINKS: [&[usize]; 6] = {
     use joints::*;
     [
         &[A, D],
@@ -448,12 +448,34 @@ const LEG_LINKS: [&[usize]; 6] = {
     ]
 };
 
-/// The fit plots: M's path over the ankle path, and hip and knee against gait phase.
+/// The fit plots of `analyse`.
 fn fit_files(
     a: &LegAnalysis,
     p: &PatientFit,
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
+    fit_plots(
+        &a.problem.name,
+        "exoskeleton",
+        ["fit-path.svg", "fit-angles.svg"],
+        &p.target,
+        &p.fit,
+        provenance,
+    )
+}
+
+/// Plots of one design's fit: M's path over the ankle path (with the error of each sample),
+/// and hip and knee flexion against gait phase over the target (and its band). `who` names
+/// the design in legends; `files` are the two file names.
+pub(crate) fn fit_plots(
+    title: &str,
+    who: &str,
+    files: [&str; 2],
+    target: &crate::gait::Target,
+    fit: &crate::fit::Fit,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let p = FitRef { target, fit };
     let xy =
         |v: &[nalgebra::Point2<f64>]| -> Vec<(f64, f64)> { v.iter().map(|q| (q.x, q.y)).collect() };
     let m = &p.fit.metrics;
@@ -471,7 +493,7 @@ fn fit_files(
             dots: true,
         },
         plots::PathSeries {
-            label: "exoskeleton M over a crank turn".into(),
+            label: format!("{who}: M over a crank turn"),
             points: xy(&p.fit.path),
             closed: true,
             dots: false,
@@ -492,7 +514,7 @@ fn fit_files(
         .collect();
     let caption = format!(
         "{}: ankle M against the patient's ankle, relative to the hip (path RMS {:.1} mm, shape {:.1} mm)",
-        a.problem.name, m.path_rms_mm, m.shape_mm
+        title, m.path_rms_mm, m.shape_mm
     );
     let path_svg = plots::path_overlay(
         &caption,
@@ -503,7 +525,7 @@ fn fit_files(
         provenance,
     )
     .map_err(|reason| Error::Plot {
-        name: "fit-path.svg".into(),
+        name: files[0].into(),
         reason,
     })?;
     let pct: Vec<f64> = p.target.phase.iter().map(|x| 100.0 * x).collect();
@@ -529,7 +551,7 @@ fn fit_files(
             thin: None,
             lines: vec![
                 ("target mean".into(), line(&p.target.hip_deg)),
-                ("exoskeleton".into(), line(&p.fit.hip_deg)),
+                (who.into(), line(&p.fit.hip_deg)),
             ],
         },
         plots::Panel {
@@ -539,25 +561,31 @@ fn fit_files(
             thin: None,
             lines: vec![
                 ("target mean".into(), line(&p.target.knee_deg)),
-                ("exoskeleton".into(), line(&p.fit.knee_deg)),
+                (who.into(), line(&p.fit.knee_deg)),
             ],
         },
     ];
     let angles_svg = plots::panels_chart(
         &format!(
             "{}: joint angles against gait phase, at the best timing",
-            a.problem.name
+            title
         ),
         "gait phase (% of cycle)",
         &panels,
         provenance,
     )
     .map_err(|reason| Error::Plot {
-        name: "fit-angles.svg".into(),
+        name: files[1].into(),
         reason,
     })?;
     Ok(vec![
-        ResultFile::new("fit-path.svg", path_svg),
-        ResultFile::new("fit-angles.svg", angles_svg),
+        ResultFile::new(files[0], path_svg),
+        ResultFile::new(files[1], angles_svg),
     ])
+}
+
+/// The two things a fit plot needs, under the names the code above uses.
+struct FitRef<'a> {
+    target: &'a crate::gait::Target,
+    fit: &'a crate::fit::Fit,
 }

@@ -3,6 +3,7 @@
 
 use super::Provenance;
 use crate::linkage::Cycle;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// The series colours, distinguishable in print and for the common colour blindnesses.
@@ -97,6 +98,43 @@ fn equal_scale(
     (xs, ys, (width, height))
 }
 
+/// A chart of f64 against f64 drawn into an SVG string.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Labelled lines in the palette's colours, each with its legend entry.
+fn draw_lines<L: AsRef<str>>(
+    chart: &mut Chart<'_, '_>,
+    lines: &[(L, Vec<Xy>)],
+) -> Result<(), String> {
+    for (k, (label, pts)) in lines.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+            .map_err(plot_err)?
+            .label(label.as_ref())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+            });
+    }
+    Ok(())
+}
+
+/// The legend box, in one style for every plot.
+fn draw_legend<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    font: u32,
+    position: SeriesLabelPosition,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", font))
+        .position(position)
+        .draw()
+        .map_err(plot_err)
+}
+
 /// A line chart of several labelled series against a common x.
 ///
 /// ```
@@ -132,24 +170,8 @@ pub fn line_chart(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(plot_err)?;
-        for (k, (label, pts)) in lines.iter().enumerate() {
-            let color = PALETTE[k % PALETTE.len()];
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                .map_err(plot_err)?
-                .label(*label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(plot_err)?;
+        draw_lines(&mut chart, lines)?;
+        draw_legend(&mut chart, 14, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(plot_err)?;
     }
     Ok(with_provenance(svg, provenance))
@@ -256,14 +278,7 @@ pub fn linkage_poses(
             .legend(|(x, y)| {
                 PathElement::new(vec![(x, y), (x + 24, y)], PALETTE[0].stroke_width(3))
             });
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(plot_err)?;
+        draw_legend(&mut chart, 14, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(plot_err)?;
     }
     Ok(with_provenance(svg, provenance))
@@ -354,14 +369,7 @@ pub fn path_overlay(
                     .map_err(plot_err)?;
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(plot_err)?;
+        draw_legend(&mut chart, 14, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(plot_err)?;
     }
     Ok(with_provenance(svg, provenance))
@@ -471,24 +479,8 @@ pub fn panels_chart(
                     }
                 }
             }
-            for (k, (label, line)) in panel.lines.iter().enumerate() {
-                let color = PALETTE[k % PALETTE.len()];
-                chart
-                    .draw_series(LineSeries::new(line.iter().copied(), color.stroke_width(2)))
-                    .map_err(plot_err)?
-                    .label(label.as_str())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
-                    });
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(plot_err)?;
+            draw_lines(&mut chart, &panel.lines)?;
+            draw_legend(&mut chart, 13, SeriesLabelPosition::UpperLeft)?;
         }
         root.present().map_err(plot_err)?;
     }

@@ -309,99 +309,14 @@ pub fn synthesis_files(
             name: "best design".into(),
             reason: e.to_string(),
         })?;
-        let xy = |v: &[nalgebra::Point2<f64>]| -> Vec<(f64, f64)> {
-            v.iter().map(|q| (q.x, q.y)).collect()
-        };
-        let series = [
-            plots::PathSeries {
-                label: "human ankle path".into(),
-                points: xy(&target.dense_ankle_path(crate::fit::TURN_SAMPLES)),
-                closed: true,
-                dots: false,
-            },
-            plots::PathSeries {
-                label: "ankle at the gait samples".into(),
-                points: xy(&target.ankle),
-                closed: true,
-                dots: true,
-            },
-            plots::PathSeries {
-                label: "M of design 1 over a crank turn".into(),
-                points: xy(&fit.path),
-                closed: true,
-                dots: false,
-            },
-            plots::PathSeries {
-                label: "M at the samples' crank angles".into(),
-                points: xy(&fit.ankle),
-                closed: true,
-                dots: true,
-            },
-        ];
-        let links: Vec<_> = fit
-            .ankle
-            .iter()
-            .zip(&target.ankle)
-            .map(|(q, t)| ((q.x, q.y), (t.x, t.y)))
-            .collect();
-        let svg = plots::path_overlay(
-            &format!(
-                "{} design 1: M against the ankle (path RMS {:.1} mm)",
-                problem.name, best.metrics.path_rms_mm
-            ),
-            "forward (mm)",
-            "up (mm)",
-            &series,
-            &links,
+        files.extend(super::leg::fit_plots(
+            &format!("{} design 1", problem.name),
+            "design 1",
+            ["best-path.svg", "best-angles.svg"],
+            target,
+            &fit,
             provenance,
-        )
-        .map_err(|reason| Error::Plot {
-            name: "best-path.svg".into(),
-            reason,
-        })?;
-        files.push(ResultFile::new("best-path.svg", svg));
-        let pct: Vec<f64> = target.phase.iter().map(|x| 100.0 * x).collect();
-        let line =
-            |v: &[f64]| -> Vec<(f64, f64)> { pct.iter().copied().zip(v.iter().copied()).collect() };
-        let panels = [
-            plots::Panel {
-                title: format!(
-                    "hip flexion (RMS difference {:.1} deg)",
-                    best.metrics.hip_rms_deg
-                ),
-                y_desc: "hip flexion (deg)".into(),
-                band: None,
-                thin: None,
-                lines: vec![
-                    ("target".into(), line(&target.hip_deg)),
-                    ("design 1".into(), line(&fit.hip_deg)),
-                ],
-            },
-            plots::Panel {
-                title: format!(
-                    "knee flexion (RMS difference {:.1} deg)",
-                    best.metrics.knee_rms_deg
-                ),
-                y_desc: "knee flexion (deg)".into(),
-                band: None,
-                thin: None,
-                lines: vec![
-                    ("target".into(), line(&target.knee_deg)),
-                    ("design 1".into(), line(&fit.knee_deg)),
-                ],
-            },
-        ];
-        let svg = plots::panels_chart(
-            &format!("{} design 1: joint angles against gait phase", problem.name),
-            "gait phase (% of cycle)",
-            &panels,
-            provenance,
-        )
-        .map_err(|reason| Error::Plot {
-            name: "best-angles.svg".into(),
-            reason,
-        })?;
-        files.push(ResultFile::new("best-angles.svg", svg));
+        )?);
         let linkage = best.design.linkage().map_err(|e| Error::Plot {
             name: "best-linkage.svg".into(),
             reason: e.to_string(),
@@ -409,17 +324,6 @@ pub fn synthesis_files(
         let cycle = linkage.simulate(&crate::linkage::CrankGrid::uniform(
             crate::fit::TURN_SAMPLES,
         ));
-        let links: [&[usize]; 6] = {
-            use crate::linkage::leg::joints::*;
-            [
-                &[A, D],
-                &[D, E],
-                &[A, B, F],
-                &[B, E, C],
-                &[C, G],
-                &[F, G, M],
-            ]
-        };
         let svg = plots::linkage_poses(
             &format!(
                 "{} design 1 at 8 poses (walking towards {})",
@@ -427,7 +331,7 @@ pub fn synthesis_files(
                 best.design.forward.as_str()
             ),
             &cycle,
-            &links,
+            &super::leg::LEG_LINKS,
             &crate::linkage::leg::joints::NAMES,
             crate::linkage::leg::joints::M,
             8,
