@@ -787,3 +787,31 @@ fn shipped_synthesis_results_are_regenerated_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn a_time_budget_runs_and_is_marked_not_reproducible() {
+    let text = SYNTHESIS.replace(
+        "evaluations = 2000000",
+        "evaluations = 100000000\nseconds = 0.4",
+    );
+    let dir = synthesis_dir(&text);
+    let o = exosynth(
+        dir.path(),
+        &["optimise", "problems/leg-synthesis.toml", "--quiet"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).is_empty(), "--quiet prints nothing");
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("results/leg-synthesis/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(m["reproducible"], false);
+    assert!(
+        m["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["stopped"].as_str().unwrap().contains("Timeout"))
+    );
+    assert!(m["wall_time_s"].as_f64().unwrap() < 5.0);
+}

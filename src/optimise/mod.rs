@@ -238,10 +238,13 @@ pub fn optimise(
     let starts = starts(problem);
     let mut bounds = problem.free_bounds();
     bounds.push((0.0, TAU)); // the phase offset
-    let deadline = problem
-        .budget
-        .seconds
-        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    // A time budget is shared out per run: half for round 1, half for round 2, each round's
+    // share split over the waves of runs that the threads can carry at once.
+    let threads = rayon::current_num_threads().max(1);
+    let share = |runs: usize, half: f64| {
+        let waves = runs.div_ceil(threads).max(1);
+        Duration::from_secs_f64(half / waves as f64)
+    };
     let mut template = problem.design(
         &problem.full_parameters(&[]),
         sizes.thigh_mm,
@@ -265,7 +268,8 @@ pub fn optimise(
     let first = problem.budget.evaluations / 2 / starts.len() as u64;
     let run_start = |start: Start,
                      solver: Option<DifferentialEvolution>,
-                     budget: u64|
+                     budget: u64,
+                     time: Option<Duration>|
      -> Result<DifferentialEvolution, ProblemError> {
         let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
         // Any valid leg serves as the template; its numbers are rewritten per design.
@@ -285,8 +289,8 @@ pub fn optimise(
                 .and_then(|d| d.with_periodic(bounds.len() - 1))
                 .map_err(|e| bad(e.to_string()))?,
         };
-        if let Some(d) = deadline {
-            de = de.with_deadline(d);
+        if let Some(t) = time {
+            de = de.with_deadline(Instant::now() + t);
         }
         let fresh = de.history().is_empty();
         let pop = de.population_size() as u64;
@@ -306,7 +310,10 @@ pub fn optimise(
     };
     let round1: Vec<DifferentialEvolution> = starts
         .par_iter()
-        .map(|&start| run_start(start, None, first))
+        .map(|&start| {
+            let time = problem.budget.seconds.map(|s| share(starts.len(), 0.5 * s));
+            run_start(start, None, first, time)
+        })
         .collect::<Result<_, _>>()?;
     let best_of =
         |s: &DifferentialEvolution| s.history().last().map(|h| h.1).unwrap_or(f64::INFINITY);
@@ -320,7 +327,10 @@ pub fn optimise(
         .map(|&i| (i, solvers[i].take().expect("each start once")))
         .collect::<Vec<_>>()
         .into_par_iter()
-        .map(|(i, s)| run_start(starts[i], Some(s), second).map(|s| (i, s)))
+        .map(|(i, s)| {
+            let time = problem.budget.seconds.map(|t| share(continuing, 0.5 * t));
+            run_start(starts[i], Some(s), second, time).map(|s| (i, s))
+        })
         .collect::<Result<_, _>>()?;
     for (i, s) in again {
         solvers[i] = Some(s);
