@@ -16,3 +16,32 @@ pub use target::{Target, ThighReference, ankle_position};
 /// problems/gait/README.md), built into the binary so that a machine without the repository's
 /// problems/ folder still has a default gait.
 pub const NORMATIVE_CSV: &str = include_str!("../../problems/gait/normative.csv");
+
+/// A CSV reader over `text` (cells trimmed, `#` lines skipped) and its header names in lower
+/// case, so columns are found by name whatever their case. `flexible` allows short rows (a
+/// recording's missing trailing cells).
+pub(crate) fn csv_with_headers<'a>(
+    source: &std::path::Path,
+    text: &'a str,
+    flexible: bool,
+) -> Result<(csv::Reader<&'a [u8]>, Vec<String>), crate::problem::ProblemError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .flexible(flexible)
+        .from_reader(text.as_bytes());
+    let headers = reader
+        .headers()
+        .map_err(|e| {
+            crate::problem::ProblemError::new(
+                source,
+                Some(1),
+                None,
+                format!("cannot read the header: {e}"),
+            )
+        })?
+        .iter()
+        .map(|h| h.to_ascii_lowercase())
+        .collect();
+    Ok((reader, headers))
+}

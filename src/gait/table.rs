@@ -111,16 +111,7 @@ impl GaitTable {
         let err = |line: Option<usize>, key: Option<&str>, reason: String| {
             ProblemError::new(source, line, key, reason)
         };
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .comment(Some(b'#'))
-            .from_reader(text.as_bytes());
-        let headers: Vec<String> = reader
-            .headers()
-            .map_err(|e| err(Some(1), None, format!("cannot read the header: {e}")))?
-            .iter()
-            .map(|h| h.to_ascii_lowercase())
-            .collect();
+        let (mut reader, headers) = super::csv_with_headers(source, text, false)?;
         let one =
             |role: &str, names: &[&str], required: bool| -> Result<Option<usize>, ProblemError> {
                 let found = find(&headers, names);

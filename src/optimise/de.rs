@@ -199,6 +199,14 @@ impl DifferentialEvolution {
             .unwrap_or(0)
     }
 
+    /// The state after a generation: the best member and its cost.
+    fn report(&self, state: DeState) -> DeState {
+        let best = self.best();
+        state
+            .param(self.population[best].clone())
+            .cost(self.costs[best])
+    }
+
     fn trial(&mut self, i: usize, pbest: &[usize]) -> Vec<f64> {
         let n = self.population_size;
         let p = pbest[self.index(pbest.len())];
@@ -254,13 +262,7 @@ where
     ) -> Result<(DeState, Option<KV>), ArgminError> {
         // A solver handed back for more generations keeps its population.
         if !self.population.is_empty() {
-            let best = self.best();
-            return Ok((
-                state
-                    .param(self.population[best].clone())
-                    .cost(self.costs[best]),
-                None,
-            ));
+            return Ok((self.report(state), None));
         }
         // Latin-hypercube-like start: each dimension's strata shuffled independently, so the
         // first population covers every bound evenly.
@@ -283,14 +285,9 @@ where
             .collect::<Result<_, _>>()?;
         self.population = population;
         self.evaluations += n as u64;
-        let best = self.best();
-        self.history.push((self.evaluations, self.costs[best]));
-        Ok((
-            state
-                .param(self.population[best].clone())
-                .cost(self.costs[best]),
-            None,
-        ))
+        self.history
+            .push((self.evaluations, self.costs[self.best()]));
+        Ok((self.report(state), None))
     }
 
     fn next_iter(
@@ -313,14 +310,9 @@ where
             }
         }
         self.evaluations += n as u64;
-        let best = self.best();
-        self.history.push((self.evaluations, self.costs[best]));
-        Ok((
-            state
-                .param(self.population[best].clone())
-                .cost(self.costs[best]),
-            None,
-        ))
+        self.history
+            .push((self.evaluations, self.costs[self.best()]));
+        Ok((self.report(state), None))
     }
 
     fn terminate(&mut self, _state: &DeState) -> TerminationStatus {
