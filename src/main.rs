@@ -302,6 +302,25 @@ fn optimise_command(
             s.stopped
         );
     }
+    for (start, r) in &outcome.refinements {
+        let show = |k: f64| {
+            if k < 1e6 {
+                format!("{k:.3} mm")
+            } else {
+                format!("misses by {:.1e}", k - 1e6)
+            }
+        };
+        println!(
+            "  refine {:<37} {:>3} QPs, {:>2} steps kept  {} -> {}  KKT {:.1e}  ({})",
+            start.label(),
+            r.iterations,
+            r.accepted,
+            show(r.key_before),
+            show(r.key_after),
+            r.kkt_residual,
+            r.stopped
+        );
+    }
     println!(
         "{:>4} {:>10} {:>8} {:>8} {:>9} {:>9} {:>8}  feasible",
         "rank", "path_rms", "shape", "min_tr", "hip_rom", "knee_rom", "modes"
@@ -321,7 +340,7 @@ fn optimise_command(
             if d.feasible() {
                 "yes".to_string()
             } else {
-                format!("NO, misses by {:.4}", d.violation)
+                format!("NO, misses by {:.1e}", d.violation)
             }
         );
     }

@@ -360,3 +360,37 @@ fn a_noisy_recording_averages_back_to_its_generating_cycle() {
     let got = avg.strides.iter().map(|s| s.duration_s).sum::<f64>() / avg.strides.len() as f64;
     assert!((got - gen_mean).abs() < 0.03, "{got} vs {gen_mean}");
 }
+
+#[test]
+fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual() {
+    use exosynth::optimise::optimise;
+    use exosynth::problem::parse_synthesis_problem;
+    let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
+    let mut p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
+    p.budget.evaluations = 60_000; // a rough global stage, so refinement has work to do
+    let target = p.patient.target().unwrap();
+    let out = optimise(&p, &target, &Default::default()).unwrap();
+    let best = out
+        .refinements
+        .iter()
+        .map(|(_, r)| r)
+        .min_by(|a, b| a.key_after.total_cmp(&b.key_after))
+        .unwrap();
+    assert!(best.accepted > 0, "{best:?}");
+    assert!(
+        best.key_after < best.key_before - 0.1,
+        "{} -> {}",
+        best.key_before,
+        best.key_after
+    );
+    assert!(best.kkt_residual.is_finite());
+    // the refined design is in the ranking: the winner is at least as good
+    assert!(out.designs[0].rank_key() <= best.key_after + 1e-9);
+    // and every refinement's reported key is what the full metrics say of its design
+    for (_, r) in &out.refinements {
+        let m = evaluate(&r.design, &target).unwrap().metrics;
+        let v = p.constraints.violation(&m.constraint_values());
+        let key = if v <= 0.0 { m.path_rms_mm } else { 1e6 + v };
+        assert!((key - r.key_after).abs() < 1e-9);
+    }
+}

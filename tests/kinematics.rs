@@ -490,3 +490,160 @@ fn flexion_matches_a_hand_computed_pose() {
     let b = cycle.joint(0, B);
     assert!(dist(f, Point2::from(b.coords * 4.5)) < 1e-9);
 }
+
+// ---------------------------------------------------------------------------------------
+// The generic chain used for derivatives: equal to the interpreter, and its forward-mode
+// derivatives equal to finite differences.
+// ---------------------------------------------------------------------------------------
+
+use exosynth::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
+use num_dual::DualSVec64;
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 100,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(77),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn generic_chain_equals_the_linkage_interpreter(d in random_leg()) {
+        let grid = CrankGrid::uniform(72);
+        let cycle = d.linkage().unwrap().simulate(&grid);
+        let nums = LegNumbers::from_design(&d);
+        prop_assume!((0..cycle.len()).any(|i| cycle.margin(i) > 0.0));
+        for (i, &t) in grid.angles().iter().enumerate() {
+            let p = leg_pose(&nums, d.mode_b.sign(), d.mode_g.sign(), t);
+            // The first dyad's margin depends on the crank alone: equal everywhere.
+            prop_assert!((p.margin[0] - cycle.dyad(i, 0).margin).abs() < 1e-9);
+            // Where a dyad cannot assemble, each solver puts the joints somewhere finite but
+            // arbitrary; the chain is compared where it exists.
+            if cycle.margin(i) <= 0.0 {
+                continue;
+            }
+            for j in 0..8 {
+                let q = cycle.joint(i, j);
+                prop_assert!((p.joints[j].0 - q.x).abs() < 1e-9 && (p.joints[j].1 - q.y).abs() < 1e-9,
+                    "joint {j} at {i}: {:?} vs {q:?}", p.joints[j]);
+            }
+            for k in 0..2 {
+                prop_assert!((p.margin[k] - cycle.dyad(i, k).margin).abs() < 1e-9);
+                prop_assert!((p.cos_apex[k] - cycle.dyad(i, k).cos_apex).abs() < 1e-12);
+            }
+        }
+    }
+}
+
+/// Every output of the chain as plain numbers, for finite differences.
+fn outputs(n: &LegNumbers<f64>, modes: (f64, f64), t: f64, forward: f64) -> [f64; 8] {
+    let p = leg_pose(n, modes.0, modes.1, t);
+    let (h, k) = flexion_deg(&p, forward);
+    [
+        p.joints[7].0,
+        p.joints[7].1,
+        p.margin[0],
+        p.margin[1],
+        p.cos_apex[0],
+        p.cos_apex[1],
+        h,
+        k,
+    ]
+}
+
+#[test]
+fn forward_mode_derivatives_match_central_differences() {
+    type D = DualSVec64<14>;
+    let designs = [LegDesign::paper(), {
+        let mut d = LegDesign::paper();
+        d.offset_b_deg = 12.0;
+        d.offset_g_deg = -9.0;
+        d.offset_c_deg = 5.0;
+        d
+    }];
+    for design in designs {
+        let base = LegNumbers::from_design(&design);
+        let modes = (design.mode_b.sign(), design.mode_g.sign());
+        let fwd = design.forward.sign();
+        let fields = |n: &LegNumbers<f64>| -> [f64; 13] {
+            [
+                n.de, n.ab, n.af, n.be, n.ce, n.fg, n.cg, n.fm, n.dx, n.dy, n.offset_b, n.offset_c,
+                n.offset_g,
+            ]
+        };
+        let with = |v: [f64; 13]| LegNumbers {
+            de: v[0],
+            ab: v[1],
+            af: v[2],
+            be: v[3],
+            ce: v[4],
+            fg: v[5],
+            cg: v[6],
+            fm: v[7],
+            dx: v[8],
+            dy: v[9],
+            offset_b: v[10],
+            offset_c: v[11],
+            offset_g: v[12],
+        };
+        for &theta in &[0.3, 1.9, 4.4] {
+            // 13 dimensions and the crank angle as variables
+            let v = fields(&base);
+            let dn: LegNumbers<D> = {
+                let x: Vec<D> = (0..13).map(|i| D::from_re(v[i]).derivative(i)).collect();
+                LegNumbers {
+                    de: x[0],
+                    ab: x[1],
+                    af: x[2],
+                    be: x[3],
+                    ce: x[4],
+                    fg: x[5],
+                    cg: x[6],
+                    fm: x[7],
+                    dx: x[8],
+                    dy: x[9],
+                    offset_b: x[10],
+                    offset_c: x[11],
+                    offset_g: x[12],
+                }
+            };
+            let p = leg_pose(&dn, modes.0, modes.1, D::from_re(theta).derivative(13));
+            let (h, k) = flexion_deg(&p, fwd);
+            let duals = [
+                p.joints[7].0,
+                p.joints[7].1,
+                p.margin[0],
+                p.margin[1],
+                p.cos_apex[0],
+                p.cos_apex[1],
+                h,
+                k,
+            ];
+            for var in 0..14 {
+                let step = 1e-6;
+                let (plus, minus) = if var < 13 {
+                    let (mut a, mut b) = (v, v);
+                    a[var] += step;
+                    b[var] -= step;
+                    (
+                        outputs(&with(a), modes, theta, fwd),
+                        outputs(&with(b), modes, theta, fwd),
+                    )
+                } else {
+                    (
+                        outputs(&base, modes, theta + step, fwd),
+                        outputs(&base, modes, theta - step, fwd),
+                    )
+                };
+                for (o, d) in duals.iter().enumerate() {
+                    let fd = (plus[o] - minus[o]) / (2.0 * step);
+                    let ad = d.eps.unwrap_generic(nalgebra::Const::<14>, nalgebra::U1)[var];
+                    assert!(
+                        (fd - ad).abs() < 1e-5 * (1.0 + ad.abs()),
+                        "output {o}, variable {var}, theta {theta}: AD {ad} vs FD {fd}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -7,6 +7,7 @@
 mod cycle;
 mod dyad;
 pub mod leg;
+pub mod leg_dual;
 mod turn;
 
 pub use cycle::{CrankGrid, Cycle};

@@ -18,8 +18,10 @@
 //! the same modes are dropped as duplicates.
 
 mod de;
+mod refine;
 
 pub use de::{DeError, DifferentialEvolution};
+pub use refine::{Refinement, refine};
 
 use crate::fit::{Metrics, QuickFit, evaluate};
 use crate::gait::Target;
@@ -132,6 +134,9 @@ pub struct Outcome {
     pub stages: Vec<StageReport>,
     /// Total objective evaluations of the global stage.
     pub evaluations: u64,
+    /// The local refinement of the best distinct designs of the global stage, with their
+    /// starts.
+    pub refinements: Vec<(Start, Refinement)>,
 }
 
 /// The global stage's objective for one start: the searched dimensions plus the phase offset
@@ -213,6 +218,10 @@ pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
 const SAMPLING_SLACK: f64 = 0.03;
 /// Members of each run's final population re-evaluated with the full metrics.
 const CANDIDATES_PER_START: usize = 16;
+/// Distinct designs of the global stage refined locally.
+const REFINED: usize = 4;
+/// SQP iterations per refinement at most.
+const REFINE_ITERATIONS: usize = 40;
 /// Designs closer than this (in the unit box of the bounds) are the same design.
 const DISTINCT: f64 = 0.05;
 
@@ -390,9 +399,9 @@ pub fn optimise(
         .iter()
         .map(|(lo, hi)| (hi - lo).max(1e-12))
         .collect();
-    let mut kept: Vec<(Start, Vec<f64>, RankedDesign)> = Vec::new();
-    for cand in ranked {
-        let duplicate = kept.iter().any(|(s, x, _)| {
+    let distinct = |kept: &[(Start, Vec<f64>, RankedDesign)],
+                    cand: &(Start, Vec<f64>, RankedDesign)| {
+        !kept.iter().any(|(s, x, _)| {
             s.mode_b == cand.0.mode_b
                 && s.mode_g == cand.0.mode_g
                 && x.iter()
@@ -402,16 +411,60 @@ pub fn optimise(
                     .sum::<f64>()
                     .sqrt()
                     < DISTINCT
-        });
-        if !duplicate {
-            kept.push(cand);
+        })
+    };
+    let pick = |ranked: Vec<(Start, Vec<f64>, RankedDesign)>, count: usize| {
+        let mut kept: Vec<(Start, Vec<f64>, RankedDesign)> = Vec::new();
+        for cand in ranked {
+            if distinct(&kept, &cand) {
+                kept.push(cand);
+            }
+            if kept.len() == count {
+                break;
+            }
         }
-        if kept.len() == problem.budget.keep {
-            break;
+        kept
+    };
+    // Local refinement of the best distinct designs, in parallel, each independent.
+    let seeds = pick(ranked.clone(), REFINED);
+    let refined: Vec<(Start, Refinement)> = seeds
+        .par_iter()
+        .map(|(start, x, _)| {
+            (
+                *start,
+                refine(
+                    problem,
+                    target,
+                    *start,
+                    x,
+                    sizes.thigh_mm,
+                    sizes.shank_mm,
+                    REFINE_ITERATIONS,
+                ),
+            )
+        })
+        .collect();
+    for (start, r) in &refined {
+        if let Ok(fit) = evaluate(&r.design, target) {
+            let violation = problem
+                .constraints
+                .violation(&fit.metrics.constraint_values());
+            ranked.push((
+                *start,
+                r.x.clone(),
+                RankedDesign {
+                    design: r.design,
+                    metrics: fit.metrics,
+                    violation,
+                },
+            ));
         }
     }
+    ranked.sort_by(|a, b| a.2.rank_key().total_cmp(&b.2.rank_key()));
+    let kept = pick(ranked, problem.budget.keep);
     Ok(Outcome {
         designs: kept.into_iter().map(|(_, _, d)| d).collect(),
+        refinements: refined,
         evaluations: stages.iter().map(|s| s.evaluations).sum(),
         stages,
     })

@@ -1,0 +1,531 @@
+//! Constrained local refinement: sequential quadratic programming on the path residuals
+//! (Gauss-Newton Hessian), each QP solved by clarabel.
+//!
+//! At each iterate the QP holds
+//! - the Gauss-Newton model of half the squared path residuals over the gait samples, with the
+//!   phase offset as a variable;
+//! - every constraint linearised at its active crank angles: each dyad's assembly margin at its
+//!   local minima and its apex cosine at its local extremes over the turn (refined between
+//!   samples), and the hip and knee extremes, which give the wearable bands and the ranges;
+//! - the bounds, and a box trust region in units of each bound's span.
+//!
+//! The linearised constraints are elastic (each may be missed at a steep price), so a QP always
+//! has a solution and an infeasible start is pulled towards feasibility. Derivatives come from
+//! forward-mode automatic differentiation of the leg's chain (num-dual). A step is kept when it
+//! improves the full metrics by the feasibility rules; the trust region grows after a step
+//! that reached it and shrinks after a refused one. The KKT residual reported is the
+//! stationarity of the Lagrangian of the original problem, with the QP's multipliers, scaled by
+//! the objective's gradient: `|S (grad f + sum_i lambda_i grad c_i)|_inf / (1 + |S grad f|_inf)`.
+
+use super::Start;
+use crate::fit::{Constraints, evaluate};
+use crate::gait::Target;
+use crate::linkage::leg::LegDesign;
+use crate::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
+use crate::linkage::{DyadSolution, MAX_JOINTS};
+use crate::numeric::minimise_on;
+use crate::problem::{Dimension, PARAMETERS, SynthesisProblem};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
+use nalgebra::{Point2, Vector2};
+use num_dual::DualSVec64;
+use std::f64::consts::TAU;
+
+/// Derivatives are carried for up to this many variables (11 dimensions and the offset).
+const NV: usize = 12;
+type Dual = DualSVec64<NV>;
+
+/// What a refinement did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refinement {
+    /// The refined design.
+    pub design: LegDesign,
+    /// The refined searched vector (dimensions, then the phase offset).
+    pub x: Vec<f64>,
+    /// SQP iterations (QPs solved).
+    pub iterations: usize,
+    /// Steps kept.
+    pub accepted: usize,
+    /// The KKT residual at the last QP (see the module notes).
+    pub kkt_residual: f64,
+    /// Why it stopped.
+    pub stopped: String,
+    /// The ranking key (path RMS when feasible, 1e6 + shortfall) before and after.
+    pub key_before: f64,
+    /// After.
+    pub key_after: f64,
+    /// The key after each iteration.
+    pub history: Vec<f64>,
+}
+
+fn dual(v: f64) -> Dual {
+    Dual::from_re(v)
+}
+
+fn gradient(d: &Dual, n: usize) -> Vec<f64> {
+    let eps = d.eps.unwrap_generic(nalgebra::Const::<NV>, nalgebra::U1);
+    (0..n).map(|i| eps[i]).collect()
+}
+
+/// The leg's numbers with the searched ones as AD variables 0..n-1 (the offset is variable n-1).
+fn numbers(problem: &SynthesisProblem, x: &[f64], thigh: f64, shank: f64) -> LegNumbers<Dual> {
+    let mut vals = [dual(0.0); 11];
+    let mut k = 0;
+    for (slot, dim) in vals.iter_mut().zip(&problem.dimensions) {
+        *slot = match dim {
+            Dimension::Fixed(v) => dual(*v),
+            Dimension::Free { .. } => {
+                let v = Dual::from_re(x[k]).derivative(k);
+                k += 1;
+                v
+            }
+        };
+    }
+    let rad = std::f64::consts::PI / 180.0;
+    let _ = PARAMETERS; // the order of `vals` is PARAMETERS'
+    LegNumbers {
+        de: vals[0],
+        ab: vals[1],
+        af: dual(thigh),
+        be: vals[2],
+        ce: vals[3],
+        fg: vals[4],
+        cg: vals[5],
+        fm: dual(shank),
+        dx: vals[6],
+        dy: vals[7],
+        offset_b: vals[8] * rad,
+        offset_c: vals[9] * rad,
+        offset_g: vals[10] * rad,
+    }
+}
+
+/// A linearised constraint: c(x) + grad . dx <= 0.
+struct Row {
+    value: f64,
+    grad: Vec<f64>,
+}
+
+/// Sampled local extrema (minima of `f`) over a uniform turn, each refined by Brent.
+fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    let h = TAU / n as f64;
+    let v: Vec<f64> = (0..n).map(|i| f(i as f64 * h)).collect();
+    let mut out = Vec::new();
+    for i in 0..n {
+        let (p, q) = (v[(i + n - 1) % n], v[(i + 1) % n]);
+        if v[i] <= p && v[i] < q {
+            let m = minimise_on((i as f64 - 1.0) * h, (i as f64 + 1.0) * h, 1e-9, f);
+            let (t, val) = if m.value < v[i] {
+                (m.x, m.value)
+            } else {
+                (i as f64 * h, v[i])
+            };
+            out.push((t.rem_euclid(TAU), val));
+        }
+    }
+    out
+}
+
+/// Builds the QP's constraint rows at `x`.
+fn constraint_rows(
+    problem: &SynthesisProblem,
+    c: &Constraints,
+    target_roms: (f64, f64),
+    design: &LegDesign,
+    x: &[f64],
+    thigh: f64,
+    shank: f64,
+) -> Vec<Row> {
+    let n = x.len();
+    let Ok(linkage) = design.linkage() else {
+        return Vec::new();
+    };
+    let fwd = design.forward.sign();
+    let pose = |t: f64| {
+        let mut j = [Point2::origin(); MAX_JOINTS];
+        let mut s = [DyadSolution {
+            apex: Point2::origin(),
+            margin: 0.0,
+            cos_apex: 0.0,
+        }; MAX_JOINTS];
+        let (sn, cs) = t.sin_cos();
+        linkage.pose(Vector2::new(cs, sn), &mut j, &mut s);
+        (j, s)
+    };
+    let flex = |t: f64| {
+        let (j, _) = pose(t);
+        let h = crate::linkage::leg::hip_flexion_deg(j[0], j[5], design.forward);
+        let k = crate::linkage::leg::knee_flexion_deg(j[0], j[5], j[7], design.forward);
+        (h, k)
+    };
+    let nums = numbers(problem, x, thigh, shank);
+    let (mb, mg) = (design.mode_b.sign(), design.mode_g.sign());
+    let at = |t: f64| leg_pose(&nums, mb, mg, dual(t));
+    let mut rows = Vec::new();
+    let near = 15.0; // only extremes within this many mm or deg of their bound are rows
+    for k in 0..2 {
+        for (t, m) in local_minima(TURN, &|t| pose(t).1[k].margin) {
+            if m - c.min_assembly_margin_mm < near {
+                let p = at(t);
+                rows.push(Row {
+                    value: c.min_assembly_margin_mm - m,
+                    grad: gradient(&-p.margin[k], n),
+                });
+            }
+        }
+        let cos_lim = c.min_transmission_deg.to_radians().cos();
+        for sign in [1.0, -1.0] {
+            for (t, neg) in local_minima(TURN, &|t| -sign * pose(t).1[k].cos_apex) {
+                let value = -neg;
+                // transmission within `near` deg of its bound, expressed on the cosine
+                if value > (c.min_transmission_deg + near).to_radians().cos() {
+                    let p = at(t);
+                    rows.push(Row {
+                        value: value - cos_lim,
+                        grad: gradient(&(p.cos_apex[k] * sign), n),
+                    });
+                }
+            }
+        }
+    }
+    // Hip and knee extremes over the turn: every local extreme within 1 deg of the global one
+    // can become it after a step, so each gives its rows.
+    let extremes = |which: usize, max: bool| -> Vec<(f64, f64)> {
+        let s = if max { -1.0 } else { 1.0 };
+        let all: Vec<(f64, f64)> = local_minima(TURN, &|t| {
+            let (h, kn) = flex(t);
+            s * if which == 0 { h } else { kn }
+        })
+        .into_iter()
+        .map(|(t, v)| (t, s * v))
+        .collect();
+        let best = all.iter().map(|p| s * p.1).fold(f64::INFINITY, f64::min);
+        all.into_iter().filter(|p| s * p.1 <= best + 1.0).collect()
+    };
+    let grad_at = |which: usize, t: f64| {
+        let p = at(t);
+        let (h, k) = flexion_deg(&p, fwd);
+        gradient(if which == 0 { &h } else { &k }, n)
+    };
+    let neg = |g: &[f64]| g.iter().map(|v| -v).collect::<Vec<_>>();
+    for (which, band, rom_target) in [
+        (0usize, c.hip_flexion_deg, target_roms.0),
+        (1usize, c.knee_flexion_deg, target_roms.1),
+    ] {
+        let lows: Vec<(f64, f64, Vec<f64>)> = extremes(which, false)
+            .into_iter()
+            .map(|(t, v)| (t, v, grad_at(which, t)))
+            .collect();
+        let highs: Vec<(f64, f64, Vec<f64>)> = extremes(which, true)
+            .into_iter()
+            .map(|(t, v)| (t, v, grad_at(which, t)))
+            .collect();
+        for (_, v, g) in &lows {
+            rows.push(Row {
+                value: band.0 - v,
+                grad: neg(g),
+            });
+        }
+        for (_, v, g) in &highs {
+            rows.push(Row {
+                value: v - band.1,
+                grad: g.clone(),
+            });
+        }
+        for (_, vl, gl) in &lows {
+            for (_, vh, gh) in &highs {
+                let diff: Vec<f64> = gh.iter().zip(gl).map(|(a, b)| a - b).collect();
+                let rom = vh - vl;
+                rows.push(Row {
+                    value: rom - rom_target - c.rom_tolerance_deg,
+                    grad: diff.clone(),
+                });
+                rows.push(Row {
+                    value: rom_target - c.rom_tolerance_deg - rom,
+                    grad: neg(&diff),
+                });
+            }
+        }
+    }
+    // A row that is not finite (a singular pose) would poison the QP.
+    rows.retain(|r| r.value.is_finite() && r.grad.iter().all(|g| g.is_finite()));
+    rows
+}
+
+/// Crank angles per turn when looking for constraints' active angles.
+const TURN: usize = 180;
+
+/// Residuals of M against the target at the samples, and their Jacobian (rows: x then y of
+/// each sample).
+fn residuals(
+    problem: &SynthesisProblem,
+    target: &Target,
+    design: &LegDesign,
+    x: &[f64],
+    thigh: f64,
+    shank: f64,
+    direction: f64,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = x.len();
+    let nums = numbers(problem, x, thigh, shank);
+    let psi = Dual::from_re(x[n - 1]).derivative(n - 1);
+    let fwd = design.forward.sign();
+    let (mut r, mut jac) = (Vec::new(), Vec::new());
+    for (p, a) in target.phase.iter().zip(&target.ankle) {
+        let pose = leg_pose(
+            &nums,
+            design.mode_b.sign(),
+            design.mode_g.sign(),
+            psi + direction * TAU * p,
+        );
+        let (mx, my) = pose.joints[7];
+        let ex = mx * fwd - a.x;
+        let ey = my - a.y;
+        r.push(ex.re);
+        jac.push(gradient(&ex, n));
+        r.push(ey.re);
+        jac.push(gradient(&ey, n));
+    }
+    (r, jac)
+}
+
+/// The feasibility-rule key of a design by the full metrics.
+fn key_of(c: &Constraints, design: &LegDesign, target: &Target) -> f64 {
+    match evaluate(design, target) {
+        Ok(fit) => {
+            let v = c.violation(&fit.metrics.constraint_values());
+            if v <= 0.0 {
+                fit.metrics.path_rms_mm
+            } else {
+                1e6 + v
+            }
+        }
+        Err(_) => f64::INFINITY,
+    }
+}
+
+/// Refines the searched vector `x0` (dimensions, then phase offset) of one start's design.
+pub fn refine(
+    problem: &SynthesisProblem,
+    target: &Target,
+    start: Start,
+    x0: &[f64],
+    thigh: f64,
+    shank: f64,
+    max_iterations: usize,
+) -> Refinement {
+    let n = x0.len();
+    let c = problem.constraints;
+    let mut bounds = problem.free_bounds();
+    bounds.push((f64::NEG_INFINITY, f64::INFINITY));
+    let spans: Vec<f64> = bounds
+        .iter()
+        .map(|(lo, hi)| {
+            if lo.is_finite() {
+                (hi - lo).max(1e-9)
+            } else {
+                TAU
+            }
+        })
+        .collect();
+    let design_of = |x: &[f64]| {
+        let all = problem.full_parameters(&x[..n - 1]);
+        problem.design(&all, thigh, shank, start.mode_b, start.mode_g)
+    };
+    let roms = (target.hip_rom_deg(), target.knee_rom_deg());
+    let mut x = x0.to_vec();
+    let mut design = design_of(&x);
+    let mut key = key_of(&c, &design, target);
+    let key_before = key;
+    let mut radius = 0.05;
+    let (mut iterations, mut accepted, mut kkt) = (0, 0, f64::INFINITY);
+    let mut history = Vec::new();
+    let mut stopped = format!("iteration limit ({max_iterations})");
+    if n > NV {
+        return Refinement {
+            design,
+            x,
+            iterations,
+            accepted,
+            kkt_residual: kkt,
+            stopped: "too many variables".into(),
+            key_before,
+            key_after: key,
+            history,
+        };
+    }
+    while iterations < max_iterations {
+        iterations += 1;
+        let (r, jac) = residuals(
+            problem,
+            target,
+            &design,
+            &x,
+            thigh,
+            shank,
+            f64::from(start.direction),
+        );
+        let rows = constraint_rows(problem, &c, roms, &design, &x, thigh, shank);
+        // Scaled variables u = dx / span.
+        let grad_f: Vec<f64> = (0..n)
+            .map(|j| r.iter().zip(&jac).map(|(ri, row)| ri * row[j]).sum::<f64>() * spans[j])
+            .collect();
+        let mut h = vec![vec![0.0; n]; n];
+        for row in &jac {
+            for a in 0..n {
+                for b in 0..n {
+                    h[a][b] += row[a] * spans[a] * row[b] * spans[b];
+                }
+            }
+        }
+        let trace = (0..n).map(|a| h[a][a]).sum::<f64>().max(1.0);
+        for (a, row) in h.iter_mut().enumerate() {
+            row[a] += 1e-9 * trace;
+        }
+        let m = rows.len();
+        let nx = n + m; // steps and one elastic slack per constraint
+        let rho = 10.0 * (1.0 + grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+        let mut p = vec![vec![0.0; nx]; nx];
+        for a in 0..n {
+            p[a][..n].copy_from_slice(&h[a]);
+        }
+        let mut q = grad_f.clone();
+        q.extend(std::iter::repeat_n(rho, m));
+        let mut a_rows: Vec<Vec<f64>> = Vec::new();
+        let mut b = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            let mut line = vec![0.0; nx];
+            for j in 0..n {
+                line[j] = row.grad[j] * spans[j];
+            }
+            line[n + i] = -1.0;
+            a_rows.push(line);
+            b.push(-row.value);
+        }
+        for i in 0..m {
+            let mut line = vec![0.0; nx];
+            line[n + i] = -1.0;
+            a_rows.push(line);
+            b.push(0.0);
+        }
+        let bound_start = a_rows.len();
+        for j in 0..n {
+            let (lo, hi) = bounds[j];
+            if hi.is_finite() {
+                let mut line = vec![0.0; nx];
+                line[j] = 1.0;
+                a_rows.push(line);
+                b.push(((hi - x[j]) / spans[j]).max(0.0));
+            }
+            if lo.is_finite() {
+                let mut line = vec![0.0; nx];
+                line[j] = -1.0;
+                a_rows.push(line);
+                b.push(((x[j] - lo) / spans[j]).max(0.0));
+            }
+        }
+        let trust_start = a_rows.len();
+        for j in 0..n {
+            for s in [1.0, -1.0] {
+                let mut line = vec![0.0; nx];
+                line[j] = s;
+                a_rows.push(line);
+                b.push(radius);
+            }
+        }
+        let p_csc = CscMatrix::from(&p);
+        let a_csc = CscMatrix::from(&a_rows);
+        let settings = match DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(200)
+            .build()
+        {
+            Ok(s) => s,
+            Err(_) => {
+                stopped = "clarabel settings refused".into();
+                break;
+            }
+        };
+        let cones = [NonnegativeConeT(a_rows.len())];
+        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, settings) else {
+            stopped = "QP refused by clarabel".into();
+            break;
+        };
+        solver.solve();
+        let status = solver.solution.status;
+        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            stopped = format!("QP not solved ({status:?})");
+            radius *= 0.25;
+            if radius < 1e-7 {
+                break;
+            }
+            continue;
+        }
+        let u: Vec<f64> = solver.solution.x[..n].to_vec();
+        let z = &solver.solution.z;
+        // Stationarity of the original Lagrangian with the QP's multipliers (trust-region rows
+        // excluded: at convergence the region is not binding).
+        let mut lag = grad_f.clone();
+        for (i, row) in rows.iter().enumerate() {
+            for j in 0..n {
+                lag[j] += z[i] * row.grad[j] * spans[j];
+            }
+        }
+        for (i, line) in a_rows
+            .iter()
+            .enumerate()
+            .take(trust_start)
+            .skip(bound_start)
+        {
+            for j in 0..n {
+                lag[j] += z[i] * line[j];
+            }
+        }
+        let gmax = grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        kkt = lag.iter().fold(0.0f64, |a, v| a.max(v.abs())) / (1.0 + gmax);
+        let step_max = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let trial: Vec<f64> = x
+            .iter()
+            .zip(&u)
+            .zip(&spans)
+            .map(|((xi, ui), s)| xi + ui * s)
+            .collect();
+        let mut trial = trial;
+        trial[n - 1] = trial[n - 1].rem_euclid(TAU);
+        let trial_design = design_of(&trial);
+        let trial_key = key_of(&c, &trial_design, target);
+        if trial_key < key {
+            x = trial;
+            design = trial_design;
+            key = trial_key;
+            accepted += 1;
+            if step_max >= 0.99 * radius {
+                radius = (radius * 2.0).min(0.2);
+            }
+        } else {
+            radius *= 0.25;
+        }
+        history.push(key);
+        if key < 1e6 && kkt < 1e-6 {
+            stopped = format!("KKT residual {kkt:.1e} below 1e-6");
+            break;
+        }
+        if radius < 1e-7 {
+            stopped = "trust region below 1e-7 of the bounds' span".into();
+            break;
+        }
+    }
+    Refinement {
+        design,
+        x,
+        iterations,
+        accepted,
+        kkt_residual: kkt,
+        stopped,
+        key_before,
+        key_after: key,
+        history,
+    }
+}
