@@ -125,8 +125,17 @@ impl DifferentialEvolution {
     ///
     /// ```
     /// # use exosynth::optimise::DifferentialEvolution;
-    /// let de = DifferentialEvolution::new(vec![(0.0, 1.0)], 1).unwrap();
-    /// let _ = de.with_deadline(std::time::Instant::now());
+    /// use argmin::core::{CostFunction, Error, Executor, TerminationReason, TerminationStatus};
+    /// struct Square;
+    /// impl CostFunction for Square {
+    ///     type Param = Vec<f64>;
+    ///     type Output = f64;
+    ///     fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> { Ok(x[0] * x[0]) }
+    /// }
+    /// let de = DifferentialEvolution::new(vec![(-1.0, 1.0)], 1).unwrap();
+    /// let past = de.with_deadline(std::time::Instant::now());
+    /// let res = Executor::new(Square, past).configure(|s| s.max_iters(1000)).run().unwrap();
+    /// assert_eq!(res.state().termination_status, TerminationStatus::Terminated(TerminationReason::Timeout));
     /// ```
     pub fn with_deadline(mut self, at: std::time::Instant) -> Self {
         self.deadline = Some(at);

@@ -103,8 +103,13 @@ impl RankedDesign {
     /// True when every constraint holds by the full metrics.
     ///
     /// ```
-    /// # use exosynth::optimise::RankedDesign;
-    /// # fn check(d: &RankedDesign) { assert_eq!(d.feasible(), d.violation == 0.0); }
+    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// let ok = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
+    /// let missing = RankedDesign { violation: 0.5, ..ok.clone() };
+    /// assert!(ok.feasible() && !missing.feasible());
     /// ```
     pub fn feasible(&self) -> bool {
         self.violation <= 0.0
@@ -113,8 +118,14 @@ impl RankedDesign {
     /// The ranking key: path RMS when feasible, 1e6 + shortfall otherwise.
     ///
     /// ```
-    /// # use exosynth::optimise::RankedDesign;
-    /// # fn check(d: &RankedDesign) { assert!(d.rank_key() >= 0.0); }
+    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// let ok = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
+    /// assert_eq!(ok.rank_key(), metrics.path_rms_mm);
+    /// let missing = RankedDesign { violation: 0.5, ..ok.clone() };
+    /// assert_eq!(missing.rank_key(), 1e6 + 0.5);
     /// ```
     pub fn rank_key(&self) -> f64 {
         if self.feasible() {
@@ -241,6 +252,42 @@ pub fn optimise(
     problem: &SynthesisProblem,
     target: &Target,
     progress: &AtomicU64,
+) -> Result<Outcome, ProblemError> {
+    optimise_with(problem, target, progress, Stages::default())
+}
+
+/// Which stages run (both by default); the quality benchmark compares them.
+///
+/// ```
+/// assert!(exosynth::optimise::Stages::default().refine);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stages {
+    /// Run the local refinement after the global stage.
+    pub refine: bool,
+}
+
+impl Default for Stages {
+    fn default() -> Self {
+        Stages { refine: true }
+    }
+}
+
+/// [`optimise`] with a choice of stages.
+///
+/// ```no_run
+/// use exosynth::optimise::{optimise_with, Stages};
+/// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// # let p = exosynth::problem::parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+/// # let target = p.patient.target().unwrap();
+/// let global_only = optimise_with(&p, &target, &Default::default(), Stages { refine: false }).unwrap();
+/// assert!(global_only.refinements.is_empty());
+/// ```
+pub fn optimise_with(
+    problem: &SynthesisProblem,
+    target: &Target,
+    progress: &AtomicU64,
+    run: Stages,
 ) -> Result<Outcome, ProblemError> {
     let sizes = problem.patient.patient()?;
     let quick = QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK));
@@ -426,7 +473,11 @@ pub fn optimise(
         kept
     };
     // Local refinement of the best distinct designs, in parallel, each independent.
-    let seeds = pick(ranked.clone(), REFINED);
+    let seeds = if run.refine {
+        pick(ranked.clone(), REFINED)
+    } else {
+        Vec::new()
+    };
     let refined: Vec<(Start, Refinement)> = seeds
         .par_iter()
         .map(|(start, x, _)| {
@@ -468,4 +519,77 @@ pub fn optimise(
         evaluations: stages.iter().map(|s| s.evaluations).sum(),
         stages,
     })
+}
+
+/// Plain random search with the global stage's objective and feasibility rules, as a baseline:
+/// `evaluations` designs drawn uniformly within the bounds, every start's modes and direction
+/// in turn, the phase offset uniform over the turn. Returns (evaluations, best rank key) at
+/// every improvement.
+///
+/// ```
+/// use exosynth::optimise::random_search;
+/// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// # let p = exosynth::problem::parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+/// # let target = p.patient.target().unwrap();
+/// let h = random_search(&p, &target, 2000, 1).unwrap();
+/// assert!(h.windows(2).all(|w| w[1].1 < w[0].1));
+/// ```
+pub fn random_search(
+    problem: &SynthesisProblem,
+    target: &Target,
+    evaluations: u64,
+    seed: u64,
+) -> Result<Vec<(u64, f64)>, ProblemError> {
+    use rand_chacha::ChaCha8Rng;
+    use rand_core::{Rng, SeedableRng};
+    let sizes = problem.patient.patient()?;
+    let quick = QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK));
+    let starts = starts(problem);
+    let bounds = problem.free_bounds();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut uniform = move || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    let mut template = problem.design(
+        &problem.full_parameters(&[]),
+        sizes.thigh_mm,
+        sizes.shank_mm,
+        AssemblyMode::Plus,
+        AssemblyMode::Plus,
+    );
+    for l in [
+        &mut template.de,
+        &mut template.ab,
+        &mut template.be,
+        &mut template.fg,
+        &mut template.cg,
+    ] {
+        *l = l.max(1.0);
+    }
+    let mut linkage = template
+        .linkage()
+        .map_err(|e| ProblemError::new(&problem.patient.source, None, None, e.to_string()))?;
+    let mut best = f64::INFINITY;
+    let mut history = Vec::new();
+    for i in 0..evaluations {
+        let start = starts[(i % starts.len() as u64) as usize];
+        let x: Vec<f64> = bounds
+            .iter()
+            .map(|(lo, hi)| lo + (hi - lo) * uniform())
+            .collect();
+        let design = problem.design(
+            &problem.full_parameters(&x),
+            sizes.thigh_mm,
+            sizes.shank_mm,
+            start.mode_b,
+            start.mode_g,
+        );
+        design.retune(&mut linkage);
+        let key = quick
+            .score(&linkage, design.forward, TAU * uniform(), start.direction)
+            .rank_key();
+        if key < best {
+            best = key;
+            history.push((i + 1, key));
+        }
+    }
+    Ok(history)
 }

@@ -82,10 +82,16 @@ fn parameter_columns(d: &LegDesign) -> [(&'static str, f64); 13] {
 /// round-trip form) so a design file re-read gives the same design bit for bit.
 ///
 /// ```
-/// # fn check(o: &exosynth::optimise::Outcome, p: &exosynth::report::Provenance) {
-/// let csv = exosynth::report::designs_csv(o, p);
+/// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
+/// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// let design = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
+/// let o = Outcome { designs: vec![design], stages: vec![], evaluations: 0, refinements: vec![] };
+/// let csv = exosynth::report::designs_csv(&o, &exosynth::report::Provenance::new("cmd", b""));
 /// assert!(csv.lines().nth(1).unwrap().starts_with("rank,DE,AB,AF"));
-/// # }
+/// let row: Vec<&str> = csv.lines().nth(2).unwrap().split(',').collect();
+/// assert_eq!((row[0], row[2], row[row.len() - 1]), ("1", "100", "true")); // rank, AB, feasible
 /// ```
 pub fn designs_csv(outcome: &Outcome, provenance: &Provenance) -> String {
     let mut s = String::new();
@@ -251,10 +257,15 @@ pub fn manifest_json(
 /// The ranked summary for `--json`.
 ///
 /// ```
-/// # fn check(o: &exosynth::optimise::Outcome) {
-/// let v: serde_json::Value = serde_json::from_str(&exosynth::report::ranked_json(o)).unwrap();
-/// assert!(v["designs"].is_array());
-/// # }
+/// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
+/// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// let design = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
+/// let o = Outcome { designs: vec![design], stages: vec![], evaluations: 0, refinements: vec![] };
+/// let v: serde_json::Value = serde_json::from_str(&exosynth::report::ranked_json(&o)).unwrap();
+/// assert_eq!(v["designs"][0]["AB"], 100.0);
+/// assert_eq!(v["designs"][0]["path_rms_mm"], metrics.path_rms_mm);
 /// ```
 pub fn ranked_json(outcome: &Outcome) -> String {
     let designs: Vec<serde_json::Value> = outcome

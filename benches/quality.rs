@@ -1,0 +1,137 @@
+//! The optimiser's quality against the bar: plain random search, the global stage
+//! alone, and global stage + local refinement on the same evaluation budget, and a larger
+//! budget. Not a timing benchmark (wall times are printed for information): it prints a
+//! Markdown table and writes convergence plots to target/quality/.
+//!
+//! Run: `cargo bench --bench quality`.
+
+use exosynth::optimise::{Stages, optimise_with, random_search};
+use exosynth::problem::parse_synthesis_problem;
+use exosynth::report::{Provenance, plots::line_chart};
+use std::time::Instant;
+
+fn key_text(k: f64) -> String {
+    if k < 1e6 {
+        format!("{k:.2} mm")
+    } else {
+        format!("infeasible (misses by {:.3})", k - 1e6)
+    }
+}
+
+fn main() {
+    let out = std::path::Path::new("target/quality");
+    let _ = std::fs::create_dir_all(out);
+    println!("| problem | method | evaluations | best path RMS | wall s |");
+    println!("| --- | --- | --- | --- | --- |");
+    for file in [
+        "problems/leg-synthesis.toml",
+        "problems/leg-synthesis-offsets.toml",
+    ] {
+        let text = std::fs::read_to_string(file).expect("shipped problem");
+        let problem = parse_synthesis_problem(file, &text).expect("valid problem");
+        let target = problem.patient.target().expect("valid patient");
+        let budget = problem.budget.evaluations;
+        let t = Instant::now();
+        let random = random_search(&problem, &target, budget, problem.budget.seed).expect("runs");
+        let random_wall = t.elapsed().as_secs_f64();
+        let random_best = random.last().map(|h| h.1).unwrap_or(f64::INFINITY);
+        println!(
+            "| {} | random search | {budget} | {} | {random_wall:.1} |",
+            problem.name,
+            key_text(random_best)
+        );
+        let mut curves: Vec<(String, Vec<(f64, f64)>)> = vec![(
+            "plain random search".into(),
+            random
+                .iter()
+                .filter(|h| h.1 < 1e6)
+                .map(|h| (h.0 as f64, h.1))
+                .collect(),
+        )];
+        for (label, refine) in [
+            ("global stage alone", false),
+            ("global stage + refinement", true),
+        ] {
+            let t = Instant::now();
+            let o = optimise_with(&problem, &target, &Default::default(), Stages { refine })
+                .expect("runs");
+            let wall = t.elapsed().as_secs_f64();
+            let best = o
+                .designs
+                .first()
+                .map(|d| d.rank_key())
+                .unwrap_or(f64::INFINITY);
+            println!(
+                "| {} | {label} | {} | {} | {wall:.1} |",
+                problem.name,
+                o.evaluations,
+                key_text(best)
+            );
+            if !refine {
+                // All starts share round 1 equally; the best quarter share round 2.
+                let n = o.stages.len() as u64;
+                let first = budget / 2 / n;
+                let continuing = o
+                    .stages
+                    .iter()
+                    .filter(|s| s.evaluations > first + 1000)
+                    .count()
+                    .max(1) as u64;
+                let mut points: Vec<(u64, f64)> = Vec::new();
+                for s in &o.stages {
+                    for &(e, k) in &s.history {
+                        let total = if e <= first {
+                            n * e
+                        } else {
+                            n * first + continuing * (e - first)
+                        };
+                        points.push((total, k));
+                    }
+                }
+                points.sort_by_key(|p| p.0);
+                let mut best_so_far = f64::INFINITY;
+                let curve: Vec<(f64, f64)> = points
+                    .into_iter()
+                    .filter_map(|(e, k)| {
+                        best_so_far = best_so_far.min(k);
+                        (best_so_far < 1e6).then_some((e as f64, best_so_far))
+                    })
+                    .collect();
+                curves.push(("differential evolution, all starts".into(), curve));
+            }
+        }
+        let mut large = problem.clone();
+        large.budget.evaluations = 5 * budget;
+        let t = Instant::now();
+        let o =
+            optimise_with(&large, &target, &Default::default(), Stages::default()).expect("runs");
+        let best = o
+            .designs
+            .first()
+            .map(|d| d.rank_key())
+            .unwrap_or(f64::INFINITY);
+        println!(
+            "| {} | global + refinement, 5x budget | {} | {} | {:.1} |",
+            problem.name,
+            o.evaluations,
+            key_text(best),
+            t.elapsed().as_secs_f64()
+        );
+        let refs: Vec<(&str, Vec<(f64, f64)>)> = curves
+            .iter()
+            .map(|(l, c)| (l.as_str(), c.clone()))
+            .collect();
+        if let Ok(svg) = line_chart(
+            &format!(
+                "{}: best feasible path RMS against evaluations (same budget)",
+                problem.name
+            ),
+            "objective evaluations, all starts",
+            "best feasible path RMS (mm)",
+            &refs,
+            &Provenance::new("cargo bench --bench quality", text.as_bytes()),
+        ) {
+            let _ = std::fs::write(out.join(format!("{}-convergence.svg", problem.name)), svg);
+        }
+    }
+}
