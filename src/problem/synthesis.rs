@@ -22,6 +22,9 @@
 //! AF = [350.0, 550.0]
 //! FM = [350.0, 550.0]
 //!
+//! [objective]
+//! minimise = "path_rms_mm"
+//!
 //! [modes]                     # "search", +1 or -1
 //! mode_B = "search"
 //! mode_G = "search"
@@ -313,6 +316,7 @@ struct RawSynthesis {
     fixed: BTreeMap<String, Spanned<f64>>,
     modules: RawModules,
     modes: Option<RawModes>,
+    objective: Option<RawObjective>,
     constraints: Option<RawConstraints>,
     budget: RawBudget,
 }
@@ -342,6 +346,15 @@ struct RawModes {
     mode_B: Option<Spanned<toml::Value>>,
     mode_G: Option<Spanned<toml::Value>>,
 }
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObjective {
+    minimise: Spanned<String>,
+}
+
+/// The objectives the optimiser can minimise.
+pub const OBJECTIVES: [&str; 1] = ["path_rms_mm"];
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -380,6 +393,20 @@ pub fn parse_synthesis_problem(
     let file = file.as_ref();
     let raw: RawSynthesis = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let _ = &raw.description;
+    if let Some(o) = &raw.objective
+        && !OBJECTIVES.contains(&o.minimise.get_ref().as_str())
+    {
+        return Err(ProblemError::new(
+            file,
+            Some(line_of(text, o.minimise.span().start)),
+            Some("objective.minimise"),
+            format!(
+                "the optimiser minimises {}, got {:?}",
+                OBJECTIVES.join(" or "),
+                o.minimise.get_ref()
+            ),
+        ));
+    }
     let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
     let err = |span: std::ops::Range<usize>, key: &str, reason: String| {
         ProblemError::new(file, at(span), Some(key), reason)

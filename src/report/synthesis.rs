@@ -396,5 +396,44 @@ pub fn synthesis_files(
         reason,
     })?;
     files.push(ResultFile::new("convergence.svg", svg));
+    // The refinement stage: each refined design's ranking key per SQP iteration.
+    let refined: Vec<(String, Vec<(f64, f64)>)> = outcome
+        .refinements
+        .iter()
+        .map(|(start, r)| {
+            let pts: Vec<(f64, f64)> = std::iter::once(r.key_before)
+                .chain(r.history.iter().copied())
+                .enumerate()
+                .filter(|(_, k)| *k < 1e6 && r.key_before < 1e6)
+                .map(|(i, k)| (i as f64, k - r.key_before))
+                .collect();
+            (
+                format!("{} (KKT {:.1e})", start.label(), r.kkt_residual),
+                pts,
+            )
+        })
+        .filter(|(_, p)| !p.is_empty())
+        .collect();
+    if !refined.is_empty() {
+        let refs: Vec<(&str, Vec<(f64, f64)>)> = refined
+            .iter()
+            .map(|(l, v)| (l.as_str(), v.clone()))
+            .collect();
+        let svg = plots::line_chart(
+            &format!(
+                "{}: local refinement of the designs the global stage found feasible",
+                problem.name
+            ),
+            "SQP iteration (0: the global stage's design)",
+            "change of path RMS from the global stage's design (mm)",
+            &refs,
+            provenance,
+        )
+        .map_err(|reason| Error::Plot {
+            name: "convergence-refinement.svg".into(),
+            reason,
+        })?;
+        files.push(ResultFile::new("convergence-refinement.svg", svg));
+    }
     Ok(files)
 }
