@@ -254,6 +254,9 @@ fn constraint_rows(
     rows
 }
 
+/// How far inside its bound (deg, mm, or cosine) each linearised constraint is aimed.
+const INSIDE: f64 = 1e-3;
+
 /// Crank angles per turn when looking for constraints' active angles.
 const TURN: usize = 180;
 
@@ -402,7 +405,9 @@ pub fn refine(
             }
             line[n + i] = -1.0;
             a_rows.push(line);
-            b.push(-row.value);
+            // Aim a hair inside each constraint, so that the step's second-order error does
+            // not carry an active constraint just past its bound.
+            b.push(-row.value - INSIDE);
         }
         for i in 0..m {
             let mut line = vec![0.0; nx];
