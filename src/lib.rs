@@ -19,5 +19,6 @@ pub mod numeric;
 pub mod optimise;
 pub mod problem;
 pub mod report;
+pub mod sweep;
 
 pub use error::Error;

@@ -9,8 +9,8 @@ use exosynth::report::{self, Provenance};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// The problem `cargo run --release` analyses when given no command.
-const DEFAULT_PROBLEM: &str = "problems/paper-leg.toml";
+/// The sweep `cargo run --release` runs when given no command.
+const DEFAULT_SWEEP: &str = "problems/default-sweep.toml";
 
 #[derive(Parser)]
 #[command(
@@ -20,10 +20,12 @@ const DEFAULT_PROBLEM: &str = "problems/paper-leg.toml";
              closed chain driven by one crank).",
     long_about = "Dimensional synthesis of a single-actuator leg exoskeleton: the closed 5-link, \
                   7-joint chain of \"Kinematics and Design of a New Leg Exoskeleton for Human \
-                  Motion Assistance\", driven by one crank.\n\nWith no command it analyses \
-                  problems/paper-leg.toml, the paper's published design, against its patient.\n\n\
+                  Motion Assistance\", driven by one crank.\n\nWith no command it runs \
+                  problems/default-sweep.toml: the paper's topology synthesised for patients of \
+                  1500 to 1900 mm.\n\n\
                   Exit codes: 0 done, 2 bad input (the message names the file, the key and the \
-                  reason; nothing is written), 1 any other failure."
+                  reason; nothing is written), 3 a sweep finished with failed jobs, 1 any other \
+                  failure."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -84,6 +86,29 @@ enum Command {
         /// Print nothing but errors.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Run a synthesis problem for many patients (and variants and seeds), overnight-safe.
+    ///
+    /// Writes results/<sweep>/<patient>/<variant>/ for every job (as `optimise` does, each job
+    /// committed atomically: a killed run leaves no half-written job), summary.csv with one row
+    /// per job, SVG plots across sizes, and manifest.json (version, git commit, sha256 of every
+    /// input, seeds, settings, threads, start and end time). Exit code 3 when some jobs failed
+    /// (they are recorded with their reason and the sweep goes on).
+    Sweep {
+        /// The sweep file (TOML, see problems/default-sweep.toml).
+        file: PathBuf,
+        /// Keep the jobs already committed in the results folder and run the rest.
+        #[arg(long)]
+        resume: bool,
+        /// With --resume: accept a folder made by a different sweep file.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
+        /// Folder that receives the sweep folder <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
     },
     /// Gait data: turn recordings into gait tables.
     Gait {
@@ -348,6 +373,113 @@ fn optimise_command(
     Ok(())
 }
 
+fn sweep_command(
+    file: &Path,
+    resume: bool,
+    force: bool,
+    quiet: bool,
+    out: &Path,
+) -> Result<bool, exosynth::Error> {
+    use std::io::IsTerminal;
+    let text = read_text(file)?;
+    let sweep = exosynth::sweep::parse_sweep(file, &text)?;
+    let total = sweep.jobs().len() as u64;
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} sweep [{bar:30}] {pos}/{len} jobs, ETA {eta}  {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(200));
+        b
+    });
+    let jobs = sweep.jobs();
+    if let (Some(b), Some(first)) = (&bar, jobs.first()) {
+        b.set_message(format!("running {}", sweep.job_dir(first).display()));
+    }
+    let report = exosynth::sweep::run_sweep(
+        &sweep,
+        file,
+        out,
+        resume,
+        force,
+        |done, total, r, skipped| {
+            let what = if skipped {
+                "already committed".to_string()
+            } else if r.status == "done" {
+                let rms = r
+                    .best
+                    .as_ref()
+                    .and_then(|b| b["path_rms_mm"].as_f64())
+                    .unwrap_or(f64::NAN);
+                format!(
+                    "path RMS {rms:.2} mm{}",
+                    if r.feasible == Some(false) {
+                        " (misses the constraints)"
+                    } else {
+                        ""
+                    }
+                )
+            } else {
+                format!("FAILED: {}", r.reason.as_deref().unwrap_or("?"))
+            };
+            match &bar {
+                Some(b) => {
+                    b.set_position(done as u64);
+                    if let Some(next) = jobs.get(done) {
+                        b.set_message(format!("running {}", sweep.job_dir(next).display()));
+                    }
+                    b.println(format!("{}: {what}", r.dir));
+                }
+                None if !quiet => println!("job {done}/{total} {}: {what}", r.dir),
+                None => {}
+            }
+        },
+    )?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if !quiet {
+        println!(
+            "{}: {} jobs, {} failed, {} kept from an earlier run",
+            sweep.name,
+            report.records.len(),
+            report.failed(),
+            report.skipped
+        );
+        println!("best design per patient:");
+        for r in &report.records {
+            let b = r.best.as_ref();
+            let num = |k: &str| {
+                b.and_then(|b| b[k].as_f64())
+                    .map(|v| format!("{v:.2}"))
+                    .unwrap_or_else(|| "-".into())
+            };
+            println!(
+                "  {:<8} {:<16} path_rms {:>7} mm  transmission {:>6} deg  hip/knee range error {:>6}/{:>6} deg  {}",
+                r.patient,
+                r.variant,
+                num("path_rms_mm"),
+                num("min_transmission_deg"),
+                num("hip_rom_error_deg"),
+                num("knee_rom_error_deg"),
+                if r.status != "done" {
+                    "FAILED"
+                } else if r.feasible == Some(true) {
+                    "feasible"
+                } else {
+                    "misses"
+                }
+            );
+        }
+        println!("results: {}", report.root.display());
+    }
+    Ok(report.failed() == 0)
+}
+
 fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), exosynth::Error> {
     let text = read_text(recording)?;
     let rec = Recording::parse(recording, &text)?;
@@ -389,6 +521,17 @@ fn main() -> ExitCode {
             out,
             quiet,
         }) => optimise_command(&file, json, seed, evaluations, &out, quiet),
+        Some(Command::Sweep {
+            file,
+            resume,
+            force,
+            quiet,
+            out,
+        }) => match sweep_command(&file, resume, force, quiet, &out) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(3),
+            Err(e) => Err(e),
+        },
         Some(Command::Gait {
             command:
                 GaitCommand::Average {
@@ -397,13 +540,17 @@ fn main() -> ExitCode {
                     samples,
                 },
         }) => gait_average(&recording, &output, samples as usize),
-        None => analyse(
-            Path::new(DEFAULT_PROBLEM),
+        None => match sweep_command(
+            Path::new(DEFAULT_SWEEP),
             false,
-            360,
+            false,
+            false,
             Path::new("results"),
-            &PatientOverrides::default(),
-        ),
+        ) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(3),
+            Err(e) => Err(e),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

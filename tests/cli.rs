@@ -153,12 +153,36 @@ fn analyse_json_has_the_documented_keys() {
 }
 
 #[test]
-fn no_arguments_analyses_the_paper_leg() {
+fn no_arguments_runs_the_default_sweep_and_reproduces_its_shipped_results() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     repo_like(dir.path());
+    for f in ["leg-synthesis.toml", "default-sweep.toml"] {
+        std::fs::copy(
+            repo.join("problems").join(f),
+            dir.path().join("problems").join(f),
+        )
+        .unwrap();
+    }
     let o = exosynth(dir.path(), &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(dir.path().join("results/paper-leg/curves.csv").is_file());
+    let out = stdout(&o);
+    assert!(out.contains("results: results/default-sweep"), "{out}");
+    assert_eq!(
+        out.lines()
+            .filter(|l| l.contains("paper-topology") && l.contains("path_rms"))
+            .count(),
+        9
+    );
+    let made = sweep_files(&dir.path().join("results/default-sweep"));
+    let shipped = sweep_files(&repo.join("results/default-sweep"));
+    assert_eq!(
+        made.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        shipped.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((name, a), (_, b)) in made.iter().zip(&shipped) {
+        assert!(a == b, "{name} differs from the shipped results");
+    }
 }
 
 #[test]
@@ -814,4 +838,209 @@ fn a_time_budget_runs_and_is_marked_not_reproducible() {
             .all(|s| s["stopped"].as_str().unwrap().contains("Timeout"))
     );
     assert!(m["wall_time_s"].as_f64().unwrap() < 5.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Sweeps.
+// ---------------------------------------------------------------------------------------
+
+/// A folder with the synthesis problem and a sweep over three heights with a small budget.
+fn sweep_dir(sweep: &str) -> tempfile::TempDir {
+    let dir = synthesis_dir(SYNTHESIS);
+    std::fs::write(dir.path().join("problems/s.toml"), sweep).unwrap();
+    dir
+}
+
+const SMALL_SWEEP: &str = "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 20000\n[patients]\nheights_mm = { from = 1600.0, to = 1800.0, step = 100.0 }\n[[variants]]\nname = \"v\"\n";
+
+fn sweep_files(root: &Path) -> Vec<(String, Vec<u8>)> {
+    files_below(root)
+        .into_iter()
+        .filter(|p| p.file_name().is_some_and(|n| n != "manifest.json"))
+        .map(|p| {
+            (
+                p.strip_prefix(root).unwrap().display().to_string(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn sweep_writes_every_job_a_summary_and_a_manifest() {
+    let dir = sweep_dir(SMALL_SWEEP);
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let root = dir.path().join("results/s");
+    for h in ["h1600", "h1700", "h1800"] {
+        assert!(root.join(h).join("v/designs.csv").is_file(), "{h}");
+        assert!(root.join(h).join("v/job.json").is_file());
+    }
+    let summary = std::fs::read_to_string(root.join("summary.csv")).unwrap();
+    let rows: Vec<&str> = summary.lines().skip(2).collect();
+    assert_eq!(rows.len(), 3);
+    assert!(
+        rows[0].starts_with("h1600,1600,392,393.6,v,1,done,"),
+        "{}",
+        rows[0]
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["jobs"], 3);
+    assert_eq!(m["jobs_done"], 3);
+    assert!(
+        m["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|i| i["sha256"].as_str().unwrap().len() == 64)
+    );
+    assert!(m["finished_unix_s"].as_u64().unwrap() >= m["started_unix_s"].as_u64().unwrap());
+    assert!(root.join("path-rms-by-height.svg").is_file());
+    // times live only in the manifest
+    for (name, bytes) in sweep_files(&root) {
+        assert!(
+            !String::from_utf8_lossy(&bytes).contains("unix_s"),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn a_killed_sweep_resumed_gives_the_same_bytes_as_an_uninterrupted_one() {
+    let sweep = SMALL_SWEEP.replace("evaluations = 20000", "evaluations = 200000");
+    let whole = sweep_dir(&sweep);
+    let o = exosynth(whole.path(), &["sweep", "problems/s.toml", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let killed = sweep_dir(&sweep);
+    for delay_ms in [150u64, 900] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+            .args(["sweep", "problems/s.toml", "--quiet", "--resume"])
+            .current_dir(killed.path())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        child.kill().unwrap(); // SIGKILL
+        let _ = child.wait();
+    }
+    let o = exosynth(killed.path(), &["sweep", "problems/s.toml", "--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (
+        sweep_files(&whole.path().join("results/s")),
+        sweep_files(&killed.path().join("results/s")),
+    );
+    assert_eq!(
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{name} differs after kill and resume");
+    }
+}
+
+#[test]
+fn resume_skips_committed_jobs_and_refuses_a_folder_of_another_sweep() {
+    let dir = sweep_dir(SMALL_SWEEP);
+    assert!(
+        exosynth(dir.path(), &["sweep", "problems/s.toml", "--quiet"])
+            .status
+            .success()
+    );
+    let before = sweep_files(&dir.path().join("results/s"));
+    std::fs::remove_dir_all(dir.path().join("results/s/h1700")).unwrap();
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("2 kept from an earlier run"),
+        "{}",
+        stdout(&o)
+    );
+    assert_eq!(before, sweep_files(&dir.path().join("results/s")));
+    // a different sweep file into the same folder
+    std::fs::write(
+        dir.path().join("problems/s.toml"),
+        SMALL_SWEEP.replace("20000", "20001"),
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("different sweep file") && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+    let o = exosynth(
+        dir.path(),
+        &["sweep", "problems/s.toml", "--resume", "--force", "--quiet"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_failed_job_is_recorded_and_the_sweep_goes_on() {
+    let sweep = "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 20000\n[patients]\ncsv = \"patients.csv\"\n";
+    let dir = sweep_dir(sweep);
+    // p2's gait table exists but cannot be used (its phases do not increase)
+    std::fs::write(
+        dir.path().join("problems/bad-gait.csv"),
+        "phase_pct,hip_deg,knee_deg\n0,30,0\n50,10,10\n40,-10,5\n75,20,60\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("problems/patients.csv"),
+        "id,height_mm,gait_file\np1,1700,\np2,1750,bad-gait.csv\n",
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(dir.path().join("results/s/summary.csv")).unwrap();
+    let p2 = summary.lines().find(|l| l.starts_with("p2,")).unwrap();
+    assert!(
+        p2.contains(",failed,") && p2.contains("does not increase"),
+        "{p2}"
+    );
+    assert!(
+        summary
+            .lines()
+            .any(|l| l.starts_with("p1,") && l.contains(",done,"))
+    );
+}
+
+/// `sweep` with a broken patient list: exit 2, the row and reason named, nothing run.
+fn sweep_refuses(csv: &str, expected: &[&str]) {
+    let sweep = "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 20000\n[patients]\ncsv = \"patients.csv\"\n";
+    let dir = sweep_dir(sweep);
+    std::fs::write(dir.path().join("problems/patients.csv"), csv).unwrap();
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    for e in expected {
+        assert!(err.contains(e), "message lacks {e:?}: {err}");
+    }
+    assert!(!dir.path().join("results/s").exists(), "a job started");
+}
+
+#[test]
+fn bad_patient_lists_are_refused_before_any_job() {
+    sweep_refuses(
+        "id,height_mm\np1,1700\np2,tall\n",
+        &["patients.csv:3", "`height_mm`", "not a number"],
+    );
+    sweep_refuses(
+        "id,height_mm\np1,1700\np1,1750\n",
+        &["patients.csv:3", "duplicate id"],
+    );
+    sweep_refuses(
+        "id,height_mm\np1,1700\np2,2600\n",
+        &["patients.csv:3", "[1200, 2200]"],
+    );
+    sweep_refuses(
+        "id,height_mm,gait_file\np1,1700,nope.csv\n",
+        &["patients.csv:2", "`gait_file`", "no such gait file"],
+    );
+    sweep_refuses(
+        "id,thigh_mm,shank_mm\np1,450,300\n",
+        &["patients.csv:2", "thigh-to-shank"],
+    );
 }
