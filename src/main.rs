@@ -109,6 +109,26 @@ enum Command {
         /// Folder that receives the sweep folder <out>/<name>.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Run only the i-th of n deterministic slices of the jobs (job k is in slice
+        /// k mod n + 1), for a cluster's job array; `exosynth merge` combines the slices.
+        #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+    },
+    /// Combine the folders of a sweep's shards into the folder one run would have written.
+    Merge {
+        /// The shard folders (each a results/<sweep> folder).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged sweep folder to write.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
+    /// Re-evaluate every design in a results folder from its own files and check every
+    /// metric to 1e-9; report mismatches and missing or extra design files. Exit code 1 if
+    /// anything is found.
+    Verify {
+        /// A results folder (of `optimise` or `sweep`).
+        dir: PathBuf,
     },
     /// Gait data: turn recordings into gait tables.
     Gait {
@@ -178,6 +198,25 @@ impl PatientArgs {
             }),
         }
     }
+}
+
+/// Parses `--shard i/n` (1 <= i <= n).
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or("write it as i/n, for example 2/3")?;
+    let (i, n): (usize, usize) = (
+        i.trim()
+            .parse()
+            .map_err(|_| format!("{i:?} is not a whole number"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("{n:?} is not a whole number"))?,
+    );
+    if n == 0 || i == 0 || i > n {
+        return Err(format!("needs 1 <= i <= n, got {i}/{n}"));
+    }
+    Ok((i, n))
 }
 
 fn file_name(path: &Path) -> String {
@@ -379,6 +418,7 @@ fn sweep_command(
     force: bool,
     quiet: bool,
     out: &Path,
+    shard: Option<(usize, usize)>,
 ) -> Result<bool, exosynth::Error> {
     use std::io::IsTerminal;
     let text = read_text(file)?;
@@ -400,13 +440,18 @@ fn sweep_command(
     if let (Some(b), Some(first)) = (&bar, jobs.first()) {
         b.set_message(format!("running {}", sweep.job_dir(first).display()));
     }
+    // Ctrl-C: finish the running job, commit it, write the summary, and stop.
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
     let report = exosynth::sweep::run_sweep(
         &sweep,
         file,
         out,
         resume,
         force,
-        |done, total, r, skipped| {
+        shard,
+        &STOP,
+        |done: usize, total: usize, r: &exosynth::sweep::JobRecord, skipped: bool| {
             let what = if skipped {
                 "already committed".to_string()
             } else if r.status == "done" {
@@ -477,6 +522,13 @@ fn sweep_command(
         }
         println!("results: {}", report.root.display());
     }
+    if STOP.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "stopped by Ctrl-C after {} of {total} jobs; run again with --resume to finish",
+            report.records.len()
+        );
+        std::process::exit(130);
+    }
     Ok(report.failed() == 0)
 }
 
@@ -527,7 +579,8 @@ fn main() -> ExitCode {
             force,
             quiet,
             out,
-        }) => match sweep_command(&file, resume, force, quiet, &out) {
+            shard,
+        }) => match sweep_command(&file, resume, force, quiet, &out, shard) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(3),
             Err(e) => Err(e),
@@ -540,12 +593,35 @@ fn main() -> ExitCode {
                     samples,
                 },
         }) => gait_average(&recording, &output, samples as usize),
+        Some(Command::Merge { dirs, output }) => exosynth::sweep::merge(&dirs, &output).map(|r| {
+            println!(
+                "merged {} folders: {} jobs ({} failed) into {}",
+                dirs.len(),
+                r.records.len(),
+                r.failed(),
+                r.root.display()
+            );
+        }),
+        Some(Command::Verify { dir }) => match exosynth::sweep::verify(&dir) {
+            Ok((checked, findings)) => {
+                for f in &findings {
+                    println!("{}: {}", f.file.display(), f.what);
+                }
+                println!("verified {checked} designs: {} findings", findings.len());
+                if !findings.is_empty() {
+                    return ExitCode::from(1);
+                }
+                Ok(())
+            }
+            Err(e) => Err(e),
+        },
         None => match sweep_command(
             Path::new(DEFAULT_SWEEP),
             false,
             false,
             false,
             Path::new("results"),
+            None,
         ) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(3),

@@ -1044,3 +1044,160 @@ fn bad_patient_lists_are_refused_before_any_job() {
         &["patients.csv:2", "thigh-to-shank"],
     );
 }
+
+#[test]
+fn three_shards_merged_equal_one_run() {
+    let whole = sweep_dir(SMALL_SWEEP);
+    assert!(
+        exosynth(whole.path(), &["sweep", "problems/s.toml", "--quiet"])
+            .status
+            .success()
+    );
+    let sharded = sweep_dir(SMALL_SWEEP);
+    let mut dirs = Vec::new();
+    for i in 1..=3 {
+        let out = format!("shard{i}");
+        let o = exosynth(
+            sharded.path(),
+            &[
+                "sweep",
+                "problems/s.toml",
+                "--quiet",
+                "--shard",
+                &format!("{i}/3"),
+                "--out",
+                &out,
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        dirs.push(format!("{out}/s"));
+    }
+    let mut args = vec!["merge"];
+    args.extend(dirs.iter().map(String::as_str));
+    args.extend(["-o", "merged"]);
+    let o = exosynth(sharded.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (
+        sweep_files(&whole.path().join("results/s")),
+        sweep_files(&sharded.path().join("merged")),
+    );
+    assert_eq!(
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(
+            x == y,
+            "{name} differs between one run and three merged shards"
+        );
+    }
+    // a shard of another sweep is refused
+    let other = sweep_dir(&SMALL_SWEEP.replace("20000", "20001"));
+    assert!(
+        exosynth(
+            other.path(),
+            &["sweep", "problems/s.toml", "--quiet", "--shard", "1/3"]
+        )
+        .status
+        .success()
+    );
+    let foreign = other.path().join("results/s");
+    let o = exosynth(
+        sharded.path(),
+        &["merge", &dirs[0], foreign.to_str().unwrap(), "-o", "m2"],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("different sweep"));
+    // and a shard written as 0/3 or 4/3 is a usage error
+    for bad in ["0/3", "4/3", "2", "a/b"] {
+        let o = exosynth(
+            sharded.path(),
+            &["sweep", "problems/s.toml", "--shard", bad],
+        );
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+    }
+}
+
+#[test]
+fn verify_rechecks_every_design_and_finds_tampering() {
+    let dir = synthesis_dir(SYNTHESIS);
+    assert!(
+        optimise_with_threads(dir.path(), "2", "40000")
+            .status
+            .success()
+    );
+    let out = dir.path().join("results/leg-synthesis");
+    let o = exosynth(dir.path(), &["verify", "results/leg-synthesis"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains(": 0 findings"));
+    // a metric changed in the table
+    let csv = std::fs::read_to_string(out.join("designs.csv")).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+    let header: Vec<&str> = lines[1].split(',').collect();
+    let col = header.iter().position(|h| *h == "shape_mm").unwrap();
+    let mut cells: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+    let v: f64 = cells[col].parse().unwrap();
+    cells[col] = format!("{}", v + 1e-6);
+    lines[2] = cells.join(",");
+    std::fs::write(out.join("designs.csv"), lines.join("\n") + "\n").unwrap();
+    // a design file removed, another added
+    std::fs::remove_file(out.join("design-2.toml")).unwrap();
+    std::fs::copy(out.join("design-1.toml"), out.join("design-99.toml")).unwrap();
+    let o = exosynth(dir.path(), &["verify", "results/leg-synthesis"]);
+    assert_eq!(o.status.code(), Some(1));
+    let report = stdout(&o);
+    assert!(
+        report.contains("design-1.toml: shape_mm: recomputed"),
+        "{report}"
+    );
+    assert!(report.contains("design-2.toml: missing"), "{report}");
+    assert!(report.contains("design-99.toml: extra"), "{report}");
+}
+
+#[test]
+fn ctrl_c_stops_a_sweep_cleanly_and_resume_finishes_it() {
+    let sweep = SMALL_SWEEP.replace("evaluations = 20000", "evaluations = 300000");
+    let dir = sweep_dir(&sweep);
+    let child = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(["sweep", "problems/s.toml", "--quiet"])
+        .current_dir(dir.path())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let root = dir.path().join("results/s");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["stopped_early"], true);
+    // the job that was running was finished and committed; nothing half-written is left
+    assert!(root.join("h1600/v/job.json").is_file());
+    assert!(
+        !files_below(&root)
+            .iter()
+            .any(|p| p.to_string_lossy().contains(".tmp-"))
+    );
+    let o = exosynth(
+        dir.path(),
+        &["sweep", "problems/s.toml", "--resume", "--quiet"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(root.join("summary.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        2 + 3
+    );
+}

@@ -484,6 +484,24 @@ impl SweepReport {
     }
 }
 
+/// summary.csv and the plots across sizes, from the job records (in job order).
+fn write_summary(
+    root: &Path,
+    name: &str,
+    records: &[JobRecord],
+    provenance: &Provenance,
+) -> Result<(), Error> {
+    let mut files = vec![ResultFile::new(
+        "summary.csv",
+        summary_csv(records, provenance),
+    )];
+    files.extend(run::size_plots(name, records, provenance)?);
+    for f in &files {
+        write_atomic(&root.join(&f.name), &f.bytes)?;
+    }
+    Ok(())
+}
+
 /// Removes the temporary files and folders (`.<name>.tmp-<pid>`) of an interrupted run.
 fn remove_leftovers(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -516,12 +534,15 @@ fn unix_now() -> u64 {
 /// With `resume`, jobs whose folder is already committed are kept as they are; a folder made
 /// by a different sweep file (another sha256) is refused unless `force`. Without `resume`, the
 /// folder is started afresh. `progress(done, total, record, skipped)` is called after each job.
+#[allow(clippy::too_many_arguments)]
 pub fn run_sweep(
     sweep: &Sweep,
     sweep_file: &Path,
     out: &Path,
     resume: bool,
     force: bool,
+    shard: Option<(usize, usize)>,
+    stop: &std::sync::atomic::AtomicBool,
     mut progress: impl FnMut(usize, usize, &JobRecord, bool),
 ) -> Result<SweepReport, Error> {
     let started = unix_now();
@@ -588,6 +609,8 @@ pub fn run_sweep(
             "started_unix_s": started,
             "finished_unix_s": finished,
             "jobs": sweep.jobs().len(),
+            "shard": shard.map(|(i, n)| format!("{i}/{n}")),
+            "stopped_early": stop.load(std::sync::atomic::Ordering::Relaxed),
             "jobs_done": records.iter().filter(|r| r.status == "done").count(),
             "jobs_failed": records.iter().filter(|r| r.status != "done").count(),
             "jobs_skipped_on_resume": skipped,
@@ -599,21 +622,36 @@ pub fn run_sweep(
             .unwrap_or_default()
             .as_bytes(),
     )?;
-    let jobs = sweep.jobs();
-    let mut records = Vec::with_capacity(jobs.len());
+    // A shard i of n runs the jobs whose index is i-1 modulo n: a fixed slice of the job order.
+    let jobs: Vec<Job> = sweep
+        .jobs()
+        .into_iter()
+        .filter(|j| shard.is_none_or(|(i, n)| j.index % n == i - 1))
+        .collect();
+    // No per-job state is held while the sweep runs: a committed job lives on disk only, and
+    // the summary reads the records back at the end.
     let mut skipped = 0;
+    let mut ran = Vec::new();
     for (i, job) in jobs.iter().enumerate() {
+        // Ctrl-C: the running job finished; stop before the next.
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            break;
+        }
+        ran.push(job.index);
         if resume && let Some(r) = committed(&root, sweep, job) {
             skipped += 1;
             progress(i + 1, jobs.len(), &r, true);
-            records.push(r);
             continue;
         }
         let (record, files) = run_job(sweep, job)?;
         commit_dir(&root.join(sweep.job_dir(job)), &files)?;
         progress(i + 1, jobs.len(), &record, false);
-        records.push(record);
     }
+    let records: Vec<JobRecord> = jobs
+        .iter()
+        .filter(|j| ran.contains(&j.index))
+        .filter_map(|j| committed(&root, sweep, j))
+        .collect();
     let sweep_text = std::fs::read(sweep_file).unwrap_or_default();
     let provenance = Provenance::new(
         format!(
@@ -625,14 +663,7 @@ pub fn run_sweep(
         ),
         &sweep_text,
     );
-    let mut files = vec![ResultFile::new(
-        "summary.csv",
-        summary_csv(&records, &provenance),
-    )];
-    files.extend(run::size_plots(sweep, &records, &provenance)?);
-    for f in &files {
-        write_atomic(&root.join(&f.name), &f.bytes)?;
-    }
+    write_summary(&root, &sweep.name, &records, &provenance)?;
     write_atomic(
         &manifest_path,
         serde_json::to_string_pretty(&manifest(Some(unix_now()), &records, skipped))
@@ -644,4 +675,295 @@ pub fn run_sweep(
         skipped,
         root,
     })
+}
+
+/// Every committed job folder below a sweep folder, with its record.
+fn committed_jobs(root: &Path) -> Vec<(PathBuf, JobRecord)> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() && !e.file_name().to_string_lossy().starts_with('.') {
+                stack.push(p);
+            } else if e.file_name() == "job.json"
+                && let Some(r) = std::fs::read_to_string(&p)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<JobRecord>(&t).ok())
+            {
+                out.push((d.clone(), r));
+            }
+        }
+    }
+    out
+}
+
+/// Combines the folders of a sweep's shards into `out`, the folder one run would have written:
+/// the same job folders, summary and plots byte for byte; the manifest lists every shard's run.
+/// Refuses folders of different sweeps, and a job that two shards wrote differently.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport, Error> {
+    let mut name = None;
+    let mut sha = None;
+    let mut sweep_file = String::new();
+    let mut runs = Vec::new();
+    let mut records: Vec<JobRecord> = Vec::new();
+    let mut sources: Vec<(PathBuf, JobRecord)> = Vec::new();
+    for d in dirs {
+        let text = std::fs::read_to_string(d.join("manifest.json")).map_err(|e| {
+            ProblemError::new(
+                d,
+                None,
+                None,
+                format!("not a sweep folder (no manifest.json: {e})"),
+            )
+        })?;
+        let m: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+            ProblemError::new(
+                d.join("manifest.json"),
+                None,
+                None,
+                format!("malformed: {e}"),
+            )
+        })?;
+        let (n, s) = (
+            m["sweep"].as_str().unwrap_or("").to_string(),
+            m["sweep_sha256"].as_str().unwrap_or("").to_string(),
+        );
+        if name.get_or_insert(n.clone()) != &n || sha.get_or_insert(s.clone()) != &s {
+            return Err(ProblemError::new(d, None, None, "belongs to a different sweep (its name or sweep sha256 differs from the first folder's)").into());
+        }
+        sweep_file = m["sweep_file"].as_str().unwrap_or("").to_string();
+        runs.push(m);
+        for (dir, r) in committed_jobs(d) {
+            if let Some(prev) = sources.iter().find(|(_, p)| p.dir == r.dir) {
+                let same = std::fs::read(dir.join("job.json")).ok()
+                    == std::fs::read(prev.0.join("job.json")).ok();
+                if !same {
+                    return Err(ProblemError::new(
+                        &dir,
+                        None,
+                        None,
+                        format!(
+                            "job {} differs from the same job in {}",
+                            r.dir,
+                            prev.0.display()
+                        ),
+                    )
+                    .into());
+                }
+                continue;
+            }
+            sources.push((dir, r));
+        }
+    }
+    let name = name.unwrap_or_default();
+    std::fs::create_dir_all(out).map_err(|source| Error::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    remove_leftovers(out);
+    for (dir, r) in &sources {
+        let mut files = Vec::new();
+        let mut entries: Vec<_> = std::fs::read_dir(dir)
+            .map_err(|source| Error::Write {
+                path: dir.clone(),
+                source,
+            })?
+            .flatten()
+            .collect();
+        entries.sort_by_key(|e| e.file_name());
+        for e in entries {
+            if e.path().is_file() {
+                let bytes = std::fs::read(e.path()).map_err(|source| Error::Write {
+                    path: e.path(),
+                    source,
+                })?;
+                files.push(ResultFile::new(
+                    e.file_name().to_string_lossy().into_owned(),
+                    bytes,
+                ));
+            }
+        }
+        commit_dir(&out.join(&r.dir), &files)?;
+        records.push(r.clone());
+    }
+    records.sort_by_key(|r| r.index);
+    let file_name = Path::new(&sweep_file)
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let provenance = Provenance {
+        command: format!("exosynth sweep {file_name}"),
+        problem_sha256: sha.unwrap_or_default(),
+    };
+    write_summary(out, &name, &records, &provenance)?;
+    let manifest = serde_json::json!({
+        "tool": "exosynth",
+        "version": env!("CARGO_PKG_VERSION"),
+        "sweep": name,
+        "sweep_sha256": provenance.problem_sha256,
+        "merged_from": dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "runs": runs,
+        "jobs_done": records.iter().filter(|r| r.status == "done").count(),
+        "jobs_failed": records.iter().filter(|r| r.status != "done").count(),
+    });
+    write_atomic(
+        &out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    Ok(SweepReport {
+        records,
+        skipped: 0,
+        root: out.to_path_buf(),
+    })
+}
+
+/// One problem `verify` found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    /// The file concerned.
+    pub file: PathBuf,
+    /// What is wrong.
+    pub what: String,
+}
+
+/// Re-evaluates every design below `dir` from its own files: each row of every designs.csv
+/// against its design-<rank>.toml (parameters, and every metric recomputed, to 1e-9), and
+/// reports a design file the table lacks, or a row whose file is missing. Returns the number
+/// of designs checked and the findings.
+pub fn verify(dir: &Path) -> Result<(usize, Vec<Finding>), Error> {
+    use crate::report::METRIC_COLUMNS;
+    let mut tables = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.path().is_dir() {
+                stack.push(e.path());
+            } else if e.file_name() == "designs.csv" {
+                tables.push(d.clone());
+            }
+        }
+    }
+    tables.sort();
+    if tables.is_empty() {
+        return Err(ProblemError::new(dir, None, None, "no designs.csv below this folder").into());
+    }
+    let mut checked = 0;
+    let mut findings = Vec::new();
+    for t in tables {
+        let csv_path = t.join("designs.csv");
+        let text = read_text(&csv_path)?;
+        let (mut reader, headers) = crate::gait::csv_with_headers(&csv_path, &text, false)?;
+        let col = |n: &str| headers.iter().position(|h| h == &n.to_ascii_lowercase());
+        let mut listed = BTreeSet::new();
+        for rec in reader.records().flatten() {
+            let rank = rec.get(0).unwrap_or("").to_string();
+            listed.insert(format!("design-{rank}.toml"));
+            let file = t.join(format!("design-{rank}.toml"));
+            let Ok(design_text) = std::fs::read_to_string(&file) else {
+                findings.push(Finding {
+                    file,
+                    what: format!("missing: designs.csv lists rank {rank}"),
+                });
+                continue;
+            };
+            checked += 1;
+            let problem = match crate::problem::parse_leg_problem(&file, &design_text) {
+                Ok(p) => p,
+                Err(e) => {
+                    findings.push(Finding {
+                        file,
+                        what: format!("not a valid design file: {e}"),
+                    });
+                    continue;
+                }
+            };
+            let Some(spec) = &problem.patient else {
+                findings.push(Finding {
+                    file,
+                    what: "has no [patient] to evaluate against".into(),
+                });
+                continue;
+            };
+            let metrics = spec.target().map_err(|e| e.to_string()).and_then(|target| {
+                crate::fit::evaluate(&problem.design, &target).map_err(|e| e.to_string())
+            });
+            let metrics = match metrics {
+                Ok(f) => f.metrics,
+                Err(e) => {
+                    findings.push(Finding {
+                        file,
+                        what: format!("cannot be evaluated: {e}"),
+                    });
+                    continue;
+                }
+            };
+            let json = serde_json::to_value(metrics).unwrap_or_default();
+            let d = &problem.design;
+            let params = [
+                ("DE", d.de),
+                ("AB", d.ab),
+                ("AF", d.af),
+                ("BE", d.be),
+                ("CE", d.ce),
+                ("FG", d.fg),
+                ("CG", d.cg),
+                ("FM", d.fm),
+                ("D.x", d.d.x),
+                ("D.y", d.d.y),
+                ("offset_B_deg", d.offset_b_deg),
+                ("offset_C_deg", d.offset_c_deg),
+                ("offset_G_deg", d.offset_g_deg),
+            ];
+            let stored = |k: &str| {
+                col(k)
+                    .and_then(|c| rec.get(c))
+                    .and_then(|v| v.parse::<f64>().ok())
+            };
+            for (k, v) in params {
+                if stored(k).is_none_or(|s| (s - v).abs() > 1e-9) {
+                    findings.push(Finding {
+                        file: file.clone(),
+                        what: format!(
+                            "{k} is {v} in the design file, {:?} in designs.csv",
+                            stored(k)
+                        ),
+                    });
+                }
+            }
+            for k in METRIC_COLUMNS {
+                let fresh = json[k].as_f64().unwrap_or(f64::NAN);
+                match stored(k) {
+                    Some(s) if (s - fresh).abs() <= 1e-9 => {}
+                    s => findings.push(Finding {
+                        file: file.clone(),
+                        what: format!("{k}: recomputed {fresh}, designs.csv says {s:?}"),
+                    }),
+                }
+            }
+        }
+        if let Ok(entries) = std::fs::read_dir(&t) {
+            let mut extra: Vec<String> = entries
+                .flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with("design-") && n.ends_with(".toml") && !listed.contains(n))
+                .collect();
+            extra.sort();
+            for n in extra {
+                findings.push(Finding {
+                    file: t.join(&n),
+                    what: "extra: not listed in designs.csv".into(),
+                });
+            }
+        }
+    }
+    Ok((checked, findings))
 }

@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 /// What a committed job records about itself (job.json): no times, so it is reproducible.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JobRecord {
+    /// The job's place in the sweep's job order.
+    pub index: usize,
     /// The job's folder, relative to the sweep's.
     pub dir: String,
     /// The patient's id.
@@ -78,6 +80,7 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
     let variant = &sweep.variants[job.variant];
     let sizes = problem.patient.patient().ok();
     let mut record = JobRecord {
+        index: job.index,
         dir: sweep.job_dir(job).to_string_lossy().into_owned(),
         patient: job.patient.id.clone(),
         height_mm: job.patient.height_mm,
@@ -188,7 +191,7 @@ pub fn summary_csv(records: &[JobRecord], provenance: &Provenance) -> String {
 /// Plots across sizes: best path RMS and range errors against height, and the best design's
 /// parameters against height, one line per variant.
 pub fn size_plots(
-    sweep: &Sweep,
+    name: &str,
     records: &[JobRecord],
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
@@ -217,13 +220,16 @@ pub fn size_plots(
     if records.iter().all(|r| r.height_mm.is_none()) {
         return Ok(files);
     }
-    let variants: Vec<&str> = sweep.variants.iter().map(|v| v.name.as_str()).collect();
+    // variants in order of first appearance
+    let mut variants: Vec<&str> = Vec::new();
+    for r in records {
+        if !variants.contains(&r.variant.as_str()) {
+            variants.push(&r.variant);
+        }
+    }
     files.push(plot(
         "path-rms-by-height.svg",
-        &format!(
-            "{}: best design's path RMS against patient height",
-            sweep.name
-        ),
+        &format!("{}: best design's path RMS against patient height", name),
         "path RMS (mm)",
         variants
             .iter()
@@ -234,7 +240,7 @@ pub fn size_plots(
         "rom-errors-by-height.svg",
         &format!(
             "{}: best design's range errors against patient height",
-            sweep.name
+            name
         ),
         "range of motion minus the target's (deg)",
         variants
@@ -256,7 +262,7 @@ pub fn size_plots(
             &format!("parameters-by-height-{v}.svg"),
             &format!(
                 "{}: best design's dimensions against patient height ({v})",
-                sweep.name
+                name
             ),
             "dimension (mm)",
             lines,
