@@ -261,6 +261,33 @@ impl LegDesign {
         linkage.recompile();
     }
 
+    /// Every dimension under its problem-file name (the paper's joint pairs, D.x, D.y and the
+    /// offsets), in the order of designs.csv.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// let p = LegDesign::paper().named_parameters();
+    /// assert_eq!(p[1], ("AB", 100.0));
+    /// assert_eq!(p.len(), 13);
+    /// ```
+    pub fn named_parameters(&self) -> [(&'static str, f64); 13] {
+        [
+            ("DE", self.de),
+            ("AB", self.ab),
+            ("AF", self.af),
+            ("BE", self.be),
+            ("CE", self.ce),
+            ("FG", self.fg),
+            ("CG", self.cg),
+            ("FM", self.fm),
+            ("D.x", self.d.x),
+            ("D.y", self.d.y),
+            ("offset_B_deg", self.offset_b_deg),
+            ("offset_C_deg", self.offset_c_deg),
+            ("offset_G_deg", self.offset_g_deg),
+        ]
+    }
+
     /// Seconds per crank turn (per gait cycle).
     ///
     /// ```

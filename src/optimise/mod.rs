@@ -192,6 +192,23 @@ impl CostFunction for GlobalCost<'_> {
     }
 }
 
+/// A valid leg of the problem's topology with the patient's modules: the linkage every
+/// candidate's numbers are written into (lengths a search may start at zero are lifted to 1 mm,
+/// since only the topology matters here).
+fn template_design(problem: &SynthesisProblem, thigh_mm: f64, shank_mm: f64) -> LegDesign {
+    let mut t = problem.design(
+        &problem.full_parameters(&[]),
+        thigh_mm,
+        shank_mm,
+        AssemblyMode::Plus,
+        AssemblyMode::Plus,
+    );
+    for l in [&mut t.de, &mut t.ab, &mut t.be, &mut t.fg, &mut t.cg] {
+        *l = l.max(1.0);
+    }
+    t
+}
+
 /// The starts of a problem: every candidate mode pair, both crank directions.
 ///
 /// ```
@@ -301,22 +318,7 @@ pub fn optimise_with(
         let waves = runs.div_ceil(threads).max(1);
         Duration::from_secs_f64(half / waves as f64)
     };
-    let mut template = problem.design(
-        &problem.full_parameters(&[]),
-        sizes.thigh_mm,
-        sizes.shank_mm,
-        AssemblyMode::Plus,
-        AssemblyMode::Plus,
-    );
-    for l in [
-        &mut template.de,
-        &mut template.ab,
-        &mut template.be,
-        &mut template.fg,
-        &mut template.cg,
-    ] {
-        *l = l.max(1.0);
-    }
+    let template = template_design(problem, sizes.thigh_mm, sizes.shank_mm);
     // Round 1: every start gets an equal share of half the budget. Round 2: the best
     // quarter of the starts (at least 2) continue their populations with the other half.
     // Which starts continue depends only on round 1's results, so the run stays
@@ -548,22 +550,7 @@ pub fn random_search(
     let bounds = problem.free_bounds();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut uniform = move || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-    let mut template = problem.design(
-        &problem.full_parameters(&[]),
-        sizes.thigh_mm,
-        sizes.shank_mm,
-        AssemblyMode::Plus,
-        AssemblyMode::Plus,
-    );
-    for l in [
-        &mut template.de,
-        &mut template.ab,
-        &mut template.be,
-        &mut template.fg,
-        &mut template.cg,
-    ] {
-        *l = l.max(1.0);
-    }
+    let template = template_design(problem, sizes.thigh_mm, sizes.shank_mm);
     let mut linkage = template
         .linkage()
         .map_err(|e| ProblemError::new(&problem.patient.source, None, None, e.to_string()))?;

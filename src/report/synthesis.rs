@@ -61,21 +61,7 @@ fn metric_values(m: &Metrics) -> [f64; 19] {
 
 /// The design's parameters under their problem-file names.
 fn parameter_columns(d: &LegDesign) -> [(&'static str, f64); 13] {
-    [
-        ("DE", d.de),
-        ("AB", d.ab),
-        ("AF", d.af),
-        ("BE", d.be),
-        ("CE", d.ce),
-        ("FG", d.fg),
-        ("CG", d.cg),
-        ("FM", d.fm),
-        ("D.x", d.d.x),
-        ("D.y", d.d.y),
-        ("offset_B_deg", d.offset_b_deg),
-        ("offset_C_deg", d.offset_c_deg),
-        ("offset_G_deg", d.offset_g_deg),
-    ]
+    d.named_parameters()
 }
 
 /// designs.csv: one row per kept design, best first. Numbers are written in full (shortest

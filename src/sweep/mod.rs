@@ -908,21 +908,7 @@ pub fn verify(dir: &Path) -> Result<(usize, Vec<Finding>), Error> {
             };
             let json = serde_json::to_value(metrics).unwrap_or_default();
             let d = &problem.design;
-            let params = [
-                ("DE", d.de),
-                ("AB", d.ab),
-                ("AF", d.af),
-                ("BE", d.be),
-                ("CE", d.ce),
-                ("FG", d.fg),
-                ("CG", d.cg),
-                ("FM", d.fm),
-                ("D.x", d.d.x),
-                ("D.y", d.d.y),
-                ("offset_B_deg", d.offset_b_deg),
-                ("offset_C_deg", d.offset_c_deg),
-                ("offset_G_deg", d.offset_g_deg),
-            ];
+            let params = d.named_parameters();
             let stored = |k: &str| {
                 col(k)
                     .and_then(|c| rec.get(c))
