@@ -23,7 +23,7 @@ mod refine;
 pub use de::{DeError, DifferentialEvolution};
 pub use refine::{Refinement, refine};
 
-use crate::fit::{Metrics, QuickFit, evaluate};
+use crate::fit::{Metrics, QuickFit, QuickScore, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::{AssemblyMode, Linkage};
@@ -154,22 +154,68 @@ pub struct Outcome {
 /// in, the feasibility-rule key out.
 struct GlobalCost<'a> {
     problem: &'a SynthesisProblem,
-    quick: &'a QuickFit,
-    thigh_mm: f64,
-    shank_mm: f64,
+    cases: &'a [Case],
+    aggregate: Aggregate,
     start: Start,
     linkage: RefCell<Linkage>,
     counter: &'a AtomicU64,
 }
 
+/// One patient of a search: the prepared target and the module lengths the patient sets.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// The patient's target, prepared for the global stage.
+    pub quick: QuickFit,
+    /// The femur module AF, set to the patient's thigh, mm.
+    pub thigh_mm: f64,
+    /// The tibia module FM, set to the patient's shank, mm.
+    pub shank_mm: f64,
+}
+
+/// How the path RMS of several patients becomes one objective.
+///
+/// ```
+/// use exosynth::optimise::Aggregate;
+/// let v = [40.0, 50.0, 70.0];
+/// assert_eq!(Aggregate::Worst.of(&v), 70.0);
+/// assert!((Aggregate::Mean.of(&v) - 160.0 / 3.0).abs() < 1e-12);
+/// assert_eq!(Aggregate::Percentile(50.0).of(&v), 50.0);
+/// assert_eq!(Aggregate::Mean.of(&[42.0]), 42.0); // one patient: the value itself
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Aggregate {
+    /// The largest.
+    Worst,
+    /// The mean.
+    Mean,
+    /// The nearest-rank percentile (0 to 100).
+    Percentile(f64),
+}
+
+impl Aggregate {
+    /// The aggregate of some values (at least one).
+    pub fn of(self, v: &[f64]) -> f64 {
+        match self {
+            Aggregate::Worst => v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            Aggregate::Mean => v.iter().sum::<f64>() / v.len().max(1) as f64,
+            Aggregate::Percentile(p) => {
+                let mut s = v.to_vec();
+                s.sort_by(f64::total_cmp);
+                let rank = ((p / 100.0) * s.len() as f64).ceil() as usize;
+                s[rank.clamp(1, s.len().max(1)) - 1]
+            }
+        }
+    }
+}
+
 impl GlobalCost<'_> {
-    fn design(&self, x: &[f64]) -> LegDesign {
-        let nfree = x.len().saturating_sub(1);
+    fn design(&self, x: &[f64], case: &Case) -> LegDesign {
+        let nfree = x.len().saturating_sub(self.cases.len());
         let all = self.problem.full_parameters(&x[..nfree]);
         self.problem.design(
             &all,
-            self.thigh_mm,
-            self.shank_mm,
+            case.thigh_mm,
+            case.shank_mm,
             self.start.mode_b,
             self.start.mode_g,
         )
@@ -180,17 +226,32 @@ impl CostFunction for GlobalCost<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, x: &Vec<f64>) -> Result<f64, ArgminError> {
-        let design = self.design(x);
+        let nfree = x.len().saturating_sub(self.cases.len());
         let mut linkage = self.linkage.borrow_mut();
-        design.retune(&mut linkage);
-        let offset = x.last().copied().unwrap_or(0.0);
-        let score = self
-            .quick
-            .score(&linkage, design.forward, offset, self.start.direction);
+        let mut rms = [0.0; MAX_CASES];
+        let mut violation = 0.0;
+        for (k, case) in self.cases.iter().enumerate() {
+            let design = self.design(x, case);
+            design.retune(&mut linkage);
+            let score =
+                case.quick
+                    .score(&linkage, design.forward, x[nfree + k], self.start.direction);
+            rms[k] = score.path_rms_mm;
+            violation += score.violation;
+        }
         self.counter.fetch_add(1, Ordering::Relaxed);
-        Ok(score.rank_key())
+        // The feasibility rules over all patients: any shortfall of any patient ranks below
+        // every design that serves them all.
+        let key = QuickScore {
+            path_rms_mm: self.aggregate.of(&rms[..self.cases.len()]),
+            violation,
+        };
+        Ok(key.rank_key())
     }
 }
+
+/// The most patients one search serves at once.
+pub const MAX_CASES: usize = 64;
 
 /// A valid leg of the problem's topology with the patient's modules: the linkage every
 /// candidate's numbers are written into (lengths a search may start at zero are lifted to 1 mm,
@@ -307,111 +368,12 @@ pub fn optimise_with(
     run: Stages,
 ) -> Result<Outcome, ProblemError> {
     let sizes = problem.patient.patient()?;
-    let quick = QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK));
-    let starts = starts(problem);
-    let mut bounds = problem.free_bounds();
-    bounds.push((0.0, TAU)); // the phase offset
-    // A time budget is shared out per run: half for round 1, half for round 2, each round's
-    // share split over the waves of runs that the threads can carry at once.
-    let threads = rayon::current_num_threads().max(1);
-    let share = |runs: usize, half: f64| {
-        let waves = runs.div_ceil(threads).max(1);
-        Duration::from_secs_f64(half / waves as f64)
-    };
-    let template = template_design(problem, sizes.thigh_mm, sizes.shank_mm);
-    // Round 1: every start gets an equal share of half the budget. Round 2: the best
-    // quarter of the starts (at least 2) continue their populations with the other half.
-    // Which starts continue depends only on round 1's results, so the run stays
-    // deterministic.
-    let first = problem.budget.evaluations / 2 / starts.len() as u64;
-    let run_start = |start: Start,
-                     solver: Option<DifferentialEvolution>,
-                     budget: u64,
-                     time: Option<Duration>|
-     -> Result<DifferentialEvolution, ProblemError> {
-        let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
-        // Any valid leg serves as the template; its numbers are rewritten per design.
-        let linkage = template.linkage().map_err(|e| bad(e.to_string()))?;
-        let cost = GlobalCost {
-            problem,
-            quick: &quick,
-            thigh_mm: sizes.thigh_mm,
-            shank_mm: sizes.shank_mm,
-            start,
-            linkage: RefCell::new(linkage),
-            counter: progress,
-        };
-        let mut de = match solver {
-            Some(s) => s,
-            None => DifferentialEvolution::new(bounds.clone(), start.seed)
-                .and_then(|d| d.with_periodic(bounds.len() - 1))
-                .map_err(|e| bad(e.to_string()))?,
-        };
-        if let Some(t) = time {
-            de = de.with_deadline(Instant::now() + t);
-        }
-        let fresh = de.history().is_empty();
-        let pop = de.population_size() as u64;
-        let generations = (budget / pop).saturating_sub(u64::from(fresh)).max(1);
-        let res = Executor::new(cost, de)
-            .configure(|s| s.max_iters(generations))
-            .timer(false)
-            .run()
-            .map_err(|e| bad(e.to_string()))?;
-        let stopped = match &res.state().termination_status {
-            TerminationStatus::Terminated(r) => format!("{r:?}"),
-            TerminationStatus::NotTerminated => "not terminated".into(),
-        };
-        let mut solver = res.solver;
-        solver.note_stop(stopped);
-        Ok(solver)
-    };
-    let round1: Vec<DifferentialEvolution> = starts
-        .par_iter()
-        .map(|&start| {
-            let time = problem.budget.seconds.map(|s| share(starts.len(), 0.5 * s));
-            run_start(start, None, first, time)
-        })
-        .collect::<Result<_, _>>()?;
-    let best_of =
-        |s: &DifferentialEvolution| s.history().last().map(|h| h.1).unwrap_or(f64::INFINITY);
-    let mut order: Vec<usize> = (0..starts.len()).collect();
-    order.sort_by(|&a, &b| best_of(&round1[a]).total_cmp(&best_of(&round1[b])));
-    let continuing = (starts.len() / 4).max(2).min(starts.len());
-    let second = (problem.budget.evaluations - first * starts.len() as u64) / continuing as u64;
-    let mut solvers: Vec<Option<DifferentialEvolution>> = round1.into_iter().map(Some).collect();
-    let again: Vec<(usize, DifferentialEvolution)> = order[..continuing]
-        .iter()
-        .map(|&i| (i, solvers[i].take().expect("each start once")))
-        .collect::<Vec<_>>()
-        .into_par_iter()
-        .map(|(i, s)| {
-            let time = problem.budget.seconds.map(|t| share(continuing, 0.5 * t));
-            run_start(starts[i], Some(s), second, time).map(|s| (i, s))
-        })
-        .collect::<Result<_, _>>()?;
-    for (i, s) in again {
-        solvers[i] = Some(s);
-    }
-    let mut stages = Vec::with_capacity(starts.len());
-    let mut pool: Vec<(Start, Vec<f64>)> = Vec::new();
-    for (start, solver) in starts.iter().zip(solvers.into_iter().flatten()) {
-        let history = solver.history().to_vec();
-        pool.extend(
-            solver
-                .ranked_population()
-                .into_iter()
-                .take(CANDIDATES_PER_START)
-                .map(|(_, x)| (*start, x)),
-        );
-        stages.push(StageReport {
-            start: *start,
-            evaluations: history.last().map(|h| h.0).unwrap_or(0),
-            stopped: solver.stops().join(", then "),
-            best: history.last().map(|h| h.1).unwrap_or(f64::INFINITY),
-            history,
-        });
-    }
+    let cases = [Case {
+        quick: QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK)),
+        thigh_mm: sizes.thigh_mm,
+        shank_mm: sizes.shank_mm,
+    }];
+    let (stages, pool) = global_stage(problem, &cases, Aggregate::Mean, progress)?;
     // Full metrics for every candidate, in parallel, order kept.
     let ranked: Vec<(Start, Vec<f64>, RankedDesign)> = pool
         .into_par_iter()
@@ -521,6 +483,139 @@ pub fn optimise_with(
         evaluations: stages.iter().map(|s| s.evaluations).sum(),
         stages,
     })
+}
+
+/// The global stage: one differential-evolution run per start over the shared dimensions and
+/// one phase offset per patient, half the budget shared by all starts and half by the best
+/// quarter. Returns each start's report and the best members of its final population.
+fn global_stage(
+    problem: &SynthesisProblem,
+    cases: &[Case],
+    aggregate: Aggregate,
+    progress: &AtomicU64,
+) -> Result<(Vec<StageReport>, Vec<(Start, Vec<f64>)>), ProblemError> {
+    if cases.is_empty() || cases.len() > MAX_CASES {
+        return Err(ProblemError::new(
+            &problem.patient.source,
+            None,
+            None,
+            format!(
+                "a search serves 1 to {MAX_CASES} patients, got {}",
+                cases.len()
+            ),
+        ));
+    }
+    let starts = starts(problem);
+    let mut bounds = problem.free_bounds();
+    let nfree = bounds.len();
+    // one phase offset per patient
+    bounds.extend(std::iter::repeat_n((0.0, TAU), cases.len()));
+    // A time budget is shared out per run: half for round 1, half for round 2, each round's
+    // share split over the waves of runs that the threads can carry at once.
+    let threads = rayon::current_num_threads().max(1);
+    let share = |runs: usize, half: f64| {
+        let waves = runs.div_ceil(threads).max(1);
+        Duration::from_secs_f64(half / waves as f64)
+    };
+    let template = template_design(problem, cases[0].thigh_mm, cases[0].shank_mm);
+    // Round 1: every start gets an equal share of half the budget. Round 2: the best
+    // quarter of the starts (at least 2) continue their populations with the other half.
+    // Which starts continue depends only on round 1's results, so the run stays
+    // deterministic.
+    let first = problem.budget.evaluations / 2 / starts.len() as u64;
+    let run_start = |start: Start,
+                     solver: Option<DifferentialEvolution>,
+                     budget: u64,
+                     time: Option<Duration>|
+     -> Result<DifferentialEvolution, ProblemError> {
+        let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
+        // Any valid leg serves as the template; its numbers are rewritten per design.
+        let linkage = template.linkage().map_err(|e| bad(e.to_string()))?;
+        let cost = GlobalCost {
+            problem,
+            cases,
+            aggregate,
+            start,
+            linkage: RefCell::new(linkage),
+            counter: progress,
+        };
+        let mut de = match solver {
+            Some(s) => s,
+            None => {
+                let mut d = DifferentialEvolution::new(bounds.clone(), start.seed)
+                    .map_err(|e| bad(e.to_string()))?;
+                for k in nfree..bounds.len() {
+                    d = d.with_periodic(k).map_err(|e| bad(e.to_string()))?;
+                }
+                d
+            }
+        };
+        if let Some(t) = time {
+            de = de.with_deadline(Instant::now() + t);
+        }
+        let fresh = de.history().is_empty();
+        let pop = de.population_size() as u64;
+        let generations = (budget / pop).saturating_sub(u64::from(fresh)).max(1);
+        let res = Executor::new(cost, de)
+            .configure(|s| s.max_iters(generations))
+            .timer(false)
+            .run()
+            .map_err(|e| bad(e.to_string()))?;
+        let stopped = match &res.state().termination_status {
+            TerminationStatus::Terminated(r) => format!("{r:?}"),
+            TerminationStatus::NotTerminated => "not terminated".into(),
+        };
+        let mut solver = res.solver;
+        solver.note_stop(stopped);
+        Ok(solver)
+    };
+    let round1: Vec<DifferentialEvolution> = starts
+        .par_iter()
+        .map(|&start| {
+            let time = problem.budget.seconds.map(|s| share(starts.len(), 0.5 * s));
+            run_start(start, None, first, time)
+        })
+        .collect::<Result<_, _>>()?;
+    let best_of =
+        |s: &DifferentialEvolution| s.history().last().map(|h| h.1).unwrap_or(f64::INFINITY);
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|&a, &b| best_of(&round1[a]).total_cmp(&best_of(&round1[b])));
+    let continuing = (starts.len() / 4).max(2).min(starts.len());
+    let second = (problem.budget.evaluations - first * starts.len() as u64) / continuing as u64;
+    let mut solvers: Vec<Option<DifferentialEvolution>> = round1.into_iter().map(Some).collect();
+    let again: Vec<(usize, DifferentialEvolution)> = order[..continuing]
+        .iter()
+        .map(|&i| (i, solvers[i].take().expect("each start once")))
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|(i, s)| {
+            let time = problem.budget.seconds.map(|t| share(continuing, 0.5 * t));
+            run_start(starts[i], Some(s), second, time).map(|s| (i, s))
+        })
+        .collect::<Result<_, _>>()?;
+    for (i, s) in again {
+        solvers[i] = Some(s);
+    }
+    let mut stages = Vec::with_capacity(starts.len());
+    let mut pool: Vec<(Start, Vec<f64>)> = Vec::new();
+    for (start, solver) in starts.iter().zip(solvers.into_iter().flatten()) {
+        let history = solver.history().to_vec();
+        pool.extend(
+            solver
+                .ranked_population()
+                .into_iter()
+                .take(CANDIDATES_PER_START)
+                .map(|(_, x)| (*start, x)),
+        );
+        stages.push(StageReport {
+            start: *start,
+            evaluations: history.last().map(|h| h.0).unwrap_or(0),
+            stopped: solver.stops().join(", then "),
+            best: history.last().map(|h| h.1).unwrap_or(f64::INFINITY),
+            history,
+        });
+    }
+    Ok((stages, pool))
 }
 
 /// Plain random search with the global stage's objective and feasibility rules, as a baseline:
