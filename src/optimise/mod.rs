@@ -485,6 +485,10 @@ pub fn optimise_with(
     })
 }
 
+/// A global-stage candidate: its start and its searched vector (dimensions, then one phase
+/// offset per patient).
+pub type Candidate = (Start, Vec<f64>);
+
 /// The global stage: one differential-evolution run per start over the shared dimensions and
 /// one phase offset per patient, half the budget shared by all starts and half by the best
 /// quarter. Returns each start's report and the best members of its final population.
@@ -493,7 +497,7 @@ fn global_stage(
     cases: &[Case],
     aggregate: Aggregate,
     progress: &AtomicU64,
-) -> Result<(Vec<StageReport>, Vec<(Start, Vec<f64>)>), ProblemError> {
+) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
     if cases.is_empty() || cases.len() > MAX_CASES {
         return Err(ProblemError::new(
             &problem.patient.source,
