@@ -114,6 +114,25 @@ enum Command {
         #[arg(long, value_name = "I/N", value_parser = parse_shard)]
         shard: Option<(usize, usize)>,
     },
+    /// Design one frame for many patients: shared links, only the femur and tibia modules set
+    /// per patient (to the patient's thigh and shank).
+    ///
+    /// Writes results/<name>/: device.toml (the shared dimensions and each module's adjustment
+    /// range), settings.csv (one row per patient: the module lengths to set and the metrics),
+    /// design-<patient>.toml (each a file `analyse` accepts), coverage.svg and manifest.json.
+    Family {
+        /// The family file (TOML, see problems/family-1500-1900.toml).
+        file: PathBuf,
+        /// Override the evaluation budget.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        evaluations: Option<u64>,
+        /// Folder that receives <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Combine the folders of a sweep's shards into the folder one run would have written.
     Merge {
         /// The shard folders (each a results/<sweep> folder).
@@ -532,6 +551,91 @@ fn sweep_command(
     Ok(report.failed() == 0)
 }
 
+fn family_command(
+    file: &Path,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), exosynth::Error> {
+    let text = read_text(file)?;
+    let mut family = exosynth::sweep::family::parse_family(file, &text)?;
+    if let Some(e) = evaluations {
+        family.problem.budget.evaluations = e;
+    }
+    let started = std::time::Instant::now();
+    let outcome = exosynth::sweep::family::optimise_family(&family, &Default::default())?;
+    let mut command = format!("exosynth family {}", file_name(file));
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    let provenance = Provenance::new(command, text.as_bytes());
+    let mut files = report::family_files(&family, &outcome, &provenance)?;
+    let served = outcome.served(family.threshold_mm);
+    files.push(report::ResultFile::new(
+        "manifest.json",
+        serde_json::to_string_pretty(&serde_json::json!({
+            "tool": "exosynth",
+            "version": env!("CARGO_PKG_VERSION"),
+            "family_sha256": provenance.problem_sha256,
+            "problem": family.problem_file.display().to_string(),
+            "aggregate": format!("{:?}", family.aggregate),
+            "patients": outcome.settings.len(),
+            "served": served,
+            "evaluations": outcome.evaluations,
+            "wall_time_s": started.elapsed().as_secs_f64(),
+            "threads": rayon::current_num_threads(),
+            "reproducible": family.problem.budget.reproducible(),
+        }))
+        .unwrap_or_default(),
+    ));
+    let dir = out.join(&family.name);
+    report::write_result_files(&dir, &files)?;
+    if quiet {
+        return Ok(());
+    }
+    println!(
+        "{}: one frame for {} patients, {} evaluations",
+        family.name,
+        outcome.settings.len(),
+        outcome.evaluations
+    );
+    println!(
+        "{:<8} {:>7} {:>8} {:>8} {:>9} {:>8} {:>8}  served",
+        "patient", "height", "AF", "FM", "path_rms", "hip_rom", "knee_rom"
+    );
+    for st in &outcome.settings {
+        let m = &st.metrics;
+        let ok = st.violation <= 0.0 && family.threshold_mm.is_none_or(|t| m.path_rms_mm <= t);
+        println!(
+            "{:<8} {:>7} {:>8.2} {:>8.2} {:>9.2} {:>+8.2} {:>+8.2}  {}",
+            st.patient.id,
+            st.patient
+                .height_mm
+                .map(|h| format!("{h}"))
+                .unwrap_or_default(),
+            st.design.af,
+            st.design.fm,
+            m.path_rms_mm,
+            m.hip_rom_error_deg,
+            m.knee_rom_error_deg,
+            if ok {
+                "yes"
+            } else if st.violation > 0.0 {
+                "no (misses the constraints)"
+            } else {
+                "no (over the threshold)"
+            }
+        );
+    }
+    println!(
+        "{served} of {} patients served ({:.0} %); results: {}",
+        outcome.settings.len(),
+        100.0 * served as f64 / outcome.settings.len().max(1) as f64,
+        dir.display()
+    );
+    Ok(())
+}
+
 fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), exosynth::Error> {
     let text = read_text(recording)?;
     let rec = Recording::parse(recording, &text)?;
@@ -593,6 +697,12 @@ fn main() -> ExitCode {
                     samples,
                 },
         }) => gait_average(&recording, &output, samples as usize),
+        Some(Command::Family {
+            file,
+            evaluations,
+            out,
+            quiet,
+        }) => family_command(&file, evaluations, &out, quiet),
         Some(Command::Merge { dirs, output }) => exosynth::sweep::merge(&dirs, &output).map(|r| {
             println!(
                 "merged {} folders: {} jobs ({} failed) into {}",

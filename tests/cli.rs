@@ -1201,3 +1201,104 @@ fn ctrl_c_stops_a_sweep_cleanly_and_resume_finishes_it() {
         2 + 3
     );
 }
+
+#[test]
+fn family_settings_stay_in_their_ranges_and_runs_are_deterministic() {
+    let family = "name = \"f\"\nproblem = \"leg-synthesis.toml\"\naggregate = \"worst\"\npath_rms_threshold_mm = 200.0\nevaluations = 30000\n[patients]\nheights_mm = { from = 1600.0, to = 1800.0, step = 100.0 }\n";
+    let run = || {
+        let dir = synthesis_dir(SYNTHESIS);
+        std::fs::write(dir.path().join("problems/f.toml"), family).unwrap();
+        let o = exosynth(dir.path(), &["family", "problems/f.toml"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (dir, stdout(&o))
+    };
+    let (a, out) = run();
+    assert!(out.contains("patients served"), "{out}");
+    let root = a.path().join("results/f");
+    let settings = std::fs::read_to_string(root.join("settings.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = settings
+        .lines()
+        .skip(2)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    for r in &rows {
+        let (af, fm): (f64, f64) = (r[2].parse().unwrap(), r[3].parse().unwrap());
+        assert!(
+            (350.0..=550.0).contains(&af) && (350.0..=550.0).contains(&fm),
+            "{r:?}"
+        );
+        let h: f64 = r[1].parse().unwrap();
+        assert!((af - 0.245 * h).abs() < 1e-9 && (fm - 0.246 * h).abs() < 1e-9);
+        // each patient's design is a file analyse accepts, with the same path RMS
+        let d = exosynth(
+            &root,
+            &[
+                "analyse",
+                &format!("design-{}.toml", r[0]),
+                "--json",
+                "--out",
+                "check",
+            ],
+        );
+        assert!(d.status.success(), "{}", stderr(&d));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&d)).unwrap();
+        assert!(
+            (v["fit"]["path_rms_mm"].as_f64().unwrap() - r[6].parse::<f64>().unwrap()).abs() < 1e-9
+        );
+    }
+    let (b, _) = run();
+    assert_eq!(
+        sweep_files(&root)
+            .into_iter()
+            .filter(|f| !f.0.starts_with("check"))
+            .collect::<Vec<_>>(),
+        sweep_files(&b.path().join("results/f"))
+    );
+}
+
+#[test]
+fn a_family_whose_modules_cannot_reach_a_patient_is_refused() {
+    let dir = synthesis_dir(&SYNTHESIS.replace("AF = [350.0, 550.0]", "AF = [380.0, 550.0]"));
+    std::fs::write(
+        dir.path().join("problems/f.toml"),
+        "problem = \"leg-synthesis.toml\"\n[patients]\nheights_mm = { from = 1500.0, to = 1900.0, step = 100.0 }\n",
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["family", "problems/f.toml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot reach patient h1500's thigh 367.50"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("results").exists());
+}
+
+#[test]
+fn shipped_family_results_are_regenerated_bit_for_bit() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = synthesis_dir(SYNTHESIS);
+    let name = "family-1500-1900";
+    std::fs::copy(
+        repo.join(format!("problems/{name}.toml")),
+        dir.path().join(format!("problems/{name}.toml")),
+    )
+    .unwrap();
+    let o = exosynth(
+        dir.path(),
+        &["family", &format!("problems/{name}.toml"), "--quiet"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (made, shipped) = (
+        sweep_files(&dir.path().join("results").join(name)),
+        sweep_files(&repo.join("results").join(name)),
+    );
+    assert_eq!(
+        made.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        shipped.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((n, a), (_, b)) in made.iter().zip(&shipped) {
+        assert!(a == b, "{n} differs from the shipped results");
+    }
+}

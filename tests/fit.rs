@@ -394,3 +394,49 @@ fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual(
         assert!((key - r.key_after).abs() < 1e-9);
     }
 }
+
+#[test]
+fn a_family_of_one_patient_equals_the_single_patient_optimiser() {
+    use exosynth::optimise::{Stages, optimise_with};
+    use exosynth::problem::parse_synthesis_problem;
+    use exosynth::sweep::family::{optimise_family, parse_family};
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["leg-synthesis.toml", "gait/normative.csv"] {
+        std::fs::create_dir_all(dir.path().join("gait")).unwrap();
+        std::fs::copy(format!("problems/{f}"), dir.path().join(f)).unwrap();
+    }
+    let file = dir.path().join("one.toml");
+    let text = "problem = \"leg-synthesis.toml\"\naggregate = \"mean\"\nevaluations = 40000\n[patients]\nheights_mm = { from = 1750.0, to = 1750.0, step = 50.0 }\n";
+    std::fs::write(&file, text).unwrap();
+    let family = parse_family(&file, text).unwrap();
+    let fam = optimise_family(&family, &Default::default()).unwrap();
+    let ptext = std::fs::read_to_string(dir.path().join("leg-synthesis.toml")).unwrap();
+    let mut p = parse_synthesis_problem(dir.path().join("leg-synthesis.toml"), &ptext).unwrap();
+    p.budget.evaluations = 40000;
+    let target = p.patient.target().unwrap();
+    let single = optimise_with(&p, &target, &Default::default(), Stages { refine: false }).unwrap();
+    assert_eq!(fam.settings.len(), 1);
+    assert_eq!(fam.settings[0].design, single.designs[0].design);
+    assert_eq!(
+        fam.settings[0].metrics.path_rms_mm.to_bits(),
+        single.designs[0].metrics.path_rms_mm.to_bits()
+    );
+    assert_eq!(fam.evaluations, single.evaluations);
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 200,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(5),
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+    #[test]
+    fn worst_case_is_never_below_the_mean_or_a_percentile(v in proptest::collection::vec(0.0..500.0f64, 1..30), p in 1.0..100.0f64) {
+        use exosynth::optimise::Aggregate;
+        let worst = Aggregate::Worst.of(&v);
+        proptest::prop_assert!(worst >= Aggregate::Mean.of(&v) - 1e-9);
+        proptest::prop_assert!(worst >= Aggregate::Percentile(p).of(&v));
+        proptest::prop_assert!(v.contains(&Aggregate::Percentile(p).of(&v)));
+    }
+}

@@ -304,7 +304,7 @@ pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
 }
 
 /// How much stricter (deg, mm) the global stage's sampled constraints are than the problem's.
-const SAMPLING_SLACK: f64 = 0.03;
+pub(crate) const SAMPLING_SLACK: f64 = 0.03;
 /// Members of each run's final population re-evaluated with the full metrics.
 const CANDIDATES_PER_START: usize = 16;
 /// Distinct designs of the global stage refined locally.
@@ -483,6 +483,17 @@ pub fn optimise_with(
         evaluations: stages.iter().map(|s| s.evaluations).sum(),
         stages,
     })
+}
+
+/// The global stage for several patients at once (the family search): see [`optimise`] for
+/// how it runs; the searched vector is the free dimensions, then one phase offset per patient.
+pub(crate) fn global_stage_for(
+    problem: &SynthesisProblem,
+    cases: &[Case],
+    aggregate: Aggregate,
+    progress: &AtomicU64,
+) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
+    global_stage(problem, cases, aggregate, progress)
 }
 
 /// A global-stage candidate: its start and its searched vector (dimensions, then one phase

@@ -2,11 +2,13 @@
 //! committed file by file through a temporary name, so a failure or a kill never leaves a
 //! half-written result.
 
+mod family;
 mod gait;
 mod leg;
 pub mod plots;
 mod synthesis;
 
+pub use family::family_files;
 pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};

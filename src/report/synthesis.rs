@@ -110,21 +110,17 @@ pub fn designs_csv(outcome: &Outcome, provenance: &Provenance) -> String {
 }
 
 /// One design as a file `exosynth analyse` accepts, with the problem's patient.
-fn design_toml(
+pub(crate) fn design_toml(
     problem: &SynthesisProblem,
     d: &RankedDesign,
-    rank: usize,
+    name: &str,
+    height_mm: Option<f64>,
     gait_file: Option<&str>,
     provenance: &Provenance,
 ) -> String {
     let g = &d.design;
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# Design {rank} of {}: {}",
-        problem.name,
-        provenance.line()
-    );
+    let _ = writeln!(s, "# {name}: {}", provenance.line());
     let _ = writeln!(
         s,
         "# path_rms_mm {:.3}, {} (constraint shortfall {:.6})",
@@ -136,7 +132,7 @@ fn design_toml(
         },
         d.violation
     );
-    let _ = writeln!(s, "name = \"{}-design-{rank}\"", problem.name);
+    let _ = writeln!(s, "name = \"{name}\"");
     let _ = writeln!(s, "forward = \"{}\"", g.forward.as_str());
     let _ = writeln!(s, "omega_rad_s = {}", g.omega_rad_s);
     for (key, v) in [
@@ -158,7 +154,7 @@ fn design_toml(
     let _ = writeln!(s, "mode_B = {}", g.mode_b.as_int());
     let _ = writeln!(s, "mode_G = {}", g.mode_g.as_int());
     let _ = writeln!(s, "\n[patient]");
-    if let Some(h) = problem.patient.height_mm {
+    if let Some(h) = height_mm {
         let _ = writeln!(s, "height_mm = {}", toml_float(h));
     }
     let _ = writeln!(s, "thigh_mm = {}", toml_float(g.af));
@@ -307,7 +303,14 @@ pub fn synthesis_files(
     for (i, d) in outcome.designs.iter().enumerate() {
         files.push(ResultFile::new(
             format!("design-{}.toml", i + 1),
-            design_toml(problem, d, i + 1, gait_file, provenance),
+            design_toml(
+                problem,
+                d,
+                &format!("{}-design-{}", problem.name, i + 1),
+                problem.patient.height_mm,
+                gait_file,
+                provenance,
+            ),
         ));
     }
     if let Some(best) = outcome.designs.first() {

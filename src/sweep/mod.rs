@@ -154,7 +154,7 @@ struct RawSweep {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawPatients {
+pub(crate) struct RawPatients {
     heights_mm: Option<Spanned<RawGrid>>,
     csv: Option<Spanned<String>>,
 }
@@ -176,7 +176,7 @@ struct RawVariant {
     rom_tolerance_deg: Option<f64>,
 }
 
-fn valid_name(s: &str) -> bool {
+pub(crate) fn valid_name(s: &str) -> bool {
     !s.is_empty()
         && !s.starts_with('.')
         && s.chars()
@@ -281,6 +281,69 @@ fn read_patients(file: &Path) -> Result<Vec<SweepPatient>, ProblemError> {
     Ok(out)
 }
 
+/// The patients of a `[patients]` section: a height grid or a patient list (its gait tables
+/// added to `inputs`), every size checked.
+pub(crate) fn patients_of(
+    file: &Path,
+    text: &str,
+    raw: &RawPatients,
+    dir: &Path,
+    inputs: &mut Vec<PathBuf>,
+) -> Result<Vec<SweepPatient>, ProblemError> {
+    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
+    let patients = match (&raw.heights_mm, &raw.csv) {
+        (Some(g), None) => {
+            let grid = g.get_ref();
+            if !(grid.step > 0.0
+                && grid.from <= grid.to
+                && grid.from.is_finite()
+                && grid.to.is_finite())
+            {
+                return Err(ProblemError::new(
+                    file,
+                    at(g.span()),
+                    Some("patients.heights_mm"),
+                    "needs from <= to and step > 0",
+                ));
+            }
+            let n = ((grid.to - grid.from) / grid.step + 1e-9).floor() as usize + 1;
+            let mut out = Vec::with_capacity(n);
+            for i in 0..n {
+                let h = grid.from + i as f64 * grid.step;
+                crate::gait::Patient::new(file, Some(h), None, None).map_err(|e| ProblemError {
+                    line: at(g.span()),
+                    key: Some("patients.heights_mm".into()),
+                    ..e
+                })?;
+                out.push(SweepPatient {
+                    id: format!("h{}", h.round() as i64),
+                    height_mm: Some(h),
+                    thigh_mm: None,
+                    shank_mm: None,
+                    gait: None,
+                });
+            }
+            out
+        }
+        (None, Some(c)) => {
+            let path = dir.join(c.get_ref());
+            inputs.push(path.clone());
+            let list = read_patients(&path)?;
+            inputs.extend(list.iter().filter_map(|p| p.gait.clone()));
+            list
+        }
+        _ => {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("patients"),
+                "give heights_mm or csv, one of them",
+            ));
+        }
+    };
+    Ok(patients)
+}
+
 /// Parses and validates a sweep file and everything it names, before any job runs.
 pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     let raw: RawSweep = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
@@ -353,56 +416,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
             v.problem.budget.evaluations = e;
         }
     }
-    let patients = match (&raw.patients.heights_mm, &raw.patients.csv) {
-        (Some(g), None) => {
-            let grid = g.get_ref();
-            if !(grid.step > 0.0
-                && grid.from <= grid.to
-                && grid.from.is_finite()
-                && grid.to.is_finite())
-            {
-                return Err(ProblemError::new(
-                    file,
-                    at(g.span()),
-                    Some("patients.heights_mm"),
-                    "needs from <= to and step > 0",
-                ));
-            }
-            let n = ((grid.to - grid.from) / grid.step + 1e-9).floor() as usize + 1;
-            let mut out = Vec::with_capacity(n);
-            for i in 0..n {
-                let h = grid.from + i as f64 * grid.step;
-                crate::gait::Patient::new(file, Some(h), None, None).map_err(|e| ProblemError {
-                    line: at(g.span()),
-                    key: Some("patients.heights_mm".into()),
-                    ..e
-                })?;
-                out.push(SweepPatient {
-                    id: format!("h{}", h.round() as i64),
-                    height_mm: Some(h),
-                    thigh_mm: None,
-                    shank_mm: None,
-                    gait: None,
-                });
-            }
-            out
-        }
-        (None, Some(c)) => {
-            let path = dir.join(c.get_ref());
-            inputs.push(path.clone());
-            let list = read_patients(&path)?;
-            inputs.extend(list.iter().filter_map(|p| p.gait.clone()));
-            list
-        }
-        _ => {
-            return Err(ProblemError::new(
-                file,
-                None,
-                Some("patients"),
-                "give heights_mm or csv, one of them",
-            ));
-        }
-    };
+    let patients = patients_of(file, text, &raw.patients, &dir, &mut inputs)?;
     // every variant's modules must hold every patient
     for p in &patients {
         for v in &variants {
@@ -459,6 +473,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     })
 }
 
+pub mod family;
 mod run;
 
 pub use run::{JobRecord, commit_dir, committed, run_job, summary_csv};
