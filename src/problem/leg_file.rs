@@ -207,29 +207,7 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
         omega_rad_s: omega,
     };
     let _ = raw.description;
-    let name = match raw.name {
-        Some(n) => {
-            let s = n.get_ref();
-            let ok = !s.is_empty()
-                && s.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
-                && !s.starts_with('.');
-            if !ok {
-                return Err(ProblemError::new(
-                    file,
-                    at(&n.span()),
-                    Some("name"),
-                    "a name is letters, digits, '-', '_' and '.', and does not start with '.'",
-                ));
-            }
-            s.clone()
-        }
-        None => file
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .filter(|s| !s.is_empty())
-            .unwrap_or_else(|| "problem".to_string()),
-    };
+    let name = super::folder_name(file, text, raw.name, "problem")?;
     let patient = raw
         .patient
         .map(|p| parse_patient(file, text, &p))

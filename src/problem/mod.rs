@@ -106,3 +106,42 @@ pub(crate) fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> Proble
         .map(|s| line_of(text, s.start));
     ProblemError::new(file, line, None, e.message().trim().to_string())
 }
+
+/// A result folder's name: the file's `name` key, else its stem, else `fallback`. A name is
+/// letters, digits, '-', '_' and '.', and does not start with '.'.
+pub(crate) fn folder_name(
+    file: &Path,
+    text: &str,
+    name: Option<toml::Spanned<String>>,
+    fallback: &str,
+) -> Result<String, ProblemError> {
+    let valid = |s: &str| {
+        !s.is_empty()
+            && !s.starts_with('.')
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    };
+    match name {
+        Some(n) if valid(n.get_ref()) => Ok(n.into_inner()),
+        Some(n) => Err(ProblemError::new(
+            file,
+            Some(line_of(text, n.span().start)),
+            Some("name"),
+            "a name is letters, digits, '-', '_' and '.', and does not start with '.'",
+        )),
+        None => Ok(file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| valid(s))
+            .unwrap_or_else(|| fallback.to_string())),
+    }
+}
+
+/// True for a name that is safe as a folder: letters, digits, '-', '_' and '.', not starting
+/// with '.'.
+pub(crate) fn valid_folder_name(s: &str) -> bool {
+    !s.is_empty()
+        && !s.starts_with('.')
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+}

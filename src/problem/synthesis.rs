@@ -702,26 +702,7 @@ pub fn parse_synthesis_problem(
             ));
         }
     }
-    let name = match raw.name {
-        Some(n) => n.into_inner(),
-        None => file
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "synthesis".into()),
-    };
-    if name.is_empty()
-        || name.starts_with('.')
-        || !name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-    {
-        return Err(ProblemError::new(
-            file,
-            None,
-            Some("name"),
-            "a name is letters, digits, '-', '_' and '.'",
-        ));
-    }
+    let name = super::folder_name(file, text, raw.name, "synthesis")?;
     Ok(SynthesisProblem {
         name,
         forward,

@@ -14,7 +14,7 @@
 //! heights_mm = { from = 1500.0, to = 1900.0, step = 50.0 }
 //! ```
 
-use super::{RawPatients, SweepPatient, patients_of, valid_name};
+use super::{RawPatients, SweepPatient, patients_of};
 use crate::Error;
 use crate::fit::{Metrics, QuickFit, evaluate};
 use crate::gait::{Patient, Target};
@@ -143,21 +143,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         }
         sizes.push(s);
     }
-    let name = match raw.name {
-        Some(n) if valid_name(n.get_ref()) => n.into_inner(),
-        Some(n) => {
-            return Err(ProblemError::new(
-                file,
-                at(n.span()),
-                Some("name"),
-                "a name is letters, digits, '-', '_' and '.'",
-            ));
-        }
-        None => file
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "family".into()),
-    };
+    let name = crate::problem::folder_name(file, text, raw.name, "family")?;
     Ok(Family {
         name,
         problem,

@@ -176,11 +176,8 @@ struct RawVariant {
     rom_tolerance_deg: Option<f64>,
 }
 
-pub(crate) fn valid_name(s: &str) -> bool {
-    !s.is_empty()
-        && !s.starts_with('.')
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+fn valid_name(s: &str) -> bool {
+    crate::problem::valid_folder_name(s)
 }
 
 /// Reads a patient list: `id,height_mm` or `id,thigh_mm,shank_mm`, optionally `gait_file`
@@ -449,21 +446,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
             ));
         }
     };
-    let name = match raw.name {
-        Some(n) if valid_name(n.get_ref()) => n.into_inner(),
-        Some(n) => {
-            return Err(ProblemError::new(
-                file,
-                at(n.span()),
-                Some("name"),
-                "a name is letters, digits, '-', '_' and '.'",
-            ));
-        }
-        None => file
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "sweep".into()),
-    };
+    let name = crate::problem::folder_name(file, text, raw.name, "sweep")?;
     Ok(Sweep {
         name,
         patients,
