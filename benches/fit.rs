@@ -7,8 +7,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use exosynth::fit::{TURN_SAMPLES, best_phase, evaluate, shape_distance};
 use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+use exosynth::linkage::CrankGrid;
 use exosynth::linkage::leg::{LegDesign, joints};
-use exosynth::linkage::{CrankGrid, DyadSolution, MAX_JOINTS};
 use nalgebra::Point2;
 use std::hint::black_box;
 
@@ -38,14 +38,9 @@ fn fit(c: &mut Criterion) {
                     |dirs, out| {
                         out.clear();
                         out.extend(dirs.iter().map(|&d| {
-                            let mut j = [Point2::origin(); MAX_JOINTS];
-                            let mut s = [DyadSolution {
-                                apex: Point2::origin(),
-                                margin: 0.0,
-                                cos_apex: 0.0,
-                            }; MAX_JOINTS];
-                            linkage.pose(d, &mut j, &mut s);
-                            design.forward.to_human(j[joints::M])
+                            design
+                                .forward
+                                .to_human(linkage.pose_at(d).joints[joints::M])
                         }));
                     },
                 ))

@@ -17,11 +17,9 @@ pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;
 use crate::linkage::leg::{LegCurves, LegDesign, hip_flexion_deg, joints, knee_flexion_deg};
-use crate::linkage::{
-    CrankGrid, Cycle, DyadSolution, Linkage, LinkageError, MAX_JOINTS, TurnCheck,
-};
+use crate::linkage::{CrankGrid, Cycle, LinkageError, MAX_JOINTS, TurnCheck};
 use crate::numeric::periodic_minimum;
-use nalgebra::{Point2, Vector2};
+use nalgebra::Point2;
 use serde::Serialize;
 
 /// Crank angles per turn for the full-turn checks, the dense path and the shape metric.
@@ -255,18 +253,6 @@ pub fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / n as f64).sqrt()
 }
 
-/// One pose of a linkage at `(cos, sin)` of a crank angle, into stack buffers.
-fn pose_at(linkage: &Linkage, dir: Vector2<f64>) -> [Point2<f64>; MAX_JOINTS] {
-    let mut joints = [Point2::origin(); MAX_JOINTS];
-    let mut dyads = [DyadSolution {
-        apex: Point2::origin(),
-        margin: 0.0,
-        cos_apex: 0.0,
-    }; MAX_JOINTS];
-    linkage.pose(dir, &mut joints, &mut dyads);
-    joints
-}
-
 /// The extremes of a flexion curve over the whole turn: sampled, then refined around every
 /// sampled extreme that could hide a larger one (see [`periodic_minimum`]). `at(theta)` gives
 /// the flexion anywhere; `sampled` is the curve on `grid`, unwrapped.
@@ -319,7 +305,7 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
             out.clear();
             out.extend(
                 dirs.iter()
-                    .map(|&d| forward.to_human(pose_at(&linkage, d)[joints::M])),
+                    .map(|&d| forward.to_human(linkage.pose_at(d).joints[joints::M])),
             );
         },
     );
@@ -332,7 +318,7 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
         &mut dirs,
     );
     let poses: Vec<[Point2<f64>; MAX_JOINTS]> =
-        dirs.iter().map(|&d| pose_at(&linkage, d)).collect();
+        dirs.iter().map(|&d| linkage.pose_at(d).joints).collect();
     let ankle: Vec<Point2<f64>> = poses
         .iter()
         .map(|p| forward.to_human(p[joints::M]))
@@ -347,10 +333,7 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
         .collect();
     // Whole-turn flexion extremes.
     let curves = LegCurves::new(design, &cycle);
-    let theta_pose = |t: f64| {
-        let (s, c) = t.sin_cos();
-        pose_at(&linkage, Vector2::new(c, s))
-    };
+    let theta_pose = |t: f64| linkage.pose_at_angle(t).joints;
     let (hip_min, hip_max) = turn_extremes(&grid, &curves.hip_flexion_deg, |t| {
         let p = theta_pose(t);
         hip_flexion_deg(p[joints::A], p[joints::F], forward)

@@ -135,11 +135,7 @@ impl QuickFit {
         let (so, co) = offset_rad.sin_cos();
         let d = f64::from(direction);
         let mut joints_buf = [Point2::origin(); MAX_JOINTS];
-        let mut dyads = [DyadSolution {
-            apex: Point2::origin(),
-            margin: 0.0,
-            cos_apex: 0.0,
-        }; MAX_JOINTS];
+        let mut dyads = [DyadSolution::UNSOLVED; MAX_JOINTS];
         let n_dyads = linkage.dyad_apexes().len();
         let mut sum2: f64 = 0.0;
         let (mut hip_lo, mut hip_hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -99,6 +99,18 @@ pub struct DyadSolution {
 }
 
 impl DyadSolution {
+    /// A placeholder for buffers that poses are solved into.
+    ///
+    /// ```
+    /// use exosynth::linkage::DyadSolution;
+    /// assert_eq!(DyadSolution::UNSOLVED.margin, 0.0);
+    /// ```
+    pub const UNSOLVED: DyadSolution = DyadSolution {
+        apex: Point2::new(0.0, 0.0),
+        margin: 0.0,
+        cos_apex: 0.0,
+    };
+
     /// True where the two circles meet (margin >= 0).
     ///
     /// ```

@@ -524,6 +524,22 @@ impl Op {
     }
 }
 
+/// One solved pose in stack buffers: every joint in step order, every dyad in solve order
+/// (the entries past the linkage's own are unused).
+///
+/// ```
+/// use exosynth::linkage::{leg::LegDesign, Pose};
+/// let p: Pose = LegDesign::paper().linkage().unwrap().pose_at_angle(1.0);
+/// assert_eq!(p.joints[0], nalgebra::Point2::origin());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Joints.
+    pub joints: [Point2<f64>; MAX_JOINTS],
+    /// Dyad solutions.
+    pub dyads: [DyadSolution; MAX_JOINTS],
+}
+
 /// A validated planar linkage with one crank.
 ///
 /// ```
@@ -640,6 +656,36 @@ impl Linkage {
         3 * moving - 2 * joints
     }
 
+    /// One pose at `(cos, sin)` of a crank angle, in stack buffers.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// use nalgebra::Vector2;
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let p = l.pose_at(Vector2::new(1.0, 0.0));
+    /// assert!((p.joints[2].x - 83.5).abs() < 1e-12 && p.dyads[0].margin > 0.0);
+    /// ```
+    pub fn pose_at(&self, crank_dir: Vector2<f64>) -> Pose {
+        let mut pose = Pose {
+            joints: [Point2::origin(); MAX_JOINTS],
+            dyads: [DyadSolution::UNSOLVED; MAX_JOINTS],
+        };
+        self.pose(crank_dir, &mut pose.joints, &mut pose.dyads);
+        pose
+    }
+
+    /// One pose at a crank angle in radians.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::LegDesign;
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// assert_eq!(l.pose_at_angle(0.0).joints[7], l.pose_at(nalgebra::Vector2::new(1.0, 0.0)).joints[7]);
+    /// ```
+    pub fn pose_at_angle(&self, theta: f64) -> Pose {
+        let (s, c) = theta.sin_cos();
+        self.pose_at(Vector2::new(c, s))
+    }
+
     /// Solves one pose. `crank_dir` is `(cos, sin)` of the crank angle; `joints` receives every
     /// joint (at least [`Linkage::joint_count`] long) and `dyads` each dyad's solution (at
     /// least as long as [`Linkage::dyad_apexes`]). No allocation, no failure: a dyad that
@@ -650,7 +696,7 @@ impl Linkage {
     /// use nalgebra::{Point2, Vector2};
     /// let l = LegDesign::paper().linkage().unwrap();
     /// let mut joints = [Point2::origin(); MAX_JOINTS];
-    /// let mut dyads = [DyadSolution { apex: Point2::origin(), margin: 0.0, cos_apex: 0.0 }; 2];
+    /// let mut dyads = [DyadSolution::UNSOLVED; 2];
     /// l.pose(Vector2::new(1.0, 0.0), &mut joints, &mut dyads);
     /// assert!((joints[2] - Point2::new(83.5, -252.0)).norm() < 1e-12); // E = D + (12.5, 0)
     /// assert!(dyads.iter().all(|d| d.margin > 0.0));

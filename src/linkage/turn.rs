@@ -8,9 +8,8 @@
 //! parabola changes by at least its dip over one step; a kink by its slope times `h`). We
 //! refine wherever the sampled minimum lies within twice that change of the best value found.
 
-use super::{CrankGrid, Cycle, DyadSolution, Linkage, MAX_JOINTS};
+use super::{CrankGrid, Cycle, DyadSolution, Linkage};
 use crate::numeric::periodic_minimum;
-use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 
 /// The smallest value of a quantity over a turn, where it occurs and which dyad holds it.
@@ -107,17 +106,7 @@ impl Linkage {
     /// ```
     pub fn check_turn(&self, grid: &CrankGrid, cycle: &Cycle) -> TurnCheck {
         let nd = cycle.dyad_count();
-        let solve = |theta: f64| {
-            let mut joints = [Point2::origin(); MAX_JOINTS];
-            let mut dyads = [DyadSolution {
-                apex: Point2::origin(),
-                margin: 0.0,
-                cos_apex: 0.0,
-            }; MAX_JOINTS];
-            let (s, c) = theta.sin_cos();
-            self.pose(Vector2::new(c, s), &mut joints, &mut dyads);
-            dyads
-        };
+        let solve = |theta: f64| self.pose_at_angle(theta).dyads;
         if nd == 0 || grid.is_empty() {
             let none = TurnExtreme {
                 value: f64::INFINITY,

@@ -22,14 +22,13 @@ use crate::fit::{Constraints, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
-use crate::linkage::{DyadSolution, MAX_JOINTS};
 use crate::numeric::minimise_on;
 use crate::problem::{Dimension, PARAMETERS, SynthesisProblem};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
 };
-use nalgebra::{Point2, Vector2};
+
 use num_dual::DualSVec64;
 use std::f64::consts::TAU;
 
@@ -144,15 +143,8 @@ fn constraint_rows(
     };
     let fwd = design.forward.sign();
     let pose = |t: f64| {
-        let mut j = [Point2::origin(); MAX_JOINTS];
-        let mut s = [DyadSolution {
-            apex: Point2::origin(),
-            margin: 0.0,
-            cos_apex: 0.0,
-        }; MAX_JOINTS];
-        let (sn, cs) = t.sin_cos();
-        linkage.pose(Vector2::new(cs, sn), &mut j, &mut s);
-        (j, s)
+        let p = linkage.pose_at_angle(t);
+        (p.joints, p.dyads)
     };
     let flex = |t: f64| {
         let (j, _) = pose(t);
