@@ -114,12 +114,16 @@ enum Command {
         #[arg(long, value_name = "I/N", value_parser = parse_shard)]
         shard: Option<(usize, usize)>,
     },
-    /// Design one frame for many patients: shared links, only the femur and tibia modules set
-    /// per patient (to the patient's thigh and shank).
+    /// Design one frame for many patients: shared links; per patient the femur and tibia
+    /// modules are set to the thigh and shank, and any adjustments the file declares (AB or FG
+    /// sliding on their module, the crank pivot D on a slot) by an inner optimisation.
     ///
-    /// Writes results/<name>/: device.toml (the shared dimensions and each module's adjustment
-    /// range), settings.csv (one row per patient: the module lengths to set and the metrics),
-    /// design-<patient>.toml (each a file `analyse` accepts), coverage.svg and manifest.json.
+    /// Writes results/<name>/: device.toml (the shared dimensions and each adjustment's
+    /// range), settings.csv (one row per patient: its weight, the module lengths and
+    /// adjustments to set, the metrics, whether it is served), design-<patient>.toml (each a
+    /// file `analyse` accepts), coverage.svg (path RMS, range errors and settings against
+    /// height, with the thresholds) and manifest.json. Prints the share of the (weighted)
+    /// patient range served. See problems/family-1500-1900-adjustable.toml for every key.
     Family {
         /// The family file (TOML, see problems/family-1500-1900.toml).
         file: PathBuf,
@@ -132,6 +136,11 @@ enum Command {
         /// Print nothing but errors.
         #[arg(long)]
         quiet: bool,
+        /// Find the fewest frame sizes (S/M/L...) that keep every patient within
+        /// path_rms_threshold_mm: frames grow from the shortest patient while one device
+        /// still serves them all, each try a full family search. Writes <out>/<name>-frames/.
+        #[arg(long)]
+        frames: bool,
     },
     /// Combine the folders of a sweep's shards into the folder one run would have written.
     Merge {
@@ -298,7 +307,6 @@ fn optimise_command(
     quiet: bool,
 ) -> Result<(), exosynth::Error> {
     use std::io::IsTerminal;
-    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
     let text = read_text(file)?;
     let mut problem = parse_synthesis_problem(file, &text)?;
     if let Some(s) = seed {
@@ -316,33 +324,14 @@ fn optimise_command(
         command.push_str(&format!(" --evaluations {e}"));
     }
     let provenance = Provenance::new(command, text.as_bytes());
-    let counter = AtomicU64::new(0);
-    let done = AtomicBool::new(false);
     let started = std::time::Instant::now();
-    let total = problem.budget.evaluations;
     let show_bar = !quiet && std::io::stderr().is_terminal();
-    let outcome = std::thread::scope(|scope| {
-        if show_bar {
-            scope.spawn(|| {
-                let bar = indicatif::ProgressBar::new(total);
-                bar.set_style(
-                    indicatif::ProgressStyle::with_template(
-                        "{spinner} global search [{bar:40}] {human_pos}/{human_len} evaluations, {per_sec}, ETA {eta}",
-                    )
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                    .progress_chars("=> "),
-                );
-                while !done.load(Ordering::Relaxed) {
-                    bar.set_position(counter.load(Ordering::Relaxed).min(total));
-                    std::thread::sleep(std::time::Duration::from_millis(100));
-                }
-                bar.finish_and_clear();
-            });
-        }
-        let result = exosynth::optimise::optimise(&problem, &target, &counter);
-        done.store(true, Ordering::Relaxed);
-        result
-    })?;
+    let outcome = counted(
+        problem.budget.evaluations,
+        "global search",
+        show_bar,
+        |counter| exosynth::optimise::optimise(&problem, &target, counter),
+    )?;
     let wall = started.elapsed().as_secs_f64();
     let mut files = report::synthesis_files(&problem, &target, &outcome, &provenance)?;
     files.push(report::ResultFile::new(
@@ -431,6 +420,50 @@ fn optimise_command(
     Ok(())
 }
 
+/// A progress bar on stderr with an indicatif template (the default style if it is malformed).
+fn progress_bar(total: u64, template: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Runs `work` with a progress bar on stderr (when `show`) that follows the evaluations
+/// `work` counts, up to `total`.
+fn counted<T>(
+    total: u64,
+    label: &str,
+    show: bool,
+    work: impl FnOnce(&std::sync::atomic::AtomicU64) -> T,
+) -> T {
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let counter = AtomicU64::new(0);
+    let done = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        if show {
+            scope.spawn(|| {
+                let bar = progress_bar(
+                    total,
+                    &format!(
+                        "{{spinner}} {label} [{{bar:40}}] {{human_pos}}/{{human_len}} evaluations, {{per_sec}}, ETA {{eta}}"
+                    ),
+                );
+                while !done.load(Ordering::Relaxed) {
+                    bar.set_position(counter.load(Ordering::Relaxed).min(total));
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                }
+                bar.finish_and_clear();
+            });
+        }
+        let result = work(&counter);
+        done.store(true, Ordering::Relaxed);
+        result
+    })
+}
+
 fn sweep_command(
     file: &Path,
     resume: bool,
@@ -444,13 +477,9 @@ fn sweep_command(
     let sweep = exosynth::sweep::parse_sweep(file, &text)?;
     let total = sweep.jobs().len() as u64;
     let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new(total);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} sweep [{bar:30}] {pos}/{len} jobs, ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        let b = progress_bar(
+            total,
+            "{spinner} sweep [{bar:30}] {pos}/{len} jobs, ETA {eta}  {msg}",
         );
         b.enable_steady_tick(std::time::Duration::from_millis(200));
         b
@@ -556,21 +585,29 @@ fn family_command(
     evaluations: Option<u64>,
     out: &Path,
     quiet: bool,
+    frames: bool,
 ) -> Result<(), exosynth::Error> {
+    use std::io::IsTerminal;
     let text = read_text(file)?;
     let mut family = exosynth::sweep::family::parse_family(file, &text)?;
     if let Some(e) = evaluations {
         family.problem.budget.evaluations = e;
     }
-    let started = std::time::Instant::now();
-    let outcome = exosynth::sweep::family::optimise_family(&family, &Default::default())?;
-    let mut command = format!("exosynth family {}", file_name(file));
-    if let Some(e) = evaluations {
-        command.push_str(&format!(" --evaluations {e}"));
+    if frames {
+        return frames_command(file, &text, &family, evaluations, out, quiet);
     }
-    let provenance = Provenance::new(command, text.as_bytes());
+    let started = std::time::Instant::now();
+    let show_bar = !quiet && std::io::stderr().is_terminal();
+    let outcome = counted(
+        family.problem.budget.evaluations,
+        "family search",
+        show_bar,
+        |counter| exosynth::sweep::family::optimise_family(&family, counter),
+    )?;
+    let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
     let mut files = report::family_files(&family, &outcome, &provenance)?;
     let served = outcome.served(family.threshold_mm);
+    let share = outcome.served_share(family.threshold_mm);
     files.push(report::ResultFile::new(
         "manifest.json",
         serde_json::to_string_pretty(&serde_json::json!({
@@ -579,9 +616,12 @@ fn family_command(
             "family_sha256": provenance.problem_sha256,
             "problem": family.problem_file.display().to_string(),
             "aggregate": format!("{:?}", family.aggregate),
+            "adjustments": family.adjustments.iter().map(|a| format!("{a:?}")).collect::<Vec<_>>(),
             "patients": outcome.settings.len(),
             "served": served,
+            "served_share": share,
             "evaluations": outcome.evaluations,
+            "inner_evaluations": outcome.inner_evaluations,
             "wall_time_s": started.elapsed().as_secs_f64(),
             "threads": rayon::current_num_threads(),
             "reproducible": family.problem.budget.reproducible(),
@@ -594,20 +634,30 @@ fn family_command(
         return Ok(());
     }
     println!(
-        "{}: one frame for {} patients, {} evaluations",
+        "{}: one frame for {} patients, {} evaluations ({} of them setting adjustments)",
         family.name,
         outcome.settings.len(),
-        outcome.evaluations
+        outcome.evaluations + outcome.inner_evaluations,
+        outcome.inner_evaluations
     );
+    let names: String = family
+        .adjustments
+        .iter()
+        .map(|a| format!(" {:>8}", a.name()))
+        .collect();
     println!(
-        "{:<8} {:>7} {:>8} {:>8} {:>9} {:>8} {:>8}  served",
+        "{:<8} {:>7} {:>8} {:>8}{names} {:>9} {:>8} {:>8}  served",
         "patient", "height", "AF", "FM", "path_rms", "hip_rom", "knee_rom"
     );
     for st in &outcome.settings {
         let m = &st.metrics;
-        let ok = st.violation <= 0.0 && family.threshold_mm.is_none_or(|t| m.path_rms_mm <= t);
+        let offsets: String = st
+            .offsets_mm
+            .iter()
+            .map(|o| format!(" {o:>+8.2}"))
+            .collect();
         println!(
-            "{:<8} {:>7} {:>8.2} {:>8.2} {:>9.2} {:>+8.2} {:>+8.2}  {}",
+            "{:<8} {:>7} {:>8.2} {:>8.2}{offsets} {:>9.2} {:>+8.2} {:>+8.2}  {}",
             st.patient.id,
             st.patient
                 .height_mm
@@ -618,7 +668,7 @@ fn family_command(
             m.path_rms_mm,
             m.hip_rom_error_deg,
             m.knee_rom_error_deg,
-            if ok {
+            if st.served(family.threshold_mm) {
                 "yes"
             } else if st.violation > 0.0 {
                 "no (misses the constraints)"
@@ -627,12 +677,152 @@ fn family_command(
             }
         );
     }
+    if !family.adjustments.is_empty() {
+        println!("(adjustments: offset from each slot's centre, mm; device.toml gives the slots)");
+    }
     println!(
-        "{served} of {} patients served ({:.0} %); results: {}",
+        "{served} of {} patients served ({:.0} % of the weighted range); results: {}",
         outcome.settings.len(),
-        100.0 * served as f64 / outcome.settings.len().max(1) as f64,
+        100.0 * share,
         dir.display()
     );
+    Ok(())
+}
+
+/// The command line that reproduces a family run, for its result files.
+fn family_line(file: &Path, flags: &str, evaluations: Option<u64>) -> String {
+    let mut command = format!("exosynth family {}{flags}", file_name(file));
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    command
+}
+
+fn frames_command(
+    file: &Path,
+    text: &str,
+    family: &exosynth::sweep::family::Family,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), exosynth::Error> {
+    use std::io::IsTerminal;
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let started = std::time::Instant::now();
+    let budget = family.problem.budget.evaluations;
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = progress_bar(
+            budget,
+            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} evaluations, ETA {eta}",
+        );
+        b.set_message("try 1");
+        b
+    });
+    let (counter, base, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicBool::new(false));
+    let (frames, tries) = std::thread::scope(|scope| {
+        if let Some(b) = &bar {
+            scope.spawn(|| {
+                while !done.load(Ordering::Relaxed) {
+                    let spent = counter.load(Ordering::Relaxed) - base.load(Ordering::Relaxed);
+                    b.set_position(spent.min(budget));
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                }
+                b.finish_and_clear();
+            });
+        }
+        let mut count = 0;
+        let result = exosynth::sweep::frames::fewest_frames(family, &counter, |t| {
+            count += 1;
+            let line = format!(
+                "try {count}: {}..{} ({} patient{}): worst {:.2} mm, {} served{}",
+                family.patients[t.first].id,
+                family.patients[t.last].id,
+                t.last - t.first + 1,
+                if t.last == t.first { "" } else { "s" },
+                t.worst_mm,
+                t.served,
+                if t.serves_all() {
+                    ""
+                } else {
+                    " -- frame ends before"
+                }
+            );
+            match &bar {
+                Some(b) => {
+                    b.println(line);
+                    b.set_message(format!("try {}", count + 1));
+                }
+                None if !quiet => eprintln!("{line}"),
+                None => {}
+            }
+            base.store(counter.load(Ordering::Relaxed), Ordering::Relaxed);
+        });
+        done.store(true, Ordering::Relaxed);
+        result
+    })?;
+    let provenance = Provenance::new(family_line(file, " --frames", evaluations), text.as_bytes());
+    let mut files = report::frames_files(family, &frames, &tries, &provenance)?;
+    files.push(report::ResultFile::new(
+        "manifest.json",
+        serde_json::to_string_pretty(&serde_json::json!({
+            "tool": "exosynth",
+            "version": env!("CARGO_PKG_VERSION"),
+            "family_sha256": provenance.problem_sha256,
+            "problem": family.problem_file.display().to_string(),
+            "frames": frames.len(),
+            "tries": tries.len(),
+            "evaluations_per_try": budget,
+            "path_rms_threshold_mm": family.threshold_mm,
+            "wall_time_s": started.elapsed().as_secs_f64(),
+            "threads": rayon::current_num_threads(),
+            "reproducible": family.problem.budget.reproducible(),
+        }))
+        .unwrap_or_default(),
+    ));
+    let dir = out.join(format!("{}-frames", family.name));
+    report::write_result_files(&dir, &files)?;
+    if quiet {
+        return Ok(());
+    }
+    let all = frames
+        .iter()
+        .all(|f| f.outcome.served(family.threshold_mm) == f.outcome.settings.len());
+    println!(
+        "{}: {} frame sizes {} within {} mm ({} family searches)",
+        family.name,
+        frames.len(),
+        if all {
+            "serve every patient"
+        } else {
+            "are the fewest found; some patients are served by none"
+        },
+        family.threshold_mm.unwrap_or_default(),
+        tries.len()
+    );
+    println!(
+        "{:<9} {:>8} {:>8} {:>9} {:>8}",
+        "frame", "from", "to", "worst", "served"
+    );
+    for f in &frames {
+        let s = &f.outcome.settings;
+        let h = |p: Option<&exosynth::sweep::SweepPatient>| {
+            p.and_then(|p| p.height_mm)
+                .map(|h| format!("{h}"))
+                .unwrap_or_default()
+        };
+        println!(
+            "{:<9} {:>8} {:>8} {:>9.2} {:>5}/{}",
+            f.label,
+            h(f.family.patients.first()),
+            h(f.family.patients.last()),
+            s.iter()
+                .map(|s| s.metrics.path_rms_mm)
+                .fold(f64::NEG_INFINITY, f64::max),
+            f.outcome.served(family.threshold_mm),
+            s.len()
+        );
+    }
+    println!("results: {}", dir.display());
     Ok(())
 }
 
@@ -702,7 +892,8 @@ fn main() -> ExitCode {
             evaluations,
             out,
             quiet,
-        }) => family_command(&file, evaluations, &out, quiet),
+            frames,
+        }) => family_command(&file, evaluations, &out, quiet, frames),
         Some(Command::Merge { dirs, output }) => exosynth::sweep::merge(&dirs, &output).map(|r| {
             println!(
                 "merged {} folders: {} jobs ({} failed) into {}",

@@ -1202,40 +1202,51 @@ fn ctrl_c_stops_a_sweep_cleanly_and_resume_finishes_it() {
     );
 }
 
-#[test]
-fn family_settings_stay_in_their_ranges_and_runs_are_deterministic() {
-    let family = "name = \"f\"\nproblem = \"leg-synthesis.toml\"\naggregate = \"worst\"\npath_rms_threshold_mm = 200.0\nevaluations = 30000\n[patients]\nheights_mm = { from = 1600.0, to = 1800.0, step = 100.0 }\n";
-    let run = || {
-        let dir = synthesis_dir(SYNTHESIS);
-        std::fs::write(dir.path().join("problems/f.toml"), family).unwrap();
-        let o = exosynth(dir.path(), &["family", "problems/f.toml"]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        (dir, stdout(&o))
-    };
-    let (a, out) = run();
-    assert!(out.contains("patients served"), "{out}");
-    let root = a.path().join("results/f");
-    let settings = std::fs::read_to_string(root.join("settings.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = settings
-        .lines()
-        .skip(2)
-        .map(|l| l.split(',').collect())
-        .collect();
-    assert_eq!(rows.len(), 3);
-    for r in &rows {
-        let (af, fm): (f64, f64) = (r[2].parse().unwrap(), r[3].parse().unwrap());
-        assert!(
-            (350.0..=550.0).contains(&af) && (350.0..=550.0).contains(&fm),
-            "{r:?}"
-        );
-        let h: f64 = r[1].parse().unwrap();
-        assert!((af - 0.245 * h).abs() < 1e-9 && (fm - 0.246 * h).abs() < 1e-9);
-        // each patient's design is a file analyse accepts, with the same path RMS
+/// The rows of a result CSV (comment lines skipped), each as header -> value.
+fn csv_rows(text: &str) -> Vec<std::collections::HashMap<String, String>> {
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
+    row[key].parse().unwrap()
+}
+
+const FAMILY: &str = "name = \"f\"\nproblem = \"leg-synthesis.toml\"\naggregate = \"worst\"\npath_rms_threshold_mm = 200.0\nevaluations = 30000\n[patients]\nheights_mm = { from = 1600.0, to = 1800.0, step = 100.0 }\n";
+
+const ADJUSTABLE: &str = "[adjustments]\nAB = { travel_mm = 40.0 }\nFG = { travel_mm = 30.0 }\nD = { slot_deg = 90.0, travel_mm = 40.0 }\n";
+
+/// Runs `exosynth family problems/f.toml` on `family` with a thread count.
+fn family_run(family: &str, threads: &str) -> (tempfile::TempDir, String) {
+    let dir = synthesis_dir(SYNTHESIS);
+    std::fs::write(dir.path().join("problems/f.toml"), family).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(["family", "problems/f.toml"])
+        .env("RAYON_NUM_THREADS", threads)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    (dir, stdout(&o))
+}
+
+/// Each patient's design file is accepted by analyse and has the settings table's path RMS.
+fn designs_reanalyse(root: &Path, rows: &[std::collections::HashMap<String, String>]) {
+    for r in rows {
         let d = exosynth(
-            &root,
+            root,
             &[
                 "analyse",
-                &format!("design-{}.toml", r[0]),
+                &format!("design-{}.toml", r["patient"]),
                 "--json",
                 "--out",
                 "check",
@@ -1243,17 +1254,112 @@ fn family_settings_stay_in_their_ranges_and_runs_are_deterministic() {
         );
         assert!(d.status.success(), "{}", stderr(&d));
         let v: serde_json::Value = serde_json::from_str(&stdout(&d)).unwrap();
-        assert!(
-            (v["fit"]["path_rms_mm"].as_f64().unwrap() - r[6].parse::<f64>().unwrap()).abs() < 1e-9
-        );
+        assert!((v["fit"]["path_rms_mm"].as_f64().unwrap() - num(r, "path_rms_mm")).abs() < 1e-9);
     }
-    let (b, _) = run();
+}
+
+#[test]
+fn family_settings_stay_in_their_ranges_and_runs_are_deterministic() {
+    let (a, out) = family_run(FAMILY, "2");
+    assert!(out.contains("patients served"), "{out}");
+    let root = a.path().join("results/f");
+    let rows = csv_rows(&std::fs::read_to_string(root.join("settings.csv")).unwrap());
+    assert_eq!(rows.len(), 3);
+    for r in &rows {
+        let (af, fm, h) = (num(r, "AF"), num(r, "FM"), num(r, "height_mm"));
+        assert!(
+            (350.0..=550.0).contains(&af) && (350.0..=550.0).contains(&fm),
+            "{r:?}"
+        );
+        assert!((af - 0.245 * h).abs() < 1e-9 && (fm - 0.246 * h).abs() < 1e-9);
+        assert_eq!(num(r, "weight"), 1.0);
+    }
+    designs_reanalyse(&root, &rows);
+    let (b, _) = family_run(FAMILY, "2");
+    same_family_results(&root, &b.path().join("results/f"));
+}
+
+/// The two result folders hold the same files, byte for byte (the manifests and the `check`
+/// folder analyse wrote aside).
+fn same_family_results(a: &Path, b: &Path) {
     assert_eq!(
-        sweep_files(&root)
+        sweep_files(a)
             .into_iter()
             .filter(|f| !f.0.starts_with("check"))
             .collect::<Vec<_>>(),
-        sweep_files(&b.path().join("results/f"))
+        sweep_files(b)
+    );
+}
+
+#[test]
+fn adjustments_stay_on_their_slots_and_runs_match_on_one_and_two_threads() {
+    let family = format!("{FAMILY}{ADJUSTABLE}");
+    let (a, out) = family_run(&family, "2");
+    assert!(out.contains("adjustments: offset"), "{out}");
+    let root = a.path().join("results/f");
+    let device: toml::Value =
+        toml::from_str(&std::fs::read_to_string(root.join("device.toml")).unwrap()).unwrap();
+    let f = |k: &str| device[k].as_float().unwrap();
+    let range = |k: &str| {
+        let v = device["adjustment"][k].as_array().unwrap();
+        (v[0].as_float().unwrap(), v[1].as_float().unwrap())
+    };
+    // The device's slots: centred on its AB and FG, the travel wide, the centres within the
+    // problem's bounds (AB [30, 300], FG [50, 400]).
+    let (ab, fg) = (range("AB_mm"), range("FG_mm"));
+    assert!((ab.1 - ab.0 - 40.0).abs() < 1e-9 && (0.5 * (ab.0 + ab.1) - f("AB")).abs() < 1e-9);
+    assert!((fg.1 - fg.0 - 30.0).abs() < 1e-9 && (0.5 * (fg.0 + fg.1) - f("FG")).abs() < 1e-9);
+    assert!((30.0..=300.0).contains(&f("AB")) && (50.0..=400.0).contains(&f("FG")));
+    assert!(ab.0 > 0.0 && fg.0 > 0.0);
+    let rows = csv_rows(&std::fs::read_to_string(root.join("settings.csv")).unwrap());
+    assert_eq!(rows.len(), 3);
+    for r in &rows {
+        assert!((ab.0 - 1e-9..=ab.1 + 1e-9).contains(&num(r, "AB")), "{r:?}");
+        assert!((fg.0 - 1e-9..=fg.1 + 1e-9).contains(&num(r, "FG")), "{r:?}");
+        // D moves along its vertical slot only, by the offset the table gives
+        let off = num(r, "D_slot_offset_mm");
+        assert!(off.abs() <= 20.0 + 1e-9);
+        assert!((num(r, "D.x") - f("D.x")).abs() < 1e-9);
+        assert!((num(r, "D.y") - f("D.y") - off).abs() < 1e-9);
+        // every dimension that is not adjustable is the device's
+        let design: toml::Value = toml::from_str(
+            &std::fs::read_to_string(root.join(format!("design-{}.toml", r["patient"]))).unwrap(),
+        )
+        .unwrap();
+        for k in ["DE", "BE", "CE", "CG"] {
+            assert_eq!(design[k].as_float().unwrap(), f(k), "{k}");
+        }
+        assert!((design["AB"].as_float().unwrap() - num(r, "AB")).abs() < 1e-9);
+    }
+    designs_reanalyse(&root, &rows);
+    let (b, _) = family_run(&family, "1");
+    same_family_results(&root, &b.path().join("results/f"));
+}
+
+#[test]
+fn a_weighting_counts_in_the_settings_and_the_share_served() {
+    let family = FAMILY.to_string() + "[weighting]\nnormal = { mean_mm = 1650.0, sd_mm = 100.0 }\n";
+    let (a, out) = family_run(&family, "2");
+    let root = a.path().join("results/f");
+    let rows = csv_rows(&std::fs::read_to_string(root.join("settings.csv")).unwrap());
+    // exp(-z^2 / 2) at z = -0.5, 0.5, 1.5
+    let expect = [(-0.125f64).exp(), (-0.125f64).exp(), (-1.125f64).exp()];
+    for (r, w) in rows.iter().zip(expect) {
+        assert!((num(r, "weight") - w).abs() < 1e-12, "{r:?}");
+    }
+    let served: f64 = rows
+        .iter()
+        .filter(|r| r["served"] == "true")
+        .map(|r| num(r, "weight"))
+        .sum();
+    let share = served / expect.iter().sum::<f64>();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("manifest.json")).unwrap())
+            .unwrap();
+    assert!((m["served_share"].as_f64().unwrap() - share).abs() < 1e-12);
+    assert!(
+        out.contains(&format!("({:.0} % of the weighted range)", 100.0 * share)),
+        "{out}"
     );
 }
 
@@ -1276,29 +1382,171 @@ fn a_family_whose_modules_cannot_reach_a_patient_is_refused() {
 }
 
 #[test]
-fn shipped_family_results_are_regenerated_bit_for_bit() {
+fn bad_adjustments_and_weightings_are_refused() {
+    let base = FAMILY;
+    let cases: [(String, &[&str]); 10] = [
+        (
+            format!("{base}[adjustments]\nAB = {{ travel_mm = 400.0 }}\n"),
+            &[
+                "`adjustments.AB`",
+                "take AB from its lowest centre 30 mm to zero",
+            ],
+        ),
+        (
+            format!("{base}[adjustments]\nFG = {{ travel_mm = 0.0 }}\n"),
+            &["`adjustments.FG`", "travel_mm must be a number > 0"],
+        ),
+        (
+            format!("{base}[adjustments]\nD = {{ travel_mm = 20.0 }}\n"),
+            &["f.toml", "slot_deg"],
+        ),
+        (
+            format!("{base}[adjustments]\nCE = {{ travel_mm = 20.0 }}\n"),
+            &["f.toml", "CE"],
+        ),
+        (
+            format!("{base}[adjustments]\nD = {{ slot_deg = nan, travel_mm = 20.0 }}\n"),
+            &["`adjustments.D`", "slot_deg must be a finite angle"],
+        ),
+        (
+            format!("{base}[weighting]\nweights = [1.0, 2.0]\n"),
+            &["`weighting.weights`", "3 patients, 2 weights"],
+        ),
+        (
+            format!("{base}[weighting]\nweights = [1.0, -2.0, 1.0]\n"),
+            &[
+                "`weighting.weights`",
+                "patient h1700's weight must be a number > 0",
+            ],
+        ),
+        (
+            format!("{base}[weighting]\nnormal = {{ mean_mm = 1700.0, sd_mm = 0.0 }}\n"),
+            &["`weighting.normal`", "sd_mm > 0"],
+        ),
+        (
+            format!("{base}[weighting]\nnormal = {{ mean_mm = 1700.0, sd_mm = 1.0 }}\n"),
+            &["`weighting.normal`", "weight is 0"],
+        ),
+        (
+            format!("{base}[weighting]\n"),
+            &["`weighting`", "either normal"],
+        ),
+    ];
+    for (text, expected) in cases {
+        let dir = synthesis_dir(SYNTHESIS);
+        std::fs::write(dir.path().join("problems/f.toml"), &text).unwrap();
+        let o = exosynth(dir.path(), &["family", "problems/f.toml"]);
+        assert_eq!(o.status.code(), Some(2), "{text}\n{}", stderr(&o));
+        for e in expected {
+            assert!(stderr(&o).contains(e), "{text}\nwants {e}\n{}", stderr(&o));
+        }
+        assert!(!stderr(&o).contains("panicked"));
+        assert!(!dir.path().join("results").exists());
+    }
+}
+
+#[test]
+fn frames_split_the_patients_and_need_a_threshold() {
+    // A 1 mm threshold serves nobody: each patient gets a frame of its own, after one try each.
+    let family = FAMILY.replace("200.0", "1.0").replace("30000", "8000");
+    let (dir, out) = {
+        let dir = synthesis_dir(SYNTHESIS);
+        std::fs::write(dir.path().join("problems/f.toml"), &family).unwrap();
+        let o = exosynth(dir.path(), &["family", "problems/f.toml", "--frames"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("try 3: h1800..h1800"), "{}", stderr(&o));
+        (dir, stdout(&o))
+    };
+    assert!(out.contains("3 frame sizes are the fewest found"), "{out}");
+    let root = dir.path().join("results/f-frames");
+    let frames = csv_rows(&std::fs::read_to_string(root.join("frames.csv")).unwrap());
+    let tries = csv_rows(&std::fs::read_to_string(root.join("tries.csv")).unwrap());
+    assert_eq!(tries.len(), 3);
+    assert!(tries.iter().all(|t| t["serves_all"] == "false"));
+    for (f, (label, id)) in frames
+        .iter()
+        .zip([("S", "h1600"), ("M", "h1700"), ("L", "h1800")])
+    {
+        assert_eq!(
+            (f["frame"].as_str(), f["first_patient"].as_str()),
+            (label, id)
+        );
+        assert_eq!(f["served"], "0");
+        let rows =
+            csv_rows(&std::fs::read_to_string(root.join(label).join("settings.csv")).unwrap());
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0]["patient"], id);
+        assert!(root.join(label).join(format!("design-{id}.toml")).is_file());
+    }
+    assert!(root.join("frames.svg").is_file());
+    // without a threshold there is nothing to serve within
+    let dir = synthesis_dir(SYNTHESIS);
+    std::fs::write(
+        dir.path().join("problems/f.toml"),
+        FAMILY.replace("path_rms_threshold_mm = 200.0\n", ""),
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["family", "problems/f.toml", "--frames"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("f.toml: `path_rms_threshold_mm`"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("results").exists());
+}
+
+/// Runs a shipped family file with `extra` arguments and compares every file it writes but the
+/// manifest with results/<folder>.
+fn family_regenerates(name: &str, extra: &[&str], folder: &str) {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = synthesis_dir(SYNTHESIS);
-    let name = "family-1500-1900";
     std::fs::copy(
         repo.join(format!("problems/{name}.toml")),
         dir.path().join(format!("problems/{name}.toml")),
     )
     .unwrap();
-    let o = exosynth(
-        dir.path(),
-        &["family", &format!("problems/{name}.toml"), "--quiet"],
-    );
+    let file = format!("problems/{name}.toml");
+    let mut args = vec!["family", file.as_str(), "--quiet"];
+    args.extend_from_slice(extra);
+    let o = exosynth(dir.path(), &args);
     assert!(o.status.success(), "{}", stderr(&o));
     let (made, shipped) = (
-        sweep_files(&dir.path().join("results").join(name)),
-        sweep_files(&repo.join("results").join(name)),
+        sweep_files(&dir.path().join("results").join(folder)),
+        sweep_files(&repo.join("results").join(folder)),
     );
     assert_eq!(
         made.iter().map(|f| &f.0).collect::<Vec<_>>(),
         shipped.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
     for ((n, a), (_, b)) in made.iter().zip(&shipped) {
-        assert!(a == b, "{n} differs from the shipped results");
+        assert!(a == b, "{folder}/{n} differs from the shipped results");
+    }
+}
+
+#[test]
+fn shipped_family_results_are_regenerated_bit_for_bit() {
+    family_regenerates("family-1500-1900", &[], "family-1500-1900");
+}
+
+#[test]
+fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
+    family_regenerates(
+        "family-1500-1900-adjustable",
+        &[],
+        "family-1500-1900-adjustable",
+    );
+}
+
+/// About five minutes on two cores: run with `cargo test --release -- --ignored`.
+#[test]
+#[ignore]
+fn shipped_frames_results_are_regenerated_bit_for_bit() {
+    for name in ["family-1500-1900", "family-1500-1900-adjustable"] {
+        family_regenerates(
+            name,
+            &["--frames", "--evaluations", "1000000"],
+            &format!("{name}-frames"),
+        );
     }
 }

@@ -440,3 +440,54 @@ proptest::proptest! {
         proptest::prop_assert!(v.contains(&Aggregate::Percentile(p).of(&v)));
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 200,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(6),
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+    /// Whole-number weights are repetitions: the weighted mean and percentile equal the plain
+    /// ones of the list with each value repeated as often as its weight says.
+    #[test]
+    fn weights_act_as_repetitions(
+        vw in proptest::collection::vec((0.0..500.0f64, 1u32..6), 1..20),
+        p in 1.0..100.0f64,
+    ) {
+        use exosynth::optimise::Aggregate;
+        let v: Vec<f64> = vw.iter().map(|x| x.0).collect();
+        let w: Vec<f64> = vw.iter().map(|x| f64::from(x.1)).collect();
+        let repeated: Vec<f64> = vw
+            .iter()
+            .flat_map(|&(x, k)| std::iter::repeat_n(x, k as usize))
+            .collect();
+        let mean = Aggregate::Mean.of_weighted(&v, &w);
+        proptest::prop_assert!((mean - Aggregate::Mean.of(&repeated)).abs() < 1e-9);
+        proptest::prop_assert_eq!(
+            Aggregate::Percentile(p).of_weighted(&v, &w),
+            Aggregate::Percentile(p).of(&repeated)
+        );
+        let worst = Aggregate::Worst.of_weighted(&v, &w);
+        proptest::prop_assert!(worst >= mean - 1e-9);
+        proptest::prop_assert!(worst >= Aggregate::Percentile(p).of_weighted(&v, &w));
+    }
+
+    /// The weighted percentile r splits the weight: less than the goal lies below r, at least
+    /// the goal at or below it.
+    #[test]
+    fn a_weighted_percentile_splits_the_weight(
+        vw in proptest::collection::vec((0.0..500.0f64, 0.01..10.0f64), 1..20),
+        p in 1.0..100.0f64,
+    ) {
+        use exosynth::optimise::Aggregate;
+        let v: Vec<f64> = vw.iter().map(|x| x.0).collect();
+        let w: Vec<f64> = vw.iter().map(|x| x.1).collect();
+        let r = Aggregate::Percentile(p).of_weighted(&v, &w);
+        let goal = p / 100.0 * w.iter().sum::<f64>();
+        let below: f64 = vw.iter().filter(|x| x.0 < r).map(|x| x.1).sum();
+        let through: f64 = vw.iter().filter(|x| x.0 <= r).map(|x| x.1).sum();
+        proptest::prop_assert!(v.contains(&r));
+        proptest::prop_assert!(below < goal + 1e-9 && through >= goal - 1e-9);
+    }
+}

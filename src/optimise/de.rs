@@ -37,6 +37,7 @@ pub struct DifferentialEvolution {
     evaluations: u64,
     deadline: Option<std::time::Instant>,
     stops: Vec<String>,
+    member: Option<Vec<f64>>,
 }
 
 /// Why a DE setting was refused.
@@ -84,6 +85,7 @@ impl DifferentialEvolution {
             evaluations: 0,
             deadline: None,
             stops: Vec::new(),
+            member: None,
             bounds,
         })
     }
@@ -117,6 +119,30 @@ impl DifferentialEvolution {
             return Err(DeError::Setting("with_periodic: no such dimension"));
         }
         self.periodic[i] = true;
+        Ok(self)
+    }
+
+    /// Puts `x` (held inside the bounds) in the first population in place of its first
+    /// member, so that the run ends no worse than `x`: a polish of a known point.
+    ///
+    /// ```
+    /// use exosynth::optimise::DifferentialEvolution;
+    /// let de = DifferentialEvolution::new(vec![(0.0, 1.0); 2], 1).unwrap();
+    /// assert!(de.clone().with_member(vec![0.5]).is_err());
+    /// assert!(de.with_member(vec![0.5, 2.0]).is_ok());
+    /// ```
+    pub fn with_member(mut self, x: Vec<f64>) -> Result<Self, DeError> {
+        if x.len() != self.bounds.len() || x.iter().any(|v| !v.is_finite()) {
+            return Err(DeError::Setting(
+                "with_member: one finite value per dimension",
+            ));
+        }
+        let held = x
+            .iter()
+            .zip(&self.bounds)
+            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+            .collect();
+        self.member = Some(held);
         Ok(self)
     }
 
@@ -288,6 +314,9 @@ where
                 member[j] = lo + (hi - lo) * (s as f64 + self.uniform()) / n as f64;
             }
         }
+        if let Some(x) = self.member.take() {
+            population[0] = x;
+        }
         self.costs = population
             .iter()
             .map(|x| problem.cost(x))
@@ -360,6 +389,33 @@ mod tests {
                 .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
                 .sum())
         }
+    }
+
+    /// A needle: cost 0 at one point only, 1 elsewhere. No search finds it by chance; a run
+    /// given it as a member must end there, whatever else it tries.
+    struct Needle(Vec<f64>);
+    impl CostFunction for Needle {
+        type Param = Vec<f64>;
+        type Output = f64;
+        fn cost(&self, x: &Vec<f64>) -> Result<f64, ArgminError> {
+            Ok(if *x == self.0 { 0.0 } else { 1.0 })
+        }
+    }
+
+    #[test]
+    fn a_given_member_is_never_lost() {
+        let needle = vec![0.123_456_789, -0.987_654_321, 0.5];
+        let run = |de: DifferentialEvolution| {
+            Executor::new(Needle(needle.clone()), de)
+                .configure(|s| s.max_iters(50))
+                .run()
+                .unwrap()
+                .state()
+                .get_best_cost()
+        };
+        let de = DifferentialEvolution::new(vec![(-1.0, 1.0); 3], 9).unwrap();
+        assert_eq!(run(de.clone()), 1.0);
+        assert_eq!(run(de.with_member(needle.clone()).unwrap()), 0.0);
     }
 
     #[test]

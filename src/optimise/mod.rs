@@ -18,16 +18,18 @@
 //! the same modes are dropped as duplicates.
 
 mod de;
+mod inner;
 mod refine;
 
 pub use de::{DeError, DifferentialEvolution};
+pub(crate) use inner::{polish_device, settle};
 pub use refine::{Refinement, refine};
 
 use crate::fit::{Metrics, QuickFit, QuickScore, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::{AssemblyMode, Linkage};
-use crate::problem::{ProblemError, SynthesisProblem};
+use crate::problem::{Adjustment, ProblemError, SynthesisProblem};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, TerminationStatus};
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -155,6 +157,7 @@ pub struct Outcome {
 struct GlobalCost<'a> {
     problem: &'a SynthesisProblem,
     cases: &'a [Case],
+    layout: Layout<'a>,
     aggregate: Aggregate,
     start: Start,
     linkage: RefCell<Linkage>,
@@ -170,6 +173,70 @@ pub struct Case {
     pub thigh_mm: f64,
     /// The tibia module FM, set to the patient's shank, mm.
     pub shank_mm: f64,
+    /// How much the patient counts in a mean or a percentile (> 0; 1 for a lone patient).
+    pub weight: f64,
+}
+
+/// Where each patient's variables sit in a searched vector: first the shared dimensions, then
+/// one block per patient of its phase offset and its settings of the device's adjustments.
+/// Without adjustments the blocks are the phase offsets alone.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Layout<'a> {
+    /// Searched shared dimensions.
+    pub nfree: usize,
+    /// The device's adjustments, in block order.
+    pub adjustments: &'a [Adjustment],
+}
+
+impl Layout<'_> {
+    fn width(&self) -> usize {
+        1 + self.adjustments.len()
+    }
+
+    /// Index of patient `k`'s phase offset; its settings follow.
+    pub fn block(&self, k: usize) -> usize {
+        self.nfree + k * self.width()
+    }
+
+    /// Patient `k`'s phase offset.
+    pub fn phase(&self, x: &[f64], k: usize) -> f64 {
+        x[self.block(k)]
+    }
+
+    /// Patient `k`'s full parameter vector: the shared dimensions with its settings applied.
+    pub fn parameters(&self, problem: &SynthesisProblem, x: &[f64], k: usize) -> [f64; 11] {
+        let mut all = problem.full_parameters(&x[..self.nfree]);
+        let first = self.block(k) + 1;
+        for (a, s) in self.adjustments.iter().zip(&x[first..]) {
+            a.apply(&mut all, *s);
+        }
+        all
+    }
+
+    /// Patient `k`'s leg for a start's modes.
+    pub fn design(
+        &self,
+        problem: &SynthesisProblem,
+        x: &[f64],
+        k: usize,
+        case: &Case,
+        start: &Start,
+    ) -> LegDesign {
+        problem.design(
+            &self.parameters(problem, x, k),
+            case.thigh_mm,
+            case.shank_mm,
+            start.mode_b,
+            start.mode_g,
+        )
+    }
+
+    /// Bounds of one patient's block: the phase over a turn, then each setting's range.
+    pub fn block_bounds(&self) -> Vec<(f64, f64)> {
+        std::iter::once((0.0, TAU))
+            .chain(self.adjustments.iter().map(Adjustment::setting_range))
+            .collect()
+    }
 }
 
 /// How the path RMS of several patients becomes one objective.
@@ -193,32 +260,55 @@ pub enum Aggregate {
 }
 
 impl Aggregate {
-    /// The aggregate of some values (at least one).
+    /// The aggregate of some values (at least one), each counting the same.
     pub fn of(self, v: &[f64]) -> f64 {
+        self.of_weighted(v, &vec![1.0; v.len()])
+    }
+
+    /// The aggregate of values with weights (> 0, one per value): the weighted mean, or the
+    /// smallest value whose share of the weight at or below it reaches the percentile. The
+    /// worst ignores the weights. Allocates nothing: the search calls it for every design.
+    ///
+    /// ```
+    /// use exosynth::optimise::Aggregate;
+    /// let v = [40.0, 50.0, 70.0];
+    /// assert_eq!(Aggregate::Mean.of_weighted(&v, &[2.0, 1.0, 1.0]), 50.0);
+    /// // 50 % of the weight sits on 40 mm, so the median is 40 mm:
+    /// assert_eq!(Aggregate::Percentile(50.0).of_weighted(&v, &[2.0, 1.0, 1.0]), 40.0);
+    /// assert_eq!(Aggregate::Percentile(51.0).of_weighted(&v, &[2.0, 1.0, 1.0]), 50.0);
+    /// assert_eq!(Aggregate::Worst.of_weighted(&v, &[5.0, 5.0, 0.1]), 70.0);
+    /// ```
+    pub fn of_weighted(self, v: &[f64], w: &[f64]) -> f64 {
+        let worst = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         match self {
-            Aggregate::Worst => v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            Aggregate::Mean => v.iter().sum::<f64>() / v.len().max(1) as f64,
+            Aggregate::Worst => worst,
+            Aggregate::Mean => {
+                let (mut sum, mut total) = (0.0, 0.0);
+                for (x, wx) in v.iter().zip(w) {
+                    sum += wx * x;
+                    total += wx;
+                }
+                sum / total
+            }
             Aggregate::Percentile(p) => {
-                let mut s = v.to_vec();
-                s.sort_by(f64::total_cmp);
-                let rank = ((p / 100.0) * s.len() as f64).ceil() as usize;
-                s[rank.clamp(1, s.len().max(1)) - 1]
+                // O(n^2) for no allocation; n is at most MAX_CASES in a search.
+                let goal = (p / 100.0) * w.iter().sum::<f64>();
+                let mut best = f64::INFINITY;
+                for &x in v {
+                    let below: f64 = v
+                        .iter()
+                        .zip(w)
+                        .filter(|(y, _)| **y <= x)
+                        .map(|(_, wy)| wy)
+                        .sum();
+                    if below >= goal && x < best {
+                        best = x;
+                    }
+                }
+                // Rounding can leave the largest value just short of a 100 % goal.
+                if best.is_finite() { best } else { worst }
             }
         }
-    }
-}
-
-impl GlobalCost<'_> {
-    fn design(&self, x: &[f64], case: &Case) -> LegDesign {
-        let nfree = x.len().saturating_sub(self.cases.len());
-        let all = self.problem.full_parameters(&x[..nfree]);
-        self.problem.design(
-            &all,
-            case.thigh_mm,
-            case.shank_mm,
-            self.start.mode_b,
-            self.start.mode_g,
-        )
     }
 }
 
@@ -226,24 +316,29 @@ impl CostFunction for GlobalCost<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, x: &Vec<f64>) -> Result<f64, ArgminError> {
-        let nfree = x.len().saturating_sub(self.cases.len());
         let mut linkage = self.linkage.borrow_mut();
         let mut rms = [0.0; MAX_CASES];
+        let mut weights = [0.0; MAX_CASES];
         let mut violation = 0.0;
         for (k, case) in self.cases.iter().enumerate() {
-            let design = self.design(x, case);
+            let design = self.layout.design(self.problem, x, k, case, &self.start);
             design.retune(&mut linkage);
-            let score =
-                case.quick
-                    .score(&linkage, design.forward, x[nfree + k], self.start.direction);
+            let score = case.quick.score(
+                &linkage,
+                design.forward,
+                self.layout.phase(x, k),
+                self.start.direction,
+            );
             rms[k] = score.path_rms_mm;
+            weights[k] = case.weight;
             violation += score.violation;
         }
         self.counter.fetch_add(1, Ordering::Relaxed);
         // The feasibility rules over all patients: any shortfall of any patient ranks below
         // every design that serves them all.
+        let n = self.cases.len();
         let key = QuickScore {
-            path_rms_mm: self.aggregate.of(&rms[..self.cases.len()]),
+            path_rms_mm: self.aggregate.of_weighted(&rms[..n], &weights[..n]),
             violation,
         };
         Ok(key.rank_key())
@@ -372,6 +467,7 @@ pub fn optimise_with(
         quick: QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK)),
         thigh_mm: sizes.thigh_mm,
         shank_mm: sizes.shank_mm,
+        weight: 1.0,
     }];
     let (stages, pool) = global_stage(problem, &cases, Aggregate::Mean, progress)?;
     // Full metrics for every candidate, in parallel, order kept.
@@ -486,7 +582,7 @@ pub fn optimise_with(
 }
 
 /// The global stage for several patients at once (the family search): see [`optimise`] for
-/// how it runs; the searched vector is the free dimensions, then one phase offset per patient.
+/// how it runs; the searched vector is laid out as [`Layout`] says.
 pub(crate) fn global_stage_for(
     problem: &SynthesisProblem,
     cases: &[Case],
@@ -501,7 +597,7 @@ pub(crate) fn global_stage_for(
 pub type Candidate = (Start, Vec<f64>);
 
 /// The global stage: one differential-evolution run per start over the shared dimensions and
-/// one phase offset per patient, half the budget shared by all starts and half by the best
+/// each patient's phase offset, half the budget shared by all starts and half by the best
 /// quarter. Returns each start's report and the best members of its final population.
 fn global_stage(
     problem: &SynthesisProblem,
@@ -522,7 +618,10 @@ fn global_stage(
     }
     let starts = starts(problem);
     let mut bounds = problem.free_bounds();
-    let nfree = bounds.len();
+    let layout = Layout {
+        nfree: bounds.len(),
+        adjustments: &[],
+    };
     // one phase offset per patient
     bounds.extend(std::iter::repeat_n((0.0, TAU), cases.len()));
     // A time budget is shared out per run: half for round 1, half for round 2, each round's
@@ -549,6 +648,7 @@ fn global_stage(
         let cost = GlobalCost {
             problem,
             cases,
+            layout,
             aggregate,
             start,
             linkage: RefCell::new(linkage),
@@ -559,8 +659,10 @@ fn global_stage(
             None => {
                 let mut d = DifferentialEvolution::new(bounds.clone(), start.seed)
                     .map_err(|e| bad(e.to_string()))?;
-                for k in nfree..bounds.len() {
-                    d = d.with_periodic(k).map_err(|e| bad(e.to_string()))?;
+                for k in 0..cases.len() {
+                    d = d
+                        .with_periodic(layout.block(k))
+                        .map_err(|e| bad(e.to_string()))?;
                 }
                 d
             }

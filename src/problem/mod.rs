@@ -1,10 +1,12 @@
 //! Problem files: TOML in, validated problems out. Every refusal names the file, the key, the
 //! line where it can, and the reason.
 
+mod adjustment;
 mod leg_file;
 mod patient;
 mod synthesis;
 
+pub use adjustment::{Adjustment, SLIDING};
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use patient::{GaitSource, PatientSpec};
 pub use synthesis::{

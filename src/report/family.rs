@@ -6,11 +6,24 @@ use super::synthesis::design_toml;
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::optimise::RankedDesign;
+use crate::problem::Adjustment;
 use crate::problem::GaitSource;
-use crate::sweep::family::{Family, FamilyOutcome};
+use crate::sweep::family::{Family, FamilyOutcome, Setting};
+use crate::sweep::frames::{Frame, Try};
 use std::fmt::Write as _;
 
 /// Every result file of a family run except the manifest.
+///
+/// ```no_run
+/// use exosynth::report::{Provenance, family_files};
+/// use exosynth::sweep::family::{optimise_family, parse_family};
+/// let file = std::path::Path::new("problems/family-1500-1900.toml");
+/// let text = std::fs::read_to_string(file).unwrap();
+/// let family = parse_family(file, &text).unwrap();
+/// let outcome = optimise_family(&family, &Default::default()).unwrap();
+/// let files = family_files(&family, &outcome, &Provenance::new("exosynth family", text.as_bytes())).unwrap();
+/// assert!(files.iter().any(|f| f.name == "settings.csv"));
+/// ```
 pub fn family_files(
     family: &Family,
     outcome: &FamilyOutcome,
@@ -29,63 +42,138 @@ pub fn family_files(
             Some("gait.csv")
         }
     };
-    // The device: the shared dimensions, and each module's adjustment range as used.
+    // The device: the shared dimensions (each adjustable pivot at its slot's centre), and
+    // each adjustment's range.
     let mut device = String::new();
     let _ = writeln!(device, "# {}", provenance.line());
+    let adjusted: Vec<&str> = family.adjustments.iter().map(|a| a.name()).collect();
     let _ = writeln!(
         device,
-        "# One frame for {} patients; set AF and FM per patient (settings.csv).",
-        outcome.settings.len()
+        "# One frame for {} patients; set {} per patient (settings.csv).",
+        outcome.settings.len(),
+        ["AF", "FM"]
+            .iter()
+            .chain(&adjusted)
+            .copied()
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     if let Some(first) = outcome.settings.first() {
-        for (k, v) in first.design.named_parameters() {
-            if k != "AF" && k != "FM" {
-                let _ = writeln!(
-                    device,
-                    "{} = {v:?}",
-                    if k.contains('.') {
-                        format!("\"{k}\"")
-                    } else {
-                        k.to_string()
-                    }
-                );
+        let shared = p.design(
+            &outcome.device,
+            first.design.af,
+            first.design.fm,
+            first.design.mode_b,
+            first.design.mode_g,
+        );
+        for (k, v) in shared.named_parameters() {
+            if k == "AF" || k == "FM" {
+                continue;
             }
+            let name = if k.contains('.') {
+                format!("\"{k}\"")
+            } else {
+                k.to_string()
+            };
+            let slot = adjusted.contains(&k) || (k.starts_with("D.") && adjusted.contains(&"D"));
+            let note = if slot { "   # the slot's centre" } else { "" };
+            let _ = writeln!(device, "{name} = {v:?}{note}");
         }
         let _ = writeln!(
             device,
             "mode_B = {}\nmode_G = {}",
-            first.design.mode_b.as_int(),
-            first.design.mode_g.as_int()
+            shared.mode_b.as_int(),
+            shared.mode_g.as_int()
         );
-        let range = |f: fn(&crate::linkage::leg::LegDesign) -> f64| {
-            let v: Vec<f64> = outcome.settings.iter().map(|s| f(&s.design)).collect();
+        let used = |f: &dyn Fn(&Setting) -> f64| {
+            let v: Vec<f64> = outcome.settings.iter().map(f).collect();
             crate::linkage::leg::extent(&v)
         };
-        let (a, b) = (range(|d| d.af), range(|d| d.fm));
+        let (a, b) = (used(&|s| s.design.af), used(&|s| s.design.fm));
         let _ = writeln!(
             device,
             "\n[adjustment]\nAF_mm = [{:?}, {:?}]   # module range {:?}\nFM_mm = [{:?}, {:?}]   # module range {:?}",
             a.0, a.1, p.femur_range_mm, b.0, b.1, p.tibia_range_mm
         );
+        for (j, adj) in family.adjustments.iter().enumerate() {
+            let (lo, hi) = adj.setting_range();
+            let off = used(&|s| s.offsets_mm[j]);
+            match adj {
+                Adjustment::Length {
+                    parameter,
+                    travel_mm,
+                } => {
+                    let c = if *parameter == "AB" {
+                        shared.ab
+                    } else {
+                        shared.fg
+                    };
+                    let module = if *parameter == "AB" { "femur" } else { "tibia" };
+                    let _ = writeln!(
+                        device,
+                        "{parameter}_mm = [{:?}, {:?}]   # a {travel_mm} mm slot on the {module} module; patients use [{:?}, {:?}]",
+                        c + lo,
+                        c + hi,
+                        c + off.0,
+                        c + off.1
+                    );
+                }
+                Adjustment::Slot {
+                    slot_deg,
+                    travel_mm,
+                } => {
+                    let (sn, cs) = slot_deg.to_radians().sin_cos();
+                    let end = |t: f64| [shared.d.x + t * cs, shared.d.y + t * sn];
+                    let _ = writeln!(
+                        device,
+                        "D_slot = {{ slot_deg = {slot_deg:?}, travel_mm = {travel_mm:?}, from = {:?}, to = {:?} }}   # patients use offsets [{:?}, {:?}] mm",
+                        end(lo),
+                        end(hi),
+                        off.0,
+                        off.1
+                    );
+                }
+            }
+        }
     }
     files.push(ResultFile::new("device.toml", device));
     let mut csv = String::new();
     let _ = writeln!(csv, "# {}", provenance.line());
     let _ = writeln!(
         csv,
-        "patient,height_mm,AF,FM,phase_offset_deg,direction,path_rms_mm,shape_mm,hip_rom_error_deg,knee_rom_error_deg,min_transmission_deg,assembly_margin_mm,violation,feasible,served"
+        "patient,height_mm,weight,AF,FM,{}phase_offset_deg,direction,path_rms_mm,shape_mm,hip_rom_error_deg,knee_rom_error_deg,min_transmission_deg,assembly_margin_mm,violation,feasible,served",
+        family
+            .adjustments
+            .iter()
+            .map(|a| match a {
+                Adjustment::Length { parameter, .. } => format!("{parameter},"),
+                Adjustment::Slot { .. } => "D_slot_offset_mm,D.x,D.y,".to_string(),
+            })
+            .collect::<String>()
     );
     for s in &outcome.settings {
         let m = &s.metrics;
-        let served = s.violation <= 0.0 && family.threshold_mm.is_none_or(|t| m.path_rms_mm <= t);
+        let adjusted: String = family
+            .adjustments
+            .iter()
+            .zip(&s.offsets_mm)
+            .map(|(a, off)| match a {
+                Adjustment::Length { parameter, .. } if *parameter == "AB" => {
+                    format!("{},", s.design.ab)
+                }
+                Adjustment::Length { .. } => format!("{},", s.design.fg),
+                Adjustment::Slot { .. } => format!("{off},{},{},", s.design.d.x, s.design.d.y),
+            })
+            .collect();
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{adjusted}{},{},{},{},{},{},{},{},{},{},{}",
             s.patient.id,
             s.patient
                 .height_mm
                 .map(|h| format!("{h}"))
                 .unwrap_or_default(),
+            s.weight,
             s.design.af,
             s.design.fm,
             m.phase_offset_deg,
@@ -98,7 +186,7 @@ pub fn family_files(
             m.assembly_margin_mm,
             s.violation,
             s.violation <= 0.0,
-            served
+            s.served(family.threshold_mm)
         );
         let ranked = RankedDesign {
             design: s.design,
@@ -141,12 +229,13 @@ pub fn family_files(
         rms_lines.push((format!("threshold {t} mm"), flat(t)));
     }
     let tol = p.constraints.rom_tolerance_deg;
-    let panels = [
+    let mut panels = vec![
         plots::Panel {
             title: format!(
-                "path RMS ({} of {} patients served)",
+                "path RMS ({} of {} patients served, {:.0} % of the weighted range)",
                 outcome.served(family.threshold_mm),
-                outcome.settings.len()
+                outcome.settings.len(),
+                100.0 * outcome.served_share(family.threshold_mm)
             ),
             y_desc: "path RMS (mm)".into(),
             band: None,
@@ -167,6 +256,38 @@ pub fn family_files(
             ],
         },
     ];
+    // The settings a fitter makes, when there are adjustments: each offset within its travel.
+    if !family.adjustments.is_empty() {
+        let half = family
+            .adjustments
+            .iter()
+            .map(|a| 0.5 * a.travel_mm())
+            .fold(0.0, f64::max);
+        panels.push(plots::Panel {
+            title: "adjustments set per patient (offset from each slot's centre)".into(),
+            y_desc: "offset (mm)".into(),
+            band: Some((
+                format!("largest travel +-{half} mm"),
+                heights.iter().map(|&h| (h, -half, half)).collect(),
+            )),
+            thin: None,
+            lines: family
+                .adjustments
+                .iter()
+                .enumerate()
+                .map(|(j, a)| {
+                    (
+                        a.name().to_string(),
+                        heights
+                            .iter()
+                            .copied()
+                            .zip(outcome.settings.iter().map(|s| s.offsets_mm[j]))
+                            .collect(),
+                    )
+                })
+                .collect(),
+        });
+    }
     let svg = plots::panels_chart(
         &format!("{}: one frame across patient heights", family.name),
         "patient height (mm)",
@@ -178,5 +299,135 @@ pub fn family_files(
         reason,
     })?;
     files.push(ResultFile::new("coverage.svg", svg));
+    Ok(files)
+}
+
+/// Every result file of a frame-size search except the manifest: frames.csv (one row per
+/// frame), tries.csv (every search the greedy split ran), frames.svg (path RMS against height,
+/// one line per frame, with the threshold) and each frame's family results in a folder named
+/// by its label.
+///
+/// ```no_run
+/// use exosynth::report::{Provenance, frames_files};
+/// use exosynth::sweep::{family::parse_family, frames::fewest_frames};
+/// let file = std::path::Path::new("problems/family-1500-1900.toml");
+/// let text = std::fs::read_to_string(file).unwrap();
+/// let family = parse_family(file, &text).unwrap();
+/// let (frames, tries) = fewest_frames(&family, &Default::default(), |_| {}).unwrap();
+/// let files = frames_files(&family, &frames, &tries, &Provenance::new("exosynth family --frames", text.as_bytes())).unwrap();
+/// assert!(files.iter().any(|f| f.name == "S/settings.csv"));
+/// ```
+pub fn frames_files(
+    family: &Family,
+    frames: &[Frame],
+    tries: &[Try],
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let mut files = Vec::new();
+    let height = |k: usize| {
+        family.patients[k]
+            .height_mm
+            .map(|h| format!("{h}"))
+            .unwrap_or_default()
+    };
+    let mut csv = String::new();
+    let _ = writeln!(csv, "# {}", provenance.line());
+    let _ = writeln!(
+        csv,
+        "frame,first_patient,last_patient,from_height_mm,to_height_mm,patients,worst_path_rms_mm,served,served_share"
+    );
+    for f in frames {
+        let s = &f.outcome.settings;
+        let (first, last) = (f.family.patients.first(), f.family.patients.last());
+        let worst = s
+            .iter()
+            .map(|s| s.metrics.path_rms_mm)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{worst},{},{}",
+            f.label,
+            first.map(|p| p.id.as_str()).unwrap_or_default(),
+            last.map(|p| p.id.as_str()).unwrap_or_default(),
+            first
+                .and_then(|p| p.height_mm)
+                .map(|h| format!("{h}"))
+                .unwrap_or_default(),
+            last.and_then(|p| p.height_mm)
+                .map(|h| format!("{h}"))
+                .unwrap_or_default(),
+            s.len(),
+            f.outcome.served(family.threshold_mm),
+            f.outcome.served_share(family.threshold_mm)
+        );
+        for file in family_files(&f.family, &f.outcome, provenance)? {
+            files.push(ResultFile {
+                name: format!("{}/{}", f.label, file.name),
+                ..file
+            });
+        }
+    }
+    files.push(ResultFile::new("frames.csv", csv));
+    let mut log = String::new();
+    let _ = writeln!(log, "# {}", provenance.line());
+    let _ = writeln!(
+        log,
+        "try,first_patient,last_patient,from_height_mm,to_height_mm,worst_path_rms_mm,served,patients,serves_all"
+    );
+    for (i, t) in tries.iter().enumerate() {
+        let _ = writeln!(
+            log,
+            "{},{},{},{},{},{},{},{},{}",
+            i + 1,
+            family.patients[t.first].id,
+            family.patients[t.last].id,
+            height(t.first),
+            height(t.last),
+            t.worst_mm,
+            t.served,
+            t.last - t.first + 1,
+            t.serves_all()
+        );
+    }
+    files.push(ResultFile::new("tries.csv", log));
+    let mut lines: Vec<(String, Vec<(f64, f64)>)> = frames
+        .iter()
+        .map(|f| {
+            (
+                format!("{} ({} patients)", f.label, f.outcome.settings.len()),
+                f.outcome
+                    .settings
+                    .iter()
+                    .map(|s| (s.patient.height_mm.unwrap_or(0.0), s.metrics.path_rms_mm))
+                    .collect(),
+            )
+        })
+        .collect();
+    let heights: Vec<f64> = family.patients.iter().filter_map(|p| p.height_mm).collect();
+    let (lo, hi) = crate::linkage::leg::extent(&heights);
+    if let Some(t) = family.threshold_mm {
+        lines.push((format!("threshold {t} mm"), vec![(lo, t), (hi, t)]));
+    }
+    let panel = plots::Panel {
+        title: format!(
+            "{} frame sizes: path RMS of each frame's device",
+            frames.len()
+        ),
+        y_desc: "path RMS (mm)".into(),
+        band: None,
+        thin: None,
+        lines,
+    };
+    let svg = plots::panels_chart(
+        &format!("{}: the fewest frame sizes", family.name),
+        "patient height (mm)",
+        &[panel],
+        provenance,
+    )
+    .map_err(|reason| Error::Plot {
+        name: "frames.svg".into(),
+        reason,
+    })?;
+    files.push(ResultFile::new("frames.svg", svg));
     Ok(files)
 }

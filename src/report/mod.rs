@@ -8,7 +8,7 @@ mod leg;
 pub mod plots;
 mod synthesis;
 
-pub use family::family_files;
+pub use family::{family_files, frames_files};
 pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
@@ -159,7 +159,15 @@ pub fn write_result_files(dir: &Path, files: &[ResultFile]) -> Result<(), Error>
         source,
     })?;
     for f in files {
-        write_atomic(&dir.join(&f.name), &f.bytes)?;
+        let path = dir.join(&f.name);
+        // a file may sit in a subfolder of the result folder
+        if let Some(parent) = path.parent() {
+            fs::create_dir_all(parent).map_err(|source| Error::Write {
+                path: parent.to_path_buf(),
+                source,
+            })?;
+        }
+        write_atomic(&path, &f.bytes)?;
     }
     Ok(())
 }

@@ -1,7 +1,10 @@
-//! One frame for many patients: every dimension but the femur and tibia modules is shared by
-//! the whole device; for each patient only the modules are set, by rule, to the patient's thigh
-//! and shank. The search's objective is the worst, the mean or a percentile of the patients'
-//! path RMS, under every patient's constraints.
+//! One frame for many patients: the dimensions of the problem are shared by the whole device;
+//! for each patient the femur and tibia modules are set by rule to the patient's thigh and
+//! shank, and any adjustments the file declares (AB or FG sliding on their module, the crank
+//! pivot D on a slotted bracket) are set by an inner optimisation within their travel. The
+//! search's objective is the worst, the mean or a percentile of the patients' path RMS (mean
+//! and percentile weighted over the patients as the file says), under every patient's
+//! constraints.
 //!
 //! ```toml
 //! name = "family-1500-1900"
@@ -12,6 +15,15 @@
 //!
 //! [patients]
 //! heights_mm = { from = 1500.0, to = 1900.0, step = 50.0 }
+//!
+//! [weighting]                      # optional; without it every patient counts the same
+//! normal = { mean_mm = 1700.0, sd_mm = 100.0 }   # or weights = [...], one per patient
+//!
+//! [adjustments]                    # optional; each slot's centre is a shared dimension,
+//!                                  # within the problem's bounds
+//! AB = { travel_mm = 40.0 }        # B slides on the femur module, centre +- 20 mm
+//! FG = { travel_mm = 40.0 }        # G slides on the tibia module
+//! D = { slot_deg = 90.0, travel_mm = 40.0 }   # the crank pivot on a slotted bracket
 //! ```
 
 use super::{RawPatients, SweepPatient, patients_of};
@@ -19,10 +31,10 @@ use crate::Error;
 use crate::fit::{Metrics, QuickFit, evaluate};
 use crate::gait::{Patient, Target};
 use crate::linkage::leg::LegDesign;
-use crate::optimise::{Aggregate, Case, global_stage_for};
+use crate::optimise::{Aggregate, Case, Layout, Start, global_stage_for, polish_device, settle};
 use crate::problem::{
-    GaitSource, ProblemError, SynthesisProblem, line_of, parse_synthesis_problem, read_text,
-    toml_error,
+    Adjustment, GaitSource, ProblemError, SynthesisProblem, line_of, parse_synthesis_problem,
+    read_text, toml_error,
 };
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -39,6 +51,8 @@ pub struct Family {
     pub problem: SynthesisProblem,
     /// The problem file.
     pub problem_file: PathBuf,
+    /// The family file itself.
+    pub file: PathBuf,
     /// The patients.
     pub patients: Vec<SweepPatient>,
     /// Each patient's sizes, in order.
@@ -47,6 +61,11 @@ pub struct Family {
     pub aggregate: Aggregate,
     /// A patient is served when feasible and at or under this path RMS, mm.
     pub threshold_mm: Option<f64>,
+    /// Each patient's weight in a mean, a percentile and the share served (> 0).
+    pub weights: Vec<f64>,
+    /// The per-patient adjustments besides the modules, in the order AB, FG, D; the problem's
+    /// bounds hold each slot's centre.
+    pub adjustments: Vec<Adjustment>,
 }
 
 #[derive(Deserialize)]
@@ -60,6 +79,44 @@ struct RawFamily {
     path_rms_threshold_mm: Option<f64>,
     evaluations: Option<u64>,
     patients: RawPatients,
+    weighting: Option<RawWeighting>,
+    adjustments: Option<RawAdjustments>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWeighting {
+    normal: Option<Spanned<RawNormal>>,
+    weights: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNormal {
+    mean_mm: f64,
+    sd_mm: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct RawAdjustments {
+    AB: Option<Spanned<RawTravel>>,
+    FG: Option<Spanned<RawTravel>>,
+    D: Option<Spanned<RawSlot>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTravel {
+    travel_mm: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSlot {
+    slot_deg: f64,
+    travel_mm: f64,
 }
 
 /// Parses a family file and everything it names; refuses a module range that cannot reach a
@@ -143,16 +200,148 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         }
         sizes.push(s);
     }
+    let weights = weights_of(file, text, raw.weighting.as_ref(), &patients)?;
+    let mut adjustments = Vec::new();
+    if let Some(a) = &raw.adjustments {
+        let declared = [
+            (
+                "AB",
+                a.AB.as_ref()
+                    .map(|t| (t.span(), None, t.get_ref().travel_mm)),
+            ),
+            (
+                "FG",
+                a.FG.as_ref()
+                    .map(|t| (t.span(), None, t.get_ref().travel_mm)),
+            ),
+            (
+                "D",
+                a.D.as_ref()
+                    .map(|d| (d.span(), Some(d.get_ref().slot_deg), d.get_ref().travel_mm)),
+            ),
+        ];
+        for (name, entry) in declared {
+            let Some((span, slot, travel)) = entry else {
+                continue;
+            };
+            let key = format!("adjustments.{name}");
+            let refuse =
+                |reason: String| ProblemError::new(file, at(span.clone()), Some(&key), reason);
+            if !(travel.is_finite() && travel > 0.0) {
+                return Err(refuse(format!(
+                    "travel_mm must be a number > 0, got {travel}"
+                )));
+            }
+            let adjustment = match (name, slot) {
+                ("D", Some(deg)) if deg.is_finite() => Adjustment::Slot {
+                    slot_deg: deg,
+                    travel_mm: travel,
+                },
+                ("D", _) => return Err(refuse("slot_deg must be a finite angle".into())),
+                ("AB", _) => Adjustment::Length {
+                    parameter: "AB",
+                    travel_mm: travel,
+                },
+                _ => Adjustment::Length {
+                    parameter: "FG",
+                    travel_mm: travel,
+                },
+            };
+            adjustment
+                .check(&problem.dimensions)
+                .map_err(|reason| refuse(format!("{reason} in {}", problem_file.display())))?;
+            adjustments.push(adjustment);
+        }
+    }
     let name = crate::problem::folder_name(file, text, raw.name, "family")?;
     Ok(Family {
         name,
         problem,
         problem_file,
+        file: file.to_path_buf(),
         patients,
         sizes,
         aggregate,
         threshold_mm: raw.path_rms_threshold_mm,
+        weights,
+        adjustments,
     })
+}
+
+/// The patients' weights: all 1 without a `[weighting]`, a normal density over height, or a
+/// list with one positive weight per patient.
+fn weights_of(
+    file: &Path,
+    text: &str,
+    raw: Option<&RawWeighting>,
+    patients: &[SweepPatient],
+) -> Result<Vec<f64>, ProblemError> {
+    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
+    let Some(w) = raw else {
+        return Ok(vec![1.0; patients.len()]);
+    };
+    match (&w.normal, &w.weights) {
+        (Some(n), None) => {
+            let RawNormal { mean_mm, sd_mm } = *n.get_ref();
+            let refuse = |reason: String| {
+                ProblemError::new(file, at(n.span()), Some("weighting.normal"), reason)
+            };
+            if !(mean_mm.is_finite() && sd_mm.is_finite() && sd_mm > 0.0) {
+                return Err(refuse("needs a finite mean_mm and an sd_mm > 0".into()));
+            }
+            patients
+                .iter()
+                .map(|p| {
+                    let h = p.height_mm.ok_or_else(|| {
+                        refuse(format!(
+                            "patient {} has no height to weigh by; give weights instead",
+                            p.id
+                        ))
+                    })?;
+                    let z = (h - mean_mm) / sd_mm;
+                    let weight = (-0.5 * z * z).exp();
+                    if weight > 0.0 {
+                        Ok(weight)
+                    } else {
+                        Err(refuse(format!(
+                            "patient {} ({h} mm) is {z:.0} sd from the mean: its weight is 0",
+                            p.id
+                        )))
+                    }
+                })
+                .collect()
+        }
+        (None, Some(list)) => {
+            let v = list.get_ref();
+            let refuse = |reason: String| {
+                ProblemError::new(file, at(list.span()), Some("weighting.weights"), reason)
+            };
+            if v.len() != patients.len() {
+                return Err(refuse(format!(
+                    "one weight per patient: {} patients, {} weights",
+                    patients.len(),
+                    v.len()
+                )));
+            }
+            if let Some((p, w)) = patients
+                .iter()
+                .zip(v)
+                .find(|(_, w)| !(w.is_finite() && **w > 0.0))
+            {
+                return Err(refuse(format!(
+                    "patient {}'s weight must be a number > 0, got {w}",
+                    p.id
+                )));
+            }
+            Ok(v.clone())
+        }
+        _ => Err(ProblemError::new(
+            file,
+            None,
+            Some("weighting"),
+            "give either normal = { mean_mm, sd_mm } or weights = [...]",
+        )),
+    }
 }
 
 /// One patient's fit of the shared device.
@@ -160,7 +349,12 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
 pub struct Setting {
     /// The patient.
     pub patient: SweepPatient,
-    /// The patient's design: the shared dimensions with the modules set.
+    /// The patient's weight.
+    pub weight: f64,
+    /// Each adjustment's setting: the offset from its slot's centre, mm (in the family's
+    /// order of adjustments).
+    pub offsets_mm: Vec<f64>,
+    /// The patient's design: the shared dimensions with the modules and adjustments set.
     pub design: LegDesign,
     /// Its metrics.
     pub metrics: Metrics,
@@ -168,30 +362,103 @@ pub struct Setting {
     pub violation: f64,
 }
 
+impl Setting {
+    /// The patient's rank key: path RMS when feasible, 1e6 + shortfall otherwise.
+    ///
+    /// ```
+    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
+    /// # use exosynth::sweep::{SweepPatient, family::Setting};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
+    /// let s = Setting { patient, weight: 1.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
+    /// assert_eq!(s.rank_key(), metrics.path_rms_mm);
+    /// assert!(s.served(None) && !s.served(Some(metrics.path_rms_mm - 1.0)));
+    /// let short = Setting { violation: 0.5, ..s };
+    /// assert_eq!(short.rank_key(), 1e6 + 0.5);
+    /// ```
+    pub fn rank_key(&self) -> f64 {
+        if self.violation <= 0.0 {
+            self.metrics.path_rms_mm
+        } else {
+            1e6 + self.violation
+        }
+    }
+
+    /// Feasible, and within the threshold where one is set.
+    pub fn served(&self, threshold_mm: Option<f64>) -> bool {
+        self.violation <= 0.0 && threshold_mm.is_none_or(|t| self.metrics.path_rms_mm <= t)
+    }
+}
+
 /// The device a family search found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FamilyOutcome {
+    /// The device's dimensions in [`crate::problem::PARAMETERS`] order, with each adjustable
+    /// pivot at its slot's centre.
+    pub device: [f64; 11],
     /// Per patient, in order.
     pub settings: Vec<Setting>,
     /// The family's objective (the aggregate path RMS), or 1e6 + total shortfall.
     pub key: f64,
     /// Global-stage evaluations.
     pub evaluations: u64,
+    /// Evaluations of the inner optimisation of the settings (0 without adjustments).
+    pub inner_evaluations: u64,
 }
 
 impl FamilyOutcome {
     /// Patients served: feasible, and within the threshold where one is set.
+    ///
+    /// ```
+    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
+    /// # use exosynth::sweep::{SweepPatient, family::{FamilyOutcome, Setting}};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// # let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// # let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
+    /// let fits = Setting { patient, weight: 3.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
+    /// let misses = Setting { weight: 1.0, violation: 2.0, ..fits.clone() };
+    /// let out = FamilyOutcome { device: [0.0; 11], settings: vec![fits, misses], key: 1e6 + 2.0, evaluations: 0, inner_evaluations: 0 };
+    /// assert_eq!(out.served(None), 1);
+    /// assert_eq!(out.served_share(None), 0.75); // weights 3 and 1
+    /// ```
     pub fn served(&self, threshold_mm: Option<f64>) -> usize {
         self.settings
             .iter()
-            .filter(|s| {
-                s.violation <= 0.0 && threshold_mm.is_none_or(|t| s.metrics.path_rms_mm <= t)
-            })
+            .filter(|s| s.served(threshold_mm))
             .count()
+    }
+
+    /// The weighted share of the patients served, 0 to 1 (see [`FamilyOutcome::served`]).
+    pub fn served_share(&self, threshold_mm: Option<f64>) -> f64 {
+        // Folds from +0.0: an empty sum must not print as "-0 %".
+        let total = self.settings.iter().fold(0.0, |t, s| t + s.weight);
+        let served = self
+            .settings
+            .iter()
+            .filter(|s| s.served(threshold_mm))
+            .fold(0.0, |t, s| t + s.weight);
+        if total > 0.0 { served / total } else { 0.0 }
     }
 }
 
-/// Searches the shared dimensions for the whole family and sets each patient's modules.
+/// Candidates of the global stage whose settings the inner optimisation polishes.
+const POLISHED: usize = 4;
+/// Block-coordinate rounds on the best device (with adjustments only).
+const ROUNDS: u64 = 2;
+
+/// A candidate device with every patient's fit by the full metrics.
+struct Scored {
+    key: f64,
+    start: Start,
+    x: Vec<f64>,
+    settings: Vec<Setting>,
+}
+
+/// Searches the shared dimensions for the whole family and sets each patient's modules and
+/// adjustments.
 pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOutcome, Error> {
     let p = &family.problem;
     let mut targets: Vec<Target> = Vec::new();
@@ -206,62 +473,184 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
     let cases: Vec<Case> = targets
         .iter()
         .zip(&family.sizes)
-        .map(|(t, s)| Case {
+        .zip(&family.weights)
+        .map(|((t, s), w)| Case {
             quick: QuickFit::new(t, p.constraints.tightened(crate::optimise::SAMPLING_SLACK)),
             thigh_mm: s.thigh_mm,
             shank_mm: s.shank_mm,
+            weight: *w,
         })
         .collect();
-    let (stages, pool) = global_stage_for(p, &cases, family.aggregate, progress)?;
+    let layout = Layout {
+        nfree: p.free_count(),
+        adjustments: &family.adjustments,
+    };
     let n = cases.len();
+    let m = family.adjustments.len();
+    // With adjustments, a quarter of the budget goes to the block-coordinate rounds.
+    let global_budget = if m > 0 {
+        p.budget.evaluations - p.budget.evaluations / 4
+    } else {
+        p.budget.evaluations
+    };
+    let mut global_problem = p.clone();
+    global_problem.budget.evaluations = global_budget;
+    // The global stage searches the device with every setting at its slot's centre (the
+    // modules-only search); a joint search of the settings too was tried and lost to this:
+    // 132 mm against 95 mm worst for family-1500-1900 with AB, FG and D on 40 mm slots.
+    let (stages, pool) = global_stage_for(&global_problem, &cases, family.aggregate, progress)?;
+    // Widened to the adjustable layout: each setting at its slot's centre.
+    let widen = |x: Vec<f64>| -> Vec<f64> {
+        let mut y = x[..layout.nfree].to_vec();
+        for k in 0..n {
+            y.push(x[layout.nfree + k]);
+            y.extend(std::iter::repeat_n(0.0, m));
+        }
+        y
+    };
+    // One patient's fit by the full metrics (None when its target cannot be evaluated).
+    let fit = |start: &Start, x: &[f64], k: usize| -> Option<Setting> {
+        let design = layout.design(p, x, k, &cases[k], start);
+        let metrics = evaluate(&design, &targets[k]).ok()?.metrics;
+        let first = layout.block(k) + 1;
+        Some(Setting {
+            patient: family.patients[k].clone(),
+            weight: family.weights[k],
+            offsets_mm: x[first..first + m].to_vec(),
+            design,
+            violation: p.constraints.violation(&metrics.constraint_values()),
+            metrics,
+        })
+    };
+    let key_of = |settings: &[Setting]| -> f64 {
+        let total: f64 = settings.iter().map(|s| s.violation).sum();
+        let rms: Vec<f64> = settings.iter().map(|s| s.metrics.path_rms_mm).collect();
+        if settings.len() < n {
+            f64::INFINITY
+        } else if total > 0.0 {
+            1e6 + total
+        } else {
+            family.aggregate.of_weighted(&rms, &family.weights)
+        }
+    };
+    let score = |start: Start, x: Vec<f64>| -> Scored {
+        let settings: Vec<Setting> = (0..n).filter_map(|k| fit(&start, &x, k)).collect();
+        Scored {
+            key: key_of(&settings),
+            start,
+            x,
+            settings,
+        }
+    };
     // Every candidate with the full metrics for every patient; the best by the same rules.
-    let scored: Vec<(f64, Vec<Setting>)> = pool
+    let mut scored: Vec<Scored> = pool
         .into_par_iter()
-        .map(|(start, x)| {
-            let nfree = x.len() - n;
-            let all = p.full_parameters(&x[..nfree]);
-            let settings: Vec<Setting> = family
-                .patients
-                .iter()
-                .zip(&family.sizes)
-                .zip(&targets)
-                .filter_map(|((pat, size), target)| {
-                    let design = p.design(
-                        &all,
-                        size.thigh_mm,
-                        size.shank_mm,
-                        start.mode_b,
-                        start.mode_g,
-                    );
-                    let m = evaluate(&design, target).ok()?.metrics;
-                    let violation = p.constraints.violation(&m.constraint_values());
-                    Some(Setting {
-                        patient: pat.clone(),
-                        design,
-                        metrics: m,
-                        violation,
-                    })
+        .map(|(start, x)| score(start, widen(x)))
+        .collect();
+    scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+    let seed = p.budget.seed.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    // The inner optimisation of one candidate: every patient's settings on their own, in
+    // parallel; a patient's new settings are kept only when its full-metric key improves, so
+    // no patient (and no aggregate) gets worse.
+    let settle_all = |cand: &mut Scored, salt: u64| -> u64 {
+        if cand.settings.len() < n {
+            return 0;
+        }
+        let found: Vec<Option<(u64, Vec<f64>, Setting)>> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let (y, spent) = settle(
+                    p,
+                    layout,
+                    &cases[k],
+                    cand.start,
+                    &cand.x,
+                    k,
+                    seed.wrapping_add(salt * n as u64 + k as u64),
+                )
+                .ok()?;
+                let s = fit(&cand.start, &y, k)?;
+                Some((spent, y, s))
+            })
+            .collect();
+        let mut spent = 0;
+        for (k, f) in found.into_iter().enumerate() {
+            let Some((used, y, s)) = f else { continue };
+            spent += used;
+            if s.rank_key() < cand.settings[k].rank_key() {
+                let at = layout.block(k);
+                cand.x[at..at + 1 + m].copy_from_slice(&y[at..at + 1 + m]);
+                cand.settings[k] = s;
+            }
+        }
+        cand.key = key_of(&cand.settings);
+        spent
+    };
+    let mut inner_evaluations = 0;
+    let mut polish_evaluations = 0;
+    if m > 0 {
+        let top = scored.len().min(POLISHED);
+        for (c, cand) in scored[..top].iter_mut().enumerate() {
+            inner_evaluations += settle_all(cand, c as u64);
+        }
+        scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+        // Block-coordinate rounds on the best two devices, one on each core: the device with
+        // the settings held, then the settings with the device held; a round's result is kept
+        // only when the family's key improves.
+        let picks = scored.len().min(2);
+        let share = (p.budget.evaluations - global_budget) / ROUNDS / picks.max(1) as u64;
+        for round in 0..ROUNDS {
+            let next: Vec<Option<(u64, u64, Scored)>> = scored[..picks]
+                .par_iter()
+                .enumerate()
+                .map(|(i, cand)| {
+                    let salt = (top as u64 + round * picks as u64 + i as u64) * n as u64;
+                    let (y, spent) = polish_device(
+                        p,
+                        &cases,
+                        layout,
+                        family.aggregate,
+                        cand.start,
+                        &cand.x,
+                        share,
+                        seed ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                        progress,
+                    )
+                    .ok()?;
+                    let mut next = score(cand.start, y);
+                    let inner = settle_all(&mut next, salt);
+                    Some((spent, inner, next))
                 })
                 .collect();
-            let total: f64 = settings.iter().map(|s| s.violation).sum();
-            let rms: Vec<f64> = settings.iter().map(|s| s.metrics.path_rms_mm).collect();
-            let key = if settings.len() < n {
-                f64::INFINITY
-            } else if total > 0.0 {
-                1e6 + total
-            } else {
-                family.aggregate.of(&rms)
-            };
-            (key, settings)
-        })
-        .collect();
-    let (key, settings) = scored
-        .into_iter()
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .unwrap_or((f64::INFINITY, Vec::new()));
-    Ok(FamilyOutcome {
-        settings,
-        key,
-        evaluations: stages.iter().map(|s| s.evaluations).sum(),
+            for (i, found) in next.into_iter().enumerate() {
+                let Some((spent, inner, cand)) = found else {
+                    continue;
+                };
+                polish_evaluations += spent;
+                inner_evaluations += inner;
+                if cand.key < scored[i].key {
+                    scored[i] = cand;
+                }
+            }
+            scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+        }
+    }
+    let evaluations = stages.iter().map(|s| s.evaluations).sum::<u64>() + polish_evaluations;
+    let best = scored.into_iter().next();
+    Ok(match best {
+        Some(b) => FamilyOutcome {
+            device: p.full_parameters(&b.x[..layout.nfree]),
+            settings: b.settings,
+            key: b.key,
+            evaluations,
+            inner_evaluations,
+        },
+        None => FamilyOutcome {
+            device: p.full_parameters(&[]),
+            settings: Vec::new(),
+            key: f64::INFINITY,
+            evaluations,
+            inner_evaluations,
+        },
     })
 }

@@ -457,6 +457,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
 }
 
 pub mod family;
+pub mod frames;
 mod run;
 
 pub use run::{JobRecord, commit_dir, committed, run_job, summary_csv};
