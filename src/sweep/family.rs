@@ -496,8 +496,8 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
     let mut global_problem = p.clone();
     global_problem.budget.evaluations = global_budget;
     // The global stage searches the device with every setting at its slot's centre (the
-    // modules-only search); a joint search of the settings too was tried and lost to this:
-    // 132 mm against 95 mm worst for family-1500-1900 with AB, FG and D on 40 mm slots.
+    // modules-only search); a joint search of the settings too, followed by the same steps,
+    // lost to this: 134.2 mm against 94.8 mm worst for family-1500-1900-adjustable.
     let (stages, pool) = global_stage_for(&global_problem, &cases, family.aggregate, progress)?;
     // Widened to the adjustable layout: each setting at its slot's centre.
     let widen = |x: Vec<f64>| -> Vec<f64> {
