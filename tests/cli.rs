@@ -1496,6 +1496,33 @@ fn frames_split_the_patients_and_need_a_threshold() {
     assert!(!dir.path().join("results").exists());
 }
 
+#[test]
+fn frames_refuse_patients_they_cannot_order_by_height() {
+    for (list, expected) in [
+        (
+            "id,height_mm\ntall,1800\nshort,1600\n",
+            "needs the patients in order of height",
+        ),
+        (
+            "id,thigh_mm,shank_mm\np1,400,410\np2,420,430\n",
+            "patient p1 has no height",
+        ),
+    ] {
+        let dir = synthesis_dir(SYNTHESIS);
+        std::fs::write(dir.path().join("problems/list.csv"), list).unwrap();
+        std::fs::write(
+            dir.path().join("problems/f.toml"),
+            "problem = \"leg-synthesis.toml\"\npath_rms_threshold_mm = 70.0\nevaluations = 5000\n[patients]\ncsv = \"list.csv\"\n",
+        )
+        .unwrap();
+        let o = exosynth(dir.path(), &["family", "problems/f.toml", "--frames"]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(expected), "{}", stderr(&o));
+        assert!(stderr(&o).contains("f.toml"), "{}", stderr(&o));
+        assert!(!dir.path().join("results").exists());
+    }
+}
+
 /// Runs a shipped family file with `extra` arguments and compares every file it writes but the
 /// manifest with results/<folder>.
 fn family_regenerates(name: &str, extra: &[&str], folder: &str) {
