@@ -152,8 +152,9 @@ enum Command {
         output: PathBuf,
     },
     /// Re-evaluate every design in a results folder from its own files and check every
-    /// metric to 1e-9; report mismatches and missing or extra design files. Exit code 1 if
-    /// anything is found.
+    /// metric to 1e-9 against designs.csv or a family's settings.csv (and a family's shared
+    /// dimensions against device.toml); report mismatches and missing or extra design files.
+    /// Exit code 1 if anything is found.
     Verify {
         /// A results folder (of `optimise` or `sweep`).
         dir: PathBuf,

@@ -1155,6 +1155,65 @@ fn verify_rechecks_every_design_and_finds_tampering() {
 }
 
 #[test]
+fn verify_rechecks_a_family_against_its_settings_and_device() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fam");
+    std::fs::create_dir(&out).unwrap();
+    for f in files_below(&repo.join("results/family-1500-1900-adjustable")) {
+        std::fs::copy(&f, out.join(f.file_name().unwrap())).unwrap();
+    }
+    let o = exosynth(dir.path(), &["verify", "fam"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    assert!(
+        stdout(&o).contains("verified 9 designs: 0 findings"),
+        "{}",
+        stdout(&o)
+    );
+    // a shared dimension changed in one patient's design, an adjustment in the table
+    let design = std::fs::read_to_string(out.join("design-h1600.toml")).unwrap();
+    let de = design
+        .lines()
+        .find(|l| l.starts_with("DE = "))
+        .unwrap()
+        .to_string();
+    std::fs::write(
+        out.join("design-h1600.toml"),
+        design.replace(&de, "DE = 50.0"),
+    )
+    .unwrap();
+    let settings = std::fs::read_to_string(out.join("settings.csv")).unwrap();
+    let row = settings
+        .lines()
+        .find(|l| l.starts_with("h1700,"))
+        .unwrap()
+        .to_string();
+    let mut cells: Vec<String> = row.split(',').map(str::to_string).collect();
+    cells[5] = format!("{}", cells[5].parse::<f64>().unwrap() + 0.5); // AB
+    std::fs::write(
+        out.join("settings.csv"),
+        settings.replace(&row, &cells.join(",")),
+    )
+    .unwrap();
+    std::fs::remove_file(out.join("design-h1900.toml")).unwrap();
+    let o = exosynth(dir.path(), &["verify", "fam"]);
+    assert_eq!(o.status.code(), Some(1));
+    let report = stdout(&o);
+    assert!(
+        report.contains("design-h1600.toml: DE is 50 in the design file"),
+        "{report}"
+    );
+    assert!(
+        report.contains("design-h1700.toml: AB: the design file has"),
+        "{report}"
+    );
+    assert!(
+        report.contains("design-h1900.toml: missing: settings.csv lists h1900"),
+        "{report}"
+    );
+}
+
+#[test]
 fn ctrl_c_stops_a_sweep_cleanly_and_resume_finishes_it() {
     let sweep = SMALL_SWEEP.replace("evaluations = 20000", "evaluations = 300000");
     let dir = sweep_dir(&sweep);
