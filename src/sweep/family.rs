@@ -636,21 +636,22 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
         }
     }
     let evaluations = stages.iter().map(|s| s.evaluations).sum::<u64>() + polish_evaluations;
-    let best = scored.into_iter().next();
-    Ok(match best {
-        Some(b) => FamilyOutcome {
+    // Every kept candidate is a valid linkage for every patient unless the problem's lengths
+    // are; a partial table would silently drop patients, so refuse instead.
+    match scored.into_iter().next() {
+        Some(b) if b.settings.len() == n => Ok(FamilyOutcome {
             device: p.full_parameters(&b.x[..layout.nfree]),
             settings: b.settings,
             key: b.key,
             evaluations,
             inner_evaluations,
-        },
-        None => FamilyOutcome {
-            device: p.full_parameters(&[]),
-            settings: Vec::new(),
-            key: f64::INFINITY,
-            evaluations,
-            inner_evaluations,
-        },
-    })
+        }),
+        _ => Err(ProblemError::new(
+            &family.file,
+            None,
+            Some("patients"),
+            "no device the search found is a valid leg for every patient",
+        )
+        .into()),
+    }
 }
