@@ -446,7 +446,7 @@ impl FamilyOutcome {
 
 /// Candidates of the global stage whose settings the inner optimisation polishes.
 const POLISHED: usize = 4;
-/// Block-coordinate rounds on the best device (with adjustments only).
+/// Block-coordinate rounds on the two best devices (with adjustments only).
 const ROUNDS: u64 = 2;
 
 /// A candidate device with every patient's fit by the full metrics.
