@@ -816,9 +816,7 @@ fn frames_command(
             f.label,
             h(f.family.patients.first()),
             h(f.family.patients.last()),
-            s.iter()
-                .map(|s| s.metrics.path_rms_mm)
-                .fold(f64::NEG_INFINITY, f64::max),
+            f.outcome.worst_mm(),
             f.outcome.served(family.threshold_mm),
             s.len()
         );

@@ -114,18 +114,7 @@ pub(crate) fn polish_device(
         );
     }
     let searched = layout.nfree + cases.len();
-    let linkage = super::template_design(problem, cases[0].thigh_mm, cases[0].shank_mm)
-        .linkage()
-        .map_err(|e| e.to_string())?;
-    let cost = GlobalCost {
-        problem,
-        cases,
-        layout,
-        aggregate,
-        start,
-        linkage: RefCell::new(linkage),
-        counter: progress,
-    };
+    let cost = GlobalCost::new(problem, cases, layout, aggregate, start, progress)?;
     let mut de = DifferentialEvolution::new(bounds, seed)
         .and_then(|d| d.with_population_size((10 * searched).max(20)))
         .and_then(|d| d.with_member(x.to_vec()))

@@ -279,9 +279,9 @@ impl Aggregate {
     /// assert_eq!(Aggregate::Worst.of_weighted(&v, &[5.0, 5.0, 0.1]), 70.0);
     /// ```
     pub fn of_weighted(self, v: &[f64], w: &[f64]) -> f64 {
-        let worst = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let worst = || v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         match self {
-            Aggregate::Worst => worst,
+            Aggregate::Worst => worst(),
             Aggregate::Mean => {
                 let (mut sum, mut total) = (0.0, 0.0);
                 for (x, wx) in v.iter().zip(w) {
@@ -306,9 +306,35 @@ impl Aggregate {
                     }
                 }
                 // Rounding can leave the largest value just short of a 100 % goal.
-                if best.is_finite() { best } else { worst }
+                if best.is_finite() { best } else { worst() }
             }
         }
+    }
+}
+
+impl<'a> GlobalCost<'a> {
+    /// The objective of one start, over a fresh linkage of the problem's topology (any valid
+    /// leg serves as the template; its numbers are rewritten per design).
+    fn new(
+        problem: &'a SynthesisProblem,
+        cases: &'a [Case],
+        layout: Layout<'a>,
+        aggregate: Aggregate,
+        start: Start,
+        counter: &'a AtomicU64,
+    ) -> Result<Self, String> {
+        let linkage = template_design(problem, cases[0].thigh_mm, cases[0].shank_mm)
+            .linkage()
+            .map_err(|e| e.to_string())?;
+        Ok(GlobalCost {
+            problem,
+            cases,
+            layout,
+            aggregate,
+            start,
+            linkage: RefCell::new(linkage),
+            counter,
+        })
     }
 }
 
@@ -631,7 +657,6 @@ fn global_stage(
         let waves = runs.div_ceil(threads).max(1);
         Duration::from_secs_f64(half / waves as f64)
     };
-    let template = template_design(problem, cases[0].thigh_mm, cases[0].shank_mm);
     // Round 1: every start gets an equal share of half the budget. Round 2: the best
     // quarter of the starts (at least 2) continue their populations with the other half.
     // Which starts continue depends only on round 1's results, so the run stays
@@ -643,17 +668,8 @@ fn global_stage(
                      time: Option<Duration>|
      -> Result<DifferentialEvolution, ProblemError> {
         let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
-        // Any valid leg serves as the template; its numbers are rewritten per design.
-        let linkage = template.linkage().map_err(|e| bad(e.to_string()))?;
-        let cost = GlobalCost {
-            problem,
-            cases,
-            layout,
-            aggregate,
-            start,
-            linkage: RefCell::new(linkage),
-            counter: progress,
-        };
+        let cost =
+            GlobalCost::new(problem, cases, layout, aggregate, start, progress).map_err(bad)?;
         let mut de = match solver {
             Some(s) => s,
             None => {

@@ -339,10 +339,7 @@ pub fn frames_files(
     for f in frames {
         let s = &f.outcome.settings;
         let (first, last) = (f.family.patients.first(), f.family.patients.last());
-        let worst = s
-            .iter()
-            .map(|s| s.metrics.path_rms_mm)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let worst = f.outcome.worst_mm();
         let _ = writeln!(
             csv,
             "{},{},{},{},{},{},{worst},{},{}",

@@ -431,6 +431,20 @@ impl FamilyOutcome {
             .count()
     }
 
+    /// The largest path RMS of any patient, mm (-inf with no patients).
+    ///
+    /// ```
+    /// use exosynth::sweep::family::FamilyOutcome;
+    /// let none = FamilyOutcome { device: [0.0; 11], settings: vec![], key: 0.0, evaluations: 0, inner_evaluations: 0 };
+    /// assert_eq!(none.worst_mm(), f64::NEG_INFINITY);
+    /// ```
+    pub fn worst_mm(&self) -> f64 {
+        self.settings
+            .iter()
+            .map(|s| s.metrics.path_rms_mm)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
     /// The weighted share of the patients served, 0 to 1 (see [`FamilyOutcome::served`]).
     pub fn served_share(&self, threshold_mm: Option<f64>) -> f64 {
         // Folds from +0.0: an empty sum must not print as "-0 %".

@@ -141,11 +141,7 @@ pub fn fewest_frames(
         let t = Try {
             first,
             last,
-            worst_mm: outcome
-                .settings
-                .iter()
-                .map(|s| s.metrics.path_rms_mm)
-                .fold(f64::NEG_INFINITY, f64::max),
+            worst_mm: outcome.worst_mm(),
             served: outcome.served(family.threshold_mm),
         };
         on_try(&t);
