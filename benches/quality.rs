@@ -68,36 +68,18 @@ fn main() {
                 key_text(best)
             );
             if !refine {
-                // All starts share round 1 equally; the best quarter share round 2.
-                let n = o.stages.len() as u64;
-                let first = budget / 2 / n;
-                let continuing = o
-                    .stages
-                    .iter()
-                    .filter(|s| s.evaluations > first + 1000)
-                    .count()
-                    .max(1) as u64;
-                let mut points: Vec<(u64, f64)> = Vec::new();
-                for s in &o.stages {
-                    for &(e, k) in &s.history {
-                        let total = if e <= first {
-                            n * e
-                        } else {
-                            n * first + continuing * (e - first)
-                        };
-                        points.push((total, k));
-                    }
+                // The start that ends best, against its own evaluations (its restarts end to
+                // end); every other start spends budget too, so the x axis understates the
+                // total by the number of starts sharing the budget.
+                if let Some(best) = o.stages.iter().min_by(|a, b| a.best.total_cmp(&b.best)) {
+                    let curve: Vec<(f64, f64)> = best
+                        .history
+                        .iter()
+                        .filter(|h| h.1 < 1e6)
+                        .map(|h| (h.0 as f64, h.1))
+                        .collect();
+                    curves.push(("differential evolution restarts, best start".into(), curve));
                 }
-                points.sort_by_key(|p| p.0);
-                let mut best_so_far = f64::INFINITY;
-                let curve: Vec<(f64, f64)> = points
-                    .into_iter()
-                    .filter_map(|(e, k)| {
-                        best_so_far = best_so_far.min(k);
-                        (best_so_far < 1e6).then_some((e as f64, best_so_far))
-                    })
-                    .collect();
-                curves.push(("differential evolution, all starts".into(), curve));
             }
         }
         let mut large = problem.clone();

@@ -26,7 +26,12 @@ fn main() {
     let dir = tempfile::tempdir().expect("temporary folder");
     let problems = dir.path().join("problems");
     std::fs::create_dir_all(problems.join("gait")).expect("folder");
-    for f in ["leg-synthesis.toml", "gait/normative.csv"] {
+    std::fs::create_dir_all(problems.join("seeds")).expect("folder");
+    for f in [
+        "leg-synthesis.toml",
+        "gait/normative.csv",
+        "seeds/leg-designs.csv",
+    ] {
         std::fs::copy(format!("problems/{f}"), problems.join(f)).expect("shipped problem");
     }
     let mut csv = String::from("id,height_mm\n");

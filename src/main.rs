@@ -616,6 +616,10 @@ fn family_command(
             "version": env!("CARGO_PKG_VERSION"),
             "family_sha256": provenance.problem_sha256,
             "problem": family.problem_file.display().to_string(),
+            "seed_designs": family.problem.seed_designs.as_ref().map(|s| serde_json::json!({
+                "file": s.file.display().to_string(),
+                "sha256": s.sha256,
+            })),
             "aggregate": format!("{:?}", family.aggregate),
             "adjustments": family.adjustments.iter().map(|a| format!("{a:?}")).collect::<Vec<_>>(),
             "patients": outcome.settings.len(),

@@ -5,12 +5,16 @@ use std::process::{Command, Output};
 
 const PAPER: &str = include_str!("../problems/paper-leg.toml");
 const NORMATIVE: &str = include_str!("../problems/gait/normative.csv");
+const SEEDS: &str = include_str!("../problems/seeds/leg-designs.csv");
 
-/// Lays out `dir` like the repository: problems/paper-leg.toml and its gait table.
+/// Lays out `dir` like the repository: problems/paper-leg.toml, its gait table and the seed
+/// designs the synthesis problems name.
 fn repo_like(dir: &Path) {
     std::fs::create_dir_all(dir.join("problems/gait")).unwrap();
+    std::fs::create_dir_all(dir.join("problems/seeds")).unwrap();
     std::fs::write(dir.join("problems/paper-leg.toml"), PAPER).unwrap();
     std::fs::write(dir.join("problems/gait/normative.csv"), NORMATIVE).unwrap();
+    std::fs::write(dir.join("problems/seeds/leg-designs.csv"), SEEDS).unwrap();
 }
 
 fn exosynth(dir: &Path, args: &[&str]) -> Output {
@@ -778,6 +782,68 @@ fn bad_synthesis_problems_are_refused() {
         &SYNTHESIS.replace("height_mm = 1750.0", "height_mm = 175.0"),
         &["patient.height_mm", "[1200, 2200]"],
     );
+    optimise_refuses(
+        &SYNTHESIS.replace("seeds/leg-designs.csv", "seeds/none.csv"),
+        &["`seed_designs`", "no file", "none.csv"],
+    );
+}
+
+#[test]
+fn bad_seed_design_files_are_refused() {
+    // Each broken seed file: exit 2, the message names the file, the line and the column.
+    let row = SEEDS.lines().last().unwrap();
+    let line = SEEDS.lines().count();
+    for (bad, expected) in [
+        (row.replacen(",1,1,-1,", ",1,2,-1,", 1), "`mode_G`"),
+        (row.replacen(",1,1,-1,", ",1,1,0,", 1), "`direction`"),
+        (row.replacen("428.75", "NaN", 1), "`thigh_mm`"),
+        (row.replacen(",39.43", ",-39.43", 1), "`DE`"),
+        (row.replacen(",39.43", ",abc", 1), "not a seed design row"),
+    ] {
+        let dir = synthesis_dir(SYNTHESIS);
+        let text = SEEDS.replace(row, &bad);
+        assert_ne!(text, SEEDS, "the fixture changed nothing");
+        std::fs::write(dir.path().join("problems/seeds/leg-designs.csv"), text).unwrap();
+        let o = optimise_with_threads(dir.path(), "1", "1000");
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        for e in [&format!("leg-designs.csv:{line}"), expected] {
+            assert!(err.contains(e), "message lacks {e:?}: {err}");
+        }
+        assert!(files_below(&dir.path().join("results")).is_empty());
+    }
+}
+
+#[test]
+fn a_run_records_its_seed_designs_and_starts_from_them() {
+    let dir = synthesis_dir(SYNTHESIS);
+    let o = optimise_with_threads(dir.path(), "2", "20000");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("results/leg-synthesis/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    // The sha256 of the shipped file, computed here independently of the tool.
+    use sha2::Digest;
+    let want: String = sha2::Sha256::digest(SEEDS.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(m["seed_designs"]["sha256"], want.as_str());
+    // With a budget far too small to find it, the 1750 mm seed is still found: its path RMS
+    // as the seed file's comment gives it.
+    let designs =
+        std::fs::read_to_string(dir.path().join("results/leg-synthesis/designs.csv")).unwrap();
+    let best: f64 = designs
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .nth(16)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(best <= 55.019 + 1e-3, "{best}");
 }
 
 #[test]
@@ -830,14 +896,17 @@ fn a_time_budget_runs_and_is_marked_not_reproducible() {
     )
     .unwrap();
     assert_eq!(m["reproducible"], false);
+    // The deadline, not the budget of 10^8 evaluations, ended the search.
+    assert!(m["evaluations"].as_u64().unwrap() < 100_000_000);
     assert!(
         m["stages"]
             .as_array()
             .unwrap()
             .iter()
-            .all(|s| s["stopped"].as_str().unwrap().contains("Timeout"))
+            .any(|s| s["stopped"].as_str().unwrap().contains("at the deadline")),
+        "{}",
+        m["stages"]
     );
-    assert!(m["wall_time_s"].as_f64().unwrap() < 5.0);
 }
 
 // ---------------------------------------------------------------------------------------

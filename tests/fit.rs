@@ -368,6 +368,7 @@ fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual(
     let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
     let mut p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
     p.budget.evaluations = 60_000; // a rough global stage, so refinement has work to do
+    p.seed_designs = None; // the shipped seed is this problem's optimum: nothing left to do
     let target = p.patient.target().unwrap();
     let out = optimise(&p, &target, &Default::default()).unwrap();
     let best = out
@@ -399,17 +400,29 @@ fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual(
 fn a_family_of_one_patient_equals_the_single_patient_optimiser() {
     use exosynth::optimise::{Stages, optimise_with};
     use exosynth::problem::parse_synthesis_problem;
-    use exosynth::sweep::family::{optimise_family, parse_family};
+    use exosynth::sweep::family::{
+        FamilyStages, optimise_family, optimise_family_with, parse_family,
+    };
     let dir = tempfile::tempdir().unwrap();
-    for f in ["leg-synthesis.toml", "gait/normative.csv"] {
+    for f in [
+        "leg-synthesis.toml",
+        "gait/normative.csv",
+        "seeds/leg-designs.csv",
+    ] {
         std::fs::create_dir_all(dir.path().join("gait")).unwrap();
+        std::fs::create_dir_all(dir.path().join("seeds")).unwrap();
         std::fs::copy(format!("problems/{f}"), dir.path().join(f)).unwrap();
     }
     let file = dir.path().join("one.toml");
     let text = "problem = \"leg-synthesis.toml\"\naggregate = \"mean\"\nevaluations = 40000\n[patients]\nheights_mm = { from = 1750.0, to = 1750.0, step = 50.0 }\n";
     std::fs::write(&file, text).unwrap();
     let family = parse_family(&file, text).unwrap();
-    let fam = optimise_family(&family, &Default::default()).unwrap();
+    // Without the device refinement (the single-patient optimiser's refinement is another
+    // algorithm), the family search is the optimiser's global stage and ranking bit for bit.
+    let fam =
+        optimise_family_with(&family, &Default::default(), FamilyStages { refine: false }).unwrap();
+    let refined = optimise_family(&family, &Default::default()).unwrap();
+    assert!(refined.key <= fam.key);
     let ptext = std::fs::read_to_string(dir.path().join("leg-synthesis.toml")).unwrap();
     let mut p = parse_synthesis_problem(dir.path().join("leg-synthesis.toml"), &ptext).unwrap();
     p.budget.evaluations = 40000;
@@ -490,4 +503,57 @@ proptest::proptest! {
         proptest::prop_assert!(v.contains(&r));
         proptest::prop_assert!(below < goal + 1e-9 && through >= goal - 1e-9);
     }
+}
+
+#[test]
+fn more_freedom_never_gives_a_worse_family() {
+    // Adjustments against none (same problem), and free angle offsets against fixed ones
+    // (same adjustments): each larger design space must end at or below the smaller one.
+    use exosynth::sweep::family::{optimise_family, parse_family};
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("gait")).unwrap();
+    std::fs::create_dir_all(dir.path().join("seeds")).unwrap();
+    for f in [
+        "leg-synthesis.toml",
+        "leg-synthesis-offsets.toml",
+        "gait/normative.csv",
+        "seeds/leg-designs.csv",
+    ] {
+        std::fs::copy(format!("problems/{f}"), dir.path().join(f)).unwrap();
+    }
+    let family = |problem: &str, adjustments: bool| {
+        let mut text = format!(
+            "problem = \"{problem}\"\naggregate = \"worst\"\nevaluations = 60000\n[patients]\nheights_mm = {{ from = 1600.0, to = 1800.0, step = 100.0 }}\n"
+        );
+        if adjustments {
+            text += "[adjustments]\nAB = { travel_mm = 40.0 }\nFG = { travel_mm = 40.0 }\nD = { slot_deg = 90.0, travel_mm = 40.0 }\n";
+        }
+        let file = dir.path().join("f.toml");
+        std::fs::write(&file, &text).unwrap();
+        let f = parse_family(&file, &text).unwrap();
+        optimise_family(&f, &Default::default()).unwrap()
+    };
+    let none = family("leg-synthesis.toml", false);
+    let adjustable = family("leg-synthesis.toml", true);
+    let offsets = family("leg-synthesis-offsets.toml", true);
+    assert!(none.key < 1e6, "the smallest space finds a feasible device");
+    assert!(
+        adjustable.key <= none.key,
+        "{} > {}",
+        adjustable.key,
+        none.key
+    );
+    assert!(
+        offsets.key <= adjustable.key,
+        "{} > {}",
+        offsets.key,
+        adjustable.key
+    );
+    // The key is what the patients' own metrics say.
+    let worst = offsets
+        .settings
+        .iter()
+        .map(|s| s.metrics.path_rms_mm)
+        .fold(0.0, f64::max);
+    assert_eq!(worst.to_bits(), offsets.key.to_bits());
 }

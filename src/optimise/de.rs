@@ -36,8 +36,8 @@ pub struct DifferentialEvolution {
     history: Vec<(u64, f64)>,
     evaluations: u64,
     deadline: Option<std::time::Instant>,
-    stops: Vec<String>,
     member: Option<Vec<f64>>,
+    stagnation: Option<(usize, f64)>,
 }
 
 /// Why a DE setting was refused.
@@ -84,8 +84,8 @@ impl DifferentialEvolution {
             history: Vec::new(),
             evaluations: 0,
             deadline: None,
-            stops: Vec::new(),
             member: None,
+            stagnation: None,
             bounds,
         })
     }
@@ -146,6 +146,28 @@ impl DifferentialEvolution {
         Ok(self)
     }
 
+    /// Stops the run once the best cost has improved by at most `tolerance` (in cost units)
+    /// over the last `generations` generations: the population sits in one basin and further
+    /// generations only polish it, which a local refinement does far more cheaply.
+    /// Deterministic, unlike a deadline.
+    ///
+    /// ```
+    /// use exosynth::optimise::DifferentialEvolution;
+    /// let de = DifferentialEvolution::new(vec![(0.0, 1.0)], 1).unwrap();
+    /// assert!(de.clone().with_stagnation(0, 0.01).is_err());
+    /// assert!(de.clone().with_stagnation(10, -1.0).is_err());
+    /// assert!(de.with_stagnation(10, 0.01).is_ok());
+    /// ```
+    pub fn with_stagnation(mut self, generations: usize, tolerance: f64) -> Result<Self, DeError> {
+        if generations == 0 || !(tolerance >= 0.0 && tolerance.is_finite()) {
+            return Err(DeError::Setting(
+                "with_stagnation: at least one generation and a finite tolerance >= 0",
+            ));
+        }
+        self.stagnation = Some((generations, tolerance));
+        Ok(self)
+    }
+
     /// Stops the run at a wall-clock instant (checked after each generation). A run stopped
     /// this way depends on the machine's speed.
     ///
@@ -166,21 +188,6 @@ impl DifferentialEvolution {
     pub fn with_deadline(mut self, at: std::time::Instant) -> Self {
         self.deadline = Some(at);
         self
-    }
-
-    /// Records why a run of this solver stopped (it may be run again).
-    pub(crate) fn note_stop(&mut self, why: String) {
-        self.stops.push(why);
-    }
-
-    /// Why each run of this solver stopped, in order.
-    ///
-    /// ```
-    /// # use exosynth::optimise::DifferentialEvolution;
-    /// assert!(DifferentialEvolution::new(vec![(0.0, 1.0)], 1).unwrap().stops().is_empty());
-    /// ```
-    pub fn stops(&self) -> &[String] {
-        &self.stops
     }
 
     /// The population size.
@@ -359,6 +366,14 @@ where
             .is_some_and(|d| std::time::Instant::now() >= d)
         {
             return TerminationStatus::Terminated(TerminationReason::Timeout);
+        }
+        if let Some((g, tol)) = self.stagnation {
+            let h = &self.history;
+            if h.len() > g && h[h.len() - 1 - g].1 - h[h.len() - 1].1 <= tol {
+                return TerminationStatus::Terminated(TerminationReason::SolverExit(
+                    "stagnation".into(),
+                ));
+            }
         }
         // A population whose costs agree to 1e-12 has nothing left to recombine.
         let (lo, hi) = self

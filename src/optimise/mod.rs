@@ -20,17 +20,23 @@
 mod de;
 mod inner;
 mod refine;
+mod refine_device;
+mod restarts;
 
 pub use de::{DeError, DifferentialEvolution};
 pub(crate) use inner::{polish_device, settle};
 pub use refine::{Refinement, refine};
+pub(crate) use refine_device::refine_device;
+pub use restarts::{RunResult, Schedule};
 
 use crate::fit::{Metrics, QuickFit, QuickScore, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::{AssemblyMode, Linkage};
 use crate::problem::{Adjustment, ProblemError, SynthesisProblem};
-use argmin::core::{CostFunction, Error as ArgminError, Executor, TerminationStatus};
+use argmin::core::{
+    CostFunction, Error as ArgminError, Executor, TerminationReason, TerminationStatus,
+};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::f64::consts::TAU;
@@ -426,10 +432,23 @@ pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
 
 /// How much stricter (deg, mm) the global stage's sampled constraints are than the problem's.
 pub(crate) const SAMPLING_SLACK: f64 = 0.03;
-/// Members of each run's final population re-evaluated with the full metrics.
-const CANDIDATES_PER_START: usize = 16;
-/// Distinct designs of the global stage refined locally.
+/// Members of each restart's final population re-evaluated with the full metrics.
+const CANDIDATES_PER_RUN: usize = 4;
+/// Distinct designs refined locally: the best by the full metrics, and the best by the global
+/// stage's sampled key (which may miss a constraint by a hair between samples, a miss the
+/// refinement mends for a few hundred evaluations' cost).
 const REFINED: usize = 4;
+/// Distinct designs refined locally, chosen by the global stage's key.
+const REFINED_BY_STAGE: usize = 8;
+/// Population of each restart, per searched dimension (at least 20 in all).
+const POPULATION_PER_DIMENSION: usize = 5;
+/// A restart stops when its best key improved by at most [`STAGNATION_TOLERANCE`] over this
+/// many generations.
+const STAGNATION_GENERATIONS: usize = 30;
+/// In rank-key units: mm of path RMS, or deg + mm of shortfall.
+const STAGNATION_TOLERANCE: f64 = 0.01;
+/// A wave whose restarts would get fewer generations than this is not started.
+const MIN_GENERATIONS: u64 = 40;
 /// SQP iterations per refinement at most.
 const REFINE_ITERATIONS: usize = 40;
 /// Designs closer than this (in the unit box of the bounds) are the same design.
@@ -495,35 +514,42 @@ pub fn optimise_with(
         shank_mm: sizes.shank_mm,
         weight: 1.0,
     }];
-    let (stages, pool) = global_stage(problem, &cases, Aggregate::Mean, progress)?;
+    let seeds = seed_candidates(problem, sizes.thigh_mm, sizes.shank_mm, 1);
+    let (stages, pool) = global_stage(problem, &cases, Aggregate::Mean, progress, &seeds)?;
     // Full metrics for every candidate, in parallel, order kept.
-    let ranked: Vec<(Start, Vec<f64>, RankedDesign)> = pool
-        .into_par_iter()
-        .filter_map(|(start, x)| {
-            let nfree = x.len() - 1;
-            let all = problem.full_parameters(&x[..nfree]);
-            let design = problem.design(
-                &all,
-                sizes.thigh_mm,
-                sizes.shank_mm,
-                start.mode_b,
-                start.mode_g,
-            );
-            let fit = evaluate(&design, target).ok()?;
-            let violation = problem
-                .constraints
-                .violation(&fit.metrics.constraint_values());
-            Some((
-                start,
-                x,
-                RankedDesign {
-                    design,
-                    metrics: fit.metrics,
-                    violation,
-                },
-            ))
-        })
-        .collect();
+    // Full metrics of a searched vector of a start.
+    let full = |(start, x): (Start, Vec<f64>)| -> Option<(Start, Vec<f64>, RankedDesign)> {
+        let nfree = x.len() - 1;
+        let all = problem.full_parameters(&x[..nfree]);
+        let design = problem.design(
+            &all,
+            sizes.thigh_mm,
+            sizes.shank_mm,
+            start.mode_b,
+            start.mode_g,
+        );
+        let fit = evaluate(&design, target).ok()?;
+        let violation = problem
+            .constraints
+            .violation(&fit.metrics.constraint_values());
+        Some((
+            start,
+            x,
+            RankedDesign {
+                design,
+                metrics: fit.metrics,
+                violation,
+            },
+        ))
+    };
+    let ranked: Vec<(Start, Vec<f64>, RankedDesign)> =
+        pool.into_par_iter().filter_map(full).collect();
+    // The seeds themselves are refined too: a seed scaled out of the bounds and clipped back
+    // may miss a constraint that the refinement mends by moving the other dimensions.
+    let seeded: Vec<(Start, Vec<f64>, RankedDesign)> =
+        seeds.clone().into_par_iter().filter_map(full).collect();
+    // The pool comes best first by the global stage's key.
+    let by_stage = ranked.clone();
     let mut ranked = ranked;
     // Stable sort by key, ties by start order then position: deterministic.
     ranked.sort_by(|a, b| a.2.rank_key().total_cmp(&b.2.rank_key()));
@@ -559,21 +585,31 @@ pub fn optimise_with(
         kept
     };
     // Local refinement of the best distinct designs, in parallel, each independent.
-    let seeds = if run.refine {
-        pick(ranked.clone(), REFINED)
-    } else {
-        Vec::new()
-    };
-    let refined: Vec<(Start, Refinement)> = seeds
+    let mut to_refine = Vec::new();
+    if run.refine {
+        for cand in pick(ranked.clone(), REFINED)
+            .into_iter()
+            .chain(pick(by_stage, REFINED_BY_STAGE))
+            .chain(seeded.iter().cloned())
+        {
+            if distinct(&to_refine, &cand) {
+                to_refine.push(cand);
+            }
+        }
+    }
+    let refined: Vec<(Start, Refinement)> = to_refine
         .par_iter()
-        .map(|(start, x, _)| {
+        .map(|(start, x, ranked)| {
+            // The full metrics choose the timing (phase and direction) afresh, and may find
+            // the design better run the other way round: refine it in that timing.
+            let (start, x) = timed_as_fitted(*start, x, &ranked.metrics);
             (
-                *start,
+                start,
                 refine(
                     problem,
                     target,
-                    *start,
-                    x,
+                    start,
+                    &x,
                     sizes.thigh_mm,
                     sizes.shank_mm,
                     REFINE_ITERATIONS,
@@ -607,6 +643,57 @@ pub fn optimise_with(
     })
 }
 
+/// The problem's seed designs for a patient of this thigh and shank, as searched vectors of a
+/// start: the dimensions, then the phase offset repeated for each of `patients`.
+///
+/// ```
+/// # use exosynth::problem::parse_synthesis_problem;
+/// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+/// let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+/// let seeds = exosynth::optimise::seed_candidates(&p, 400.0, 400.0, 3);
+/// assert!(seeds.iter().all(|(_, x)| x.len() == p.free_count() + 3));
+/// ```
+pub fn seed_candidates(
+    problem: &SynthesisProblem,
+    thigh_mm: f64,
+    shank_mm: f64,
+    patients: usize,
+) -> Vec<Candidate> {
+    problem
+        .seeds_for(thigh_mm, shank_mm)
+        .into_iter()
+        .map(|s| {
+            let mut x = s.free;
+            x.extend(std::iter::repeat_n(s.phase_rad, patients));
+            (
+                Start {
+                    mode_b: s.mode_b,
+                    mode_g: s.mode_g,
+                    direction: s.direction,
+                    seed: 0,
+                },
+                x,
+            )
+        })
+        .collect()
+}
+
+/// A candidate in the timing its full metrics found: the phase offset (the last entry of `x`)
+/// and the crank direction the metrics chose.
+fn timed_as_fitted(start: Start, x: &[f64], metrics: &Metrics) -> (Start, Vec<f64>) {
+    let mut x = x.to_vec();
+    if let Some(phase) = x.last_mut() {
+        *phase = metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+    }
+    (
+        Start {
+            direction: metrics.direction,
+            ..start
+        },
+        x,
+    )
+}
+
 /// The global stage for several patients at once (the family search): see [`optimise`] for
 /// how it runs; the searched vector is laid out as [`Layout`] says.
 pub(crate) fn global_stage_for(
@@ -614,22 +701,31 @@ pub(crate) fn global_stage_for(
     cases: &[Case],
     aggregate: Aggregate,
     progress: &AtomicU64,
+    seeds: &[Candidate],
 ) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
-    global_stage(problem, cases, aggregate, progress)
+    global_stage(problem, cases, aggregate, progress, seeds)
 }
 
 /// A global-stage candidate: its start and its searched vector (dimensions, then one phase
 /// offset per patient).
 pub type Candidate = (Start, Vec<f64>);
 
-/// The global stage: one differential-evolution run per start over the shared dimensions and
-/// each patient's phase offset, half the budget shared by all starts and half by the best
-/// quarter. Returns each start's report and the best members of its final population.
+/// The global stage: independent differential-evolution restarts per start, over the shared
+/// dimensions and each patient's phase offset, shared out by a [`Schedule`].
+///
+/// A restart with a small population (5 per dimension) settles in one basin within some
+/// 20,000 evaluations and stops there on stagnation; a long run would only polish it, which
+/// the local refinement does for a few hundred evaluations' cost. So the budget buys many
+/// restarts, and most of them go to the starts whose results are best so far. `seeds` are
+/// known designs (a searched vector for a start): each goes into the first population of its
+/// own restart of its start, which then ends no worse. Returns each start's report and the
+/// best members of every restart, best first by the stage's own key.
 fn global_stage(
     problem: &SynthesisProblem,
     cases: &[Case],
     aggregate: Aggregate,
     progress: &AtomicU64,
+    seeds: &[Candidate],
 ) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
     if cases.is_empty() || cases.len() > MAX_CASES {
         return Err(ProblemError::new(
@@ -650,105 +746,133 @@ fn global_stage(
     };
     // one phase offset per patient
     bounds.extend(std::iter::repeat_n((0.0, TAU), cases.len()));
-    // A time budget is shared out per run: half for round 1, half for round 2, each round's
-    // share split over the waves of runs that the threads can carry at once.
-    let threads = rayon::current_num_threads().max(1);
-    let share = |runs: usize, half: f64| {
-        let waves = runs.div_ceil(threads).max(1);
-        Duration::from_secs_f64(half / waves as f64)
+    let population = (POPULATION_PER_DIMENSION * bounds.len()).max(20);
+    let schedule = Schedule {
+        min_run: MIN_GENERATIONS * population as u64,
+        ..Schedule::new(problem.budget.evaluations)
     };
-    // Round 1: every start gets an equal share of half the budget. Round 2: the best
-    // quarter of the starts (at least 2) continue their populations with the other half.
-    // Which starts continue depends only on round 1's results, so the run stays
-    // deterministic.
-    let first = problem.budget.evaluations / 2 / starts.len() as u64;
-    let run_start = |start: Start,
-                     solver: Option<DifferentialEvolution>,
-                     budget: u64,
-                     time: Option<Duration>|
-     -> Result<DifferentialEvolution, ProblemError> {
-        let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
+    let deadline = problem
+        .budget
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
+    // One restart of a start: its index among the start's restarts gives its seed and its
+    // seed design, if the start has that many.
+    let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, ProblemError> {
+        let start = starts[si];
         let cost =
             GlobalCost::new(problem, cases, layout, aggregate, start, progress).map_err(bad)?;
-        let mut de = match solver {
-            Some(s) => s,
-            None => {
-                let mut d = DifferentialEvolution::new(bounds.clone(), start.seed)
-                    .map_err(|e| bad(e.to_string()))?;
-                for k in 0..cases.len() {
-                    d = d
-                        .with_periodic(layout.block(k))
-                        .map_err(|e| bad(e.to_string()))?;
-                }
-                d
-            }
-        };
-        if let Some(t) = time {
-            de = de.with_deadline(Instant::now() + t);
+        let seed = start
+            .seed
+            .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
+        let mut de = DifferentialEvolution::new(bounds.clone(), seed)
+            .and_then(|d| d.with_population_size(population))
+            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, STAGNATION_TOLERANCE))
+            .map_err(|e| bad(e.to_string()))?;
+        for k in 0..cases.len() {
+            de = de
+                .with_periodic(layout.block(k))
+                .map_err(|e| bad(e.to_string()))?;
         }
-        let fresh = de.history().is_empty();
-        let pop = de.population_size() as u64;
-        let generations = (budget / pop).saturating_sub(u64::from(fresh)).max(1);
+        let mut mine = seeds.iter().filter(|(s, _)| {
+            (s.mode_b, s.mode_g, s.direction) == (start.mode_b, start.mode_g, start.direction)
+        });
+        if let Some((_, x)) = mine.nth(index) {
+            de = de.with_member(x.clone()).map_err(|e| bad(e.to_string()))?;
+        }
+        if let Some(d) = deadline {
+            de = de.with_deadline(d);
+        }
+        let generations = (cap / population as u64).saturating_sub(1).max(1);
         let res = Executor::new(cost, de)
             .configure(|s| s.max_iters(generations))
             .timer(false)
             .run()
             .map_err(|e| bad(e.to_string()))?;
-        let stopped = match &res.state().termination_status {
-            TerminationStatus::Terminated(r) => format!("{r:?}"),
-            TerminationStatus::NotTerminated => "not terminated".into(),
+        let stop = match &res.state().termination_status {
+            TerminationStatus::Terminated(
+                TerminationReason::SolverExit(_) | TerminationReason::SolverConverged,
+            ) => Stop::Stagnated,
+            TerminationStatus::Terminated(TerminationReason::Timeout) => Stop::Deadline,
+            _ => Stop::Cap,
         };
-        let mut solver = res.solver;
-        solver.note_stop(stopped);
-        Ok(solver)
-    };
-    let round1: Vec<DifferentialEvolution> = starts
-        .par_iter()
-        .map(|&start| {
-            let time = problem.budget.seconds.map(|s| share(starts.len(), 0.5 * s));
-            run_start(start, None, first, time)
-        })
-        .collect::<Result<_, _>>()?;
-    let best_of =
-        |s: &DifferentialEvolution| s.history().last().map(|h| h.1).unwrap_or(f64::INFINITY);
-    let mut order: Vec<usize> = (0..starts.len()).collect();
-    order.sort_by(|&a, &b| best_of(&round1[a]).total_cmp(&best_of(&round1[b])));
-    let continuing = (starts.len() / 4).max(2).min(starts.len());
-    let second = (problem.budget.evaluations - first * starts.len() as u64) / continuing as u64;
-    let mut solvers: Vec<Option<DifferentialEvolution>> = round1.into_iter().map(Some).collect();
-    let again: Vec<(usize, DifferentialEvolution)> = order[..continuing]
-        .iter()
-        .map(|&i| (i, solvers[i].take().expect("each start once")))
-        .collect::<Vec<_>>()
-        .into_par_iter()
-        .map(|(i, s)| {
-            let time = problem.budget.seconds.map(|t| share(continuing, 0.5 * t));
-            run_start(starts[i], Some(s), second, time).map(|s| (i, s))
-        })
-        .collect::<Result<_, _>>()?;
-    for (i, s) in again {
-        solvers[i] = Some(s);
-    }
-    let mut stages = Vec::with_capacity(starts.len());
-    let mut pool: Vec<(Start, Vec<f64>)> = Vec::new();
-    for (start, solver) in starts.iter().zip(solvers.into_iter().flatten()) {
+        let solver = res.solver;
         let history = solver.history().to_vec();
-        pool.extend(
-            solver
-                .ranked_population()
-                .into_iter()
-                .take(CANDIDATES_PER_START)
-                .map(|(_, x)| (*start, x)),
-        );
+        Ok(RunResult {
+            best: history.last().map(|h| h.1).unwrap_or(f64::INFINITY),
+            evaluations: history.last().map(|h| h.0).unwrap_or(0),
+            payload: Restart {
+                history,
+                stop,
+                members: solver
+                    .ranked_population()
+                    .into_iter()
+                    .take(CANDIDATES_PER_RUN)
+                    .collect(),
+            },
+        })
+    };
+    let done = schedule.run(starts.len(), deadline, run)?;
+    let mut stages = Vec::with_capacity(starts.len());
+    let mut pool: Vec<(f64, Start, Vec<f64>)> = Vec::new();
+    for (si, start) in starts.iter().enumerate() {
+        let mine: Vec<&RunResult<Restart>> =
+            done.iter().filter(|r| r.0 == si).map(|r| &r.1).collect();
+        // The start's convergence: best so far over its restarts, evaluations summed.
+        let mut history = Vec::new();
+        let (mut offset, mut best) = (0u64, f64::INFINITY);
+        for r in &mine {
+            for &(e, k) in &r.payload.history {
+                best = best.min(k);
+                history.push((offset + e, best));
+            }
+            offset += r.evaluations;
+            pool.extend(
+                r.payload
+                    .members
+                    .iter()
+                    .map(|(k, x)| (*k, *start, x.clone())),
+            );
+        }
+        let count = |s: Stop| mine.iter().filter(|r| r.payload.stop == s).count();
         stages.push(StageReport {
             start: *start,
-            evaluations: history.last().map(|h| h.0).unwrap_or(0),
-            stopped: solver.stops().join(", then "),
-            best: history.last().map(|h| h.1).unwrap_or(f64::INFINITY),
+            evaluations: offset,
+            stopped: format!(
+                "{} restarts: {} stagnated, {} at their cap, {} at the deadline",
+                mine.len(),
+                count(Stop::Stagnated),
+                count(Stop::Cap),
+                count(Stop::Deadline)
+            ),
+            best,
             history,
         });
     }
-    Ok((stages, pool))
+    // Best first by the stage's key; ties keep start and restart order.
+    pool.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((stages, pool.into_iter().map(|(_, s, x)| (s, x)).collect()))
+}
+
+/// Why a restart stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// Its best stopped improving.
+    Stagnated,
+    /// It spent its share of the budget.
+    Cap,
+    /// The problem's time budget ran out.
+    Deadline,
+}
+
+/// What the global stage keeps of one restart.
+struct Restart {
+    /// (evaluations, best key) after each generation.
+    history: Vec<(u64, f64)>,
+    /// Why it stopped.
+    stop: Stop,
+    /// The best members of its final population, with their keys.
+    members: Vec<(f64, Vec<f64>)>,
 }
 
 /// Plain random search with the global stage's objective and feasibility rules, as a baseline:

@@ -23,7 +23,7 @@ use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
 use crate::numeric::minimise_on;
-use crate::problem::{Dimension, PARAMETERS, SynthesisProblem};
+use crate::problem::{Adjustment, Dimension, PARAMETERS, SynthesisProblem};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
@@ -32,9 +32,10 @@ use clarabel::solver::{
 use num_dual::DualSVec64;
 use std::f64::consts::TAU;
 
-/// Derivatives are carried for up to this many variables (11 dimensions and the offset).
-const NV: usize = 12;
-type Dual = DualSVec64<NV>;
+/// Derivatives are carried for up to this many variables: 11 dimensions and the offset, or a
+/// family patient's shared dimensions, its offset and up to three settings.
+pub(super) const NV: usize = 14;
+pub(super) type Dual = DualSVec64<NV>;
 
 /// What a refinement did.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,17 +60,25 @@ pub struct Refinement {
     pub history: Vec<f64>,
 }
 
-fn dual(v: f64) -> Dual {
+pub(super) fn dual(v: f64) -> Dual {
     Dual::from_re(v)
 }
 
-fn gradient(d: &Dual, n: usize) -> Vec<f64> {
+pub(super) fn gradient(d: &Dual, n: usize) -> Vec<f64> {
     let eps = d.eps.unwrap_generic(nalgebra::Const::<NV>, nalgebra::U1);
     (0..n).map(|i| eps[i]).collect()
 }
 
-/// The leg's numbers with the searched ones as AD variables 0..n-1 (the offset is variable n-1).
-fn numbers(problem: &SynthesisProblem, x: &[f64], thigh: f64, shank: f64) -> LegNumbers<Dual> {
+/// The leg's numbers with the searched ones as AD variables. `x` is the searched dimensions
+/// (variables 0..nf), the phase offset (variable nf), then one setting per adjustment
+/// (variables nf+1..), each moving the dimensions it adjusts.
+fn numbers(
+    problem: &SynthesisProblem,
+    x: &[f64],
+    thigh: f64,
+    shank: f64,
+    adjustments: &[Adjustment],
+) -> LegNumbers<Dual> {
     let mut vals = [dual(0.0); 11];
     let mut k = 0;
     for (slot, dim) in vals.iter_mut().zip(&problem.dimensions) {
@@ -81,6 +90,18 @@ fn numbers(problem: &SynthesisProblem, x: &[f64], thigh: f64, shank: f64) -> Leg
                 v
             }
         };
+    }
+    // An adjustment moves its dimensions linearly with its setting.
+    for (i, a) in adjustments.iter().enumerate() {
+        let j = k + 1 + i;
+        let s = Dual::from_re(x[j]).derivative(j);
+        let mut unit = [0.0; 11];
+        a.apply(&mut unit, 1.0);
+        for (slot, u) in vals.iter_mut().zip(unit) {
+            if u != 0.0 {
+                *slot += s * u;
+            }
+        }
     }
     let rad = std::f64::consts::PI / 180.0;
     let _ = PARAMETERS; // the order of `vals` is PARAMETERS'
@@ -102,9 +123,9 @@ fn numbers(problem: &SynthesisProblem, x: &[f64], thigh: f64, shank: f64) -> Leg
 }
 
 /// A linearised constraint: c(x) + grad . dx <= 0.
-struct Row {
-    value: f64,
-    grad: Vec<f64>,
+pub(super) struct Row {
+    pub value: f64,
+    pub grad: Vec<f64>,
 }
 
 /// Sampled local extrema (minima of `f`) over a uniform turn, each refined by Brent.
@@ -127,8 +148,9 @@ fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
     out
 }
 
-/// Builds the QP's constraint rows at `x`.
-fn constraint_rows(
+/// Builds the QP's constraint rows at `x` (laid out as [`numbers`] says).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn constraint_rows(
     problem: &SynthesisProblem,
     c: &Constraints,
     target_roms: (f64, f64),
@@ -136,6 +158,7 @@ fn constraint_rows(
     x: &[f64],
     thigh: f64,
     shank: f64,
+    adjustments: &[Adjustment],
 ) -> Vec<Row> {
     let n = x.len();
     let Ok(linkage) = design.linkage() else {
@@ -152,7 +175,7 @@ fn constraint_rows(
         let k = crate::linkage::leg::knee_flexion_deg(j[0], j[5], j[7], design.forward);
         (h, k)
     };
-    let nums = numbers(problem, x, thigh, shank);
+    let nums = numbers(problem, x, thigh, shank, adjustments);
     let (mb, mg) = (design.mode_b.sign(), design.mode_g.sign());
     let at = |t: f64| leg_pose(&nums, mb, mg, dual(t));
     let mut rows = Vec::new();
@@ -246,15 +269,68 @@ fn constraint_rows(
     rows
 }
 
+/// The scale of each variable: its bounds' span, or a turn for an unbounded phase offset.
+pub(super) fn spans_of(bounds: &[(f64, f64)]) -> Vec<f64> {
+    bounds
+        .iter()
+        .map(|(lo, hi)| {
+            if lo.is_finite() {
+                (hi - lo).max(1e-9)
+            } else {
+                TAU
+            }
+        })
+        .collect()
+}
+
+/// Appends the rows `A u <= b` of the bounds and of the box trust region of `radius`, for the
+/// first `bounds.len()` of `nx` variables, each scaled by its span (`u = dx / span`): per
+/// variable its bounds, then its two trust-region rows. Returns the indices of the bound rows
+/// (their multipliers belong to the original problem; the trust region's do not).
+pub(super) fn box_rows(
+    bounds: &[(f64, f64)],
+    x: &[f64],
+    spans: &[f64],
+    radius: f64,
+    nx: usize,
+    a_rows: &mut Vec<Vec<f64>>,
+    b: &mut Vec<f64>,
+) -> Vec<usize> {
+    let row = |j: usize, sign: f64| {
+        let mut line = vec![0.0; nx];
+        line[j] = sign;
+        line
+    };
+    let mut bound_rows = Vec::new();
+    for (j, &(lo, hi)) in bounds.iter().enumerate() {
+        if hi.is_finite() {
+            bound_rows.push(a_rows.len());
+            a_rows.push(row(j, 1.0));
+            b.push(((hi - x[j]) / spans[j]).max(0.0));
+        }
+        if lo.is_finite() {
+            bound_rows.push(a_rows.len());
+            a_rows.push(row(j, -1.0));
+            b.push(((x[j] - lo) / spans[j]).max(0.0));
+        }
+        for sign in [1.0, -1.0] {
+            a_rows.push(row(j, sign));
+            b.push(radius);
+        }
+    }
+    bound_rows
+}
+
 /// How far inside its bound (deg, mm, or cosine) each linearised constraint is aimed.
-const INSIDE: f64 = 1e-3;
+pub(super) const INSIDE: f64 = 1e-3;
 
 /// Crank angles per turn when looking for constraints' active angles.
 const TURN: usize = 180;
 
 /// Residuals of M against the target at the samples, and their Jacobian (rows: x then y of
 /// each sample).
-fn residuals(
+#[allow(clippy::too_many_arguments)]
+pub(super) fn residuals(
     problem: &SynthesisProblem,
     target: &Target,
     design: &LegDesign,
@@ -262,10 +338,12 @@ fn residuals(
     thigh: f64,
     shank: f64,
     direction: f64,
+    adjustments: &[Adjustment],
 ) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = x.len();
-    let nums = numbers(problem, x, thigh, shank);
-    let psi = Dual::from_re(x[n - 1]).derivative(n - 1);
+    let nums = numbers(problem, x, thigh, shank, adjustments);
+    let phase = problem.free_count();
+    let psi = Dual::from_re(x[phase]).derivative(phase);
     let fwd = design.forward.sign();
     let (mut r, mut jac) = (Vec::new(), Vec::new());
     for (p, a) in target.phase.iter().zip(&target.ankle) {
@@ -315,16 +393,7 @@ pub fn refine(
     let c = problem.constraints;
     let mut bounds = problem.free_bounds();
     bounds.push((f64::NEG_INFINITY, f64::INFINITY));
-    let spans: Vec<f64> = bounds
-        .iter()
-        .map(|(lo, hi)| {
-            if lo.is_finite() {
-                (hi - lo).max(1e-9)
-            } else {
-                TAU
-            }
-        })
-        .collect();
+    let spans = spans_of(&bounds);
     let design_of = |x: &[f64]| {
         let all = problem.full_parameters(&x[..n - 1]);
         problem.design(&all, thigh, shank, start.mode_b, start.mode_g)
@@ -361,8 +430,9 @@ pub fn refine(
             thigh,
             shank,
             f64::from(start.direction),
+            &[],
         );
-        let rows = constraint_rows(problem, &c, roms, &design, &x, thigh, shank);
+        let rows = constraint_rows(problem, &c, roms, &design, &x, thigh, shank, &[]);
         // Scaled variables u = dx / span.
         let grad_f: Vec<f64> = (0..n)
             .map(|j| r.iter().zip(&jac).map(|(ri, row)| ri * row[j]).sum::<f64>() * spans[j])
@@ -407,31 +477,7 @@ pub fn refine(
             a_rows.push(line);
             b.push(0.0);
         }
-        let bound_start = a_rows.len();
-        for j in 0..n {
-            let (lo, hi) = bounds[j];
-            if hi.is_finite() {
-                let mut line = vec![0.0; nx];
-                line[j] = 1.0;
-                a_rows.push(line);
-                b.push(((hi - x[j]) / spans[j]).max(0.0));
-            }
-            if lo.is_finite() {
-                let mut line = vec![0.0; nx];
-                line[j] = -1.0;
-                a_rows.push(line);
-                b.push(((x[j] - lo) / spans[j]).max(0.0));
-            }
-        }
-        let trust_start = a_rows.len();
-        for j in 0..n {
-            for s in [1.0, -1.0] {
-                let mut line = vec![0.0; nx];
-                line[j] = s;
-                a_rows.push(line);
-                b.push(radius);
-            }
-        }
+        let bound_rows = box_rows(&bounds, &x, &spans, radius, nx, &mut a_rows, &mut b);
         let p_csc = CscMatrix::from(&p);
         let a_csc = CscMatrix::from(&a_rows);
         let settings = match DefaultSettingsBuilder::default()
@@ -470,14 +516,9 @@ pub fn refine(
                 lag[j] += z[i] * row.grad[j] * spans[j];
             }
         }
-        for (i, line) in a_rows
-            .iter()
-            .enumerate()
-            .take(trust_start)
-            .skip(bound_start)
-        {
+        for &i in &bound_rows {
             for j in 0..n {
-                lag[j] += z[i] * line[j];
+                lag[j] += z[i] * a_rows[i][j];
             }
         }
         let gmax = grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs()));

@@ -4,13 +4,16 @@
 mod adjustment;
 mod leg_file;
 mod patient;
+mod seeds;
 mod synthesis;
 
 pub use adjustment::{Adjustment, SLIDING};
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use patient::{GaitSource, PatientSpec};
+pub use seeds::{SeedDesign, SeedDesigns};
 pub use synthesis::{
-    Budget, Dimension, ModeChoice, PARAMETERS, SynthesisProblem, parse_synthesis_problem,
+    Budget, Dimension, ModeChoice, PARAMETERS, ScaledSeed, SynthesisProblem,
+    parse_synthesis_problem,
 };
 
 use std::fmt;

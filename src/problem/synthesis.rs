@@ -42,7 +42,7 @@
 //! keep = 10
 //! ```
 
-use super::{GaitSource, PatientSpec, ProblemError, line_of, toml_error};
+use super::{GaitSource, PatientSpec, ProblemError, SeedDesigns, line_of, toml_error};
 use crate::fit::Constraints;
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
@@ -153,6 +153,29 @@ impl Budget {
     }
 }
 
+/// A seed design made ready for one patient of a problem (see
+/// [`SynthesisProblem::seeds_for`]).
+///
+/// ```
+/// use exosynth::problem::ScaledSeed;
+/// use exosynth::linkage::AssemblyMode::Minus;
+/// let s = ScaledSeed { mode_b: Minus, mode_g: Minus, direction: 1, free: vec![1.0], phase_rad: 0.5 };
+/// assert_eq!(s.free.len(), 1);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScaledSeed {
+    /// Mode of the dyad that gives B.
+    pub mode_b: AssemblyMode,
+    /// Mode of the dyad that gives G.
+    pub mode_g: AssemblyMode,
+    /// Crank direction against gait phase.
+    pub direction: i8,
+    /// The searched dimensions, in [`PARAMETERS`] order, within their bounds.
+    pub free: Vec<f64>,
+    /// Crank angle at gait phase 0, rad in [0, 2 pi).
+    pub phase_rad: f64,
+}
+
 /// A validated synthesis problem.
 ///
 /// ```
@@ -185,6 +208,8 @@ pub struct SynthesisProblem {
     pub constraints: Constraints,
     /// The budget.
     pub budget: Budget,
+    /// Known designs the global search starts from, scaled to the patient (`seed_designs`).
+    pub seed_designs: Option<SeedDesigns>,
 }
 
 impl SynthesisProblem {
@@ -263,6 +288,42 @@ impl SynthesisProblem {
         out
     }
 
+    /// The problem's seed designs for a patient of this thigh and shank, each scaled and
+    /// clipped into the bounds (see [`crate::problem::SeedDesign::scaled_to`]), with its
+    /// modes, crank direction and phase offset (rad). Seeds in a mode the problem does not
+    /// search are left out.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_synthesis_problem;
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
+    /// let p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
+    /// let seeds = p.seeds_for(400.0, 400.0);
+    /// assert!(!seeds.is_empty() && seeds.iter().all(|s| s.free.len() == p.free_count()));
+    /// ```
+    pub fn seeds_for(&self, thigh_mm: f64, shank_mm: f64) -> Vec<ScaledSeed> {
+        let Some(seeds) = &self.seed_designs else {
+            return Vec::new();
+        };
+        seeds
+            .designs
+            .iter()
+            .filter(|s| {
+                self.mode_b.candidates().contains(&s.mode_b)
+                    && self.mode_g.candidates().contains(&s.mode_g)
+            })
+            .map(|s| ScaledSeed {
+                mode_b: s.mode_b,
+                mode_g: s.mode_g,
+                direction: s.direction,
+                free: s.scaled_to(thigh_mm, shank_mm, &self.dimensions),
+                phase_rad: s
+                    .phase_offset_deg
+                    .to_radians()
+                    .rem_euclid(std::f64::consts::TAU),
+            })
+            .collect()
+    }
+
     /// The leg design of a full parameter vector for a patient's thigh and shank.
     ///
     /// ```
@@ -319,6 +380,7 @@ struct RawSynthesis {
     objective: Option<RawObjective>,
     constraints: Option<RawConstraints>,
     budget: RawBudget,
+    seed_designs: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -702,6 +764,20 @@ pub fn parse_synthesis_problem(
             ));
         }
     }
+    let seed_designs = match &raw.seed_designs {
+        Some(f) => {
+            let path = file.parent().unwrap_or(Path::new("")).join(f.get_ref());
+            if !path.is_file() {
+                return Err(err(
+                    f.span(),
+                    "seed_designs",
+                    format!("no file {}", path.display()),
+                ));
+            }
+            Some(SeedDesigns::from_path(&path)?)
+        }
+        None => None,
+    };
     let name = super::folder_name(file, text, raw.name, "synthesis")?;
     Ok(SynthesisProblem {
         name,
@@ -715,5 +791,6 @@ pub fn parse_synthesis_problem(
         patient,
         constraints,
         budget,
+        seed_designs,
     })
 }

@@ -135,6 +135,32 @@ fn draw_legend<'a, 'b: 'a>(
         .map_err(plot_err)
 }
 
+/// Captioned axes with their mesh and descriptions, in one style for the single charts.
+fn axes<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    x_desc: &str,
+    y_desc: &str,
+    xs: (f64, f64),
+    ys: (f64, f64),
+) -> Result<Chart<'a, 'b>, String> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 20))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(plot_err)?;
+    Ok(chart)
+}
+
 /// A line chart of several labelled series against a common x.
 ///
 /// ```
@@ -156,21 +182,66 @@ pub fn line_chart(
         root.fill(&WHITE).map_err(plot_err)?;
         let xs = padded(lines.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)), 0.0);
         let ys = padded(lines.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)), 0.08);
-        let mut chart = ChartBuilder::on(&root)
-            .caption(caption, ("sans-serif", 20))
-            .margin(16)
-            .x_label_area_size(48)
-            .y_label_area_size(72)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(plot_err)?;
+        let mut chart = axes(&root, caption, x_desc, y_desc, xs, ys)?;
         draw_lines(&mut chart, lines)?;
+        draw_legend(&mut chart, 14, SeriesLabelPosition::UpperRight)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(with_provenance(svg, provenance))
+}
+
+/// A scatter chart: labelled point series, with labelled reference lines over them.
+///
+/// ```
+/// use exosynth::report::{plots::points_chart, Provenance};
+/// let pts = vec![(1500.0, 0.0), (1500.0, 3.0), (1550.0, 0.2)];
+/// let svg = points_chart("runs", "height (mm)", "above best (%)", &[("run", pts)],
+///     &[("1 %", vec![(1500.0, 1.0), (1550.0, 1.0)])], &Provenance::new("cmd", b"")).unwrap();
+/// assert!(svg.contains("<circle") && svg.contains("1 %"));
+/// ```
+pub fn points_chart(
+    caption: &str,
+    x_desc: &str,
+    y_desc: &str,
+    points: &[(&str, Vec<(f64, f64)>)],
+    lines: &[(&str, Vec<(f64, f64)>)],
+    provenance: &Provenance,
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let all = || {
+            points
+                .iter()
+                .chain(lines.iter())
+                .flat_map(|(_, p)| p.iter().copied())
+        };
+        let xs = padded(all().map(|q| q.0), 0.05);
+        let ys = padded(all().map(|q| q.1), 0.08);
+        let mut chart = axes(&root, caption, x_desc, y_desc, xs, ys)?;
+        let shift = points.len();
+        for (k, (label, pts)) in points.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|p| Circle::new(*p, 4, color.mix(0.6).filled())),
+                )
+                .map_err(plot_err)?
+                .label(*label)
+                .legend(move |(x, y)| Circle::new((x + 12, y), 4, color.filled()));
+        }
+        for (k, (label, pts)) in lines.iter().enumerate() {
+            let color = PALETTE[(shift + k) % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(*label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                });
+        }
         draw_legend(&mut chart, 14, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(plot_err)?;
     }

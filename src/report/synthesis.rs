@@ -205,11 +205,16 @@ pub fn manifest_json(
         "problem_sha256": provenance.problem_sha256,
         "command": provenance.command,
         "seed": problem.budget.seed,
+        "seed_designs": problem.seed_designs.as_ref().map(|s| serde_json::json!({
+            "file": s.file.display().to_string(),
+            "sha256": s.sha256,
+            "designs": s.designs.len(),
+        })),
         "reproducible": problem.budget.reproducible(),
         "settings": {
             "budget": problem.budget,
             "constraints": problem.constraints,
-            "global_stage": "differential evolution (current-to-pbest/1/bin, argmin Solver), one run per start; half the budget shared by all starts, half by the best quarter",
+            "global_stage": "differential evolution (current-to-pbest/1/bin, argmin Solver), restarts of population 5 per dimension stopped on stagnation (0.01 over 30 generations); 2 per start, then waves of 8 over the 3 best starts until the budget is spent; the best 4 designs by the full metrics and the best 8 by the stage's key are refined",
             "starts": outcome.stages.len(),
             "local_refinement": "SQP with Gauss-Newton Hessian, QPs by clarabel, elastic linearised constraints at their active crank angles, box trust region; forward-mode AD (num-dual)",
         },

@@ -31,13 +31,16 @@ use crate::Error;
 use crate::fit::{Metrics, QuickFit, evaluate};
 use crate::gait::{Patient, Target};
 use crate::linkage::leg::LegDesign;
-use crate::optimise::{Aggregate, Case, Layout, Start, global_stage_for, polish_device, settle};
+use crate::optimise::{
+    Aggregate, Case, Layout, Start, global_stage_for, polish_device, refine_device, settle,
+};
 use crate::problem::{
-    Adjustment, GaitSource, ProblemError, SynthesisProblem, line_of, parse_synthesis_problem,
-    read_text, toml_error,
+    Adjustment, Dimension, GaitSource, PARAMETERS, ProblemError, SynthesisProblem, line_of,
+    parse_synthesis_problem, read_text, toml_error,
 };
 use rayon::prelude::*;
 use serde::Deserialize;
+use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicU64;
 use toml::Spanned;
@@ -462,6 +465,9 @@ impl FamilyOutcome {
 const POLISHED: usize = 4;
 /// Block-coordinate rounds on the two best devices (with adjustments only).
 const ROUNDS: u64 = 2;
+/// Devices refined by the gradient (one per core), and the refinement's iterations at most.
+const DEVICE_REFINED: usize = 2;
+const DEVICE_ITERATIONS: usize = 30;
 
 /// A candidate device with every patient's fit by the full metrics.
 struct Scored {
@@ -471,9 +477,87 @@ struct Scored {
     settings: Vec<Setting>,
 }
 
+/// The family with every free angle offset fixed at the paper's reading (0), when 0 lies
+/// within each one's bounds: a design space inside this family's, searched first so that the
+/// larger space starts from its optimum.
+fn paper_reading(family: &Family) -> Option<Family> {
+    let mut sub = family.clone();
+    let mut any = false;
+    for name in ["offset_B_deg", "offset_C_deg", "offset_G_deg"] {
+        let i = PARAMETERS.iter().position(|p| *p == name)?;
+        if let Dimension::Free { lo, hi } = sub.problem.dimensions[i] {
+            if !(lo <= 0.0 && 0.0 <= hi) {
+                return None;
+            }
+            sub.problem.dimensions[i] = Dimension::Fixed(0.0);
+            any = true;
+        }
+    }
+    any.then_some(sub)
+}
+
 /// Searches the shared dimensions for the whole family and sets each patient's modules and
 /// adjustments.
+///
+/// More freedom never gives a worse device, by construction: a family whose angle offsets are
+/// free (with 0 inside their bounds) first runs the same family with the offsets fixed at 0,
+/// the exact search that family would run on its own, seeds its own global stage with that
+/// device and returns the better of the two; with adjustments, the global stage is the
+/// modules-only search with the same budget and seed, and the inner steps keep only
+/// improvements.
 pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOutcome, Error> {
+    optimise_family_with(family, progress, FamilyStages::default())
+}
+
+/// Which steps of a family search run (all by default).
+///
+/// ```
+/// assert!(exosynth::sweep::family::FamilyStages::default().refine);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FamilyStages {
+    /// The gradient refinement of the best devices.
+    pub refine: bool,
+}
+
+impl Default for FamilyStages {
+    fn default() -> Self {
+        FamilyStages { refine: true }
+    }
+}
+
+/// [`optimise_family`] with a choice of steps.
+pub fn optimise_family_with(
+    family: &Family,
+    progress: &AtomicU64,
+    run: FamilyStages,
+) -> Result<FamilyOutcome, Error> {
+    let Some(sub) = paper_reading(family) else {
+        return search_family(family, progress, None, run);
+    };
+    let inner = search_family(&sub, progress, None, run)?;
+    let mut outcome = search_family(family, progress, Some(&inner), run)?;
+    outcome.evaluations += inner.evaluations;
+    outcome.inner_evaluations += inner.inner_evaluations;
+    if inner.key <= outcome.key {
+        let (evaluations, inner_evaluations) = (outcome.evaluations, outcome.inner_evaluations);
+        outcome = FamilyOutcome {
+            evaluations,
+            inner_evaluations,
+            ..inner
+        };
+    }
+    Ok(outcome)
+}
+
+/// One family search; `from` is a device of a design space inside this one, whose blocks
+/// seed the global stage.
+fn search_family(
+    family: &Family,
+    progress: &AtomicU64,
+    from: Option<&FamilyOutcome>,
+    run: FamilyStages,
+) -> Result<FamilyOutcome, Error> {
     let p = &family.problem;
     let mut targets: Vec<Target> = Vec::new();
     for (pat, size) in family.patients.iter().zip(&family.sizes) {
@@ -501,18 +585,44 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
     };
     let n = cases.len();
     let m = family.adjustments.len();
-    // With adjustments, a quarter of the budget goes to the block-coordinate rounds.
-    let global_budget = if m > 0 {
-        p.budget.evaluations - p.budget.evaluations / 4
-    } else {
-        p.budget.evaluations
-    };
-    let mut global_problem = p.clone();
-    global_problem.budget.evaluations = global_budget;
-    // The global stage searches the device with every setting at its slot's centre (the
-    // modules-only search); a joint search of the settings too, followed by the same steps,
-    // lost to this: 134.2 mm against 94.8 mm worst for family-1500-1900-adjustable.
-    let (stages, pool) = global_stage_for(&global_problem, &cases, family.aggregate, progress)?;
+    // The global stage searches the device with every setting at its slot's centre: the
+    // modules-only search with the whole budget, so that the steps after it (which keep only
+    // improvements) can never end worse than the family without adjustments. A joint search
+    // of the settings too, followed by the same steps, lost to this: 134.2 mm against 94.8 mm
+    // worst for family-1500-1900-adjustable. With adjustments, the block-coordinate rounds
+    // spend a quarter of the budget more.
+    let rounds_budget = if m > 0 { p.budget.evaluations / 4 } else { 0 };
+    // The problem's seed designs, scaled to the middle patient, and the device of a smaller
+    // design space this one contains.
+    let middle = &family.sizes[n / 2];
+    let mut seeds = crate::optimise::seed_candidates(p, middle.thigh_mm, middle.shank_mm, n);
+    let from_seed: Vec<(Start, Vec<f64>)> = from
+        .and_then(|o| {
+            let first = o.settings.first()?;
+            let start = Start {
+                mode_b: first.design.mode_b,
+                mode_g: first.design.mode_g,
+                direction: first.metrics.direction,
+                seed: 0,
+            };
+            let mut x: Vec<f64> = p
+                .dimensions
+                .iter()
+                .zip(&o.device)
+                .filter(|(d, _)| matches!(d, Dimension::Free { .. }))
+                .map(|(_, v)| *v)
+                .collect();
+            x.extend(
+                o.settings
+                    .iter()
+                    .map(|s| s.metrics.phase_offset_deg.to_radians()),
+            );
+            Some((start, x))
+        })
+        .into_iter()
+        .collect();
+    seeds.extend(from_seed);
+    let (stages, pool) = global_stage_for(p, &cases, family.aggregate, progress, &seeds)?;
     // Widened to the adjustable layout: each setting at its slot's centre.
     let widen = |x: Vec<f64>| -> Vec<f64> {
         let mut y = x[..layout.nfree].to_vec();
@@ -600,6 +710,79 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
         cand.key = key_of(&cand.settings);
         spent
     };
+    // The gradient refinement of the best devices, all patients in one conic program; the
+    // shared `refine` gives the modules-only steps (settings held at their slots' centres,
+    // exactly what the family without adjustments runs) and, with adjustments, the last step
+    // (settings as variables too). Each candidate is kept only when its key improves.
+    let narrow = Layout {
+        nfree: layout.nfree,
+        adjustments: &[],
+    };
+    let narrow_of = |x: &[f64]| -> Vec<f64> {
+        let mut y = x[..layout.nfree].to_vec();
+        y.extend((0..n).map(|k| x[layout.block(k)]));
+        y
+    };
+    let refine = |scored: &mut Vec<Scored>, adjustable: bool| {
+        if !run.refine {
+            return;
+        }
+        let picks = scored.len().min(DEVICE_REFINED);
+        let better: Vec<Option<Scored>> = scored[..picks]
+            .par_iter()
+            .map(|cand| {
+                if cand.settings.len() < n {
+                    return None;
+                }
+                let key_at = |y: &[f64]| -> f64 {
+                    let y = if adjustable {
+                        y.to_vec()
+                    } else {
+                        widen(y.to_vec())
+                    };
+                    key_of(
+                        &(0..n)
+                            .filter_map(|k| fit(&cand.start, &y, k))
+                            .collect::<Vec<_>>(),
+                    )
+                };
+                // Each patient in the timing its full metrics chose.
+                let mut x0 = cand.x.clone();
+                for (k, s) in cand.settings.iter().enumerate() {
+                    x0[layout.block(k)] = s.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+                }
+                let directions: Vec<i8> =
+                    cand.settings.iter().map(|s| s.metrics.direction).collect();
+                let (lay, x0) = if adjustable {
+                    (layout, x0)
+                } else {
+                    (narrow, narrow_of(&x0))
+                };
+                let r = refine_device(
+                    p,
+                    &targets,
+                    &cases,
+                    lay,
+                    family.aggregate,
+                    cand.start,
+                    &directions,
+                    &x0,
+                    &key_at,
+                    DEVICE_ITERATIONS,
+                );
+                let y = if adjustable { r.x } else { widen(r.x) };
+                let next = score(cand.start, y);
+                (next.key < cand.key).then_some(next)
+            })
+            .collect();
+        for (i, b) in better.into_iter().enumerate() {
+            if let Some(b) = b {
+                scored[i] = b;
+            }
+        }
+        scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+    };
+    refine(&mut scored, false);
     let mut inner_evaluations = 0;
     let mut polish_evaluations = 0;
     if m > 0 {
@@ -612,7 +795,7 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
         // the settings held, then the settings with the device held; a round's result is kept
         // only when the family's key improves.
         let picks = scored.len().min(2);
-        let share = (p.budget.evaluations - global_budget) / ROUNDS / picks.max(1) as u64;
+        let share = rounds_budget / ROUNDS / picks.max(1) as u64;
         for round in 0..ROUNDS {
             let next: Vec<Option<(u64, u64, Scored)>> = scored[..picks]
                 .par_iter()
@@ -648,6 +831,7 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
             }
             scored.sort_by(|a, b| a.key.total_cmp(&b.key));
         }
+        refine(&mut scored, true);
     }
     let evaluations = stages.iter().map(|s| s.evaluations).sum::<u64>() + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths

@@ -357,7 +357,14 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
             ..e
         })?;
         inputs.push(path.clone());
-        Ok((parse_synthesis_problem(&path, &t)?, path))
+        let problem = parse_synthesis_problem(&path, &t)?;
+        // The seed designs are an input too: a changed file changes the results.
+        if let Some(s) = &problem.seed_designs
+            && !inputs.contains(&s.file)
+        {
+            inputs.push(s.file.clone());
+        }
+        Ok((problem, path))
     };
     let (base, base_file) = load(&raw.problem, &mut inputs)?;
     let evaluations = match &raw.evaluations {

@@ -1,0 +1,283 @@
+//! Local refinement of a family's device: one sequential conic program over the shared
+//! dimensions and every patient's phase offset and settings at once, each subproblem solved by
+//! clarabel.
+//!
+//! Every patient contributes its path residuals and its linearised constraints (the same rows
+//! as the single-patient refinement, from the same AD of the leg's chain), in the variables it
+//! depends on: the shared dimensions, which all patients have in common, and its own block.
+//! The objective follows the family's aggregate:
+//! - worst case (and percentile, whose value is one patient's): minimise t subject to one
+//!   second-order cone per patient, `|r_k + J_k d| <= sqrt(N_k) t`, that is each linearised
+//!   path RMS at most t;
+//! - mean: the Gauss-Newton model of `sum_k w_k rms_k`, each patient's squared residuals
+//!   weighted by `w_k / rms_k` (the gradient of rms_k is that of its square over 2 rms_k).
+//!
+//! Linearised constraints are elastic, and a box trust region in units of each variable's span
+//! bounds the step, as in [`super::refine`]. A step is kept only when the family's key by the
+//! full metrics improves, so the refinement never ends worse than its start.
+
+use super::refine::{INSIDE, NV, box_rows, constraint_rows, residuals, spans_of};
+use super::{Aggregate, Case, Layout, Start};
+use crate::gait::Target;
+use crate::problem::SynthesisProblem;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
+    SolverStatus, SupportedConeT,
+};
+use rayon::prelude::*;
+use std::f64::consts::TAU;
+
+/// What a device refinement did.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct DeviceRefinement {
+    /// The refined vector (as [`Layout`] lays it out).
+    pub x: Vec<f64>,
+    /// The family's key before and after.
+    pub key_before: f64,
+    /// After.
+    pub key_after: f64,
+    /// Subproblems solved.
+    pub iterations: usize,
+    /// Steps kept.
+    pub accepted: usize,
+}
+
+/// One patient's linearisation: residuals, their Jacobian and the constraint rows, in the
+/// patient's local variables, with where each local variable sits in the family's vector.
+struct Local {
+    r: Vec<f64>,
+    jac: Vec<Vec<f64>>,
+    rows: Vec<(f64, Vec<f64>)>,
+    index: Vec<usize>,
+}
+
+/// Refines the family vector `x0` of one start's modes; patient k runs its crank in
+/// `directions[k]` (each patient's timing is its own, as the full metrics choose it). `key_of`
+/// is the family's key by the full metrics (the same rules that rank the candidates).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn refine_device(
+    problem: &SynthesisProblem,
+    targets: &[Target],
+    cases: &[Case],
+    layout: Layout<'_>,
+    aggregate: Aggregate,
+    start: Start,
+    directions: &[i8],
+    x0: &[f64],
+    key_of: &(dyn Fn(&[f64]) -> f64 + Sync),
+    max_iterations: usize,
+) -> DeviceRefinement {
+    let nf = layout.nfree;
+    let m = layout.adjustments.len();
+    let n = x0.len();
+    let c = problem.constraints;
+    // Spans (the variables' scale) and bounds, in the family's layout.
+    let mut bounds: Vec<(f64, f64)> = problem.free_bounds();
+    for _ in 0..cases.len() {
+        bounds.push((f64::NEG_INFINITY, f64::INFINITY));
+        bounds.extend(layout.adjustments.iter().map(|a| a.setting_range()));
+    }
+    let spans = spans_of(&bounds);
+    let mut x = x0.to_vec();
+    let mut key = key_of(&x);
+    let key_before = key;
+    let mut radius = 0.05;
+    let (mut iterations, mut accepted) = (0, 0);
+    if nf + 1 + m > NV || bounds.len() != n || directions.len() != cases.len() {
+        return DeviceRefinement {
+            x,
+            key_before,
+            key_after: key,
+            iterations,
+            accepted,
+        };
+    }
+    let worst = !matches!(aggregate, Aggregate::Mean);
+    let total_weight: f64 = cases.iter().map(|k| k.weight).sum();
+    while iterations < max_iterations {
+        iterations += 1;
+        let locals: Vec<Local> = (0..cases.len())
+            .into_par_iter()
+            .map(|k| {
+                let at = layout.block(k);
+                let index: Vec<usize> = (0..nf).chain(at..at + 1 + m).collect();
+                let local: Vec<f64> = index.iter().map(|&i| x[i]).collect();
+                let design = layout.design(problem, &x, k, &cases[k], &start);
+                let roms = (targets[k].hip_rom_deg(), targets[k].knee_rom_deg());
+                let (r, jac) = residuals(
+                    problem,
+                    &targets[k],
+                    &design,
+                    &local,
+                    cases[k].thigh_mm,
+                    cases[k].shank_mm,
+                    f64::from(directions[k]),
+                    layout.adjustments,
+                );
+                let rows = constraint_rows(
+                    problem,
+                    &c,
+                    roms,
+                    &design,
+                    &local,
+                    cases[k].thigh_mm,
+                    cases[k].shank_mm,
+                    layout.adjustments,
+                )
+                .into_iter()
+                .map(|row| (row.value, row.grad))
+                .collect();
+                Local {
+                    r,
+                    jac,
+                    rows,
+                    index,
+                }
+            })
+            .collect();
+        // Variables: the scaled step u (n), then t (worst case only), then one elastic slack
+        // per constraint row.
+        let rows: usize = locals.iter().map(|l| l.rows.len()).sum();
+        let t_at = n;
+        let slack_at = n + usize::from(worst);
+        let nx = slack_at + rows;
+        let mut p = vec![vec![0.0; nx]; nx];
+        let mut q = vec![0.0; nx];
+        let gmax = if worst {
+            q[t_at] = 1.0;
+            1.0
+        } else {
+            for (k, l) in locals.iter().enumerate() {
+                let samples = (l.r.len() / 2).max(1) as f64;
+                let rms = (l.r.iter().map(|v| v * v).sum::<f64>() / samples)
+                    .sqrt()
+                    .max(1e-6);
+                let coef = cases[k].weight / total_weight / (2.0 * rms * samples);
+                for (ri, row) in l.r.iter().zip(&l.jac) {
+                    for (a, &ia) in l.index.iter().enumerate() {
+                        let ga = row[a] * spans[ia];
+                        q[ia] += 2.0 * coef * ri * ga;
+                        for (b, &ib) in l.index.iter().enumerate() {
+                            p[ia][ib] += 2.0 * coef * ga * row[b] * spans[ib];
+                        }
+                    }
+                }
+            }
+            q[..n].iter().fold(0.0f64, |a, v| a.max(v.abs()))
+        };
+        let trace = (0..n).map(|a| p[a][a]).sum::<f64>().max(1e-6);
+        for (a, row) in p.iter_mut().enumerate().take(n) {
+            row[a] += 1e-9 * trace;
+        }
+        let rho = 10.0 * (1.0 + gmax);
+        for v in q.iter_mut().skip(slack_at) {
+            *v = rho;
+        }
+        // Nonnegative rows first: constraints, slacks, bounds, trust region.
+        let mut a_rows: Vec<Vec<f64>> = Vec::new();
+        let mut b: Vec<f64> = Vec::new();
+        let mut s = slack_at;
+        for l in &locals {
+            for (value, grad) in &l.rows {
+                let mut line = vec![0.0; nx];
+                for (g, &i) in grad.iter().zip(&l.index) {
+                    line[i] += g * spans[i];
+                }
+                line[s] = -1.0;
+                a_rows.push(line);
+                b.push(-value - INSIDE);
+                s += 1;
+            }
+        }
+        for i in slack_at..nx {
+            let mut line = vec![0.0; nx];
+            line[i] = -1.0;
+            a_rows.push(line);
+            b.push(0.0);
+        }
+        box_rows(&bounds, &x, &spans, radius, nx, &mut a_rows, &mut b);
+        let mut cones: Vec<SupportedConeT<f64>> = vec![NonnegativeConeT(a_rows.len())];
+        if worst {
+            // |r_k + J_k S u| <= sqrt(N_k) t, as s = b - A z in the second-order cone.
+            for l in &locals {
+                let samples = (l.r.len() / 2).max(1) as f64;
+                let mut line = vec![0.0; nx];
+                line[t_at] = -samples.sqrt();
+                a_rows.push(line);
+                b.push(0.0);
+                for (ri, row) in l.r.iter().zip(&l.jac) {
+                    let mut line = vec![0.0; nx];
+                    for (g, &i) in row.iter().zip(&l.index) {
+                        line[i] -= g * spans[i];
+                    }
+                    a_rows.push(line);
+                    b.push(*ri);
+                }
+                cones.push(SecondOrderConeT(1 + l.r.len()));
+            }
+        }
+        // The upper triangle of P is what clarabel reads.
+        for (a, row) in p.iter_mut().enumerate() {
+            for v in row.iter_mut().take(a) {
+                *v = 0.0;
+            }
+        }
+        let Ok(settings) = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(200)
+            .build()
+        else {
+            break;
+        };
+        let p_csc = CscMatrix::from(&p);
+        let a_csc = CscMatrix::from(&a_rows);
+        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, settings) else {
+            break;
+        };
+        solver.solve();
+        if !matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            radius *= 0.25;
+            if radius < 1e-7 {
+                break;
+            }
+            continue;
+        }
+        let u = &solver.solution.x[..n];
+        let step_max = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut trial: Vec<f64> = x
+            .iter()
+            .zip(u)
+            .zip(&spans)
+            .map(|((xi, ui), s)| xi + ui * s)
+            .collect();
+        for k in 0..cases.len() {
+            let at = layout.block(k);
+            trial[at] = trial[at].rem_euclid(TAU);
+        }
+        let trial_key = key_of(&trial);
+        if trial_key < key {
+            x = trial;
+            key = trial_key;
+            accepted += 1;
+            if step_max >= 0.99 * radius {
+                radius = (radius * 2.0).min(0.2);
+            }
+        } else {
+            radius *= 0.25;
+            if radius < 1e-7 {
+                break;
+            }
+        }
+    }
+    DeviceRefinement {
+        x,
+        key_before,
+        key_after: key,
+        iterations,
+        accepted,
+    }
+}
