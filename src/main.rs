@@ -62,9 +62,11 @@ enum Command {
     },
     /// Search a synthesis problem's link lengths for the patient: a ranked list of designs.
     ///
-    /// Runs differential evolution (one run per assembly mode and crank direction, on all
-    /// cores, deterministic for a given seed) under the problem's constraints, re-checks the
-    /// best designs with the full metrics, and writes results/<name>/: designs.csv (the top K
+    /// Runs many short differential-evolution restarts per assembly mode and crank direction
+    /// (most of them for the most promising, on all cores, deterministic for a given seed),
+    /// starting also from the problem's seed designs scaled to the patient, under the
+    /// problem's constraints; re-checks the best designs with the full metrics, refines them
+    /// by SQP, and writes results/<name>/: designs.csv (the top K
     /// distinct designs), design-<rank>.toml (each a file `analyse` accepts), manifest.json
     /// (version, problem sha256, seed, settings, evaluations, wall time, why each start
     /// stopped) and SVG plots of the best design and of convergence.

@@ -557,3 +557,49 @@ fn more_freedom_never_gives_a_worse_family() {
         .fold(0.0, f64::max);
     assert_eq!(worst.to_bits(), offsets.key.to_bits());
 }
+
+#[test]
+fn the_device_refinement_improves_a_rough_family_device() {
+    // A small global stage leaves the worst case well above its local optimum; the conic
+    // refinement of all patients at once must bring it down, and what it reports is what the
+    // patients' own metrics say.
+    use exosynth::sweep::family::{FamilyStages, optimise_family_with, parse_family};
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("gait")).unwrap();
+    std::fs::copy(
+        "problems/gait/normative.csv",
+        dir.path().join("gait/normative.csv"),
+    )
+    .unwrap();
+    // No seed designs: the rough device must come from the search alone.
+    let problem = std::fs::read_to_string("problems/leg-synthesis.toml")
+        .unwrap()
+        .replace("seed_designs = \"seeds/leg-designs.csv\"\n", "");
+    std::fs::write(dir.path().join("leg-synthesis.toml"), problem).unwrap();
+    let text = "problem = \"leg-synthesis.toml\"\naggregate = \"worst\"\nevaluations = 30000\n[patients]\nheights_mm = { from = 1600.0, to = 1800.0, step = 100.0 }\n";
+    let file = dir.path().join("f.toml");
+    std::fs::write(&file, text).unwrap();
+    let family = parse_family(&file, text).unwrap();
+    let rough =
+        optimise_family_with(&family, &Default::default(), FamilyStages { refine: false }).unwrap();
+    let refined =
+        optimise_family_with(&family, &Default::default(), FamilyStages { refine: true }).unwrap();
+    assert!(
+        rough.key < 1e6,
+        "the rough device is feasible: {}",
+        rough.key
+    );
+    assert!(
+        refined.key < rough.key - 0.5,
+        "{} -> {}",
+        rough.key,
+        refined.key
+    );
+    let worst = refined
+        .settings
+        .iter()
+        .map(|s| s.metrics.path_rms_mm)
+        .fold(0.0, f64::max);
+    assert_eq!(worst.to_bits(), refined.key.to_bits());
+    assert!(refined.settings.iter().all(|s| s.violation <= 0.0));
+}

@@ -269,6 +269,18 @@ pub(super) fn constraint_rows(
     rows
 }
 
+/// The box trust region's next radius (in units of the spans): doubled, up to 0.2, after a kept
+/// step that reached it; a quarter after a refused step.
+pub(super) fn next_radius(radius: f64, kept: bool, step_max: f64) -> f64 {
+    if !kept {
+        radius * 0.25
+    } else if step_max >= 0.99 * radius {
+        (radius * 2.0).min(0.2)
+    } else {
+        radius
+    }
+}
+
 /// The scale of each variable: its bounds' span, or a turn for an unbounded phase offset.
 pub(super) fn spans_of(bounds: &[(f64, f64)]) -> Vec<f64> {
     bounds
@@ -534,16 +546,13 @@ pub fn refine(
         trial[n - 1] = trial[n - 1].rem_euclid(TAU);
         let trial_design = design_of(&trial);
         let trial_key = key_of(&c, &trial_design, target);
-        if trial_key < key {
+        let kept = trial_key < key;
+        radius = next_radius(radius, kept, step_max);
+        if kept {
             x = trial;
             design = trial_design;
             key = trial_key;
             accepted += 1;
-            if step_max >= 0.99 * radius {
-                radius = (radius * 2.0).min(0.2);
-            }
-        } else {
-            radius *= 0.25;
         }
         history.push(key);
         if key < 1e6 && kkt < 1e-6 {

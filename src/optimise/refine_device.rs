@@ -16,7 +16,7 @@
 //! bounds the step, as in [`super::refine`]. A step is kept only when the family's key by the
 //! full metrics improves, so the refinement never ends worse than its start.
 
-use super::refine::{INSIDE, NV, box_rows, constraint_rows, residuals, spans_of};
+use super::refine::{INSIDE, NV, box_rows, constraint_rows, next_radius, residuals, spans_of};
 use super::{Aggregate, Case, Layout, Start};
 use crate::gait::Target;
 use crate::problem::SynthesisProblem;
@@ -259,18 +259,14 @@ pub(crate) fn refine_device(
             trial[at] = trial[at].rem_euclid(TAU);
         }
         let trial_key = key_of(&trial);
-        if trial_key < key {
+        let kept = trial_key < key;
+        radius = next_radius(radius, kept, step_max);
+        if kept {
             x = trial;
             key = trial_key;
             accepted += 1;
-            if step_max >= 0.99 * radius {
-                radius = (radius * 2.0).min(0.2);
-            }
-        } else {
-            radius *= 0.25;
-            if radius < 1e-7 {
-                break;
-            }
+        } else if radius < 1e-7 {
+            break;
         }
     }
     DeviceRefinement {
