@@ -1,21 +1,26 @@
 //! The optimiser: from a synthesis problem and its patient's target to a ranked list of
 //! distinct leg designs.
 //!
-//! Global stage: one differential-evolution run per start, a start being an assembly mode of
-//! each dyad and a crank direction (the phase offset is a searched variable). Each run has its
-//! own seed, derived from the problem's, and its own share of the evaluation budget, so the
-//! runs are independent: rayon spreads them over the cores and the outcome is the same on one
-//! thread or many. Constraints are handled by feasibility rules (Deb): a feasible design beats
-//! any infeasible one, feasible designs compare by path RMS, infeasible ones by their total
-//! shortfall. No penalty weights to tune, and a search always returns its least-bad design.
+//! Global stage: many short, independent differential-evolution restarts per start, a start
+//! being an assembly mode of each dyad and a crank direction (the phase offset is a searched
+//! variable), shared out by a deterministic [`Schedule`] that gives most restarts to the
+//! starts with the best results so far; the problem's seed designs, scaled to the patient,
+//! start restarts of their own. Each restart has its own seed, derived from the problem's, its
+//! start and its index, so rayon spreads a wave of them over the cores and the outcome is the
+//! same on one thread or many. Constraints are handled by feasibility rules (Deb): a feasible
+//! design beats any infeasible one, feasible designs compare by path RMS, infeasible ones by
+//! their total shortfall. No penalty weights to tune, and a search always returns its
+//! least-bad design.
 //!
 //! The global stage checks constraints at the gait samples only, a little stricter than the
-//! problem states them (0.1 deg or mm), because extremes between samples can only widen.
+//! problem states them (`SAMPLING_SLACK`, 0.03 deg or mm), because extremes between samples
+//! can only widen.
 //!
-//! Ranking: the best members of every run's final population are re-evaluated with the full
-//! metrics of [`crate::fit::evaluate`] (continuous timing, checks refined between samples)
-//! and ranked by the same rules; designs closer than 5 % of the bounds' span to a better one in
-//! the same modes are dropped as duplicates.
+//! Ranking: the best members of every restart's final population are re-evaluated with the
+//! full metrics of [`crate::fit::evaluate`] (continuous timing, checks refined between
+//! samples) and ranked by the same rules; designs closer than 5 % of the bounds' span to a
+//! better one in the same modes are dropped as duplicates. The best by the full metrics, the
+//! best by the stage's own key and the seeds are refined by SQP.
 
 mod de;
 mod inner;
