@@ -1,0 +1,189 @@
+//! The global stage: restarts of differential evolution per start, shared out by a
+//! [`Schedule`], each stopped when it stagnates.
+
+use super::{
+    Aggregate, Candidate, Case, DifferentialEvolution, GlobalCost, Layout, MAX_CASES, RunResult,
+    Schedule, StageReport, Start, starts,
+};
+use crate::problem::{ProblemError, SynthesisProblem};
+use argmin::core::{Executor, TerminationReason, TerminationStatus};
+use std::f64::consts::TAU;
+use std::sync::atomic::AtomicU64;
+use std::time::{Duration, Instant};
+
+/// Members of each restart's final population re-evaluated with the full metrics.
+const CANDIDATES_PER_RUN: usize = 4;
+/// Population of each restart, per searched dimension (at least 20 in all).
+const POPULATION_PER_DIMENSION: usize = 5;
+/// A restart stops when its best key improved by at most [`STAGNATION_TOLERANCE`] over this
+/// many generations.
+const STAGNATION_GENERATIONS: usize = 30;
+/// In rank-key units: mm of path RMS, or deg + mm of shortfall.
+const STAGNATION_TOLERANCE: f64 = 0.01;
+/// A wave whose restarts would get fewer generations than this is not started.
+const MIN_GENERATIONS: u64 = 40;
+
+/// The global stage: independent differential-evolution restarts per start, over the shared
+/// dimensions and each patient's phase offset, shared out by a [`Schedule`].
+///
+/// A restart with a small population (5 per dimension) settles in one basin within some
+/// 20,000 evaluations and stops there on stagnation; a long run would only polish it, which
+/// the local refinement does for a few hundred evaluations' cost. So the budget buys many
+/// restarts, and most of them go to the starts whose results are best so far. `seeds` are
+/// known designs (a searched vector for a start): each goes into the first population of its
+/// own restart of its start, which then ends no worse. Returns each start's report and the
+/// best members of every restart, best first by the stage's own key.
+pub(super) fn global_stage(
+    problem: &SynthesisProblem,
+    cases: &[Case],
+    aggregate: Aggregate,
+    progress: &AtomicU64,
+    seeds: &[Candidate],
+) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
+    if cases.is_empty() || cases.len() > MAX_CASES {
+        return Err(ProblemError::new(
+            &problem.patient.source,
+            None,
+            None,
+            format!(
+                "a search serves 1 to {MAX_CASES} patients, got {}",
+                cases.len()
+            ),
+        ));
+    }
+    let starts = starts(problem);
+    let mut bounds = problem.free_bounds();
+    let layout = Layout {
+        nfree: bounds.len(),
+        adjustments: &[],
+    };
+    // one phase offset per patient
+    bounds.extend(std::iter::repeat_n((0.0, TAU), cases.len()));
+    let population = (POPULATION_PER_DIMENSION * bounds.len()).max(20);
+    let schedule = Schedule {
+        min_run: MIN_GENERATIONS * population as u64,
+        ..Schedule::new(problem.budget.evaluations)
+    };
+    let deadline = problem
+        .budget
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
+    // One restart of a start: its index among the start's restarts gives its seed and its
+    // seed design, if the start has that many.
+    let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, ProblemError> {
+        let start = starts[si];
+        let cost =
+            GlobalCost::new(problem, cases, layout, aggregate, start, progress).map_err(bad)?;
+        let seed = start
+            .seed
+            .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
+        let mut de = DifferentialEvolution::new(bounds.clone(), seed)
+            .and_then(|d| d.with_population_size(population))
+            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, STAGNATION_TOLERANCE))
+            .map_err(|e| bad(e.to_string()))?;
+        for k in 0..cases.len() {
+            de = de
+                .with_periodic(layout.block(k))
+                .map_err(|e| bad(e.to_string()))?;
+        }
+        let mut mine = seeds.iter().filter(|(s, _)| {
+            (s.mode_b, s.mode_g, s.direction) == (start.mode_b, start.mode_g, start.direction)
+        });
+        if let Some((_, x)) = mine.nth(index) {
+            de = de.with_member(x.clone()).map_err(|e| bad(e.to_string()))?;
+        }
+        if let Some(d) = deadline {
+            de = de.with_deadline(d);
+        }
+        let generations = (cap / population as u64).saturating_sub(1).max(1);
+        let res = Executor::new(cost, de)
+            .configure(|s| s.max_iters(generations))
+            .timer(false)
+            .run()
+            .map_err(|e| bad(e.to_string()))?;
+        let stop = match &res.state().termination_status {
+            TerminationStatus::Terminated(
+                TerminationReason::SolverExit(_) | TerminationReason::SolverConverged,
+            ) => Stop::Stagnated,
+            TerminationStatus::Terminated(TerminationReason::Timeout) => Stop::Deadline,
+            _ => Stop::Cap,
+        };
+        let solver = res.solver;
+        let history = solver.history().to_vec();
+        Ok(RunResult {
+            best: history.last().map(|h| h.1).unwrap_or(f64::INFINITY),
+            evaluations: history.last().map(|h| h.0).unwrap_or(0),
+            payload: Restart {
+                history,
+                stop,
+                members: solver
+                    .ranked_population()
+                    .into_iter()
+                    .take(CANDIDATES_PER_RUN)
+                    .collect(),
+            },
+        })
+    };
+    let done = schedule.run(starts.len(), deadline, run)?;
+    let mut stages = Vec::with_capacity(starts.len());
+    let mut pool: Vec<(f64, Start, Vec<f64>)> = Vec::new();
+    for (si, start) in starts.iter().enumerate() {
+        let mine: Vec<&RunResult<Restart>> =
+            done.iter().filter(|r| r.0 == si).map(|r| &r.1).collect();
+        // The start's convergence: best so far over its restarts, evaluations summed.
+        let mut history = Vec::new();
+        let (mut offset, mut best) = (0u64, f64::INFINITY);
+        for r in &mine {
+            for &(e, k) in &r.payload.history {
+                best = best.min(k);
+                history.push((offset + e, best));
+            }
+            offset += r.evaluations;
+            pool.extend(
+                r.payload
+                    .members
+                    .iter()
+                    .map(|(k, x)| (*k, *start, x.clone())),
+            );
+        }
+        let count = |s: Stop| mine.iter().filter(|r| r.payload.stop == s).count();
+        stages.push(StageReport {
+            start: *start,
+            evaluations: offset,
+            stopped: format!(
+                "{} restarts: {} stagnated, {} at their cap, {} at the deadline",
+                mine.len(),
+                count(Stop::Stagnated),
+                count(Stop::Cap),
+                count(Stop::Deadline)
+            ),
+            best,
+            history,
+        });
+    }
+    // Best first by the stage's key; ties keep start and restart order.
+    pool.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((stages, pool.into_iter().map(|(_, s, x)| (s, x)).collect()))
+}
+
+/// Why a restart stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// Its best stopped improving.
+    Stagnated,
+    /// It spent its share of the budget.
+    Cap,
+    /// The problem's time budget ran out.
+    Deadline,
+}
+
+/// What the global stage keeps of one restart.
+struct Restart {
+    /// (evaluations, best key) after each generation.
+    history: Vec<(u64, f64)>,
+    /// Why it stopped.
+    stop: Stop,
+    /// The best members of its final population, with their keys.
+    members: Vec<(f64, Vec<f64>)>,
+}
