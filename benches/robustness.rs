@@ -373,7 +373,7 @@ fn median(v: &mut [f64]) -> f64 {
 /// The shipped families, each design space inside the next: modules only; with adjustments;
 /// with adjustments and free angle offsets. Each must end at or below the one before.
 fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
-    use exosynth::sweep::family::{optimise_family, parse_family};
+    use exosynth::{optimise::optimise_family, problem::parse_family};
     let mut md = String::from(
         "| family | design space | worst path RMS (mm) | mean (mm) | evaluations (global + inner) | wall s |\n| --- | --- | --- | --- | --- | --- |\n",
     );

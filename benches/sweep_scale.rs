@@ -54,14 +54,11 @@ fn main() {
     let stop = std::sync::atomic::AtomicBool::new(false);
     let start = Instant::now();
     let mut samples = Vec::new();
+    let results = dir.path().join("results");
     let report = exosynth::sweep::run_sweep(
         &sweep,
         &sweep_file,
-        &dir.path().join("results"),
-        false,
-        false,
-        None,
-        &stop,
+        exosynth::sweep::SweepOptions::new(results.as_path(), &stop),
         |done, _, _, _| {
             if done % 100 == 0 {
                 samples.push((done, status_kib("VmRSS:")));

@@ -1,5 +1,7 @@
-//! The library's error type: bad input is an error, with the file and the reason; a design
-//! that merely performs badly is a value, not an error.
+//! The library's error type. Bad input is one bottom-layer type ([`ProblemError`]: the file,
+//! the line, the key and the reason) and exits 2; reading, writing, the solver and the plots
+//! each have their own case and exit 1. A design that merely performs badly, or a solver run
+//! that stops short, is a value with its status, not an error.
 
 use crate::problem::ProblemError;
 use std::path::PathBuf;
@@ -9,14 +11,22 @@ use std::path::PathBuf;
 /// ```
 /// use exosynth::{Error, problem::ProblemError};
 /// let e: Error = ProblemError::new("p.toml", Some(2), Some("AB"), "must be > 0").into();
-/// assert!(e.is_bad_input());
+/// assert_eq!(e.exit_code(), 2);
 /// assert_eq!(e.to_string(), "p.toml:2: `AB`: must be > 0");
 /// ```
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A problem or data file was refused.
+    /// A problem, data or result file the user gave was refused.
     #[error(transparent)]
-    Problem(#[from] ProblemError),
+    Input(#[from] ProblemError),
+    /// A file the command needs could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file or folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
     /// A result file could not be written.
     #[error("{}: cannot write: {source}", path.display())]
     Write {
@@ -25,6 +35,9 @@ pub enum Error {
         /// The cause.
         source: std::io::Error,
     },
+    /// The search could not run (not the user's input: a fault of the solver or its setup).
+    #[error("solver: {0}")]
+    Solver(String),
     /// A plot could not be drawn.
     #[error("plot {name}: {reason}")]
     Plot {
@@ -36,14 +49,27 @@ pub enum Error {
 }
 
 impl Error {
+    /// The process exit code the README gives for this error: 2 for bad input, 1 otherwise.
+    ///
+    /// ```
+    /// use exosynth::Error;
+    /// assert_eq!(Error::Plot { name: "a.svg".into(), reason: "x".into() }.exit_code(), 1);
+    /// assert_eq!(Error::Solver("no start".into()).exit_code(), 1);
+    /// ```
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Input(_) => 2,
+            Error::Read { .. } | Error::Write { .. } | Error::Solver(_) | Error::Plot { .. } => 1,
+        }
+    }
+
     /// True for errors caused by the user's input (as opposed to the machine).
     ///
     /// ```
     /// use exosynth::Error;
-    /// let e = Error::Plot { name: "a.svg".into(), reason: "x".into() };
-    /// assert!(!e.is_bad_input());
+    /// assert!(!Error::Solver("x".into()).is_bad_input());
     /// ```
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Error::Problem(_))
+        self.exit_code() == 2
     }
 }

@@ -19,6 +19,7 @@ pub mod numeric;
 pub mod optimise;
 pub mod problem;
 pub mod report;
+pub mod store;
 pub mod sweep;
 
 pub use error::Error;

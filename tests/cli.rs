@@ -1705,3 +1705,98 @@ fn shipped_frames_results_are_regenerated_bit_for_bit() {
         );
     }
 }
+
+/// The README's table of exit codes, row by row: each code is reached by the case the table
+/// gives it, and the message says which kind of failure it was.
+#[test]
+fn every_exit_code_the_readme_lists_is_reachable() {
+    let readme = include_str!("../README.md");
+    let codes: Vec<i32> = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("| exit code"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| l.split('|').nth(1).unwrap().trim().parse().unwrap())
+        .collect();
+    assert_eq!(codes, [0, 1, 2, 3], "the README's table changed");
+    let dir = tempfile::tempdir().unwrap();
+    repo_like(dir.path());
+    // 0: done
+    let o = exosynth(dir.path(), &["analyse", "problems/paper-leg.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // 2: bad input, naming the file
+    let o = exosynth(dir.path(), &["analyse", "problems/no-such.toml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("problems/no-such.toml: cannot read"));
+    // 1: a result that cannot be written (the output folder is a file), nothing half-written
+    std::fs::write(dir.path().join("blocked"), "").unwrap();
+    let o = exosynth(
+        dir.path(),
+        &["analyse", "problems/paper-leg.toml", "--out", "blocked"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("blocked/paper-leg: cannot write"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(dir.path().join("blocked")).unwrap(), b"");
+    // 1: a file the command needs cannot be read (a shard folder without its manifest)
+    std::fs::create_dir(dir.path().join("shard")).unwrap();
+    let o = exosynth(dir.path(), &["merge", "shard", "-o", "merged"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("shard/manifest.json: cannot read"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("merged").exists());
+    // 3: a sweep whose second patient's gait table cannot be used
+    let sweep = "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 2000\n[patients]\ncsv = \"patients.csv\"\n";
+    let dir = sweep_dir(sweep);
+    std::fs::write(
+        dir.path().join("problems/bad-gait.csv"),
+        "phase_pct,hip_deg,knee_deg\n0,30,0\n50,10,10\n40,-10,5\n75,20,60\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("problems/patients.csv"),
+        "id,height_mm,gait_file\np1,1700,\np2,1750,bad-gait.csv\n",
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--quiet"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    // the other job ran and was committed
+    let summary = std::fs::read_to_string(dir.path().join("results/s/summary.csv")).unwrap();
+    assert!(
+        summary
+            .lines()
+            .any(|l| l.starts_with("p1,") && l.contains(",done,")),
+        "{summary}"
+    );
+}
+
+/// `[objective]` chose nothing (the search always minimises the path RMS): a file that still
+/// has it is told so, with the line.
+#[test]
+fn an_objective_section_is_refused_with_its_line() {
+    let text = SYNTHESIS.replace(
+        "[constraints]",
+        "[objective]\nminimise = \"path_rms_mm\"\n\n[constraints]",
+    );
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("[objective]"))
+        .unwrap();
+    let dir = synthesis_dir(&text);
+    let o = exosynth(dir.path(), &["optimise", "problems/leg-synthesis.toml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("`objective`") && err.contains("always minimises path_rms_mm"),
+        "{err}"
+    );
+    // the section's header is the line named
+    assert!(err.contains(&format!(":{}:", line + 1)), "{err}");
+    assert!(!dir.path().join("results").exists());
+}

@@ -398,11 +398,10 @@ fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual(
 
 #[test]
 fn a_family_of_one_patient_equals_the_single_patient_optimiser() {
+    use exosynth::optimise::{FamilyStages, optimise_family, optimise_family_with};
     use exosynth::optimise::{Stages, optimise_with};
+    use exosynth::problem::parse_family;
     use exosynth::problem::parse_synthesis_problem;
-    use exosynth::sweep::family::{
-        FamilyStages, optimise_family, optimise_family_with, parse_family,
-    };
     let dir = tempfile::tempdir().unwrap();
     for f in [
         "leg-synthesis.toml",
@@ -509,7 +508,7 @@ proptest::proptest! {
 fn more_freedom_never_gives_a_worse_family() {
     // Adjustments against none (same problem), and free angle offsets against fixed ones
     // (same adjustments): each larger design space must end at or below the smaller one.
-    use exosynth::sweep::family::{optimise_family, parse_family};
+    use exosynth::{optimise::optimise_family, problem::parse_family};
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(dir.path().join("gait")).unwrap();
     std::fs::create_dir_all(dir.path().join("seeds")).unwrap();
@@ -563,7 +562,10 @@ fn the_device_refinement_improves_a_rough_family_device() {
     // A small global stage leaves the worst case well above its local optimum; the conic
     // refinement of all patients at once must bring it down, and what it reports is what the
     // patients' own metrics say.
-    use exosynth::sweep::family::{FamilyStages, optimise_family_with, parse_family};
+    use exosynth::{
+        optimise::{FamilyStages, optimise_family_with},
+        problem::parse_family,
+    };
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(dir.path().join("gait")).unwrap();
     std::fs::copy(

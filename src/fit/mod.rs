@@ -34,7 +34,7 @@ pub const COARSE_OFFSETS: usize = 72;
 /// let c = Constraints::default();
 /// assert_eq!((c.rom_tolerance_deg, c.min_transmission_deg), (2.0, 30.0));
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Constraints {
     /// Hip and knee ranges within this many degrees of the target's.
     pub rom_tolerance_deg: f64,
@@ -172,7 +172,7 @@ impl Metrics {
 /// assert!(m.path_rms_mm > 100.0); // the published design is far from a walking ankle
 /// assert!(m.path_max_mm >= m.path_rms_mm);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Metrics {
     /// RMS over the samples of the distance between M and the ankle, mm.
     pub path_rms_mm: f64,
@@ -213,6 +213,80 @@ pub struct Metrics {
     pub phase_offset_deg: f64,
     /// +1 when gait phase advances with the crank angle, -1 against it.
     pub direction: i8,
+}
+
+impl Metrics {
+    /// Every metric's name, in the order of designs.csv's columns (the `--json` names).
+    pub const NAMES: [&'static str; 19] = [
+        "path_rms_mm",
+        "path_max_mm",
+        "shape_mm",
+        "hip_rom_deg",
+        "knee_rom_deg",
+        "target_hip_rom_deg",
+        "target_knee_rom_deg",
+        "hip_rom_error_deg",
+        "knee_rom_error_deg",
+        "hip_rms_deg",
+        "knee_rms_deg",
+        "min_transmission_deg",
+        "hip_flexion_min_deg",
+        "hip_flexion_max_deg",
+        "knee_flexion_min_deg",
+        "knee_flexion_max_deg",
+        "assembly_margin_mm",
+        "phase_offset_deg",
+        "direction",
+    ];
+
+    /// Every metric with its name, in [`Metrics::NAMES`] order (the direction as +1.0 or -1.0).
+    ///
+    /// ```
+    /// # use exosynth::{fit::*, gait::*, linkage::leg::LegDesign};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let m = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// assert_eq!(m.named()[0], ("path_rms_mm", m.path_rms_mm));
+    /// assert_eq!(m.get("direction"), Some(f64::from(m.direction)));
+    /// assert_eq!(m.get("no such metric"), None);
+    /// ```
+    pub fn named(&self) -> [(&'static str, f64); 19] {
+        let m = self;
+        let values = [
+            m.path_rms_mm,
+            m.path_max_mm,
+            m.shape_mm,
+            m.hip_rom_deg,
+            m.knee_rom_deg,
+            m.target_hip_rom_deg,
+            m.target_knee_rom_deg,
+            m.hip_rom_error_deg,
+            m.knee_rom_error_deg,
+            m.hip_rms_deg,
+            m.knee_rms_deg,
+            m.min_transmission_deg,
+            m.hip_flexion_min_deg,
+            m.hip_flexion_max_deg,
+            m.knee_flexion_min_deg,
+            m.knee_flexion_max_deg,
+            m.assembly_margin_mm,
+            m.phase_offset_deg,
+            f64::from(m.direction),
+        ];
+        let mut out = [("", 0.0); 19];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = (Self::NAMES[i], values[i]);
+        }
+        out
+    }
+
+    /// One metric by its name.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.named()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| v)
+    }
 }
 
 /// A design's fit: its metrics and the curves behind them.

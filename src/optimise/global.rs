@@ -5,7 +5,8 @@ use super::{
     Aggregate, Candidate, Case, DifferentialEvolution, GlobalCost, Layout, MAX_CASES, RunResult,
     Schedule, StageReport, Start, starts,
 };
-use crate::problem::{ProblemError, SynthesisProblem};
+use crate::Error;
+use crate::problem::SynthesisProblem;
 use argmin::core::{Executor, TerminationReason, TerminationStatus};
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
@@ -39,17 +40,12 @@ pub(super) fn global_stage(
     aggregate: Aggregate,
     progress: &AtomicU64,
     seeds: &[Candidate],
-) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
+) -> Result<(Vec<StageReport>, Vec<Candidate>), Error> {
     if cases.is_empty() || cases.len() > MAX_CASES {
-        return Err(ProblemError::new(
-            &problem.patient.source,
-            None,
-            None,
-            format!(
-                "a search serves 1 to {MAX_CASES} patients, got {}",
-                cases.len()
-            ),
-        ));
+        return Err(Error::Solver(format!(
+            "a search serves 1 to {MAX_CASES} patients, got {}",
+            cases.len()
+        )));
     }
     let starts = starts(problem);
     let mut bounds = problem.free_bounds();
@@ -68,10 +64,10 @@ pub(super) fn global_stage(
         .budget
         .seconds
         .map(|s| Instant::now() + Duration::from_secs_f64(s));
-    let bad = |e: String| ProblemError::new(&problem.patient.source, None, None, e);
+    let bad = Error::Solver;
     // One restart of a start: its index among the start's restarts gives its seed and its
     // seed design, if the start has that many.
-    let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, ProblemError> {
+    let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
         let start = starts[si];
         let cost =
             GlobalCost::new(problem, cases, layout, aggregate, start, progress).map_err(bad)?;

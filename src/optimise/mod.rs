@@ -23,23 +23,29 @@
 //! best by the stage's own key and the seeds are refined by SQP.
 
 mod de;
+pub mod family;
+pub mod frames;
 mod global;
 mod inner;
+mod qp;
 mod refine;
 mod refine_device;
 mod restarts;
 
+pub use crate::problem::Aggregate;
 pub use de::{DeError, DifferentialEvolution};
+pub use family::{FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_with};
 pub(crate) use inner::{polish_device, settle};
 pub use refine::{Refinement, refine};
 pub(crate) use refine_device::refine_device;
 pub use restarts::{RunResult, Schedule};
 
+use crate::Error;
 use crate::fit::{Metrics, QuickFit, QuickScore, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::{AssemblyMode, Linkage};
-use crate::problem::{Adjustment, ProblemError, SynthesisProblem};
+use crate::problem::{Adjustment, SynthesisProblem};
 use argmin::core::{CostFunction, Error as ArgminError};
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -248,79 +254,6 @@ impl Layout<'_> {
     }
 }
 
-/// How the path RMS of several patients becomes one objective.
-///
-/// ```
-/// use exosynth::optimise::Aggregate;
-/// let v = [40.0, 50.0, 70.0];
-/// assert_eq!(Aggregate::Worst.of(&v), 70.0);
-/// assert!((Aggregate::Mean.of(&v) - 160.0 / 3.0).abs() < 1e-12);
-/// assert_eq!(Aggregate::Percentile(50.0).of(&v), 50.0);
-/// assert_eq!(Aggregate::Mean.of(&[42.0]), 42.0); // one patient: the value itself
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Aggregate {
-    /// The largest.
-    Worst,
-    /// The mean.
-    Mean,
-    /// The nearest-rank percentile (0 to 100).
-    Percentile(f64),
-}
-
-impl Aggregate {
-    /// The aggregate of some values (at least one), each counting the same.
-    pub fn of(self, v: &[f64]) -> f64 {
-        self.of_weighted(v, &vec![1.0; v.len()])
-    }
-
-    /// The aggregate of values with weights (> 0, one per value): the weighted mean, or the
-    /// smallest value whose share of the weight at or below it reaches the percentile. The
-    /// worst ignores the weights. Allocates nothing: the search calls it for every design.
-    ///
-    /// ```
-    /// use exosynth::optimise::Aggregate;
-    /// let v = [40.0, 50.0, 70.0];
-    /// assert_eq!(Aggregate::Mean.of_weighted(&v, &[2.0, 1.0, 1.0]), 50.0);
-    /// // 50 % of the weight sits on 40 mm, so the median is 40 mm:
-    /// assert_eq!(Aggregate::Percentile(50.0).of_weighted(&v, &[2.0, 1.0, 1.0]), 40.0);
-    /// assert_eq!(Aggregate::Percentile(51.0).of_weighted(&v, &[2.0, 1.0, 1.0]), 50.0);
-    /// assert_eq!(Aggregate::Worst.of_weighted(&v, &[5.0, 5.0, 0.1]), 70.0);
-    /// ```
-    pub fn of_weighted(self, v: &[f64], w: &[f64]) -> f64 {
-        let worst = || v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        match self {
-            Aggregate::Worst => worst(),
-            Aggregate::Mean => {
-                let (mut sum, mut total) = (0.0, 0.0);
-                for (x, wx) in v.iter().zip(w) {
-                    sum += wx * x;
-                    total += wx;
-                }
-                sum / total
-            }
-            Aggregate::Percentile(p) => {
-                // O(n^2) for no allocation; n is at most MAX_CASES in a search.
-                let goal = (p / 100.0) * w.iter().sum::<f64>();
-                let mut best = f64::INFINITY;
-                for &x in v {
-                    let below: f64 = v
-                        .iter()
-                        .zip(w)
-                        .filter(|(y, _)| **y <= x)
-                        .map(|(_, wy)| wy)
-                        .sum();
-                    if below >= goal && x < best {
-                        best = x;
-                    }
-                }
-                // Rounding can leave the largest value just short of a 100 % goal.
-                if best.is_finite() { best } else { worst() }
-            }
-        }
-    }
-}
-
 impl<'a> GlobalCost<'a> {
     /// The objective of one start, over a fresh linkage of the problem's topology (any valid
     /// leg serves as the template; its numbers are rewritten per design).
@@ -380,8 +313,8 @@ impl CostFunction for GlobalCost<'_> {
     }
 }
 
-/// The most patients one search serves at once.
-pub const MAX_CASES: usize = 64;
+/// The most patients one search serves: the family file's limit.
+pub const MAX_CASES: usize = crate::problem::MAX_PATIENTS;
 
 /// A valid leg of the problem's topology with the patient's modules: the linkage every
 /// candidate's numbers are written into (lengths a search may start at zero are lifted to 1 mm,
@@ -462,7 +395,7 @@ pub fn optimise(
     problem: &SynthesisProblem,
     target: &Target,
     progress: &AtomicU64,
-) -> Result<Outcome, ProblemError> {
+) -> Result<Outcome, Error> {
     optimise_with(problem, target, progress, Stages::default())
 }
 
@@ -498,7 +431,7 @@ pub fn optimise_with(
     target: &Target,
     progress: &AtomicU64,
     run: Stages,
-) -> Result<Outcome, ProblemError> {
+) -> Result<Outcome, Error> {
     let sizes = problem.patient.patient()?;
     let cases = [Case {
         quick: QuickFit::new(target, problem.constraints.tightened(SAMPLING_SLACK)),
@@ -694,7 +627,7 @@ pub(crate) fn global_stage_for(
     aggregate: Aggregate,
     progress: &AtomicU64,
     seeds: &[Candidate],
-) -> Result<(Vec<StageReport>, Vec<Candidate>), ProblemError> {
+) -> Result<(Vec<StageReport>, Vec<Candidate>), Error> {
     global::global_stage(problem, cases, aggregate, progress, seeds)
 }
 
@@ -720,7 +653,7 @@ pub fn random_search(
     target: &Target,
     evaluations: u64,
     seed: u64,
-) -> Result<Vec<(u64, f64)>, ProblemError> {
+) -> Result<Vec<(u64, f64)>, Error> {
     use rand_chacha::ChaCha8Rng;
     use rand_core::{Rng, SeedableRng};
     let sizes = problem.patient.patient()?;
@@ -732,7 +665,7 @@ pub fn random_search(
     let template = template_design(problem, sizes.thigh_mm, sizes.shank_mm);
     let mut linkage = template
         .linkage()
-        .map_err(|e| ProblemError::new(&problem.patient.source, None, None, e.to_string()))?;
+        .map_err(|e| Error::Solver(format!("the template design does not assemble: {e}")))?;
     let mut best = f64::INFINITY;
     let mut history = Vec::new();
     for i in 0..evaluations {

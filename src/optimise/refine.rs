@@ -18,16 +18,14 @@
 //! the objective's gradient: `|S (grad f + sum_i lambda_i grad c_i)|_inf / (1 + |S grad f|_inf)`.
 
 use super::Start;
+use super::qp::{self, Rows};
 use crate::fit::{Constraints, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
 use crate::numeric::minimise_on;
 use crate::problem::{Adjustment, Dimension, PARAMETERS, SynthesisProblem};
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-};
+use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 
 use num_dual::DualSVec64;
 use std::f64::consts::TAU;
@@ -304,30 +302,18 @@ pub(super) fn box_rows(
     x: &[f64],
     spans: &[f64],
     radius: f64,
-    nx: usize,
-    a_rows: &mut Vec<Vec<f64>>,
-    b: &mut Vec<f64>,
+    a: &mut Rows,
 ) -> Vec<usize> {
-    let row = |j: usize, sign: f64| {
-        let mut line = vec![0.0; nx];
-        line[j] = sign;
-        line
-    };
     let mut bound_rows = Vec::new();
     for (j, &(lo, hi)) in bounds.iter().enumerate() {
         if hi.is_finite() {
-            bound_rows.push(a_rows.len());
-            a_rows.push(row(j, 1.0));
-            b.push(((hi - x[j]) / spans[j]).max(0.0));
+            bound_rows.push(a.push(&[(j, 1.0)], ((hi - x[j]) / spans[j]).max(0.0)));
         }
         if lo.is_finite() {
-            bound_rows.push(a_rows.len());
-            a_rows.push(row(j, -1.0));
-            b.push(((x[j] - lo) / spans[j]).max(0.0));
+            bound_rows.push(a.push(&[(j, -1.0)], ((x[j] - lo) / spans[j]).max(0.0)));
         }
         for sign in [1.0, -1.0] {
-            a_rows.push(row(j, sign));
-            b.push(radius);
+            a.push(&[(j, sign)], radius);
         }
     }
     bound_rows
@@ -419,14 +405,19 @@ pub fn refine(
     let (mut iterations, mut accepted, mut kkt) = (0, 0, f64::INFINITY);
     let mut history = Vec::new();
     let mut stopped = format!("iteration limit ({max_iterations})");
-    if n > NV {
+    let settings = qp::settings();
+    if n > NV || settings.is_none() {
         return Refinement {
             design,
             x,
             iterations,
             accepted,
             kkt_residual: kkt,
-            stopped: "too many variables".into(),
+            stopped: if n > NV {
+                "too many variables".into()
+            } else {
+                "clarabel settings refused".into()
+            },
             key_before,
             key_after: key,
             history,
@@ -464,47 +455,31 @@ pub fn refine(
         let m = rows.len();
         let nx = n + m; // steps and one elastic slack per constraint
         let rho = 10.0 * (1.0 + grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs())));
-        let mut p = vec![vec![0.0; nx]; nx];
-        for a in 0..n {
-            p[a][..n].copy_from_slice(&h[a]);
-        }
         let mut q = grad_f.clone();
         q.extend(std::iter::repeat_n(rho, m));
-        let mut a_rows: Vec<Vec<f64>> = Vec::new();
-        let mut b = Vec::new();
+        let mut a = Rows::new(nx);
+        let mut line = vec![0.0; nx];
         for (i, row) in rows.iter().enumerate() {
-            let mut line = vec![0.0; nx];
+            line.fill(0.0);
             for j in 0..n {
                 line[j] = row.grad[j] * spans[j];
             }
             line[n + i] = -1.0;
-            a_rows.push(line);
             // Aim a hair inside each constraint, so that the step's second-order error does
             // not carry an active constraint just past its bound.
-            b.push(-row.value - INSIDE);
+            a.push_dense(&line, -row.value - INSIDE);
         }
         for i in 0..m {
-            let mut line = vec![0.0; nx];
-            line[n + i] = -1.0;
-            a_rows.push(line);
-            b.push(0.0);
+            a.push(&[(n + i, -1.0)], 0.0);
         }
-        let bound_rows = box_rows(&bounds, &x, &spans, radius, nx, &mut a_rows, &mut b);
-        let p_csc = CscMatrix::from(&p);
-        let a_csc = CscMatrix::from(&a_rows);
-        let settings = match DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(200)
-            .build()
-        {
-            Ok(s) => s,
-            Err(_) => {
-                stopped = "clarabel settings refused".into();
-                break;
-            }
+        let bound_rows = box_rows(&bounds, &x, &spans, radius, &mut a);
+        let p_csc = qp::upper_triangle(&h, nx);
+        let a_csc = a.csc();
+        let cones = [NonnegativeConeT(a.len())];
+        let Some(settings) = settings.clone() else {
+            break;
         };
-        let cones = [NonnegativeConeT(a_rows.len())];
-        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, settings) else {
+        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &a.b, &cones, settings) else {
             stopped = "QP refused by clarabel".into();
             break;
         };
@@ -529,8 +504,8 @@ pub fn refine(
             }
         }
         for &i in &bound_rows {
-            for j in 0..n {
-                lag[j] += z[i] * a_rows[i][j];
+            for (j, v) in a.row(i).filter(|(j, _)| *j < n) {
+                lag[j] += z[i] * v;
             }
         }
         let gmax = grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs()));

@@ -16,14 +16,13 @@
 //! bounds the step, as in [`super::refine`]. A step is kept only when the family's key by the
 //! full metrics improves, so the refinement never ends worse than its start.
 
+use super::qp::{self, Rows};
 use super::refine::{INSIDE, NV, box_rows, constraint_rows, next_radius, residuals, spans_of};
 use super::{Aggregate, Case, Layout, Start};
 use crate::gait::Target;
 use crate::problem::SynthesisProblem;
-use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
-    SolverStatus, SupportedConeT,
+    DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus, SupportedConeT,
 };
 use rayon::prelude::*;
 use std::f64::consts::TAU;
@@ -95,6 +94,7 @@ pub(crate) fn refine_device(
     }
     let worst = !matches!(aggregate, Aggregate::Mean);
     let total_weight: f64 = cases.iter().map(|k| k.weight).sum();
+    let settings = qp::settings();
     while iterations < max_iterations {
         iterations += 1;
         let locals: Vec<Local> = (0..cases.len())
@@ -175,64 +175,46 @@ pub(crate) fn refine_device(
             *v = rho;
         }
         // Nonnegative rows first: constraints, slacks, bounds, trust region.
-        let mut a_rows: Vec<Vec<f64>> = Vec::new();
-        let mut b: Vec<f64> = Vec::new();
+        let mut a = Rows::new(nx);
+        let mut line = vec![0.0; nx];
         let mut s = slack_at;
         for l in &locals {
             for (value, grad) in &l.rows {
-                let mut line = vec![0.0; nx];
+                line.fill(0.0);
                 for (g, &i) in grad.iter().zip(&l.index) {
                     line[i] += g * spans[i];
                 }
                 line[s] = -1.0;
-                a_rows.push(line);
-                b.push(-value - INSIDE);
+                a.push_dense(&line, -value - INSIDE);
                 s += 1;
             }
         }
         for i in slack_at..nx {
-            let mut line = vec![0.0; nx];
-            line[i] = -1.0;
-            a_rows.push(line);
-            b.push(0.0);
+            a.push(&[(i, -1.0)], 0.0);
         }
-        box_rows(&bounds, &x, &spans, radius, nx, &mut a_rows, &mut b);
-        let mut cones: Vec<SupportedConeT<f64>> = vec![NonnegativeConeT(a_rows.len())];
+        box_rows(&bounds, &x, &spans, radius, &mut a);
+        let mut cones: Vec<SupportedConeT<f64>> = vec![NonnegativeConeT(a.len())];
         if worst {
             // |r_k + J_k S u| <= sqrt(N_k) t, as s = b - A z in the second-order cone.
             for l in &locals {
                 let samples = (l.r.len() / 2).max(1) as f64;
-                let mut line = vec![0.0; nx];
-                line[t_at] = -samples.sqrt();
-                a_rows.push(line);
-                b.push(0.0);
+                a.push(&[(t_at, -samples.sqrt())], 0.0);
                 for (ri, row) in l.r.iter().zip(&l.jac) {
-                    let mut line = vec![0.0; nx];
+                    line.fill(0.0);
                     for (g, &i) in row.iter().zip(&l.index) {
                         line[i] -= g * spans[i];
                     }
-                    a_rows.push(line);
-                    b.push(*ri);
+                    a.push_dense(&line, *ri);
                 }
                 cones.push(SecondOrderConeT(1 + l.r.len()));
             }
         }
-        // The upper triangle of P is what clarabel reads.
-        for (a, row) in p.iter_mut().enumerate() {
-            for v in row.iter_mut().take(a) {
-                *v = 0.0;
-            }
-        }
-        let Ok(settings) = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(200)
-            .build()
-        else {
+        let Some(settings) = settings.clone() else {
             break;
         };
-        let p_csc = CscMatrix::from(&p);
-        let a_csc = CscMatrix::from(&a_rows);
-        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, settings) else {
+        let p_csc = qp::upper_triangle(&p, nx);
+        let a_csc = a.csc();
+        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &a.b, &cones, settings) else {
             break;
         };
         solver.solve();

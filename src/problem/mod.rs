@@ -2,12 +2,16 @@
 //! line where it can, and the reason.
 
 mod adjustment;
+pub mod cohort;
+pub mod family;
 mod leg_file;
 mod patient;
 mod seeds;
 mod synthesis;
 
 pub use adjustment::{Adjustment, SLIDING};
+pub use cohort::SweepPatient;
+pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use patient::{GaitSource, PatientSpec};
 pub use seeds::{SeedDesign, SeedDesigns};

@@ -238,7 +238,7 @@ impl SeedDesigns {
         }
         Ok(SeedDesigns {
             file: path.to_path_buf(),
-            sha256: crate::report::sha256_hex(text.as_bytes()),
+            sha256: crate::store::sha256_hex(text.as_bytes()),
             designs,
         })
     }

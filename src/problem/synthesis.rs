@@ -1,5 +1,5 @@
 //! Synthesis problem files: the leg's topology, which of its dimensions are searched and within
-//! what bounds, the femur and tibia modules, the patient, the objective, the constraints and the
+//! what bounds, the femur and tibia modules, the patient, the constraints and the
 //! budget.
 //!
 //! ```toml
@@ -21,9 +21,6 @@
 //! [modules]                   # adjustment ranges; AF = thigh, FM = shank of the patient
 //! AF = [350.0, 550.0]
 //! FM = [350.0, 550.0]
-//!
-//! [objective]
-//! minimise = "path_rms_mm"
 //!
 //! [modes]                     # "search", +1 or -1
 //! mode_B = "search"
@@ -129,7 +126,7 @@ impl ModeChoice {
 /// let b = Budget { evaluations: 1000, seconds: None, seed: 1, keep: 10 };
 /// assert!(b.reproducible());
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Budget {
     /// Objective evaluations of the global stage, over all starts.
     pub evaluations: u64,
@@ -377,7 +374,8 @@ struct RawSynthesis {
     fixed: BTreeMap<String, Spanned<f64>>,
     modules: RawModules,
     modes: Option<RawModes>,
-    objective: Option<RawObjective>,
+    /// Refused with a message: the objective is always the path RMS.
+    objective: Option<Spanned<toml::Value>>,
     constraints: Option<RawConstraints>,
     budget: RawBudget,
     seed_designs: Option<Spanned<String>>,
@@ -408,15 +406,6 @@ struct RawModes {
     mode_B: Option<Spanned<toml::Value>>,
     mode_G: Option<Spanned<toml::Value>>,
 }
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawObjective {
-    minimise: Spanned<String>,
-}
-
-/// The objectives the optimiser can minimise.
-pub const OBJECTIVES: [&str; 1] = ["path_rms_mm"];
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -455,18 +444,14 @@ pub fn parse_synthesis_problem(
     let file = file.as_ref();
     let raw: RawSynthesis = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let _ = &raw.description;
-    if let Some(o) = &raw.objective
-        && !OBJECTIVES.contains(&o.minimise.get_ref().as_str())
-    {
+    // The optimiser minimises the path RMS under the constraints, always; a section that
+    // claimed to choose would be a promise the search does not keep.
+    if let Some(o) = &raw.objective {
         return Err(ProblemError::new(
             file,
-            Some(line_of(text, o.minimise.span().start)),
-            Some("objective.minimise"),
-            format!(
-                "the optimiser minimises {}, got {:?}",
-                OBJECTIVES.join(" or "),
-                o.minimise.get_ref()
-            ),
+            Some(line_of(text, o.span().start)),
+            Some("objective"),
+            "is not a setting: the search always minimises path_rms_mm under [constraints]; remove the section",
         ));
     }
     let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));

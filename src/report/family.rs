@@ -2,21 +2,25 @@
 //! design file per patient and a coverage plot.
 
 use super::plots;
+use super::records::{
+    DeviceAdjustments, DeviceRecord, FamilyManifest, FramesManifest, InputFile, LengthSlot,
+    ModuleRange, PivotSlot, Tool, to_json,
+};
 use super::synthesis::design_toml;
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::optimise::RankedDesign;
+use crate::optimise::frames::{Frame, Try};
+use crate::optimise::{FamilyOutcome, Setting};
 use crate::problem::Adjustment;
-use crate::problem::GaitSource;
-use crate::sweep::family::{Family, FamilyOutcome, Setting};
-use crate::sweep::frames::{Frame, Try};
+use crate::problem::Family;
 use std::fmt::Write as _;
 
 /// Every result file of a family run except the manifest.
 ///
 /// ```no_run
 /// use exosynth::report::{Provenance, family_files};
-/// use exosynth::sweep::family::{optimise_family, parse_family};
+/// use exosynth::{optimise::optimise_family, problem::parse_family};
 /// let file = std::path::Path::new("problems/family-1500-1900.toml");
 /// let text = std::fs::read_to_string(file).unwrap();
 /// let family = parse_family(file, &text).unwrap();
@@ -31,112 +35,28 @@ pub fn family_files(
 ) -> Result<Vec<ResultFile>, Error> {
     let p = &family.problem;
     let mut files = Vec::new();
-    let gait_file = match &p.patient.gait {
-        GaitSource::Normative => None,
-        GaitSource::File(g) => {
-            let table = std::fs::read(g).map_err(|source| Error::Write {
-                path: g.clone(),
-                source,
-            })?;
-            files.push(ResultFile::new("gait.csv", table));
-            Some("gait.csv")
-        }
-    };
-    // The device: the shared dimensions (each adjustable pivot at its slot's centre), and
-    // each adjustment's range.
-    let mut device = String::new();
-    let _ = writeln!(device, "# {}", provenance.line());
-    let adjusted: Vec<&str> = family.adjustments.iter().map(|a| a.name()).collect();
-    let _ = writeln!(
-        device,
-        "# One frame for {} patients; set {} per patient (settings.csv).",
-        outcome.settings.len(),
-        ["AF", "FM"]
-            .iter()
-            .chain(&adjusted)
-            .copied()
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    if let Some(first) = outcome.settings.first() {
-        let shared = p.design(
-            &outcome.device,
-            first.design.af,
-            first.design.fm,
-            first.design.mode_b,
-            first.design.mode_g,
-        );
-        for (k, v) in shared.named_parameters() {
-            if k == "AF" || k == "FM" {
-                continue;
-            }
-            let name = if k.contains('.') {
-                format!("\"{k}\"")
-            } else {
-                k.to_string()
-            };
-            let slot = adjusted.contains(&k) || (k.starts_with("D.") && adjusted.contains(&"D"));
-            let note = if slot { "   # the slot's centre" } else { "" };
-            let _ = writeln!(device, "{name} = {v:?}{note}");
-        }
+    let gait_file = super::copy_gait(&p.patient.gait, &mut files)?;
+    if let Some(record) = device_record(family, outcome) {
+        let mut device = String::new();
+        let _ = writeln!(device, "# {}", provenance.line());
+        let set: Vec<&str> = ["AF", "FM"]
+            .into_iter()
+            .chain(family.adjustments.iter().map(|a| a.name()))
+            .collect();
         let _ = writeln!(
             device,
-            "mode_B = {}\nmode_G = {}",
-            shared.mode_b.as_int(),
-            shared.mode_g.as_int()
+            "# One frame for {} patients; set {} per patient (settings.csv). [dimensions] holds\n\
+             # what they share, each adjustable pivot at its slot's centre; [adjustment] what each sets.",
+            outcome.settings.len(),
+            set.join(", ")
         );
-        let used = |f: &dyn Fn(&Setting) -> f64| {
-            let v: Vec<f64> = outcome.settings.iter().map(f).collect();
-            crate::linkage::leg::extent(&v)
-        };
-        let (a, b) = (used(&|s| s.design.af), used(&|s| s.design.fm));
-        let _ = writeln!(
-            device,
-            "\n[adjustment]\nAF_mm = [{:?}, {:?}]   # module range {:?}\nFM_mm = [{:?}, {:?}]   # module range {:?}",
-            a.0, a.1, p.femur_range_mm, b.0, b.1, p.tibia_range_mm
-        );
-        for (j, adj) in family.adjustments.iter().enumerate() {
-            let (lo, hi) = adj.setting_range();
-            let off = used(&|s| s.offsets_mm[j]);
-            match adj {
-                Adjustment::Length {
-                    parameter,
-                    travel_mm,
-                } => {
-                    let c = if *parameter == "AB" {
-                        shared.ab
-                    } else {
-                        shared.fg
-                    };
-                    let module = if *parameter == "AB" { "femur" } else { "tibia" };
-                    let _ = writeln!(
-                        device,
-                        "{parameter}_mm = [{:?}, {:?}]   # a {travel_mm} mm slot on the {module} module; patients use [{:?}, {:?}]",
-                        c + lo,
-                        c + hi,
-                        c + off.0,
-                        c + off.1
-                    );
-                }
-                Adjustment::Slot {
-                    slot_deg,
-                    travel_mm,
-                } => {
-                    let (sn, cs) = slot_deg.to_radians().sin_cos();
-                    let end = |t: f64| [shared.d.x + t * cs, shared.d.y + t * sn];
-                    let _ = writeln!(
-                        device,
-                        "D_slot = {{ slot_deg = {slot_deg:?}, travel_mm = {travel_mm:?}, from = {:?}, to = {:?} }}   # patients use offsets [{:?}, {:?}] mm",
-                        end(lo),
-                        end(hi),
-                        off.0,
-                        off.1
-                    );
-                }
-            }
-        }
+        let body = toml::to_string(&record).map_err(|e| Error::Write {
+            path: "device.toml".into(),
+            source: std::io::Error::other(e),
+        })?;
+        device.push_str(&body);
+        files.push(ResultFile::new("device.toml", device));
     }
-    files.push(ResultFile::new("device.toml", device));
     let mut csv = String::new();
     let _ = writeln!(csv, "# {}", provenance.line());
     let _ = writeln!(
@@ -427,4 +347,153 @@ pub fn frames_files(
     })?;
     files.push(ResultFile::new("frames.svg", svg));
     Ok(files)
+}
+
+/// manifest.json of a `family` run.
+pub fn family_manifest(
+    family: &Family,
+    outcome: &FamilyOutcome,
+    provenance: &Provenance,
+    wall_s: f64,
+    threads: usize,
+) -> String {
+    to_json(&FamilyManifest {
+        tool: Tool::this(),
+        family_sha256: provenance.problem_sha256.clone(),
+        problem: family.problem_file.display().to_string(),
+        seed_designs: InputFile::seeds(&family.problem.seed_designs),
+        aggregate: format!("{:?}", family.aggregate),
+        adjustments: family
+            .adjustments
+            .iter()
+            .map(|a| format!("{a:?}"))
+            .collect(),
+        patients: outcome.settings.len(),
+        served: outcome.served(family.threshold_mm),
+        served_share: outcome.served_share(family.threshold_mm),
+        evaluations: outcome.evaluations,
+        inner_evaluations: outcome.inner_evaluations,
+        wall_time_s: wall_s,
+        threads,
+        reproducible: family.problem.budget.reproducible(),
+    })
+}
+
+/// manifest.json of a `family --frames` run.
+pub fn frames_manifest(
+    family: &Family,
+    frames: usize,
+    tries: usize,
+    provenance: &Provenance,
+    wall_s: f64,
+    threads: usize,
+) -> String {
+    to_json(&FramesManifest {
+        tool: Tool::this(),
+        family_sha256: provenance.problem_sha256.clone(),
+        problem: family.problem_file.display().to_string(),
+        frames,
+        tries,
+        evaluations_per_try: family.problem.budget.evaluations,
+        path_rms_threshold_mm: family.threshold_mm,
+        wall_time_s: wall_s,
+        threads,
+        reproducible: family.problem.budget.reproducible(),
+    })
+}
+
+/// The record of a family's device: the shared dimensions, the modes, and each adjustment's
+/// slot and the part of it the patients use (none without patients).
+///
+/// ```no_run
+/// # use exosynth::{optimise::optimise_family, problem::parse_family};
+/// # let file = std::path::Path::new("problems/family-1500-1900.toml");
+/// # let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// # let outcome = optimise_family(&family, &Default::default()).unwrap();
+/// let d = exosynth::report::device_record(&family, &outcome).unwrap();
+/// assert_eq!(d.patients, outcome.settings.len());
+/// assert!(d.shared("AF").is_none() && d.shared("DE").is_some());
+/// ```
+pub fn device_record(family: &Family, outcome: &FamilyOutcome) -> Option<DeviceRecord> {
+    let p = &family.problem;
+    let first = outcome.settings.first()?;
+    let shared = p.design(
+        &outcome.device,
+        first.design.af,
+        first.design.fm,
+        first.design.mode_b,
+        first.design.mode_g,
+    );
+    let used = |f: &dyn Fn(&Setting) -> f64| {
+        let v: Vec<f64> = outcome.settings.iter().map(f).collect();
+        let (lo, hi) = crate::linkage::leg::extent(&v);
+        [lo, hi]
+    };
+    let range = |r: (f64, f64)| [r.0, r.1];
+    let mut adjustment = DeviceAdjustments {
+        AF: ModuleRange {
+            used_mm: used(&|s| s.design.af),
+            range_mm: range(p.femur_range_mm),
+        },
+        FM: ModuleRange {
+            used_mm: used(&|s| s.design.fm),
+            range_mm: range(p.tibia_range_mm),
+        },
+        AB: None,
+        FG: None,
+        D: None,
+    };
+    for (j, adj) in family.adjustments.iter().enumerate() {
+        let (lo, hi) = adj.setting_range();
+        let off = used(&|s| s.offsets_mm[j]);
+        match *adj {
+            Adjustment::Length {
+                parameter,
+                travel_mm,
+            } => {
+                let (c, module) = if parameter == "AB" {
+                    (shared.ab, "femur")
+                } else {
+                    (shared.fg, "tibia")
+                };
+                let slot = LengthSlot {
+                    module: module.into(),
+                    travel_mm,
+                    slot_mm: [c + lo, c + hi],
+                    used_mm: [c + off[0], c + off[1]],
+                };
+                if parameter == "AB" {
+                    adjustment.AB = Some(slot);
+                } else {
+                    adjustment.FG = Some(slot);
+                }
+            }
+            Adjustment::Slot {
+                slot_deg,
+                travel_mm,
+            } => {
+                let (sn, cs) = slot_deg.to_radians().sin_cos();
+                let end = |t: f64| [shared.d.x + t * cs, shared.d.y + t * sn];
+                adjustment.D = Some(PivotSlot {
+                    slot_deg,
+                    travel_mm,
+                    from: end(lo),
+                    to: end(hi),
+                    used_offsets_mm: off,
+                });
+            }
+        }
+    }
+    Some(DeviceRecord {
+        patients: outcome.settings.len(),
+        mode_B: shared.mode_b.as_int(),
+        mode_G: shared.mode_g.as_int(),
+        dimensions: shared
+            .named_parameters()
+            .into_iter()
+            .filter(|(k, _)| *k != "AF" && *k != "FM")
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+        adjustment,
+    })
 }

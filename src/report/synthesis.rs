@@ -2,65 +2,27 @@
 //! `analyse` accepts, the manifest, and plots of the best design and of convergence.
 
 use super::plots;
+use super::records::{
+    InputFile, RefinementRecord, SearchSettings, StageRecord, SynthesisManifest, Tool, to_json,
+};
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::fit::{Metrics, evaluate};
 use crate::gait::{Target, ThighReference};
 use crate::linkage::leg::LegDesign;
 use crate::optimise::{Outcome, RankedDesign};
-use crate::problem::{GaitSource, SynthesisProblem};
-use serde::Serialize;
+use crate::problem::SynthesisProblem;
 use std::fmt::Write as _;
 
 /// The metric columns of designs.csv, in order: the `--json` names of [`Metrics`].
-pub const METRIC_COLUMNS: [&str; 19] = [
-    "path_rms_mm",
-    "path_max_mm",
-    "shape_mm",
-    "hip_rom_deg",
-    "knee_rom_deg",
-    "target_hip_rom_deg",
-    "target_knee_rom_deg",
-    "hip_rom_error_deg",
-    "knee_rom_error_deg",
-    "hip_rms_deg",
-    "knee_rms_deg",
-    "min_transmission_deg",
-    "hip_flexion_min_deg",
-    "hip_flexion_max_deg",
-    "knee_flexion_min_deg",
-    "knee_flexion_max_deg",
-    "assembly_margin_mm",
-    "phase_offset_deg",
-    "direction",
-];
+pub const METRIC_COLUMNS: [&str; 19] = Metrics::NAMES;
 
 fn metric_values(m: &Metrics) -> [f64; 19] {
-    [
-        m.path_rms_mm,
-        m.path_max_mm,
-        m.shape_mm,
-        m.hip_rom_deg,
-        m.knee_rom_deg,
-        m.target_hip_rom_deg,
-        m.target_knee_rom_deg,
-        m.hip_rom_error_deg,
-        m.knee_rom_error_deg,
-        m.hip_rms_deg,
-        m.knee_rms_deg,
-        m.min_transmission_deg,
-        m.hip_flexion_min_deg,
-        m.hip_flexion_max_deg,
-        m.knee_flexion_min_deg,
-        m.knee_flexion_max_deg,
-        m.assembly_margin_mm,
-        m.phase_offset_deg,
-        f64::from(m.direction),
-    ]
+    m.named().map(|(_, v)| v)
 }
 
 /// The design's parameters under their problem-file names.
-fn parameter_columns(d: &LegDesign) -> [(&'static str, f64); 13] {
+pub(super) fn parameter_columns(d: &LegDesign) -> [(&'static str, f64); 13] {
     d.named_parameters()
 }
 
@@ -180,16 +142,7 @@ fn toml_float(v: f64) -> String {
     }
 }
 
-#[derive(Serialize)]
-struct StageJson {
-    start: String,
-    seed: u64,
-    evaluations: u64,
-    stopped: String,
-    best_rank_key: f64,
-}
-
-/// manifest.json: how the run was made. The only file with times in it.
+/// manifest.json of an `optimise` run: how it was made. The only file with times in it.
 pub fn manifest_json(
     problem: &SynthesisProblem,
     problem_file: &str,
@@ -198,47 +151,49 @@ pub fn manifest_json(
     wall_s: f64,
     threads: usize,
 ) -> String {
-    let json = serde_json::json!({
-        "tool": "exosynth",
-        "version": env!("CARGO_PKG_VERSION"),
-        "problem_file": problem_file,
-        "problem_sha256": provenance.problem_sha256,
-        "command": provenance.command,
-        "seed": problem.budget.seed,
-        "seed_designs": problem.seed_designs.as_ref().map(|s| serde_json::json!({
-            "file": s.file.display().to_string(),
-            "sha256": s.sha256,
-            "designs": s.designs.len(),
-        })),
-        "reproducible": problem.budget.reproducible(),
-        "settings": {
-            "budget": problem.budget,
-            "constraints": problem.constraints,
-            "global_stage": "differential evolution (current-to-pbest/1/bin, argmin Solver), restarts of population 5 per dimension stopped on stagnation (0.01 over 30 generations); 2 per start, then waves of 8 over the 3 best starts until the budget is spent; the best 4 designs by the full metrics and the best 8 by the stage's key are refined",
-            "starts": outcome.stages.len(),
-            "local_refinement": "SQP with Gauss-Newton Hessian, QPs by clarabel, elastic linearised constraints at their active crank angles, box trust region; forward-mode AD (num-dual)",
+    to_json(&SynthesisManifest {
+        tool: Tool::this(),
+        command: provenance.command.clone(),
+        problem_file: problem_file.into(),
+        problem_sha256: provenance.problem_sha256.clone(),
+        seed: problem.budget.seed,
+        seed_designs: InputFile::seeds(&problem.seed_designs),
+        reproducible: problem.budget.reproducible(),
+        settings: SearchSettings {
+            budget: problem.budget,
+            constraints: problem.constraints,
+            global_stage: "differential evolution (current-to-pbest/1/bin, argmin Solver) in restarts of population 5 per dimension, each stopped on stagnation (0.01 over 30 generations) or at 1/16 of the budget; waves of 2 restarts of every start, then of the best 6, 4 and 3 starts until the budget is spent; seed designs in restarts of their own; the best 4 designs by the full metrics and the best 8 by the stage's key are refined".into(),
+            starts: outcome.stages.len(),
+            local_refinement: "SQP with Gauss-Newton Hessian, QPs by clarabel, elastic linearised constraints at their active crank angles, box trust region; forward-mode AD (num-dual)".into(),
         },
-        "evaluations": outcome.evaluations,
-        "wall_time_s": wall_s,
-        "threads": threads,
-        "refinements": outcome.refinements.iter().map(|(start, r)| serde_json::json!({
-            "start": start.label(),
-            "iterations": r.iterations,
-            "steps_kept": r.accepted,
-            "kkt_residual": r.kkt_residual,
-            "stopped": r.stopped,
-            "rank_key_before": r.key_before,
-            "rank_key_after": r.key_after,
-        })).collect::<Vec<_>>(),
-        "stages": outcome.stages.iter().map(|s| StageJson {
-            start: s.start.label(),
-            seed: s.start.seed,
-            evaluations: s.evaluations,
-            stopped: s.stopped.clone(),
-            best_rank_key: s.best,
-        }).collect::<Vec<_>>(),
-    });
-    serde_json::to_string_pretty(&json).unwrap_or_default()
+        evaluations: outcome.evaluations,
+        wall_time_s: wall_s,
+        threads,
+        refinements: outcome
+            .refinements
+            .iter()
+            .map(|(start, r)| RefinementRecord {
+                start: start.label(),
+                iterations: r.iterations,
+                steps_kept: r.accepted,
+                kkt_residual: r.kkt_residual,
+                stopped: r.stopped.clone(),
+                rank_key_before: r.key_before,
+                rank_key_after: r.key_after,
+            })
+            .collect(),
+        stages: outcome
+            .stages
+            .iter()
+            .map(|s| StageRecord {
+                start: s.start.label(),
+                seed: s.start.seed,
+                evaluations: s.evaluations,
+                stopped: s.stopped.clone(),
+                best_rank_key: s.best,
+            })
+            .collect(),
+    })
 }
 
 /// The ranked summary for `--json`.
@@ -294,17 +249,7 @@ pub fn synthesis_files(
         "designs.csv",
         designs_csv(outcome, provenance),
     )];
-    let gait_file = match &problem.patient.gait {
-        GaitSource::Normative => None,
-        GaitSource::File(p) => {
-            let table = std::fs::read(p).map_err(|source| Error::Write {
-                path: p.clone(),
-                source,
-            })?;
-            files.push(ResultFile::new("gait.csv", table));
-            Some("gait.csv")
-        }
-    };
+    let gait_file = super::copy_gait(&problem.patient.gait, &mut files)?;
     for (i, d) in outcome.designs.iter().enumerate() {
         files.push(ResultFile::new(
             format!("design-{}.toml", i + 1),
@@ -319,10 +264,8 @@ pub fn synthesis_files(
         ));
     }
     if let Some(best) = outcome.designs.first() {
-        let fit = evaluate(&best.design, target).map_err(|e| Error::Plot {
-            name: "best design".into(),
-            reason: e.to_string(),
-        })?;
+        let fit = evaluate(&best.design, target)
+            .map_err(|e| Error::Solver(format!("re-evaluating the best design: {e}")))?;
         files.extend(super::leg::fit_plots(
             &format!("{} design 1", problem.name),
             "design 1",
@@ -331,10 +274,10 @@ pub fn synthesis_files(
             &fit,
             provenance,
         )?);
-        let linkage = best.design.linkage().map_err(|e| Error::Plot {
-            name: "best-linkage.svg".into(),
-            reason: e.to_string(),
-        })?;
+        let linkage = best
+            .design
+            .linkage()
+            .map_err(|e| Error::Solver(format!("assembling the best design: {e}")))?;
         let cycle = linkage.simulate(&crate::linkage::CrankGrid::uniform(
             crate::fit::TURN_SAMPLES,
         ));

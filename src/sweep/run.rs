@@ -1,76 +1,243 @@
-//! Running a sweep: each job's files are rendered in memory, written into a temporary folder
-//! beside their final place, fsynced, and the folder renamed into place. A killed run leaves no
-//! half-written job; `resume` skips the jobs whose folder is in place.
+//! Running a sweep: each job's files are rendered in memory and committed as one folder
+//! ([`crate::store::commit_dir`]). A killed run leaves no half-written job; `resume` skips the
+//! jobs whose folder is in place.
 
 use super::{Job, Sweep};
 use crate::Error;
 use crate::optimise::optimise;
-use crate::report::{self, Provenance, ResultFile};
-use serde::{Deserialize, Serialize};
+use crate::problem::ProblemError;
+use crate::report::records::{
+    BestDesign, InputFile, JobRecord, JobStatus, SweepManifest, Tool, VariantRecord, read_json,
+    to_json,
+};
+use crate::report::{self, Provenance, ResultFile, sha256_hex};
+use crate::store::{commit_dir, remove_leftovers, write_atomic};
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// What a committed job records about itself (job.json): no times, so it is reproducible.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct JobRecord {
-    /// The job's place in the sweep's job order.
-    pub index: usize,
-    /// The job's folder, relative to the sweep's.
-    pub dir: String,
-    /// The patient's id.
-    pub patient: String,
-    /// Height, mm, where given.
-    pub height_mm: Option<f64>,
-    /// Thigh, mm, as used.
-    pub thigh_mm: Option<f64>,
-    /// Shank, mm, as used.
-    pub shank_mm: Option<f64>,
-    /// The variant.
-    pub variant: String,
-    /// The seed.
-    pub seed: u64,
-    /// "done" or "failed".
-    pub status: String,
-    /// Why it failed, if it did.
-    pub reason: Option<String>,
-    /// Global-stage evaluations.
-    pub evaluations: u64,
-    /// The best design's metrics and parameters, by their designs.csv names.
-    pub best: Option<serde_json::Value>,
-    /// Whether the best design meets every constraint.
-    pub feasible: Option<bool>,
+/// How a sweep runs: where, whether it resumes, which shard, and the flag that stops it.
+///
+/// ```
+/// use exosynth::sweep::SweepOptions;
+/// let stop = std::sync::atomic::AtomicBool::new(false);
+/// let o = SweepOptions { resume: true, ..SweepOptions::new("results", &stop) };
+/// assert!(o.resume && !o.force && o.shard.is_none());
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct SweepOptions<'a> {
+    /// The folder that receives `<out>/<sweep name>/`.
+    pub out: &'a Path,
+    /// Keep the jobs already committed there.
+    pub resume: bool,
+    /// Resume even into a folder a different sweep file made.
+    pub force: bool,
+    /// Run only shard i of n (1-based): the jobs whose index is i-1 modulo n.
+    pub shard: Option<(usize, usize)>,
+    /// Set (by Ctrl-C) to stop after the running job.
+    pub stop: &'a AtomicBool,
 }
 
-/// Writes `files` into `dir` as one commit: a temporary folder, every file fsynced, then one
-/// rename. An existing `dir` is replaced.
-pub fn commit_dir(dir: &Path, files: &[ResultFile]) -> Result<(), Error> {
-    let err = |path: &Path, source| Error::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    let parent = dir.parent().unwrap_or(Path::new("."));
-    fs::create_dir_all(parent).map_err(|e| err(parent, e))?;
-    let leaf = dir
+impl<'a> SweepOptions<'a> {
+    /// A fresh, whole run into `out`.
+    pub fn new(out: impl Into<&'a Path>, stop: &'a AtomicBool) -> Self {
+        SweepOptions {
+            out: out.into(),
+            resume: false,
+            force: false,
+            shard: None,
+            stop,
+        }
+    }
+}
+
+/// How a sweep run went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepReport {
+    /// Every job's record, in job order.
+    pub records: Vec<JobRecord>,
+    /// Jobs skipped because `resume` found them committed.
+    pub skipped: usize,
+    /// The sweep's results folder.
+    pub root: PathBuf,
+}
+
+impl SweepReport {
+    /// Jobs that failed.
+    pub fn failed(&self) -> usize {
+        self.records.iter().filter(|r| !r.done()).count()
+    }
+}
+
+/// summary.csv and the plots across sizes, from the job records (in job order).
+pub(super) fn write_summary(
+    root: &Path,
+    name: &str,
+    records: &[JobRecord],
+    provenance: &Provenance,
+) -> Result<(), Error> {
+    let mut files = vec![ResultFile::new(
+        "summary.csv",
+        summary_csv(records, provenance),
+    )];
+    files.extend(size_plots(name, records, provenance)?);
+    crate::store::write_files(root, &files)
+}
+
+fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
+}
+
+/// The command that reproduces a sweep, for its result files.
+pub(super) fn sweep_provenance(sweep_file: &str, sha256: String) -> Provenance {
+    let name = Path::new(sweep_file)
         .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
+        .map(|f| f.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = parent.join(format!(".{leaf}.tmp-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&tmp);
-    fs::create_dir_all(&tmp).map_err(|e| err(&tmp, e))?;
-    for f in files {
-        let path = tmp.join(&f.name);
-        let mut file = fs::File::create(&path).map_err(|e| err(&path, e))?;
-        std::io::Write::write_all(&mut file, &f.bytes).map_err(|e| err(&path, e))?;
-        file.sync_all().map_err(|e| err(&path, e))?;
+    Provenance {
+        command: format!("exosynth sweep {name}"),
+        problem_sha256: sha256,
     }
-    if dir.exists() {
-        fs::remove_dir_all(dir).map_err(|e| err(dir, e))?;
+}
+
+/// Runs every job of a sweep into `<out>/<name>/`, committing each job on its own.
+///
+/// With `resume`, jobs whose folder is already committed are kept as they are; a folder made
+/// by a different sweep file (another sha256) is refused unless `force`. Without `resume`, the
+/// folder is started afresh. `progress(done, total, record, skipped)` is called after each job.
+pub fn run_sweep(
+    sweep: &Sweep,
+    sweep_file: &Path,
+    options: SweepOptions,
+    mut progress: impl FnMut(usize, usize, &JobRecord, bool),
+) -> Result<SweepReport, Error> {
+    let SweepOptions {
+        out,
+        resume,
+        force,
+        shard,
+        stop,
+    } = options;
+    let started = unix_now();
+    let root = out.join(&sweep.name);
+    let sweep_sha = sha256_hex(&crate::store::read(sweep_file)?);
+    let manifest_path = root.join("manifest.json");
+    if resume {
+        if manifest_path.is_file() {
+            let old: SweepManifest = read_json(&manifest_path)?;
+            if old.sweep_sha256 != sweep_sha && !force {
+                return Err(ProblemError::new(
+                    &root,
+                    None,
+                    None,
+                    format!(
+                        "was made by a different sweep file (sha256 {}, this one is {sweep_sha}); resume into it with --force, or run without --resume to start afresh",
+                        old.sweep_sha256
+                    ),
+                )
+                .into());
+            }
+        }
+    } else if root.exists() {
+        fs::remove_dir_all(&root).map_err(|source| Error::Write {
+            path: root.clone(),
+            source,
+        })?;
     }
-    fs::rename(&tmp, dir).map_err(|e| err(dir, e))?;
-    if let Ok(d) = fs::File::open(parent) {
-        let _ = d.sync_all();
+    fs::create_dir_all(&root).map_err(|source| Error::Write {
+        path: root.clone(),
+        source,
+    })?;
+    // A killed run may have left temporary folders and files behind; they were never
+    // committed, so they go.
+    remove_leftovers(&root);
+    // A manifest first, so that a killed run can be resumed against the right sweep.
+    let inputs = sweep
+        .inputs
+        .iter()
+        .map(|p| {
+            Ok(InputFile {
+                file: p.display().to_string(),
+                sha256: sha256_hex(&crate::store::read(p)?),
+                designs: None,
+            })
+        })
+        .collect::<Result<Vec<_>, Error>>()?;
+    let manifest = |finished: Option<u64>, records: &[JobRecord], skipped: usize| SweepManifest {
+        tool: Tool::this(),
+        git_commit: option_env!("EXOSYNTH_GIT_COMMIT")
+            .unwrap_or("unknown")
+            .into(),
+        sweep: sweep.name.clone(),
+        sweep_file: sweep_file.display().to_string(),
+        sweep_sha256: sweep_sha.clone(),
+        inputs: inputs.clone(),
+        seeds: sweep.seeds.clone(),
+        variants: sweep
+            .variants
+            .iter()
+            .map(|v| VariantRecord {
+                name: v.name.clone(),
+                problem: v.problem_file.display().to_string(),
+                constraints: v.problem.constraints,
+                budget: v.problem.budget,
+            })
+            .collect(),
+        threads: rayon::current_num_threads(),
+        started_unix_s: started,
+        finished_unix_s: finished,
+        jobs: sweep.jobs().len(),
+        shard: shard.map(|(i, n)| format!("{i}/{n}")),
+        stopped_early: stop.load(Ordering::Relaxed),
+        jobs_done: records.iter().filter(|r| r.done()).count(),
+        jobs_failed: records.iter().filter(|r| !r.done()).count(),
+        jobs_skipped_on_resume: skipped,
+    };
+    write_atomic(&manifest_path, to_json(&manifest(None, &[], 0)).as_bytes())?;
+    // A shard i of n runs the jobs whose index is i-1 modulo n: a fixed slice of the job order.
+    let jobs: Vec<Job> = sweep
+        .jobs()
+        .into_iter()
+        .filter(|j| shard.is_none_or(|(i, n)| j.index % n == i - 1))
+        .collect();
+    // No per-job state is held while the sweep runs: a committed job lives on disk only, and
+    // the summary reads the records back at the end.
+    let mut skipped = 0;
+    let mut ran = Vec::new();
+    for (i, job) in jobs.iter().enumerate() {
+        // Ctrl-C: the running job finished; stop before the next.
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        ran.push(job.index);
+        if resume && let Some(r) = committed(&root, sweep, job) {
+            skipped += 1;
+            progress(i + 1, jobs.len(), &r, true);
+            continue;
+        }
+        let (record, files) = run_job(sweep, job)?;
+        commit_dir(&root.join(sweep.job_dir(job)), &files)?;
+        progress(i + 1, jobs.len(), &record, false);
     }
-    Ok(())
+    let records: Vec<JobRecord> = jobs
+        .iter()
+        .filter(|j| ran.contains(&j.index))
+        .filter_map(|j| committed(&root, sweep, j))
+        .collect();
+    let provenance = sweep_provenance(&sweep_file.display().to_string(), sweep_sha.clone());
+    write_summary(&root, &sweep.name, &records, &provenance)?;
+    write_atomic(
+        &manifest_path,
+        to_json(&manifest(Some(unix_now()), &records, skipped)).as_bytes(),
+    )?;
+    Ok(SweepReport {
+        records,
+        skipped,
+        root,
+    })
 }
 
 /// Runs one job and renders its files (designs, design files, plots, job.json). A job whose
@@ -88,29 +255,29 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
         shank_mm: sizes.map(|s| s.shank_mm),
         variant: variant.name.clone(),
         seed: job.seed,
-        status: "done".into(),
+        status: JobStatus::Done,
         reason: None,
         evaluations: 0,
         best: None,
-        feasible: None,
     };
     let result = problem
         .patient
         .target()
+        .map_err(Error::from)
         .and_then(|target| optimise(&problem, &target, &Default::default()).map(|o| (target, o)));
     let mut files = Vec::new();
     match result {
-        Err(e) => {
-            record.status = "failed".into();
+        // Bad input for this patient (a size the modules cannot hold): the job fails, the
+        // sweep goes on. A solver fault stops the sweep.
+        Err(Error::Input(e)) => {
+            record.status = JobStatus::Failed;
             record.reason = Some(e.to_string());
         }
+        Err(e) => return Err(e),
         Ok((target, outcome)) => {
             record.evaluations = outcome.evaluations;
             if let Some(best) = outcome.designs.first() {
-                let json: serde_json::Value =
-                    serde_json::from_str(&report::ranked_json(&outcome)).unwrap_or_default();
-                record.best = json["designs"].get(0).cloned();
-                record.feasible = Some(best.feasible());
+                record.best = Some(BestDesign::of(best));
                 if !best.feasible() {
                     record.reason = Some(format!(
                         "the best design misses the constraints by {:.4}",
@@ -118,10 +285,10 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
                     ));
                 }
             } else {
-                record.status = "failed".into();
+                record.status = JobStatus::Failed;
                 record.reason = Some("no design could be evaluated".into());
             }
-            let problem_text = fs::read(&variant.problem_file).unwrap_or_default();
+            let problem_text = crate::store::read(&variant.problem_file)?;
             let provenance = Provenance::new(
                 format!("exosynth sweep {} (job {})", sweep.name, record.dir),
                 &problem_text,
@@ -129,17 +296,13 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
             files = report::synthesis_files(&problem, &target, &outcome, &provenance)?;
         }
     }
-    files.push(ResultFile::new(
-        "job.json",
-        serde_json::to_string_pretty(&record).unwrap_or_default(),
-    ));
+    files.push(ResultFile::new("job.json", to_json(&record)));
     Ok((record, files))
 }
 
 /// The record of a committed job, if its folder is in place.
-pub fn committed(root: &Path, sweep: &Sweep, job: &Job) -> Option<JobRecord> {
-    let text = fs::read_to_string(root.join(sweep.job_dir(job)).join("job.json")).ok()?;
-    serde_json::from_str(&text).ok()
+fn committed(root: &Path, sweep: &Sweep, job: &Job) -> Option<JobRecord> {
+    read_json(&root.join(sweep.job_dir(job)).join("job.json")).ok()
 }
 
 /// summary.csv: one row per job in job order.
@@ -165,7 +328,7 @@ pub fn summary_csv(records: &[JobRecord], provenance: &Provenance) -> String {
     );
     let num = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
     for r in records {
-        let metric = |k: &str| r.best.as_ref().and_then(|b| b[k].as_f64());
+        let metric = |k: &str| r.best.as_ref().and_then(|b| b.value(k));
         let _ = writeln!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{}",
@@ -175,12 +338,15 @@ pub fn summary_csv(records: &[JobRecord], provenance: &Provenance) -> String {
             num(r.shank_mm),
             r.variant,
             r.seed,
-            r.status,
+            if r.done() { "done" } else { "failed" },
             cols.iter()
                 .map(|c| num(metric(c)))
                 .collect::<Vec<_>>()
                 .join(","),
-            r.feasible.map(|f| f.to_string()).unwrap_or_default(),
+            r.best
+                .as_ref()
+                .map(|b| b.feasible().to_string())
+                .unwrap_or_default(),
             r.evaluations,
             r.reason.as_deref().unwrap_or("").replace(',', ";")
         );
@@ -199,8 +365,8 @@ pub fn size_plots(
     let series = |key: &str, variant: &str| -> Vec<(f64, f64)> {
         records
             .iter()
-            .filter(|r| r.variant == variant && r.status == "done")
-            .filter_map(|r| Some((r.height_mm?, r.best.as_ref()?[key].as_f64()?)))
+            .filter(|r| r.variant == variant && r.done())
+            .filter_map(|r| Some((r.height_mm?, r.best.as_ref()?.value(key)?)))
             .collect()
     };
     let plot = |name: &str,
@@ -269,9 +435,4 @@ pub fn size_plots(
         )?);
     }
     Ok(files)
-}
-
-/// Where a sweep's results go.
-pub fn sweep_root(out: &Path, sweep: &Sweep) -> PathBuf {
-    out.join(&sweep.name)
 }

@@ -9,15 +9,16 @@
 //! later, and so on by induction). A stochastic search can miss a servable range, so the count
 //! is an upper bound found by a reproducible procedure; every try is reported.
 
-use super::family::{Family, FamilyOutcome, optimise_family};
+use super::{FamilyOutcome, optimise_family};
 use crate::Error;
+use crate::problem::Family;
 use crate::problem::ProblemError;
 use std::sync::atomic::AtomicU64;
 
 /// One family search over a range of patients.
 ///
 /// ```
-/// use exosynth::sweep::frames::Try;
+/// use exosynth::optimise::frames::Try;
 /// let t = Try { first: 0, last: 3, worst_mm: 68.5, served: 4 };
 /// assert!(t.serves_all());
 /// ```
@@ -37,7 +38,7 @@ impl Try {
     /// True when the device serves every patient of the range.
     ///
     /// ```
-    /// use exosynth::sweep::frames::Try;
+    /// use exosynth::optimise::frames::Try;
     /// assert!(!Try { first: 2, last: 4, worst_mm: 75.0, served: 2 }.serves_all());
     /// ```
     pub fn serves_all(&self) -> bool {
@@ -60,7 +61,7 @@ pub struct Frame {
 /// Size labels for `count` frames, shortest first.
 ///
 /// ```
-/// use exosynth::sweep::frames::labels;
+/// use exosynth::optimise::frames::labels;
 /// assert_eq!(labels(3), ["S", "M", "L"]);
 /// assert_eq!(labels(7)[6], "frame-7");
 /// ```
@@ -170,7 +171,7 @@ pub fn fewest_frames(
 /// index and the search's result for it; `search` sees every try, in order.
 ///
 /// ```
-/// use exosynth::sweep::frames::greedy_split;
+/// use exosynth::optimise::frames::greedy_split;
 /// // items 0..6 with sizes; a range serves when its sizes differ by at most 2
 /// let sizes = [1, 2, 3, 6, 7, 20];
 /// let split = greedy_split(6, |a, b| Ok::<_, exosynth::Error>((sizes[b] - sizes[a] <= 2, ()))).unwrap();

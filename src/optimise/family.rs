@@ -1,351 +1,16 @@
-//! One frame for many patients: the dimensions of the problem are shared by the whole device;
-//! for each patient the femur and tibia modules are set by rule to the patient's thigh and
-//! shank, and any adjustments the file declares (AB or FG sliding on their module, the crank
-//! pivot D on a slotted bracket) are set by an inner optimisation within their travel. The
-//! search's objective is the worst, the mean or a percentile of the patients' path RMS (mean
-//! and percentile weighted over the patients as the file says), under every patient's
-//! constraints.
-//!
-//! ```toml
-//! name = "family-1500-1900"
-//! problem = "leg-synthesis.toml"   # the topology, bounds, modules' ranges and constraints
-//! aggregate = "worst"              # or "mean", or "percentile" with percentile = 90
-//! path_rms_threshold_mm = 70.0     # a patient is served when feasible and under this
-//! evaluations = 2000000
-//!
-//! [patients]
-//! heights_mm = { from = 1500.0, to = 1900.0, step = 50.0 }
-//!
-//! [weighting]                      # optional; without it every patient counts the same
-//! normal = { mean_mm = 1700.0, sd_mm = 100.0 }   # or weights = [...], one per patient
-//!
-//! [adjustments]                    # optional; each slot's centre is a shared dimension,
-//!                                  # within the problem's bounds
-//! AB = { travel_mm = 40.0 }        # B slides on the femur module, centre +- 20 mm
-//! FG = { travel_mm = 40.0 }        # G slides on the tibia module
-//! D = { slot_deg = 90.0, travel_mm = 40.0 }   # the crank pivot on a slotted bracket
-//! ```
+//! The search of one frame for many patients (see [`crate::problem::family`] for the file):
+//! a global stage over the shared dimensions, each patient's modules set by rule and any
+//! adjustments by an inner optimisation, then a gradient refinement of the whole device.
 
-use super::{RawPatients, SweepPatient, patients_of};
+use super::{Case, Layout, Start, global_stage_for, polish_device, refine_device, settle};
 use crate::Error;
 use crate::fit::{Metrics, QuickFit, evaluate};
-use crate::gait::{Patient, Target};
+use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
-use crate::optimise::{
-    Aggregate, Case, Layout, Start, global_stage_for, polish_device, refine_device, settle,
-};
-use crate::problem::{
-    Adjustment, Dimension, GaitSource, PARAMETERS, ProblemError, SynthesisProblem, line_of,
-    parse_synthesis_problem, read_text, toml_error,
-};
+use crate::problem::{Dimension, Family, GaitSource, PARAMETERS, ProblemError, SweepPatient};
 use rayon::prelude::*;
-use serde::Deserialize;
 use std::f64::consts::TAU;
-use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicU64;
-use toml::Spanned;
-
-/// A validated family problem.
-#[derive(Debug, Clone)]
-pub struct Family {
-    /// Name; results go to results/<name>/.
-    pub name: String,
-    /// The synthesis problem it shares (its own patient is not used).
-    pub problem: SynthesisProblem,
-    /// The problem file.
-    pub problem_file: PathBuf,
-    /// The family file itself.
-    pub file: PathBuf,
-    /// The patients.
-    pub patients: Vec<SweepPatient>,
-    /// Each patient's sizes, in order.
-    pub sizes: Vec<Patient>,
-    /// The objective over patients.
-    pub aggregate: Aggregate,
-    /// A patient is served when feasible and at or under this path RMS, mm.
-    pub threshold_mm: Option<f64>,
-    /// Each patient's weight in a mean, a percentile and the share served (> 0).
-    pub weights: Vec<f64>,
-    /// The per-patient adjustments besides the modules, in the order AB, FG, D; the problem's
-    /// bounds hold each slot's centre.
-    pub adjustments: Vec<Adjustment>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawFamily {
-    name: Option<Spanned<String>>,
-    description: Option<String>,
-    problem: Spanned<String>,
-    aggregate: Option<Spanned<String>>,
-    percentile: Option<f64>,
-    path_rms_threshold_mm: Option<f64>,
-    evaluations: Option<u64>,
-    patients: RawPatients,
-    weighting: Option<RawWeighting>,
-    adjustments: Option<RawAdjustments>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawWeighting {
-    normal: Option<Spanned<RawNormal>>,
-    weights: Option<Spanned<Vec<f64>>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawNormal {
-    mean_mm: f64,
-    sd_mm: f64,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(non_snake_case)]
-struct RawAdjustments {
-    AB: Option<Spanned<RawTravel>>,
-    FG: Option<Spanned<RawTravel>>,
-    D: Option<Spanned<RawSlot>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTravel {
-    travel_mm: f64,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawSlot {
-    slot_deg: f64,
-    travel_mm: f64,
-}
-
-/// Parses a family file and everything it names; refuses a module range that cannot reach a
-/// patient's segment, naming the patient.
-pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
-    let raw: RawFamily = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
-    let _ = raw.description;
-    let dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
-    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
-    let problem_file = dir.join(raw.problem.get_ref());
-    let ptext = read_text(&problem_file).map_err(|e| ProblemError {
-        line: at(raw.problem.span()),
-        ..e
-    })?;
-    let mut problem = parse_synthesis_problem(&problem_file, &ptext)?;
-    if let Some(e) = raw.evaluations {
-        if e == 0 {
-            return Err(ProblemError::new(
-                file,
-                None,
-                Some("evaluations"),
-                "must be > 0",
-            ));
-        }
-        problem.budget.evaluations = e;
-    }
-    let aggregate = match raw
-        .aggregate
-        .as_ref()
-        .map(|a| (a.get_ref().as_str(), a.span()))
-    {
-        None | Some(("worst", _)) => Aggregate::Worst,
-        Some(("mean", _)) => Aggregate::Mean,
-        Some(("percentile", span)) => match raw.percentile {
-            Some(p) if (0.0..=100.0).contains(&p) && p > 0.0 => Aggregate::Percentile(p),
-            _ => {
-                return Err(ProblemError::new(
-                    file,
-                    at(span),
-                    Some("percentile"),
-                    "give percentile = a number in (0, 100]",
-                ));
-            }
-        },
-        Some((other, span)) => {
-            return Err(ProblemError::new(
-                file,
-                at(span),
-                Some("aggregate"),
-                format!("\"worst\", \"mean\" or \"percentile\", got {other:?}"),
-            ));
-        }
-    };
-    let mut inputs = Vec::new();
-    let patients = patients_of(file, text, &raw.patients, &dir, &mut inputs)?;
-    if patients.len() > crate::optimise::MAX_CASES {
-        return Err(ProblemError::new(
-            file,
-            None,
-            Some("patients"),
-            format!(
-                "a family serves at most {} patients",
-                crate::optimise::MAX_CASES
-            ),
-        ));
-    }
-    let mut sizes = Vec::new();
-    for p in &patients {
-        let s = Patient::new(file, p.height_mm, p.thigh_mm, p.shank_mm)?;
-        let (f, t) = (problem.femur_range_mm, problem.tibia_range_mm);
-        if !(f.0..=f.1).contains(&s.thigh_mm) || !(t.0..=t.1).contains(&s.shank_mm) {
-            return Err(ProblemError::new(
-                &problem_file,
-                None,
-                Some("modules"),
-                format!(
-                    "the adjustment ranges AF {f:?} and FM {t:?} mm cannot reach patient {}'s thigh {:.2} and shank {:.2} mm",
-                    p.id, s.thigh_mm, s.shank_mm
-                ),
-            ));
-        }
-        sizes.push(s);
-    }
-    let weights = weights_of(file, text, raw.weighting.as_ref(), &patients)?;
-    let mut adjustments = Vec::new();
-    if let Some(a) = &raw.adjustments {
-        let declared = [
-            (
-                "AB",
-                a.AB.as_ref()
-                    .map(|t| (t.span(), None, t.get_ref().travel_mm)),
-            ),
-            (
-                "FG",
-                a.FG.as_ref()
-                    .map(|t| (t.span(), None, t.get_ref().travel_mm)),
-            ),
-            (
-                "D",
-                a.D.as_ref()
-                    .map(|d| (d.span(), Some(d.get_ref().slot_deg), d.get_ref().travel_mm)),
-            ),
-        ];
-        for (name, entry) in declared {
-            let Some((span, slot, travel)) = entry else {
-                continue;
-            };
-            let key = format!("adjustments.{name}");
-            let refuse =
-                |reason: String| ProblemError::new(file, at(span.clone()), Some(&key), reason);
-            if !(travel.is_finite() && travel > 0.0) {
-                return Err(refuse(format!(
-                    "travel_mm must be a number > 0, got {travel}"
-                )));
-            }
-            let adjustment = match (name, slot) {
-                ("D", Some(deg)) if deg.is_finite() => Adjustment::Slot {
-                    slot_deg: deg,
-                    travel_mm: travel,
-                },
-                ("D", _) => return Err(refuse("slot_deg must be a finite angle".into())),
-                ("AB", _) => Adjustment::Length {
-                    parameter: "AB",
-                    travel_mm: travel,
-                },
-                _ => Adjustment::Length {
-                    parameter: "FG",
-                    travel_mm: travel,
-                },
-            };
-            adjustment
-                .check(&problem.dimensions)
-                .map_err(|reason| refuse(format!("{reason} in {}", problem_file.display())))?;
-            adjustments.push(adjustment);
-        }
-    }
-    let name = crate::problem::folder_name(file, text, raw.name, "family")?;
-    Ok(Family {
-        name,
-        problem,
-        problem_file,
-        file: file.to_path_buf(),
-        patients,
-        sizes,
-        aggregate,
-        threshold_mm: raw.path_rms_threshold_mm,
-        weights,
-        adjustments,
-    })
-}
-
-/// The patients' weights: all 1 without a `[weighting]`, a normal density over height, or a
-/// list with one positive weight per patient.
-fn weights_of(
-    file: &Path,
-    text: &str,
-    raw: Option<&RawWeighting>,
-    patients: &[SweepPatient],
-) -> Result<Vec<f64>, ProblemError> {
-    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
-    let Some(w) = raw else {
-        return Ok(vec![1.0; patients.len()]);
-    };
-    match (&w.normal, &w.weights) {
-        (Some(n), None) => {
-            let RawNormal { mean_mm, sd_mm } = *n.get_ref();
-            let refuse = |reason: String| {
-                ProblemError::new(file, at(n.span()), Some("weighting.normal"), reason)
-            };
-            if !(mean_mm.is_finite() && sd_mm.is_finite() && sd_mm > 0.0) {
-                return Err(refuse("needs a finite mean_mm and an sd_mm > 0".into()));
-            }
-            patients
-                .iter()
-                .map(|p| {
-                    let h = p.height_mm.ok_or_else(|| {
-                        refuse(format!(
-                            "patient {} has no height to weigh by; give weights instead",
-                            p.id
-                        ))
-                    })?;
-                    let z = (h - mean_mm) / sd_mm;
-                    let weight = (-0.5 * z * z).exp();
-                    if weight > 0.0 {
-                        Ok(weight)
-                    } else {
-                        Err(refuse(format!(
-                            "patient {} ({h} mm) is {z:.0} sd from the mean: its weight is 0",
-                            p.id
-                        )))
-                    }
-                })
-                .collect()
-        }
-        (None, Some(list)) => {
-            let v = list.get_ref();
-            let refuse = |reason: String| {
-                ProblemError::new(file, at(list.span()), Some("weighting.weights"), reason)
-            };
-            if v.len() != patients.len() {
-                return Err(refuse(format!(
-                    "one weight per patient: {} patients, {} weights",
-                    patients.len(),
-                    v.len()
-                )));
-            }
-            if let Some((p, w)) = patients
-                .iter()
-                .zip(v)
-                .find(|(_, w)| !(w.is_finite() && **w > 0.0))
-            {
-                return Err(refuse(format!(
-                    "patient {}'s weight must be a number > 0, got {w}",
-                    p.id
-                )));
-            }
-            Ok(v.clone())
-        }
-        _ => Err(ProblemError::new(
-            file,
-            None,
-            Some("weighting"),
-            "give either normal = { mean_mm, sd_mm } or weights = [...]",
-        )),
-    }
-}
 
 /// One patient's fit of the shared device.
 #[derive(Debug, Clone, PartialEq)]
@@ -370,7 +35,7 @@ impl Setting {
     ///
     /// ```
     /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
-    /// # use exosynth::sweep::{SweepPatient, family::Setting};
+    /// # use exosynth::{problem::SweepPatient, optimise::Setting};
     /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
     /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
     /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
@@ -416,7 +81,7 @@ impl FamilyOutcome {
     ///
     /// ```
     /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
-    /// # use exosynth::sweep::{SweepPatient, family::{FamilyOutcome, Setting}};
+    /// # use exosynth::{problem::SweepPatient, optimise::{FamilyOutcome, Setting}};
     /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
     /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
     /// # let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
@@ -437,7 +102,7 @@ impl FamilyOutcome {
     /// The largest path RMS of any patient, mm (-inf with no patients).
     ///
     /// ```
-    /// use exosynth::sweep::family::FamilyOutcome;
+    /// use exosynth::optimise::FamilyOutcome;
     /// let none = FamilyOutcome { device: [0.0; 11], settings: vec![], key: 0.0, evaluations: 0, inner_evaluations: 0 };
     /// assert_eq!(none.worst_mm(), f64::NEG_INFINITY);
     /// ```
@@ -512,7 +177,7 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
 /// Which steps of a family search run (all by default).
 ///
 /// ```
-/// assert!(exosynth::sweep::family::FamilyStages::default().refine);
+/// assert!(exosynth::optimise::FamilyStages::default().refine);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FamilyStages {

@@ -1,0 +1,247 @@
+//! The command line's arguments: every command, its flags and its `--help`.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use exosynth::analysis::PatientOverrides;
+use exosynth::gait::ThighReference;
+use std::path::PathBuf;
+
+/// The sweep `cargo run --release` runs when given no command.
+pub(super) const DEFAULT_SWEEP: &str = "problems/default-sweep.toml";
+
+#[derive(Parser)]
+#[command(
+    name = "exosynth",
+    version,
+    about = "Dimensional synthesis of a single-actuator leg exoskeleton (a 5-link, 7-joint \
+             closed chain driven by one crank).",
+    long_about = "Dimensional synthesis of a single-actuator leg exoskeleton: the closed 5-link, \
+                  7-joint chain of \"Kinematics and Design of a New Leg Exoskeleton for Human \
+                  Motion Assistance\", driven by one crank.\n\nWith no command it runs \
+                  problems/default-sweep.toml: the paper's topology synthesised for patients of \
+                  1500 to 1900 mm.\n\n\
+                  Exit codes: 0 done, 2 bad input (the message names the file, the key and the \
+                  reason; nothing is written), 3 a sweep finished with failed jobs, 1 any other \
+                  failure."
+)]
+pub(super) struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+pub(super) enum Command {
+    /// Simulate a leg design over a full crank turn in all four assembly modes, and fit it to a
+    /// patient.
+    ///
+    /// Prints a table per mode (hip and knee ranges, M's extent, the smallest transmission
+    /// angle, full-turn assembly; the wearable mode is marked) and writes results/<name>/ for
+    /// the chosen mode (the file's own modes, else the wearable one): curves.csv and SVG
+    /// figures that redo the paper's Figs. 3, 4, 5 and 8. With a patient (the file's [patient]
+    /// section or the flags below) it adds the fit: path_rms_mm, path_max_mm, shape_mm, the
+    /// ranges against the target's, hip_rms_deg, knee_rms_deg, min_transmission_deg,
+    /// assembly_margin_mm, phase_offset_deg and direction, and draws fit-path.svg and
+    /// fit-angles.svg.
+    Analyse {
+        /// The design file (TOML with the paper's joint pairs as keys, see README).
+        file: PathBuf,
+        /// Print the table as JSON instead.
+        #[arg(long)]
+        json: bool,
+        /// Crank angles per turn for the curves and the mode table.
+        #[arg(long, default_value_t = 360, value_parser = clap::value_parser!(u32).range(8..=1_000_000))]
+        samples: u32,
+        /// Folder that receives the result folder <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        #[command(flatten)]
+        patient: PatientArgs,
+    },
+    /// Search a synthesis problem's link lengths for the patient: a ranked list of designs.
+    ///
+    /// Runs many short differential-evolution restarts per assembly mode and crank direction
+    /// (most of them for the most promising, on all cores, deterministic for a given seed),
+    /// starting also from the problem's seed designs scaled to the patient, under the
+    /// problem's constraints; re-checks the best designs with the full metrics, refines them
+    /// by SQP, and writes results/<name>/: designs.csv (the top K
+    /// distinct designs), design-<rank>.toml (each a file `analyse` accepts), manifest.json
+    /// (version, problem sha256, seed, settings, evaluations, wall time, why each start
+    /// stopped) and SVG plots of the best design and of convergence.
+    Optimise {
+        /// The synthesis problem (TOML, see problems/leg-synthesis.toml).
+        file: PathBuf,
+        /// Print the ranked summary as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Override the problem's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override the problem's evaluation budget.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        evaluations: Option<u64>,
+        /// Folder that receives the result folder <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run a synthesis problem for many patients (and variants and seeds), overnight-safe.
+    ///
+    /// Writes results/<sweep>/<patient>/<variant>/ for every job (as `optimise` does, each job
+    /// committed atomically: a killed run leaves no half-written job), summary.csv with one row
+    /// per job, SVG plots across sizes, and manifest.json (version, git commit, sha256 of every
+    /// input, seeds, settings, threads, start and end time). Exit code 3 when some jobs failed
+    /// (they are recorded with their reason and the sweep goes on).
+    Sweep {
+        /// The sweep file (TOML, see problems/default-sweep.toml).
+        file: PathBuf,
+        /// Keep the jobs already committed in the results folder and run the rest.
+        #[arg(long)]
+        resume: bool,
+        /// With --resume: accept a folder made by a different sweep file.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
+        /// Folder that receives the sweep folder <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Run only the i-th of n deterministic slices of the jobs (job k is in slice
+        /// k mod n + 1), for a cluster's job array; `exosynth merge` combines the slices.
+        #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+    },
+    /// Design one frame for many patients: shared links; per patient the femur and tibia
+    /// modules are set to the thigh and shank, and any adjustments the file declares (AB or FG
+    /// sliding on their module, the crank pivot D on a slot) by an inner optimisation.
+    ///
+    /// Writes results/<name>/: device.toml (the shared dimensions and each adjustment's
+    /// range), settings.csv (one row per patient: its weight, the module lengths and
+    /// adjustments to set, the metrics, whether it is served), design-<patient>.toml (each a
+    /// file `analyse` accepts), coverage.svg (path RMS, range errors and settings against
+    /// height, with the thresholds) and manifest.json. Prints the share of the (weighted)
+    /// patient range served. See problems/family-1500-1900-adjustable.toml for every key.
+    Family {
+        /// The family file (TOML, see problems/family-1500-1900.toml).
+        file: PathBuf,
+        /// Override the evaluation budget.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        evaluations: Option<u64>,
+        /// Folder that receives <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
+        /// Find the fewest frame sizes (S/M/L...) that keep every patient within
+        /// path_rms_threshold_mm: frames grow from the shortest patient while one device
+        /// still serves them all, each try a full family search. Writes <out>/<name>-frames/.
+        #[arg(long)]
+        frames: bool,
+    },
+    /// Combine the folders of a sweep's shards into the folder one run would have written.
+    Merge {
+        /// The shard folders (each a results/<sweep> folder).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged sweep folder to write.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
+    /// Re-evaluate every design in a results folder from its own files and check every
+    /// metric to 1e-9 against designs.csv or a family's settings.csv (and a family's shared
+    /// dimensions against device.toml); report mismatches and missing or extra design files.
+    /// Exit code 1 if anything is found.
+    Verify {
+        /// A results folder (of `optimise` or `sweep`).
+        dir: PathBuf,
+    },
+    /// Gait data: turn recordings into gait tables.
+    Gait {
+        #[command(subcommand)]
+        command: GaitCommand,
+    },
+}
+
+#[derive(Subcommand)]
+pub(super) enum GaitCommand {
+    /// Average a raw recording of many strides into a mean cycle with an SD band.
+    ///
+    /// The recording is a CSV time series with columns time_s, hip_deg and knee_deg (blank or
+    /// NaN cells are missing samples). Cycles are detected from the hip, each is normalised to
+    /// 0-100 %, and their mean and SD are written as a gait table that `analyse --gait`
+    /// accepts, with an SVG of every cycle and the mean beside it (MEAN.svg).
+    Average {
+        /// The recording.
+        recording: PathBuf,
+        /// The gait table to write.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Samples per cycle in the table (phases k/N, 0 to (N-1)/N).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(8..=10_000))]
+        samples: u32,
+    },
+}
+
+#[derive(Args)]
+pub(super) struct PatientArgs {
+    /// Patient height in mm (thigh = 0.245 H, shank = 0.246 H). Any size flag replaces all
+    /// of the file's patient sizes.
+    #[arg(long, value_name = "H")]
+    height_mm: Option<f64>,
+    /// Measured thigh (hip joint to knee joint), mm.
+    #[arg(long, value_name = "T")]
+    thigh_mm: Option<f64>,
+    /// Measured shank (knee joint to ankle joint), mm.
+    #[arg(long, value_name = "S")]
+    shank_mm: Option<f64>,
+    /// The patient's gait table (CSV; see problems/gait/README.md). Default: the file's, else
+    /// the built-in normative table.
+    #[arg(long, value_name = "FILE")]
+    gait: Option<PathBuf>,
+    /// What the table's hip flexion is measured against; "vertical" subtracts the table's
+    /// pelvic tilt.
+    #[arg(long, value_enum)]
+    thigh_reference: Option<Reference>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(super) enum Reference {
+    Pelvis,
+    Vertical,
+}
+
+impl PatientArgs {
+    pub(super) fn overrides(&self) -> PatientOverrides {
+        PatientOverrides {
+            height_mm: self.height_mm,
+            thigh_mm: self.thigh_mm,
+            shank_mm: self.shank_mm,
+            gait: self.gait.clone(),
+            reference: self.thigh_reference.map(|r| match r {
+                Reference::Pelvis => ThighReference::Pelvis,
+                Reference::Vertical => ThighReference::Vertical,
+            }),
+        }
+    }
+}
+
+/// Parses `--shard i/n` (1 <= i <= n).
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or("write it as i/n, for example 2/3")?;
+    let (i, n): (usize, usize) = (
+        i.trim()
+            .parse()
+            .map_err(|_| format!("{i:?} is not a whole number"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("{n:?} is not a whole number"))?,
+    );
+    if n == 0 || i == 0 || i > n {
+        return Err(format!("needs 1 <= i <= n, got {i}/{n}"));
+    }
+    Ok((i, n))
+}

@@ -1,0 +1,445 @@
+//! The terminal side of exosynth: arguments, progress bars, printing, and the exit codes of
+//! the README (0 done, 2 bad input, 3 a sweep with failed jobs, 1 anything else). Every
+//! command reads its input, calls the library, commits the files through the store and prints
+//! the library's tables.
+
+mod args;
+mod progress;
+
+use args::{Cli, Command, DEFAULT_SWEEP, GaitCommand, PatientArgs};
+use clap::Parser;
+use exosynth::Error;
+use exosynth::analysis::{PatientOverrides, analyse_leg};
+use exosynth::gait::ThighReference;
+use exosynth::gait::recording::{Recording, average};
+use exosynth::optimise::{frames::fewest_frames, optimise, optimise_family};
+use exosynth::problem::{
+    Family, parse_family, parse_leg_problem, parse_synthesis_problem, read_text,
+};
+use exosynth::report::{self, Provenance, ResultFile, tables};
+use exosynth::store::{write_atomic, write_files};
+use exosynth::sweep::{SweepOptions, parse_sweep, run_sweep};
+use progress::{counted, follow, progress_bar, shown};
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// What a command ended with, beyond success: a sweep whose jobs partly failed.
+enum Done {
+    /// Everything asked was done.
+    All,
+    /// A sweep finished, and some of its jobs failed (exit 3).
+    FailedJobs,
+    /// `verify` found mismatches (exit 1, after printing them).
+    Findings,
+}
+
+/// Parses the command line, runs the command, and maps the outcome to the README's exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.command) {
+        Ok(Done::All) => ExitCode::SUCCESS,
+        Ok(Done::FailedJobs) => ExitCode::from(3),
+        Ok(Done::Findings) => ExitCode::from(1),
+        Err(e) => {
+            let code = e.exit_code();
+            eprintln!("error: {:#}", anyhow::Error::from(e));
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn run(command: Option<Command>) -> Result<Done, Error> {
+    match command {
+        Some(Command::Analyse {
+            file,
+            json,
+            samples,
+            out,
+            patient,
+        }) => analyse(&file, json, samples as usize, &out, &patient).map(|()| Done::All),
+        Some(Command::Optimise {
+            file,
+            json,
+            seed,
+            evaluations,
+            out,
+            quiet,
+        }) => optimise_command(&file, json, seed, evaluations, &out, quiet).map(|()| Done::All),
+        Some(Command::Sweep {
+            file,
+            resume,
+            force,
+            quiet,
+            out,
+            shard,
+        }) => sweep_command(&file, resume, force, quiet, &out, shard),
+        Some(Command::Gait {
+            command:
+                GaitCommand::Average {
+                    recording,
+                    output,
+                    samples,
+                },
+        }) => gait_average(&recording, &output, samples as usize).map(|()| Done::All),
+        Some(Command::Family {
+            file,
+            evaluations,
+            out,
+            quiet,
+            frames,
+        }) => family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
+        Some(Command::Merge { dirs, output }) => {
+            let r = exosynth::sweep::merge(&dirs, &output)?;
+            println!(
+                "merged {} folders: {} jobs ({} failed) into {}",
+                dirs.len(),
+                r.records.len(),
+                r.failed(),
+                r.root.display()
+            );
+            Ok(Done::All)
+        }
+        Some(Command::Verify { dir }) => {
+            let (checked, findings) = exosynth::sweep::verify(&dir)?;
+            for f in &findings {
+                println!("{}: {}", f.file.display(), f.what);
+            }
+            println!("verified {checked} designs: {} findings", findings.len());
+            Ok(if findings.is_empty() {
+                Done::All
+            } else {
+                Done::Findings
+            })
+        }
+        None => sweep_command(
+            Path::new(DEFAULT_SWEEP),
+            false,
+            false,
+            false,
+            Path::new("results"),
+            None,
+        ),
+    }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// The command line that reproduces an `analyse` run, for its result files.
+fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> String {
+    let mut command = format!("exosynth analyse {} --samples {samples}", file_name(file));
+    for (flag, v) in [
+        ("--height-mm", overrides.height_mm),
+        ("--thigh-mm", overrides.thigh_mm),
+        ("--shank-mm", overrides.shank_mm),
+    ] {
+        if let Some(v) = v {
+            command.push_str(&format!(" {flag} {v}"));
+        }
+    }
+    if let Some(g) = &overrides.gait {
+        command.push_str(&format!(" --gait {}", file_name(g)));
+    }
+    if let Some(r) = overrides.reference {
+        let r = if r == ThighReference::Vertical {
+            "vertical"
+        } else {
+            "pelvis"
+        };
+        command.push_str(&format!(" --thigh-reference {r}"));
+    }
+    command
+}
+
+fn analyse(
+    file: &Path,
+    json: bool,
+    samples: usize,
+    out: &Path,
+    patient: &PatientArgs,
+) -> Result<(), Error> {
+    let overrides = patient.overrides();
+    let text = read_text(file)?;
+    let problem = parse_leg_problem(file, &text)?;
+    let name = problem.name.clone();
+    let analysis = analyse_leg(file, problem, samples, &overrides)?;
+    let provenance = Provenance::new(analyse_line(file, samples, &overrides), text.as_bytes());
+    let files = report::leg_result_files(&analysis, &provenance)?;
+    let dir = out.join(&name);
+    write_files(&dir, &files)?;
+    if json {
+        println!("{}", report::analysis_json(&analysis));
+    } else {
+        print!("{}", report::analysis_table(&analysis));
+        println!("results: {}", dir.display());
+    }
+    Ok(())
+}
+
+fn optimise_command(
+    file: &Path,
+    json: bool,
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), Error> {
+    let text = read_text(file)?;
+    let mut problem = parse_synthesis_problem(file, &text)?;
+    if let Some(s) = seed {
+        problem.budget.seed = s;
+    }
+    if let Some(e) = evaluations {
+        problem.budget.evaluations = e;
+    }
+    let target = problem.patient.target()?;
+    let mut command = format!("exosynth optimise {}", file_name(file));
+    if let Some(s) = seed {
+        command.push_str(&format!(" --seed {s}"));
+    }
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    let provenance = Provenance::new(command, text.as_bytes());
+    let started = Instant::now();
+    let outcome = counted(
+        problem.budget.evaluations,
+        "global search",
+        shown(quiet),
+        |counter| optimise(&problem, &target, counter),
+    )?;
+    let wall = started.elapsed().as_secs_f64();
+    let threads = rayon::current_num_threads();
+    let mut files = report::synthesis_files(&problem, &target, &outcome, &provenance)?;
+    files.push(ResultFile::new(
+        "manifest.json",
+        report::manifest_json(
+            &problem,
+            &file_name(file),
+            &provenance,
+            &outcome,
+            wall,
+            threads,
+        ),
+    ));
+    let dir = out.join(&problem.name);
+    write_files(&dir, &files)?;
+    if quiet {
+        return Ok(());
+    }
+    if json {
+        println!("{}", report::ranked_json(&outcome));
+    } else {
+        print!(
+            "{}",
+            tables::ranked_table(&problem.name, &outcome, wall, threads, &dir)
+        );
+    }
+    Ok(())
+}
+
+fn sweep_command(
+    file: &Path,
+    resume: bool,
+    force: bool,
+    quiet: bool,
+    out: &Path,
+    shard: Option<(usize, usize)>,
+) -> Result<Done, Error> {
+    let text = read_text(file)?;
+    let sweep = parse_sweep(file, &text)?;
+    let jobs = sweep.jobs();
+    let bar = shown(quiet).then(|| {
+        let b = progress_bar(
+            jobs.len() as u64,
+            "{spinner} sweep [{bar:30}] {pos}/{len} jobs, ETA {eta}  {msg}",
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(200));
+        b
+    });
+    if let (Some(b), Some(first)) = (&bar, jobs.first()) {
+        b.set_message(format!("running {}", sweep.job_dir(first).display()));
+    }
+    // Ctrl-C: finish the running job, commit it, write the summary, and stop.
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    let options = SweepOptions {
+        resume,
+        force,
+        shard,
+        ..SweepOptions::new(out, &STOP)
+    };
+    let report = run_sweep(&sweep, file, options, |done, total, r, skipped| {
+        let what = tables::job_outcome(r, skipped);
+        match &bar {
+            Some(b) => {
+                b.set_position(done as u64);
+                if let Some(next) = jobs.get(done) {
+                    b.set_message(format!("running {}", sweep.job_dir(next).display()));
+                }
+                b.println(format!("{}: {what}", r.dir));
+            }
+            None if !quiet => println!("job {done}/{total} {}: {what}", r.dir),
+            None => {}
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if !quiet {
+        print!(
+            "{}",
+            tables::sweep_table(&sweep.name, &report.records, report.skipped, &report.root)
+        );
+    }
+    if STOP.load(Ordering::Relaxed) {
+        eprintln!(
+            "stopped by Ctrl-C after {} of {} jobs; run again with --resume to finish",
+            report.records.len(),
+            jobs.len()
+        );
+        std::process::exit(130);
+    }
+    Ok(if report.failed() == 0 {
+        Done::All
+    } else {
+        Done::FailedJobs
+    })
+}
+
+/// The command line that reproduces a family run, for its result files.
+fn family_line(file: &Path, flags: &str, evaluations: Option<u64>) -> String {
+    let mut command = format!("exosynth family {}{flags}", file_name(file));
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    command
+}
+
+fn family_command(
+    file: &Path,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+    frames: bool,
+) -> Result<(), Error> {
+    let text = read_text(file)?;
+    let mut family = parse_family(file, &text)?;
+    if let Some(e) = evaluations {
+        family.problem.budget.evaluations = e;
+    }
+    if frames {
+        return frames_command(file, &text, &family, evaluations, out, quiet);
+    }
+    let started = Instant::now();
+    let outcome = counted(
+        family.problem.budget.evaluations,
+        "family search",
+        shown(quiet),
+        |counter| optimise_family(&family, counter),
+    )?;
+    let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
+    let mut files = report::family_files(&family, &outcome, &provenance)?;
+    files.push(ResultFile::new(
+        "manifest.json",
+        report::family_manifest(
+            &family,
+            &outcome,
+            &provenance,
+            started.elapsed().as_secs_f64(),
+            rayon::current_num_threads(),
+        ),
+    ));
+    let dir = out.join(&family.name);
+    write_files(&dir, &files)?;
+    if !quiet {
+        print!("{}", tables::family_table(&family, &outcome, &dir));
+    }
+    Ok(())
+}
+
+fn frames_command(
+    file: &Path,
+    text: &str,
+    family: &Family,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), Error> {
+    let started = Instant::now();
+    let bar = shown(quiet).then(|| {
+        let b = progress_bar(
+            family.problem.budget.evaluations,
+            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} evaluations, ETA {eta}",
+        );
+        b.set_message("try 1");
+        b
+    });
+    let (frames, tries) = follow(bar.as_ref(), |counter, base| {
+        let mut count = 0;
+        fewest_frames(family, counter, |t| {
+            count += 1;
+            let line = tables::try_line(count, family, t);
+            match &bar {
+                Some(b) => {
+                    b.println(line);
+                    b.set_message(format!("try {}", count + 1));
+                }
+                None if !quiet => eprintln!("{line}"),
+                None => {}
+            }
+            // the bar starts again at the next try
+            base.store(counter.load(Ordering::Relaxed), Ordering::Relaxed);
+        })
+    })?;
+    let provenance = Provenance::new(family_line(file, " --frames", evaluations), text.as_bytes());
+    let mut files = report::frames_files(family, &frames, &tries, &provenance)?;
+    files.push(ResultFile::new(
+        "manifest.json",
+        report::frames_manifest(
+            family,
+            frames.len(),
+            tries.len(),
+            &provenance,
+            started.elapsed().as_secs_f64(),
+            rayon::current_num_threads(),
+        ),
+    ));
+    let dir = out.join(format!("{}-frames", family.name));
+    write_files(&dir, &files)?;
+    if !quiet {
+        print!(
+            "{}",
+            tables::frames_table(family, &frames, tries.len(), &dir)
+        );
+    }
+    Ok(())
+}
+
+fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), Error> {
+    let text = read_text(recording)?;
+    let rec = Recording::parse(recording, &text)?;
+    let avg = average(&rec, samples)?;
+    let command = format!(
+        "exosynth gait average {} -o {} --samples {samples}",
+        file_name(recording),
+        file_name(output)
+    );
+    let (csv, svg) = report::gait_average_files(&avg, &Provenance::new(command, text.as_bytes()))?;
+    let plot = output.with_extension("svg");
+    write_atomic(output, csv.as_bytes())?;
+    write_atomic(&plot, svg.as_bytes())?;
+    println!(
+        "averaged {} strides ({} rejected) into {} and {}",
+        avg.strides.len(),
+        avg.rejected,
+        output.display(),
+        plot.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,553 @@
+//! The records exosynth keeps about its runs (manifest.json, job.json, device.toml): one serde
+//! type per record, used both to write it and to read it back, so that a field cannot be
+//! written under one name and looked up under another.
+
+use crate::Error;
+use crate::fit::{Constraints, Metrics};
+use crate::problem::{Budget, ProblemError};
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The tool's name and version, as every record gives them.
+///
+/// ```
+/// let t = exosynth::report::records::Tool::this();
+/// assert_eq!(t.tool, "exosynth");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Tool {
+    /// Always "exosynth".
+    pub tool: String,
+    /// The crate version that wrote the record.
+    pub version: String,
+}
+
+impl Tool {
+    /// This build.
+    ///
+    /// ```
+    /// assert_eq!(exosynth::report::records::Tool::this().version, env!("CARGO_PKG_VERSION"));
+    /// ```
+    pub fn this() -> Self {
+        Tool {
+            tool: "exosynth".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        }
+    }
+}
+
+/// An input file a result depends on, with its hash.
+///
+/// ```
+/// use exosynth::report::records::InputFile;
+/// let f = InputFile { file: "seeds.csv".into(), sha256: "ab".into(), designs: Some(2) };
+/// assert_eq!(f.designs, Some(2));
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputFile {
+    /// Its path as the problem names it.
+    pub file: String,
+    /// sha256 of its bytes, hex.
+    pub sha256: String,
+    /// How many designs it holds (seed designs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub designs: Option<usize>,
+}
+
+impl InputFile {
+    /// The record of the problem's seed designs, if it has any.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
+    /// # let p = exosynth::problem::parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+    /// let f = exosynth::report::records::InputFile::seeds(&p.seed_designs).unwrap();
+    /// assert_eq!(f.sha256.len(), 64);
+    /// ```
+    pub fn seeds(seeds: &Option<crate::problem::SeedDesigns>) -> Option<Self> {
+        seeds.as_ref().map(|s| InputFile {
+            file: s.file.display().to_string(),
+            sha256: s.sha256.clone(),
+            designs: Some(s.designs.len()),
+        })
+    }
+}
+
+/// How the search of an `optimise` run was set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchSettings {
+    /// The budget as used (after the command line's overrides).
+    pub budget: Budget,
+    /// The constraints.
+    pub constraints: Constraints,
+    /// The global stage, in words.
+    pub global_stage: String,
+    /// Starts (assembly modes and crank directions).
+    pub starts: usize,
+    /// The local refinement, in words.
+    pub local_refinement: String,
+}
+
+/// One start of the global stage, as the manifest gives it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRecord {
+    /// The start's label (modes and direction).
+    pub start: String,
+    /// Its seed.
+    pub seed: u64,
+    /// Evaluations it spent.
+    pub evaluations: u64,
+    /// Why it stopped.
+    pub stopped: String,
+    /// Its best rank key (path RMS when feasible, 1e6 + shortfall otherwise).
+    pub best_rank_key: f64,
+}
+
+/// One local refinement, as the manifest gives it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefinementRecord {
+    /// The start it ran in.
+    pub start: String,
+    /// QPs solved.
+    pub iterations: usize,
+    /// Steps kept.
+    pub steps_kept: usize,
+    /// KKT residual at the last QP.
+    pub kkt_residual: f64,
+    /// Why it stopped.
+    pub stopped: String,
+    /// Rank key before.
+    pub rank_key_before: f64,
+    /// Rank key after.
+    pub rank_key_after: f64,
+}
+
+/// manifest.json of an `optimise` run: how it was made. The only file with times in it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SynthesisManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// The command that reproduces the run.
+    pub command: String,
+    /// The problem file's name.
+    pub problem_file: String,
+    /// Its sha256.
+    pub problem_sha256: String,
+    /// The seed.
+    pub seed: u64,
+    /// The seed designs file, if any.
+    pub seed_designs: Option<InputFile>,
+    /// False when a time limit made the outcome depend on the machine.
+    pub reproducible: bool,
+    /// The search's settings.
+    pub settings: SearchSettings,
+    /// Global-stage evaluations.
+    pub evaluations: u64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// The local refinements, in the order run.
+    pub refinements: Vec<RefinementRecord>,
+    /// The global stage's starts.
+    pub stages: Vec<StageRecord>,
+}
+
+/// manifest.json of a `family` run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FamilyManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// sha256 of the family file.
+    pub family_sha256: String,
+    /// The synthesis problem it shares.
+    pub problem: String,
+    /// The seed designs file, if any.
+    pub seed_designs: Option<InputFile>,
+    /// The aggregate over patients.
+    pub aggregate: String,
+    /// The adjustments, in the file's order.
+    pub adjustments: Vec<String>,
+    /// Patients.
+    pub patients: usize,
+    /// Patients served.
+    pub served: usize,
+    /// Weighted share served, 0 to 1.
+    pub served_share: f64,
+    /// Global-stage evaluations.
+    pub evaluations: u64,
+    /// Evaluations of the settings' inner optimisation.
+    pub inner_evaluations: u64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// False when a time limit made the outcome depend on the machine.
+    pub reproducible: bool,
+}
+
+/// manifest.json of a `family --frames` run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FramesManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// sha256 of the family file.
+    pub family_sha256: String,
+    /// The synthesis problem it shares.
+    pub problem: String,
+    /// Frame sizes found.
+    pub frames: usize,
+    /// Family searches tried.
+    pub tries: usize,
+    /// Global-stage evaluations per try.
+    pub evaluations_per_try: u64,
+    /// A patient is served under this path RMS, mm.
+    pub path_rms_threshold_mm: Option<f64>,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// False when a time limit made the outcome depend on the machine.
+    pub reproducible: bool,
+}
+
+/// A sweep's variant, as its manifest gives it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VariantRecord {
+    /// Its name.
+    pub name: String,
+    /// Its problem file.
+    pub problem: String,
+    /// Its constraints.
+    pub constraints: Constraints,
+    /// Its budget.
+    pub budget: Budget,
+}
+
+/// manifest.json of a sweep run (one shard, or the whole sweep).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// The git commit the binary was built from, where known.
+    pub git_commit: String,
+    /// The sweep's name.
+    pub sweep: String,
+    /// The sweep file.
+    pub sweep_file: String,
+    /// Its sha256: a resume into this folder must come from the same file.
+    pub sweep_sha256: String,
+    /// Every file the sweep reads, with its hash.
+    pub inputs: Vec<InputFile>,
+    /// The seeds.
+    pub seeds: Vec<u64>,
+    /// The variants.
+    pub variants: Vec<VariantRecord>,
+    /// Threads used.
+    pub threads: usize,
+    /// When it started, Unix seconds.
+    pub started_unix_s: u64,
+    /// When it finished (none while it runs).
+    pub finished_unix_s: Option<u64>,
+    /// Jobs in the whole sweep.
+    pub jobs: usize,
+    /// The shard, "i/n", if one.
+    pub shard: Option<String>,
+    /// Stopped by Ctrl-C.
+    pub stopped_early: bool,
+    /// Jobs done.
+    pub jobs_done: usize,
+    /// Jobs failed.
+    pub jobs_failed: usize,
+    /// Jobs kept from an earlier run.
+    pub jobs_skipped_on_resume: usize,
+}
+
+/// manifest.json of a folder `merge` made from a sweep's shards.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MergedManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// The sweep's name.
+    pub sweep: String,
+    /// The sweep file's sha256.
+    pub sweep_sha256: String,
+    /// The folders merged.
+    pub merged_from: Vec<String>,
+    /// Each shard's own manifest.
+    pub runs: Vec<SweepManifest>,
+    /// Jobs done.
+    pub jobs_done: usize,
+    /// Jobs failed.
+    pub jobs_failed: usize,
+}
+
+/// How a sweep's job ended.
+///
+/// ```
+/// use exosynth::report::records::JobStatus;
+/// assert_eq!(serde_json::to_string(&JobStatus::Done).unwrap(), "\"done\"");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobStatus {
+    /// It ran and ranked designs (the best may still miss the constraints).
+    Done,
+    /// Its problem failed for this patient, or no design could be evaluated.
+    Failed,
+}
+
+/// The best design of a job: its dimensions by their designs.csv names, its assembly modes,
+/// its metrics and its constraint shortfall.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct BestDesign {
+    /// Every dimension, by its designs.csv column name.
+    pub parameters: BTreeMap<String, f64>,
+    /// Assembly mode of dyad B (+1 or -1).
+    pub mode_B: i8,
+    /// Assembly mode of dyad G.
+    pub mode_G: i8,
+    /// Its metrics.
+    pub metrics: Metrics,
+    /// Constraint shortfall (0 when feasible).
+    pub violation: f64,
+}
+
+impl BestDesign {
+    /// The record of a ranked design.
+    ///
+    /// ```
+    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::RankedDesign};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// let d = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
+    /// let b = exosynth::report::records::BestDesign::of(&d);
+    /// assert_eq!(b.parameters["AB"], 100.0);
+    /// assert!(b.feasible());
+    /// ```
+    pub fn of(d: &crate::optimise::RankedDesign) -> Self {
+        BestDesign {
+            parameters: super::synthesis::parameter_columns(&d.design)
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+            mode_B: d.design.mode_b.as_int(),
+            mode_G: d.design.mode_g.as_int(),
+            metrics: d.metrics,
+            violation: d.violation,
+        }
+    }
+
+    /// Whether it meets every constraint.
+    pub fn feasible(&self) -> bool {
+        self.violation <= 0.0
+    }
+
+    /// A dimension or a metric by its designs.csv name.
+    pub fn value(&self, name: &str) -> Option<f64> {
+        self.parameters
+            .get(name)
+            .copied()
+            .or_else(|| self.metrics.get(name))
+    }
+}
+
+/// What a committed job records about itself (job.json): no times, so it is reproducible.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobRecord {
+    /// The job's place in the sweep's job order.
+    pub index: usize,
+    /// The job's folder, relative to the sweep's.
+    pub dir: String,
+    /// The patient's id.
+    pub patient: String,
+    /// Height, mm, where given.
+    pub height_mm: Option<f64>,
+    /// Thigh, mm, as used.
+    pub thigh_mm: Option<f64>,
+    /// Shank, mm, as used.
+    pub shank_mm: Option<f64>,
+    /// The variant.
+    pub variant: String,
+    /// The seed.
+    pub seed: u64,
+    /// How it ended.
+    pub status: JobStatus,
+    /// Why it failed, or why its best design is not feasible.
+    pub reason: Option<String>,
+    /// Global-stage evaluations.
+    pub evaluations: u64,
+    /// The best design, if the job ranked any.
+    pub best: Option<BestDesign>,
+}
+
+impl JobRecord {
+    /// Whether it ran to a ranked list.
+    pub fn done(&self) -> bool {
+        self.status == JobStatus::Done
+    }
+}
+
+/// A length that is set per patient: the range the patients use, and the range it can take.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModuleRange {
+    /// The lengths the family's patients use, mm.
+    pub used_mm: [f64; 2],
+    /// What the module can be set to (the problem's range), mm.
+    pub range_mm: [f64; 2],
+}
+
+/// A pivot that slides along its module (AB on the femur, FG on the tibia).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LengthSlot {
+    /// The module it slides on: "femur" or "tibia".
+    pub module: String,
+    /// The slot's length, mm.
+    pub travel_mm: f64,
+    /// The slot's ends, as the length, mm.
+    pub slot_mm: [f64; 2],
+    /// The lengths the family's patients use, mm.
+    pub used_mm: [f64; 2],
+}
+
+/// The crank pivot D on a straight slotted bracket.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PivotSlot {
+    /// The slot's direction, deg from the frame's x axis.
+    pub slot_deg: f64,
+    /// Its length, mm.
+    pub travel_mm: f64,
+    /// One end (x, y), mm.
+    pub from: [f64; 2],
+    /// The other end, mm.
+    pub to: [f64; 2],
+    /// The offsets from the slot's centre the family's patients use, mm.
+    pub used_offsets_mm: [f64; 2],
+}
+
+/// What is set per patient on a family's device.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct DeviceAdjustments {
+    /// The femur module.
+    pub AF: ModuleRange,
+    /// The tibia module.
+    pub FM: ModuleRange,
+    /// B's slot on the femur module, if adjustable.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub AB: Option<LengthSlot>,
+    /// G's slot on the tibia module, if adjustable.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub FG: Option<LengthSlot>,
+    /// D's slot, if adjustable.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub D: Option<PivotSlot>,
+}
+
+/// device.toml: a family's one frame. The shared dimensions (each adjustable pivot at its
+/// slot's centre), the assembly modes, and what each patient sets.
+///
+/// ```
+/// use exosynth::report::records::*;
+/// let d = DeviceRecord {
+///     patients: 2,
+///     dimensions: [("DE".to_string(), 100.0)].into(),
+///     mode_B: 1, mode_G: -1,
+///     adjustment: DeviceAdjustments {
+///         AF: ModuleRange { used_mm: [360.0, 400.0], range_mm: [350.0, 550.0] },
+///         FM: ModuleRange { used_mm: [370.0, 410.0], range_mm: [350.0, 550.0] },
+///         AB: None, FG: None, D: None,
+///     },
+/// };
+/// let back: DeviceRecord = toml::from_str(&toml::to_string(&d).unwrap()).unwrap();
+/// assert_eq!(back, d);
+/// assert_eq!(back.shared("DE"), Some(100.0));
+/// assert_eq!(back.shared("AF"), None);
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct DeviceRecord {
+    /// Patients the device was designed for.
+    pub patients: usize,
+    /// Assembly mode of dyad B.
+    pub mode_B: i8,
+    /// Assembly mode of dyad G.
+    pub mode_G: i8,
+    /// Every dimension the patients share (adjustable pivots at their slot's centre), by the
+    /// designs.csv names; the modules are not among them.
+    pub dimensions: BTreeMap<String, f64>,
+    /// What each patient sets.
+    pub adjustment: DeviceAdjustments,
+}
+
+impl DeviceRecord {
+    /// The value every patient's design must have for dimension `k`: none for a module or an
+    /// adjustable pivot, which are set per patient.
+    pub fn shared(&self, k: &str) -> Option<f64> {
+        let a = &self.adjustment;
+        let adjusted = (k == "AB" && a.AB.is_some())
+            || (k == "FG" && a.FG.is_some())
+            || (k.starts_with("D.") && a.D.is_some());
+        if adjusted {
+            return None;
+        }
+        self.dimensions.get(k).copied()
+    }
+}
+
+/// A record as pretty JSON.
+///
+/// ```
+/// let s = exosynth::report::records::to_json(&exosynth::report::records::Tool::this());
+/// assert!(s.starts_with("{\n  \"tool\": \"exosynth\""));
+/// ```
+pub fn to_json<T: Serialize>(record: &T) -> String {
+    // Serialising these plain records cannot fail (no maps with non-string keys).
+    serde_json::to_string_pretty(record).unwrap_or_default()
+}
+
+/// Reads a JSON record: a file that cannot be read is a read error; one that is not the record
+/// expected is refused as input, naming the file.
+///
+/// ```
+/// use exosynth::report::records::{read_json, JobRecord};
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("job.json");
+/// std::fs::write(&p, "{}").unwrap();
+/// let e = read_json::<JobRecord>(&p).unwrap_err();
+/// assert_eq!(e.exit_code(), 2);
+/// ```
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, Error> {
+    let bytes = crate::store::read(path)?;
+    serde_json::from_slice(&bytes).map_err(|e| {
+        ProblemError::new(
+            path,
+            Some(e.line()),
+            None,
+            format!("not the record exosynth wrote here: {e}"),
+        )
+        .into()
+    })
+}
+
+/// Reads device.toml.
+///
+/// ```
+/// let e = exosynth::report::records::read_device(std::path::Path::new("/no/device.toml")).unwrap_err();
+/// assert_eq!(e.exit_code(), 1);
+/// ```
+pub fn read_device(path: &Path) -> Result<DeviceRecord, Error> {
+    let bytes = crate::store::read(path)?;
+    let text = String::from_utf8_lossy(&bytes);
+    toml::from_str(&text).map_err(|e| {
+        let line = e.span().map(|s| crate::problem::line_of(&text, s.start));
+        ProblemError::new(path, line, None, e.message().trim().to_string()).into()
+    })
+}

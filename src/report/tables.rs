@@ -1,0 +1,304 @@
+//! The text a command shows on the terminal, rendered as strings: the library never prints,
+//! and the binary prints these as they are.
+
+use crate::optimise::frames::{Frame, Try};
+use crate::optimise::{FamilyOutcome, Outcome};
+use crate::problem::{Family, SweepPatient};
+use crate::report::records::JobRecord;
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A rank key as a person reads it: path RMS in mm, or how far the constraints are missed.
+///
+/// ```
+/// use exosynth::report::tables::rank_key_text;
+/// assert_eq!(rank_key_text(41.2345), "41.234 mm");
+/// assert_eq!(rank_key_text(1e6 + 0.5), "misses by 5.0e-1");
+/// ```
+pub fn rank_key_text(key: f64) -> String {
+    if key < 1e6 {
+        format!("{key:.3} mm")
+    } else {
+        format!("misses by {:.1e}", key - 1e6)
+    }
+}
+
+/// The summary of an `optimise` run: each start's global stage, each refinement, and the
+/// ranked designs.
+///
+/// ```
+/// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
+/// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// let design = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
+/// let o = Outcome { designs: vec![design], stages: vec![], evaluations: 7, refinements: vec![] };
+/// let t = exosynth::report::tables::ranked_table("p", &o, 1.0, 2, std::path::Path::new("r/p"));
+/// assert!(t.starts_with("p: 7 evaluations in 1.0 s on 2 threads"));
+/// assert!(t.lines().nth(2).unwrap().trim_start().starts_with("1 "));
+/// ```
+pub fn ranked_table(
+    name: &str,
+    outcome: &Outcome,
+    wall_s: f64,
+    threads: usize,
+    dir: &Path,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{name}: {} evaluations in {wall_s:.1} s on {threads} threads",
+        outcome.evaluations
+    );
+    for st in &outcome.stages {
+        let best = if st.best < 1e6 {
+            format!("best path RMS {:.2} mm", st.best)
+        } else {
+            format!("no feasible design (misses by {:.3})", st.best - 1e6)
+        };
+        let _ = writeln!(
+            s,
+            "  start {:<38} {:>8} evaluations  {best}  ({})",
+            st.start.label(),
+            st.evaluations,
+            st.stopped
+        );
+    }
+    for (start, r) in &outcome.refinements {
+        let _ = writeln!(
+            s,
+            "  refine {:<37} {:>3} QPs, {:>2} steps kept  {} -> {}  KKT {:.1e}  ({})",
+            start.label(),
+            r.iterations,
+            r.accepted,
+            rank_key_text(r.key_before),
+            rank_key_text(r.key_after),
+            r.kkt_residual,
+            r.stopped
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{:>4} {:>10} {:>8} {:>8} {:>9} {:>9} {:>8}  feasible",
+        "rank", "path_rms", "shape", "min_tr", "hip_rom", "knee_rom", "modes"
+    );
+    for (i, d) in outcome.designs.iter().enumerate() {
+        let m = &d.metrics;
+        let _ = writeln!(
+            s,
+            "{:>4} {:>10.2} {:>8.2} {:>8.2} {:>+9.2} {:>+9.2} {:>+4}{:>+4}  {}",
+            i + 1,
+            m.path_rms_mm,
+            m.shape_mm,
+            m.min_transmission_deg,
+            m.hip_rom_error_deg,
+            m.knee_rom_error_deg,
+            d.design.mode_b.as_int(),
+            d.design.mode_g.as_int(),
+            if d.feasible() {
+                "yes".to_string()
+            } else {
+                format!("NO, misses by {:.1e}", d.violation)
+            }
+        );
+    }
+    let _ = writeln!(s, "results: {}", dir.display());
+    s
+}
+
+/// What became of one job of a sweep, in a few words.
+///
+/// ```
+/// use exosynth::report::{records::*, tables::job_outcome};
+/// let r = JobRecord { index: 0, dir: "h1500/p".into(), patient: "h1500".into(), height_mm: None,
+///     thigh_mm: None, shank_mm: None, variant: "p".into(), seed: 1, status: JobStatus::Failed,
+///     reason: Some("no gait".into()), evaluations: 0, best: None };
+/// assert_eq!(job_outcome(&r, false), "FAILED: no gait");
+/// assert_eq!(job_outcome(&r, true), "already committed");
+/// ```
+pub fn job_outcome(r: &JobRecord, skipped: bool) -> String {
+    if skipped {
+        return "already committed".into();
+    }
+    match (&r.best, r.done()) {
+        (Some(b), true) => format!(
+            "path RMS {:.2} mm{}",
+            b.metrics.path_rms_mm,
+            if b.feasible() {
+                ""
+            } else {
+                " (misses the constraints)"
+            }
+        ),
+        _ => format!("FAILED: {}", r.reason.as_deref().unwrap_or("?")),
+    }
+}
+
+/// The end-of-sweep table: the best design of every job (`skipped` of them kept from an
+/// earlier run), and where they are.
+pub fn sweep_table(name: &str, records: &[JobRecord], skipped: usize, root: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{name}: {} jobs, {} failed, {skipped} kept from an earlier run",
+        records.len(),
+        records.iter().filter(|r| !r.done()).count(),
+    );
+    let _ = writeln!(s, "best design per patient:");
+    for r in records {
+        let num = |k: &str| {
+            r.best
+                .as_ref()
+                .and_then(|b| b.value(k))
+                .map(|v| format!("{v:.2}"))
+                .unwrap_or_else(|| "-".into())
+        };
+        let _ = writeln!(
+            s,
+            "  {:<8} {:<16} path_rms {:>7} mm  transmission {:>6} deg  hip/knee range error {:>6}/{:>6} deg  {}",
+            r.patient,
+            r.variant,
+            num("path_rms_mm"),
+            num("min_transmission_deg"),
+            num("hip_rom_error_deg"),
+            num("knee_rom_error_deg"),
+            match &r.best {
+                _ if !r.done() => "FAILED",
+                Some(b) if b.feasible() => "feasible",
+                _ => "misses",
+            }
+        );
+    }
+    let _ = writeln!(s, "results: {}", root.display());
+    s
+}
+
+/// The table of a family run: every patient's settings and fit, and the share served.
+pub fn family_table(family: &Family, outcome: &FamilyOutcome, dir: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: one frame for {} patients, {} evaluations ({} of them setting adjustments)",
+        family.name,
+        outcome.settings.len(),
+        outcome.evaluations + outcome.inner_evaluations,
+        outcome.inner_evaluations
+    );
+    let names: String = family
+        .adjustments
+        .iter()
+        .map(|a| format!(" {:>8}", a.name()))
+        .collect();
+    let _ = writeln!(
+        s,
+        "{:<8} {:>7} {:>8} {:>8}{names} {:>9} {:>8} {:>8}  served",
+        "patient", "height", "AF", "FM", "path_rms", "hip_rom", "knee_rom"
+    );
+    for st in &outcome.settings {
+        let m = &st.metrics;
+        let offsets: String = st
+            .offsets_mm
+            .iter()
+            .map(|o| format!(" {o:>+8.2}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:<8} {:>7} {:>8.2} {:>8.2}{offsets} {:>9.2} {:>+8.2} {:>+8.2}  {}",
+            st.patient.id,
+            st.patient
+                .height_mm
+                .map(|h| format!("{h}"))
+                .unwrap_or_default(),
+            st.design.af,
+            st.design.fm,
+            m.path_rms_mm,
+            m.hip_rom_error_deg,
+            m.knee_rom_error_deg,
+            if st.served(family.threshold_mm) {
+                "yes"
+            } else if st.violation > 0.0 {
+                "no (misses the constraints)"
+            } else {
+                "no (over the threshold)"
+            }
+        );
+    }
+    if !family.adjustments.is_empty() {
+        let _ = writeln!(
+            s,
+            "(adjustments: offset from each slot's centre, mm; device.toml gives the slots)"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{} of {} patients served ({:.0} % of the weighted range); results: {}",
+        outcome.served(family.threshold_mm),
+        outcome.settings.len(),
+        100.0 * outcome.served_share(family.threshold_mm),
+        dir.display()
+    );
+    s
+}
+
+/// One line per try of a frame search, as it ends (`count` from 1).
+pub fn try_line(count: usize, family: &Family, t: &Try) -> String {
+    format!(
+        "try {count}: {}..{} ({} patient{}): worst {:.2} mm, {} served{}",
+        family.patients[t.first].id,
+        family.patients[t.last].id,
+        t.last - t.first + 1,
+        if t.last == t.first { "" } else { "s" },
+        t.worst_mm,
+        t.served,
+        if t.serves_all() {
+            ""
+        } else {
+            " -- frame ends before"
+        }
+    )
+}
+
+/// The table of a frame search: each frame's height range, worst fit and patients served.
+pub fn frames_table(family: &Family, frames: &[Frame], tries: usize, dir: &Path) -> String {
+    let mut s = String::new();
+    let all = frames
+        .iter()
+        .all(|f| f.outcome.served(family.threshold_mm) == f.outcome.settings.len());
+    let _ = writeln!(
+        s,
+        "{}: {} frame sizes {} within {} mm ({tries} family searches)",
+        family.name,
+        frames.len(),
+        if all {
+            "serve every patient"
+        } else {
+            "are the fewest found; some patients are served by none"
+        },
+        family.threshold_mm.unwrap_or_default(),
+    );
+    let _ = writeln!(
+        s,
+        "{:<9} {:>8} {:>8} {:>9} {:>8}",
+        "frame", "from", "to", "worst", "served"
+    );
+    let h = |p: Option<&SweepPatient>| {
+        p.and_then(|p| p.height_mm)
+            .map(|h| format!("{h}"))
+            .unwrap_or_default()
+    };
+    for f in frames {
+        let _ = writeln!(
+            s,
+            "{:<9} {:>8} {:>8} {:>9.2} {:>5}/{}",
+            f.label,
+            h(f.family.patients.first()),
+            h(f.family.patients.last()),
+            f.outcome.worst_mm(),
+            f.outcome.served(family.threshold_mm),
+            f.outcome.settings.len()
+        );
+    }
+    let _ = writeln!(s, "results: {}", dir.display());
+    s
+}

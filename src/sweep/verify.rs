@@ -1,0 +1,170 @@
+//! `exosynth verify`: every design below a folder re-evaluated from its own files.
+
+use crate::Error;
+use crate::problem::{ProblemError, read_text};
+use crate::report::records::{DeviceRecord, read_device};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+/// One problem `verify` found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    /// The file concerned.
+    pub file: PathBuf,
+    /// What is wrong.
+    pub what: String,
+}
+
+/// Re-evaluates every design below `dir` from its own files: each row of every designs.csv
+/// against its design-<rank>.toml (parameters, and every metric recomputed, to 1e-9), and each
+/// row of a family's settings.csv against its design-<patient>.toml (the columns the table has,
+/// and every dimension that is not set per patient equal to device.toml's); reports a design
+/// file the table lacks, or a row whose file is missing. Returns the number of designs checked
+/// and the findings.
+pub fn verify(dir: &Path) -> Result<(usize, Vec<Finding>), Error> {
+    let mut tables = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.path().is_dir() {
+                stack.push(e.path());
+            } else if e.file_name() == "designs.csv" || e.file_name() == "settings.csv" {
+                tables.push(e.path());
+            }
+        }
+    }
+    tables.sort();
+    if tables.is_empty() {
+        return Err(ProblemError::new(
+            dir,
+            None,
+            None,
+            "no designs.csv or settings.csv below this folder",
+        )
+        .into());
+    }
+    let mut checked = 0;
+    let mut findings = Vec::new();
+    for csv_path in tables {
+        let (n, mut f) = verify_table(&csv_path)?;
+        checked += n;
+        findings.append(&mut f);
+    }
+    Ok((checked, findings))
+}
+
+/// One table of [`verify`]: a ranked designs.csv (every parameter and metric column required)
+/// or a family's settings.csv (the columns it has, and the device's shared dimensions).
+fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
+    use crate::fit::Metrics;
+    let t = csv_path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let table = csv_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let family = table == "settings.csv";
+    let text = read_text(csv_path)?;
+    let (mut reader, headers) = crate::gait::csv_with_headers(csv_path, &text, false)?;
+    let col = |n: &str| headers.iter().position(|h| h == &n.to_ascii_lowercase());
+    // The family's device: its shared dimensions, less those set per patient.
+    let device: Option<DeviceRecord> = if family {
+        Some(read_device(&t.join("device.toml"))?)
+    } else {
+        None
+    };
+    let shared = |k: &str| device.as_ref().and_then(|d| d.shared(k));
+    let mut checked = 0;
+    let mut findings = Vec::new();
+    let mut listed = BTreeSet::new();
+    for rec in reader.records().flatten() {
+        let key = rec.get(0).unwrap_or("").to_string();
+        listed.insert(format!("design-{key}.toml"));
+        let file = t.join(format!("design-{key}.toml"));
+        let Ok(design_text) = std::fs::read_to_string(&file) else {
+            findings.push(Finding {
+                file,
+                what: format!("missing: {table} lists {key}"),
+            });
+            continue;
+        };
+        checked += 1;
+        let problem = match crate::problem::parse_leg_problem(&file, &design_text) {
+            Ok(p) => p,
+            Err(e) => {
+                findings.push(Finding {
+                    file,
+                    what: format!("not a valid design file: {e}"),
+                });
+                continue;
+            }
+        };
+        let Some(spec) = &problem.patient else {
+            findings.push(Finding {
+                file,
+                what: "has no [patient] to evaluate against".into(),
+            });
+            continue;
+        };
+        let metrics = spec.target().map_err(|e| e.to_string()).and_then(|target| {
+            crate::fit::evaluate(&problem.design, &target).map_err(|e| e.to_string())
+        });
+        let metrics = match metrics {
+            Ok(f) => f.metrics,
+            Err(e) => {
+                findings.push(Finding {
+                    file,
+                    what: format!("cannot be evaluated: {e}"),
+                });
+                continue;
+            }
+        };
+        let stored = |k: &str| {
+            col(k)
+                .and_then(|c| rec.get(c))
+                .and_then(|v| v.parse::<f64>().ok())
+        };
+        // A ranked table has every column; a settings table only those set per patient.
+        let mut compare = |k: &str, fresh: f64, what: &str| match stored(k) {
+            Some(s) if (s - fresh).abs() <= 1e-9 => {}
+            None if family && col(k).is_none() => {}
+            s => findings.push(Finding {
+                file: file.clone(),
+                what: format!("{k}: {what} {fresh}, {table} says {s:?}"),
+            }),
+        };
+        for (k, v) in problem.design.named_parameters() {
+            compare(k, v, "the design file has");
+        }
+        for k in Metrics::NAMES {
+            compare(k, metrics.get(k).unwrap_or(f64::NAN), "recomputed");
+        }
+        for (k, v) in problem.design.named_parameters() {
+            if let Some(d) = shared(k)
+                && (d - v).abs() > 1e-9
+            {
+                findings.push(Finding {
+                    file: file.clone(),
+                    what: format!("{k} is {v} in the design file, {d} in device.toml"),
+                });
+            }
+        }
+    }
+    if let Ok(entries) = std::fs::read_dir(&t) {
+        let mut extra: Vec<String> = entries
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("design-") && n.ends_with(".toml") && !listed.contains(n))
+            .collect();
+        extra.sort();
+        for n in extra {
+            findings.push(Finding {
+                file: t.join(&n),
+                what: format!("extra: not listed in {table}"),
+            });
+        }
+    }
+    Ok((checked, findings))
+}
