@@ -44,7 +44,7 @@ pub enum Error {
         /// The plot's file name.
         name: String,
         /// What the plotting library said.
-        reason: String,
+        reason: crate::report::plots::PlotError,
     },
 }
 
@@ -53,7 +53,8 @@ impl Error {
     ///
     /// ```
     /// use exosynth::Error;
-    /// assert_eq!(Error::Plot { name: "a.svg".into(), reason: "x".into() }.exit_code(), 1);
+    /// let plot = exosynth::report::plots::PlotError("x".into());
+    /// assert_eq!(Error::Plot { name: "a.svg".into(), reason: plot }.exit_code(), 1);
     /// assert_eq!(Error::Solver("no start".into()).exit_code(), 1);
     /// ```
     pub fn exit_code(&self) -> u8 {

@@ -195,6 +195,38 @@ pub fn remove_leftovers(dir: &Path) {
     }
 }
 
+/// Every committed file below `root` whose name is one of `names`, sorted by path
+/// (temporary folders of an interrupted run are not looked into).
+///
+/// ```
+/// let root = tempfile::tempdir().unwrap();
+/// std::fs::create_dir_all(root.path().join("h1500/v")).unwrap();
+/// std::fs::write(root.path().join("h1500/v/job.json"), "{}").unwrap();
+/// let found = exosynth::store::files_named(root.path(), &["job.json"]);
+/// assert_eq!(found, [root.path().join("h1500/v/job.json")]);
+/// ```
+pub fn files_named(root: &Path, names: &[&str]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                if !is_temporary(&p) {
+                    stack.push(p);
+                }
+            } else if names.iter().any(|n| e.file_name() == *n) {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
 /// Reads a file a command needs but the user did not name (a result file, a job record):
 /// failure is a read error, not bad input.
 ///

@@ -1046,11 +1046,12 @@ fn resume_skips_committed_jobs_and_refuses_a_folder_of_another_sweep() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
-#[test]
-fn a_failed_job_is_recorded_and_the_sweep_goes_on() {
-    let sweep = "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 20000\n[patients]\ncsv = \"patients.csv\"\n";
-    let dir = sweep_dir(sweep);
-    // p2's gait table exists but cannot be used (its phases do not increase)
+/// A sweep of two patients, p1 and p2, whose p2 walks by a gait table that exists but cannot be
+/// used (its phases do not increase).
+fn sweep_with_a_bad_gait_table(evaluations: u64) -> tempfile::TempDir {
+    let dir = sweep_dir(&format!(
+        "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = {evaluations}\n[patients]\ncsv = \"patients.csv\"\n"
+    ));
     std::fs::write(
         dir.path().join("problems/bad-gait.csv"),
         "phase_pct,hip_deg,knee_deg\n0,30,0\n50,10,10\n40,-10,5\n75,20,60\n",
@@ -1061,6 +1062,12 @@ fn a_failed_job_is_recorded_and_the_sweep_goes_on() {
         "id,height_mm,gait_file\np1,1700,\np2,1750,bad-gait.csv\n",
     )
     .unwrap();
+    dir
+}
+
+#[test]
+fn a_failed_job_is_recorded_and_the_sweep_goes_on() {
+    let dir = sweep_with_a_bad_gait_table(20000);
     let o = exosynth(dir.path(), &["sweep", "problems/s.toml"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let summary = std::fs::read_to_string(dir.path().join("results/s/summary.csv")).unwrap();
@@ -1425,16 +1432,17 @@ fn adjustments_stay_on_their_slots_and_runs_match_on_one_and_two_threads() {
     let (a, out) = family_run(&family, "2");
     assert!(out.contains("adjustments: offset"), "{out}");
     let root = a.path().join("results/f");
-    let device: toml::Value =
-        toml::from_str(&std::fs::read_to_string(root.join("device.toml")).unwrap()).unwrap();
-    let f = |k: &str| device[k].as_float().unwrap();
-    let range = |k: &str| {
-        let v = device["adjustment"][k].as_array().unwrap();
-        (v[0].as_float().unwrap(), v[1].as_float().unwrap())
+    // the device read back through the record type verify and `fit` use
+    let device = exosynth::report::records::read_device(&root.join("device.toml")).unwrap();
+    let f = |k: &str| device.dimensions[k];
+    let slot = |s: &Option<exosynth::report::records::LengthSlot>| {
+        let s = s.as_ref().unwrap().slot_mm;
+        (s[0], s[1])
     };
     // The device's slots: centred on its AB and FG, the travel wide, the centres within the
     // problem's bounds (AB [30, 300], FG [50, 400]).
-    let (ab, fg) = (range("AB_mm"), range("FG_mm"));
+    let (ab, fg) = (slot(&device.adjustment.AB), slot(&device.adjustment.FG));
+    assert!(device.adjustment.D.is_some() && device.shared("AB").is_none());
     assert!((ab.1 - ab.0 - 40.0).abs() < 1e-9 && (0.5 * (ab.0 + ab.1) - f("AB")).abs() < 1e-9);
     assert!((fg.1 - fg.0 - 30.0).abs() < 1e-9 && (0.5 * (fg.0 + fg.1) - f("FG")).abs() < 1e-9);
     assert!((30.0..=300.0).contains(&f("AB")) && (50.0..=400.0).contains(&f("FG")));
@@ -1752,18 +1760,7 @@ fn every_exit_code_the_readme_lists_is_reachable() {
     );
     assert!(!dir.path().join("merged").exists());
     // 3: a sweep whose second patient's gait table cannot be used
-    let sweep = "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 2000\n[patients]\ncsv = \"patients.csv\"\n";
-    let dir = sweep_dir(sweep);
-    std::fs::write(
-        dir.path().join("problems/bad-gait.csv"),
-        "phase_pct,hip_deg,knee_deg\n0,30,0\n50,10,10\n40,-10,5\n75,20,60\n",
-    )
-    .unwrap();
-    std::fs::write(
-        dir.path().join("problems/patients.csv"),
-        "id,height_mm,gait_file\np1,1700,\np2,1750,bad-gait.csv\n",
-    )
-    .unwrap();
+    let dir = sweep_with_a_bad_gait_table(2000);
     let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--quiet"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     // the other job ran and was committed

@@ -64,30 +64,29 @@ pub(super) fn global_stage(
         .budget
         .seconds
         .map(|s| Instant::now() + Duration::from_secs_f64(s));
-    let bad = Error::Solver;
     // One restart of a start: its index among the start's restarts gives its seed and its
     // seed design, if the start has that many.
     let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
         let start = starts[si];
         let cost =
-            GlobalCost::new(problem, cases, layout, aggregate, start, progress).map_err(bad)?;
+            GlobalCost::new(problem, cases, layout, aggregate, start, progress)?;
         let seed = start
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
         let mut de = DifferentialEvolution::new(bounds.clone(), seed)
             .and_then(|d| d.with_population_size(population))
             .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, STAGNATION_TOLERANCE))
-            .map_err(|e| bad(e.to_string()))?;
+            .map_err(|e| Error::Solver(e.to_string()))?;
         for k in 0..cases.len() {
             de = de
                 .with_periodic(layout.block(k))
-                .map_err(|e| bad(e.to_string()))?;
+                .map_err(|e| Error::Solver(e.to_string()))?;
         }
         let mut mine = seeds.iter().filter(|(s, _)| {
             (s.mode_b, s.mode_g, s.direction) == (start.mode_b, start.mode_g, start.direction)
         });
         if let Some((_, x)) = mine.nth(index) {
-            de = de.with_member(x.clone()).map_err(|e| bad(e.to_string()))?;
+            de = de.with_member(x.clone()).map_err(|e| Error::Solver(e.to_string()))?;
         }
         if let Some(d) = deadline {
             de = de.with_deadline(d);
@@ -97,7 +96,7 @@ pub(super) fn global_stage(
             .configure(|s| s.max_iters(generations))
             .timer(false)
             .run()
-            .map_err(|e| bad(e.to_string()))?;
+            .map_err(|e| Error::Solver(e.to_string()))?;
         let stop = match &res.state().termination_status {
             TerminationStatus::Terminated(
                 TerminationReason::SolverExit(_) | TerminationReason::SolverConverged,

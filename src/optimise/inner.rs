@@ -6,6 +6,7 @@
 //! numbers) that starts from the block the global stage found, on the global stage's sampled
 //! objective; it can only end at or below that block's key.
 
+use crate::Error;
 use super::{Aggregate, Case, DifferentialEvolution, GlobalCost, Layout, Start};
 use crate::linkage::Linkage;
 use crate::problem::SynthesisProblem;
@@ -62,12 +63,12 @@ pub(crate) fn settle(
     x: &[f64],
     k: usize,
     seed: u64,
-) -> Result<(Vec<f64>, u64), String> {
+) -> Result<(Vec<f64>, u64), Error> {
     let width = 1 + layout.adjustments.len();
     let at = layout.block(k);
     let linkage = super::template_design(problem, case.thigh_mm, case.shank_mm)
         .linkage()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| Error::Solver(format!("the template design does not assemble: {e}")))?;
     let cost = InnerCost {
         problem,
         layout,
@@ -79,7 +80,7 @@ pub(crate) fn settle(
     let de = DifferentialEvolution::new(layout.block_bounds(), seed)
         .and_then(|d| d.with_periodic(0))
         .and_then(|d| d.with_member(x[at..at + width].to_vec()))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| Error::Solver(e.to_string()))?;
     let (best, spent) = best_within(cost, de, INNER_EVALUATIONS)?;
     let mut out = x.to_vec();
     out[at..at + width].copy_from_slice(&best);
@@ -102,7 +103,7 @@ pub(crate) fn polish_device(
     budget: u64,
     seed: u64,
     progress: &AtomicU64,
-) -> Result<(Vec<f64>, u64), String> {
+) -> Result<(Vec<f64>, u64), Error> {
     let mut bounds = problem.free_bounds();
     for k in 0..cases.len() {
         bounds.push((0.0, TAU));
@@ -118,11 +119,11 @@ pub(crate) fn polish_device(
     let mut de = DifferentialEvolution::new(bounds, seed)
         .and_then(|d| d.with_population_size((10 * searched).max(20)))
         .and_then(|d| d.with_member(x.to_vec()))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| Error::Solver(e.to_string()))?;
     for k in 0..cases.len() {
         de = de
             .with_periodic(layout.block(k))
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| Error::Solver(e.to_string()))?;
     }
     best_within(cost, de, budget)
 }
@@ -133,7 +134,7 @@ fn best_within<C>(
     cost: C,
     de: DifferentialEvolution,
     budget: u64,
-) -> Result<(Vec<f64>, u64), String>
+) -> Result<(Vec<f64>, u64), Error>
 where
     C: CostFunction<Param = Vec<f64>, Output = f64>,
 {
@@ -144,7 +145,7 @@ where
         .configure(|s| s.max_iters(generations))
         .timer(false)
         .run()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| Error::Solver(e.to_string()))?;
     let spent = res.solver.history().last().map_or(0, |h| h.0);
     let best = res
         .solver
@@ -152,7 +153,7 @@ where
         .into_iter()
         .next()
         .map(|(_, b)| b)
-        .ok_or("the search kept no member")?;
+        .ok_or_else(|| Error::Solver("the search kept no member".into()))?;
     Ok((best, spent))
 }
 

@@ -264,10 +264,10 @@ impl<'a> GlobalCost<'a> {
         aggregate: Aggregate,
         start: Start,
         counter: &'a AtomicU64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, Error> {
         let linkage = template_design(problem, cases[0].thigh_mm, cases[0].shank_mm)
             .linkage()
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| Error::Solver(format!("the template design does not assemble: {e}")))?;
         Ok(GlobalCost {
             problem,
             cases,

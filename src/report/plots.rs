@@ -56,8 +56,18 @@ fn padded(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     (lo - pad * span, hi + pad * span)
 }
 
-fn plot_err<E: std::fmt::Debug>(e: E) -> String {
-    format!("{e:?}")
+/// What the plotting library said when a figure could not be drawn.
+///
+/// ```
+/// let e = exosynth::report::plots::PlotError("no room".into());
+/// assert_eq!(e.to_string(), "no room");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct PlotError(pub String);
+
+fn plot_err<E: std::fmt::Debug>(e: E) -> PlotError {
+    PlotError(format!("{e:?}"))
 }
 
 /// A point of a chart, (x, y).
@@ -105,7 +115,7 @@ type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64
 fn draw_lines<L: AsRef<str>>(
     chart: &mut Chart<'_, '_>,
     lines: &[(L, Vec<Xy>)],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     for (k, (label, pts)) in lines.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
         chart
@@ -124,7 +134,7 @@ fn draw_legend<'a, 'b: 'a>(
     chart: &mut Chart<'a, 'b>,
     font: u32,
     position: SeriesLabelPosition,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.9))
@@ -143,7 +153,7 @@ fn axes<'a, 'b>(
     y_desc: &str,
     xs: (f64, f64),
     ys: (f64, f64),
-) -> Result<Chart<'a, 'b>, String> {
+) -> Result<Chart<'a, 'b>, PlotError> {
     let mut chart = ChartBuilder::on(root)
         .caption(caption, ("sans-serif", 20))
         .margin(16)
@@ -175,7 +185,7 @@ pub fn line_chart(
     y_desc: &str,
     lines: &[(&str, Vec<(f64, f64)>)],
     provenance: &Provenance,
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
@@ -206,7 +216,7 @@ pub fn points_chart(
     points: &[(&str, Vec<(f64, f64)>)],
     lines: &[(&str, Vec<(f64, f64)>)],
     provenance: &Provenance,
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
@@ -270,7 +280,7 @@ pub fn linkage_poses(
     traced: usize,
     poses: usize,
     provenance: &Provenance,
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let n = cycle.len();
     let all = || (0..n).flat_map(|i| cycle.pose(i).iter().copied());
     let (xs, ys, (width, height)) = equal_scale(all(), 720.0);
@@ -384,7 +394,7 @@ pub fn path_overlay(
     series: &[PathSeries],
     links: &[Segment],
     provenance: &Provenance,
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let all = series
         .iter()
         .flat_map(|s| s.points.iter().map(|&(x, y)| nalgebra::Point2::new(x, y)));
@@ -475,7 +485,7 @@ pub fn panels_chart(
     x_desc: &str,
     panels: &[Panel],
     provenance: &Provenance,
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let mut svg = String::new();
     {
         let height = 60 + 380 * panels.len().max(1) as u32;

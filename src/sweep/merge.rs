@@ -11,22 +11,13 @@ use std::path::{Path, PathBuf};
 /// Every committed job folder below a sweep folder, with its record. A job.json that is not a
 /// job record is refused, naming it.
 fn committed_jobs(root: &Path) -> Result<Vec<(PathBuf, JobRecord)>, Error> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() && !crate::store::is_temporary(&p) {
-                stack.push(p);
-            } else if e.file_name() == "job.json" {
-                out.push((d.clone(), read_json(&p)?));
-            }
-        }
-    }
-    Ok(out)
+    crate::store::files_named(root, &["job.json"])
+        .into_iter()
+        .map(|p| {
+            let dir = p.parent().unwrap_or(root).to_path_buf();
+            Ok((dir, read_json(&p)?))
+        })
+        .collect()
 }
 
 /// Combines the folders of a sweep's shards into `out`, the folder one run would have written:

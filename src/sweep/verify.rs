@@ -22,21 +22,7 @@ pub struct Finding {
 /// file the table lacks, or a row whose file is missing. Returns the number of designs checked
 /// and the findings.
 pub fn verify(dir: &Path) -> Result<(usize, Vec<Finding>), Error> {
-    let mut tables = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            if e.path().is_dir() {
-                stack.push(e.path());
-            } else if e.file_name() == "designs.csv" || e.file_name() == "settings.csv" {
-                tables.push(e.path());
-            }
-        }
-    }
-    tables.sort();
+    let tables = crate::store::files_named(dir, &["designs.csv", "settings.csv"]);
     if tables.is_empty() {
         return Err(ProblemError::new(
             dir,
