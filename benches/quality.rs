@@ -5,16 +5,16 @@
 //!
 //! Run: `cargo bench --bench quality`.
 
+use exosynth::fit::Rank;
 use exosynth::optimise::{Stages, optimise_with, random_search};
 use exosynth::problem::parse_synthesis_problem;
 use exosynth::report::{Provenance, plots::line_chart};
 use std::time::Instant;
 
-fn key_text(k: f64) -> String {
-    if k < 1e6 {
-        format!("{k:.2} mm")
-    } else {
-        format!("infeasible (misses by {:.3})", k - 1e6)
+fn key_text(k: Rank) -> String {
+    match k.feasible_objective() {
+        Some(rms) => format!("{rms:.2} mm"),
+        None => format!("infeasible (misses by {:.3})", k.violation),
     }
 }
 
@@ -34,7 +34,9 @@ fn main() {
         let t = Instant::now();
         let random = random_search(&problem, &target, budget, problem.budget.seed).expect("runs");
         let random_wall = t.elapsed().as_secs_f64();
-        let random_best = random.last().map(|h| h.1).unwrap_or(f64::INFINITY);
+        let random_best = random
+            .last()
+            .map_or(Rank::UNEVALUATED, |h| Rank::from_key(h.1));
         println!(
             "| {} | random search | {budget} | {} | {random_wall:.1} |",
             problem.name,
@@ -44,7 +46,7 @@ fn main() {
             "plain random search".into(),
             random
                 .iter()
-                .filter(|h| h.1 < 1e6)
+                .filter(|h| Rank::from_key(h.1).feasible())
                 .map(|h| (h.0 as f64, h.1))
                 .collect(),
         )];
@@ -56,11 +58,7 @@ fn main() {
             let o = optimise_with(&problem, &target, &Default::default(), Stages { refine })
                 .expect("runs");
             let wall = t.elapsed().as_secs_f64();
-            let best = o
-                .designs
-                .first()
-                .map(|d| d.rank_key())
-                .unwrap_or(f64::INFINITY);
+            let best = o.designs.first().map_or(Rank::UNEVALUATED, |d| d.rank());
             println!(
                 "| {} | {label} | {} | {} | {wall:.1} |",
                 problem.name,
@@ -71,11 +69,11 @@ fn main() {
                 // The start that ends best, against its own evaluations (its restarts end to
                 // end); every other start spends budget too, so the x axis understates the
                 // total by the number of starts sharing the budget.
-                if let Some(best) = o.stages.iter().min_by(|a, b| a.best.total_cmp(&b.best)) {
+                if let Some(best) = o.stages.iter().min_by_key(|s| s.best) {
                     let curve: Vec<(f64, f64)> = best
                         .history
                         .iter()
-                        .filter(|h| h.1 < 1e6)
+                        .filter(|h| Rank::from_key(h.1).feasible())
                         .map(|h| (h.0 as f64, h.1))
                         .collect();
                     curves.push(("differential evolution restarts, best start".into(), curve));
@@ -87,11 +85,7 @@ fn main() {
         let t = Instant::now();
         let o =
             optimise_with(&large, &target, &Default::default(), Stages::default()).expect("runs");
-        let best = o
-            .designs
-            .first()
-            .map(|d| d.rank_key())
-            .unwrap_or(f64::INFINITY);
+        let best = o.designs.first().map_or(Rank::UNEVALUATED, |d| d.rank());
         println!(
             "| {} | global + refinement, 5x budget | {} | {} | {:.1} |",
             problem.name,

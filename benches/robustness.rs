@@ -377,7 +377,7 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
     let mut md = String::from(
         "| family | design space | worst path RMS (mm) | mean (mm) | evaluations (global + inner) | wall s |\n| --- | --- | --- | --- | --- | --- |\n",
     );
-    let mut previous = f64::INFINITY;
+    let mut previous = exosynth::fit::Rank::UNEVALUATED;
     for (name, space) in [
         ("family-1500-1900", "modules"),
         ("family-1500-1900-adjustable", "modules + AB, FG, D slots"),
@@ -397,11 +397,13 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
         let _ = writeln!(
             md,
             "| {name} | {space} | {:.2} | {mean:.2} | {} + {} | {wall:.0} |",
-            out.key, out.evaluations, out.inner_evaluations
+            out.key.key(),
+            out.evaluations,
+            out.inner_evaluations
         );
         assert!(
             out.key <= previous,
-            "{name}: a larger design space ended worse ({} > {previous})",
+            "{name}: a larger design space ended worse ({:?} > {previous:?})",
             out.key
         );
         previous = out.key;

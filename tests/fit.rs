@@ -375,24 +375,25 @@ fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual(
         .refinements
         .iter()
         .map(|(_, r)| r)
-        .min_by(|a, b| a.key_after.total_cmp(&b.key_after))
+        .min_by_key(|r| r.key_after)
         .unwrap();
     assert!(best.accepted > 0, "{best:?}");
-    assert!(
-        best.key_after < best.key_before - 0.1,
-        "{} -> {}",
-        best.key_before,
-        best.key_after
-    );
+    let (before, after) = (best.key_before.key(), best.key_after.key());
+    assert!(after < before - 0.1, "{before} -> {after}");
     assert!(best.kkt_residual.is_finite());
     // the refined design is in the ranking: the winner is at least as good
-    assert!(out.designs[0].rank_key() <= best.key_after + 1e-9);
+    assert!(out.designs[0].rank().key() <= after + 1e-9);
     // and every refinement's reported key is what the full metrics say of its design
     for (_, r) in &out.refinements {
         let m = evaluate(&r.design, &target).unwrap().metrics;
         let v = p.constraints.violation(&m.constraint_values());
-        let key = if v <= 0.0 { m.path_rms_mm } else { 1e6 + v };
-        assert!((key - r.key_after).abs() < 1e-9);
+        // the rank's rule, written out independently: path RMS when feasible, else the miss
+        assert_eq!(r.key_after.feasible(), v <= 0.0);
+        if v <= 0.0 {
+            assert!((m.path_rms_mm - r.key_after.objective).abs() < 1e-9);
+        } else {
+            assert!((v - r.key_after.violation).abs() < 1e-9);
+        }
     }
 }
 
@@ -535,16 +536,19 @@ fn more_freedom_never_gives_a_worse_family() {
     let none = family("leg-synthesis.toml", false);
     let adjustable = family("leg-synthesis.toml", true);
     let offsets = family("leg-synthesis-offsets.toml", true);
-    assert!(none.key < 1e6, "the smallest space finds a feasible device");
+    assert!(
+        none.key.feasible(),
+        "the smallest space finds a feasible device"
+    );
     assert!(
         adjustable.key <= none.key,
-        "{} > {}",
+        "{:?} > {:?}",
         adjustable.key,
         none.key
     );
     assert!(
         offsets.key <= adjustable.key,
-        "{} > {}",
+        "{:?} > {:?}",
         offsets.key,
         adjustable.key
     );
@@ -554,7 +558,7 @@ fn more_freedom_never_gives_a_worse_family() {
         .iter()
         .map(|s| s.metrics.path_rms_mm)
         .fold(0.0, f64::max);
-    assert_eq!(worst.to_bits(), offsets.key.to_bits());
+    assert_eq!(worst.to_bits(), offsets.key.objective.to_bits());
 }
 
 #[test]
@@ -587,13 +591,13 @@ fn the_device_refinement_improves_a_rough_family_device() {
     let refined =
         optimise_family_with(&family, &Default::default(), FamilyStages { refine: true }).unwrap();
     assert!(
-        rough.key < 1e6,
-        "the rough device is feasible: {}",
+        rough.key.feasible(),
+        "the rough device is feasible: {:?}",
         rough.key
     );
     assert!(
-        refined.key < rough.key - 0.5,
-        "{} -> {}",
+        refined.key.objective < rough.key.objective - 0.5,
+        "{:?} -> {:?}",
         rough.key,
         refined.key
     );
@@ -602,6 +606,6 @@ fn the_device_refinement_improves_a_rough_family_device() {
         .iter()
         .map(|s| s.metrics.path_rms_mm)
         .fold(0.0, f64::max);
-    assert_eq!(worst.to_bits(), refined.key.to_bits());
+    assert_eq!(worst.to_bits(), refined.key.objective.to_bits());
     assert!(refined.settings.iter().all(|s| s.violation <= 0.0));
 }

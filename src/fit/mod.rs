@@ -9,10 +9,12 @@
 
 mod phase;
 mod quick;
+mod rank;
 mod shape;
 
 pub use phase::{PhaseFit, best_phase, crank_dirs, phase_units};
 pub use quick::{QuickFit, QuickScore};
+pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;

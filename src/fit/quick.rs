@@ -35,22 +35,16 @@ impl QuickScore {
         self.violation <= 0.0
     }
 
-    /// One number that orders scores by the feasibility rules (Deb): any feasible design
-    /// beats any infeasible one, feasible designs compare by path RMS, infeasible ones by how
-    /// far they miss. The offset 1e6 exceeds any path RMS a leg can have.
+    /// Its rank by the feasibility rules ([`super::Rank`]).
     ///
     /// ```
     /// use exosynth::fit::QuickScore;
     /// let good = QuickScore { path_rms_mm: 500.0, violation: 0.0 };
     /// let bad = QuickScore { path_rms_mm: 10.0, violation: 0.01 };
-    /// assert!(good.rank_key() < bad.rank_key());
+    /// assert!(good.rank() < bad.rank());
     /// ```
-    pub fn rank_key(&self) -> f64 {
-        if self.feasible() {
-            self.path_rms_mm
-        } else {
-            1e6 + self.violation
-        }
+    pub fn rank(&self) -> super::Rank {
+        super::Rank::new(self.path_rms_mm, self.violation)
     }
 }
 

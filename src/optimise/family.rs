@@ -4,7 +4,7 @@
 
 use super::{Case, Layout, Start, global_stage_for, polish_device, refine_device, settle};
 use crate::Error;
-use crate::fit::{Metrics, QuickFit, evaluate};
+use crate::fit::{Metrics, QuickFit, Rank, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::problem::{Dimension, Family, GaitSource, PARAMETERS, ProblemError, SweepPatient};
@@ -31,7 +31,7 @@ pub struct Setting {
 }
 
 impl Setting {
-    /// The patient's rank key: path RMS when feasible, 1e6 + shortfall otherwise.
+    /// The patient's rank: by the shortfall, then by path RMS.
     ///
     /// ```
     /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
@@ -41,17 +41,13 @@ impl Setting {
     /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
     /// let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
     /// let s = Setting { patient, weight: 1.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
-    /// assert_eq!(s.rank_key(), metrics.path_rms_mm);
+    /// assert_eq!(s.rank().objective, metrics.path_rms_mm);
     /// assert!(s.served(None) && !s.served(Some(metrics.path_rms_mm - 1.0)));
-    /// let short = Setting { violation: 0.5, ..s };
-    /// assert_eq!(short.rank_key(), 1e6 + 0.5);
+    /// let short = Setting { violation: 0.5, ..s.clone() };
+    /// assert!(s.rank() < short.rank());
     /// ```
-    pub fn rank_key(&self) -> f64 {
-        if self.violation <= 0.0 {
-            self.metrics.path_rms_mm
-        } else {
-            1e6 + self.violation
-        }
+    pub fn rank(&self) -> Rank {
+        Rank::new(self.metrics.path_rms_mm, self.violation)
     }
 
     /// Feasible, and within the threshold where one is set.
@@ -69,7 +65,7 @@ pub struct FamilyOutcome {
     /// Per patient, in order.
     pub settings: Vec<Setting>,
     /// The family's objective (the aggregate path RMS), or 1e6 + total shortfall.
-    pub key: f64,
+    pub key: Rank,
     /// Global-stage evaluations.
     pub evaluations: u64,
     /// Evaluations of the inner optimisation of the settings (0 without adjustments).
@@ -88,7 +84,7 @@ impl FamilyOutcome {
     /// # let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
     /// let fits = Setting { patient, weight: 3.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
     /// let misses = Setting { weight: 1.0, violation: 2.0, ..fits.clone() };
-    /// let out = FamilyOutcome { device: [0.0; 11], settings: vec![fits, misses], key: 1e6 + 2.0, evaluations: 0, inner_evaluations: 0 };
+    /// let out = FamilyOutcome { device: [0.0; 11], settings: vec![fits, misses], key: exosynth::fit::Rank::new(f64::INFINITY, 2.0), evaluations: 0, inner_evaluations: 0 };
     /// assert_eq!(out.served(None), 1);
     /// assert_eq!(out.served_share(None), 0.75); // weights 3 and 1
     /// ```
@@ -103,7 +99,7 @@ impl FamilyOutcome {
     ///
     /// ```
     /// use exosynth::optimise::FamilyOutcome;
-    /// let none = FamilyOutcome { device: [0.0; 11], settings: vec![], key: 0.0, evaluations: 0, inner_evaluations: 0 };
+    /// let none = FamilyOutcome { device: [0.0; 11], settings: vec![], key: exosynth::fit::Rank::new(0.0, 0.0), evaluations: 0, inner_evaluations: 0 };
     /// assert_eq!(none.worst_mm(), f64::NEG_INFINITY);
     /// ```
     pub fn worst_mm(&self) -> f64 {
@@ -136,7 +132,7 @@ const DEVICE_ITERATIONS: usize = 30;
 
 /// A candidate device with every patient's fit by the full metrics.
 struct Scored {
-    key: f64,
+    key: Rank,
     start: Start,
     x: Vec<f64>,
     settings: Vec<Setting>,
@@ -311,15 +307,15 @@ fn search_family(
             metrics,
         })
     };
-    let key_of = |settings: &[Setting]| -> f64 {
+    let key_of = |settings: &[Setting]| -> Rank {
         let total: f64 = settings.iter().map(|s| s.violation).sum();
-        let rms: Vec<f64> = settings.iter().map(|s| s.metrics.path_rms_mm).collect();
         if settings.len() < n {
-            f64::INFINITY
+            Rank::UNEVALUATED
         } else if total > 0.0 {
-            1e6 + total
+            Rank::new(f64::INFINITY, total)
         } else {
-            family.aggregate.of_weighted(&rms, &family.weights)
+            let rms: Vec<f64> = settings.iter().map(|s| s.metrics.path_rms_mm).collect();
+            Rank::new(family.aggregate.of_weighted(&rms, &family.weights), 0.0)
         }
     };
     let score = |start: Start, x: Vec<f64>| -> Scored {
@@ -336,7 +332,7 @@ fn search_family(
         .into_par_iter()
         .map(|(start, x)| score(start, widen(x)))
         .collect();
-    scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+    scored.sort_by_key(|a| a.key);
     let seed = p.budget.seed.wrapping_mul(0xD1B5_4A32_D192_ED03);
     // The inner optimisation of one candidate: every patient's settings on their own, in
     // parallel; a patient's new settings are kept only when its full-metric key improves, so
@@ -366,7 +362,7 @@ fn search_family(
         for (k, f) in found.into_iter().enumerate() {
             let Some((used, y, s)) = f else { continue };
             spent += used;
-            if s.rank_key() < cand.settings[k].rank_key() {
+            if s.rank() < cand.settings[k].rank() {
                 let at = layout.block(k);
                 cand.x[at..at + 1 + m].copy_from_slice(&y[at..at + 1 + m]);
                 cand.settings[k] = s;
@@ -399,7 +395,7 @@ fn search_family(
                 if cand.settings.len() < n {
                     return None;
                 }
-                let key_at = |y: &[f64]| -> f64 {
+                let key_at = |y: &[f64]| -> Rank {
                     let y = if adjustable {
                         y.to_vec()
                     } else {
@@ -445,7 +441,7 @@ fn search_family(
                 scored[i] = b;
             }
         }
-        scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+        scored.sort_by_key(|a| a.key);
     };
     refine(&mut scored, false);
     let mut inner_evaluations = 0;
@@ -455,7 +451,7 @@ fn search_family(
         for (c, cand) in scored[..top].iter_mut().enumerate() {
             inner_evaluations += settle_all(cand, c as u64);
         }
-        scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+        scored.sort_by_key(|a| a.key);
         // Block-coordinate rounds on the best two devices, one on each core: the device with
         // the settings held, then the settings with the device held; a round's result is kept
         // only when the family's key improves.
@@ -494,7 +490,7 @@ fn search_family(
                     scored[i] = cand;
                 }
             }
-            scored.sort_by(|a, b| a.key.total_cmp(&b.key));
+            scored.sort_by_key(|a| a.key);
         }
         refine(&mut scored, true);
     }

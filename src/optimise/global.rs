@@ -68,8 +68,7 @@ pub(super) fn global_stage(
     // seed design, if the start has that many.
     let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
         let start = starts[si];
-        let cost =
-            GlobalCost::new(problem, cases, layout, aggregate, start, progress)?;
+        let cost = GlobalCost::new(problem, cases, layout, aggregate, start, progress)?;
         let seed = start
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
@@ -86,7 +85,9 @@ pub(super) fn global_stage(
             (s.mode_b, s.mode_g, s.direction) == (start.mode_b, start.mode_g, start.direction)
         });
         if let Some((_, x)) = mine.nth(index) {
-            de = de.with_member(x.clone()).map_err(|e| Error::Solver(e.to_string()))?;
+            de = de
+                .with_member(x.clone())
+                .map_err(|e| Error::Solver(e.to_string()))?;
         }
         if let Some(d) = deadline {
             de = de.with_deadline(d);
@@ -153,7 +154,7 @@ pub(super) fn global_stage(
                 count(Stop::Cap),
                 count(Stop::Deadline)
             ),
-            best,
+            best: crate::fit::Rank::from_key(best),
             history,
         });
     }

@@ -6,8 +6,8 @@
 //! numbers) that starts from the block the global stage found, on the global stage's sampled
 //! objective; it can only end at or below that block's key.
 
-use crate::Error;
 use super::{Aggregate, Case, DifferentialEvolution, GlobalCost, Layout, Start};
+use crate::Error;
 use crate::linkage::Linkage;
 use crate::problem::SynthesisProblem;
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
@@ -48,7 +48,8 @@ impl CostFunction for InnerCost<'_> {
             .case
             .quick
             .score(&linkage, design.forward, block[0], self.start.direction)
-            .rank_key())
+            .rank()
+            .key())
     }
 }
 
@@ -130,11 +131,7 @@ pub(crate) fn polish_device(
 
 /// Runs `de` on `cost` for about `budget` evaluations (the first population included); its
 /// best member and the evaluations spent.
-fn best_within<C>(
-    cost: C,
-    de: DifferentialEvolution,
-    budget: u64,
-) -> Result<(Vec<f64>, u64), Error>
+fn best_within<C>(cost: C, de: DifferentialEvolution, budget: u64) -> Result<(Vec<f64>, u64), Error>
 where
     C: CostFunction<Param = Vec<f64>, Output = f64>,
 {

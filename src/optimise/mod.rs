@@ -41,7 +41,7 @@ pub(crate) use refine_device::refine_device;
 pub use restarts::{RunResult, Schedule};
 
 use crate::Error;
-use crate::fit::{Metrics, QuickFit, QuickScore, evaluate};
+use crate::fit::{Metrics, QuickFit, QuickScore, Rank, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::{AssemblyMode, Linkage};
@@ -99,9 +99,9 @@ pub struct StageReport {
     pub evaluations: u64,
     /// Why it stopped.
     pub stopped: String,
-    /// Its best rank key (path RMS in mm when feasible, 1e6 + shortfall otherwise).
-    pub best: f64,
-    /// (evaluations, best rank key) after each generation.
+    /// Its best rank (read back from the search's float key, [`Rank::key`]).
+    pub best: Rank,
+    /// (evaluations, best [`Rank::key`]) after each generation: the search's own float.
     pub history: Vec<(u64, f64)>,
 }
 
@@ -132,7 +132,7 @@ impl RankedDesign {
         self.violation <= 0.0
     }
 
-    /// The ranking key: path RMS when feasible, 1e6 + shortfall otherwise.
+    /// Its rank: by the shortfall, then by path RMS.
     ///
     /// ```
     /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
@@ -140,16 +140,12 @@ impl RankedDesign {
     /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
     /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
     /// let ok = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
-    /// assert_eq!(ok.rank_key(), metrics.path_rms_mm);
+    /// assert_eq!(ok.rank().objective, metrics.path_rms_mm);
     /// let missing = RankedDesign { violation: 0.5, ..ok.clone() };
-    /// assert_eq!(missing.rank_key(), 1e6 + 0.5);
+    /// assert!(ok.rank() < missing.rank() && missing.rank().violation == 0.5);
     /// ```
-    pub fn rank_key(&self) -> f64 {
-        if self.feasible() {
-            self.metrics.path_rms_mm
-        } else {
-            1e6 + self.violation
-        }
+    pub fn rank(&self) -> Rank {
+        Rank::new(self.metrics.path_rms_mm, self.violation)
     }
 }
 
@@ -309,7 +305,7 @@ impl CostFunction for GlobalCost<'_> {
             path_rms_mm: self.aggregate.of_weighted(&rms[..n], &weights[..n]),
             violation,
         };
-        Ok(key.rank_key())
+        Ok(key.rank().key())
     }
 }
 
@@ -477,7 +473,7 @@ pub fn optimise_with(
     let by_stage = ranked.clone();
     let mut ranked = ranked;
     // Stable sort by key, ties by start order then position: deterministic.
-    ranked.sort_by(|a, b| a.2.rank_key().total_cmp(&b.2.rank_key()));
+    ranked.sort_by_key(|a| a.2.rank());
     let spans: Vec<f64> = problem
         .free_bounds()
         .iter()
@@ -558,7 +554,7 @@ pub fn optimise_with(
             ));
         }
     }
-    ranked.sort_by(|a, b| a.2.rank_key().total_cmp(&b.2.rank_key()));
+    ranked.sort_by_key(|a| a.2.rank());
     let kept = pick(ranked, problem.budget.keep);
     Ok(Outcome {
         designs: kept.into_iter().map(|(_, _, d)| d).collect(),
@@ -684,7 +680,8 @@ pub fn random_search(
         design.retune(&mut linkage);
         let key = quick
             .score(&linkage, design.forward, TAU * uniform(), start.direction)
-            .rank_key();
+            .rank()
+            .key();
         if key < best {
             best = key;
             history.push((i + 1, key));

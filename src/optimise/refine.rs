@@ -19,7 +19,7 @@
 
 use super::Start;
 use super::qp::{self, Rows};
-use crate::fit::{Constraints, evaluate};
+use crate::fit::{Constraints, Rank, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
@@ -50,12 +50,12 @@ pub struct Refinement {
     pub kkt_residual: f64,
     /// Why it stopped.
     pub stopped: String,
-    /// The ranking key (path RMS when feasible, 1e6 + shortfall) before and after.
-    pub key_before: f64,
+    /// The design's rank by the full metrics before.
+    pub key_before: Rank,
     /// After.
-    pub key_after: f64,
-    /// The key after each iteration.
-    pub history: Vec<f64>,
+    pub key_after: Rank,
+    /// The rank after each iteration.
+    pub history: Vec<Rank>,
 }
 
 pub(super) fn dual(v: f64) -> Dual {
@@ -362,18 +362,14 @@ pub(super) fn residuals(
     (r, jac)
 }
 
-/// The feasibility-rule key of a design by the full metrics.
-fn key_of(c: &Constraints, design: &LegDesign, target: &Target) -> f64 {
+/// The rank of a design by the full metrics.
+fn key_of(c: &Constraints, design: &LegDesign, target: &Target) -> Rank {
     match evaluate(design, target) {
-        Ok(fit) => {
-            let v = c.violation(&fit.metrics.constraint_values());
-            if v <= 0.0 {
-                fit.metrics.path_rms_mm
-            } else {
-                1e6 + v
-            }
-        }
-        Err(_) => f64::INFINITY,
+        Ok(fit) => Rank::new(
+            fit.metrics.path_rms_mm,
+            c.violation(&fit.metrics.constraint_values()),
+        ),
+        Err(_) => Rank::UNEVALUATED,
     }
 }
 
@@ -530,7 +526,7 @@ pub fn refine(
             accepted += 1;
         }
         history.push(key);
-        if key < 1e6 && kkt < 1e-6 {
+        if key.feasible() && kkt < 1e-6 {
             stopped = format!("KKT residual {kkt:.1e} below 1e-6");
             break;
         }

@@ -19,6 +19,7 @@
 use super::qp::{self, Rows};
 use super::refine::{INSIDE, NV, box_rows, constraint_rows, next_radius, residuals, spans_of};
 use super::{Aggregate, Case, Layout, Start};
+use crate::fit::Rank;
 use crate::gait::Target;
 use crate::problem::SynthesisProblem;
 use clarabel::solver::{
@@ -32,10 +33,10 @@ use std::f64::consts::TAU;
 pub(crate) struct DeviceRefinement {
     /// The refined vector (as [`Layout`] lays it out).
     pub x: Vec<f64>,
-    /// The family's key before and after.
-    pub key_before: f64,
+    /// The family's rank before.
+    pub key_before: Rank,
     /// After.
-    pub key_after: f64,
+    pub key_after: Rank,
     /// Subproblems solved.
     pub iterations: usize,
     /// Steps kept.
@@ -64,7 +65,7 @@ pub(crate) fn refine_device(
     start: Start,
     directions: &[i8],
     x0: &[f64],
-    key_of: &(dyn Fn(&[f64]) -> f64 + Sync),
+    key_of: &(dyn Fn(&[f64]) -> Rank + Sync),
     max_iterations: usize,
 ) -> DeviceRefinement {
     let nf = layout.nfree;

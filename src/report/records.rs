@@ -3,7 +3,7 @@
 //! written under one name and looked up under another.
 
 use crate::Error;
-use crate::fit::{Constraints, Metrics};
+use crate::fit::{Constraints, Metrics, Rank};
 use crate::problem::{Budget, ProblemError};
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
 use std::collections::BTreeMap;
@@ -99,8 +99,8 @@ pub struct StageRecord {
     pub evaluations: u64,
     /// Why it stopped.
     pub stopped: String,
-    /// Its best rank key (path RMS when feasible, 1e6 + shortfall otherwise).
-    pub best_rank_key: f64,
+    /// Its best rank: shortfall, then path RMS.
+    pub best: Rank,
 }
 
 /// One local refinement, as the manifest gives it.
@@ -116,10 +116,10 @@ pub struct RefinementRecord {
     pub kkt_residual: f64,
     /// Why it stopped.
     pub stopped: String,
-    /// Rank key before.
-    pub rank_key_before: f64,
-    /// Rank key after.
-    pub rank_key_after: f64,
+    /// The design's rank before.
+    pub before: Rank,
+    /// After.
+    pub after: Rank,
 }
 
 /// manifest.json of an `optimise` run: how it was made. The only file with times in it.

@@ -7,7 +7,7 @@ use super::records::{
 };
 use super::{Provenance, ResultFile};
 use crate::Error;
-use crate::fit::{Metrics, evaluate};
+use crate::fit::{Metrics, Rank, evaluate};
 use crate::gait::{Target, ThighReference};
 use crate::linkage::leg::LegDesign;
 use crate::optimise::{Outcome, RankedDesign};
@@ -178,8 +178,8 @@ pub fn manifest_json(
                 steps_kept: r.accepted,
                 kkt_residual: r.kkt_residual,
                 stopped: r.stopped.clone(),
-                rank_key_before: r.key_before,
-                rank_key_after: r.key_after,
+                before: r.key_before,
+                after: r.key_after,
             })
             .collect(),
         stages: outcome
@@ -190,7 +190,7 @@ pub fn manifest_json(
                 seed: s.start.seed,
                 evaluations: s.evaluations,
                 stopped: s.stopped.clone(),
-                best_rank_key: s.best,
+                best: s.best,
             })
             .collect(),
     })
@@ -309,7 +309,7 @@ pub fn synthesis_files(
                 s.start.label(),
                 s.history
                     .iter()
-                    .filter(|h| h.1 < 1e6)
+                    .filter(|h| Rank::from_key(h.1).feasible())
                     .map(|h| (h.0 as f64, h.1))
                     .collect::<Vec<_>>(),
             )
@@ -338,11 +338,11 @@ pub fn synthesis_files(
         .refinements
         .iter()
         .map(|(start, r)| {
+            let before = r.key_before.feasible_objective();
             let pts: Vec<(f64, f64)> = std::iter::once(r.key_before)
                 .chain(r.history.iter().copied())
                 .enumerate()
-                .filter(|(_, k)| *k < 1e6 && r.key_before < 1e6)
-                .map(|(i, k)| (i as f64, k - r.key_before))
+                .filter_map(|(i, k)| Some((i as f64, k.feasible_objective()? - before?)))
                 .collect();
             (
                 format!("{} (KKT {:.1e})", start.label(), r.kkt_residual),

@@ -9,21 +9,6 @@ use crate::report::records::JobRecord;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// A rank key as a person reads it: path RMS in mm, or how far the constraints are missed.
-///
-/// ```
-/// use exosynth::report::tables::rank_key_text;
-/// assert_eq!(rank_key_text(41.2345), "41.234 mm");
-/// assert_eq!(rank_key_text(1e6 + 0.5), "misses by 5.0e-1");
-/// ```
-pub fn rank_key_text(key: f64) -> String {
-    if key < 1e6 {
-        format!("{key:.3} mm")
-    } else {
-        format!("misses by {:.1e}", key - 1e6)
-    }
-}
-
 /// The summary of an `optimise` run: each start's global stage, each refinement, and the
 /// ranked designs.
 ///
@@ -52,10 +37,9 @@ pub fn ranked_table(
         outcome.evaluations
     );
     for st in &outcome.stages {
-        let best = if st.best < 1e6 {
-            format!("best path RMS {:.2} mm", st.best)
-        } else {
-            format!("no feasible design (misses by {:.3})", st.best - 1e6)
+        let best = match st.best.feasible_objective() {
+            Some(rms) => format!("best path RMS {rms:.2} mm"),
+            None => format!("no feasible design (misses by {:.3})", st.best.violation),
         };
         let _ = writeln!(
             s,
@@ -72,8 +56,8 @@ pub fn ranked_table(
             start.label(),
             r.iterations,
             r.accepted,
-            rank_key_text(r.key_before),
-            rank_key_text(r.key_after),
+            r.key_before.text(),
+            r.key_after.text(),
             r.kkt_residual,
             r.stopped
         );
