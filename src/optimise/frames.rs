@@ -100,7 +100,7 @@ fn sub_family(family: &Family, first: usize, last: usize) -> Family {
 /// threshold or with a patient of unknown height, or with patients out of height order.
 ///
 /// ```no_run
-/// use exosynth::sweep::{family::parse_family, frames::fewest_frames};
+/// use exosynth::{optimise::frames::fewest_frames, problem::parse_family};
 /// let file = std::path::Path::new("problems/family-1500-1900-adjustable.toml");
 /// let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
 /// let (frames, tries) = fewest_frames(&family, &Default::default(), |_| {}).unwrap();

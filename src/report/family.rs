@@ -229,7 +229,7 @@ pub fn family_files(
 ///
 /// ```no_run
 /// use exosynth::report::{Provenance, frames_files};
-/// use exosynth::sweep::{family::parse_family, frames::fewest_frames};
+/// use exosynth::{optimise::frames::fewest_frames, problem::parse_family};
 /// let file = std::path::Path::new("problems/family-1500-1900.toml");
 /// let text = std::fs::read_to_string(file).unwrap();
 /// let family = parse_family(file, &text).unwrap();

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// ```
 /// use exosynth::sweep::SweepOptions;
 /// let stop = std::sync::atomic::AtomicBool::new(false);
-/// let o = SweepOptions { resume: true, ..SweepOptions::new("results", &stop) };
+/// let o = SweepOptions { resume: true, ..SweepOptions::new(std::path::Path::new("results"), &stop) };
 /// assert!(o.resume && !o.force && o.shard.is_none());
 /// ```
 #[derive(Debug, Clone, Copy)]
@@ -40,9 +40,9 @@ pub struct SweepOptions<'a> {
 
 impl<'a> SweepOptions<'a> {
     /// A fresh, whole run into `out`.
-    pub fn new(out: impl Into<&'a Path>, stop: &'a AtomicBool) -> Self {
+    pub fn new(out: &'a Path, stop: &'a AtomicBool) -> Self {
         SweepOptions {
-            out: out.into(),
+            out,
             resume: false,
             force: false,
             shard: None,
