@@ -1797,3 +1797,136 @@ fn an_objective_section_is_refused_with_its_line() {
     assert!(err.contains(&format!(":{}:", line + 1)), "{err}");
     assert!(!dir.path().join("results").exists());
 }
+
+const PAPER_SECOND: &str = include_str!("../problems/topologies/paper-second.toml");
+
+/// A topology file changed by `edit`, checked by `exosynth topology`: exit 2, one message with
+/// the file, the key and (where given) the line.
+fn topology_refused(edit: impl Fn(&str) -> String, key: &str, line: Option<&str>, words: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.toml"), edit(PAPER_SECOND)).unwrap();
+    let o = exosynth(dir.path(), &["topology", "t.toml"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("error: t.toml:") || err.starts_with("error: t.toml: "),
+        "{err}"
+    );
+    assert!(err.contains(&format!("`{key}`")), "{err}");
+    if let Some(l) = line {
+        assert!(err.contains(&format!("t.toml:{l}:")), "{err}");
+    }
+    assert!(err.contains(words), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+/// The line (1-based) of the first line of the shipped topology that starts with `prefix`.
+fn topology_line(text: &str, prefix: &str) -> String {
+    (text.lines().position(|l| l.starts_with(prefix)).unwrap() + 1).to_string()
+}
+
+#[test]
+fn the_shipped_topology_is_accepted_and_described() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.toml"), PAPER_SECOND).unwrap();
+    let o = exosynth(dir.path(), &["topology", "t.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("mobility 1"));
+    assert!(stdout(&o).contains("hip A, knee F, ankle M; femur module AF, tibia module FM"));
+}
+
+#[test]
+fn a_joint_used_before_it_is_placed_is_refused() {
+    // B's dyad names G, which a later step places
+    let edit = |t: &str| t.replace("dyad = [\"A\", \"E\"]", "dyad = [\"A\", \"G\"]");
+    let line = topology_line(&edit(PAPER_SECOND), "dyad = [\"A\", \"G\"]");
+    topology_refused(
+        edit,
+        "joint[3].dyad",
+        Some(&line),
+        "joint `G` is used before any step places it",
+    );
+}
+
+/// A second crank: the Grubler count over the chain is 2, and the message says where both
+/// cranks are. (With one crank every chain of dyads and points has mobility 1: a crank about a
+/// joint that a dyad on two fixed joints places turns about a fixed point, and the count says
+/// so.)
+#[test]
+fn a_second_crank_gives_mobility_two_and_is_refused() {
+    let edit = |t: &str| {
+        t.replace(
+            "name = \"C\"\non = [\"E\", \"B\"]\ndistance = \"CE\"",
+            "name = \"C\"\ncrank = \"D\"\nlength = \"CE\"",
+        )
+        .replace(
+            "angle = \"offset_C_deg + pi\"   # link 3 continues beyond E\n",
+            "",
+        )
+    };
+    assert_ne!(edit(PAPER_SECOND), PAPER_SECOND, "the edit applies");
+    topology_refused(edit, "joint", None, "mobility is 2, not 1");
+    topology_refused(edit, "joint", None, "two cranks (`E` at line");
+    let triangle = |t: &str| {
+        t.replace(
+            "[[joint]]\nname = \"E\"\ncrank = \"D\"\nlength = \"DE\"\n\n[[joint]]\nname = \"B\"\ndyad = [\"A\", \"E\"]\nlengths = [\"AB\", \"BE\"]\nmode = \"mode_B\"",
+            "[[joint]]\nname = \"B\"\ndyad = [\"A\", \"D\"]\nlengths = [\"AB\", \"BE\"]\nmode = \"mode_B\"\n\n[[joint]]\nname = \"E\"\ncrank = \"B\"\nlength = \"DE\"",
+        )
+    };
+    assert_ne!(triangle(PAPER_SECOND), PAPER_SECOND, "the edit applies");
+    let t = exosynth::problem::parse_topology("t.toml", &triangle(PAPER_SECOND)).unwrap();
+    assert_eq!(t.mobility(), Some(1));
+}
+
+#[test]
+fn a_missing_hip_knee_or_ankle_is_refused() {
+    for role in ["hip", "knee", "ankle"] {
+        let edit = |t: &str| {
+            t.lines()
+                .filter(|l| !l.starts_with(&format!("{role} = ")))
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
+        topology_refused(
+            edit,
+            &format!("roles.{role}"),
+            None,
+            &format!("which joint is the {role}"),
+        );
+    }
+    // a hip that is not a joint of the mechanism
+    let edit = |t: &str| t.replace("hip = \"A\"", "hip = \"H\"");
+    let line = topology_line(&edit(PAPER_SECOND), "hip = ");
+    topology_refused(
+        edit,
+        "roles.hip",
+        Some(&line),
+        "`H` is not a joint of this topology",
+    );
+}
+
+#[test]
+fn a_module_that_is_not_the_femur_or_tibia_length_is_refused() {
+    let edit = |t: &str| t.replace("femur = \"AF\"", "femur = \"AB\"");
+    let line = topology_line(&edit(PAPER_SECOND), "femur = ");
+    topology_refused(
+        edit,
+        "roles.femur",
+        Some(&line),
+        "the femur module is the length from `A` to `F`",
+    );
+    let edit = |t: &str| t.replace("tibia = \"FM\"", "tibia = \"FG\"");
+    topology_refused(
+        edit,
+        "roles.tibia",
+        None,
+        "the tibia module is the length from `F` to `M`",
+    );
+}
+
+#[test]
+fn a_bad_expression_is_refused_with_its_line() {
+    let edit = |t: &str| t.replace("angle = \"-offset_B_deg\"", "angle = \"-offset_Q_deg / 2\"");
+    let line = topology_line(&edit(PAPER_SECOND), "angle = \"-offset_Q");
+    topology_refused(edit, "joint[5].angle", Some(&line), "is not allowed");
+}

@@ -492,12 +492,58 @@ fn flexion_matches_a_hand_computed_pose() {
 }
 
 // ---------------------------------------------------------------------------------------
-// The generic chain used for derivatives: equal to the interpreter, and its forward-mode
-// derivatives equal to finite differences.
+// One kinematics in two number types: the dual numbers the refinement differentiates carry
+// exactly the values the f64 search computes, and derivatives equal to finite differences.
 // ---------------------------------------------------------------------------------------
 
-use exosynth::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
+use exosynth::linkage::leg::{LegNumbers, flexion_deg, leg_steps};
+use exosynth::linkage::{DyadSolution, Program, Scalar};
 use num_dual::DualSVec64;
+
+/// The leg's pose in any number type: the one program, compiled over `S`.
+fn pose_in<S: Scalar>(
+    n: &LegNumbers<S>,
+    modes: (AssemblyMode, AssemblyMode),
+    theta: S,
+) -> ([Point2<S>; 8], [DyadSolution<S>; 2]) {
+    let zero = S::from(0.0);
+    let o = Point2::new(zero, zero);
+    let mut joints = [o; 8];
+    let mut dyads = [DyadSolution {
+        apex: o,
+        margin: zero,
+        cos_apex: zero,
+    }; 2];
+    let (s, c) = theta.sin_cos();
+    Program::compile(&leg_steps(n, modes.0, modes.1)).pose(
+        nalgebra::Vector2::new(c, s),
+        &mut joints,
+        &mut dyads,
+    );
+    (joints, dyads)
+}
+
+type D14 = DualSVec64<14>;
+
+/// A design's numbers as dual numbers with no derivatives.
+fn constant_duals(n: &LegNumbers<f64>) -> LegNumbers<D14> {
+    let c = D14::from_re;
+    LegNumbers {
+        de: c(n.de),
+        ab: c(n.ab),
+        af: c(n.af),
+        be: c(n.be),
+        ce: c(n.ce),
+        fg: c(n.fg),
+        cg: c(n.cg),
+        fm: c(n.fm),
+        dx: c(n.dx),
+        dy: c(n.dy),
+        offset_b: c(n.offset_b),
+        offset_c: c(n.offset_c),
+        offset_g: c(n.offset_g),
+    }
+}
 
 proptest! {
     #![proptest_config(ProptestConfig {
@@ -507,45 +553,57 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
+    /// The dual instantiation branches on real parts only, so its values are the f64 ones at
+    /// every angle (where the chain cannot assemble too): the search and the refinement see
+    /// one leg. Equal to rounding: num-dual divides as a * (1 / b), one rounding more than
+    /// f64's a / b.
     #[test]
-    fn generic_chain_equals_the_linkage_interpreter(d in random_leg()) {
+    fn dual_values_are_the_f64_values(d in random_leg()) {
         let grid = CrankGrid::uniform(72);
         let cycle = d.linkage().unwrap().simulate(&grid);
         let nums = LegNumbers::from_design(&d);
-        prop_assume!((0..cycle.len()).any(|i| cycle.margin(i) > 0.0));
+        let duals = constant_duals(&nums);
+        let modes = (d.mode_b, d.mode_g);
+        let fwd = d.forward.sign();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
         for (i, &t) in grid.angles().iter().enumerate() {
-            let p = leg_pose(&nums, d.mode_b.sign(), d.mode_g.sign(), t);
-            // The first dyad's margin depends on the crank alone: equal everywhere.
-            prop_assert!((p.margin[0] - cycle.dyad(i, 0).margin).abs() < 1e-9);
-            // Where a dyad cannot assemble, each solver puts the joints somewhere finite but
-            // arbitrary; the chain is compared where it exists.
-            if cycle.margin(i) <= 0.0 {
-                continue;
+            let (j, s) = pose_in(&duals, modes, D14::from_re(t));
+            for (k, p) in j.iter().enumerate() {
+                let q = cycle.joint(i, k);
+                prop_assert!(close(p.x.re, q.x) && close(p.y.re, q.y),
+                    "joint {} at {}: {:?} vs {:?}", k, i, (p.x.re, p.y.re), q);
             }
-            for j in 0..8 {
-                let q = cycle.joint(i, j);
-                prop_assert!((p.joints[j].0 - q.x).abs() < 1e-9 && (p.joints[j].1 - q.y).abs() < 1e-9,
-                    "joint {j} at {i}: {:?} vs {q:?}", p.joints[j]);
+            for (k, dy) in s.iter().enumerate() {
+                prop_assert!(close(dy.margin.re, cycle.dyad(i, k).margin));
+                prop_assert!(close(dy.cos_apex.re, cycle.dyad(i, k).cos_apex));
             }
-            for k in 0..2 {
-                prop_assert!((p.margin[k] - cycle.dyad(i, k).margin).abs() < 1e-9);
-                prop_assert!((p.cos_apex[k] - cycle.dyad(i, k).cos_apex).abs() < 1e-12);
+            // flexion is compared where the chain assembles: elsewhere M may sit on F
+            if cycle.margin(i) > 0.0 {
+                let (h, kn) = flexion_deg(j[0], j[5], j[7], fwd);
+                let (hf, kf) = flexion_deg(cycle.joint(i, 0), cycle.joint(i, 5), cycle.joint(i, 7), fwd);
+                prop_assert!(close(h.re, hf) && close(kn.re, kf), "{} {} vs {} {}", h.re, kn.re, hf, kf);
             }
         }
     }
 }
 
-/// Every output of the chain as plain numbers, for finite differences.
-fn outputs(n: &LegNumbers<f64>, modes: (f64, f64), t: f64, forward: f64) -> [f64; 8] {
-    let p = leg_pose(n, modes.0, modes.1, t);
-    let (h, k) = flexion_deg(&p, forward);
+/// Every output the refinement differentiates: M, both dyads' margins and apex cosines, hip
+/// and knee flexion.
+fn outputs<S: Scalar>(
+    n: &LegNumbers<S>,
+    modes: (AssemblyMode, AssemblyMode),
+    t: S,
+    forward: f64,
+) -> [S; 8] {
+    let (j, s) = pose_in(n, modes, t);
+    let (h, k) = flexion_deg(j[0], j[5], j[7], forward);
     [
-        p.joints[7].0,
-        p.joints[7].1,
-        p.margin[0],
-        p.margin[1],
-        p.cos_apex[0],
-        p.cos_apex[1],
+        j[7].x,
+        j[7].y,
+        s[0].margin,
+        s[1].margin,
+        s[0].cos_apex,
+        s[1].cos_apex,
         h,
         k,
     ]
@@ -553,7 +611,7 @@ fn outputs(n: &LegNumbers<f64>, modes: (f64, f64), t: f64, forward: f64) -> [f64
 
 #[test]
 fn forward_mode_derivatives_match_central_differences() {
-    type D = DualSVec64<14>;
+    type D = D14;
     let designs = [LegDesign::paper(), {
         let mut d = LegDesign::paper();
         d.offset_b_deg = 12.0;
@@ -563,7 +621,7 @@ fn forward_mode_derivatives_match_central_differences() {
     }];
     for design in designs {
         let base = LegNumbers::from_design(&design);
-        let modes = (design.mode_b.sign(), design.mode_g.sign());
+        let modes = (design.mode_b, design.mode_g);
         let fwd = design.forward.sign();
         let fields = |n: &LegNumbers<f64>| -> [f64; 13] {
             [
@@ -607,18 +665,7 @@ fn forward_mode_derivatives_match_central_differences() {
                     offset_g: x[12],
                 }
             };
-            let p = leg_pose(&dn, modes.0, modes.1, D::from_re(theta).derivative(13));
-            let (h, k) = flexion_deg(&p, fwd);
-            let duals = [
-                p.joints[7].0,
-                p.joints[7].1,
-                p.margin[0],
-                p.margin[1],
-                p.cos_apex[0],
-                p.cos_apex[1],
-                h,
-                k,
-            ];
+            let duals = outputs(&dn, modes, D::from_re(theta).derivative(13), fwd);
             for var in 0..14 {
                 let step = 1e-6;
                 let (plus, minus) = if var < 13 {
@@ -643,6 +690,73 @@ fn forward_mode_derivatives_match_central_differences() {
                         "output {o}, variable {var}, theta {theta}: AD {ad} vs FD {fd}"
                     );
                 }
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The paper's leg as data: problems/topologies/paper-second.toml.
+// ---------------------------------------------------------------------------------------
+
+fn paper_second() -> exosynth::linkage::Topology {
+    let text = include_str!("../problems/topologies/paper-second.toml");
+    exosynth::problem::parse_topology("paper-second.toml", text).unwrap()
+}
+
+/// A design's values in the topology's order, angles in radians.
+fn values_of(d: &LegDesign) -> Vec<f64> {
+    d.named_parameters()
+        .iter()
+        .map(|(k, v)| {
+            if k.starts_with("offset") {
+                v.to_radians()
+            } else {
+                *v
+            }
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 100,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(78),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// The file describes exactly the leg the code solves: the same steps, number for number,
+    /// for any design; its mobility is 1.
+    #[test]
+    fn the_paper_second_file_is_the_coded_leg(d in random_leg()) {
+        let t = paper_second();
+        prop_assert_eq!(t.mobility(), Some(1));
+        let steps = t.steps(&values_of(&d), &[d.mode_b, d.mode_g]);
+        let coded = d.steps();
+        prop_assert_eq!(steps.as_slice(), coded.as_slice());
+    }
+
+    /// Loop closure of the file's chain: wherever both dyads assemble, every link keeps its
+    /// length (checked on the solved joints, not on the solver's own numbers).
+    #[test]
+    fn the_paper_second_chain_closes(d in random_leg()) {
+        let t = paper_second();
+        let steps = t.steps(&values_of(&d), &[d.mode_b, d.mode_g]);
+        let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+        let linkage = exosynth::linkage::Linkage::from_steps(&names, &steps).unwrap();
+        let grid = CrankGrid::uniform(72);
+        let cycle = linkage.simulate(&grid);
+        let j = |i: usize, n: &str| cycle.joint(i, t.joints.iter().position(|x| x == n).unwrap());
+        for i in 0..cycle.len() {
+            if cycle.margin(i) <= 0.0 {
+                continue;
+            }
+            for (a, b, len) in [("A", "B", d.ab), ("E", "B", d.be), ("D", "E", d.de),
+                                ("A", "F", d.af), ("F", "G", d.fg), ("C", "G", d.cg),
+                                ("F", "M", d.fm), ("E", "C", d.ce)] {
+                let got = dist(j(i, a), j(i, b));
+                prop_assert!((got - len).abs() < 1e-7 * (1.0 + len), "{a}{b}: {got} vs {len}");
             }
         }
     }

@@ -157,6 +157,17 @@ pub(super) enum Command {
         /// A results folder (of `optimise` or `sweep`).
         dir: PathBuf,
     },
+    /// Check a topology file (a one-crank mechanism as data, see
+    /// problems/topologies/paper-second.toml) and print its joints, dimensions and roles.
+    ///
+    /// Refuses (exit 2, naming the file, the key and the line) a joint used before a step
+    /// places it, a second crank, a mobility other than 1, a missing hip, knee or ankle, a hip
+    /// that is not on the frame, and a femur or tibia module that is not the length between
+    /// those joints.
+    Topology {
+        /// The topology file (TOML).
+        file: PathBuf,
+    },
     /// Gait data: turn recordings into gait tables.
     Gait {
         #[command(subcommand)]

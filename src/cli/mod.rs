@@ -90,6 +90,12 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             quiet,
             frames,
         }) => family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
+        Some(Command::Topology { file }) => {
+            let text = read_text(&file)?;
+            let topology = exosynth::problem::parse_topology(&file, &text)?;
+            print!("{}", tables::topology_table(&topology));
+            Ok(Done::All)
+        }
         Some(Command::Merge { dirs, output }) => {
             let r = exosynth::sweep::merge(&dirs, &output)?;
             println!(

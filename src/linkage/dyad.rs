@@ -4,7 +4,8 @@
 //! zero where its coefficient difference vanishes. The circle-circle intersection here is exact
 //! and divides only by the base length `d`, which is positive wherever the dyad can assemble.
 
-use nalgebra::{Point2, Vector2};
+use super::Scalar;
+use nalgebra::Point2;
 
 /// Which of the two intersections of the dyad's circles is taken.
 ///
@@ -85,20 +86,20 @@ impl AssemblyMode {
 /// assert!(s.assembles());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DyadSolution {
+pub struct DyadSolution<S: Scalar = f64> {
     /// The apex (the inner joint). Where the dyad cannot assemble this is the point of the
     /// base line nearest to both circles, so downstream joints stay finite.
-    pub apex: Point2<f64>,
+    pub apex: Point2<S>,
     /// Signed distance, in mm, of the base length from the nearer end of its assemblable
     /// interval `[|r1 - r2|, r1 + r2]`: positive inside, zero at a dead point, negative where
     /// the dyad cannot assemble.
-    pub margin: f64,
+    pub margin: S,
     /// Cosine of the angle between the two links at the apex (law of cosines; may leave
     /// [-1, 1] where the dyad cannot assemble).
-    pub cos_apex: f64,
+    pub cos_apex: S,
 }
 
-impl DyadSolution {
+impl DyadSolution<f64> {
     /// A placeholder for buffers that poses are solved into.
     ///
     /// ```
@@ -178,23 +179,23 @@ pub fn solve_dyad(
 
 /// A dyad's lengths with everything that does not depend on the pose computed once.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct DyadConstants {
-    rp2: f64,
-    rq2: f64,
-    sum: f64,
-    diff: f64,
-    inv_2rr: f64,
+pub(crate) struct DyadConstants<S: Scalar = f64> {
+    rp2: S,
+    rq2: S,
+    sum: S,
+    diff: S,
+    inv_2rr: S,
     sign: f64,
 }
 
-impl DyadConstants {
-    pub(crate) fn new(r_p: f64, r_q: f64, mode: AssemblyMode) -> Self {
+impl<S: Scalar> DyadConstants<S> {
+    pub(crate) fn new(r_p: S, r_q: S, mode: AssemblyMode) -> Self {
         DyadConstants {
             rp2: r_p * r_p,
             rq2: r_q * r_q,
             sum: r_p + r_q,
-            diff: (r_p - r_q).abs(),
-            inv_2rr: 0.5 / (r_p * r_q),
+            diff: (r_p - r_q).magnitude(),
+            inv_2rr: S::from(0.5) / (r_p * r_q),
             sign: mode.sign(),
         }
     }
@@ -204,21 +205,24 @@ impl DyadConstants {
     /// the division does not wait for a square root: the critical path is one division and
     /// one square root.
     #[inline(always)]
-    pub(crate) fn solve(&self, p: Point2<f64>, q: Point2<f64>) -> DyadSolution {
-        let base: Vector2<f64> = q - p;
-        let d2 = base.norm_squared();
+    pub(crate) fn solve(&self, p: Point2<S>, q: Point2<S>) -> DyadSolution<S> {
+        let (bx, by) = (q.x - p.x, q.y - p.y);
+        let d2 = bx * bx + by * by;
         // Coincident joints can only assemble when r_p == r_q, and then the apex is anywhere
         // on a circle: the margin is <= 0 there, so a tiny floor keeps the numbers finite.
-        let inv_d2 = 1.0 / d2.max(1e-300);
+        let inv_d2 = d2.at_least(1e-300).recip();
         // along = a / d and across = h / d, with a and h the apex's distances along and
         // across the base.
         let along = (self.rp2 - self.rq2 + d2) * 0.5 * inv_d2;
-        let across = (self.rp2 * inv_d2 - along * along).max(0.0).sqrt();
-        let normal = Vector2::new(-base.y, base.x);
+        let across = (self.rp2 * inv_d2 - along * along).sqrt_clamped() * self.sign;
         let d = d2.sqrt();
         DyadSolution {
-            apex: p + base * along + normal * (self.sign * across),
-            margin: (self.sum - d).min(d - self.diff),
+            // the normal of the base is (-by, bx)
+            apex: Point2::new(
+                p.x + bx * along + -by * across,
+                p.y + by * along + bx * across,
+            ),
+            margin: (self.sum - d).smaller(d - self.diff),
             cos_apex: (self.rp2 + self.rq2 - d2) * self.inv_2rr,
         }
     }

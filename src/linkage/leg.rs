@@ -5,7 +5,7 @@
 //! (AB, BE) gives B; C follows on link 3 (E lies on the bar BC) and the knee F on the femur;
 //! the RRR dyad (F, C) with links (FG, CG) gives G; the ankle M follows on the tibia.
 
-use super::{AssemblyMode, CrankGrid, Cycle, Linkage, LinkageBuilder, LinkageError, TurnCheck};
+use super::{AssemblyMode, CrankGrid, Cycle, Linkage, LinkageError, Scalar, Step, TurnCheck};
 use nalgebra::Point2;
 use std::f64::consts::PI;
 
@@ -189,17 +189,17 @@ impl LegDesign {
     /// assert!(bad.linkage().is_err());
     /// ```
     pub fn linkage(&self) -> Result<Linkage, LinkageError> {
-        let r = f64::to_radians;
-        LinkageBuilder::new()
-            .fixed("A", Point2::origin())?
-            .fixed("D", self.d)?
-            .crank("E", "D", self.de, 0.0)?
-            .dyad("B", "A", "E", self.ab, self.be, self.mode_b)?
-            .on_link("C", "E", "B", self.ce, PI + r(self.offset_c_deg))?
-            .on_link("F", "A", "B", self.af, -r(self.offset_b_deg))?
-            .dyad("G", "F", "C", self.fg, self.cg, self.mode_g)?
-            .on_link("M", "F", "G", self.fm, -r(self.offset_g_deg))?
-            .build()
+        Linkage::from_steps(&joints::NAMES, &self.steps())
+    }
+
+    /// The design's chain as steps ([`leg_steps`] of its numbers).
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, Step};
+    /// assert!(matches!(LegDesign::paper().steps()[2], Step::Crank { length, .. } if length == 12.5));
+    /// ```
+    pub fn steps(&self) -> [Step; 8] {
+        leg_steps(&LegNumbers::from_design(self), self.mode_b, self.mode_g)
     }
 
     /// Writes this design's dimensions into `linkage`, which must be a leg built by
@@ -218,46 +218,11 @@ impl LegDesign {
     /// assert_eq!(l.simulate(&g).joint(3, 7), fresh.simulate(&g).joint(3, 7));
     /// ```
     pub fn retune(&self, linkage: &mut Linkage) {
-        use super::Step;
-        let r = f64::to_radians;
         let steps = linkage.steps_mut();
         if steps.len() != 8 {
             return;
         }
-        steps[joints::D] = Step::Fixed { at: self.d };
-        if let Step::Crank { length, .. } = &mut steps[joints::E] {
-            *length = self.de;
-        }
-        if let Step::Dyad { r_p, r_q, mode, .. } = &mut steps[joints::B] {
-            (*r_p, *r_q, *mode) = (self.ab, self.be, self.mode_b);
-        }
-        if let Step::OnLink {
-            distance,
-            angle_rad,
-            ..
-        } = &mut steps[joints::C]
-        {
-            (*distance, *angle_rad) = (self.ce, PI + r(self.offset_c_deg));
-        }
-        if let Step::OnLink {
-            distance,
-            angle_rad,
-            ..
-        } = &mut steps[joints::F]
-        {
-            (*distance, *angle_rad) = (self.af, -r(self.offset_b_deg));
-        }
-        if let Step::Dyad { r_p, r_q, mode, .. } = &mut steps[joints::G] {
-            (*r_p, *r_q, *mode) = (self.fg, self.cg, self.mode_g);
-        }
-        if let Step::OnLink {
-            distance,
-            angle_rad,
-            ..
-        } = &mut steps[joints::M]
-        {
-            (*distance, *angle_rad) = (self.fm, -r(self.offset_g_deg));
-        }
+        steps.copy_from_slice(&self.steps());
         linkage.recompile();
     }
 
@@ -305,12 +270,6 @@ fn heading(from: Point2<f64>, to: Point2<f64>) -> f64 {
     v.y.atan2(v.x)
 }
 
-/// Wraps an angle in radians into (-pi, pi].
-fn wrap_pi(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > PI { w - std::f64::consts::TAU } else { w }
-}
-
 /// Hip flexion of one pose, degrees: the femur A->F from the downward vertical, positive
 /// forward (DESIGN.md §2).
 ///
@@ -322,8 +281,43 @@ fn wrap_pi(a: f64) -> f64 {
 /// assert!((hip_flexion_deg(Point2::origin(), f, Forward::MinusX) + 45.0).abs() < 1e-12);
 /// ```
 pub fn hip_flexion_deg(hip: Point2<f64>, knee: Point2<f64>, forward: Forward) -> f64 {
-    let v = knee - hip;
-    (forward.sign() * v.x).atan2(-v.y).to_degrees()
+    hip_flexion(hip, knee, forward.sign())
+}
+
+/// Degrees in a radian, as `f64::to_degrees` multiplies by it.
+const TO_DEG: f64 = 180.0 / PI;
+
+/// The angle of the segment `hip -> knee` from the downward vertical, radians, positive
+/// forward (see [`hip_flexion_deg`]).
+fn thigh_angle<S: Scalar>(hip: Point2<S>, knee: Point2<S>, forward: f64) -> S {
+    ((knee.x - hip.x) * forward).atan2(-(knee.y - hip.y))
+}
+
+/// Hip flexion in degrees, in any number type ([`hip_flexion_deg`]; `forward` +1 or -1).
+fn hip_flexion<S: Scalar>(hip: Point2<S>, knee: Point2<S>, forward: f64) -> S {
+    thigh_angle(hip, knee, forward) * TO_DEG
+}
+
+/// Hip and knee flexion of a pose in degrees, in any number type (`forward` +1 or -1): the
+/// one definition the search, the metrics and the refinement's derivatives share.
+///
+/// ```
+/// use exosynth::linkage::leg::{flexion_deg, hip_flexion_deg, knee_flexion_deg, Forward};
+/// use nalgebra::Point2;
+/// let (a, f, m) = (Point2::origin(), Point2::new(50.0, -440.0), Point2::new(-90.0, -850.0));
+/// let (h, k) = flexion_deg(a, f, m, -1.0);
+/// assert_eq!(h, hip_flexion_deg(a, f, Forward::MinusX));
+/// assert_eq!(k, knee_flexion_deg(a, f, m, Forward::MinusX));
+/// ```
+pub fn flexion_deg<S: Scalar>(
+    hip: Point2<S>,
+    knee: Point2<S>,
+    ankle: Point2<S>,
+    forward: f64,
+) -> (S, S) {
+    let h = thigh_angle(hip, knee, forward);
+    let t = thigh_angle(knee, ankle, forward);
+    (h * TO_DEG, (h - t).wrap_pi() * TO_DEG)
 }
 
 /// Knee flexion of one pose, degrees: the tibia F->M relative to the femur A->F, positive
@@ -342,12 +336,7 @@ pub fn knee_flexion_deg(
     ankle: Point2<f64>,
     forward: Forward,
 ) -> f64 {
-    let s = forward.sign();
-    let femur = knee - hip;
-    let shank = ankle - knee;
-    let h = (s * femur.x).atan2(-femur.y);
-    let t = (s * shank.x).atan2(-shank.y);
-    wrap_pi(h - t).to_degrees()
+    flexion_deg(hip, knee, ankle, forward.sign()).1
 }
 
 /// Unwraps a sequence of angles (radians) into a continuous curve in degrees, starting in
@@ -364,8 +353,8 @@ pub fn unwrap_deg(angles_rad: impl IntoIterator<Item = f64>) -> Vec<f64> {
     let mut prev: Option<f64> = None;
     for a in angles_rad {
         let v = match prev {
-            None => wrap_pi(a),
-            Some(p) => p + wrap_pi(a - p),
+            None => a.wrap_pi(),
+            Some(p) => p + (a - p).wrap_pi(),
         };
         out.push(v);
         prev = Some(v);
@@ -552,4 +541,131 @@ pub fn analyse_modes(design: &LegDesign, samples: usize) -> Result<Vec<ModeSumma
         }
     }
     Ok(out)
+}
+
+/// The leg's dimensions as numbers of type `S` (angles in radians): `f64` for a design, dual
+/// numbers where the refinement differentiates with respect to them.
+///
+/// ```
+/// use exosynth::linkage::leg::{LegDesign, LegNumbers};
+/// let n = LegNumbers::from_design(&LegDesign::paper());
+/// assert_eq!((n.ab, n.dx), (100.0, 71.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegNumbers<S> {
+    /// Crank D-E.
+    pub de: S,
+    /// A-B.
+    pub ab: S,
+    /// A-F (femur module).
+    pub af: S,
+    /// B-E.
+    pub be: S,
+    /// C-E.
+    pub ce: S,
+    /// F-G.
+    pub fg: S,
+    /// C-G.
+    pub cg: S,
+    /// F-M (tibia module).
+    pub fm: S,
+    /// Crank pivot x.
+    pub dx: S,
+    /// Crank pivot y.
+    pub dy: S,
+    /// Offset of B on the femur, rad.
+    pub offset_b: S,
+    /// Offset of C on link 3, rad.
+    pub offset_c: S,
+    /// Offset of G on the tibia, rad.
+    pub offset_g: S,
+}
+
+impl LegNumbers<f64> {
+    /// The numbers of a design.
+    pub fn from_design(d: &LegDesign) -> Self {
+        LegNumbers {
+            de: d.de,
+            ab: d.ab,
+            af: d.af,
+            be: d.be,
+            ce: d.ce,
+            fg: d.fg,
+            cg: d.cg,
+            fm: d.fm,
+            dx: d.d.x,
+            dy: d.d.y,
+            offset_b: d.offset_b_deg.to_radians(),
+            offset_c: d.offset_c_deg.to_radians(),
+            offset_g: d.offset_g_deg.to_radians(),
+        }
+    }
+}
+
+/// The paper's leg as steps, in the joint order of [`joints`]: the crank gives E, the dyad
+/// (A, E) gives B, C lies on link 3 beyond E, the knee F on the femur A->B, the dyad (F, C)
+/// gives G, and the ankle M lies on the tibia F->G. The one description of the chain: the
+/// search solves it in `f64`, the refinement in dual numbers.
+///
+/// ```
+/// use exosynth::linkage::{leg::{leg_steps, LegDesign, LegNumbers}, Program, DyadSolution};
+/// use nalgebra::{Point2, Vector2};
+/// let d = LegDesign::paper();
+/// let program = Program::compile(&leg_steps(&LegNumbers::from_design(&d), d.mode_b, d.mode_g));
+/// let (mut j, mut s) = ([Point2::origin(); 8], [DyadSolution::UNSOLVED; 2]);
+/// program.pose(Vector2::new(0.7f64.cos(), 0.7f64.sin()), &mut j, &mut s);
+/// assert_eq!(j[7], d.linkage().unwrap().pose_at_angle(0.7).joints[7]);
+/// ```
+pub fn leg_steps<S: Scalar>(
+    n: &LegNumbers<S>,
+    mode_b: AssemblyMode,
+    mode_g: AssemblyMode,
+) -> [Step<S>; 8] {
+    use joints::*;
+    let zero = S::from(0.0);
+    [
+        Step::Fixed {
+            at: Point2::new(zero, zero),
+        },
+        Step::Fixed {
+            at: Point2::new(n.dx, n.dy),
+        },
+        Step::Crank {
+            pivot: D,
+            length: n.de,
+            phase_rad: zero,
+        },
+        Step::Dyad {
+            p: A,
+            q: E,
+            r_p: n.ab,
+            r_q: n.be,
+            mode: mode_b,
+        },
+        Step::OnLink {
+            origin: E,
+            toward: B,
+            distance: n.ce,
+            angle_rad: n.offset_c + PI,
+        },
+        Step::OnLink {
+            origin: A,
+            toward: B,
+            distance: n.af,
+            angle_rad: -n.offset_b,
+        },
+        Step::Dyad {
+            p: F,
+            q: C,
+            r_p: n.fg,
+            r_q: n.cg,
+            mode: mode_g,
+        },
+        Step::OnLink {
+            origin: F,
+            toward: G,
+            distance: n.fm,
+            angle_rad: -n.offset_g,
+        },
+    ]
 }

@@ -7,12 +7,15 @@
 mod cycle;
 mod dyad;
 pub mod leg;
-pub mod leg_dual;
+mod scalar;
+mod topology;
 mod turn;
 
 pub use cycle::{CrankGrid, Cycle};
 use dyad::DyadConstants;
 pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos};
+pub use scalar::Scalar;
+pub use topology::{DimensionKind, Expr, Roles, StepSpec, Topology};
 pub use turn::{TurnCheck, TurnExtreme};
 
 use nalgebra::{Point2, Vector2};
@@ -35,21 +38,21 @@ pub const MAX_JOINTS: usize = 32;
 /// let f = Step::Fixed { at: Point2::new(0.0, 0.0) };
 /// assert!(matches!(f, Step::Fixed { .. }));
 /// ```
-#[derive(Debug, Clone, PartialEq)]
-pub enum Step {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Step<S: Scalar = f64> {
     /// A joint on the frame.
     Fixed {
         /// Its position in mm.
-        at: Point2<f64>,
+        at: Point2<S>,
     },
     /// The driven crank: the new joint is `pivot + length * (cos, sin)(crank angle + phase)`.
     Crank {
         /// A fixed joint.
         pivot: JointId,
         /// Crank length in mm.
-        length: f64,
+        length: S,
         /// Angle of the crank, in radians, at crank angle zero.
-        phase_rad: f64,
+        phase_rad: S,
     },
     /// An RRR dyad: the new joint (the apex) is `r_p` from `p` and `r_q` from `q`.
     Dyad {
@@ -58,9 +61,9 @@ pub enum Step {
         /// Second known joint.
         q: JointId,
         /// Link length from `p` to the apex, mm.
-        r_p: f64,
+        r_p: S,
         /// Link length from `q` to the apex, mm.
-        r_q: f64,
+        r_q: S,
         /// Which side of the directed base the apex lies on.
         mode: AssemblyMode,
     },
@@ -72,9 +75,9 @@ pub enum Step {
         /// The joint that sets the reference direction.
         toward: JointId,
         /// Distance from `origin`, mm.
-        distance: f64,
+        distance: S,
         /// Counterclockwise angle from the ray `origin -> toward`, radians.
-        angle_rad: f64,
+        angle_rad: S,
     },
 }
 
@@ -382,11 +385,7 @@ impl LinkageBuilder {
             origin: self.names[o].clone(),
             toward: self.names[t].clone(),
         })?;
-        let ops = self
-            .steps
-            .iter()
-            .map(|s| Op::compile(&self.steps, s))
-            .collect();
+        let program = Program::compile(&self.steps);
         let dyads = self
             .steps
             .iter()
@@ -397,16 +396,31 @@ impl LinkageBuilder {
         Ok(Linkage {
             names: self.names,
             steps: self.steps,
-            ops,
+            program,
             dyads,
             links,
         })
     }
 }
 
+/// M = 3n - 2 c5 over `links` (the first is the frame) and `joints` joints, a joint that pins
+/// k links together counting k - 1.
+pub(crate) fn grubler(links: &[Vec<JointId>], joints: usize) -> i64 {
+    let moving = links.len() as i64 - 1;
+    let pins: i64 = (0..joints)
+        .map(|j| {
+            let k = links.iter().filter(|l| l.contains(&j)).count() as i64;
+            (k - 1).max(0)
+        })
+        .sum();
+    3 * moving - 2 * pins
+}
+
 /// The links of a description, as sets of joints; link 0 is the frame. Errors with the
 /// offending pair where a point-on-link step names two joints that share no link.
-fn links_of(steps: &[Step]) -> Result<Vec<Vec<JointId>>, (JointId, JointId)> {
+pub(crate) fn links_of<S: Scalar>(
+    steps: &[Step<S>],
+) -> Result<Vec<Vec<JointId>>, (JointId, JointId)> {
     let mut links: Vec<Vec<JointId>> = vec![Vec::new()];
     for (j, step) in steps.iter().enumerate() {
         match *step {
@@ -430,17 +444,17 @@ fn links_of(steps: &[Step]) -> Result<Vec<Vec<JointId>>, (JointId, JointId)> {
 
 /// A step with its trigonometry done once, for the hot path.
 #[derive(Debug, Clone, Copy)]
-enum Op {
-    Fixed(Point2<f64>),
+enum Op<S: Scalar> {
+    Fixed(Point2<S>),
     Crank {
         pivot: JointId,
         // length * (cos, sin)(phase): the crank vector at crank angle zero.
-        arm: Vector2<f64>,
+        arm: (S, S),
     },
     Dyad {
         p: JointId,
         q: JointId,
-        constants: DyadConstants,
+        constants: DyadConstants<S>,
     },
     /// A point on a link whose reference ray has a length fixed by the description (a dyad
     /// link, the crank, or two fixed joints): no normalisation at run time.
@@ -448,20 +462,20 @@ enum Op {
         origin: JointId,
         toward: JointId,
         // distance / |ray| * (cos, sin)(angle), applied to the ray origin -> toward itself.
-        arm: Vector2<f64>,
+        arm: (S, S),
     },
     /// A point on a link whose reference ray has no fixed length known here.
     OnLink {
         origin: JointId,
         toward: JointId,
         // distance * (cos, sin)(angle), applied to the unit ray origin -> toward.
-        arm: Vector2<f64>,
+        arm: (S, S),
     },
 }
 
 /// The distance between two joints where the description fixes it: the two ends of a crank
 /// or a dyad link, an on-link point and its origin, or two fixed joints.
-fn fixed_distance(steps: &[Step], a: JointId, b: JointId) -> Option<f64> {
+fn fixed_distance<S: Scalar>(steps: &[Step<S>], a: JointId, b: JointId) -> Option<S> {
     let known = |j: JointId, other: JointId| match steps[j] {
         Step::Crank { pivot, length, .. } if pivot == other => Some(length),
         Step::Dyad { p, r_p, .. } if p == other => Some(r_p),
@@ -472,23 +486,29 @@ fn fixed_distance(steps: &[Step], a: JointId, b: JointId) -> Option<f64> {
         _ => None,
     };
     match (&steps[a], &steps[b]) {
-        (Step::Fixed { at: pa }, Step::Fixed { at: pb }) => Some((pa - pb).norm()),
+        (Step::Fixed { at: pa }, Step::Fixed { at: pb }) => {
+            let (dx, dy) = (pa.x - pb.x, pa.y - pb.y);
+            Some((dx * dx + dy * dy).sqrt())
+        }
         _ => known(a, b).or_else(|| known(b, a)),
     }
 }
 
-impl Op {
-    fn compile(steps: &[Step], step: &Step) -> Op {
+impl<S: Scalar> Op<S> {
+    fn compile(steps: &[Step<S>], step: &Step<S>) -> Op<S> {
         match *step {
             Step::Fixed { at } => Op::Fixed(at),
             Step::Crank {
                 pivot,
                 length,
                 phase_rad,
-            } => Op::Crank {
-                pivot,
-                arm: Vector2::new(phase_rad.cos(), phase_rad.sin()) * length,
-            },
+            } => {
+                let (sin, cos) = phase_rad.sin_cos();
+                Op::Crank {
+                    pivot,
+                    arm: (cos * length, sin * length),
+                }
+            }
             Step::Dyad {
                 p,
                 q,
@@ -506,12 +526,13 @@ impl Op {
                 distance,
                 angle_rad,
             } => {
-                let arm = Vector2::new(angle_rad.cos(), angle_rad.sin()) * distance;
+                let (sin, cos) = angle_rad.sin_cos();
+                let arm = (cos * distance, sin * distance);
                 match fixed_distance(steps, origin, toward) {
-                    Some(len) if len > 0.0 => Op::OnRigidRay {
+                    Some(len) if len.real() > 0.0 => Op::OnRigidRay {
                         origin,
                         toward,
-                        arm: arm / len,
+                        arm: (arm.0 / len, arm.1 / len),
                     },
                     _ => Op::OnLink {
                         origin,
@@ -520,6 +541,90 @@ impl Op {
                     },
                 }
             }
+        }
+    }
+}
+
+/// `o` plus `arm` turned (and scaled) by the complex factor `by`: how every step but a dyad
+/// places its joint.
+#[inline(always)]
+fn turned<S: Scalar>(o: Point2<S>, arm: (S, S), by: (S, S)) -> Point2<S> {
+    Point2::new(
+        o.x + (arm.0 * by.0 - arm.1 * by.1),
+        o.y + (arm.0 * by.1 + arm.1 * by.0),
+    )
+}
+
+/// A linkage's steps compiled for solving in the number type `S`: `f64` for the search, a
+/// dual number where a refinement needs derivatives. Both run the same code ([`Linkage`]
+/// holds the `f64` one).
+///
+/// ```
+/// use exosynth::linkage::{leg::LegDesign, Program, DyadSolution};
+/// use nalgebra::{Point2, Vector2};
+/// let leg = LegDesign::paper().linkage().unwrap();
+/// let program = Program::compile(leg.steps());
+/// let mut joints = [Point2::origin(); 8];
+/// let mut dyads = [DyadSolution::UNSOLVED; 2];
+/// program.pose(Vector2::new(1.0, 0.0), &mut joints, &mut dyads);
+/// assert_eq!(joints[7], leg.pose_at_angle(0.0).joints[7]);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Program<S: Scalar> {
+    ops: Vec<Op<S>>,
+}
+
+impl<S: Scalar> Program<S> {
+    /// Compiles steps (already validated, as a [`Linkage`]'s are, or built by the same rules).
+    pub fn compile(steps: &[Step<S>]) -> Self {
+        Program {
+            ops: steps.iter().map(|s| Op::compile(steps, s)).collect(),
+        }
+    }
+
+    /// Solves one pose. `crank_dir` is `(cos, sin)` of the crank angle; `joints` receives every
+    /// joint and `dyads` each dyad's solution, in step order. No allocation, no failure: a
+    /// dyad that cannot assemble reports a negative margin.
+    #[inline]
+    pub fn pose(
+        &self,
+        crank_dir: Vector2<S>,
+        joints: &mut [Point2<S>],
+        dyads: &mut [DyadSolution<S>],
+    ) {
+        let mut k = 0;
+        for (j, op) in self.ops.iter().enumerate() {
+            joints[j] = match *op {
+                Op::Fixed(at) => at,
+                // the zero-angle arm turned by the crank angle
+                Op::Crank { pivot, arm } => turned(joints[pivot], arm, (crank_dir.x, crank_dir.y)),
+                Op::Dyad { p, q, constants } => {
+                    let s = constants.solve(joints[p], joints[q]);
+                    dyads[k] = s;
+                    k += 1;
+                    s.apex
+                }
+                Op::OnRigidRay {
+                    origin,
+                    toward,
+                    arm,
+                } => {
+                    // Where a dyad cannot assemble its apex is not at its link length; the
+                    // point is then wrong but finite, and the pose is already infeasible.
+                    let (o, t) = (joints[origin], joints[toward]);
+                    turned(o, arm, (t.x - o.x, t.y - o.y))
+                }
+                Op::OnLink {
+                    origin,
+                    toward,
+                    arm,
+                } => {
+                    let (o, t) = (joints[origin], joints[toward]);
+                    let (rx, ry) = (t.x - o.x, t.y - o.y);
+                    let norm = (rx * rx + ry * ry).sqrt().at_least(1e-300);
+                    turned(o, arm, (rx / norm, ry / norm))
+                }
+            };
         }
     }
 }
@@ -552,12 +657,52 @@ pub struct Pose {
 pub struct Linkage {
     names: Vec<String>,
     steps: Vec<Step>,
-    ops: Vec<Op>,
+    program: Program<f64>,
     dyads: Vec<JointId>,
     links: Vec<Vec<JointId>>,
 }
 
 impl Linkage {
+    /// A linkage from steps and their joints' names, validated as [`LinkageBuilder`]
+    /// validates each step.
+    ///
+    /// ```
+    /// use exosynth::linkage::{Linkage, Step, LinkageError};
+    /// use nalgebra::Point2;
+    /// let steps = [Step::Fixed { at: Point2::origin() }, Step::Crank { pivot: 0, length: -1.0, phase_rad: 0.0 }];
+    /// let e = Linkage::from_steps(&["D", "E"], &steps).unwrap_err();
+    /// assert!(matches!(e, LinkageError::BadLength { .. }));
+    /// ```
+    pub fn from_steps(names: &[&str], steps: &[Step]) -> Result<Linkage, LinkageError> {
+        let name = |j: JointId| names.get(j).copied().unwrap_or("?");
+        let mut b = LinkageBuilder::new();
+        for (i, step) in steps.iter().enumerate() {
+            let n = name(i);
+            b = match *step {
+                Step::Fixed { at } => b.fixed(n, at)?,
+                Step::Crank {
+                    pivot,
+                    length,
+                    phase_rad,
+                } => b.crank(n, name(pivot), length, phase_rad)?,
+                Step::Dyad {
+                    p,
+                    q,
+                    r_p,
+                    r_q,
+                    mode,
+                } => b.dyad(n, name(p), name(q), r_p, r_q, mode)?,
+                Step::OnLink {
+                    origin,
+                    toward,
+                    distance,
+                    angle_rad,
+                } => b.on_link(n, name(origin), name(toward), distance, angle_rad)?,
+            };
+        }
+        b.build()
+    }
+
     /// Joint names in step order.
     ///
     /// ```
@@ -634,7 +779,7 @@ impl Linkage {
     /// Redoes the precomputation of every step after [`Linkage::steps_mut`]; no allocation.
     pub(crate) fn recompile(&mut self) {
         for i in 0..self.steps.len() {
-            self.ops[i] = Op::compile(&self.steps, &self.steps[i]);
+            self.program.ops[i] = Op::compile(&self.steps, &self.steps[i]);
         }
     }
 
@@ -646,14 +791,7 @@ impl Linkage {
     /// assert_eq!(LegDesign::paper().linkage().unwrap().mobility(), 1);
     /// ```
     pub fn mobility(&self) -> i64 {
-        let moving = self.links.len() as i64 - 1;
-        let joints: i64 = (0..self.names.len())
-            .map(|j| {
-                let k = self.links.iter().filter(|l| l.contains(&j)).count() as i64;
-                (k - 1).max(0)
-            })
-            .sum();
-        3 * moving - 2 * joints
+        grubler(&self.links, self.names.len())
     }
 
     /// One pose at `(cos, sin)` of a crank angle, in stack buffers.
@@ -708,46 +846,6 @@ impl Linkage {
         joints: &mut [Point2<f64>],
         dyads: &mut [DyadSolution],
     ) {
-        let mut k = 0;
-        for (j, op) in self.ops.iter().enumerate() {
-            joints[j] = match *op {
-                Op::Fixed(at) => at,
-                Op::Crank { pivot, arm } => {
-                    // rotate the zero-angle arm by the crank angle
-                    joints[pivot]
-                        + Vector2::new(
-                            arm.x * crank_dir.x - arm.y * crank_dir.y,
-                            arm.x * crank_dir.y + arm.y * crank_dir.x,
-                        )
-                }
-                Op::Dyad { p, q, constants } => {
-                    let s = constants.solve(joints[p], joints[q]);
-                    dyads[k] = s;
-                    k += 1;
-                    s.apex
-                }
-                Op::OnRigidRay {
-                    origin,
-                    toward,
-                    arm,
-                } => {
-                    // Where a dyad cannot assemble its apex is not at its link length; the
-                    // point is then wrong but finite, and the pose is already infeasible.
-                    let o = joints[origin];
-                    let ray = joints[toward] - o;
-                    o + Vector2::new(arm.x * ray.x - arm.y * ray.y, arm.x * ray.y + arm.y * ray.x)
-                }
-                Op::OnLink {
-                    origin,
-                    toward,
-                    arm,
-                } => {
-                    let o = joints[origin];
-                    let ray = joints[toward] - o;
-                    let u = ray / ray.norm().max(1e-300);
-                    o + Vector2::new(arm.x * u.x - arm.y * u.y, arm.x * u.y + arm.y * u.x)
-                }
-            };
-        }
+        self.program.pose(crank_dir, joints, dyads);
     }
 }

@@ -22,12 +22,14 @@ use super::qp::{self, Rows};
 use crate::fit::{Constraints, Rank, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
-use crate::linkage::leg_dual::{LegNumbers, flexion_deg, leg_pose};
+use crate::linkage::leg::{LegNumbers, flexion_deg, leg_steps};
+use crate::linkage::{DyadSolution, Program};
 use crate::numeric::minimise_on;
 use crate::problem::{Adjustment, Dimension, PARAMETERS, SynthesisProblem};
 use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use nalgebra::{Point2, Vector2};
 
-use num_dual::DualSVec64;
+use num_dual::{DualNum as _, DualSVec64};
 use std::f64::consts::TAU;
 
 /// Derivatives are carried for up to this many variables: 11 dimensions and the offset, or a
@@ -120,6 +122,43 @@ fn numbers(
     }
 }
 
+/// The leg solved in dual numbers: the program the search runs in `f64`, compiled over the
+/// numbers with derivatives.
+struct DualLeg {
+    program: Program<Dual>,
+}
+
+/// One pose in dual numbers: the joints and the two dyads.
+struct DualPose {
+    joints: [Point2<Dual>; 8],
+    dyads: [DyadSolution<Dual>; 2],
+}
+
+impl DualLeg {
+    fn new(n: &LegNumbers<Dual>, design: &LegDesign) -> Self {
+        DualLeg {
+            program: Program::compile(&leg_steps(n, design.mode_b, design.mode_g)),
+        }
+    }
+
+    fn pose(&self, theta: Dual) -> DualPose {
+        let zero = dual(0.0);
+        let origin = Point2::new(zero, zero);
+        let mut p = DualPose {
+            joints: [origin; 8],
+            dyads: [DyadSolution {
+                apex: origin,
+                margin: zero,
+                cos_apex: zero,
+            }; 2],
+        };
+        let (s, c) = theta.sin_cos();
+        self.program
+            .pose(Vector2::new(c, s), &mut p.joints, &mut p.dyads);
+        p
+    }
+}
+
 /// A linearised constraint: c(x) + grad . dx <= 0.
 pub(super) struct Row {
     pub value: f64,
@@ -173,9 +212,8 @@ pub(super) fn constraint_rows(
         let k = crate::linkage::leg::knee_flexion_deg(j[0], j[5], j[7], design.forward);
         (h, k)
     };
-    let nums = numbers(problem, x, thigh, shank, adjustments);
-    let (mb, mg) = (design.mode_b.sign(), design.mode_g.sign());
-    let at = |t: f64| leg_pose(&nums, mb, mg, dual(t));
+    let leg = DualLeg::new(&numbers(problem, x, thigh, shank, adjustments), design);
+    let at = |t: f64| leg.pose(dual(t));
     let mut rows = Vec::new();
     let near = 15.0; // only extremes within this many mm or deg of their bound are rows
     for k in 0..2 {
@@ -184,7 +222,7 @@ pub(super) fn constraint_rows(
                 let p = at(t);
                 rows.push(Row {
                     value: c.min_assembly_margin_mm - m,
-                    grad: gradient(&-p.margin[k], n),
+                    grad: gradient(&-p.dyads[k].margin, n),
                 });
             }
         }
@@ -197,7 +235,7 @@ pub(super) fn constraint_rows(
                     let p = at(t);
                     rows.push(Row {
                         value: value - cos_lim,
-                        grad: gradient(&(p.cos_apex[k] * sign), n),
+                        grad: gradient(&(p.dyads[k].cos_apex * sign), n),
                     });
                 }
             }
@@ -219,7 +257,8 @@ pub(super) fn constraint_rows(
     };
     let grad_at = |which: usize, t: f64| {
         let p = at(t);
-        let (h, k) = flexion_deg(&p, fwd);
+        let [a, _, _, _, _, f, _, m] = p.joints;
+        let (h, k) = flexion_deg(a, f, m, fwd);
         gradient(if which == 0 { &h } else { &k }, n)
     };
     let neg = |g: &[f64]| g.iter().map(|v| -v).collect::<Vec<_>>();
@@ -339,19 +378,14 @@ pub(super) fn residuals(
     adjustments: &[Adjustment],
 ) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = x.len();
-    let nums = numbers(problem, x, thigh, shank, adjustments);
+    let leg = DualLeg::new(&numbers(problem, x, thigh, shank, adjustments), design);
     let phase = problem.free_count();
     let psi = Dual::from_re(x[phase]).derivative(phase);
     let fwd = design.forward.sign();
     let (mut r, mut jac) = (Vec::new(), Vec::new());
     for (p, a) in target.phase.iter().zip(&target.ankle) {
-        let pose = leg_pose(
-            &nums,
-            design.mode_b.sign(),
-            design.mode_g.sign(),
-            psi + direction * TAU * p,
-        );
-        let (mx, my) = pose.joints[7];
+        let m = leg.pose(psi + direction * TAU * p).joints[7];
+        let (mx, my) = (m.x, m.y);
         let ex = mx * fwd - a.x;
         let ey = my - a.y;
         r.push(ex.re);

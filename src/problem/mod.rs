@@ -8,6 +8,7 @@ mod leg_file;
 mod patient;
 mod seeds;
 mod synthesis;
+mod topology_file;
 
 pub use adjustment::{Adjustment, SLIDING};
 pub use cohort::SweepPatient;
@@ -19,6 +20,7 @@ pub use synthesis::{
     Budget, Dimension, ModeChoice, PARAMETERS, ScaledSeed, SynthesisProblem,
     parse_synthesis_problem,
 };
+pub use topology_file::parse_topology;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -286,3 +286,53 @@ pub fn frames_table(family: &Family, frames: &[Frame], tries: usize, dir: &Path)
     let _ = writeln!(s, "results: {}", dir.display());
     s
 }
+
+/// A topology as a table: each joint with the step that places it, the dimensions, the
+/// roles and the mobility.
+///
+/// ```
+/// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
+/// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
+/// let s = exosynth::report::tables::topology_table(&t);
+/// assert!(s.contains("B    dyad on A, E (mode_B)"));
+/// assert!(s.contains("mobility 1"));
+/// ```
+pub fn topology_table(t: &crate::linkage::Topology) -> String {
+    use crate::linkage::StepSpec;
+    let mut s = String::new();
+    let name = |j: usize| t.joints[j].as_str();
+    let _ = writeln!(
+        s,
+        "{}: {} joints, {} dimensions, {} assembly modes, mobility {}",
+        t.name,
+        t.joints.len(),
+        t.dimensions.len(),
+        t.modes.len(),
+        t.mobility().map_or("?".into(), |m| m.to_string())
+    );
+    for (j, step) in t.steps.iter().enumerate() {
+        let what = match step {
+            StepSpec::Fixed { .. } => "fixed".to_string(),
+            StepSpec::Crank { pivot, .. } => format!("crank about {}", name(*pivot)),
+            StepSpec::Dyad { p, q, mode, .. } => {
+                format!("dyad on {}, {} ({})", name(*p), name(*q), t.modes[*mode])
+            }
+            StepSpec::OnLink { origin, toward, .. } => {
+                format!("on the link {} -> {}", name(*origin), name(*toward))
+            }
+        };
+        let _ = writeln!(s, "  {:<4} {what}", name(j));
+    }
+    let _ = writeln!(s, "dimensions: {}", t.dimension_names().join(", "));
+    let r = &t.roles;
+    let _ = writeln!(
+        s,
+        "hip {}, knee {}, ankle {}; femur module {}, tibia module {}",
+        name(r.hip),
+        name(r.knee),
+        name(r.ankle),
+        t.dimensions[r.femur].0,
+        t.dimensions[r.tibia].0
+    );
+    s
+}

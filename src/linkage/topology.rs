@@ -1,0 +1,223 @@
+//! A one-crank mechanism as data: named dimensions, roles (which joints are the hip, the knee
+//! and the ankle; which lengths are the femur and tibia modules) and the steps that place its
+//! joints, each number an expression of the dimensions. `problem::parse_topology` reads one
+//! from a TOML file; [`Topology::steps`] turns a design's values into the [`Step`]s that
+//! [`super::Program`] solves in any number type.
+
+use super::{AssemblyMode, JointId, Scalar, Step};
+use nalgebra::Point2;
+
+/// A number of a step, computed from the design's values: sums, differences and products of
+/// dimensions and constants (`pi` among them). An angle dimension stands for its value in
+/// radians.
+///
+/// ```
+/// use exosynth::linkage::Expr;
+/// let e = Expr::Add(Box::new(Expr::Dim(1)), Box::new(Expr::Num(std::f64::consts::PI)));
+/// assert_eq!(e.eval(&[10.0, 0.5]), 0.5 + std::f64::consts::PI);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub enum Expr {
+    /// A constant.
+    Num(f64),
+    /// The value of a dimension (index into the design's values).
+    Dim(usize),
+    /// Minus an expression.
+    Neg(Box<Expr>),
+    /// A sum.
+    Add(Box<Expr>, Box<Expr>),
+    /// A difference.
+    Sub(Box<Expr>, Box<Expr>),
+    /// A product.
+    Mul(Box<Expr>, Box<Expr>),
+}
+
+impl Expr {
+    /// Its value for the design's values `v`, in any number type.
+    pub fn eval<S: Scalar>(&self, v: &[S]) -> S {
+        match self {
+            Expr::Num(x) => S::from(*x),
+            Expr::Dim(i) => v[*i],
+            Expr::Neg(a) => -a.eval(v),
+            Expr::Add(a, b) => a.eval(v) + b.eval(v),
+            Expr::Sub(a, b) => a.eval(v) - b.eval(v),
+            Expr::Mul(a, b) => a.eval(v) * b.eval(v),
+        }
+    }
+
+    /// The dimension it is, when it is exactly one.
+    pub fn as_dim(&self) -> Option<usize> {
+        match self {
+            Expr::Dim(i) => Some(*i),
+            _ => None,
+        }
+    }
+}
+
+/// One step of a topology: as [`Step`], with expressions for its numbers and an assembly
+/// mode chosen per design (`mode` indexes the topology's modes).
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepSpec {
+    /// A joint on the frame at (x, y).
+    Fixed {
+        /// x, mm.
+        x: Expr,
+        /// y, mm.
+        y: Expr,
+    },
+    /// The crank about `pivot`.
+    Crank {
+        /// The fixed pivot.
+        pivot: JointId,
+        /// Its length, mm.
+        length: Expr,
+        /// Its angle at crank angle zero, rad.
+        phase: Expr,
+    },
+    /// An RRR dyad on `p` and `q`.
+    Dyad {
+        /// First known joint.
+        p: JointId,
+        /// Second known joint.
+        q: JointId,
+        /// Link from `p`, mm.
+        r_p: Expr,
+        /// Link from `q`, mm.
+        r_q: Expr,
+        /// Which of the topology's modes it takes.
+        mode: usize,
+    },
+    /// A point on the link of `origin` and `toward`.
+    OnLink {
+        /// Measured from.
+        origin: JointId,
+        /// Reference direction.
+        toward: JointId,
+        /// Distance, mm.
+        distance: Expr,
+        /// Angle from the ray, rad.
+        angle: Expr,
+    },
+}
+
+/// What a dimension is: a length (mm), a fixed point (two values, x and y, mm) or an angle
+/// (given in degrees, used in radians).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DimensionKind {
+    /// A length, mm.
+    Length,
+    /// A point's x, mm.
+    PointX,
+    /// A point's y, mm.
+    PointY,
+    /// An angle, given in degrees.
+    AngleDeg,
+}
+
+/// The joints and lengths a leg exoskeleton aligns with the wearer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roles {
+    /// The hip joint (on the frame: the origin of the human frame).
+    pub hip: JointId,
+    /// The knee joint.
+    pub knee: JointId,
+    /// The ankle point.
+    pub ankle: JointId,
+    /// The femur module: the dimension that is the hip-knee distance.
+    pub femur: usize,
+    /// The tibia module: the dimension that is the knee-ankle distance.
+    pub tibia: usize,
+}
+
+/// A validated one-crank topology.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Topology {
+    /// Its name.
+    pub name: String,
+    /// Joint names in step order.
+    pub joints: Vec<String>,
+    /// Dimension names (a point gives `<name>.x` and `<name>.y`) in the order of a design's
+    /// values.
+    pub dimensions: Vec<(String, DimensionKind)>,
+    /// One step per joint.
+    pub steps: Vec<StepSpec>,
+    /// The names of the assembly modes a design chooses (one per dyad), in order.
+    pub modes: Vec<String>,
+    /// Hip, knee, ankle, femur and tibia.
+    pub roles: Roles,
+}
+
+impl Topology {
+    /// The steps of a design: `values` in [`Topology::dimensions`] order (angles in radians),
+    /// `modes` one per [`Topology::modes`].
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
+    /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
+    /// let d = exosynth::linkage::leg::LegDesign::paper();
+    /// let values: Vec<f64> = d.named_parameters().iter().map(|(k, v)| {
+    ///     if k.starts_with("offset") { v.to_radians() } else { *v }
+    /// }).collect();
+    /// let steps = t.steps(&values, &[d.mode_b, d.mode_g]);
+    /// assert_eq!(steps.as_slice(), d.steps().as_slice());
+    /// ```
+    pub fn steps<S: Scalar>(&self, values: &[S], modes: &[AssemblyMode]) -> Vec<Step<S>> {
+        self.steps
+            .iter()
+            .map(|s| match s {
+                StepSpec::Fixed { x, y } => Step::Fixed {
+                    at: Point2::new(x.eval(values), y.eval(values)),
+                },
+                StepSpec::Crank {
+                    pivot,
+                    length,
+                    phase,
+                } => Step::Crank {
+                    pivot: *pivot,
+                    length: length.eval(values),
+                    phase_rad: phase.eval(values),
+                },
+                StepSpec::Dyad {
+                    p,
+                    q,
+                    r_p,
+                    r_q,
+                    mode,
+                } => Step::Dyad {
+                    p: *p,
+                    q: *q,
+                    r_p: r_p.eval(values),
+                    r_q: r_q.eval(values),
+                    mode: modes.get(*mode).copied().unwrap_or(AssemblyMode::Plus),
+                },
+                StepSpec::OnLink {
+                    origin,
+                    toward,
+                    distance,
+                    angle,
+                } => Step::OnLink {
+                    origin: *origin,
+                    toward: *toward,
+                    distance: distance.eval(values),
+                    angle_rad: angle.eval(values),
+                },
+            })
+            .collect()
+    }
+
+    /// Mobility by the planar Chebychev-Grubler-Kutzbach count over the steps' links (see
+    /// [`super::Linkage::mobility`]); `None` where an on-link step names two joints on no one
+    /// link.
+    pub fn mobility(&self) -> Option<i64> {
+        let zeros = vec![0.0; self.dimensions.len()];
+        let modes = vec![AssemblyMode::Plus; self.modes.len()];
+        let steps = self.steps(&zeros, &modes);
+        let links = super::links_of(&steps).ok()?;
+        Some(super::grubler(&links, self.joints.len()))
+    }
+
+    /// The dimensions' names, in value order.
+    pub fn dimension_names(&self) -> Vec<&str> {
+        self.dimensions.iter().map(|(n, _)| n.as_str()).collect()
+    }
+}

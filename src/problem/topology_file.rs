@@ -1,0 +1,473 @@
+//! Topology files: a one-crank mechanism as TOML (see problems/topologies/paper-second.toml).
+//! Every refusal names the file, the key and the line.
+
+use super::{ProblemError, line_of, toml_error};
+use crate::linkage::{DimensionKind, Expr, JointId, Roles, StepSpec, Topology};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::path::Path;
+use toml::Spanned;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTopology {
+    name: Spanned<String>,
+    #[allow(dead_code)]
+    description: Option<String>,
+    dimensions: RawDimensions,
+    roles: Spanned<RawRoles>,
+    joint: Vec<Spanned<RawJoint>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDimensions {
+    lengths: Option<Vec<String>>,
+    points: Option<Vec<String>>,
+    angles_deg: Option<Vec<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRoles {
+    hip: Option<Spanned<String>>,
+    knee: Option<Spanned<String>>,
+    ankle: Option<Spanned<String>>,
+    femur: Option<Spanned<String>>,
+    tibia: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawJoint {
+    name: Spanned<String>,
+    fixed: Option<Spanned<toml::Value>>,
+    crank: Option<Spanned<String>>,
+    length: Option<Spanned<toml::Value>>,
+    phase: Option<Spanned<toml::Value>>,
+    dyad: Option<Spanned<Vec<String>>>,
+    lengths: Option<Spanned<Vec<toml::Value>>>,
+    mode: Option<Spanned<String>>,
+    on: Option<Spanned<Vec<String>>>,
+    distance: Option<Spanned<toml::Value>>,
+    angle: Option<Spanned<toml::Value>>,
+}
+
+/// Parses an expression of dimension names, numbers, `pi`, + - * and parentheses.
+fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> {
+    struct P<'a> {
+        t: Vec<String>,
+        i: usize,
+        dims: &'a HashMap<String, usize>,
+    }
+    impl P<'_> {
+        fn peek(&self) -> Option<&str> {
+            self.t.get(self.i).map(String::as_str)
+        }
+        fn expr(&mut self) -> Result<Expr, String> {
+            let mut e = self.term()?;
+            while let Some(op) = self.peek().filter(|o| *o == "+" || *o == "-") {
+                let add = op == "+";
+                self.i += 1;
+                let r = self.term()?;
+                e = if add {
+                    Expr::Add(Box::new(e), Box::new(r))
+                } else {
+                    Expr::Sub(Box::new(e), Box::new(r))
+                };
+            }
+            Ok(e)
+        }
+        fn term(&mut self) -> Result<Expr, String> {
+            let mut e = self.factor()?;
+            while self.peek() == Some("*") {
+                self.i += 1;
+                e = Expr::Mul(Box::new(e), Box::new(self.factor()?));
+            }
+            Ok(e)
+        }
+        fn factor(&mut self) -> Result<Expr, String> {
+            let tok = self.peek().ok_or("ends too early")?.to_string();
+            self.i += 1;
+            match tok.as_str() {
+                "-" => Ok(Expr::Neg(Box::new(self.factor()?))),
+                "(" => {
+                    let e = self.expr()?;
+                    if self.peek() != Some(")") {
+                        return Err("a `(` is not closed".into());
+                    }
+                    self.i += 1;
+                    Ok(e)
+                }
+                "pi" => Ok(Expr::Num(std::f64::consts::PI)),
+                t => match t.parse::<f64>() {
+                    Ok(x) if x.is_finite() => Ok(Expr::Num(x)),
+                    _ => self.dims.get(t).map(|&i| Expr::Dim(i)).ok_or_else(|| {
+                        format!("`{t}` is not a dimension of this topology, a number or pi")
+                    }),
+                },
+            }
+        }
+    }
+    let mut t = Vec::new();
+    let mut word = String::new();
+    for c in src.chars() {
+        if c.is_alphanumeric() || c == '_' || c == '.' {
+            word.push(c);
+            continue;
+        }
+        if !word.is_empty() {
+            t.push(std::mem::take(&mut word));
+        }
+        match c {
+            '+' | '-' | '*' | '(' | ')' => t.push(c.to_string()),
+            c if c.is_whitespace() => {}
+            c => return Err(format!("`{c}` is not allowed (sums and products only)")),
+        }
+    }
+    if !word.is_empty() {
+        t.push(word);
+    }
+    let mut p = P { t, i: 0, dims };
+    let e = p.expr()?;
+    if p.i != p.t.len() {
+        return Err(format!("unexpected `{}`", p.t[p.i]));
+    }
+    Ok(e)
+}
+
+/// Parses and validates a topology file: every joint placed before it is used, exactly one
+/// crank, mobility 1, the hip, knee and ankle joints of the mechanism, and the femur and tibia
+/// modules the hip-knee and knee-ankle lengths.
+///
+/// ```
+/// use exosynth::problem::parse_topology;
+/// let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
+/// let t = parse_topology("paper-second.toml", &text).unwrap();
+/// assert_eq!(t.joints, ["A", "D", "E", "B", "C", "F", "G", "M"]);
+/// assert_eq!(t.mobility(), Some(1));
+/// let bad = text.replace("femur = \"AF\"", "femur = \"AB\"");
+/// let e = parse_topology("t.toml", &bad).unwrap_err();
+/// assert!(e.to_string().contains("`roles.femur`"));
+/// ```
+pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, ProblemError> {
+    let file = file.as_ref();
+    let raw: RawTopology = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
+    let err = |span: std::ops::Range<usize>, key: String, reason: String| {
+        ProblemError::new(file, at(span), Some(&key), reason)
+    };
+    // Dimensions, in value order: lengths, then each point's x and y, then angles.
+    let mut dimensions = Vec::new();
+    for n in raw.dimensions.lengths.iter().flatten() {
+        dimensions.push((n.clone(), DimensionKind::Length));
+    }
+    for n in raw.dimensions.points.iter().flatten() {
+        dimensions.push((format!("{n}.x"), DimensionKind::PointX));
+        dimensions.push((format!("{n}.y"), DimensionKind::PointY));
+    }
+    for n in raw.dimensions.angles_deg.iter().flatten() {
+        dimensions.push((n.clone(), DimensionKind::AngleDeg));
+    }
+    let mut dims = HashMap::new();
+    for (i, (n, _)) in dimensions.iter().enumerate() {
+        if dims.insert(n.clone(), i).is_some() {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("dimensions"),
+                format!("dimension `{n}` is named twice"),
+            ));
+        }
+    }
+    let number = |v: &Spanned<toml::Value>, key: String| -> Result<Expr, ProblemError> {
+        match v.get_ref() {
+            toml::Value::Float(x) => Ok(Expr::Num(*x)),
+            toml::Value::Integer(x) => Ok(Expr::Num(*x as f64)),
+            toml::Value::String(s) => {
+                parse_expr(s, &dims).map_err(|r| err(v.span(), key, format!("{s:?}: {r}")))
+            }
+            _ => Err(err(
+                v.span(),
+                key,
+                "give a number or an expression of the dimensions".into(),
+            )),
+        }
+    };
+    let mut joints: Vec<String> = Vec::new();
+    let mut steps = Vec::new();
+    let mut modes: Vec<String> = Vec::new();
+    let mut cranks: Vec<(String, usize)> = Vec::new();
+    for (i, j) in raw.joint.iter().enumerate() {
+        let span = j.span();
+        let j = j.get_ref();
+        let key = |k: &str| format!("joint[{i}].{k}");
+        let name = j.name.get_ref().clone();
+        if joints.contains(&name) {
+            return Err(err(
+                j.name.span(),
+                key("name"),
+                format!("joint `{name}` is placed twice"),
+            ));
+        }
+        let placed =
+            |n: &str, k: &str, s: std::ops::Range<usize>| -> Result<JointId, ProblemError> {
+                joints.iter().position(|x| x == n).ok_or_else(|| {
+                    err(
+                        s,
+                        key(k),
+                        format!("joint `{n}` is used before any step places it"),
+                    )
+                })
+            };
+        let two = |v: &Spanned<Vec<String>>, k: &str| -> Result<(JointId, JointId), ProblemError> {
+            match v.get_ref().as_slice() {
+                [a, b] if a != b => Ok((placed(a, k, v.span())?, placed(b, k, v.span())?)),
+                _ => Err(err(v.span(), key(k), "give two different joints".into())),
+            }
+        };
+        let need = |v: &Option<Spanned<toml::Value>>, k: &str| -> Result<Expr, ProblemError> {
+            match v {
+                Some(v) => number(v, key(k)),
+                None => Err(err(span.clone(), key(k), "missing".into())),
+            }
+        };
+        let kinds = [
+            j.fixed.is_some(),
+            j.crank.is_some(),
+            j.dyad.is_some(),
+            j.on.is_some(),
+        ];
+        if kinds.iter().filter(|k| **k).count() != 1 {
+            return Err(err(
+                span.clone(),
+                format!("joint[{i}]"),
+                format!("joint `{name}` needs exactly one of fixed, crank, dyad or on"),
+            ));
+        }
+        let step = if let Some(f) = &j.fixed {
+            match f.get_ref() {
+                toml::Value::String(p) if dims.contains_key(&format!("{p}.x")) => StepSpec::Fixed {
+                    x: Expr::Dim(dims[&format!("{p}.x")]),
+                    y: Expr::Dim(dims[&format!("{p}.y")]),
+                },
+                toml::Value::Array(a) if a.len() == 2 => {
+                    let coord = |v: &toml::Value| match v {
+                        toml::Value::Float(x) => Some(Expr::Num(*x)),
+                        toml::Value::Integer(x) => Some(Expr::Num(*x as f64)),
+                        _ => None,
+                    };
+                    match (coord(&a[0]), coord(&a[1])) {
+                        (Some(x), Some(y)) => StepSpec::Fixed { x, y },
+                        _ => return Err(err(f.span(), key("fixed"), "give [x, y] in mm".into())),
+                    }
+                }
+                _ => {
+                    return Err(err(
+                        f.span(),
+                        key("fixed"),
+                        "give [x, y] in mm, or the name of a point dimension".into(),
+                    ));
+                }
+            }
+        } else if let Some(c) = &j.crank {
+            cranks.push((name.clone(), line_of(text, span.start)));
+            StepSpec::Crank {
+                pivot: placed(c.get_ref(), "crank", c.span())?,
+                length: need(&j.length, "length")?,
+                phase: match &j.phase {
+                    Some(p) => number(p, key("phase"))?,
+                    None => Expr::Num(0.0),
+                },
+            }
+        } else if let Some(d) = &j.dyad {
+            let (p, q) = two(d, "dyad")?;
+            let lengths = j
+                .lengths
+                .as_ref()
+                .ok_or_else(|| err(span.clone(), key("lengths"), "missing".into()))?;
+            let [r_p, r_q] = lengths.get_ref().as_slice() else {
+                return Err(err(
+                    lengths.span(),
+                    key("lengths"),
+                    "give two lengths".into(),
+                ));
+            };
+            let wrap = |v: &toml::Value| Spanned::new(lengths.span(), v.clone());
+            let mode_name = j
+                .mode
+                .as_ref()
+                .map(|m| m.get_ref().clone())
+                .unwrap_or_else(|| format!("mode_{name}"));
+            let mode = match modes.iter().position(|m| *m == mode_name) {
+                Some(m) => m,
+                None => {
+                    modes.push(mode_name);
+                    modes.len() - 1
+                }
+            };
+            StepSpec::Dyad {
+                p,
+                q,
+                r_p: number(&wrap(r_p), key("lengths"))?,
+                r_q: number(&wrap(r_q), key("lengths"))?,
+                mode,
+            }
+        } else if let Some(o) = &j.on {
+            let (origin, toward) = two(o, "on")?;
+            StepSpec::OnLink {
+                origin,
+                toward,
+                distance: need(&j.distance, "distance")?,
+                angle: match &j.angle {
+                    Some(a) => number(a, key("angle"))?,
+                    None => Expr::Num(0.0),
+                },
+            }
+        } else {
+            unreachable!("exactly one kind was checked above")
+        };
+        joints.push(name);
+        steps.push(step);
+    }
+    // Mobility by the Grubler count over the steps' links. Each dyad and each point on a
+    // link adds no freedom, so the count is 1 exactly when one crank drives the chain; it is
+    // checked on the chain itself all the same, and the message says where the cranks are.
+    let probe = Topology {
+        name: String::new(),
+        joints: joints.clone(),
+        dimensions: dimensions.clone(),
+        steps: steps.clone(),
+        modes: modes.clone(),
+        roles: Roles {
+            hip: 0,
+            knee: 0,
+            ankle: 0,
+            femur: 0,
+            tibia: 0,
+        },
+    };
+    let mobility = probe.mobility();
+    if mobility != Some(1) || cranks.len() != 1 {
+        let where_ = match cranks.as_slice() {
+            [] => "no crank drives it".to_string(),
+            [(a, la)] => format!("one crank (`{a}` at line {la})"),
+            [(a, la), (b, lb), ..] => format!(
+                "{} cranks (`{a}` at line {la}, `{b}` at line {lb}{})",
+                match cranks.len() {
+                    2 => "two".to_string(),
+                    n => n.to_string(),
+                },
+                if cranks.len() > 2 { ", ..." } else { "" }
+            ),
+        };
+        let reason = match mobility {
+            Some(m) => format!(
+                "mobility is {m}, not 1 (3 n - 2 j over its links and pins): {where_}; a one-actuator leg has exactly one crank"
+            ),
+            None => "an `on` step names two joints that share no link".into(),
+        };
+        return Err(ProblemError::new(
+            file,
+            cranks.get(1).map(|c| c.1),
+            Some("joint"),
+            reason,
+        ));
+    }
+    let roles_span = raw.roles.span();
+    let r = raw.roles.get_ref();
+    let role_joint = |v: &Option<Spanned<String>>, k: &str| -> Result<JointId, ProblemError> {
+        let v = v.as_ref().ok_or_else(|| {
+            err(
+                roles_span.clone(),
+                format!("roles.{k}"),
+                format!("missing: which joint is the {k}?"),
+            )
+        })?;
+        joints.iter().position(|j| j == v.get_ref()).ok_or_else(|| {
+            err(
+                v.span(),
+                format!("roles.{k}"),
+                format!("`{}` is not a joint of this topology", v.get_ref()),
+            )
+        })
+    };
+    let (hip, knee, ankle) = (
+        role_joint(&r.hip, "hip")?,
+        role_joint(&r.knee, "knee")?,
+        role_joint(&r.ankle, "ankle")?,
+    );
+    if !matches!(steps[hip], StepSpec::Fixed { .. }) {
+        let v = r
+            .hip
+            .as_ref()
+            .map(|h| h.span())
+            .unwrap_or(roles_span.clone());
+        return Err(err(
+            v,
+            "roles.hip".into(),
+            format!(
+                "the hip `{}` must be a fixed joint (the wearer's hip is the frame's)",
+                joints[hip]
+            ),
+        ));
+    }
+    // A module is the distance its step fixes between the two human-aligned joints.
+    let module = |v: &Option<Spanned<String>>,
+                  k: &str,
+                  from: JointId,
+                  to: JointId|
+     -> Result<usize, ProblemError> {
+        let v = v.as_ref().ok_or_else(|| {
+            err(
+                roles_span.clone(),
+                format!("roles.{k}"),
+                "missing: which length is the module?".into(),
+            )
+        })?;
+        let d = dims
+            .get(v.get_ref())
+            .copied()
+            .filter(|&d| dimensions[d].1 == DimensionKind::Length);
+        let fixed_by = |s: &StepSpec| match s {
+            StepSpec::OnLink {
+                origin, distance, ..
+            } if *origin == from => distance.as_dim(),
+            StepSpec::Dyad { p, r_p, .. } if *p == from => r_p.as_dim(),
+            StepSpec::Dyad { q, r_q, .. } if *q == from => r_q.as_dim(),
+            StepSpec::Crank { pivot, length, .. } if *pivot == from => length.as_dim(),
+            _ => None,
+        };
+        match d {
+            Some(d) if fixed_by(&steps[to]) == Some(d) => Ok(d),
+            _ => Err(err(
+                v.span(),
+                format!("roles.{k}"),
+                format!(
+                    "`{}` is not the {k}: the {k} module is the length from `{}` to `{}`, which the step placing `{}` must fix",
+                    v.get_ref(),
+                    joints[from],
+                    joints[to],
+                    joints[to]
+                ),
+            )),
+        }
+    };
+    let femur = module(&r.femur, "femur", hip, knee)?;
+    let tibia = module(&r.tibia, "tibia", knee, ankle)?;
+    let topology = Topology {
+        name: raw.name.get_ref().clone(),
+        joints,
+        dimensions,
+        steps,
+        modes,
+        roles: Roles {
+            hip,
+            knee,
+            ankle,
+            femur,
+            tibia,
+        },
+    };
+    Ok(topology)
+}
