@@ -761,3 +761,52 @@ proptest! {
         }
     }
 }
+
+/// problems/topologies/four-bar-leg.toml: mobility 1, and its femur (the rocker A-F) obeys
+/// Freudenstein's equation for the four-bar D-E-F-A (frame D-A); the ankle keeps its place on
+/// the coupler.
+#[test]
+fn the_four_bar_leg_file_obeys_freudenstein() {
+    let text = include_str!("../problems/topologies/four-bar-leg.toml");
+    let t = exosynth::problem::parse_topology("four-bar-leg.toml", text).unwrap();
+    assert_eq!(t.mobility(), Some(1));
+    assert_eq!(
+        t.dimension_names(),
+        ["DE", "AF", "FE", "FM", "D.x", "D.y", "offset_M_deg"]
+    );
+    // crank 60, femur 420, coupler 400, frame |DA| = 300 (D straight ahead of the hip): a
+    // Grashof crank-rocker (60 + 420 <= 400 + 300)
+    let (crank, femur, coupler, frame) = (60.0, 420.0, 400.0, 300.0);
+    let values = [crank, femur, coupler, 380.0, frame, 0.0, 0.3];
+    let steps = t.steps(&values, &[AssemblyMode::Minus]);
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    let linkage = exosynth::linkage::Linkage::from_steps(&names, &steps).unwrap();
+    let grid = CrankGrid::uniform(360);
+    let cycle = linkage.simulate(&grid);
+    assert!(
+        (0..cycle.len()).all(|i| cycle.margin(i) > 0.0),
+        "assembles all turn"
+    );
+    // Freudenstein's standard form has the input pivot at the origin and the output pivot at
+    // (d, 0); mirroring x about x = d/2 maps D to the origin and A to (d, 0), so both angles are
+    // measured with x mirrored.
+    let (a, b, c, d) = (crank, coupler, femur, frame);
+    let (k1, k2, k3) = (
+        d / a,
+        d / c,
+        (a * a - b * b + c * c + d * d) / (2.0 * a * c),
+    );
+    for i in 0..cycle.len() {
+        let (e, f, m) = (cycle.joint(i, 2), cycle.joint(i, 3), cycle.joint(i, 4));
+        let t2 = (e.y).atan2(-(e.x - d));
+        let t4 = (f.y).atan2(-f.x);
+        let residual = k1 * t4.cos() - k2 * t2.cos() + k3 - (t2 - t4).cos();
+        assert!(
+            residual.abs() < 1e-9,
+            "Freudenstein residual {residual} at {i}"
+        );
+        assert!((dist(f, m) - 380.0).abs() < 1e-9);
+        let turn = ((m - f).y.atan2((m - f).x) - (e - f).y.atan2((e - f).x)).rem_euclid(TAU);
+        assert!((turn - 0.3).abs() < 1e-9, "{turn}");
+    }
+}
