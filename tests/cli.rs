@@ -1930,3 +1930,51 @@ fn a_bad_expression_is_refused_with_its_line() {
     let line = topology_line(&edit(PAPER_SECOND), "angle = \"-offset_Q");
     topology_refused(edit, "joint[5].angle", Some(&line), "is not allowed");
 }
+
+/// `exosynth topology` draws a file's example and tables its dimensions, as the file gives
+/// them; a wrong or missing example key is refused with exit 2, naming it.
+#[test]
+fn a_topology_example_is_drawn_and_tabled() {
+    let text = include_str!("../problems/topologies/four-bar-leg.toml");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.toml"), text).unwrap();
+    let o = exosynth(dir.path(), &["topology", "t.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let root = dir.path().join("results/four-bar-leg-topology");
+    let svg = std::fs::read_to_string(root.join("mechanism.svg")).unwrap();
+    for j in ["A", "D", "E", "F", "M"] {
+        assert!(svg.contains(&format!("\n{j}\n")), "joint {j} is labelled");
+    }
+    let csv = std::fs::read_to_string(root.join("dimensions.csv")).unwrap();
+    for row in [
+        "DE,length,60",
+        "D.y,point,-300",
+        "offset_M_deg,angle_deg,20",
+        "mode_F,mode,-1",
+    ] {
+        assert!(csv.lines().any(|l| l == row), "{row} in\n{csv}");
+    }
+    for (edit, key, words) in [
+        (text.replace("FM = 380.0\n", ""), "example.FM", "missing"),
+        (
+            text.replace("mode_F = -1", "mode_F = 2"),
+            "example.mode_F",
+            "+1 or -1",
+        ),
+        (
+            text.replace("mode_F = -1", "mode_F = -1\nAB = 3.0"),
+            "example.AB",
+            "is not a dimension",
+        ),
+    ] {
+        std::fs::write(dir.path().join("t.toml"), edit).unwrap();
+        let o = exosynth(dir.path(), &["topology", "t.toml", "--out", "other"]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("t.toml:") && err.contains(&format!("`{key}`")) && err.contains(words),
+            "{err}"
+        );
+        assert!(!dir.path().join("other").exists());
+    }
+}

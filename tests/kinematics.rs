@@ -810,3 +810,13 @@ fn the_four_bar_leg_file_obeys_freudenstein() {
         assert!((turn - 0.3).abs() < 1e-9, "{turn}");
     }
 }
+
+/// The paper-second file's example is the paper's design as the code has it.
+#[test]
+fn the_paper_second_example_is_the_papers_design() {
+    let t = paper_second();
+    let ex = t.example.as_ref().unwrap();
+    let d = LegDesign::paper();
+    assert_eq!(ex.values, values_of(&d));
+    assert_eq!(ex.modes, [d.mode_b, d.mode_g]);
+}

@@ -164,9 +164,16 @@ pub(super) enum Command {
     /// places it, a second crank, a mobility other than 1, a missing hip, knee or ankle, a hip
     /// that is not on the frame, and a femur or tibia module that is not the length between
     /// those joints.
+    ///
+    /// With an `[example]` design in the file it also writes <out>/<name>-topology/:
+    /// mechanism.svg (the example at 8 crank angles, joints named, the ankle's path) and
+    /// dimensions.csv.
     Topology {
         /// The topology file (TOML).
         file: PathBuf,
+        /// Folder that receives <out>/<name>-topology.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
     },
     /// Gait data: turn recordings into gait tables.
     Gait {

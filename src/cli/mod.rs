@@ -90,12 +90,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             quiet,
             frames,
         }) => family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
-        Some(Command::Topology { file }) => {
-            let text = read_text(&file)?;
-            let topology = exosynth::problem::parse_topology(&file, &text)?;
-            print!("{}", tables::topology_table(&topology));
-            Ok(Done::All)
-        }
+        Some(Command::Topology { file, out }) => topology_command(&file, &out).map(|()| Done::All),
         Some(Command::Merge { dirs, output }) => {
             let r = exosynth::sweep::merge(&dirs, &output)?;
             println!(
@@ -424,6 +419,34 @@ fn frames_command(
             tables::frames_table(family, &frames, tries.len(), &dir)
         );
     }
+    Ok(())
+}
+
+fn topology_command(file: &Path, out: &Path) -> Result<(), Error> {
+    let text = read_text(file)?;
+    let topology = exosynth::problem::parse_topology(file, &text)?;
+    print!("{}", tables::topology_table(&topology));
+    let Some(example) = &topology.example else {
+        return Ok(());
+    };
+    let names: Vec<&str> = topology.joints.iter().map(String::as_str).collect();
+    let steps = topology.steps(&example.values, &example.modes);
+    let linkage = exosynth::linkage::Linkage::from_steps(&names, &steps).map_err(|e| {
+        exosynth::problem::ProblemError::new(
+            file,
+            None,
+            Some("example"),
+            format!("is not a valid linkage: {e}"),
+        )
+    })?;
+    let provenance = Provenance::new(
+        format!("exosynth topology {}", file_name(file)),
+        text.as_bytes(),
+    );
+    let files = report::topology_files(&topology, example, &linkage, &provenance)?;
+    let dir = out.join(format!("{}-topology", topology.name));
+    write_files(&dir, &files)?;
+    println!("results: {}", dir.display());
     Ok(())
 }
 

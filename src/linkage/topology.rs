@@ -145,6 +145,18 @@ pub struct Topology {
     pub modes: Vec<String>,
     /// Hip, knee, ankle, femur and tibia.
     pub roles: Roles,
+    /// A design to draw the mechanism with, if the file gives one.
+    pub example: Option<Example>,
+}
+
+/// A design of a topology: its values (in [`Topology::dimensions`] order, angles in radians)
+/// and one mode per dyad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Example {
+    /// The values.
+    pub values: Vec<f64>,
+    /// The modes, in [`Topology::modes`] order.
+    pub modes: Vec<AssemblyMode>,
 }
 
 impl Topology {

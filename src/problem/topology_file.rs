@@ -17,6 +17,8 @@ struct RawTopology {
     dimensions: RawDimensions,
     roles: Spanned<RawRoles>,
     joint: Vec<Spanned<RawJoint>>,
+    /// A design to draw the mechanism with: every dimension (angles in degrees) and mode.
+    example: Option<Spanned<toml::Table>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -346,6 +348,7 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
             femur: 0,
             tibia: 0,
         },
+        example: None,
     };
     let mobility = probe.mobility();
     if mobility != Some(1) || cranks.len() != 1 {
@@ -455,6 +458,13 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     };
     let femur = module(&r.femur, "femur", hip, knee)?;
     let tibia = module(&r.tibia, "tibia", knee, ankle)?;
+    let example = match &raw.example {
+        None => None,
+        Some(e) => Some(
+            example_of(e, &dimensions, &modes)
+                .map_err(|(k, r)| err(e.span(), format!("example.{k}"), r))?,
+        ),
+    };
     let topology = Topology {
         name: raw.name.get_ref().clone(),
         joints,
@@ -468,6 +478,59 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
             femur,
             tibia,
         },
+        example,
     };
     Ok(topology)
+}
+
+/// The `[example]` design: a value for every dimension (angles in degrees, stored in
+/// radians) and +1 or -1 for every mode. Errors give the key and the reason.
+fn example_of(
+    table: &Spanned<toml::Table>,
+    dimensions: &[(String, DimensionKind)],
+    modes: &[String],
+) -> Result<crate::linkage::Example, (String, String)> {
+    use crate::linkage::AssemblyMode;
+    let t = table.get_ref();
+    let number = |k: &str| -> Result<f64, (String, String)> {
+        match t.get(k) {
+            Some(toml::Value::Float(x)) if x.is_finite() => Ok(*x),
+            Some(toml::Value::Integer(x)) => Ok(*x as f64),
+            Some(_) => Err((k.into(), "give a number".into())),
+            None => Err((
+                k.into(),
+                "missing: the example gives every dimension".into(),
+            )),
+        }
+    };
+    let mut values = Vec::with_capacity(dimensions.len());
+    for (name, kind) in dimensions {
+        let v = number(name)?;
+        values.push(if *kind == DimensionKind::AngleDeg {
+            v.to_radians()
+        } else {
+            v
+        });
+    }
+    let mut chosen = Vec::with_capacity(modes.len());
+    for m in modes {
+        let mode = match t.get(m) {
+            Some(toml::Value::Integer(v)) => AssemblyMode::from_sign(*v),
+            _ => None,
+        }
+        .ok_or_else(|| (m.clone(), "give +1 or -1".to_string()))?;
+        chosen.push(mode);
+    }
+    for k in t.keys() {
+        if !dimensions.iter().any(|(n, _)| n == k) && !modes.contains(k) {
+            return Err((
+                k.clone(),
+                "is not a dimension or mode of this topology".into(),
+            ));
+        }
+    }
+    Ok(crate::linkage::Example {
+        values,
+        modes: chosen,
+    })
 }

@@ -9,11 +9,13 @@ pub mod plots;
 pub mod records;
 mod synthesis;
 pub mod tables;
+mod topology;
 
 pub use family::{device_record, family_files, family_manifest, frames_files, frames_manifest};
 pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
+pub use topology::topology_files;
 
 pub use crate::store::{ResultFile, sha256_hex};
 

@@ -1,0 +1,66 @@
+//! The files of `exosynth topology`: the mechanism drawn at its example design with its joint
+//! names, and its dimensions in one table.
+
+use super::{Provenance, ResultFile, plots};
+use crate::Error;
+use crate::linkage::{CrankGrid, DimensionKind, Example, Linkage, Topology};
+use std::fmt::Write as _;
+
+/// dimensions.csv (every dimension of the example, angles in degrees) and mechanism.svg (the
+/// linkage at 8 crank angles over the ankle's path, joints named), for `linkage`, the
+/// topology's example built.
+///
+/// ```
+/// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+/// let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+/// let ex = t.example.as_ref().unwrap();
+/// let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+/// let l = exosynth::linkage::Linkage::from_steps(&names, &t.steps(&ex.values, &ex.modes)).unwrap();
+/// let files = exosynth::report::topology_files(&t, ex, &l, &exosynth::report::Provenance::new("cmd", b"")).unwrap();
+/// assert_eq!(files[0].name, "dimensions.csv");
+/// assert!(String::from_utf8_lossy(&files[0].bytes).contains("\nDE,length,"));
+/// ```
+pub fn topology_files(
+    t: &Topology,
+    example: &Example,
+    linkage: &Linkage,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let mut csv = String::new();
+    let _ = writeln!(csv, "# {}", provenance.line());
+    let _ = writeln!(csv, "name,kind,value");
+    for ((name, kind), v) in t.dimensions.iter().zip(&example.values) {
+        let (kind, v) = match kind {
+            DimensionKind::Length => ("length", *v),
+            DimensionKind::PointX | DimensionKind::PointY => ("point", *v),
+            DimensionKind::AngleDeg => ("angle_deg", v.to_degrees()),
+        };
+        let _ = writeln!(csv, "{name},{kind},{v}");
+    }
+    for (m, mode) in t.modes.iter().zip(&example.modes) {
+        let _ = writeln!(csv, "{m},mode,{}", mode.as_int());
+    }
+    let cycle = linkage.simulate(&CrankGrid::uniform(360));
+    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    let svg = plots::linkage_poses(
+        &format!(
+            "{}: the example design at 8 crank angles, ankle {} traced",
+            t.name, names[t.roles.ankle]
+        ),
+        &cycle,
+        &links,
+        &names,
+        t.roles.ankle,
+        8,
+        provenance,
+    )
+    .map_err(|reason| Error::Plot {
+        name: "mechanism.svg".into(),
+        reason,
+    })?;
+    Ok(vec![
+        ResultFile::new("dimensions.csv", csv),
+        ResultFile::new("mechanism.svg", svg),
+    ])
+}
