@@ -820,3 +820,37 @@ fn the_paper_second_example_is_the_papers_design() {
     assert_eq!(ex.values, values_of(&d));
     assert_eq!(ex.modes, [d.mode_b, d.mode_g]);
 }
+
+/// problems/topologies/paper-first.toml, the pantograph reading: with its example, the chain
+/// assembles over the whole turn and the ankle is exactly the Chebyshev coupler point scaled
+/// about the hip by 1/k (the pantograph's closed form), with F-Q-P-R a parallelogram.
+#[test]
+fn the_paper_first_pantograph_scales_the_chebyshev_path_onto_the_ankle() {
+    let text = include_str!("../problems/topologies/paper-first.toml");
+    let t = exosynth::problem::parse_topology("paper-first.toml", text).unwrap();
+    assert_eq!(t.mobility(), Some(1));
+    let ex = t.example.as_ref().unwrap();
+    let k = ex.values[t.dimension_names().iter().position(|n| *n == "k").unwrap()];
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    let linkage =
+        exosynth::linkage::Linkage::from_steps(&names, &t.steps(&ex.values, &ex.modes)).unwrap();
+    let cycle = linkage.simulate(&CrankGrid::uniform(360));
+    let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
+    let (a, p, q, f, r, m) = (at("A"), at("P"), at("Q"), at("F"), at("R"), at("M"));
+    for i in 0..cycle.len() {
+        assert!(cycle.margin(i) > 0.0, "assembles at {i}");
+        let pp = cycle.joint(i, p);
+        let mm = cycle.joint(i, m);
+        assert_eq!(cycle.joint(i, a), Point2::origin());
+        assert!(
+            (mm - Point2::from(pp.coords / k)).norm() < 1e-9,
+            "M = P/k at {i}"
+        );
+        // F-Q-P-R is a parallelogram: F + P = Q + R
+        let (fq, pr) = (
+            cycle.joint(i, q) - cycle.joint(i, f),
+            cycle.joint(i, r) - pp,
+        );
+        assert!((fq + pr).norm() < 1e-9, "parallelogram at {i}");
+    }
+}

@@ -15,7 +15,7 @@ pub use cycle::{CrankGrid, Cycle};
 use dyad::DyadConstants;
 pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos};
 pub use scalar::Scalar;
-pub use topology::{DimensionKind, Example, Expr, Roles, StepSpec, Topology};
+pub use topology::{DimensionKind, Example, Expr, ModeRef, Roles, StepSpec, Topology};
 pub use turn::{TurnCheck, TurnExtreme};
 
 use nalgebra::{Point2, Vector2};

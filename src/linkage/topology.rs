@@ -54,8 +54,34 @@ impl Expr {
     }
 }
 
-/// One step of a topology: as [`Step`], with expressions for its numbers and an assembly
-/// mode chosen per design (`mode` indexes the topology's modes).
+/// The assembly mode of a dyad: one a design chooses (an index into the topology's modes), the
+/// opposite of one (a parallelogram's closing dyad follows its partner), or fixed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModeRef {
+    /// The design's mode of this index.
+    Chosen(usize),
+    /// The opposite of the design's mode of this index.
+    Opposite(usize),
+    /// Always this mode.
+    Fixed(AssemblyMode),
+}
+
+impl ModeRef {
+    fn of(self, modes: &[AssemblyMode]) -> AssemblyMode {
+        let flip = |m: AssemblyMode| match m {
+            AssemblyMode::Plus => AssemblyMode::Minus,
+            AssemblyMode::Minus => AssemblyMode::Plus,
+        };
+        match self {
+            ModeRef::Chosen(i) => modes.get(i).copied().unwrap_or(AssemblyMode::Plus),
+            ModeRef::Opposite(i) => flip(modes.get(i).copied().unwrap_or(AssemblyMode::Plus)),
+            ModeRef::Fixed(m) => m,
+        }
+    }
+}
+
+/// One step of a topology: as [`Step`], with expressions for its numbers and a [`ModeRef`]
+/// for a dyad's assembly mode.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepSpec {
     /// A joint on the frame at (x, y).
@@ -84,8 +110,8 @@ pub enum StepSpec {
         r_p: Expr,
         /// Link from `q`, mm.
         r_q: Expr,
-        /// Which of the topology's modes it takes.
-        mode: usize,
+        /// Its assembly mode.
+        mode: ModeRef,
     },
     /// A point on the link of `origin` and `toward`.
     OnLink {
@@ -112,6 +138,8 @@ pub enum DimensionKind {
     PointY,
     /// An angle, given in degrees.
     AngleDeg,
+    /// A ratio (no unit), such as a pantograph's scale.
+    Ratio,
 }
 
 /// The joints and lengths a leg exoskeleton aligns with the wearer.
@@ -200,7 +228,7 @@ impl Topology {
                     q: *q,
                     r_p: r_p.eval(values),
                     r_q: r_q.eval(values),
-                    mode: modes.get(*mode).copied().unwrap_or(AssemblyMode::Plus),
+                    mode: mode.of(modes),
                 },
                 StepSpec::OnLink {
                     origin,

@@ -2,7 +2,9 @@
 //! Every refusal names the file, the key and the line.
 
 use super::{ProblemError, line_of, toml_error};
-use crate::linkage::{DimensionKind, Expr, JointId, Roles, StepSpec, Topology};
+use crate::linkage::{
+    AssemblyMode, DimensionKind, Expr, JointId, ModeRef, Roles, StepSpec, Topology,
+};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::Path;
@@ -27,6 +29,7 @@ struct RawDimensions {
     lengths: Option<Vec<String>>,
     points: Option<Vec<String>>,
     angles_deg: Option<Vec<String>>,
+    ratios: Option<Vec<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -49,10 +52,21 @@ struct RawJoint {
     phase: Option<Spanned<toml::Value>>,
     dyad: Option<Spanned<Vec<String>>>,
     lengths: Option<Spanned<Vec<toml::Value>>>,
-    mode: Option<Spanned<String>>,
+    mode: Option<Spanned<toml::Value>>,
     on: Option<Spanned<Vec<String>>>,
     distance: Option<Spanned<toml::Value>>,
     angle: Option<Spanned<toml::Value>>,
+}
+
+/// The index of the mode `name`, added to `modes` if new.
+fn chosen(modes: &mut Vec<String>, name: &str) -> usize {
+    match modes.iter().position(|m| m == name) {
+        Some(m) => m,
+        None => {
+            modes.push(name.to_string());
+            modes.len() - 1
+        }
+    }
 }
 
 /// Parses an expression of dimension names, numbers, `pi`, + - * and parentheses.
@@ -170,6 +184,9 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     }
     for n in raw.dimensions.angles_deg.iter().flatten() {
         dimensions.push((n.clone(), DimensionKind::AngleDeg));
+    }
+    for n in raw.dimensions.ratios.iter().flatten() {
+        dimensions.push((n.clone(), DimensionKind::Ratio));
     }
     let mut dims = HashMap::new();
     for (i, (n, _)) in dimensions.iter().enumerate() {
@@ -296,16 +313,30 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
                 ));
             };
             let wrap = |v: &toml::Value| Spanned::new(lengths.span(), v.clone());
-            let mode_name = j
-                .mode
-                .as_ref()
-                .map(|m| m.get_ref().clone())
-                .unwrap_or_else(|| format!("mode_{name}"));
-            let mode = match modes.iter().position(|m| *m == mode_name) {
-                Some(m) => m,
-                None => {
-                    modes.push(mode_name);
-                    modes.len() - 1
+            // a name (the design chooses it), "-name" (the opposite of that choice) or +1/-1
+            let mode = match j.mode.as_ref().map(|m| (m.get_ref(), m.span())) {
+                Some((toml::Value::Integer(v), sp)) => ModeRef::Fixed(
+                    AssemblyMode::from_sign(*v)
+                        .ok_or_else(|| err(sp, key("mode"), "a fixed mode is +1 or -1".into()))?,
+                ),
+                Some((toml::Value::String(m), sp)) if m.starts_with('-') => {
+                    let base = &m[1..];
+                    ModeRef::Opposite(modes.iter().position(|x| x == base).ok_or_else(|| {
+                        err(
+                            sp,
+                            key("mode"),
+                            format!("`{base}` is not the mode of an earlier dyad"),
+                        )
+                    })?)
+                }
+                Some((toml::Value::String(m), _)) => ModeRef::Chosen(chosen(&mut modes, m)),
+                None => ModeRef::Chosen(chosen(&mut modes, &format!("mode_{name}"))),
+                Some((_, sp)) => {
+                    return Err(err(
+                        sp,
+                        key("mode"),
+                        "give a mode name, -name, +1 or -1".into(),
+                    ));
                 }
             };
             StepSpec::Dyad {
@@ -490,7 +521,6 @@ fn example_of(
     dimensions: &[(String, DimensionKind)],
     modes: &[String],
 ) -> Result<crate::linkage::Example, (String, String)> {
-    use crate::linkage::AssemblyMode;
     let t = table.get_ref();
     let number = |k: &str| -> Result<f64, (String, String)> {
         match t.get(k) {

@@ -315,7 +315,12 @@ pub fn topology_table(t: &crate::linkage::Topology) -> String {
             StepSpec::Fixed { .. } => "fixed".to_string(),
             StepSpec::Crank { pivot, .. } => format!("crank about {}", name(*pivot)),
             StepSpec::Dyad { p, q, mode, .. } => {
-                format!("dyad on {}, {} ({})", name(*p), name(*q), t.modes[*mode])
+                let mode = match *mode {
+                    crate::linkage::ModeRef::Chosen(i) => t.modes[i].clone(),
+                    crate::linkage::ModeRef::Opposite(i) => format!("opposite of {}", t.modes[i]),
+                    crate::linkage::ModeRef::Fixed(m) => format!("fixed {:+}", m.as_int()),
+                };
+                format!("dyad on {}, {} ({mode})", name(*p), name(*q))
             }
             StepSpec::OnLink { origin, toward, .. } => {
                 format!("on the link {} -> {}", name(*origin), name(*toward))

@@ -34,6 +34,7 @@ pub fn topology_files(
             DimensionKind::Length => ("length", *v),
             DimensionKind::PointX | DimensionKind::PointY => ("point", *v),
             DimensionKind::AngleDeg => ("angle_deg", v.to_degrees()),
+            DimensionKind::Ratio => ("ratio", *v),
         };
         let _ = writeln!(csv, "{name},{kind},{v}");
     }
