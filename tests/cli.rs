@@ -1978,3 +1978,33 @@ fn a_topology_example_is_drawn_and_tabled() {
         assert!(!dir.path().join("other").exists());
     }
 }
+
+/// A reader that closes the pipe before exosynth prints (`exosynth ... | head -0`) stops the
+/// command with exit 1 and one line on stderr, its files already written: no panic.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("t.toml"),
+        include_str!("../problems/topologies/four-bar-leg.toml"),
+    )
+    .unwrap();
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(["topology", "t.toml"])
+        .current_dir(dir.path())
+        .stdout(writer)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o),
+        "exosynth: standard output was closed; stopping\n"
+    );
+    assert!(
+        dir.path()
+            .join("results/four-bar-leg-topology/mechanism.svg")
+            .is_file()
+    );
+}

@@ -854,3 +854,48 @@ fn the_paper_first_pantograph_scales_the_chebyshev_path_onto_the_ankle() {
         assert!((fq + pr).norm() < 1e-9, "parallelogram at {i}");
     }
 }
+
+/// problems/topologies/stephenson-leg.toml: six links, seven joints, mobility 1; its two
+/// ternary links share no joint (Stephenson, not Watt); with its example the chain assembles
+/// over the whole turn and every link keeps its length.
+#[test]
+fn the_stephenson_leg_file_is_a_stephenson_six_bar() {
+    let text = include_str!("../problems/topologies/stephenson-leg.toml");
+    let t = exosynth::problem::parse_topology("stephenson-leg.toml", text).unwrap();
+    assert_eq!(t.mobility(), Some(1));
+    let ex = t.example.as_ref().unwrap();
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    let linkage =
+        exosynth::linkage::Linkage::from_steps(&names, &t.steps(&ex.values, &ex.modes)).unwrap();
+    let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
+    // links by their joints (points on a link, here M, are not joints)
+    let joints_of = |l: &Vec<usize>| l.iter().filter(|&&j| j != at("M")).count();
+    let links = linkage.links();
+    assert_eq!(links.len(), 6, "{links:?}");
+    let ternary: Vec<&Vec<usize>> = links.iter().filter(|l| joints_of(l) == 3).collect();
+    assert_eq!(ternary.len(), 2, "{links:?}");
+    assert!(
+        !ternary[0].iter().any(|j| ternary[1].contains(j)),
+        "the ternary links share no joint: {ternary:?}"
+    );
+    let cycle = linkage.simulate(&CrankGrid::uniform(360));
+    let value = |n: &str| ex.values[t.dimension_names().iter().position(|x| *x == n).unwrap()];
+    for i in 0..cycle.len() {
+        assert!(cycle.margin(i) > 0.0, "assembles at {i}");
+        let j = |n: &str| cycle.joint(i, at(n));
+        for (a, b, len) in [
+            ("D", "E", "DE"),
+            ("E", "B", "EB"),
+            ("H", "B", "HB"),
+            ("E", "C", "EC"),
+            ("A", "F", "AF"),
+            ("C", "F", "CF"),
+            ("F", "M", "FM"),
+        ] {
+            assert!(
+                (dist(j(a), j(b)) - value(len)).abs() < 1e-9,
+                "{a}{b} at {i}"
+            );
+        }
+    }
+}

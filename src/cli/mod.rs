@@ -3,6 +3,35 @@
 //! command reads its input, calls the library, commits the files through the store and prints
 //! the library's tables.
 
+/// Prints a line to stdout. A reader that closes the pipe early (`exosynth ... | head`) stops
+/// the command with exit code 1 and one line on stderr instead of a panic; every command
+/// commits its result files before it prints them, and a sweep's jobs are committed one by
+/// one, so nothing committed is lost.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout().lock(), $($t)*).is_err() {
+            stdout_closed();
+        }
+    }};
+}
+
+/// [`say!`] without the newline, for text that ends in its own.
+macro_rules! say_raw {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if write!(std::io::stdout().lock(), $($t)*).is_err() {
+            stdout_closed();
+        }
+    }};
+}
+
+/// Where [`say!`] goes when stdout is gone.
+fn stdout_closed() -> ! {
+    eprintln!("exosynth: standard output was closed; stopping");
+    std::process::exit(1)
+}
+
 mod args;
 mod progress;
 
@@ -93,7 +122,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
         Some(Command::Topology { file, out }) => topology_command(&file, &out).map(|()| Done::All),
         Some(Command::Merge { dirs, output }) => {
             let r = exosynth::sweep::merge(&dirs, &output)?;
-            println!(
+            say!(
                 "merged {} folders: {} jobs ({} failed) into {}",
                 dirs.len(),
                 r.records.len(),
@@ -105,9 +134,9 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
         Some(Command::Verify { dir }) => {
             let (checked, findings) = exosynth::sweep::verify(&dir)?;
             for f in &findings {
-                println!("{}: {}", f.file.display(), f.what);
+                say!("{}: {}", f.file.display(), f.what);
             }
-            println!("verified {checked} designs: {} findings", findings.len());
+            say!("verified {checked} designs: {} findings", findings.len());
             Ok(if findings.is_empty() {
                 Done::All
             } else {
@@ -174,10 +203,10 @@ fn analyse(
     let dir = out.join(&name);
     write_files(&dir, &files)?;
     if json {
-        println!("{}", report::analysis_json(&analysis));
+        say!("{}", report::analysis_json(&analysis));
     } else {
-        print!("{}", report::analysis_table(&analysis));
-        println!("results: {}", dir.display());
+        say_raw!("{}", report::analysis_table(&analysis));
+        say!("results: {}", dir.display());
     }
     Ok(())
 }
@@ -234,9 +263,9 @@ fn optimise_command(
         return Ok(());
     }
     if json {
-        println!("{}", report::ranked_json(&outcome));
+        say!("{}", report::ranked_json(&outcome));
     } else {
-        print!(
+        say_raw!(
             "{}",
             tables::ranked_table(&problem.name, &outcome, wall, threads, &dir)
         );
@@ -285,7 +314,7 @@ fn sweep_command(
                 }
                 b.println(format!("{}: {what}", r.dir));
             }
-            None if !quiet => println!("job {done}/{total} {}: {what}", r.dir),
+            None if !quiet => say!("job {done}/{total} {}: {what}", r.dir),
             None => {}
         }
     })?;
@@ -293,7 +322,7 @@ fn sweep_command(
         b.finish_and_clear();
     }
     if !quiet {
-        print!(
+        say_raw!(
             "{}",
             tables::sweep_table(&sweep.name, &report.records, report.skipped, &report.root)
         );
@@ -359,7 +388,7 @@ fn family_command(
     let dir = out.join(&family.name);
     write_files(&dir, &files)?;
     if !quiet {
-        print!("{}", tables::family_table(&family, &outcome, &dir));
+        say_raw!("{}", tables::family_table(&family, &outcome, &dir));
     }
     Ok(())
 }
@@ -414,7 +443,7 @@ fn frames_command(
     let dir = out.join(format!("{}-frames", family.name));
     write_files(&dir, &files)?;
     if !quiet {
-        print!(
+        say_raw!(
             "{}",
             tables::frames_table(family, &frames, tries.len(), &dir)
         );
@@ -425,8 +454,8 @@ fn frames_command(
 fn topology_command(file: &Path, out: &Path) -> Result<(), Error> {
     let text = read_text(file)?;
     let topology = exosynth::problem::parse_topology(file, &text)?;
-    print!("{}", tables::topology_table(&topology));
     let Some(example) = &topology.example else {
+        say_raw!("{}", tables::topology_table(&topology));
         return Ok(());
     };
     let names: Vec<&str> = topology.joints.iter().map(String::as_str).collect();
@@ -446,7 +475,8 @@ fn topology_command(file: &Path, out: &Path) -> Result<(), Error> {
     let files = report::topology_files(&topology, example, &linkage, &provenance)?;
     let dir = out.join(format!("{}-topology", topology.name));
     write_files(&dir, &files)?;
-    println!("results: {}", dir.display());
+    say_raw!("{}", tables::topology_table(&topology));
+    say!("results: {}", dir.display());
     Ok(())
 }
 
@@ -463,7 +493,7 @@ fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), E
     let plot = output.with_extension("svg");
     write_atomic(output, csv.as_bytes())?;
     write_atomic(&plot, svg.as_bytes())?;
-    println!(
+    say!(
         "averaged {} strides ({} rejected) into {} and {}",
         avg.strides.len(),
         avg.rejected,
