@@ -1,9 +1,9 @@
-//! The library's error type. Bad input is one bottom-layer type ([`ProblemError`]: the file,
-//! the line, the key and the reason) and exits 2; reading, writing, the solver and the plots
-//! each have their own case and exit 1. A design that merely performs badly, or a solver run
+//! The library's error type. Bad input is one bottom-layer type ([`ProblemError`] in
+//! [`crate::input`]: the file, the line, the key and the reason) and exits 2; reading,
+//! writing, the solver and the plots each have their own case and exit 1. A design that merely performs badly, or a solver run
 //! that stops short, is a value with its status, not an error.
 
-use crate::problem::ProblemError;
+use crate::input::ProblemError;
 use std::path::PathBuf;
 
 /// Everything that can go wrong in a command.

@@ -14,6 +14,7 @@ pub mod analysis;
 mod error;
 pub mod fit;
 pub mod gait;
+pub mod input;
 pub mod linkage;
 pub mod numeric;
 pub mod optimise;

@@ -24,7 +24,7 @@ pub(crate) fn csv_with_headers<'a>(
     source: &std::path::Path,
     text: &'a str,
     flexible: bool,
-) -> Result<(csv::Reader<&'a [u8]>, Vec<String>), crate::problem::ProblemError> {
+) -> Result<(csv::Reader<&'a [u8]>, Vec<String>), crate::input::ProblemError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
@@ -33,7 +33,7 @@ pub(crate) fn csv_with_headers<'a>(
     let headers = reader
         .headers()
         .map_err(|e| {
-            crate::problem::ProblemError::new(
+            crate::input::ProblemError::new(
                 source,
                 Some(1),
                 None,

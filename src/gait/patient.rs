@@ -1,7 +1,7 @@
 //! Patients: segment lengths from height (Winter, after Drillis & Contini) or as measured,
 //! checked against plausible adult limits.
 
-use crate::problem::ProblemError;
+use crate::input::ProblemError;
 use std::path::Path;
 
 /// Thigh (hip joint to knee joint) as a fraction of body height.

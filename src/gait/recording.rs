@@ -8,7 +8,7 @@
 //! smoothing and the hysteresis that keeps noise from cutting extra cycles.
 
 use super::GaitTable;
-use crate::problem::ProblemError;
+use crate::input::ProblemError;
 use std::path::{Path, PathBuf};
 
 /// A recording: one row per instant; missing values are NaN.
@@ -39,7 +39,7 @@ impl Recording {
     /// ```
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
         let path = path.as_ref();
-        Self::parse(path, &crate::problem::read_text(path)?)
+        Self::parse(path, &crate::input::read_text(path)?)
     }
 
     /// Parses a recording: columns `time_s` (or `time`, `t_s`), `hip_deg` (or

@@ -17,7 +17,7 @@
 //! Samples are used as given; a last row at 100 % repeats the first and is dropped.
 
 use super::PeriodicSpline;
-use crate::problem::ProblemError;
+use crate::input::ProblemError;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -93,7 +93,7 @@ impl GaitTable {
     /// ```
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
         let path = path.as_ref();
-        let text = crate::problem::read_text(path)?;
+        let text = crate::input::read_text(path)?;
         Self::parse(path, &text)
     }
 

@@ -2,7 +2,7 @@
 //! curves, at the gait table's own samples.
 
 use super::{GaitTable, Patient, PeriodicSpline};
-use crate::problem::ProblemError;
+use crate::input::ProblemError;
 use nalgebra::Point2;
 
 /// What the table's hip flexion is measured against.
