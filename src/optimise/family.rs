@@ -2,7 +2,8 @@
 //! a global stage over the shared dimensions, each patient's modules set by rule and any
 //! adjustments by an inner optimisation, then a gradient refinement of the whole device.
 
-use super::{Case, Layout, Start, global_stage_for, polish_device, refine_device, settle};
+use super::global::global_stage;
+use super::{Case, Layout, Start, polish_device, refine_device, settle};
 use crate::Error;
 use crate::fit::{Metrics, QuickFit, Rank, evaluate};
 use crate::gait::Target;
@@ -283,7 +284,7 @@ fn search_family(
         .into_iter()
         .collect();
     seeds.extend(from_seed);
-    let (stages, pool) = global_stage_for(p, &cases, family.aggregate, progress, &seeds)?;
+    let (stages, pool) = global_stage(p, &cases, family.aggregate, progress, &seeds)?;
     // Widened to the adjustable layout: each setting at its slot's centre.
     let widen = |x: Vec<f64>| -> Vec<f64> {
         let mut y = x[..layout.nfree].to_vec();

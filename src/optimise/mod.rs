@@ -615,18 +615,6 @@ fn timed_as_fitted(start: Start, x: &[f64], metrics: &Metrics) -> (Start, Vec<f6
     )
 }
 
-/// The global stage for several patients at once (the family search): see [`optimise`] for
-/// how it runs; the searched vector is laid out as [`Layout`] says.
-pub(crate) fn global_stage_for(
-    problem: &SynthesisProblem,
-    cases: &[Case],
-    aggregate: Aggregate,
-    progress: &AtomicU64,
-    seeds: &[Candidate],
-) -> Result<(Vec<StageReport>, Vec<Candidate>), Error> {
-    global::global_stage(problem, cases, aggregate, progress, seeds)
-}
-
 /// A global-stage candidate: its start and its searched vector (dimensions, then one phase
 /// offset per patient).
 pub type Candidate = (Start, Vec<f64>);
