@@ -18,8 +18,10 @@ pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;
-use crate::linkage::leg::{LegCurves, LegDesign, hip_flexion_deg, joints, knee_flexion_deg};
-use crate::linkage::{CrankGrid, Cycle, LinkageError, MAX_JOINTS, TurnCheck};
+use crate::linkage::leg::{
+    Forward, LegDesign, flexion_curves, hip_flexion_deg, knee_flexion_deg,
+};
+use crate::linkage::{Aligned, CrankGrid, Cycle, Linkage, LinkageError, MAX_JOINTS, TurnCheck};
 use crate::numeric::periodic_minimum;
 use nalgebra::Point2;
 use serde::Serialize;
@@ -363,14 +365,35 @@ fn turn_extremes(grid: &CrankGrid, sampled: &[f64], at: impl Fn(f64) -> f64) -> 
 /// assert!(m.assembly_margin_mm > 0.0 && m.min_transmission_deg > 20.0);
 /// ```
 pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError> {
-    let linkage = design.linkage()?;
-    let forward = design.forward;
+    Ok(evaluate_aligned(
+        &design.linkage()?,
+        Aligned::LEG,
+        design.forward,
+        target,
+    ))
+}
+
+/// [`evaluate`] for any leg mechanism: `at` names its hip, knee and ankle joints and the dyads
+/// the knee band bounds.
+///
+/// ```
+/// use exosynth::fit::{evaluate, evaluate_aligned};
+/// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+/// use exosynth::linkage::{leg::LegDesign, Aligned};
+/// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let d = LegDesign::paper();
+/// let a = evaluate_aligned(&d.linkage().unwrap(), Aligned::LEG, d.forward, &target);
+/// assert_eq!(a.metrics, evaluate(&d, &target).unwrap().metrics);
+/// ```
+pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target: &Target) -> Fit {
+    let (hip_j, knee_j, ankle_j) = (at.hip, at.knee, at.ankle);
     let grid = CrankGrid::uniform(TURN_SAMPLES);
     let mut cycle = Cycle::default();
     linkage.simulate_into(&grid, &mut cycle);
-    let turn = linkage.check_turn(&grid, &cycle);
+    let turn = linkage.check_turn_counting(&grid, &cycle, at.knee_band);
     let path: Vec<Point2<f64>> = (0..cycle.len())
-        .map(|i| forward.to_human(cycle.joint(i, joints::M)))
+        .map(|i| forward.to_human(cycle.joint(i, ankle_j)))
         .collect();
     let phase = best_phase(
         &target.phase,
@@ -381,7 +404,7 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
             out.clear();
             out.extend(
                 dirs.iter()
-                    .map(|&d| forward.to_human(linkage.pose_at(d).joints[joints::M])),
+                    .map(|&d| forward.to_human(linkage.pose_at(d).joints[ankle_j])),
             );
         },
     );
@@ -397,26 +420,26 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
         dirs.iter().map(|&d| linkage.pose_at(d).joints).collect();
     let ankle: Vec<Point2<f64>> = poses
         .iter()
-        .map(|p| forward.to_human(p[joints::M]))
+        .map(|p| forward.to_human(p[ankle_j]))
         .collect();
     let hip_deg: Vec<f64> = poses
         .iter()
-        .map(|p| hip_flexion_deg(p[joints::A], p[joints::F], forward))
+        .map(|p| hip_flexion_deg(p[hip_j], p[knee_j], forward))
         .collect();
     let knee_deg: Vec<f64> = poses
         .iter()
-        .map(|p| knee_flexion_deg(p[joints::A], p[joints::F], p[joints::M], forward))
+        .map(|p| knee_flexion_deg(p[hip_j], p[knee_j], p[ankle_j], forward))
         .collect();
     // Whole-turn flexion extremes.
-    let curves = LegCurves::new(design, &cycle);
+    let (hip_curve, knee_curve) = flexion_curves(&cycle, at, forward);
     let theta_pose = |t: f64| linkage.pose_at_angle(t).joints;
-    let (hip_min, hip_max) = turn_extremes(&grid, &curves.hip_flexion_deg, |t| {
+    let (hip_min, hip_max) = turn_extremes(&grid, &hip_curve, |t| {
         let p = theta_pose(t);
-        hip_flexion_deg(p[joints::A], p[joints::F], forward)
+        hip_flexion_deg(p[hip_j], p[knee_j], forward)
     });
-    let (knee_min, knee_max) = turn_extremes(&grid, &curves.knee_flexion_deg, |t| {
+    let (knee_min, knee_max) = turn_extremes(&grid, &knee_curve, |t| {
         let p = theta_pose(t);
-        knee_flexion_deg(p[joints::A], p[joints::F], p[joints::M], forward)
+        knee_flexion_deg(p[hip_j], p[knee_j], p[ankle_j], forward)
     });
     // A whole number of points per sample interval, so the target's polyline passes through
     // its own samples (and the shape metric does not depend on where the table starts) --
@@ -444,12 +467,12 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
         phase_offset_deg: phase.offset_rad.to_degrees(),
         direction: phase.direction,
     };
-    Ok(Fit {
+    Fit {
         metrics,
         ankle,
         hip_deg,
         knee_deg,
         path,
         turn,
-    })
+    }
 }

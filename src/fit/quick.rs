@@ -7,8 +7,8 @@
 use super::phase::crank_dir;
 use super::{ConstraintValues, Constraints, phase_units};
 use crate::gait::Target;
-use crate::linkage::leg::{Forward, hip_flexion_deg, joints, knee_flexion_deg};
-use crate::linkage::{DyadSolution, Linkage, MAX_JOINTS};
+use crate::linkage::leg::{Forward, hip_flexion_deg, knee_flexion_deg};
+use crate::linkage::{Aligned, DyadSolution, Linkage, MAX_JOINTS, counted_cos, counted_margin};
 use nalgebra::{Point2, Vector2};
 
 /// A design's quick score.
@@ -126,6 +126,31 @@ impl QuickFit {
         offset_rad: f64,
         direction: i8,
     ) -> QuickScore {
+        self.score_aligned(linkage, Aligned::LEG, forward, offset_rad, direction)
+    }
+
+    /// [`QuickFit::score`] for any leg mechanism: `at` names its hip, knee and ankle and the
+    /// dyads the knee band bounds.
+    ///
+    /// ```
+    /// # use exosynth::fit::{QuickFit, Constraints};
+    /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+    /// # use exosynth::linkage::{leg::LegDesign, Aligned};
+    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// # let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// let q = QuickFit::new(&t, Constraints::default());
+    /// let (d, l) = (LegDesign::paper(), LegDesign::paper().linkage().unwrap());
+    /// assert_eq!(q.score_aligned(&l, Aligned::LEG, d.forward, 1.0, 1), q.score(&l, d.forward, 1.0, 1));
+    /// ```
+    #[inline]
+    pub fn score_aligned(
+        &self,
+        linkage: &Linkage,
+        at: Aligned,
+        forward: Forward,
+        offset_rad: f64,
+        direction: i8,
+    ) -> QuickScore {
         let (so, co) = offset_rad.sin_cos();
         let d = f64::from(direction);
         let mut joints_buf = [Point2::origin(); MAX_JOINTS];
@@ -138,22 +163,29 @@ impl QuickFit {
         let mut max_cos: f64 = 0.0;
         for (u, a) in self.units.iter().zip(&self.ankle) {
             linkage.pose(crank_dir(*u, so, co, d), &mut joints_buf, &mut dyads);
-            let m = forward.to_human(joints_buf[joints::M]);
+            let m = forward.to_human(joints_buf[at.ankle]);
             sum2 += (m - a).norm_squared();
-            let hip = hip_flexion_deg(joints_buf[joints::A], joints_buf[joints::F], forward);
+            let hip = hip_flexion_deg(joints_buf[at.hip], joints_buf[at.knee], forward);
             let knee = knee_flexion_deg(
-                joints_buf[joints::A],
-                joints_buf[joints::F],
-                joints_buf[joints::M],
+                joints_buf[at.hip],
+                joints_buf[at.knee],
+                joints_buf[at.ankle],
                 forward,
             );
             hip_lo = hip_lo.min(hip);
             hip_hi = hip_hi.max(hip);
             knee_lo = knee_lo.min(knee);
             knee_hi = knee_hi.max(knee);
-            for s in &dyads[..n_dyads] {
-                margin = margin.min(s.margin);
-                max_cos = max_cos.max(s.cos_apex.abs());
+            if at.knee_band == 0 {
+                for s in &dyads[..n_dyads] {
+                    margin = margin.min(s.margin);
+                    max_cos = max_cos.max(s.cos_apex.abs());
+                }
+            } else {
+                for (k, s) in dyads[..n_dyads].iter().enumerate() {
+                    margin = margin.min(counted_margin(s, k, at.knee_band));
+                    max_cos = max_cos.max(counted_cos(s, k, at.knee_band));
+                }
             }
         }
         let values = ConstraintValues {

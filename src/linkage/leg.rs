@@ -404,24 +404,41 @@ impl LegCurves {
             unwrap_deg((0..n).map(|i| heading(cycle.joint(i, from), cycle.joint(i, to))))
         };
         let phi = [link(D, E), link(A, B), link(B, C), link(C, G), link(F, G)];
-        let hip = (0..n)
-            .map(|i| hip_flexion_deg(cycle.joint(i, A), cycle.joint(i, F), design.forward))
-            .collect();
-        let knee = unwrap_deg((0..n).map(|i| {
-            knee_flexion_deg(
-                cycle.joint(i, A),
-                cycle.joint(i, F),
-                cycle.joint(i, M),
-                design.forward,
-            )
-            .to_radians()
-        }));
+        let (hip, knee) = flexion_curves(cycle, super::Aligned::LEG, design.forward);
         LegCurves {
             phi,
             hip_flexion_deg: hip,
             knee_flexion_deg: knee,
         }
     }
+}
+
+/// Hip and knee flexion over a simulated cycle of any leg mechanism, degrees, the knee's
+/// unwrapped into one continuous curve: the sampled curves the whole-turn extremes start from.
+///
+/// ```
+/// use exosynth::linkage::{leg::{LegDesign, LegCurves, flexion_curves}, Aligned, CrankGrid};
+/// let d = LegDesign::paper();
+/// let cycle = d.linkage().unwrap().simulate(&CrankGrid::uniform(36));
+/// let (hip, knee) = flexion_curves(&cycle, Aligned::LEG, d.forward);
+/// assert_eq!(knee, LegCurves::new(&d, &cycle).knee_flexion_deg);
+/// assert_eq!(hip.len(), 36);
+/// ```
+pub fn flexion_curves(cycle: &Cycle, at: super::Aligned, forward: Forward) -> (Vec<f64>, Vec<f64>) {
+    let n = cycle.len();
+    let hip = (0..n)
+        .map(|i| hip_flexion_deg(cycle.joint(i, at.hip), cycle.joint(i, at.knee), forward))
+        .collect();
+    let knee = unwrap_deg((0..n).map(|i| {
+        knee_flexion_deg(
+            cycle.joint(i, at.hip),
+            cycle.joint(i, at.knee),
+            cycle.joint(i, at.ankle),
+            forward,
+        )
+        .to_radians()
+    }));
+    (hip, knee)
 }
 
 /// Smallest and largest value of a curve.

@@ -18,7 +18,10 @@ pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos
 use program::Op;
 pub use program::Program;
 pub use scalar::Scalar;
-pub use topology::{DimensionKind, Example, Expr, ModeRef, Roles, StepSpec, Topology};
+pub use topology::{
+    DimensionKind, DyadLimit, Example, Expr, Mechanism, ModeRef, Roles, StepSpec, Topology,
+};
+pub(crate) use turn::{counted_cos, counted_margin};
 pub use turn::{TurnCheck, TurnExtreme};
 
 use nalgebra::{Point2, Vector2};
@@ -30,6 +33,49 @@ pub type JointId = usize;
 /// The most joints a linkage may have. Poses are solved in stack buffers of this size, so the
 /// hot path never allocates.
 pub const MAX_JOINTS: usize = 32;
+
+/// The joints of a leg mechanism that align with the wearer's hip, knee and ankle, and the
+/// dyads whose angle is the knee's own (bit k for dyad k, see [`DyadLimit::KneeBand`]): what
+/// the fit needs to know of a topology.
+///
+/// ```
+/// use exosynth::linkage::{Aligned, leg::joints};
+/// assert_eq!((Aligned::LEG.knee, Aligned::LEG.ankle), (joints::F, joints::M));
+/// assert!(!Aligned::LEG.is_knee_band(0) && !Aligned::LEG.is_knee_band(1));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Aligned {
+    /// The hip joint (fixed).
+    pub hip: JointId,
+    /// The knee joint.
+    pub knee: JointId,
+    /// The ankle point.
+    pub ankle: JointId,
+    /// Bit k set: dyad k is bounded by the knee band, not by the transmission minimum.
+    pub knee_band: u32,
+}
+
+impl Aligned {
+    /// The paper's leg ([`leg::LegDesign`]): hip A, knee F, ankle M; both dyads count their
+    /// transmission angles.
+    pub const LEG: Aligned = Aligned {
+        hip: leg::joints::A,
+        knee: leg::joints::F,
+        ankle: leg::joints::M,
+        knee_band: 0,
+    };
+
+    /// Whether dyad `k` (in step order) is bounded by the knee band.
+    ///
+    /// ```
+    /// let a = exosynth::linkage::Aligned { knee_band: 0b10, ..exosynth::linkage::Aligned::LEG };
+    /// assert!(a.is_knee_band(1) && !a.is_knee_band(0));
+    /// ```
+    #[inline(always)]
+    pub fn is_knee_band(&self, k: usize) -> bool {
+        k < 32 && (self.knee_band >> k) & 1 == 1
+    }
+}
 
 /// One step of a linkage: it places exactly one new joint.
 ///

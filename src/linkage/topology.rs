@@ -4,8 +4,10 @@
 //! from a TOML file; [`Topology::steps`] turns a design's values into the [`Step`]s that
 //! [`super::Program`] solves in any number type.
 
-use super::{AssemblyMode, JointId, Scalar, Step};
+use super::leg::Forward;
+use super::{AssemblyMode, JointId, Linkage, LinkageError, Scalar, Step};
 use nalgebra::Point2;
+use std::sync::Arc;
 
 /// A number of a step, computed from the design's values: sums, differences and products of
 /// dimensions and constants (`pi` among them). An angle dimension stands for its value in
@@ -30,6 +32,10 @@ pub enum Expr {
     Sub(Box<Expr>, Box<Expr>),
     /// A product.
     Mul(Box<Expr>, Box<Expr>),
+    /// The cosine of an angle (radians).
+    Cos(Box<Expr>),
+    /// The sine of an angle (radians).
+    Sin(Box<Expr>),
 }
 
 impl Expr {
@@ -42,6 +48,8 @@ impl Expr {
             Expr::Add(a, b) => a.eval(v) + b.eval(v),
             Expr::Sub(a, b) => a.eval(v) - b.eval(v),
             Expr::Mul(a, b) => a.eval(v) * b.eval(v),
+            Expr::Cos(a) => a.eval(v).cos(),
+            Expr::Sin(a) => a.eval(v).sin(),
         }
     }
 
@@ -124,6 +132,98 @@ pub enum StepSpec {
         /// Angle from the ray, rad.
         angle: Expr,
     },
+    /// A point on the link of `origin` and `toward`, at local coordinates: `x` along the ray
+    /// `origin -> toward`, `y` square to it, counterclockwise (a coupler point given as
+    /// (rcx, rcy) in the coupler's frame, as the path-synthesis literature gives it).
+    OnLinkAt {
+        /// The frame's origin.
+        origin: JointId,
+        /// Its x axis points here.
+        toward: JointId,
+        /// Along the ray, mm.
+        x: Expr,
+        /// Square to the ray, mm.
+        y: Expr,
+    },
+}
+
+/// Which rule bounds a dyad's angle over the turn.
+///
+/// ```
+/// use exosynth::linkage::DyadLimit;
+/// assert_ne!(DyadLimit::Transmission, DyadLimit::KneeBand);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DyadLimit {
+    /// Its transmission angle counts against the problem's minimum, and its assembly margin
+    /// against the problem's margin.
+    Transmission,
+    /// Its angle is the knee's own flexion (a pantograph's dyads, a four-bar whose ankle lies
+    /// on the line from the knee to the crank pin): it goes to its limit at full extension as
+    /// the human knee does. The knee's wearable band bounds it instead; it must still
+    /// assemble over the whole turn (a negative margin counts), but neither its transmission
+    /// angle nor a margin above zero is required.
+    KneeBand,
+}
+
+impl StepSpec {
+    /// The [`Step`] of a design: `values` in [`Topology::dimensions`] order (angles in
+    /// radians), `modes` one per [`Topology::modes`].
+    ///
+    /// ```
+    /// use exosynth::linkage::{Expr, StepSpec, Step};
+    /// let s = StepSpec::Crank { pivot: 0, length: Expr::Dim(0), phase: Expr::Num(0.0) };
+    /// assert!(matches!(s.step(&[12.5], &[]), Step::Crank { length, .. } if length == 12.5));
+    /// ```
+    pub fn step<S: Scalar>(&self, values: &[S], modes: &[AssemblyMode]) -> Step<S> {
+        match self {
+        StepSpec::Fixed { x, y } => Step::Fixed {
+            at: Point2::new(x.eval(values), y.eval(values)),
+        },
+        StepSpec::Crank {
+            pivot,
+            length,
+            phase,
+        } => Step::Crank {
+            pivot: *pivot,
+            length: length.eval(values),
+            phase_rad: phase.eval(values),
+        },
+        StepSpec::Dyad {
+            p,
+            q,
+            r_p,
+            r_q,
+            mode,
+        } => Step::Dyad {
+            p: *p,
+            q: *q,
+            r_p: r_p.eval(values),
+            r_q: r_q.eval(values),
+            mode: mode.of(modes),
+        },
+        StepSpec::OnLink {
+            origin,
+            toward,
+            distance,
+            angle,
+        } => Step::OnLink {
+            origin: *origin,
+            toward: *toward,
+            distance: distance.eval(values),
+            angle_rad: angle.eval(values),
+        },
+        StepSpec::OnLinkAt { origin, toward, x, y } => {
+            let (x, y) = (x.eval(values), y.eval(values));
+            Step::OnLink {
+                origin: *origin,
+                toward: *toward,
+                distance: (x * x + y * y).sqrt(),
+                angle_rad: y.atan2(x),
+            }
+        }
+    }
+    }
 }
 
 /// What a dimension is: a length (mm), a fixed point (two values, x and y, mm) or an angle
@@ -171,8 +271,12 @@ pub struct Topology {
     pub steps: Vec<StepSpec>,
     /// The names of the assembly modes a design chooses (one per dyad), in order.
     pub modes: Vec<String>,
-    /// Hip, knee, ankle, femur and tibia.
-    pub roles: Roles,
+    /// Hip, knee, ankle, femur and tibia; `None` for a plain mechanism (point targets).
+    pub roles: Option<Roles>,
+    /// One per dyad, in step order: which rule bounds it.
+    pub limits: Vec<DyadLimit>,
+    /// The output point: a leg's ankle, or a plain mechanism's `trace`.
+    pub trace: JointId,
     /// A design to draw the mechanism with, if the file gives one.
     pub example: Option<Example>,
 }
@@ -204,45 +308,41 @@ impl Topology {
     pub fn steps<S: Scalar>(&self, values: &[S], modes: &[AssemblyMode]) -> Vec<Step<S>> {
         self.steps
             .iter()
-            .map(|s| match s {
-                StepSpec::Fixed { x, y } => Step::Fixed {
-                    at: Point2::new(x.eval(values), y.eval(values)),
-                },
-                StepSpec::Crank {
-                    pivot,
-                    length,
-                    phase,
-                } => Step::Crank {
-                    pivot: *pivot,
-                    length: length.eval(values),
-                    phase_rad: phase.eval(values),
-                },
-                StepSpec::Dyad {
-                    p,
-                    q,
-                    r_p,
-                    r_q,
-                    mode,
-                } => Step::Dyad {
-                    p: *p,
-                    q: *q,
-                    r_p: r_p.eval(values),
-                    r_q: r_q.eval(values),
-                    mode: mode.of(modes),
-                },
-                StepSpec::OnLink {
-                    origin,
-                    toward,
-                    distance,
-                    angle,
-                } => Step::OnLink {
-                    origin: *origin,
-                    toward: *toward,
-                    distance: distance.eval(values),
-                    angle_rad: angle.eval(values),
-                },
-            })
+            .map(|s| s.step(values, modes))
             .collect()
+    }
+
+    /// The dyads a rule of [`DyadLimit::KneeBand`] bounds, as a bit set over the dyads in step
+    /// order (bit k for dyad k): what [`crate::linkage::Aligned`] carries.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/paper-first.toml").unwrap();
+    /// let t = exosynth::problem::parse_topology("paper-first.toml", &text).unwrap();
+    /// assert_eq!(t.knee_band_dyads(), 0b110); // the pantograph's two dyads, not the lambda's
+    /// ```
+    pub fn knee_band_dyads(&self) -> u32 {
+        self.limits
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| **l == DyadLimit::KneeBand)
+            .fold(0, |m, (k, _)| m | (1 << k))
+    }
+
+    /// The human-aligned joints of a leg topology and its dyads' rules, for the fit; `None`
+    /// for a plain mechanism.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
+    /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
+    /// assert_eq!(t.aligned(), Some(exosynth::linkage::Aligned::LEG));
+    /// ```
+    pub fn aligned(&self) -> Option<super::Aligned> {
+        self.roles.map(|r| super::Aligned {
+            hip: r.hip,
+            knee: r.knee,
+            ankle: r.ankle,
+            knee_band: self.knee_band_dyads(),
+        })
     }
 
     /// Mobility by the planar Chebychev-Grubler-Kutzbach count over the steps' links (see
@@ -259,5 +359,87 @@ impl Topology {
     /// The dimensions' names, in value order.
     pub fn dimension_names(&self) -> Vec<&str> {
         self.dimensions.iter().map(|(n, _)| n.as_str()).collect()
+    }
+}
+
+/// A design of a topology: the topology, its values (in [`Topology::dimensions`] order, angles
+/// in radians), one mode per [`Topology::modes`], the walking direction and the crank speed.
+/// Its names, CSV columns and TOML keys all come from the topology.
+///
+/// ```
+/// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+/// let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+/// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+/// assert_eq!(m.linkage().unwrap().mobility(), 1);
+/// assert_eq!(m.named_values()[0], ("DE".to_string(), 60.0));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mechanism {
+    /// Its topology.
+    pub topology: Arc<Topology>,
+    /// Its values, angles in radians.
+    pub values: Vec<f64>,
+    /// Its dyads' modes, in [`Topology::modes`] order.
+    pub modes: Vec<AssemblyMode>,
+    /// Which way the wearer walks in the problem's frame.
+    pub forward: Forward,
+    /// Crank speed, rad/s.
+    pub omega_rad_s: f64,
+}
+
+impl Mechanism {
+    /// The topology's `[example]` design, walking towards +x at 3 rad/s.
+    pub fn example(topology: Arc<Topology>) -> Option<Mechanism> {
+        let e = topology.example.clone()?;
+        Some(Mechanism {
+            topology,
+            values: e.values,
+            modes: e.modes,
+            forward: Forward::PlusX,
+            omega_rad_s: 3.0,
+        })
+    }
+
+    /// Its steps.
+    pub fn steps(&self) -> Vec<Step> {
+        self.topology.steps(&self.values, &self.modes)
+    }
+
+    /// Its linkage, validated.
+    pub fn linkage(&self) -> Result<Linkage, LinkageError> {
+        let names: Vec<&str> = self.topology.joints.iter().map(String::as_str).collect();
+        Linkage::from_steps(&names, &self.steps())
+    }
+
+    /// Writes this design's numbers into `linkage`, built by [`Mechanism::linkage`] for the
+    /// same topology and modes: the search's way to try a design without building anew.
+    /// No allocation.
+    pub fn retune(&self, linkage: &mut Linkage) {
+        let steps = linkage.steps_mut();
+        if steps.len() != self.topology.steps.len() {
+            return;
+        }
+        for (out, spec) in steps.iter_mut().zip(&self.topology.steps) {
+            *out = spec.step(&self.values, &self.modes);
+        }
+        linkage.recompile();
+    }
+
+    /// Every value under its topology's name, angles in degrees: the columns of a design
+    /// table and the keys of a design file.
+    pub fn named_values(&self) -> Vec<(String, f64)> {
+        self.topology
+            .dimensions
+            .iter()
+            .zip(&self.values)
+            .map(|((n, kind), v)| {
+                let v = if *kind == DimensionKind::AngleDeg {
+                    v.to_degrees()
+                } else {
+                    *v
+                };
+                (n.clone(), v)
+            })
+            .collect()
     }
 }

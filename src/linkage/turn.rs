@@ -64,23 +64,46 @@ impl TurnCheck {
     }
 }
 
-/// Smallest margin of a pose and the dyad that holds it.
-fn margin_of(dyads: &[DyadSolution]) -> (f64, usize) {
+/// The margin a dyad contributes: its own, or for a dyad bounded by the knee band (bit k of
+/// `knee_band`) only a negative one (it must assemble, nothing more).
+#[inline(always)]
+pub(crate) fn counted_margin(d: &DyadSolution, k: usize, knee_band: u32) -> f64 {
+    if k < 32 && (knee_band >> k) & 1 == 1 && d.margin >= 0.0 {
+        f64::INFINITY
+    } else {
+        d.margin
+    }
+}
+
+/// The |cos| of a dyad's apex angle that counts against the transmission minimum: none (0)
+/// for a dyad bounded by the knee band.
+#[inline(always)]
+pub(crate) fn counted_cos(d: &DyadSolution, k: usize, knee_band: u32) -> f64 {
+    if k < 32 && (knee_band >> k) & 1 == 1 {
+        0.0
+    } else {
+        d.cos_apex.abs()
+    }
+}
+
+/// Smallest counted margin of a pose and the dyad that holds it.
+fn margin_of(dyads: &[DyadSolution], knee_band: u32) -> (f64, usize) {
     let mut best = (f64::INFINITY, 0);
     for (k, d) in dyads.iter().enumerate() {
-        if d.margin < best.0 {
-            best = (d.margin, k);
+        let m = counted_margin(d, k, knee_band);
+        if m < best.0 {
+            best = (m, k);
         }
     }
     best
 }
 
-/// Largest |cos| of an apex angle (clamped to 1), as a value to minimise: its negation.
-/// The smallest transmission angle belongs to the largest |cos|.
-fn transmission_key(dyads: &[DyadSolution]) -> (f64, usize) {
+/// Largest counted |cos| of an apex angle (clamped to 1), as a value to minimise: its
+/// negation. The smallest transmission angle belongs to the largest |cos|.
+fn transmission_key(dyads: &[DyadSolution], knee_band: u32) -> (f64, usize) {
     let mut best = (f64::INFINITY, 0);
     for (k, d) in dyads.iter().enumerate() {
-        let key = -d.cos_apex.abs().min(1.0);
+        let key = -counted_cos(d, k, knee_band).min(1.0);
         if key < best.0 {
             best = (key, k);
         }
@@ -105,6 +128,24 @@ impl Linkage {
     /// assert!((a - b).abs() < 1e-6);
     /// ```
     pub fn check_turn(&self, grid: &CrankGrid, cycle: &Cycle) -> TurnCheck {
+        self.check_turn_counting(grid, cycle, 0)
+    }
+
+    /// [`Linkage::check_turn`] where the dyads of bit set `knee_band` (bit k for dyad k) are
+    /// bounded by the knee band: they count only where they fail to assemble, and never
+    /// against the transmission minimum (see [`super::DyadLimit::KneeBand`]).
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
+    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// let grid = CrankGrid::uniform(72);
+    /// let cycle = leg.simulate(&grid);
+    /// let all = leg.check_turn(&grid, &cycle);
+    /// let second = leg.check_turn_counting(&grid, &cycle, 0b01); // dyad 0 not counted
+    /// assert_eq!(second.transmission.dyad, 1);
+    /// assert!(second.transmission.value >= all.transmission.value);
+    /// ```
+    pub fn check_turn_counting(&self, grid: &CrankGrid, cycle: &Cycle, knee_band: u32) -> TurnCheck {
         let nd = cycle.dyad_count();
         let solve = |theta: f64| self.pose_at_angle(theta).dyads;
         if nd == 0 || grid.is_empty() {
@@ -124,13 +165,13 @@ impl Linkage {
         let angles = grid.angles();
         let (m_at, (m, m_k)) = periodic_minimum(
             angles,
-            |i| margin_of(cycle.dyads(i)),
-            |t| margin_of(&solve(t)[..nd]),
+            |i| margin_of(cycle.dyads(i), knee_band),
+            |t| margin_of(&solve(t)[..nd], knee_band),
         );
         let (t_at, (t, t_k)) = periodic_minimum(
             angles,
-            |i| transmission_key(cycle.dyads(i)),
-            |th| transmission_key(&solve(th)[..nd]),
+            |i| transmission_key(cycle.dyads(i), knee_band),
+            |th| transmission_key(&solve(th)[..nd], knee_band),
         );
         TurnCheck {
             margin: TurnExtreme {
@@ -139,7 +180,8 @@ impl Linkage {
                 dyad: m_k,
             },
             transmission: TurnExtreme {
-                value: (-t).acos().to_degrees(),
+                // -0 where no dyad counts: 90 deg
+                value: (-t).min(1.0).acos().to_degrees(),
                 crank_rad: t_at.rem_euclid(TAU),
                 dyad: t_k,
             },

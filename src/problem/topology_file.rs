@@ -3,7 +3,7 @@
 
 use super::{ProblemError, line_of, toml_error};
 use crate::linkage::{
-    AssemblyMode, DimensionKind, Expr, JointId, ModeRef, Roles, StepSpec, Topology,
+    AssemblyMode, DimensionKind, DyadLimit, Expr, JointId, ModeRef, Roles, StepSpec, Topology,
 };
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -17,7 +17,10 @@ struct RawTopology {
     #[allow(dead_code)]
     description: Option<String>,
     dimensions: RawDimensions,
-    roles: Spanned<RawRoles>,
+    /// A leg's human-aligned joints and modules; absent for a plain mechanism.
+    roles: Option<Spanned<RawRoles>>,
+    /// A plain mechanism's output point (a leg's is its ankle).
+    trace: Option<Spanned<String>>,
     joint: Vec<Spanned<RawJoint>>,
     /// A design to draw the mechanism with: every dimension (angles in degrees) and mode.
     example: Option<Spanned<toml::Table>>,
@@ -56,6 +59,10 @@ struct RawJoint {
     on: Option<Spanned<Vec<String>>>,
     distance: Option<Spanned<toml::Value>>,
     angle: Option<Spanned<toml::Value>>,
+    /// A point on a link at local coordinates [x, y] (instead of distance and angle).
+    at: Option<Spanned<Vec<toml::Value>>>,
+    /// "transmission" (the default) or "knee-band" (see `DyadLimit`).
+    limit: Option<Spanned<String>>,
 }
 
 /// The index of the mode `name`, added to `modes` if new.
@@ -69,7 +76,8 @@ fn chosen(modes: &mut Vec<String>, name: &str) -> usize {
     }
 }
 
-/// Parses an expression of dimension names, numbers, `pi`, + - * and parentheses.
+/// Parses an expression of dimension names, numbers, `pi`, + - *, `cos(..)`, `sin(..)` (of
+/// radians) and parentheses.
 fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> {
     struct P<'a> {
         t: Vec<String>,
@@ -116,6 +124,13 @@ fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> 
                     Ok(e)
                 }
                 "pi" => Ok(Expr::Num(std::f64::consts::PI)),
+                f @ ("cos" | "sin") => {
+                    if self.peek() != Some("(") {
+                        return Err(format!("`{f}` needs its argument in parentheses"));
+                    }
+                    let arg = Box::new(self.factor()?);
+                    Ok(if f == "cos" { Expr::Cos(arg) } else { Expr::Sin(arg) })
+                }
                 t => match t.parse::<f64>() {
                     Ok(x) if x.is_finite() => Ok(Expr::Num(x)),
                     _ => self.dims.get(t).map(|&i| Expr::Dim(i)).ok_or_else(|| {
@@ -216,6 +231,7 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     let mut joints: Vec<String> = Vec::new();
     let mut steps = Vec::new();
     let mut modes: Vec<String> = Vec::new();
+    let mut limits: Vec<DyadLimit> = Vec::new();
     let mut cranks: Vec<(String, usize)> = Vec::new();
     for (i, j) in raw.joint.iter().enumerate() {
         let span = j.span();
@@ -262,6 +278,13 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
                 span.clone(),
                 format!("joint[{i}]"),
                 format!("joint `{name}` needs exactly one of fixed, crank, dyad or on"),
+            ));
+        }
+        if let (Some(l), None) = (&j.limit, &j.dyad) {
+            return Err(err(
+                l.span(),
+                key("limit"),
+                "only a dyad has a limit".into(),
             ));
         }
         let step = if let Some(f) = &j.fixed {
@@ -339,12 +362,42 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
                     ));
                 }
             };
+            limits.push(match j.limit.as_ref().map(|l| (l.get_ref().as_str(), l.span())) {
+                None | Some(("transmission", _)) => DyadLimit::Transmission,
+                Some(("knee-band", _)) => DyadLimit::KneeBand,
+                Some((other, sp)) => {
+                    return Err(err(
+                        sp,
+                        key("limit"),
+                        format!("\"transmission\" or \"knee-band\", got {other:?}"),
+                    ));
+                }
+            });
             StepSpec::Dyad {
                 p,
                 q,
                 r_p: number(&wrap(r_p), key("lengths"))?,
                 r_q: number(&wrap(r_q), key("lengths"))?,
                 mode,
+            }
+        } else if let (Some(o), Some(at)) = (&j.on, &j.at) {
+            let (origin, toward) = two(o, "on")?;
+            if j.distance.is_some() || j.angle.is_some() {
+                return Err(err(
+                    at.span(),
+                    key("at"),
+                    "give either at = [x, y] or distance and angle, not both".into(),
+                ));
+            }
+            let [x, y] = at.get_ref().as_slice() else {
+                return Err(err(at.span(), key("at"), "give [x, y]".into()));
+            };
+            let wrap = |v: &toml::Value| Spanned::new(at.span(), v.clone());
+            StepSpec::OnLinkAt {
+                origin,
+                toward,
+                x: number(&wrap(x), key("at"))?,
+                y: number(&wrap(y), key("at"))?,
             }
         } else if let Some(o) = &j.on {
             let (origin, toward) = two(o, "on")?;
@@ -372,13 +425,9 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
         dimensions: dimensions.clone(),
         steps: steps.clone(),
         modes: modes.clone(),
-        roles: Roles {
-            hip: 0,
-            knee: 0,
-            ankle: 0,
-            femur: 0,
-            tibia: 0,
-        },
+        roles: None,
+        limits: limits.clone(),
+        trace: 0,
         example: None,
     };
     let mobility = probe.mobility();
@@ -408,87 +457,136 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
             reason,
         ));
     }
-    let roles_span = raw.roles.span();
-    let r = raw.roles.get_ref();
-    let role_joint = |v: &Option<Spanned<String>>, k: &str| -> Result<JointId, ProblemError> {
-        let v = v.as_ref().ok_or_else(|| {
-            err(
-                roles_span.clone(),
-                format!("roles.{k}"),
-                format!("missing: which joint is the {k}?"),
-            )
-        })?;
+    let roles_of = |spanned: &Spanned<RawRoles>| -> Result<Roles, ProblemError> {
+            let roles_span = spanned.span();
+            let r = spanned.get_ref();
+        let role_joint = |v: &Option<Spanned<String>>, k: &str| -> Result<JointId, ProblemError> {
+            let v = v.as_ref().ok_or_else(|| {
+                err(
+                    roles_span.clone(),
+                    format!("roles.{k}"),
+                    format!("missing: which joint is the {k}?"),
+                )
+            })?;
+            joints.iter().position(|j| j == v.get_ref()).ok_or_else(|| {
+                err(
+                    v.span(),
+                    format!("roles.{k}"),
+                    format!("`{}` is not a joint of this topology", v.get_ref()),
+                )
+            })
+        };
+        let (hip, knee, ankle) = (
+            role_joint(&r.hip, "hip")?,
+            role_joint(&r.knee, "knee")?,
+            role_joint(&r.ankle, "ankle")?,
+        );
+        if !matches!(steps[hip], StepSpec::Fixed { .. }) {
+            let v = r
+                .hip
+                .as_ref()
+                .map(|h| h.span())
+                .unwrap_or(roles_span.clone());
+            return Err(err(
+                v,
+                "roles.hip".into(),
+                format!(
+                    "the hip `{}` must be a fixed joint (the wearer's hip is the frame's)",
+                    joints[hip]
+                ),
+            ));
+        }
+        // A module is the distance its step fixes between the two human-aligned joints.
+        let module = |v: &Option<Spanned<String>>,
+                      k: &str,
+                      from: JointId,
+                      to: JointId|
+         -> Result<usize, ProblemError> {
+            let v = v.as_ref().ok_or_else(|| {
+                err(
+                    roles_span.clone(),
+                    format!("roles.{k}"),
+                    "missing: which length is the module?".into(),
+                )
+            })?;
+            let d = dims
+                .get(v.get_ref())
+                .copied()
+                .filter(|&d| dimensions[d].1 == DimensionKind::Length);
+            let fixed_by = |s: &StepSpec| match s {
+                StepSpec::OnLink {
+                    origin, distance, ..
+                } if *origin == from => distance.as_dim(),
+                StepSpec::Dyad { p, r_p, .. } if *p == from => r_p.as_dim(),
+                StepSpec::Dyad { q, r_q, .. } if *q == from => r_q.as_dim(),
+                StepSpec::Crank { pivot, length, .. } if *pivot == from => length.as_dim(),
+                _ => None,
+            };
+            match d {
+                Some(d) if fixed_by(&steps[to]) == Some(d) => Ok(d),
+                _ => Err(err(
+                    v.span(),
+                    format!("roles.{k}"),
+                    format!(
+                        "`{}` is not the {k}: the {k} module is the length from `{}` to `{}`, which the step placing `{}` must fix",
+                        v.get_ref(),
+                        joints[from],
+                        joints[to],
+                        joints[to]
+                    ),
+                )),
+            }
+        };
+        let femur = module(&r.femur, "femur", hip, knee)?;
+        let tibia = module(&r.tibia, "tibia", knee, ankle)?;
+        Ok(Roles {
+            hip,
+            knee,
+            ankle,
+            femur,
+            tibia,
+        })
+    };
+    let joint_named = |v: &Spanned<String>, k: &str| -> Result<JointId, ProblemError> {
         joints.iter().position(|j| j == v.get_ref()).ok_or_else(|| {
             err(
                 v.span(),
-                format!("roles.{k}"),
+                k.to_string(),
                 format!("`{}` is not a joint of this topology", v.get_ref()),
             )
         })
     };
-    let (hip, knee, ankle) = (
-        role_joint(&r.hip, "hip")?,
-        role_joint(&r.knee, "knee")?,
-        role_joint(&r.ankle, "ankle")?,
-    );
-    if !matches!(steps[hip], StepSpec::Fixed { .. }) {
-        let v = r
-            .hip
-            .as_ref()
-            .map(|h| h.span())
-            .unwrap_or(roles_span.clone());
-        return Err(err(
-            v,
-            "roles.hip".into(),
-            format!(
-                "the hip `{}` must be a fixed joint (the wearer's hip is the frame's)",
-                joints[hip]
-            ),
-        ));
-    }
-    // A module is the distance its step fixes between the two human-aligned joints.
-    let module = |v: &Option<Spanned<String>>,
-                  k: &str,
-                  from: JointId,
-                  to: JointId|
-     -> Result<usize, ProblemError> {
-        let v = v.as_ref().ok_or_else(|| {
-            err(
-                roles_span.clone(),
-                format!("roles.{k}"),
-                "missing: which length is the module?".into(),
-            )
-        })?;
-        let d = dims
-            .get(v.get_ref())
-            .copied()
-            .filter(|&d| dimensions[d].1 == DimensionKind::Length);
-        let fixed_by = |s: &StepSpec| match s {
-            StepSpec::OnLink {
-                origin, distance, ..
-            } if *origin == from => distance.as_dim(),
-            StepSpec::Dyad { p, r_p, .. } if *p == from => r_p.as_dim(),
-            StepSpec::Dyad { q, r_q, .. } if *q == from => r_q.as_dim(),
-            StepSpec::Crank { pivot, length, .. } if *pivot == from => length.as_dim(),
-            _ => None,
-        };
-        match d {
-            Some(d) if fixed_by(&steps[to]) == Some(d) => Ok(d),
-            _ => Err(err(
-                v.span(),
-                format!("roles.{k}"),
-                format!(
-                    "`{}` is not the {k}: the {k} module is the length from `{}` to `{}`, which the step placing `{}` must fix",
-                    v.get_ref(),
-                    joints[from],
-                    joints[to],
-                    joints[to]
-                ),
-            )),
+    let roles = match &raw.roles {
+        None => None,
+        Some(spanned) => Some(roles_of(spanned)?),
+    };
+    let trace = match (&roles, &raw.trace) {
+        (Some(r), None) => r.ankle,
+        (None, Some(t)) => joint_named(t, "trace")?,
+        (Some(_), Some(t)) => {
+            return Err(err(
+                t.span(),
+                "trace".into(),
+                "a leg's traced point is its ankle (roles.ankle); remove `trace`".into(),
+            ));
+        }
+        (None, None) => {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("roles"),
+                "missing: give [roles] (hip, knee, ankle, femur, tibia) for a leg, or `trace` (the output point) for a plain mechanism",
+            ));
         }
     };
-    let femur = module(&r.femur, "femur", hip, knee)?;
-    let tibia = module(&r.tibia, "tibia", knee, ankle)?;
+    if !limits.is_empty() && !limits.contains(&DyadLimit::Transmission) {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("joint"),
+            "every dyad is limit = \"knee-band\": at least one must count its transmission angle",
+        ));
+    }
     let example = match &raw.example {
         None => None,
         Some(e) => Some(
@@ -502,13 +600,9 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
         dimensions,
         steps,
         modes,
-        roles: Roles {
-            hip,
-            knee,
-            ankle,
-            femur,
-            tibia,
-        },
+        roles,
+        limits,
+        trace,
         example,
     };
     Ok(topology)

@@ -322,22 +322,42 @@ pub fn topology_table(t: &crate::linkage::Topology) -> String {
                 };
                 format!("dyad on {}, {} ({mode})", name(*p), name(*q))
             }
-            StepSpec::OnLink { origin, toward, .. } => {
+            StepSpec::OnLink { origin, toward, .. } | StepSpec::OnLinkAt { origin, toward, .. } => {
                 format!("on the link {} -> {}", name(*origin), name(*toward))
             }
         };
         let _ = writeln!(s, "  {:<4} {what}", name(j));
     }
     let _ = writeln!(s, "dimensions: {}", t.dimension_names().join(", "));
-    let r = &t.roles;
-    let _ = writeln!(
-        s,
-        "hip {}, knee {}, ankle {}; femur module {}, tibia module {}",
-        name(r.hip),
-        name(r.knee),
-        name(r.ankle),
-        t.dimensions[r.femur].0,
-        t.dimensions[r.tibia].0
-    );
+    match &t.roles {
+        Some(r) => {
+            let _ = writeln!(
+                s,
+                "hip {}, knee {}, ankle {}; femur module {}, tibia module {}",
+                name(r.hip),
+                name(r.knee),
+                name(r.ankle),
+                t.dimensions[r.femur].0,
+                t.dimensions[r.tibia].0
+            );
+        }
+        None => {
+            let _ = writeln!(s, "a plain mechanism tracing {}", name(t.trace));
+        }
+    }
+    let banded: Vec<&str> = t
+        .limits
+        .iter()
+        .zip(t.steps.iter().enumerate().filter(|(_, s)| matches!(s, StepSpec::Dyad { .. })))
+        .filter(|(l, _)| **l == crate::linkage::DyadLimit::KneeBand)
+        .map(|(_, (j, _))| name(j))
+        .collect();
+    if !banded.is_empty() {
+        let _ = writeln!(
+            s,
+            "bounded by the knee band, not the transmission minimum: dyad {}",
+            banded.join(", ")
+        );
+    }
     s
 }

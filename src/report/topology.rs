@@ -47,12 +47,12 @@ pub fn topology_files(
     let svg = plots::linkage_poses(
         &format!(
             "{}: the example design at 8 crank angles, ankle {} traced",
-            t.name, names[t.roles.ankle]
+            t.name, names[t.trace]
         ),
         &cycle,
         &links,
         &names,
-        t.roles.ankle,
+        t.trace,
         8,
         provenance,
     )
