@@ -3,11 +3,12 @@
 
 use super::{
     Aggregate, Candidate, Case, DifferentialEvolution, GlobalCost, Layout, MAX_CASES, RunResult,
-    Schedule, StageReport, Start, starts,
+    Schedule, StageReport, starts,
 };
 use crate::Error;
 use crate::problem::SynthesisProblem;
-use argmin::core::{Executor, TerminationReason, TerminationStatus};
+use super::DeError;
+use argmin::core::{CostFunction, Executor, TerminationReason, TerminationStatus};
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
 use std::time::{Duration, Instant};
@@ -72,27 +73,148 @@ pub(super) fn global_stage(
         let seed = start
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
-        let mut de = DifferentialEvolution::new(bounds.clone(), seed)
-            .and_then(|d| d.with_population_size(population))
-            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, STAGNATION_TOLERANCE))
-            .map_err(|e| Error::Solver(e.to_string()))?;
-        for k in 0..cases.len() {
-            de = de
-                .with_periodic(layout.block(k))
-                .map_err(|e| Error::Solver(e.to_string()))?;
-        }
+        let periodic: Vec<usize> = (0..cases.len()).map(|k| layout.block(k)).collect();
         let mut mine = seeds.iter().filter(|(s, _)| {
             (s.mode_b, s.mode_g, s.direction) == (start.mode_b, start.mode_g, start.direction)
         });
-        if let Some((_, x)) = mine.nth(index) {
-            de = de
-                .with_member(x.clone())
-                .map_err(|e| Error::Solver(e.to_string()))?;
+        let restart = Restart::spec(&bounds, &periodic, population, seed, deadline);
+        restart.run(cost, mine.nth(index).map(|(_, x)| x.clone()), cap)
+    };
+    let done = schedule.run(starts.len(), deadline, run)?;
+    let (summaries, pool) = summarise(&done, starts.len());
+    let stages = starts
+        .iter()
+        .zip(summaries)
+        .map(|(start, s)| StageReport {
+            start: *start,
+            evaluations: s.evaluations,
+            stopped: s.stopped,
+            best: crate::fit::Rank::from_key(s.best),
+            history: s.history,
+        })
+        .collect();
+    Ok((stages, pool.into_iter().map(|(_, si, x)| (starts[si], x)).collect()))
+}
+
+/// What the restarts of one start did, summed.
+pub(super) struct StartSummary {
+    /// Evaluations over its restarts.
+    pub(super) evaluations: u64,
+    /// How its restarts stopped.
+    pub(super) stopped: String,
+    /// Its best key.
+    pub(super) best: f64,
+    /// (evaluations, best key so far) over its restarts in turn.
+    pub(super) history: Vec<(u64, f64)>,
+}
+
+/// Each start's summary, and the pool of every restart's best members as (key, start, x),
+/// best first by key (ties keep start and restart order).
+pub(super) fn summarise(
+    done: &[(usize, RunResult<Restart>)],
+    starts: usize,
+) -> (Vec<StartSummary>, Vec<(f64, usize, Vec<f64>)>) {
+    let mut summaries = Vec::with_capacity(starts);
+    let mut pool: Vec<(f64, usize, Vec<f64>)> = Vec::new();
+    for si in 0..starts {
+        let mine: Vec<&RunResult<Restart>> =
+            done.iter().filter(|r| r.0 == si).map(|r| &r.1).collect();
+        // The start's convergence: best so far over its restarts, evaluations summed.
+        let mut history = Vec::new();
+        let (mut offset, mut best) = (0u64, f64::INFINITY);
+        for r in &mine {
+            for &(e, k) in &r.payload.history {
+                best = best.min(k);
+                history.push((offset + e, best));
+            }
+            offset += r.evaluations;
+            pool.extend(r.payload.members.iter().map(|(k, x)| (*k, si, x.clone())));
         }
-        if let Some(d) = deadline {
+        let count = |s: Stop| mine.iter().filter(|r| r.payload.stop == s).count();
+        summaries.push(StartSummary {
+            evaluations: offset,
+            stopped: format!(
+                "{} restarts: {} stagnated, {} at their cap, {} at the deadline",
+                mine.len(),
+                count(Stop::Stagnated),
+                count(Stop::Cap),
+                count(Stop::Deadline)
+            ),
+            best,
+            history,
+        });
+    }
+    pool.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (summaries, pool)
+}
+
+/// Why a restart stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Stop {
+    /// Its best stopped improving.
+    Stagnated,
+    /// It spent its share of the budget.
+    Cap,
+    /// The problem's time budget ran out.
+    Deadline,
+}
+
+/// One restart's settings: the searched box, which variables are periodic (phase angles),
+/// the population, the seed and the deadline.
+pub(super) struct RestartSpec<'a> {
+    bounds: &'a [(f64, f64)],
+    periodic: &'a [usize],
+    population: usize,
+    seed: u64,
+    deadline: Option<Instant>,
+}
+
+impl Restart {
+    /// The settings of one restart.
+    pub(super) fn spec<'a>(
+        bounds: &'a [(f64, f64)],
+        periodic: &'a [usize],
+        population: usize,
+        seed: u64,
+        deadline: Option<Instant>,
+    ) -> RestartSpec<'a> {
+        RestartSpec {
+            bounds,
+            periodic,
+            population,
+            seed,
+            deadline,
+        }
+    }
+}
+
+impl RestartSpec<'_> {
+    /// Runs differential evolution on `cost` until it stagnates, spends `cap` evaluations or
+    /// meets the deadline; `member` (a known design) joins its first population.
+    pub(super) fn run<C>(
+        &self,
+        cost: C,
+        member: Option<Vec<f64>>,
+        cap: u64,
+    ) -> Result<RunResult<Restart>, Error>
+    where
+        C: CostFunction<Param = Vec<f64>, Output = f64>,
+    {
+        let solver = |e: DeError| Error::Solver(e.to_string());
+        let mut de = DifferentialEvolution::new(self.bounds.to_vec(), self.seed)
+            .and_then(|d| d.with_population_size(self.population))
+            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, STAGNATION_TOLERANCE))
+            .map_err(solver)?;
+        for &i in self.periodic {
+            de = de.with_periodic(i).map_err(solver)?;
+        }
+        if let Some(x) = member {
+            de = de.with_member(x).map_err(solver)?;
+        }
+        if let Some(d) = self.deadline {
             de = de.with_deadline(d);
         }
-        let generations = (cap / population as u64).saturating_sub(1).max(1);
+        let generations = (cap / self.population as u64).saturating_sub(1).max(1);
         let res = Executor::new(cost, de)
             .configure(|s| s.max_iters(generations))
             .timer(false)
@@ -120,66 +242,15 @@ pub(super) fn global_stage(
                     .collect(),
             },
         })
-    };
-    let done = schedule.run(starts.len(), deadline, run)?;
-    let mut stages = Vec::with_capacity(starts.len());
-    let mut pool: Vec<(f64, Start, Vec<f64>)> = Vec::new();
-    for (si, start) in starts.iter().enumerate() {
-        let mine: Vec<&RunResult<Restart>> =
-            done.iter().filter(|r| r.0 == si).map(|r| &r.1).collect();
-        // The start's convergence: best so far over its restarts, evaluations summed.
-        let mut history = Vec::new();
-        let (mut offset, mut best) = (0u64, f64::INFINITY);
-        for r in &mine {
-            for &(e, k) in &r.payload.history {
-                best = best.min(k);
-                history.push((offset + e, best));
-            }
-            offset += r.evaluations;
-            pool.extend(
-                r.payload
-                    .members
-                    .iter()
-                    .map(|(k, x)| (*k, *start, x.clone())),
-            );
-        }
-        let count = |s: Stop| mine.iter().filter(|r| r.payload.stop == s).count();
-        stages.push(StageReport {
-            start: *start,
-            evaluations: offset,
-            stopped: format!(
-                "{} restarts: {} stagnated, {} at their cap, {} at the deadline",
-                mine.len(),
-                count(Stop::Stagnated),
-                count(Stop::Cap),
-                count(Stop::Deadline)
-            ),
-            best: crate::fit::Rank::from_key(best),
-            history,
-        });
     }
-    // Best first by the stage's key; ties keep start and restart order.
-    pool.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok((stages, pool.into_iter().map(|(_, s, x)| (s, x)).collect()))
-}
-
-/// Why a restart stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Stop {
-    /// Its best stopped improving.
-    Stagnated,
-    /// It spent its share of the budget.
-    Cap,
-    /// The problem's time budget ran out.
-    Deadline,
 }
 
 /// What the global stage keeps of one restart.
-struct Restart {
+pub(super) struct Restart {
     /// (evaluations, best key) after each generation.
-    history: Vec<(u64, f64)>,
+    pub(super) history: Vec<(u64, f64)>,
     /// Why it stopped.
-    stop: Stop,
+    pub(super) stop: Stop,
     /// The best members of its final population, with their keys.
-    members: Vec<(f64, Vec<f64>)>,
+    pub(super) members: Vec<(f64, Vec<f64>)>,
 }

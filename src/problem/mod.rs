@@ -5,7 +5,9 @@ mod adjustment;
 pub mod cohort;
 pub mod family;
 mod leg_file;
+mod mechanism;
 mod patient;
+mod sections;
 mod seeds;
 mod synthesis;
 mod topology_file;
@@ -14,6 +16,7 @@ pub use adjustment::{Adjustment, SLIDING};
 pub use cohort::SweepPatient;
 pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use leg_file::{LegProblem, parse_leg_problem};
+pub use mechanism::{Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem};
 pub use patient::{GaitSource, PatientSpec};
 pub use seeds::{SeedDesign, SeedDesigns};
 pub use synthesis::{

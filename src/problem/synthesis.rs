@@ -39,9 +39,9 @@
 //! keep = 10
 //! ```
 
-use super::{GaitSource, PatientSpec, ProblemError, SeedDesigns, line_of, toml_error};
+use super::sections::{Ctx, RawBudget, RawConstraints, RawPatientSection};
+use super::{PatientSpec, ProblemError, SeedDesigns, line_of, toml_error};
 use crate::fit::Constraints;
-use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
 use crate::linkage::leg::{Forward, LegDesign};
 use nalgebra::Point2;
@@ -383,16 +383,6 @@ struct RawSynthesis {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawPatientSection {
-    height_mm: Option<Spanned<f64>>,
-    thigh_mm: Option<Spanned<f64>>,
-    shank_mm: Option<Spanned<f64>>,
-    gait: Option<Spanned<String>>,
-    thigh_reference: Option<Spanned<String>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
 struct RawModules {
     AF: Spanned<Vec<f64>>,
@@ -405,25 +395,6 @@ struct RawModules {
 struct RawModes {
     mode_B: Option<Spanned<toml::Value>>,
     mode_G: Option<Spanned<toml::Value>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawConstraints {
-    rom_tolerance_deg: Option<Spanned<f64>>,
-    min_transmission_deg: Option<Spanned<f64>>,
-    min_assembly_margin_mm: Option<Spanned<f64>>,
-    knee_flexion_deg: Option<Spanned<Vec<f64>>>,
-    hip_flexion_deg: Option<Spanned<Vec<f64>>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawBudget {
-    evaluations: Option<Spanned<i64>>,
-    seconds: Option<Spanned<f64>>,
-    seed: Option<Spanned<i64>>,
-    keep: Option<Spanned<i64>>,
 }
 
 /// Parses and validates a synthesis problem; `file` names it in messages, and relative gait
@@ -458,26 +429,8 @@ pub fn parse_synthesis_problem(
     let err = |span: std::ops::Range<usize>, key: &str, reason: String| {
         ProblemError::new(file, at(span), Some(key), reason)
     };
-    let pair = |key: &str, v: &Spanned<Vec<f64>>| -> Result<(f64, f64), ProblemError> {
-        match v.get_ref().as_slice() {
-            [lo, hi] if lo.is_finite() && hi.is_finite() => {
-                if lo > hi {
-                    Err(err(
-                        v.span(),
-                        key,
-                        format!("bounds [{lo}, {hi}] have lo > hi"),
-                    ))
-                } else {
-                    Ok((*lo, *hi))
-                }
-            }
-            other => Err(err(
-                v.span(),
-                key,
-                format!("expected two finite numbers [lo, hi], got {other:?}"),
-            )),
-        }
-    };
+    let cx = Ctx { file, text };
+    let pair = |key: &str, v: &Spanned<Vec<f64>>| cx.pair(key, v);
     // Dimensions: each free or fixed, never both, never neither.
     for (name, v) in &raw.free {
         if !PARAMETERS.contains(&name.as_str()) {
@@ -552,177 +505,19 @@ pub fn parse_synthesis_problem(
     }
     let femur = pair("modules.AF", &raw.modules.AF)?;
     let tibia = pair("modules.FM", &raw.modules.FM)?;
-    let forward = match raw
-        .forward
-        .as_ref()
-        .map(|s| (s.get_ref().as_str(), s.span()))
-    {
-        None | Some(("+x", _)) => Forward::PlusX,
-        Some(("-x", _)) => Forward::MinusX,
-        Some((other, span)) => {
-            return Err(err(
-                span,
-                "forward",
-                format!("\"+x\" or \"-x\", got {other:?}"),
-            ));
-        }
-    };
-    let omega = match &raw.omega_rad_s {
-        None => 3.0,
-        Some(v) if v.get_ref().is_finite() && *v.get_ref() > 0.0 => *v.get_ref(),
-        Some(v) => {
-            return Err(err(
-                v.span(),
-                "omega_rad_s",
-                "must be a finite number > 0".into(),
-            ));
-        }
-    };
-    let mode = |key: &str, v: &Option<Spanned<toml::Value>>| -> Result<ModeChoice, ProblemError> {
-        match v {
-            None => Ok(ModeChoice::Search),
-            Some(s) => match s.get_ref() {
-                toml::Value::String(t) if t == "search" => Ok(ModeChoice::Search),
-                toml::Value::Integer(i) => AssemblyMode::from_sign(*i)
-                    .map(ModeChoice::Fixed)
-                    .ok_or_else(|| {
-                        err(
-                            s.span(),
-                            key,
-                            format!("an assembly mode is +1, -1 or \"search\", got {i}"),
-                        )
-                    }),
-                other => Err(err(
-                    s.span(),
-                    key,
-                    format!("an assembly mode is +1, -1 or \"search\", got {other}"),
-                )),
-            },
-        }
-    };
+    let forward = cx.forward(&raw.forward)?;
+    let omega = cx.omega(&raw.omega_rad_s)?;
     let (mode_b, mode_g) = match &raw.modes {
         None => (ModeChoice::Search, ModeChoice::Search),
         Some(m) => (
-            mode("modes.mode_B", &m.mode_B)?,
-            mode("modes.mode_G", &m.mode_G)?,
+            cx.mode("modes.mode_B", &m.mode_B)?,
+            cx.mode("modes.mode_G", &m.mode_G)?,
         ),
     };
-    let d = Constraints::default();
-    let constraints = match &raw.constraints {
-        None => d,
-        Some(c) => {
-            let num = |key: &str, v: &Option<Spanned<f64>>, default: f64| match v {
-                None => Ok(default),
-                Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
-                Some(s) => Err(err(s.span(), key, "must be a finite number".into())),
-            };
-            let band = |key: &str, v: &Option<Spanned<Vec<f64>>>, default: (f64, f64)| match v {
-                None => Ok(default),
-                Some(s) => pair(key, s),
-            };
-            Constraints {
-                rom_tolerance_deg: num(
-                    "constraints.rom_tolerance_deg",
-                    &c.rom_tolerance_deg,
-                    d.rom_tolerance_deg,
-                )?,
-                min_transmission_deg: num(
-                    "constraints.min_transmission_deg",
-                    &c.min_transmission_deg,
-                    d.min_transmission_deg,
-                )?,
-                min_assembly_margin_mm: num(
-                    "constraints.min_assembly_margin_mm",
-                    &c.min_assembly_margin_mm,
-                    d.min_assembly_margin_mm,
-                )?,
-                knee_flexion_deg: band(
-                    "constraints.knee_flexion_deg",
-                    &c.knee_flexion_deg,
-                    d.knee_flexion_deg,
-                )?,
-                hip_flexion_deg: band(
-                    "constraints.hip_flexion_deg",
-                    &c.hip_flexion_deg,
-                    d.hip_flexion_deg,
-                )?,
-            }
-        }
-    };
-    let positive =
-        |key: &str, v: &Option<Spanned<i64>>, default: i64| -> Result<i64, ProblemError> {
-            match v {
-                None => Ok(default),
-                Some(s) if *s.get_ref() > 0 => Ok(*s.get_ref()),
-                Some(s) => Err(err(
-                    s.span(),
-                    key,
-                    format!("must be a whole number > 0, got {}", s.get_ref()),
-                )),
-            }
-        };
-    let seconds = match &raw.budget.seconds {
-        None => None,
-        Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Some(*s.get_ref()),
-        Some(s) => {
-            return Err(err(
-                s.span(),
-                "budget.seconds",
-                format!("must be a number > 0, got {}", s.get_ref()),
-            ));
-        }
-    };
-    if raw.budget.evaluations.is_none() && seconds.is_none() {
-        return Err(ProblemError::new(
-            file,
-            None,
-            Some("budget.evaluations"),
-            "a budget needs evaluations (reproducible) and/or seconds",
-        ));
-    }
-    let budget = Budget {
-        evaluations: positive("budget.evaluations", &raw.budget.evaluations, i64::MAX)? as u64,
-        seconds,
-        seed: match &raw.budget.seed {
-            None => 1,
-            Some(s) if *s.get_ref() >= 0 => *s.get_ref() as u64,
-            Some(s) => {
-                return Err(err(
-                    s.span(),
-                    "budget.seed",
-                    "must be a whole number >= 0".into(),
-                ));
-            }
-        },
-        keep: positive("budget.keep", &raw.budget.keep, 10)? as usize,
-    };
-    // The patient, resolved now so that bad sizes fail before any search.
-    let p = &raw.patient;
-    let value = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| *v.get_ref());
-    let patient = PatientSpec {
-        source: file.to_path_buf(),
-        height_mm: value(&p.height_mm),
-        thigh_mm: value(&p.thigh_mm),
-        shank_mm: value(&p.shank_mm),
-        gait: match &p.gait {
-            None => GaitSource::Normative,
-            Some(g) => GaitSource::File(file.parent().unwrap_or(Path::new("")).join(g.get_ref())),
-        },
-        reference: match &p.thigh_reference {
-            None => ThighReference::Pelvis,
-            Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {
-                err(
-                    r.span(),
-                    "patient.thigh_reference",
-                    format!("\"pelvis\" or \"vertical\", got {:?}", r.get_ref()),
-                )
-            })?,
-        },
-    };
-    let sizes = patient.patient().map_err(|e| ProblemError {
-        key: e.key.map(|k| format!("patient.{k}")),
-        ..e
-    })?;
+    let constraints = cx.constraints(raw.constraints.as_ref())?;
+    let budget = cx.budget(&raw.budget)?;
+    let patient = cx.patient(&raw.patient)?;
+    let sizes = patient.patient()?;
     for (key, span, (lo, hi), need, what) in [
         (
             "modules.AF",

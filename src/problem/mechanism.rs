@@ -1,0 +1,573 @@
+//! Synthesis problems for any topology file: which of its dimensions are searched and within
+//! what bounds, and the goal, which is either a leg's (the patient's ankle path under the
+//! leg's constraints, as for the paper's leg) or a list of target points (the path-synthesis
+//! literature's benchmark, under the constraints the problem names).
+//!
+//! ```toml
+//! name = "four-bar-leg-synthesis"
+//! topology = "topologies/four-bar-leg.toml"   # from this file's folder
+//!
+//! [patient]                   # a leg goal: the patient's ankle path
+//! height_mm = 1750.0
+//!
+//! [free]                      # searched, with bounds [lo, hi] (angles in degrees)
+//! DE = [5.0, 150.0]
+//!
+//! [fixed]                     # every other dimension but the modules
+//! offset_M_deg = 0.0
+//!
+//! [modules]                   # the topology's femur and tibia: set to the patient's sizes
+//! AF = [350.0, 550.0]
+//! FM = [350.0, 550.0]
+//!
+//! [budget]
+//! evaluations = 300000
+//! ```
+//!
+//! A point goal replaces `[patient]`, `[modules]` and `[constraints]` by `[target]`:
+//! `points` (a CSV of x, y and, for prescribed timing, crank_deg), `timing` ("prescribed" or
+//! "uniform" with `step_deg`, the first point's crank angle then searched) and the
+//! constraints it has (`grashof = [four lengths]`).
+
+use super::sections::{Ctx, RawBudget, RawConstraints, RawPatientSection};
+use super::{Budget, Dimension, ModeChoice, PatientSpec, ProblemError, line_of, toml_error};
+use crate::fit::Constraints;
+use crate::linkage::leg::Forward;
+use crate::linkage::{DimensionKind, Topology};
+use nalgebra::Point2;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use toml::Spanned;
+
+/// When the mechanism must reach each target point.
+///
+/// ```
+/// use exosynth::problem::Timing;
+/// let t = Timing::Uniform { step_rad: 20f64.to_radians() };
+/// assert!(matches!(t, Timing::Uniform { .. }));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub enum Timing {
+    /// At these crank angles, rad (one per point).
+    Prescribed(Vec<f64>),
+    /// At equal crank steps from a searched start angle.
+    Uniform {
+        /// The step, rad.
+        step_rad: f64,
+    },
+}
+
+/// What a mechanism problem asks of its designs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Goal {
+    /// A leg's: the ankle traces the patient's path, under the leg's constraints.
+    Leg {
+        /// The patient.
+        patient: PatientSpec,
+        /// The femur module's adjustment range, mm.
+        femur_range_mm: (f64, f64),
+        /// The tibia module's adjustment range, mm.
+        tibia_range_mm: (f64, f64),
+        /// The constraints.
+        constraints: Constraints,
+    },
+    /// A plain mechanism's: the traced point passes through target points; the objective is
+    /// the sum of squared distances.
+    Points {
+        /// The points, in the topology's frame.
+        points: Vec<Point2<f64>>,
+        /// When each is reached.
+        timing: Timing,
+        /// Grashof's condition on these four lengths (indices into the dimensions), if the
+        /// problem asks for it: shortest + longest <= the sum of the other two.
+        grashof: Option<[usize; 4]>,
+        /// The points' file, as the problem names it.
+        file: PathBuf,
+    },
+}
+
+/// A validated synthesis problem of a topology file.
+///
+/// ```
+/// use exosynth::problem::{parse_mechanism_problem, Goal};
+/// let path = "problems/four-bar-leg-synthesis.toml";
+/// let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// assert_eq!(p.topology.name, "four-bar-leg");
+/// assert!(matches!(p.goal, Goal::Leg { .. }));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MechanismProblem {
+    /// Name; results go to results/<name>/.
+    pub name: String,
+    /// The topology.
+    pub topology: Arc<Topology>,
+    /// The topology file's text, copied into the results so that they are self-contained.
+    pub topology_text: String,
+    /// Walking direction in the problem's frame.
+    pub forward: Forward,
+    /// Crank speed, rad/s.
+    pub omega_rad_s: f64,
+    /// One per topology dimension: searched or fixed (angles in radians). A leg's modules
+    /// are `Fixed(0)` here: the patient sets them.
+    pub dimensions: Vec<Dimension>,
+    /// One per topology mode.
+    pub modes: Vec<ModeChoice>,
+    /// What the designs must do.
+    pub goal: Goal,
+    /// The budget.
+    pub budget: Budget,
+}
+
+impl MechanismProblem {
+    /// Bounds of the searched dimensions, in dimension order (angles in radians).
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_mechanism_problem;
+    /// # let path = "problems/four-bar-leg-synthesis.toml";
+    /// let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// assert_eq!(p.free_bounds()[0], (5.0, 150.0)); // DE
+    /// ```
+    pub fn free_bounds(&self) -> Vec<(f64, f64)> {
+        self.dimensions
+            .iter()
+            .filter_map(|d| match d {
+                Dimension::Free { lo, hi } => Some((*lo, *hi)),
+                Dimension::Fixed(_) => None,
+            })
+            .collect()
+    }
+
+    /// A design's values from the searched ones (in [`MechanismProblem::free_bounds`] order)
+    /// and, for a leg, the patient's thigh and shank in the modules.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_mechanism_problem;
+    /// # let path = "problems/four-bar-leg-synthesis.toml";
+    /// let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// let free: Vec<f64> = p.free_bounds().iter().map(|b| b.0).collect();
+    /// let mut values = vec![0.0; p.dimensions.len()];
+    /// p.write_values(&free, (430.0, 440.0), &mut values);
+    /// assert_eq!((values[0], values[1], values[3]), (5.0, 430.0, 440.0)); // DE, AF, FM
+    /// ```
+    pub fn write_values(&self, free: &[f64], modules_mm: (f64, f64), out: &mut [f64]) {
+        let mut k = 0;
+        for (slot, d) in out.iter_mut().zip(&self.dimensions) {
+            *slot = match d {
+                Dimension::Free { .. } => {
+                    k += 1;
+                    free.get(k - 1).copied().unwrap_or(0.0)
+                }
+                Dimension::Fixed(v) => *v,
+            };
+        }
+        if let Some(r) = &self.topology.roles {
+            out[r.femur] = modules_mm.0;
+            out[r.tibia] = modules_mm.1;
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMechanism {
+    name: Option<Spanned<String>>,
+    #[allow(dead_code)]
+    description: Option<String>,
+    topology: Spanned<String>,
+    forward: Option<Spanned<String>>,
+    omega_rad_s: Option<Spanned<f64>>,
+    patient: Option<RawPatientSection>,
+    target: Option<Spanned<RawTarget>>,
+    #[serde(default)]
+    free: BTreeMap<String, Spanned<Vec<f64>>>,
+    #[serde(default)]
+    fixed: BTreeMap<String, Spanned<f64>>,
+    modules: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
+    #[serde(default)]
+    modes: BTreeMap<String, Spanned<toml::Value>>,
+    constraints: Option<Spanned<RawConstraints>>,
+    budget: RawBudget,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTarget {
+    points: Spanned<String>,
+    timing: Spanned<String>,
+    step_deg: Option<Spanned<f64>>,
+    grashof: Option<Spanned<Vec<String>>>,
+}
+
+/// Whether a problem file names a topology (and so is read by [`parse_mechanism_problem`]
+/// rather than as the paper's leg).
+///
+/// ```
+/// assert!(exosynth::problem::names_topology("topology = \"t.toml\"\n[budget]\n"));
+/// assert!(!exosynth::problem::names_topology("name = \"leg\"\n"));
+/// ```
+pub fn names_topology(text: &str) -> bool {
+    text.parse::<toml::Table>()
+        .is_ok_and(|t| t.contains_key("topology"))
+}
+
+/// Parses and validates a mechanism problem; `file` names it in messages, and the topology,
+/// the gait and the points are found from its folder.
+///
+/// ```
+/// use exosynth::problem::parse_mechanism_problem;
+/// let path = "problems/four-bar-leg-synthesis.toml";
+/// let text = std::fs::read_to_string(path).unwrap();
+/// let bad = text.replace("DE = [5.0, 150.0]", "DQ = [5.0, 150.0]");
+/// let e = parse_mechanism_problem(path, &bad).unwrap_err();
+/// assert!(e.to_string().contains("`free.DQ`"));
+/// ```
+pub fn parse_mechanism_problem(
+    file: impl AsRef<Path>,
+    text: &str,
+) -> Result<MechanismProblem, ProblemError> {
+    let file = file.as_ref();
+    let raw: RawMechanism = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    let cx = Ctx { file, text };
+    let folder = file.parent().unwrap_or(Path::new(""));
+    let topology_path = folder.join(raw.topology.get_ref());
+    let topology_text = std::fs::read_to_string(&topology_path).map_err(|e| {
+        cx.err(
+            raw.topology.span(),
+            "topology",
+            format!("cannot read {}: {e}", topology_path.display()),
+        )
+    })?;
+    let topology = super::parse_topology(&topology_path, &topology_text)?;
+    let names = topology.dimension_names().join(", ");
+    // The modules, for a leg: set by the patient, never free or fixed.
+    let module_names: Vec<&str> = topology
+        .roles
+        .iter()
+        .flat_map(|r| [r.femur, r.tibia])
+        .map(|d| topology.dimensions[d].0.as_str())
+        .collect();
+    for (name, span, section) in raw
+        .free
+        .iter()
+        .map(|(n, v)| (n, v.span(), "free"))
+        .chain(raw.fixed.iter().map(|(n, v)| (n, v.span(), "fixed")))
+    {
+        let key = format!("{section}.{name}");
+        if module_names.contains(&name.as_str()) {
+            return Err(cx.err(
+                span,
+                &key,
+                "is a module: the patient sets it (give its range in [modules])".into(),
+            ));
+        }
+        if !topology.dimensions.iter().any(|(n, _)| n == name) {
+            return Err(cx.err(
+                span,
+                &key,
+                format!("no such dimension; {}'s are {names}", topology.name),
+            ));
+        }
+    }
+    let mut dimensions = Vec::with_capacity(topology.dimensions.len());
+    for (name, kind) in &topology.dimensions {
+        let unit = |x: f64| {
+            if *kind == DimensionKind::AngleDeg {
+                x.to_radians()
+            } else {
+                x
+            }
+        };
+        let length = matches!(kind, DimensionKind::Length);
+        let d = match (raw.free.get(name), raw.fixed.get(name)) {
+            _ if module_names.contains(&name.as_str()) => Dimension::Fixed(0.0),
+            (Some(b), None) => {
+                let key = format!("free.{name}");
+                let (lo, hi) = cx.pair(&key, b)?;
+                if length && lo < 0.0 {
+                    return Err(cx.err(
+                        b.span(),
+                        &key,
+                        format!("a length's bounds must be >= 0, got [{lo}, {hi}]"),
+                    ));
+                }
+                Dimension::Free {
+                    lo: unit(lo),
+                    hi: unit(hi),
+                }
+            }
+            (None, Some(v)) => {
+                let x = *v.get_ref();
+                if !x.is_finite() || (length && x < 0.0) {
+                    return Err(cx.err(
+                        v.span(),
+                        &format!("fixed.{name}"),
+                        format!("not a valid value: {x}"),
+                    ));
+                }
+                Dimension::Fixed(unit(x))
+            }
+            (Some(b), Some(_)) => {
+                return Err(cx.err(
+                    b.span(),
+                    &format!("free.{name}"),
+                    "is both free and fixed".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(ProblemError::new(
+                    file,
+                    None,
+                    Some(name),
+                    format!(
+                        "is neither free (in [free]) nor fixed (in [fixed]); every dimension of {} but its modules must be one",
+                        topology.name
+                    ),
+                ));
+            }
+        };
+        dimensions.push(d);
+    }
+    for (name, v) in &raw.modes {
+        if !topology.modes.contains(name) {
+            return Err(cx.err(
+                v.span(),
+                &format!("modes.{name}"),
+                format!(
+                    "no such mode; {}'s are {}",
+                    topology.name,
+                    topology.modes.join(", ")
+                ),
+            ));
+        }
+    }
+    let modes = topology
+        .modes
+        .iter()
+        .map(|m| cx.mode(&format!("modes.{m}"), &raw.modes.get(m).cloned()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let goal = match (&raw.target, &topology.roles) {
+        (Some(t), _) => {
+            for (present, key) in [
+                (raw.patient.is_some(), "patient"),
+                (raw.modules.is_some(), "modules"),
+                (raw.constraints.is_some(), "constraints"),
+            ] {
+                if present {
+                    return Err(ProblemError::new(
+                        file,
+                        Some(line_of(text, t.span().start)),
+                        Some(key),
+                        "a point target has no patient, modules or leg constraints: name its constraints in [target]",
+                    ));
+                }
+            }
+            points_goal(cx, t, &topology)?
+        }
+        (None, None) => {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("target"),
+                format!(
+                    "{} is a plain mechanism (no [roles]): give a point [target]",
+                    topology.name
+                ),
+            ));
+        }
+        (None, Some(roles)) => {
+            let patient = match &raw.patient {
+                Some(p) => cx.patient(p)?,
+                None => {
+                    return Err(ProblemError::new(
+                        file,
+                        None,
+                        Some("patient"),
+                        "missing: a leg's goal is a patient's ankle path (or give a point [target])",
+                    ));
+                }
+            };
+            let sizes = patient.patient()?;
+            let modules = raw.modules.as_ref().ok_or_else(|| {
+                ProblemError::new(file, None, Some("modules"), "missing: the femur and tibia modules' ranges")
+            })?;
+            let femur = &topology.dimensions[roles.femur].0;
+            let tibia = &topology.dimensions[roles.tibia].0;
+            for k in modules.get_ref().keys() {
+                if k != femur && k != tibia {
+                    return Err(cx.err(
+                        modules.span(),
+                        &format!("modules.{k}"),
+                        format!("{}'s modules are {femur} (femur) and {tibia} (tibia)", topology.name),
+                    ));
+                }
+            }
+            let range = |name: &str, need: f64, what: &str| -> Result<(f64, f64), ProblemError> {
+                let key = format!("modules.{name}");
+                let v = modules.get_ref().get(name).ok_or_else(|| {
+                    cx.err(modules.span(), &key, "missing: the module's range [lo, hi], mm".into())
+                })?;
+                let (lo, hi) = cx.pair(&key, v)?;
+                if !(lo..=hi).contains(&need) {
+                    return Err(cx.err(
+                        v.span(),
+                        &key,
+                        format!(
+                            "the module's range [{lo}, {hi}] mm cannot hold the patient's {what} of {need} mm"
+                        ),
+                    ));
+                }
+                Ok((lo, hi))
+            };
+            Goal::Leg {
+                femur_range_mm: range(femur, sizes.thigh_mm, "thigh")?,
+                tibia_range_mm: range(tibia, sizes.shank_mm, "shank")?,
+                patient,
+                constraints: cx.constraints(raw.constraints.as_ref().map(|c| c.get_ref()))?,
+            }
+        }
+    };
+    let name = super::folder_name(file, text, raw.name, "mechanism")?;
+    Ok(MechanismProblem {
+        name,
+        topology: Arc::new(topology),
+        topology_text,
+        forward: cx.forward(&raw.forward)?,
+        omega_rad_s: cx.omega(&raw.omega_rad_s)?,
+        dimensions,
+        modes,
+        goal,
+        budget: cx.budget(&raw.budget)?,
+    })
+}
+
+/// A point goal: its CSV (x, y and, for prescribed timing, crank_deg), its timing and its
+/// constraints.
+fn points_goal(
+    cx: Ctx,
+    t: &Spanned<RawTarget>,
+    topology: &Topology,
+) -> Result<Goal, ProblemError> {
+    let raw = t.get_ref();
+    let path = cx.file.parent().unwrap_or(Path::new("")).join(raw.points.get_ref());
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        cx.err(
+            raw.points.span(),
+            "target.points",
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let prescribed = match raw.timing.get_ref().as_str() {
+        "prescribed" => true,
+        "uniform" => false,
+        other => {
+            return Err(cx.err(
+                raw.timing.span(),
+                "target.timing",
+                format!("\"prescribed\" (a crank_deg column) or \"uniform\" (with step_deg), got {other:?}"),
+            ));
+        }
+    };
+    let bad = |line: usize, key: &str, reason: String| {
+        ProblemError::new(&path, Some(line), Some(key), reason)
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let headers = reader
+        .headers()
+        .map_err(|e| bad(1, "header", e.to_string()))?
+        .clone();
+    let col = |name: &str| headers.iter().position(|h| h == name);
+    let (Some(xi), Some(yi)) = (col("x"), col("y")) else {
+        return Err(bad(1, "header", "needs columns x and y".into()));
+    };
+    let ci = col("crank_deg");
+    if prescribed && ci.is_none() {
+        return Err(bad(1, "header", "prescribed timing needs a crank_deg column".into()));
+    }
+    let (mut points, mut cranks) = (Vec::new(), Vec::new());
+    for row in reader.records() {
+        let row = row.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            bad(line, "row", e.to_string())
+        })?;
+        let line = row.position().map_or(0, |p| p.line() as usize);
+        let num = |i: usize, key: &str| -> Result<f64, ProblemError> {
+            let s = row.get(i).unwrap_or("");
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(line, key, format!("not a finite number: {s:?}")))
+        };
+        points.push(Point2::new(num(xi, "x")?, num(yi, "y")?));
+        if let (true, Some(c)) = (prescribed, ci) {
+            cranks.push(num(c, "crank_deg")?.to_radians());
+        }
+    }
+    if points.len() < 2 {
+        return Err(bad(1, "points", format!("give at least 2 points, got {}", points.len())));
+    }
+    let timing = if prescribed {
+        if raw.step_deg.is_some() {
+            return Err(cx.err(
+                t.span(),
+                "target.step_deg",
+                "prescribed timing takes its angles from crank_deg; remove step_deg".into(),
+            ));
+        }
+        Timing::Prescribed(cranks)
+    } else {
+        match &raw.step_deg {
+            Some(s) if s.get_ref().is_finite() && *s.get_ref() != 0.0 => Timing::Uniform {
+                step_rad: s.get_ref().to_radians(),
+            },
+            Some(s) => {
+                return Err(cx.err(s.span(), "target.step_deg", "must be a finite number other than 0".into()));
+            }
+            None => {
+                return Err(cx.err(t.span(), "target.step_deg", "missing: uniform timing needs the crank step between points".into()));
+            }
+        }
+    };
+    let grashof = match &raw.grashof {
+        None => None,
+        Some(g) => {
+            let idx = g
+                .get_ref()
+                .iter()
+                .map(|n| {
+                    topology
+                        .dimensions
+                        .iter()
+                        .position(|(d, k)| d == n && *k == DimensionKind::Length)
+                        .ok_or_else(|| {
+                            cx.err(
+                                g.span(),
+                                "target.grashof",
+                                format!("`{n}` is not a length of {}", topology.name),
+                            )
+                        })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            match idx.as_slice() {
+                [a, b, c, d] => Some([*a, *b, *c, *d]),
+                _ => {
+                    return Err(cx.err(
+                        g.span(),
+                        "target.grashof",
+                        "give the four links' lengths".into(),
+                    ));
+                }
+            }
+        }
+    };
+    Ok(Goal::Points {
+        points,
+        timing,
+        grashof,
+        file: PathBuf::from(raw.points.get_ref()),
+    })
+}

@@ -1,0 +1,256 @@
+//! The sections every synthesis problem shares, whatever its mechanism: the walking frame, the
+//! crank speed, assembly-mode choices, the constraints, the budget and the patient. Each is
+//! read and checked once, here, with the file, key and line of any refusal.
+
+use super::{GaitSource, PatientSpec, ProblemError, line_of};
+use crate::fit::Constraints;
+use crate::gait::ThighReference;
+use crate::linkage::AssemblyMode;
+use crate::linkage::leg::Forward;
+use serde::Deserialize;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+use super::{Budget, ModeChoice};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawPatientSection {
+    height_mm: Option<Spanned<f64>>,
+    thigh_mm: Option<Spanned<f64>>,
+    shank_mm: Option<Spanned<f64>>,
+    gait: Option<Spanned<String>>,
+    thigh_reference: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawConstraints {
+    rom_tolerance_deg: Option<Spanned<f64>>,
+    min_transmission_deg: Option<Spanned<f64>>,
+    min_assembly_margin_mm: Option<Spanned<f64>>,
+    knee_flexion_deg: Option<Spanned<Vec<f64>>>,
+    hip_flexion_deg: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawBudget {
+    pub(super) evaluations: Option<Spanned<i64>>,
+    seconds: Option<Spanned<f64>>,
+    seed: Option<Spanned<i64>>,
+    keep: Option<Spanned<i64>>,
+}
+
+/// A problem file being read: where refusals point.
+#[derive(Clone, Copy)]
+pub(super) struct Ctx<'a> {
+    pub(super) file: &'a Path,
+    pub(super) text: &'a str,
+}
+
+impl Ctx<'_> {
+    /// A refusal at `span` of key `key`.
+    pub(super) fn err(&self, span: Range<usize>, key: &str, reason: String) -> ProblemError {
+        ProblemError::new(
+            self.file,
+            Some(line_of(self.text, span.start)),
+            Some(key),
+            reason,
+        )
+    }
+
+    /// Bounds `[lo, hi]`: two finite numbers, `lo <= hi`.
+    pub(super) fn pair(&self, key: &str, v: &Spanned<Vec<f64>>) -> Result<(f64, f64), ProblemError> {
+        match v.get_ref().as_slice() {
+            [lo, hi] if lo.is_finite() && hi.is_finite() => {
+                if lo > hi {
+                    Err(self.err(v.span(), key, format!("bounds [{lo}, {hi}] have lo > hi")))
+                } else {
+                    Ok((*lo, *hi))
+                }
+            }
+            other => Err(self.err(
+                v.span(),
+                key,
+                format!("expected two finite numbers [lo, hi], got {other:?}"),
+            )),
+        }
+    }
+
+    /// `forward`: "+x" (the default) or "-x".
+    pub(super) fn forward(&self, v: &Option<Spanned<String>>) -> Result<Forward, ProblemError> {
+        match v.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {
+            None | Some(("+x", _)) => Ok(Forward::PlusX),
+            Some(("-x", _)) => Ok(Forward::MinusX),
+            Some((other, span)) => Err(self.err(
+                span,
+                "forward",
+                format!("\"+x\" or \"-x\", got {other:?}"),
+            )),
+        }
+    }
+
+    /// `omega_rad_s`: a finite number > 0, 3 by default.
+    pub(super) fn omega(&self, v: &Option<Spanned<f64>>) -> Result<f64, ProblemError> {
+        match v {
+            None => Ok(3.0),
+            Some(v) if v.get_ref().is_finite() && *v.get_ref() > 0.0 => Ok(*v.get_ref()),
+            Some(v) => Err(self.err(v.span(), "omega_rad_s", "must be a finite number > 0".into())),
+        }
+    }
+
+    /// An assembly mode's choice: "search" (the default), +1 or -1.
+    pub(super) fn mode(
+        &self,
+        key: &str,
+        v: &Option<Spanned<toml::Value>>,
+    ) -> Result<ModeChoice, ProblemError> {
+        match v {
+            None => Ok(ModeChoice::Search),
+            Some(s) => match s.get_ref() {
+                toml::Value::String(t) if t == "search" => Ok(ModeChoice::Search),
+                toml::Value::Integer(i) => AssemblyMode::from_sign(*i)
+                    .map(ModeChoice::Fixed)
+                    .ok_or_else(|| {
+                        self.err(
+                            s.span(),
+                            key,
+                            format!("an assembly mode is +1, -1 or \"search\", got {i}"),
+                        )
+                    }),
+                other => Err(self.err(
+                    s.span(),
+                    key,
+                    format!("an assembly mode is +1, -1 or \"search\", got {other}"),
+                )),
+            },
+        }
+    }
+
+    /// `[constraints]`, each value defaulting to [`Constraints::default`].
+    pub(super) fn constraints(&self, raw: Option<&RawConstraints>) -> Result<Constraints, ProblemError> {
+        let d = Constraints::default();
+        let Some(c) = raw else { return Ok(d) };
+        let num = |key: &str, v: &Option<Spanned<f64>>, default: f64| match v {
+            None => Ok(default),
+            Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
+            Some(s) => Err(self.err(s.span(), key, "must be a finite number".into())),
+        };
+        let band = |key: &str, v: &Option<Spanned<Vec<f64>>>, default: (f64, f64)| match v {
+            None => Ok(default),
+            Some(s) => self.pair(key, s),
+        };
+        Ok(Constraints {
+            rom_tolerance_deg: num(
+                "constraints.rom_tolerance_deg",
+                &c.rom_tolerance_deg,
+                d.rom_tolerance_deg,
+            )?,
+            min_transmission_deg: num(
+                "constraints.min_transmission_deg",
+                &c.min_transmission_deg,
+                d.min_transmission_deg,
+            )?,
+            min_assembly_margin_mm: num(
+                "constraints.min_assembly_margin_mm",
+                &c.min_assembly_margin_mm,
+                d.min_assembly_margin_mm,
+            )?,
+            knee_flexion_deg: band(
+                "constraints.knee_flexion_deg",
+                &c.knee_flexion_deg,
+                d.knee_flexion_deg,
+            )?,
+            hip_flexion_deg: band(
+                "constraints.hip_flexion_deg",
+                &c.hip_flexion_deg,
+                d.hip_flexion_deg,
+            )?,
+        })
+    }
+
+    /// `[budget]`: evaluations and/or seconds, the seed (1) and how many designs to keep (10).
+    pub(super) fn budget(&self, raw: &RawBudget) -> Result<Budget, ProblemError> {
+        let positive =
+            |key: &str, v: &Option<Spanned<i64>>, default: i64| -> Result<i64, ProblemError> {
+                match v {
+                    None => Ok(default),
+                    Some(s) if *s.get_ref() > 0 => Ok(*s.get_ref()),
+                    Some(s) => Err(self.err(
+                        s.span(),
+                        key,
+                        format!("must be a whole number > 0, got {}", s.get_ref()),
+                    )),
+                }
+            };
+        let seconds = match &raw.seconds {
+            None => None,
+            Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Some(*s.get_ref()),
+            Some(s) => {
+                return Err(self.err(
+                    s.span(),
+                    "budget.seconds",
+                    format!("must be a number > 0, got {}", s.get_ref()),
+                ));
+            }
+        };
+        if raw.evaluations.is_none() && seconds.is_none() {
+            return Err(ProblemError::new(
+                self.file,
+                None,
+                Some("budget.evaluations"),
+                "a budget needs evaluations (reproducible) and/or seconds",
+            ));
+        }
+        Ok(Budget {
+            evaluations: positive("budget.evaluations", &raw.evaluations, i64::MAX)? as u64,
+            seconds,
+            seed: match &raw.seed {
+                None => 1,
+                Some(s) if *s.get_ref() >= 0 => *s.get_ref() as u64,
+                Some(s) => {
+                    return Err(self.err(
+                        s.span(),
+                        "budget.seed",
+                        "must be a whole number >= 0".into(),
+                    ));
+                }
+            },
+            keep: positive("budget.keep", &raw.keep, 10)? as usize,
+        })
+    }
+
+    /// `[patient]`, resolved now so that bad sizes fail before any search.
+    pub(super) fn patient(&self, p: &RawPatientSection) -> Result<PatientSpec, ProblemError> {
+        let value = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| *v.get_ref());
+        let patient = PatientSpec {
+            source: self.file.to_path_buf(),
+            height_mm: value(&p.height_mm),
+            thigh_mm: value(&p.thigh_mm),
+            shank_mm: value(&p.shank_mm),
+            gait: match &p.gait {
+                None => GaitSource::Normative,
+                Some(g) => GaitSource::File(
+                    self.file.parent().unwrap_or(Path::new("")).join(g.get_ref()),
+                ),
+            },
+            reference: match &p.thigh_reference {
+                None => ThighReference::Pelvis,
+                Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {
+                    self.err(
+                        r.span(),
+                        "patient.thigh_reference",
+                        format!("\"pelvis\" or \"vertical\", got {:?}", r.get_ref()),
+                    )
+                })?,
+            },
+        };
+        patient.patient().map_err(|e| ProblemError {
+            key: e.key.map(|k| format!("patient.{k}")),
+            ..e
+        })?;
+        Ok(patient)
+    }
+}
