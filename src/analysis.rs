@@ -237,3 +237,125 @@ pub fn analyse_leg(
         patient,
     })
 }
+
+/// A design of any topology analysed: its full-turn assembly and transmission check, and its
+/// goal re-checked -- the leg's full metrics against the patient, or each target point's
+/// distance.
+#[derive(Debug, Clone)]
+pub struct MechanismAnalysis {
+    /// The design, its modules set to the patient where one is given.
+    pub design: crate::problem::MechanismDesign,
+    /// Assembly margin and transmission over the whole turn (the topology's rules).
+    pub turn: crate::linkage::TurnCheck,
+    /// The leg's fit, where the design has a patient.
+    pub fit: Option<(PatientSpec, Fit)>,
+    /// Each target point: the traced point at its crank angle, and the distance.
+    pub points: Vec<PointCheck>,
+}
+
+/// One target point re-checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointCheck {
+    /// The target point.
+    pub target: nalgebra::Point2<f64>,
+    /// Its crank angle, rad.
+    pub crank_rad: f64,
+    /// Where the traced point is.
+    pub traced: nalgebra::Point2<f64>,
+    /// Whether every dyad assembles there.
+    pub assembles: bool,
+}
+
+impl MechanismAnalysis {
+    /// The sum of squared distances to the target points (0 without points).
+    ///
+    /// ```
+    /// # use exosynth::analysis::*;
+    /// # let path = "results/fourbar-arc-5/design-1.toml";
+    /// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
+    /// assert!((a.sum_sq() - 7.4157513e-7).abs() < 1e-9);
+    /// ```
+    pub fn sum_sq(&self) -> f64 {
+        self.points
+            .iter()
+            .map(|p| (p.traced - p.target).norm_squared())
+            .sum()
+    }
+}
+
+/// Analyses a design file of a topology: the full turn by the topology's dyad rules, and its
+/// goal (a patient, overridable as for the leg, whose thigh and shank then set the modules;
+/// or the target points).
+pub fn analyse_mechanism(
+    mut design: crate::problem::MechanismDesign,
+    overrides: &PatientOverrides,
+) -> Result<MechanismAnalysis, ProblemError> {
+    use crate::problem::DesignGoal;
+    let file_patient = match &design.goal {
+        DesignGoal::Patient(p) => Some(p),
+        _ => None,
+    };
+    let patient = match &design.mechanism.topology.roles {
+        Some(_) => overrides.apply(file_patient)?,
+        None => None,
+    };
+    let mut fit = None;
+    if let (Some(spec), Some(roles)) = (patient, design.mechanism.topology.roles) {
+        let sizes = spec.patient()?;
+        design.mechanism.values[roles.femur] = sizes.thigh_mm;
+        design.mechanism.values[roles.tibia] = sizes.shank_mm;
+        let linkage = linkage_of(&design)?;
+        let at = design
+            .mechanism
+            .topology
+            .aligned()
+            .unwrap_or(crate::linkage::Aligned::LEG);
+        let target = spec.target()?;
+        fit = Some((
+            spec,
+            crate::fit::evaluate_aligned(&linkage, at, design.mechanism.forward, &target),
+        ));
+    }
+    let linkage = linkage_of(&design)?;
+    let grid = CrankGrid::uniform(360);
+    let knee_band = design.mechanism.topology.knee_band_dyads();
+    let turn = linkage.check_turn_counting(&grid, &linkage.simulate(&grid), knee_band);
+    let points = match &design.goal {
+        DesignGoal::Points { points, crank_rad } => points
+            .iter()
+            .zip(crank_rad)
+            .map(|(p, a)| {
+                let pose = linkage.pose_at_angle(*a);
+                let n = linkage.dyad_apexes().len();
+                PointCheck {
+                    target: *p,
+                    crank_rad: *a,
+                    traced: pose.joints[design.mechanism.topology.trace],
+                    assembles: pose.dyads[..n].iter().all(|d| d.margin >= 0.0),
+                }
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    Ok(MechanismAnalysis {
+        design,
+        turn,
+        fit,
+        points,
+    })
+}
+
+/// The design's linkage, or why its values do not make one.
+fn linkage_of(
+    design: &crate::problem::MechanismDesign,
+) -> Result<crate::linkage::Linkage, ProblemError> {
+    design.mechanism.linkage().map_err(|e| {
+        ProblemError::new(
+            design.name.as_str(),
+            None,
+            Some("values"),
+            format!("not a valid linkage: {e}"),
+        )
+    })
+}

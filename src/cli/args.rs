@@ -175,6 +175,25 @@ pub(super) enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// Compare topologies: run each listed mechanism problem for every patient height and
+    /// seed by the same search and the same rules, and say which comes closest to the
+    /// patient's walking.
+    ///
+    /// Writes results/<name>/: compare.csv (one row per run: topology, links, joints,
+    /// height, seed, feasibility, path RMS, ranges, transmission), compare.svg (path RMS
+    /// against height, per topology: every seed and the median), summary.md (the table it
+    /// prints: feasible runs and best / median / worst path RMS over the seeds) and
+    /// manifest.json (hashes, threads and each run's time).
+    Compare {
+        /// The compare file (TOML, see problems/compare-topologies.toml).
+        file: PathBuf,
+        /// Folder that receives <out>/<name>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// No progress bar and no table.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Gait data: turn recordings into gait tables.
     Gait {
         #[command(subcommand)]

@@ -120,6 +120,9 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             frames,
         }) => family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
         Some(Command::Topology { file, out }) => topology_command(&file, &out).map(|()| Done::All),
+        Some(Command::Compare { file, out, quiet }) => {
+            compare_command(&file, &out, quiet).map(|()| Done::All)
+        }
         Some(Command::Merge { dirs, output }) => {
             let r = exosynth::sweep::merge(&dirs, &output)?;
             say!(
@@ -195,6 +198,17 @@ fn analyse(
 ) -> Result<(), Error> {
     let overrides = patient.overrides();
     let text = read_text(file)?;
+    if exosynth::problem::names_topology(&text) {
+        let design = exosynth::problem::parse_mechanism_design(file, &text)?;
+        let name = design.name.clone();
+        let a = exosynth::analysis::analyse_mechanism(design, &overrides)?;
+        let provenance = Provenance::new(analyse_line(file, samples, &overrides), text.as_bytes());
+        let dir = out.join(&name);
+        write_files(&dir, &report::mechanism_analysis_files(&a, &provenance)?)?;
+        say_raw!("{}", report::mechanism_analysis_table(&a));
+        say!("results: {}", dir.display());
+        return Ok(());
+    }
     let problem = parse_leg_problem(file, &text)?;
     let name = problem.name.clone();
     let analysis = analyse_leg(file, problem, samples, &overrides)?;
@@ -220,6 +234,9 @@ fn optimise_command(
     quiet: bool,
 ) -> Result<(), Error> {
     let text = read_text(file)?;
+    if exosynth::problem::names_topology(&text) {
+        return mechanism_command(file, &text, json, seed, evaluations, out, quiet);
+    }
     let mut problem = parse_synthesis_problem(file, &text)?;
     if let Some(s) = seed {
         problem.budget.seed = s;
@@ -268,6 +285,94 @@ fn optimise_command(
         say_raw!(
             "{}",
             tables::ranked_table(&problem.name, &outcome, wall, threads, &dir)
+        );
+    }
+    Ok(())
+}
+
+/// `compare`: every topology's problem for every height and seed, one table and one plot.
+fn compare_command(file: &Path, out: &Path, quiet: bool) -> Result<(), Error> {
+    let text = read_text(file)?;
+    let c = exosynth::problem::parse_compare(file, &text)?;
+    let total = (c.problems.len() * c.heights_mm.len() * c.seeds.len()) as u64;
+    let bar = shown(quiet).then(|| {
+        progress_bar(
+            total,
+            "{spinner} compare [{bar:40}] {pos}/{len} runs, ETA {eta} {msg}",
+        )
+    });
+    let provenance = Provenance::new(
+        format!("exosynth compare {}", file_name(file)),
+        text.as_bytes(),
+    );
+    let runs = exosynth::optimise::compare(&c, &Default::default(), |r| {
+        if let Some(b) = &bar {
+            b.inc(1);
+            b.set_message(format!("{} {} mm seed {}", r.topology, r.height_mm, r.seed));
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let files = report::compare_files(&c, &runs, &provenance, rayon::current_num_threads())?;
+    let dir = out.join(&c.name);
+    write_files(&dir, &files)?;
+    if !quiet {
+        say_raw!("{}", report::compare_table(&c, &runs));
+        say!("results: {}", dir.display());
+    }
+    Ok(())
+}
+
+/// `optimise` on a problem that names a topology file: the mechanism search.
+fn mechanism_command(
+    file: &Path,
+    text: &str,
+    json: bool,
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), Error> {
+    let mut problem = exosynth::problem::parse_mechanism_problem(file, text)?;
+    if let Some(s) = seed {
+        problem.budget.seed = s;
+    }
+    if let Some(e) = evaluations {
+        problem.budget.evaluations = e;
+    }
+    let target = match &problem.goal {
+        exosynth::problem::Goal::Leg { patient, .. } => Some(patient.target()?),
+        exosynth::problem::Goal::Points { .. } => None,
+    };
+    let mut command = format!("exosynth optimise {}", file_name(file));
+    if let Some(s) = seed {
+        command.push_str(&format!(" --seed {s}"));
+    }
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    let provenance = Provenance::new(command, text.as_bytes());
+    let started = Instant::now();
+    let outcome = counted(
+        problem.budget.evaluations,
+        "global search",
+        shown(quiet),
+        |counter| exosynth::optimise::optimise_mechanism(&problem, target.as_ref(), counter),
+    )?;
+    let wall = started.elapsed().as_secs_f64();
+    let files = report::mechanism_files(&problem, &outcome, target.as_ref(), &provenance, wall)?;
+    let dir = out.join(&problem.name);
+    write_files(&dir, &files)?;
+    if quiet {
+        return Ok(());
+    }
+    if json {
+        say!("{}", report::mechanism_json(&outcome));
+    } else {
+        say_raw!(
+            "{}",
+            tables::mechanism_table(&problem, &outcome, wall, &dir)
         );
     }
     Ok(())

@@ -8,19 +8,19 @@
 //! whole turn.
 
 mod phase;
+mod points;
 mod quick;
 mod rank;
 mod shape;
 
 pub use phase::{PhaseFit, best_phase, crank_dirs, phase_units};
+pub use points::{PointScore, PointTarget};
 pub use quick::{QuickFit, QuickScore};
 pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;
-use crate::linkage::leg::{
-    Forward, LegDesign, flexion_curves, hip_flexion_deg, knee_flexion_deg,
-};
+use crate::linkage::leg::{Forward, LegDesign, flexion_curves, hip_flexion_deg, knee_flexion_deg};
 use crate::linkage::{Aligned, CrankGrid, Cycle, Linkage, LinkageError, MAX_JOINTS, TurnCheck};
 use crate::numeric::periodic_minimum;
 use nalgebra::Point2;
@@ -418,10 +418,7 @@ pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target
     );
     let poses: Vec<[Point2<f64>; MAX_JOINTS]> =
         dirs.iter().map(|&d| linkage.pose_at(d).joints).collect();
-    let ankle: Vec<Point2<f64>> = poses
-        .iter()
-        .map(|p| forward.to_human(p[ankle_j]))
-        .collect();
+    let ankle: Vec<Point2<f64>> = poses.iter().map(|p| forward.to_human(p[ankle_j])).collect();
     let hip_deg: Vec<f64> = poses
         .iter()
         .map(|p| hip_flexion_deg(p[hip_j], p[knee_j], forward))

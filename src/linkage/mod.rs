@@ -21,8 +21,8 @@ pub use scalar::Scalar;
 pub use topology::{
     DimensionKind, DyadLimit, Example, Expr, Mechanism, ModeRef, Roles, StepSpec, Topology,
 };
-pub(crate) use turn::{counted_cos, counted_margin};
 pub use turn::{TurnCheck, TurnExtreme};
+pub(crate) use turn::{counted_cos, counted_margin};
 
 use nalgebra::{Point2, Vector2};
 use std::collections::HashMap;

@@ -177,52 +177,57 @@ impl StepSpec {
     /// ```
     pub fn step<S: Scalar>(&self, values: &[S], modes: &[AssemblyMode]) -> Step<S> {
         match self {
-        StepSpec::Fixed { x, y } => Step::Fixed {
-            at: Point2::new(x.eval(values), y.eval(values)),
-        },
-        StepSpec::Crank {
-            pivot,
-            length,
-            phase,
-        } => Step::Crank {
-            pivot: *pivot,
-            length: length.eval(values),
-            phase_rad: phase.eval(values),
-        },
-        StepSpec::Dyad {
-            p,
-            q,
-            r_p,
-            r_q,
-            mode,
-        } => Step::Dyad {
-            p: *p,
-            q: *q,
-            r_p: r_p.eval(values),
-            r_q: r_q.eval(values),
-            mode: mode.of(modes),
-        },
-        StepSpec::OnLink {
-            origin,
-            toward,
-            distance,
-            angle,
-        } => Step::OnLink {
-            origin: *origin,
-            toward: *toward,
-            distance: distance.eval(values),
-            angle_rad: angle.eval(values),
-        },
-        StepSpec::OnLinkAt { origin, toward, x, y } => {
-            let (x, y) = (x.eval(values), y.eval(values));
-            Step::OnLink {
+            StepSpec::Fixed { x, y } => Step::Fixed {
+                at: Point2::new(x.eval(values), y.eval(values)),
+            },
+            StepSpec::Crank {
+                pivot,
+                length,
+                phase,
+            } => Step::Crank {
+                pivot: *pivot,
+                length: length.eval(values),
+                phase_rad: phase.eval(values),
+            },
+            StepSpec::Dyad {
+                p,
+                q,
+                r_p,
+                r_q,
+                mode,
+            } => Step::Dyad {
+                p: *p,
+                q: *q,
+                r_p: r_p.eval(values),
+                r_q: r_q.eval(values),
+                mode: mode.of(modes),
+            },
+            StepSpec::OnLink {
+                origin,
+                toward,
+                distance,
+                angle,
+            } => Step::OnLink {
                 origin: *origin,
                 toward: *toward,
-                distance: (x * x + y * y).sqrt(),
-                angle_rad: y.atan2(x),
+                distance: distance.eval(values),
+                angle_rad: angle.eval(values),
+            },
+            StepSpec::OnLinkAt {
+                origin,
+                toward,
+                x,
+                y,
+            } => {
+                let (x, y) = (x.eval(values), y.eval(values));
+                Step::OnLink {
+                    origin: *origin,
+                    toward: *toward,
+                    distance: (x * x + y * y).sqrt(),
+                    angle_rad: y.atan2(x),
+                }
             }
         }
-    }
     }
 }
 
@@ -240,6 +245,8 @@ pub enum DimensionKind {
     AngleDeg,
     /// A ratio (no unit), such as a pantograph's scale.
     Ratio,
+    /// A signed coordinate, mm: a coupler point's place in its link's frame.
+    Coordinate,
 }
 
 /// The joints and lengths a leg exoskeleton aligns with the wearer.
@@ -306,10 +313,7 @@ impl Topology {
     /// assert_eq!(steps.as_slice(), d.steps().as_slice());
     /// ```
     pub fn steps<S: Scalar>(&self, values: &[S], modes: &[AssemblyMode]) -> Vec<Step<S>> {
-        self.steps
-            .iter()
-            .map(|s| s.step(values, modes))
-            .collect()
+        self.steps.iter().map(|s| s.step(values, modes)).collect()
     }
 
     /// The dyads a rule of [`DyadLimit::KneeBand`] bounds, as a bit set over the dyads in step
@@ -354,6 +358,30 @@ impl Topology {
         let steps = self.steps(&zeros, &modes);
         let links = super::links_of(&steps).ok()?;
         Some(super::grubler(&links, self.joints.len()))
+    }
+
+    /// Its moving links and revolute joints (a pin joining k links counts k - 1), as the
+    /// seed paper counts its leg: 5 links, 7 joints.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
+    /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
+    /// assert_eq!(t.counts(), Some((5, 7)));
+    /// ```
+    pub fn counts(&self) -> Option<(usize, usize)> {
+        let zeros = vec![0.0; self.dimensions.len()];
+        let modes = vec![AssemblyMode::Plus; self.modes.len()];
+        let links = super::links_of(&self.steps(&zeros, &modes)).ok()?;
+        let pins: usize = (0..self.joints.len())
+            .map(|j| {
+                links
+                    .iter()
+                    .filter(|l| l.contains(&j))
+                    .count()
+                    .saturating_sub(1)
+            })
+            .sum();
+        Some((links.len() - 1, pins))
     }
 
     /// The dimensions' names, in value order.

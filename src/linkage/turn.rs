@@ -145,7 +145,12 @@ impl Linkage {
     /// assert_eq!(second.transmission.dyad, 1);
     /// assert!(second.transmission.value >= all.transmission.value);
     /// ```
-    pub fn check_turn_counting(&self, grid: &CrankGrid, cycle: &Cycle, knee_band: u32) -> TurnCheck {
+    pub fn check_turn_counting(
+        &self,
+        grid: &CrankGrid,
+        cycle: &Cycle,
+        knee_band: u32,
+    ) -> TurnCheck {
         let nd = cycle.dyad_count();
         let solve = |theta: f64| self.pose_at_angle(theta).dyads;
         if nd == 0 || grid.is_empty() {

@@ -1,13 +1,13 @@
 //! The global stage: restarts of differential evolution per start, shared out by a
 //! [`Schedule`], each stopped when it stagnates.
 
+use super::DeError;
 use super::{
     Aggregate, Candidate, Case, DifferentialEvolution, GlobalCost, Layout, MAX_CASES, RunResult,
     Schedule, StageReport, starts,
 };
 use crate::Error;
 use crate::problem::SynthesisProblem;
-use super::DeError;
 use argmin::core::{CostFunction, Executor, TerminationReason, TerminationStatus};
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
@@ -21,7 +21,7 @@ const POPULATION_PER_DIMENSION: usize = 5;
 /// many generations.
 const STAGNATION_GENERATIONS: usize = 30;
 /// In rank-key units: mm of path RMS, or deg + mm of shortfall.
-const STAGNATION_TOLERANCE: f64 = 0.01;
+pub(super) const STAGNATION_TOLERANCE: f64 = 0.01;
 /// A wave whose restarts would get fewer generations than this is not started.
 const MIN_GENERATIONS: u64 = 40;
 
@@ -93,7 +93,10 @@ pub(super) fn global_stage(
             history: s.history,
         })
         .collect();
-    Ok((stages, pool.into_iter().map(|(_, si, x)| (starts[si], x)).collect()))
+    Ok((
+        stages,
+        pool.into_iter().map(|(_, si, x)| (starts[si], x)).collect(),
+    ))
 }
 
 /// What the restarts of one start did, summed.
@@ -167,6 +170,7 @@ pub(super) struct RestartSpec<'a> {
     population: usize,
     seed: u64,
     deadline: Option<Instant>,
+    tolerance: f64,
 }
 
 impl Restart {
@@ -184,11 +188,18 @@ impl Restart {
             population,
             seed,
             deadline,
+            tolerance: STAGNATION_TOLERANCE,
         }
     }
 }
 
 impl RestartSpec<'_> {
+    /// The same restart, stopped when its best improved by at most `tolerance` (in key
+    /// units) over the stagnation window.
+    pub(super) fn with_tolerance(self, tolerance: f64) -> Self {
+        RestartSpec { tolerance, ..self }
+    }
+
     /// Runs differential evolution on `cost` until it stagnates, spends `cap` evaluations or
     /// meets the deadline; `member` (a known design) joins its first population.
     pub(super) fn run<C>(
@@ -203,7 +214,7 @@ impl RestartSpec<'_> {
         let solver = |e: DeError| Error::Solver(e.to_string());
         let mut de = DifferentialEvolution::new(self.bounds.to_vec(), self.seed)
             .and_then(|d| d.with_population_size(self.population))
-            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, STAGNATION_TOLERANCE))
+            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, self.tolerance))
             .map_err(solver)?;
         for &i in self.periodic {
             de = de.with_periodic(i).map_err(solver)?;

@@ -22,20 +22,27 @@
 //! better one in the same modes are dropped as duplicates. The best by the full metrics, the
 //! best by the stage's own key and the seeds are refined by SQP.
 
+pub mod compare;
 mod de;
 pub mod family;
 pub mod frames;
 mod global;
 mod inner;
+mod mechanism;
 mod qp;
 mod refine;
 mod refine_device;
 mod restarts;
 
 pub use crate::problem::Aggregate;
+pub use compare::{CompareRun, compare};
 pub use de::{DeError, DifferentialEvolution};
 pub use family::{FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_with};
 pub(crate) use inner::{polish_device, settle};
+pub use mechanism::{
+    MechanismOutcome, MechanismScore, MechanismStage, MechanismStart, RankedMechanism,
+    mechanism_starts, optimise_mechanism,
+};
 pub use refine::{Refinement, refine};
 pub(crate) use refine_device::refine_device;
 pub use restarts::{RunResult, Schedule};

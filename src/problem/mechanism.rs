@@ -390,7 +390,12 @@ pub fn parse_mechanism_problem(
             };
             let sizes = patient.patient()?;
             let modules = raw.modules.as_ref().ok_or_else(|| {
-                ProblemError::new(file, None, Some("modules"), "missing: the femur and tibia modules' ranges")
+                ProblemError::new(
+                    file,
+                    None,
+                    Some("modules"),
+                    "missing: the femur and tibia modules' ranges",
+                )
             })?;
             let femur = &topology.dimensions[roles.femur].0;
             let tibia = &topology.dimensions[roles.tibia].0;
@@ -399,14 +404,21 @@ pub fn parse_mechanism_problem(
                     return Err(cx.err(
                         modules.span(),
                         &format!("modules.{k}"),
-                        format!("{}'s modules are {femur} (femur) and {tibia} (tibia)", topology.name),
+                        format!(
+                            "{}'s modules are {femur} (femur) and {tibia} (tibia)",
+                            topology.name
+                        ),
                     ));
                 }
             }
             let range = |name: &str, need: f64, what: &str| -> Result<(f64, f64), ProblemError> {
                 let key = format!("modules.{name}");
                 let v = modules.get_ref().get(name).ok_or_else(|| {
-                    cx.err(modules.span(), &key, "missing: the module's range [lo, hi], mm".into())
+                    cx.err(
+                        modules.span(),
+                        &key,
+                        "missing: the module's range [lo, hi], mm".into(),
+                    )
                 })?;
                 let (lo, hi) = cx.pair(&key, v)?;
                 if !(lo..=hi).contains(&need) {
@@ -444,13 +456,13 @@ pub fn parse_mechanism_problem(
 
 /// A point goal: its CSV (x, y and, for prescribed timing, crank_deg), its timing and its
 /// constraints.
-fn points_goal(
-    cx: Ctx,
-    t: &Spanned<RawTarget>,
-    topology: &Topology,
-) -> Result<Goal, ProblemError> {
+fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<Goal, ProblemError> {
     let raw = t.get_ref();
-    let path = cx.file.parent().unwrap_or(Path::new("")).join(raw.points.get_ref());
+    let path = cx
+        .file
+        .parent()
+        .unwrap_or(Path::new(""))
+        .join(raw.points.get_ref());
     let text = std::fs::read_to_string(&path).map_err(|e| {
         cx.err(
             raw.points.span(),
@@ -486,7 +498,11 @@ fn points_goal(
     };
     let ci = col("crank_deg");
     if prescribed && ci.is_none() {
-        return Err(bad(1, "header", "prescribed timing needs a crank_deg column".into()));
+        return Err(bad(
+            1,
+            "header",
+            "prescribed timing needs a crank_deg column".into(),
+        ));
     }
     let (mut points, mut cranks) = (Vec::new(), Vec::new());
     for row in reader.records() {
@@ -508,7 +524,11 @@ fn points_goal(
         }
     }
     if points.len() < 2 {
-        return Err(bad(1, "points", format!("give at least 2 points, got {}", points.len())));
+        return Err(bad(
+            1,
+            "points",
+            format!("give at least 2 points, got {}", points.len()),
+        ));
     }
     let timing = if prescribed {
         if raw.step_deg.is_some() {
@@ -525,10 +545,18 @@ fn points_goal(
                 step_rad: s.get_ref().to_radians(),
             },
             Some(s) => {
-                return Err(cx.err(s.span(), "target.step_deg", "must be a finite number other than 0".into()));
+                return Err(cx.err(
+                    s.span(),
+                    "target.step_deg",
+                    "must be a finite number other than 0".into(),
+                ));
             }
             None => {
-                return Err(cx.err(t.span(), "target.step_deg", "missing: uniform timing needs the crank step between points".into()));
+                return Err(cx.err(
+                    t.span(),
+                    "target.step_deg",
+                    "missing: uniform timing needs the crank step between points".into(),
+                ));
             }
         }
     };

@@ -3,9 +3,11 @@
 
 mod adjustment;
 pub mod cohort;
+mod compare;
 pub mod family;
 mod leg_file;
 mod mechanism;
+mod mechanism_design;
 mod patient;
 mod sections;
 mod seeds;
@@ -14,9 +16,11 @@ mod topology_file;
 
 pub use adjustment::{Adjustment, SLIDING};
 pub use cohort::SweepPatient;
+pub use compare::{Compare, parse_compare};
 pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use mechanism::{Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem};
+pub use mechanism_design::{DesignGoal, MechanismDesign, parse_mechanism_design};
 pub use patient::{GaitSource, PatientSpec};
 pub use seeds::{SeedDesign, SeedDesigns};
 pub use synthesis::{

@@ -62,7 +62,11 @@ impl Ctx<'_> {
     }
 
     /// Bounds `[lo, hi]`: two finite numbers, `lo <= hi`.
-    pub(super) fn pair(&self, key: &str, v: &Spanned<Vec<f64>>) -> Result<(f64, f64), ProblemError> {
+    pub(super) fn pair(
+        &self,
+        key: &str,
+        v: &Spanned<Vec<f64>>,
+    ) -> Result<(f64, f64), ProblemError> {
         match v.get_ref().as_slice() {
             [lo, hi] if lo.is_finite() && hi.is_finite() => {
                 if lo > hi {
@@ -84,11 +88,9 @@ impl Ctx<'_> {
         match v.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {
             None | Some(("+x", _)) => Ok(Forward::PlusX),
             Some(("-x", _)) => Ok(Forward::MinusX),
-            Some((other, span)) => Err(self.err(
-                span,
-                "forward",
-                format!("\"+x\" or \"-x\", got {other:?}"),
-            )),
+            Some((other, span)) => {
+                Err(self.err(span, "forward", format!("\"+x\" or \"-x\", got {other:?}")))
+            }
         }
     }
 
@@ -97,7 +99,11 @@ impl Ctx<'_> {
         match v {
             None => Ok(3.0),
             Some(v) if v.get_ref().is_finite() && *v.get_ref() > 0.0 => Ok(*v.get_ref()),
-            Some(v) => Err(self.err(v.span(), "omega_rad_s", "must be a finite number > 0".into())),
+            Some(v) => Err(self.err(
+                v.span(),
+                "omega_rad_s",
+                "must be a finite number > 0".into(),
+            )),
         }
     }
 
@@ -130,7 +136,10 @@ impl Ctx<'_> {
     }
 
     /// `[constraints]`, each value defaulting to [`Constraints::default`].
-    pub(super) fn constraints(&self, raw: Option<&RawConstraints>) -> Result<Constraints, ProblemError> {
+    pub(super) fn constraints(
+        &self,
+        raw: Option<&RawConstraints>,
+    ) -> Result<Constraints, ProblemError> {
         let d = Constraints::default();
         let Some(c) = raw else { return Ok(d) };
         let num = |key: &str, v: &Option<Spanned<f64>>, default: f64| match v {
@@ -233,7 +242,10 @@ impl Ctx<'_> {
             gait: match &p.gait {
                 None => GaitSource::Normative,
                 Some(g) => GaitSource::File(
-                    self.file.parent().unwrap_or(Path::new("")).join(g.get_ref()),
+                    self.file
+                        .parent()
+                        .unwrap_or(Path::new(""))
+                        .join(g.get_ref()),
                 ),
             },
             reference: match &p.thigh_reference {

@@ -33,6 +33,7 @@ struct RawDimensions {
     points: Option<Vec<String>>,
     angles_deg: Option<Vec<String>>,
     ratios: Option<Vec<String>>,
+    coordinates: Option<Vec<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -129,7 +130,11 @@ fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> 
                         return Err(format!("`{f}` needs its argument in parentheses"));
                     }
                     let arg = Box::new(self.factor()?);
-                    Ok(if f == "cos" { Expr::Cos(arg) } else { Expr::Sin(arg) })
+                    Ok(if f == "cos" {
+                        Expr::Cos(arg)
+                    } else {
+                        Expr::Sin(arg)
+                    })
                 }
                 t => match t.parse::<f64>() {
                     Ok(x) if x.is_finite() => Ok(Expr::Num(x)),
@@ -188,7 +193,7 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     let err = |span: std::ops::Range<usize>, key: String, reason: String| {
         ProblemError::new(file, at(span), Some(&key), reason)
     };
-    // Dimensions, in value order: lengths, then each point's x and y, then angles.
+    // Dimensions, in value order: lengths, each point's x and y, angles, ratios, coordinates.
     let mut dimensions = Vec::new();
     for n in raw.dimensions.lengths.iter().flatten() {
         dimensions.push((n.clone(), DimensionKind::Length));
@@ -202,6 +207,9 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     }
     for n in raw.dimensions.ratios.iter().flatten() {
         dimensions.push((n.clone(), DimensionKind::Ratio));
+    }
+    for n in raw.dimensions.coordinates.iter().flatten() {
+        dimensions.push((n.clone(), DimensionKind::Coordinate));
     }
     let mut dims = HashMap::new();
     for (i, (n, _)) in dimensions.iter().enumerate() {
@@ -294,14 +302,11 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
                     y: Expr::Dim(dims[&format!("{p}.y")]),
                 },
                 toml::Value::Array(a) if a.len() == 2 => {
-                    let coord = |v: &toml::Value| match v {
-                        toml::Value::Float(x) => Some(Expr::Num(*x)),
-                        toml::Value::Integer(x) => Some(Expr::Num(*x as f64)),
-                        _ => None,
-                    };
-                    match (coord(&a[0]), coord(&a[1])) {
-                        (Some(x), Some(y)) => StepSpec::Fixed { x, y },
-                        _ => return Err(err(f.span(), key("fixed"), "give [x, y] in mm".into())),
+                    // numbers, or expressions of the dimensions (a pivot placed from another)
+                    let wrap = |v: &toml::Value| Spanned::new(f.span(), v.clone());
+                    StepSpec::Fixed {
+                        x: number(&wrap(&a[0]), key("fixed"))?,
+                        y: number(&wrap(&a[1]), key("fixed"))?,
                     }
                 }
                 _ => {
@@ -362,17 +367,19 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
                     ));
                 }
             };
-            limits.push(match j.limit.as_ref().map(|l| (l.get_ref().as_str(), l.span())) {
-                None | Some(("transmission", _)) => DyadLimit::Transmission,
-                Some(("knee-band", _)) => DyadLimit::KneeBand,
-                Some((other, sp)) => {
-                    return Err(err(
-                        sp,
-                        key("limit"),
-                        format!("\"transmission\" or \"knee-band\", got {other:?}"),
-                    ));
-                }
-            });
+            limits.push(
+                match j.limit.as_ref().map(|l| (l.get_ref().as_str(), l.span())) {
+                    None | Some(("transmission", _)) => DyadLimit::Transmission,
+                    Some(("knee-band", _)) => DyadLimit::KneeBand,
+                    Some((other, sp)) => {
+                        return Err(err(
+                            sp,
+                            key("limit"),
+                            format!("\"transmission\" or \"knee-band\", got {other:?}"),
+                        ));
+                    }
+                },
+            );
             StepSpec::Dyad {
                 p,
                 q,
@@ -458,8 +465,8 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
         ));
     }
     let roles_of = |spanned: &Spanned<RawRoles>| -> Result<Roles, ProblemError> {
-            let roles_span = spanned.span();
-            let r = spanned.get_ref();
+        let roles_span = spanned.span();
+        let r = spanned.get_ref();
         let role_joint = |v: &Option<Spanned<String>>, k: &str| -> Result<JointId, ProblemError> {
             let v = v.as_ref().ok_or_else(|| {
                 err(

@@ -2,18 +2,25 @@
 //! [`ResultFile`]s; [`crate::store`] commits them. The library never prints: the tables a
 //! command shows are rendered here too, as text.
 
+mod compare;
 mod family;
 mod gait;
 mod leg;
+mod mechanism;
 pub mod plots;
 pub mod records;
 mod synthesis;
 pub mod tables;
 mod topology;
 
+pub use compare::{compare_csv, compare_files, compare_table};
 pub use family::{device_record, family_files, family_manifest, frames_files, frames_manifest};
 pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
+pub use mechanism::{
+    TOPOLOGY_FILE, mechanism_analysis_files, mechanism_analysis_table, mechanism_designs_csv,
+    mechanism_files, mechanism_json,
+};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
 pub use topology::topology_files;
 

@@ -133,7 +133,7 @@ pub(crate) fn design_toml(
 }
 
 /// A float as TOML: always with a decimal point or exponent, shortest round-trip digits.
-fn toml_float(v: f64) -> String {
+pub(crate) fn toml_float(v: f64) -> String {
     let s = format!("{v:?}");
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
         s

@@ -348,7 +348,12 @@ pub fn topology_table(t: &crate::linkage::Topology) -> String {
     let banded: Vec<&str> = t
         .limits
         .iter()
-        .zip(t.steps.iter().enumerate().filter(|(_, s)| matches!(s, StepSpec::Dyad { .. })))
+        .zip(
+            t.steps
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| matches!(s, StepSpec::Dyad { .. })),
+        )
         .filter(|(l, _)| **l == crate::linkage::DyadLimit::KneeBand)
         .map(|(_, (j, _))| name(j))
         .collect();
@@ -359,5 +364,61 @@ pub fn topology_table(t: &crate::linkage::Topology) -> String {
             banded.join(", ")
         );
     }
+    s
+}
+
+/// The summary of a mechanism search: its best designs' objectives and, for a leg, ranges and
+/// transmission; then where the files are.
+pub fn mechanism_table(
+    problem: &crate::problem::MechanismProblem,
+    outcome: &crate::optimise::MechanismOutcome,
+    wall_s: f64,
+    dir: &Path,
+) -> String {
+    use crate::optimise::MechanismScore;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} ({}): {} evaluations in {:.1} s",
+        problem.name, problem.topology.name, outcome.evaluations, wall_s
+    );
+    for (i, d) in outcome.designs.iter().enumerate() {
+        let state = if d.feasible() {
+            "feasible".to_string()
+        } else {
+            format!("MISSES by {:.3}", d.violation)
+        };
+        let modes: Vec<String> = d
+            .mechanism
+            .modes
+            .iter()
+            .map(|m| format!("{:+}", m.as_int()))
+            .collect();
+        match &d.score {
+            MechanismScore::Leg(m) => {
+                let _ = writeln!(
+                    s,
+                    "  {:>2}. path RMS {:>7.2} mm  hip {:>5.1} deg  knee {:>5.1} deg  transmission {:>5.1} deg  modes {}  {state}",
+                    i + 1,
+                    m.path_rms_mm,
+                    m.hip_rom_deg,
+                    m.knee_rom_deg,
+                    m.min_transmission_deg,
+                    modes.join(" ")
+                );
+            }
+            MechanismScore::Points { sum_sq, start_rad } => {
+                let _ = writeln!(
+                    s,
+                    "  {:>2}. sum of squares {:.6e}  first crank angle {:>6.2} deg  modes {}  {state}",
+                    i + 1,
+                    sum_sq,
+                    start_rad.to_degrees(),
+                    modes.join(" ")
+                );
+            }
+        }
+    }
+    let _ = writeln!(s, "results: {}", dir.display());
     s
 }

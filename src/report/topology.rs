@@ -35,6 +35,7 @@ pub fn topology_files(
             DimensionKind::PointX | DimensionKind::PointY => ("point", *v),
             DimensionKind::AngleDeg => ("angle_deg", v.to_degrees()),
             DimensionKind::Ratio => ("ratio", *v),
+            DimensionKind::Coordinate => ("coordinate", *v),
         };
         let _ = writeln!(csv, "{name},{kind},{v}");
     }

@@ -1,0 +1,573 @@
+//! The optimiser for any topology file: the same global stage as the paper's leg (restarts of
+//! differential evolution per start, shared out by a [`Schedule`], feasibility rules), then
+//! the best distinct designs re-ranked by their full scores and polished by Nelder-Mead on
+//! those scores (argmin). One code path serves every topology, so that topologies compared
+//! under it are compared under the same rules.
+//!
+//! A leg goal searches the free dimensions and the phase offset, with the modules set to the
+//! patient; its full score is [`crate::fit::evaluate_aligned`] (continuous timing, extremes
+//! refined between samples). A point goal searches the free dimensions and, for uniform
+//! timing, the first point's crank angle; its score is exact at the points.
+
+use super::global::{Restart, summarise};
+use super::{RunResult, SAMPLING_SLACK, Schedule};
+use crate::Error;
+use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
+use crate::gait::Target;
+use crate::linkage::{Aligned, AssemblyMode, Linkage, Mechanism};
+use crate::problem::{Goal, MechanismProblem, Timing};
+use argmin::core::{CostFunction, Error as ArgminError, Executor};
+use argmin::solver::neldermead::NelderMead;
+use rayon::prelude::*;
+use std::cell::RefCell;
+use std::f64::consts::TAU;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// Population of each restart, per searched dimension (at least 20 in all).
+const POPULATION_PER_DIMENSION: usize = 5;
+/// A wave whose restarts would get fewer generations than this is not started.
+const MIN_GENERATIONS: u64 = 40;
+/// Distinct designs polished, chosen by the full score and by the global stage's key.
+const POLISHED: usize = 4;
+/// Nelder-Mead iterations per polish at most.
+const POLISH_ITERATIONS: u64 = 400;
+/// Designs closer than this (in the unit box of the bounds) are the same design.
+const DISTINCT: f64 = 0.05;
+
+/// One start of a mechanism search: a mode per dyad choice and, for a leg, the crank
+/// direction against gait phase.
+///
+/// ```
+/// use exosynth::optimise::MechanismStart;
+/// use exosynth::linkage::AssemblyMode::*;
+/// let s = MechanismStart { modes: vec![Minus], direction: 1, seed: 0 };
+/// assert_eq!(s.label(&["mode_F".to_string()]), "mode_F -1, direction +1");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MechanismStart {
+    /// The modes, in the topology's order.
+    pub modes: Vec<AssemblyMode>,
+    /// Crank direction against gait phase (+1 for a point goal).
+    pub direction: i8,
+    /// The start's seed.
+    pub seed: u64,
+}
+
+impl MechanismStart {
+    /// A readable name, given the topology's mode names.
+    pub fn label(&self, names: &[String]) -> String {
+        let mut parts: Vec<String> = names
+            .iter()
+            .zip(&self.modes)
+            .map(|(n, m)| format!("{n} {:+}", m.as_int()))
+            .collect();
+        parts.push(format!("direction {:+}", self.direction));
+        parts.join(", ")
+    }
+}
+
+/// How a mechanism design scores.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MechanismScore {
+    /// A leg's full metrics.
+    Leg(Metrics),
+    /// A point target's score, and the crank angle of the first point (rad).
+    Points {
+        /// Sum of squared distances.
+        sum_sq: f64,
+        /// Crank angle of the first point, rad.
+        start_rad: f64,
+    },
+}
+
+/// A design of a mechanism search, with its score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankedMechanism {
+    /// The design.
+    pub mechanism: Mechanism,
+    /// Its score.
+    pub score: MechanismScore,
+    /// Total constraint shortfall (0 when feasible).
+    pub violation: f64,
+}
+
+impl RankedMechanism {
+    /// The objective: path RMS (mm) for a leg, the sum of squares for points.
+    pub fn objective(&self) -> f64 {
+        match &self.score {
+            MechanismScore::Leg(m) => m.path_rms_mm,
+            MechanismScore::Points { sum_sq, .. } => *sum_sq,
+        }
+    }
+
+    /// Its rank: shortfall, then objective.
+    pub fn rank(&self) -> Rank {
+        Rank::new(self.objective(), self.violation)
+    }
+
+    /// True when every constraint holds.
+    pub fn feasible(&self) -> bool {
+        self.violation <= 0.0
+    }
+}
+
+/// What one start of a mechanism search did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MechanismStage {
+    /// The start.
+    pub start: MechanismStart,
+    /// Objective evaluations it spent.
+    pub evaluations: u64,
+    /// Why its restarts stopped.
+    pub stopped: String,
+    /// Its best rank by the stage's key.
+    pub best: Rank,
+}
+
+/// Everything a mechanism search produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MechanismOutcome {
+    /// The distinct designs, best first, at most `budget.keep`.
+    pub designs: Vec<RankedMechanism>,
+    /// One report per start.
+    pub stages: Vec<MechanismStage>,
+    /// Evaluations of the global stage and the polish.
+    pub evaluations: u64,
+}
+
+/// The starts of a mechanism problem: every combination of its modes' candidates, and both
+/// crank directions for a leg.
+///
+/// ```
+/// use exosynth::optimise::mechanism_starts;
+/// # let path = "problems/four-bar-leg-synthesis.toml";
+/// let p = exosynth::problem::parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// assert_eq!(mechanism_starts(&p).len(), 4); // mode_F searched, two directions
+/// ```
+pub fn mechanism_starts(problem: &MechanismProblem) -> Vec<MechanismStart> {
+    let mut combos: Vec<Vec<AssemblyMode>> = vec![Vec::new()];
+    for choice in &problem.modes {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                choice.candidates().into_iter().map(move |m| {
+                    let mut c = c.clone();
+                    c.push(m);
+                    c
+                })
+            })
+            .collect();
+    }
+    let directions: &[i8] = match problem.goal {
+        Goal::Leg { .. } => &[1, -1],
+        Goal::Points { .. } => &[1],
+    };
+    let mut out = Vec::new();
+    for modes in combos {
+        for &direction in directions {
+            // as the leg's starts: a large odd multiplier keeps neighbouring seeds apart
+            let seed = problem
+                .budget
+                .seed
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .wrapping_add(out.len() as u64);
+            out.push(MechanismStart {
+                modes: modes.clone(),
+                direction,
+                seed,
+            });
+        }
+    }
+    out
+}
+
+/// The goal, prepared: the leg's quick fit and full target, or the point target.
+enum Prepared<'a> {
+    Leg {
+        quick: QuickFit,
+        target: &'a Target,
+        at: Aligned,
+        modules: (f64, f64),
+    },
+    Points {
+        target: PointTarget,
+        uniform: bool,
+    },
+}
+
+/// The objective of one start: a searched vector in, a rank key out, by the stage's score
+/// (`full` false) or by the full one.
+struct MechanismCost<'a> {
+    problem: &'a MechanismProblem,
+    goal: &'a Prepared<'a>,
+    start: MechanismStart,
+    bounds: &'a [(f64, f64)],
+    linkage: RefCell<(Linkage, Mechanism)>,
+    full: bool,
+    counter: &'a AtomicU64,
+}
+
+impl<'a> MechanismCost<'a> {
+    fn new(
+        problem: &'a MechanismProblem,
+        goal: &'a Prepared<'a>,
+        start: MechanismStart,
+        bounds: &'a [(f64, f64)],
+        full: bool,
+        counter: &'a AtomicU64,
+    ) -> Result<Self, Error> {
+        // A valid linkage of the topology to write every candidate into: the bounds'
+        // midpoints (only the topology's structure matters here).
+        let mid: Vec<f64> = bounds.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect();
+        let mechanism = design_of(problem, goal, &start, &mid);
+        let linkage = mechanism.linkage().map_err(|e| {
+            Error::Solver(format!(
+                "{} does not build at the middle of the bounds: {e}",
+                problem.topology.name
+            ))
+        })?;
+        Ok(MechanismCost {
+            problem,
+            goal,
+            start,
+            bounds,
+            linkage: RefCell::new((linkage, mechanism)),
+            full,
+            counter,
+        })
+    }
+
+    /// The rank of a searched vector (clamped into the bounds, as Nelder-Mead may step out).
+    fn rank(&self, x: &[f64]) -> Rank {
+        let mut cell = self.linkage.borrow_mut();
+        let (linkage, mechanism) = &mut *cell;
+        let nfree = self.problem.free_bounds().len();
+        let clamped: Vec<f64> = x
+            .iter()
+            .zip(self.bounds)
+            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+            .collect();
+        let modules = match self.goal {
+            Prepared::Leg { modules, .. } => *modules,
+            Prepared::Points { .. } => (0.0, 0.0),
+        };
+        self.problem
+            .write_values(&clamped[..nfree], modules, &mut mechanism.values);
+        mechanism.retune(linkage);
+        self.counter.fetch_add(1, Ordering::Relaxed);
+        let last = clamped.get(nfree).copied().unwrap_or(0.0);
+        match self.goal {
+            Prepared::Leg {
+                quick, target, at, ..
+            } => {
+                if self.full {
+                    let fit = evaluate_aligned(linkage, *at, mechanism.forward, target);
+                    Rank::new(
+                        fit.metrics.path_rms_mm,
+                        leg_violation(self.problem, &fit.metrics),
+                    )
+                } else {
+                    quick
+                        .score_aligned(linkage, *at, mechanism.forward, last, self.start.direction)
+                        .rank()
+                }
+            }
+            Prepared::Points { target, uniform } => {
+                let start = if *uniform { last } else { 0.0 };
+                target
+                    .score(
+                        linkage,
+                        self.problem.topology.trace,
+                        &mechanism.values,
+                        start,
+                    )
+                    .rank()
+            }
+        }
+    }
+}
+
+impl CostFunction for MechanismCost<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
+        Ok(self.rank(x).key())
+    }
+}
+
+/// A leg design's shortfall by its full metrics and the problem's constraints.
+fn leg_violation(problem: &MechanismProblem, m: &Metrics) -> f64 {
+    match &problem.goal {
+        Goal::Leg { constraints, .. } => constraints.violation(&m.constraint_values()),
+        Goal::Points { .. } => 0.0,
+    }
+}
+
+/// The design of a searched vector in a start.
+fn design_of(
+    problem: &MechanismProblem,
+    goal: &Prepared,
+    start: &MechanismStart,
+    x: &[f64],
+) -> Mechanism {
+    let nfree = problem.free_bounds().len();
+    let mut values = vec![0.0; problem.dimensions.len()];
+    let modules = match goal {
+        Prepared::Leg { modules, .. } => *modules,
+        Prepared::Points { .. } => (0.0, 0.0),
+    };
+    problem.write_values(&x[..nfree.min(x.len())], modules, &mut values);
+    Mechanism {
+        topology: problem.topology.clone(),
+        values,
+        modes: start.modes.clone(),
+        forward: problem.forward,
+        omega_rad_s: problem.omega_rad_s,
+    }
+}
+
+/// Runs the search of a mechanism problem. A leg goal needs its patient's `target`; a point
+/// goal ignores it. `progress` counts evaluations (for a progress bar) and does not change the
+/// outcome, which is the same on one thread or many.
+///
+/// ```no_run
+/// use exosynth::optimise::optimise_mechanism;
+/// let path = "problems/four-bar-leg-synthesis.toml";
+/// let p = exosynth::problem::parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let target = match &p.goal { exosynth::problem::Goal::Leg { patient, .. } => patient.target().unwrap(), _ => unreachable!() };
+/// let out = optimise_mechanism(&p, Some(&target), &Default::default()).unwrap();
+/// assert!(out.designs[0].feasible());
+/// ```
+pub fn optimise_mechanism(
+    problem: &MechanismProblem,
+    target: Option<&Target>,
+    progress: &AtomicU64,
+) -> Result<MechanismOutcome, Error> {
+    let mut bounds = problem.free_bounds();
+    let nfree = bounds.len();
+    let (goal, periodic) = match (&problem.goal, target) {
+        (
+            Goal::Leg {
+                patient,
+                constraints,
+                ..
+            },
+            Some(target),
+        ) => {
+            let sizes = patient.patient()?;
+            let at = problem.topology.aligned().ok_or_else(|| {
+                Error::Solver(format!("{} has no [roles]", problem.topology.name))
+            })?;
+            bounds.push((0.0, TAU));
+            (
+                Prepared::Leg {
+                    quick: QuickFit::new(target, constraints.tightened(SAMPLING_SLACK)),
+                    target,
+                    at,
+                    modules: (sizes.thigh_mm, sizes.shank_mm),
+                },
+                vec![nfree],
+            )
+        }
+        (Goal::Leg { .. }, None) => {
+            return Err(Error::Solver(
+                "a leg goal needs its patient's target".into(),
+            ));
+        }
+        (
+            Goal::Points {
+                points,
+                timing,
+                grashof,
+                ..
+            },
+            _,
+        ) => {
+            let (t, uniform) = match timing {
+                Timing::Prescribed(a) => {
+                    (PointTarget::prescribed(points.clone(), a.clone()), false)
+                }
+                Timing::Uniform { step_rad } => {
+                    bounds.push((0.0, TAU));
+                    (PointTarget::uniform(points.clone(), *step_rad), true)
+                }
+            };
+            let t = match grashof {
+                Some(g) => t.with_grashof(*g),
+                None => t,
+            };
+            let periodic = if uniform { vec![nfree] } else { vec![] };
+            (Prepared::Points { target: t, uniform }, periodic)
+        }
+    };
+    let starts = mechanism_starts(problem);
+    let population = (POPULATION_PER_DIMENSION * bounds.len()).max(20);
+    let schedule = Schedule {
+        min_run: MIN_GENERATIONS * population as u64,
+        ..Schedule::new(problem.budget.evaluations)
+    };
+    let deadline = problem
+        .budget
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    // A point goal's sums of squares are tiny: its restarts stop on a far smaller change.
+    let tolerance = match goal {
+        Prepared::Leg { .. } => super::global::STAGNATION_TOLERANCE,
+        Prepared::Points { .. } => 1e-12,
+    };
+    let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
+        let start = starts[si].clone();
+        let seed = start
+            .seed
+            .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
+        let cost = MechanismCost::new(problem, &goal, start, &bounds, false, progress)?;
+        Restart::spec(&bounds, &periodic, population, seed, deadline)
+            .with_tolerance(tolerance)
+            .run(cost, None, cap)
+    };
+    let done = schedule.run(starts.len(), deadline, run)?;
+    let (summaries, pool) = summarise(&done, starts.len());
+    let mut evaluations: u64 = summaries.iter().map(|s| s.evaluations).sum();
+    let stages: Vec<MechanismStage> = starts
+        .iter()
+        .zip(summaries)
+        .map(|(start, s)| MechanismStage {
+            start: start.clone(),
+            evaluations: s.evaluations,
+            stopped: s.stopped,
+            best: Rank::from_key(s.best),
+        })
+        .collect();
+    // Full scores of the pool, in parallel, order kept.
+    let full = |(si, x): (usize, Vec<f64>)| -> Result<(usize, Vec<f64>, Rank), Error> {
+        let cost = MechanismCost::new(problem, &goal, starts[si].clone(), &bounds, true, progress)?;
+        let rank = cost.rank(&x);
+        Ok((si, x, rank))
+    };
+    let by_stage: Vec<(usize, Vec<f64>, Rank)> = pool
+        .into_par_iter()
+        .map(|(_, si, x)| full((si, x)))
+        .collect::<Result<_, _>>()?;
+    let mut ranked = by_stage.clone();
+    ranked.sort_by_key(|a| a.2);
+    let spans: Vec<f64> = bounds.iter().map(|(lo, hi)| (hi - lo).max(1e-12)).collect();
+    let distinct = |kept: &[(usize, Vec<f64>, Rank)], cand: &(usize, Vec<f64>, Rank)| {
+        !kept.iter().any(|(s, x, _)| {
+            starts[*s].modes == starts[cand.0].modes
+                && x.iter()
+                    .zip(&cand.1)
+                    .zip(&spans)
+                    .map(|((a, b), span)| ((a - b) / span).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    < DISTINCT
+        })
+    };
+    let pick = |list: Vec<(usize, Vec<f64>, Rank)>, count: usize| {
+        let mut kept: Vec<(usize, Vec<f64>, Rank)> = Vec::new();
+        for cand in list {
+            if distinct(&kept, &cand) {
+                kept.push(cand);
+            }
+            if kept.len() == count {
+                break;
+            }
+        }
+        kept
+    };
+    // Nelder-Mead on the full score from the best distinct designs by either score.
+    let mut to_polish = Vec::new();
+    for cand in pick(ranked.clone(), POLISHED)
+        .into_iter()
+        .chain(pick(by_stage, POLISHED))
+    {
+        if distinct(&to_polish, &cand) {
+            to_polish.push(cand);
+        }
+    }
+    let polished: Vec<(usize, Vec<f64>, Rank, u64)> = to_polish
+        .par_iter()
+        .map(|(si, x, _)| {
+            let counter = AtomicU64::new(0);
+            let cost =
+                MechanismCost::new(problem, &goal, starts[*si].clone(), &bounds, true, &counter)?;
+            let x = polish(cost, x, &bounds)?;
+            let cost =
+                MechanismCost::new(problem, &goal, starts[*si].clone(), &bounds, true, &counter)?;
+            let rank = cost.rank(&x);
+            Ok((*si, x, rank, counter.load(Ordering::Relaxed)))
+        })
+        .collect::<Result<_, Error>>()?;
+    for (si, x, rank, spent) in polished {
+        evaluations += spent;
+        ranked.push((si, x, rank));
+    }
+    ranked.sort_by_key(|a| a.2);
+    let kept = pick(ranked, problem.budget.keep);
+    let designs = kept
+        .into_iter()
+        .map(|(si, x, rank)| {
+            let start = &starts[si];
+            let mut mechanism = design_of(problem, &goal, start, &x);
+            let last = x.get(nfree).copied().unwrap_or(0.0);
+            let score = match &goal {
+                Prepared::Leg { target, at, .. } => {
+                    let linkage = mechanism
+                        .linkage()
+                        .map_err(|e| Error::Solver(format!("a kept design does not build: {e}")))?;
+                    MechanismScore::Leg(
+                        evaluate_aligned(&linkage, *at, mechanism.forward, target).metrics,
+                    )
+                }
+                Prepared::Points { uniform, .. } => MechanismScore::Points {
+                    sum_sq: rank.objective,
+                    start_rad: if *uniform { last } else { 0.0 },
+                },
+            };
+            mechanism.modes = start.modes.clone();
+            Ok(RankedMechanism {
+                mechanism,
+                score,
+                violation: rank.violation,
+            })
+        })
+        .collect::<Result<Vec<_>, Error>>()?;
+    Ok(MechanismOutcome {
+        designs,
+        stages,
+        evaluations,
+    })
+}
+
+/// Nelder-Mead from `x` on `cost`, its first simplex 5 % of each span around `x`; returns the
+/// best vertex, clamped into the bounds.
+fn polish(cost: MechanismCost, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Error> {
+    let mut simplex = vec![x.to_vec()];
+    for (i, (lo, hi)) in bounds.iter().enumerate() {
+        let mut v = x.to_vec();
+        let step = 0.05 * (hi - lo);
+        // step inwards so that the vertex stays in the box
+        v[i] = if v[i] + step <= *hi {
+            v[i] + step
+        } else {
+            v[i] - step
+        };
+        simplex.push(v);
+    }
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-14)
+        .map_err(|e| Error::Solver(e.to_string()))?;
+    let res = Executor::new(cost, solver)
+        .configure(|s| s.max_iters(POLISH_ITERATIONS))
+        .timer(false)
+        .run()
+        .map_err(|e| Error::Solver(e.to_string()))?;
+    let best = res.state().best_param.clone().unwrap_or_else(|| x.to_vec());
+    Ok(best
+        .iter()
+        .zip(bounds)
+        .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+        .collect())
+}

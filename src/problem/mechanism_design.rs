@@ -1,0 +1,210 @@
+//! Design files of any topology (what a mechanism search writes as design-<rank>.toml): the
+//! topology file, every value under its name, the modes, and the design's goal -- the
+//! patient, or the target points with the crank angle of each -- so that `exosynth analyse`
+//! re-checks a design from its own folder.
+
+use super::sections::{Ctx, RawPatientSection};
+use super::{PatientSpec, ProblemError, toml_error};
+use crate::linkage::{AssemblyMode, DimensionKind, Mechanism};
+use nalgebra::Point2;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use toml::Spanned;
+
+/// What a design file says its design must do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DesignGoal {
+    /// Nothing given: simulate only.
+    None,
+    /// A leg's patient.
+    Patient(PatientSpec),
+    /// Target points, each with its crank angle (rad).
+    Points {
+        /// The points.
+        points: Vec<Point2<f64>>,
+        /// The crank angle of each, rad.
+        crank_rad: Vec<f64>,
+    },
+}
+
+/// A design file of a topology, read.
+///
+/// ```
+/// use exosynth::problem::{parse_mechanism_design, DesignGoal};
+/// let path = "results/fourbar-arc-5/design-1.toml";
+/// let d = parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// assert_eq!(d.mechanism.topology.name, "four-bar");
+/// assert!(matches!(d.goal, DesignGoal::Points { .. }));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MechanismDesign {
+    /// Name; results go to results/<name>/.
+    pub name: String,
+    /// The design.
+    pub mechanism: Mechanism,
+    /// Its goal.
+    pub goal: DesignGoal,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDesign {
+    name: Option<Spanned<String>>,
+    topology: Spanned<String>,
+    forward: Option<Spanned<String>>,
+    omega_rad_s: Option<Spanned<f64>>,
+    values: Spanned<BTreeMap<String, Spanned<f64>>>,
+    #[serde(default)]
+    modes: BTreeMap<String, Spanned<i64>>,
+    patient: Option<RawPatientSection>,
+    target: Option<Spanned<RawTargetPoints>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTargetPoints {
+    points: Vec<[f64; 2]>,
+    crank_deg: Vec<f64>,
+}
+
+/// Parses a design file of a topology; the topology and any gait file are found from its
+/// folder. Every value and mode of the topology must be given, and nothing else.
+///
+/// ```
+/// use exosynth::problem::parse_mechanism_design;
+/// let path = "results/fourbar-arc-5/design-1.toml";
+/// let text = std::fs::read_to_string(path).unwrap();
+/// let e = parse_mechanism_design(path, &text.replace("\"r1\" =", "\"r9\" =")).unwrap_err();
+/// assert!(e.to_string().contains("values.r9"));
+/// ```
+pub fn parse_mechanism_design(
+    file: impl AsRef<Path>,
+    text: &str,
+) -> Result<MechanismDesign, ProblemError> {
+    let file = file.as_ref();
+    let raw: RawDesign = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    let cx = Ctx { file, text };
+    let path = file
+        .parent()
+        .unwrap_or(Path::new(""))
+        .join(raw.topology.get_ref());
+    let topology_text = std::fs::read_to_string(&path).map_err(|e| {
+        cx.err(
+            raw.topology.span(),
+            "topology",
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let topology = Arc::new(super::parse_topology(&path, &topology_text)?);
+    let given = raw.values.get_ref();
+    for (k, v) in given {
+        if !topology.dimensions.iter().any(|(n, _)| n == k) {
+            return Err(cx.err(
+                v.span(),
+                &format!("values.{k}"),
+                format!(
+                    "no such dimension; {}'s are {}",
+                    topology.name,
+                    topology.dimension_names().join(", ")
+                ),
+            ));
+        }
+    }
+    let mut values = Vec::with_capacity(topology.dimensions.len());
+    for (n, kind) in &topology.dimensions {
+        let v = given
+            .get(n)
+            .ok_or_else(|| cx.err(raw.values.span(), &format!("values.{n}"), "missing".into()))?;
+        let x = *v.get_ref();
+        if !x.is_finite() {
+            return Err(cx.err(
+                v.span(),
+                &format!("values.{n}"),
+                format!("not a finite number: {x}"),
+            ));
+        }
+        values.push(if *kind == DimensionKind::AngleDeg {
+            x.to_radians()
+        } else {
+            x
+        });
+    }
+    let mut modes = Vec::with_capacity(topology.modes.len());
+    for m in &topology.modes {
+        let v = raw.modes.get(m).ok_or_else(|| {
+            ProblemError::new(file, None, Some(&format!("modes.{m}")), "missing: +1 or -1")
+        })?;
+        modes.push(AssemblyMode::from_sign(*v.get_ref()).ok_or_else(|| {
+            cx.err(
+                v.span(),
+                &format!("modes.{m}"),
+                "an assembly mode is +1 or -1".into(),
+            )
+        })?);
+    }
+    for (k, v) in &raw.modes {
+        if !topology.modes.contains(k) {
+            return Err(cx.err(v.span(), &format!("modes.{k}"), "no such mode".into()));
+        }
+    }
+    let goal = match (&raw.patient, &raw.target) {
+        (Some(_), Some(t)) => {
+            return Err(cx.err(
+                t.span(),
+                "target",
+                "give a [patient] or a [target], not both".into(),
+            ));
+        }
+        (Some(p), None) => DesignGoal::Patient(cx.patient(p)?),
+        (None, Some(t)) => {
+            let t2 = t.get_ref();
+            if t2.points.len() != t2.crank_deg.len() || t2.points.is_empty() {
+                return Err(cx.err(
+                    t.span(),
+                    "target.crank_deg",
+                    format!(
+                        "one crank angle per point: {} points, {} angles",
+                        t2.points.len(),
+                        t2.crank_deg.len()
+                    ),
+                ));
+            }
+            if t2
+                .points
+                .iter()
+                .flatten()
+                .chain(&t2.crank_deg)
+                .any(|v| !v.is_finite())
+            {
+                return Err(cx.err(t.span(), "target", "every number must be finite".into()));
+            }
+            DesignGoal::Points {
+                points: t2.points.iter().map(|p| Point2::new(p[0], p[1])).collect(),
+                crank_rad: t2.crank_deg.iter().map(|a| a.to_radians()).collect(),
+            }
+        }
+        (None, None) => DesignGoal::None,
+    };
+    let mechanism = Mechanism {
+        topology,
+        values,
+        modes,
+        forward: cx.forward(&raw.forward)?,
+        omega_rad_s: cx.omega(&raw.omega_rad_s)?,
+    };
+    mechanism.linkage().map_err(|e| {
+        ProblemError::new(
+            file,
+            None,
+            Some("values"),
+            format!("not a valid linkage: {e}"),
+        )
+    })?;
+    Ok(MechanismDesign {
+        name: super::folder_name(file, text, raw.name, "design")?,
+        mechanism,
+        goal,
+    })
+}

@@ -1,0 +1,512 @@
+//! The files of a mechanism search (`exosynth optimise` on a problem that names a topology):
+//! designs.csv with the topology's own columns, design-<rank>.toml files that `analyse`
+//! re-checks on their own (the topology and the gait are copied next to them, a point target
+//! is written into each), manifest.json, and figures of the best design.
+
+use super::plots::{self, PathSeries};
+use super::synthesis::toml_float;
+use super::{Provenance, ResultFile, copy_gait};
+use crate::Error;
+use crate::fit::Metrics;
+use crate::gait::ThighReference;
+use crate::linkage::{CrankGrid, Mechanism};
+use crate::optimise::{MechanismOutcome, MechanismScore, RankedMechanism};
+use crate::problem::{Goal, MechanismProblem, Timing};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// The name the topology file has in a result folder.
+pub const TOPOLOGY_FILE: &str = "topology.toml";
+
+/// designs.csv: rank, feasibility, the objective, every value under its topology's name
+/// (angles in degrees), the modes, and for a leg every metric.
+///
+/// ```no_run
+/// # use exosynth::{optimise::*, problem::*, report::*};
+/// # let path = "problems/four-bar-leg-synthesis.toml";
+/// # let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// # let t = match &p.goal { Goal::Leg { patient, .. } => patient.target().unwrap(), _ => unreachable!() };
+/// let out = optimise_mechanism(&p, Some(&t), &Default::default()).unwrap();
+/// let csv = mechanism_designs_csv(&p, &out, &Provenance::new("cmd", b""));
+/// assert!(csv.lines().nth(1).unwrap().starts_with("rank,feasible,violation,path_rms_mm,DE,"));
+/// ```
+pub fn mechanism_designs_csv(
+    problem: &MechanismProblem,
+    outcome: &MechanismOutcome,
+    provenance: &Provenance,
+) -> String {
+    let t = &problem.topology;
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}", provenance.line());
+    let leg = matches!(problem.goal, Goal::Leg { .. });
+    let mut header = vec!["rank", "feasible", "violation"];
+    header.push(if leg { "path_rms_mm" } else { "sum_sq" });
+    if !leg {
+        header.push("start_deg");
+    }
+    header.extend(t.dimension_names());
+    header.extend(t.modes.iter().map(String::as_str));
+    if leg {
+        header.extend(Metrics::NAMES);
+    }
+    let _ = writeln!(s, "{}", header.join(","));
+    for (i, d) in outcome.designs.iter().enumerate() {
+        let mut row = vec![
+            (i + 1).to_string(),
+            d.feasible().to_string(),
+            format!("{:?}", d.violation),
+            format!("{:?}", d.objective()),
+        ];
+        if let MechanismScore::Points { start_rad, .. } = d.score {
+            row.push(format!("{:?}", start_rad.to_degrees()));
+        }
+        row.extend(
+            d.mechanism
+                .named_values()
+                .iter()
+                .map(|(_, v)| format!("{v:?}")),
+        );
+        row.extend(d.mechanism.modes.iter().map(|m| m.as_int().to_string()));
+        if let MechanismScore::Leg(m) = &d.score {
+            row.extend(m.named().iter().map(|(_, v)| format!("{v:?}")));
+        }
+        let _ = writeln!(s, "{}", row.join(","));
+    }
+    s
+}
+
+/// One design as a file `exosynth analyse` accepts: its topology (copied next to it as
+/// topology.toml), values, modes, and its goal (the patient, or the points and their crank
+/// angles).
+fn design_toml(
+    problem: &MechanismProblem,
+    d: &RankedMechanism,
+    name: &str,
+    gait_file: Option<&str>,
+    provenance: &Provenance,
+) -> String {
+    let m = &d.mechanism;
+    let mut s = String::new();
+    let _ = writeln!(s, "# {name}: {}", provenance.line());
+    let what = match &d.score {
+        MechanismScore::Leg(x) => format!("path_rms_mm {:.3}", x.path_rms_mm),
+        MechanismScore::Points { sum_sq, .. } => format!("sum of squares {sum_sq:.6e}"),
+    };
+    let _ = writeln!(
+        s,
+        "# {what}, {} (constraint shortfall {:.6})",
+        if d.feasible() {
+            "meets every constraint"
+        } else {
+            "MISSES the constraints"
+        },
+        d.violation
+    );
+    let _ = writeln!(s, "name = \"{name}\"");
+    let _ = writeln!(s, "topology = \"{TOPOLOGY_FILE}\"   # {}", m.topology.name);
+    let _ = writeln!(s, "forward = \"{}\"", m.forward.as_str());
+    let _ = writeln!(s, "omega_rad_s = {}", toml_float(m.omega_rad_s));
+    let _ = writeln!(s, "\n[values]   # angles in degrees");
+    for (k, v) in m.named_values() {
+        let _ = writeln!(s, "\"{k}\" = {}", toml_float(v));
+    }
+    let _ = writeln!(s, "\n[modes]");
+    for (k, v) in m.topology.modes.iter().zip(&m.modes) {
+        let _ = writeln!(s, "{k} = {}", v.as_int());
+    }
+    match (&problem.goal, &d.score) {
+        (Goal::Leg { patient, .. }, _) => {
+            let _ = writeln!(s, "\n[patient]");
+            if let Some(h) = patient.height_mm {
+                let _ = writeln!(s, "height_mm = {}", toml_float(h));
+            }
+            if let Some(r) = &m.topology.roles {
+                let _ = writeln!(s, "thigh_mm = {}", toml_float(m.values[r.femur]));
+                let _ = writeln!(s, "shank_mm = {}", toml_float(m.values[r.tibia]));
+            }
+            if let Some(f) = gait_file {
+                let _ = writeln!(s, "gait = \"{f}\"");
+            }
+            let r = match patient.reference {
+                ThighReference::Pelvis => "pelvis",
+                ThighReference::Vertical => "vertical",
+            };
+            let _ = writeln!(s, "thigh_reference = \"{r}\"");
+        }
+        (Goal::Points { points, timing, .. }, MechanismScore::Points { start_rad, .. }) => {
+            let _ = writeln!(s, "\n[target]   # the points and the crank angle of each");
+            let pts: Vec<String> = points
+                .iter()
+                .map(|p| format!("[{}, {}]", toml_float(p.x), toml_float(p.y)))
+                .collect();
+            let _ = writeln!(s, "points = [{}]", pts.join(", "));
+            let angles: Vec<String> = point_angles(timing, points.len(), *start_rad)
+                .iter()
+                .map(|a| toml_float(a.to_degrees()))
+                .collect();
+            let _ = writeln!(s, "crank_deg = [{}]", angles.join(", "));
+        }
+        (Goal::Points { .. }, MechanismScore::Leg(_)) => {}
+    }
+    s
+}
+
+/// The crank angle of each point, rad.
+fn point_angles(timing: &Timing, n: usize, start_rad: f64) -> Vec<f64> {
+    match timing {
+        Timing::Prescribed(a) => a.clone(),
+        Timing::Uniform { step_rad } => (0..n).map(|i| start_rad + i as f64 * step_rad).collect(),
+    }
+}
+
+#[derive(Serialize)]
+struct MechanismManifest<'a> {
+    exosynth: &'a str,
+    command: &'a str,
+    problem_sha256: &'a str,
+    topology: &'a str,
+    topology_sha256: String,
+    seed: u64,
+    evaluations_budget: u64,
+    seconds_budget: Option<f64>,
+    reproducible: bool,
+    evaluations: u64,
+    wall_time_s: f64,
+    starts: Vec<StartRecord>,
+}
+
+#[derive(Serialize)]
+struct StartRecord {
+    start: String,
+    evaluations: u64,
+    stopped: String,
+    best_feasible: bool,
+    best_objective: f64,
+    best_violation: f64,
+}
+
+/// manifest.json: how the run was made; the only file with a time in it.
+fn manifest_json(
+    problem: &MechanismProblem,
+    outcome: &MechanismOutcome,
+    provenance: &Provenance,
+    wall_time_s: f64,
+) -> String {
+    let record = MechanismManifest {
+        exosynth: env!("CARGO_PKG_VERSION"),
+        command: &provenance.command,
+        problem_sha256: &provenance.problem_sha256,
+        topology: &problem.topology.name,
+        topology_sha256: crate::store::sha256_hex(problem.topology_text.as_bytes()),
+        seed: problem.budget.seed,
+        evaluations_budget: problem.budget.evaluations,
+        seconds_budget: problem.budget.seconds,
+        reproducible: problem.budget.reproducible(),
+        evaluations: outcome.evaluations,
+        wall_time_s,
+        starts: outcome
+            .stages
+            .iter()
+            .map(|s| StartRecord {
+                start: s.start.label(&problem.topology.modes),
+                evaluations: s.evaluations,
+                stopped: s.stopped.clone(),
+                best_feasible: s.best.feasible(),
+                best_objective: if s.best.objective.is_finite() {
+                    s.best.objective
+                } else {
+                    f64::MAX
+                },
+                best_violation: s.best.violation,
+            })
+            .collect(),
+    };
+    super::records::to_json(&record)
+}
+
+/// The best design drawn: the mechanism at 8 crank angles over its traced path, and the
+/// path against the target (the ankle's, or the points).
+fn best_plots(
+    problem: &MechanismProblem,
+    best: &RankedMechanism,
+    target: Option<&crate::gait::Target>,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let m: &Mechanism = &best.mechanism;
+    let t = &m.topology;
+    let linkage = m
+        .linkage()
+        .map_err(|e| Error::Solver(format!("the best design does not build: {e}")))?;
+    let cycle = linkage.simulate(&CrankGrid::uniform(360));
+    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    let plot_err = |name: &str| {
+        let name = name.to_string();
+        move |reason| Error::Plot { name, reason }
+    };
+    let mechanism = plots::linkage_poses(
+        &format!(
+            "{}: the best design at 8 crank angles, {} traced",
+            t.name, names[t.trace]
+        ),
+        &cycle,
+        &links,
+        &names,
+        t.trace,
+        8,
+        provenance,
+    )
+    .map_err(plot_err("best-mechanism.svg"))?;
+    let to_human = |p: nalgebra::Point2<f64>| m.forward.to_human(p);
+    let traced: Vec<(f64, f64)> = (0..cycle.len())
+        .map(|i| {
+            let p = to_human(cycle.joint(i, t.trace));
+            (p.x, p.y)
+        })
+        .collect();
+    let (target_series, caption) = match (&problem.goal, target, &best.score) {
+        (Goal::Leg { .. }, Some(target), MechanismScore::Leg(metrics)) => (
+            PathSeries {
+                label: "patient's ankle".into(),
+                points: target.ankle.iter().map(|p| (p.x, p.y)).collect(),
+                closed: true,
+                dots: true,
+            },
+            format!(
+                "{}: ankle path against the patient's (path RMS {:.1} mm)",
+                t.name, metrics.path_rms_mm
+            ),
+        ),
+        (Goal::Points { points, .. }, _, _) => (
+            PathSeries {
+                label: "target points".into(),
+                points: points.iter().map(|p| (p.x, p.y)).collect(),
+                closed: false,
+                dots: true,
+            },
+            format!(
+                "{}: coupler curve through the points (sum of squares {:.3e})",
+                t.name,
+                best.objective()
+            ),
+        ),
+        _ => return Ok(vec![ResultFile::new("best-mechanism.svg", mechanism)]),
+    };
+    let path = plots::path_overlay(
+        &caption,
+        "x",
+        "y",
+        &[
+            PathSeries {
+                label: format!("{} of the best design", names[t.trace]),
+                points: traced,
+                closed: true,
+                dots: false,
+            },
+            target_series,
+        ],
+        &[],
+        provenance,
+    )
+    .map_err(plot_err("best-path.svg"))?;
+    Ok(vec![
+        ResultFile::new("best-mechanism.svg", mechanism),
+        ResultFile::new("best-path.svg", path),
+    ])
+}
+
+/// Every file of a mechanism search's result folder.
+pub fn mechanism_files(
+    problem: &MechanismProblem,
+    outcome: &MechanismOutcome,
+    target: Option<&crate::gait::Target>,
+    provenance: &Provenance,
+    wall_time_s: f64,
+) -> Result<Vec<ResultFile>, Error> {
+    let mut files = vec![
+        ResultFile::new(
+            "designs.csv",
+            mechanism_designs_csv(problem, outcome, provenance),
+        ),
+        ResultFile::new(TOPOLOGY_FILE, problem.topology_text.clone()),
+        ResultFile::new(
+            "manifest.json",
+            manifest_json(problem, outcome, provenance, wall_time_s),
+        ),
+    ];
+    let gait = match &problem.goal {
+        Goal::Leg { patient, .. } => copy_gait(&patient.gait, &mut files)?,
+        Goal::Points { .. } => None,
+    };
+    for (i, d) in outcome.designs.iter().enumerate() {
+        let name = format!("{}-design-{}", problem.name, i + 1);
+        files.push(ResultFile::new(
+            format!("design-{}.toml", i + 1),
+            design_toml(problem, d, &name, gait, provenance),
+        ));
+    }
+    if let Some(best) = outcome.designs.first() {
+        files.extend(best_plots(problem, best, target, provenance)?);
+    }
+    Ok(files)
+}
+
+#[derive(Serialize)]
+struct DesignRow {
+    rank: usize,
+    feasible: bool,
+    violation: f64,
+    objective: f64,
+    values: std::collections::BTreeMap<String, f64>,
+    modes: std::collections::BTreeMap<String, i64>,
+}
+
+/// The ranked designs as JSON: rank, feasibility, shortfall, objective, values and modes.
+pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
+    let rows: Vec<DesignRow> = outcome
+        .designs
+        .iter()
+        .enumerate()
+        .map(|(i, d)| DesignRow {
+            rank: i + 1,
+            feasible: d.feasible(),
+            violation: d.violation,
+            objective: d.objective(),
+            values: d.mechanism.named_values().into_iter().collect(),
+            modes: d
+                .mechanism
+                .topology
+                .modes
+                .iter()
+                .cloned()
+                .zip(d.mechanism.modes.iter().map(|m| m.as_int() as i64))
+                .collect(),
+        })
+        .collect();
+    super::records::to_json(&rows)
+}
+
+/// The printed summary of `analyse` on a design of a topology.
+///
+/// ```
+/// # use exosynth::analysis::*;
+/// # let path = "results/fourbar-arc-5/design-1.toml";
+/// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
+/// assert!(exosynth::report::mechanism_analysis_table(&a).contains("sum of squares 7.4158e-7"));
+/// ```
+pub fn mechanism_analysis_table(a: &crate::analysis::MechanismAnalysis) -> String {
+    let m = &a.design.mechanism;
+    let mut s = String::new();
+    let _ = writeln!(s, "{} ({})", a.design.name, m.topology.name);
+    let _ = writeln!(
+        s,
+        "full turn: assembly margin {:.3} (dyad {}), transmission {:.2} deg (dyad {}){}",
+        a.turn.margin.value,
+        a.turn.margin.dyad,
+        a.turn.transmission.value,
+        a.turn.transmission.dyad,
+        if a.turn.assembles() {
+            ""
+        } else {
+            "  -- LOCKS within the turn"
+        }
+    );
+    if let Some((spec, fit)) = &a.fit {
+        let x = &fit.metrics;
+        let _ = writeln!(
+            s,
+            "patient {}: path RMS {:.3} mm (max {:.3}), hip range {:.2} deg (target {:.2}), knee range {:.2} deg (target {:.2}), transmission {:.2} deg",
+            spec.height_mm
+                .map_or("measured".to_string(), |h| format!("{h} mm")),
+            x.path_rms_mm,
+            x.path_max_mm,
+            x.hip_rom_deg,
+            x.target_hip_rom_deg,
+            x.knee_rom_deg,
+            x.target_knee_rom_deg,
+            x.min_transmission_deg
+        );
+    }
+    if !a.points.is_empty() {
+        for (i, p) in a.points.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  point {:>2} at crank {:>8.3} deg: target ({:.4}, {:.4}), traced ({:.6}, {:.6}), off {:.3e}{}",
+                i + 1,
+                p.crank_rad.to_degrees(),
+                p.target.x,
+                p.target.y,
+                p.traced.x,
+                p.traced.y,
+                (p.traced - p.target).norm(),
+                if p.assembles {
+                    ""
+                } else {
+                    "  -- does not assemble"
+                }
+            );
+        }
+        let _ = writeln!(s, "sum of squares {:.4e}", a.sum_sq());
+    }
+    s
+}
+
+/// The files of `analyse` on a design of a topology: check.csv (the metrics, or each point)
+/// and mechanism.svg.
+pub fn mechanism_analysis_files(
+    a: &crate::analysis::MechanismAnalysis,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let m = &a.design.mechanism;
+    let mut csv = String::new();
+    let _ = writeln!(csv, "# {}", provenance.line());
+    if let Some((_, fit)) = &a.fit {
+        let _ = writeln!(csv, "metric,value");
+        for (k, v) in fit.metrics.named() {
+            let _ = writeln!(csv, "{k},{v:?}");
+        }
+    } else {
+        let _ = writeln!(
+            csv,
+            "point,x,y,crank_deg,traced_x,traced_y,distance,assembles"
+        );
+        for (i, p) in a.points.iter().enumerate() {
+            let _ = writeln!(
+                csv,
+                "{},{:?},{:?},{:?},{:?},{:?},{:?},{}",
+                i + 1,
+                p.target.x,
+                p.target.y,
+                p.crank_rad.to_degrees(),
+                p.traced.x,
+                p.traced.y,
+                (p.traced - p.target).norm(),
+                p.assembles
+            );
+        }
+    }
+    let linkage = m
+        .linkage()
+        .map_err(|e| Error::Solver(format!("the design does not build: {e}")))?;
+    let cycle = linkage.simulate(&CrankGrid::uniform(360));
+    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
+    let names: Vec<&str> = m.topology.joints.iter().map(String::as_str).collect();
+    let svg = plots::linkage_poses(
+        &format!("{}: {} at 8 crank angles", a.design.name, m.topology.name),
+        &cycle,
+        &links,
+        &names,
+        m.topology.trace,
+        8,
+        provenance,
+    )
+    .map_err(|reason| Error::Plot {
+        name: "mechanism.svg".into(),
+        reason,
+    })?;
+    Ok(vec![
+        ResultFile::new("check.csv", csv),
+        ResultFile::new("mechanism.svg", svg),
+    ])
+}
