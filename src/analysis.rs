@@ -287,6 +287,18 @@ impl MechanismAnalysis {
 /// Analyses a design file of a topology: the full turn by the topology's dyad rules, and its
 /// goal (a patient, overridable as for the leg, whose thigh and shank then set the modules;
 /// or the target points).
+///
+/// ```
+/// use exosynth::analysis::{analyse_mechanism, PatientOverrides};
+/// let path = "results/four-bar-leg-synthesis/design-1.toml";
+/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let a = analyse_mechanism(d.clone(), &PatientOverrides::default()).unwrap();
+/// assert!(a.turn.assembles() && a.fit.is_some() && a.points.is_empty());
+/// // another patient: the modules follow the patient's thigh and shank
+/// let taller = PatientOverrides { height_mm: Some(1900.0), ..Default::default() };
+/// let b = analyse_mechanism(d, &taller).unwrap();
+/// assert!((b.design.mechanism.values[1] - 0.245 * 1900.0).abs() < 1e-9); // AF, the thigh
+/// ```
 pub fn analyse_mechanism(
     mut design: crate::problem::MechanismDesign,
     overrides: &PatientOverrides,

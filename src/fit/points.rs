@@ -42,6 +42,11 @@ pub struct PointScore {
 
 impl PointScore {
     /// Its rank by the feasibility rules.
+    ///
+    /// ```
+    /// let s = exosynth::fit::PointScore { sum_sq: 0.5, violation: 0.0 };
+    /// assert_eq!(s.rank().objective, 0.5);
+    /// ```
     pub fn rank(&self) -> Rank {
         Rank::new(self.sum_sq, self.violation)
     }
@@ -49,6 +54,12 @@ impl PointScore {
 
 impl PointTarget {
     /// Points reached at the given crank angles (rad).
+    ///
+    /// ```
+    /// # use exosynth::fit::PointTarget;
+    /// let t = PointTarget::prescribed(vec![nalgebra::Point2::origin(); 2], vec![0.1, 0.2]);
+    /// assert_eq!(t.angles(1.0), vec![1.1, 1.2]); // a prescribed timing has no start to search
+    /// ```
     pub fn prescribed(points: Vec<Point2<f64>>, angles: Vec<f64>) -> Self {
         PointTarget {
             points,
@@ -76,27 +87,61 @@ impl PointTarget {
 
     /// The same target with Grashof's condition on four lengths (indices into a design's
     /// values).
+    ///
+    /// ```
+    /// use exosynth::fit::PointTarget;
+    /// use exosynth::linkage::LinkageBuilder;
+    /// let l = LinkageBuilder::new().fixed("O", nalgebra::Point2::origin()).unwrap()
+    ///     .crank("P", "O", 2.0, 0.0).unwrap().build().unwrap();
+    /// let t = PointTarget::prescribed(vec![nalgebra::Point2::new(2.0, 0.0)], vec![0.0])
+    ///     .with_grashof([0, 1, 2, 3]);
+    /// // links 1, 4, 3, 3.5 miss Grashof's condition by nothing; 1, 5, 2, 2 by 2
+    /// assert_eq!(t.score(&l, 1, &[1.0, 4.0, 3.0, 3.5], 0.0).violation, 0.0);
+    /// assert_eq!(t.score(&l, 1, &[1.0, 5.0, 2.0, 2.0], 0.0).violation, 2.0);
+    /// ```
     pub fn with_grashof(mut self, lengths: [usize; 4]) -> Self {
         self.grashof = Some(lengths);
         self
     }
 
     /// Number of points.
+    ///
+    /// ```
+    /// # use exosynth::fit::PointTarget;
+    /// assert_eq!(PointTarget::uniform(vec![nalgebra::Point2::origin(); 4], 0.1).len(), 4);
+    /// ```
     pub fn len(&self) -> usize {
         self.points.len()
     }
 
     /// True when there are no points.
+    ///
+    /// ```
+    /// # use exosynth::fit::PointTarget;
+    /// assert!(PointTarget::uniform(vec![], 0.1).is_empty());
+    /// ```
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
 
     /// The points.
+    ///
+    /// ```
+    /// # use exosynth::fit::PointTarget;
+    /// let p = nalgebra::Point2::new(1.0, 2.0);
+    /// assert_eq!(PointTarget::uniform(vec![p], 0.1).points(), &[p]);
+    /// ```
     pub fn points(&self) -> &[Point2<f64>] {
         &self.points
     }
 
     /// The crank angle of each point for start angle `start_rad`.
+    ///
+    /// ```
+    /// # use exosynth::fit::PointTarget;
+    /// let t = PointTarget::uniform(vec![nalgebra::Point2::origin(); 2], 1.0);
+    /// assert_eq!(t.angles(0.5), vec![0.5, 1.5]);
+    /// ```
     pub fn angles(&self, start_rad: f64) -> Vec<f64> {
         self.angles.iter().map(|a| a + start_rad).collect()
     }

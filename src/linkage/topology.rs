@@ -417,6 +417,13 @@ pub struct Mechanism {
 
 impl Mechanism {
     /// The topology's `[example]` design, walking towards +x at 3 rad/s.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// assert_eq!(m.modes.len(), m.topology.modes.len());
+    /// ```
     pub fn example(topology: Arc<Topology>) -> Option<Mechanism> {
         let e = topology.example.clone()?;
         Some(Mechanism {
@@ -429,11 +436,25 @@ impl Mechanism {
     }
 
     /// Its steps.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// assert_eq!(m.steps().len(), m.topology.joints.len());
+    /// ```
     pub fn steps(&self) -> Vec<Step> {
         self.topology.steps(&self.values, &self.modes)
     }
 
     /// Its linkage, validated.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// assert_eq!(m.linkage().unwrap().joint_names(), ["A", "D", "E", "F", "M"]);
+    /// ```
     pub fn linkage(&self) -> Result<Linkage, LinkageError> {
         let names: Vec<&str> = self.topology.joints.iter().map(String::as_str).collect();
         Linkage::from_steps(&names, &self.steps())
@@ -442,6 +463,19 @@ impl Mechanism {
     /// Writes this design's numbers into `linkage`, built by [`Mechanism::linkage`] for the
     /// same topology and modes: the search's way to try a design without building anew.
     /// No allocation.
+    ///
+    /// ```
+    /// # use exosynth::linkage::CrankGrid;
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// let mut l = m.linkage().unwrap();
+    /// let mut other = m.clone();
+    /// other.values[0] = 70.0; // the crank DE
+    /// other.retune(&mut l);
+    /// let g = CrankGrid::uniform(8);
+    /// assert_eq!(l.simulate(&g).joint(3, 4), other.linkage().unwrap().simulate(&g).joint(3, 4));
+    /// ```
     pub fn retune(&self, linkage: &mut Linkage) {
         let steps = linkage.steps_mut();
         if steps.len() != self.topology.steps.len() {
@@ -455,6 +489,13 @@ impl Mechanism {
 
     /// Every value under its topology's name, angles in degrees: the columns of a design
     /// table and the keys of a design file.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// assert_eq!(m.named_values().last().unwrap(), &("offset_M_deg".to_string(), 20.0));
+    /// ```
     pub fn named_values(&self) -> Vec<(String, f64)> {
         self.topology
             .dimensions

@@ -111,14 +111,17 @@ pub(super) struct StartSummary {
     pub(super) history: Vec<(u64, f64)>,
 }
 
+/// The best members of every restart: (key, start index, searched vector).
+pub(super) type Pool = Vec<(f64, usize, Vec<f64>)>;
+
 /// Each start's summary, and the pool of every restart's best members as (key, start, x),
 /// best first by key (ties keep start and restart order).
 pub(super) fn summarise(
     done: &[(usize, RunResult<Restart>)],
     starts: usize,
-) -> (Vec<StartSummary>, Vec<(f64, usize, Vec<f64>)>) {
+) -> (Vec<StartSummary>, Pool) {
     let mut summaries = Vec::with_capacity(starts);
-    let mut pool: Vec<(f64, usize, Vec<f64>)> = Vec::new();
+    let mut pool: Pool = Vec::new();
     for si in 0..starts {
         let mine: Vec<&RunResult<Restart>> =
             done.iter().filter(|r| r.0 == si).map(|r| &r.1).collect();

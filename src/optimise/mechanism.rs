@@ -94,6 +94,16 @@ pub struct RankedMechanism {
 
 impl RankedMechanism {
     /// The objective: path RMS (mm) for a leg, the sum of squares for points.
+    ///
+    /// ```
+    /// # use exosynth::optimise::{RankedMechanism, MechanismScore};
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar.toml", &text).unwrap();
+    /// let mechanism = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// let d = RankedMechanism { mechanism, score: MechanismScore::Points { sum_sq: 1e-6, start_rad: 0.0 }, violation: 0.0 };
+    /// assert_eq!(d.objective(), 1e-6);
+    /// assert!(d.feasible() && d.rank().feasible());
+    /// ```
     pub fn objective(&self) -> f64 {
         match &self.score {
             MechanismScore::Leg(m) => m.path_rms_mm,

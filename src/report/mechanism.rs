@@ -316,6 +316,15 @@ fn best_plots(
 }
 
 /// Every file of a mechanism search's result folder.
+///
+/// ```no_run
+/// # use exosynth::{optimise::*, problem::*, report::*};
+/// let path = "problems/fourbar-arc-5.toml";
+/// let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let out = optimise_mechanism(&p, None, &Default::default()).unwrap();
+/// let files = mechanism_files(&p, &out, None, &Provenance::new("cmd", b""), 1.0).unwrap();
+/// assert!(files.iter().any(|f| f.name == "design-1.toml"));
+/// ```
 pub fn mechanism_files(
     problem: &MechanismProblem,
     outcome: &MechanismOutcome,
@@ -362,6 +371,11 @@ struct DesignRow {
 }
 
 /// The ranked designs as JSON: rank, feasibility, shortfall, objective, values and modes.
+///
+/// ```
+/// let empty = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0 };
+/// assert_eq!(exosynth::report::mechanism_json(&empty).trim(), "[]");
+/// ```
 pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
     let rows: Vec<DesignRow> = outcome
         .designs

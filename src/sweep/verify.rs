@@ -77,6 +77,29 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
             continue;
         };
         checked += 1;
+        let stored = |k: &str| {
+            col(k)
+                .and_then(|c| rec.get(c))
+                .and_then(|v| v.parse::<f64>().ok())
+        };
+        if crate::problem::names_topology(&design_text) {
+            // a design of a topology file: its own columns, re-checked by `analyse`'s code
+            match mechanism_columns(&file, &design_text) {
+                Ok(fresh) => {
+                    for (k, v) in fresh {
+                        match stored(&k) {
+                            Some(s) if (s - v).abs() <= 1e-9 * (1.0 + v.abs()) => {}
+                            s => findings.push(Finding {
+                                file: file.clone(),
+                                what: format!("{k}: recomputed {v}, {table} says {s:?}"),
+                            }),
+                        }
+                    }
+                }
+                Err(what) => findings.push(Finding { file, what }),
+            }
+            continue;
+        }
         let problem = match crate::problem::parse_leg_problem(&file, &design_text) {
             Ok(p) => p,
             Err(e) => {
@@ -106,11 +129,6 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
                 });
                 continue;
             }
-        };
-        let stored = |k: &str| {
-            col(k)
-                .and_then(|c| rec.get(c))
-                .and_then(|v| v.parse::<f64>().ok())
         };
         // A ranked table has every column; a settings table only those set per patient.
         let mut compare = |k: &str, fresh: f64, what: &str| match stored(k) {
@@ -153,4 +171,22 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
         }
     }
     Ok((checked, findings))
+}
+
+/// A design file of a topology, re-checked: every value under its name, and its path RMS and
+/// metrics (a patient) or its sum of squares (target points), as designs.csv names them.
+fn mechanism_columns(file: &Path, text: &str) -> Result<Vec<(String, f64)>, String> {
+    use crate::analysis::{PatientOverrides, analyse_mechanism};
+    let design = crate::problem::parse_mechanism_design(file, text)
+        .map_err(|e| format!("not a valid design file: {e}"))?;
+    let mut out = design.mechanism.named_values();
+    let a = analyse_mechanism(design, &PatientOverrides::default())
+        .map_err(|e| format!("cannot be evaluated: {e}"))?;
+    match &a.fit {
+        Some((_, fit)) => {
+            out.extend(fit.metrics.named().iter().map(|(k, v)| (k.to_string(), *v)));
+        }
+        None => out.push(("sum_sq".into(), a.sum_sq())),
+    }
+    Ok(out)
 }

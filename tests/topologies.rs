@@ -1,0 +1,683 @@
+//! Every shipped topology file: mobility, loop closure and derivatives of the one generic
+//! kinematics; the mechanism search on each leg topology; the point-target benchmarks against
+//! their published values; `compare`; and bad mechanism files.
+
+use exosynth::linkage::{
+    AssemblyMode, CrankGrid, DyadSolution, Linkage, MAX_JOINTS, Program, Scalar, Topology,
+};
+use exosynth::problem::parse_topology;
+use nalgebra::{Point2, Vector2};
+use num_dual::DualSVec64;
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const TOPOLOGIES: [&str; 5] = [
+    "paper-second",
+    "paper-first",
+    "four-bar-leg",
+    "stephenson-leg",
+    "four-bar",
+];
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn topology(name: &str) -> Topology {
+    let path = repo().join(format!("problems/topologies/{name}.toml"));
+    parse_topology(&path, &std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+fn linkage_of(t: &Topology, values: &[f64], modes: &[AssemblyMode]) -> Linkage {
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    Linkage::from_steps(&names, &t.steps(values, modes)).unwrap()
+}
+
+fn exosynth(args: &[&str], threads: usize) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(args)
+        .current_dir(repo())
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()
+        .expect("run exosynth")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The example design with every value scaled by a factor in [0.9, 1.1] (angles shifted by
+/// up to 0.1 rad): random designs near a known good one.
+fn perturbed(t: &Topology, factors: &[f64]) -> Vec<f64> {
+    let ex = t.example.as_ref().unwrap();
+    ex.values
+        .iter()
+        .zip(&t.dimensions)
+        .zip(factors.iter().cycle())
+        .map(|((v, (_, kind)), f)| match kind {
+            exosynth::linkage::DimensionKind::AngleDeg => v + (f - 1.0),
+            _ => v * f,
+        })
+        .collect()
+}
+
+#[test]
+fn every_shipped_topology_has_mobility_one_and_an_example_that_assembles() {
+    for name in TOPOLOGIES {
+        let t = topology(name);
+        assert_eq!(t.mobility(), Some(1), "{name}");
+        let ex = t.example.as_ref().unwrap();
+        let l = linkage_of(&t, &ex.values, &ex.modes);
+        assert_eq!(l.mobility(), 1, "{name}");
+        let grid = CrankGrid::uniform(360);
+        let check = l.check_turn(&grid, &l.simulate(&grid));
+        assert!(check.assembles(), "{name}: its example locks");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Loop closure, checked on the solved joints alone: every pair of joints on one link
+    /// keeps its distance over the turn, wherever every dyad assembles.
+    #[test]
+    fn every_topology_keeps_its_links_rigid(
+        which in 0usize..TOPOLOGIES.len(),
+        factors in prop::collection::vec(0.9f64..1.1, 16),
+    ) {
+        let t = topology(TOPOLOGIES[which]);
+        let values = perturbed(&t, &factors);
+        let ex = t.example.as_ref().unwrap();
+        let l = linkage_of(&t, &values, &ex.modes);
+        let grid = CrankGrid::uniform(90);
+        let cycle = l.simulate(&grid);
+        let rigid: Vec<&Vec<usize>> = l.links().iter().collect();
+        let first = (0..cycle.len()).find(|&i| cycle.margin(i) > 0.0);
+        prop_assume!(first.is_some());
+        let first = first.unwrap();
+        for i in 0..cycle.len() {
+            if cycle.margin(i) <= 0.0 {
+                continue;
+            }
+            for link in &rigid {
+                for (a, &ja) in link.iter().enumerate() {
+                    for &jb in &link[a + 1..] {
+                        let d0 = (cycle.joint(first, ja) - cycle.joint(first, jb)).norm();
+                        let d = (cycle.joint(i, ja) - cycle.joint(i, jb)).norm();
+                        prop_assert!((d - d0).abs() < 1e-7 * (1.0 + d0),
+                            "{}: {}-{} {} vs {}", t.name, t.joints[ja], t.joints[jb], d, d0);
+                    }
+                }
+            }
+        }
+    }
+}
+
+type D = DualSVec64<16>;
+
+/// Every joint's coordinates at crank angle `theta`, in any number type.
+fn joints_in<S: Scalar>(t: &Topology, values: &[S], modes: &[AssemblyMode], theta: S) -> Vec<S> {
+    let program = Program::compile(&t.steps(values, modes));
+    let mut joints = [Point2::new(S::from(0.0), S::from(0.0)); MAX_JOINTS];
+    let zero = S::from(0.0);
+    let mut dyads = [DyadSolution {
+        apex: Point2::new(zero, zero),
+        margin: zero,
+        cos_apex: zero,
+    }; MAX_JOINTS];
+    program.pose(
+        Vector2::new(theta.cos(), theta.sin()),
+        &mut joints,
+        &mut dyads,
+    );
+    joints[..t.joints.len()]
+        .iter()
+        .flat_map(|p| [p.x, p.y])
+        .collect()
+}
+
+/// The generic kinematics in dual numbers against central differences of the same code in
+/// f64, for every shipped topology: every joint coordinate by every dimension and the crank
+/// angle.
+#[test]
+fn dual_derivatives_match_central_differences_for_every_topology() {
+    for name in TOPOLOGIES {
+        let t = topology(name);
+        let ex = t.example.as_ref().unwrap();
+        let n = t.dimensions.len();
+        assert!(n < 16, "{name} has {n} dimensions");
+        for theta in [0.4, 2.1, 4.9] {
+            let x: Vec<D> = ex
+                .values
+                .iter()
+                .enumerate()
+                .map(|(i, v)| D::from_re(*v).derivative(i))
+                .collect();
+            let duals = joints_in(&t, &x, &ex.modes, D::from_re(theta).derivative(n));
+            for var in 0..=n {
+                let h = 1e-6;
+                let at = |s: f64| {
+                    let mut v = ex.values.clone();
+                    if var < n {
+                        v[var] += s;
+                        joints_in(&t, &v, &ex.modes, theta)
+                    } else {
+                        joints_in(&t, &v, &ex.modes, theta + s)
+                    }
+                };
+                let (plus, minus) = (at(h), at(-h));
+                for (o, d) in duals.iter().enumerate() {
+                    let value = joints_in(&t, &ex.values, &ex.modes, theta)[o];
+                    assert!(
+                        (d.re - value).abs() <= 1e-12 * (1.0 + value.abs()),
+                        "{name}: {} vs {value}",
+                        d.re
+                    );
+                    let fd = (plus[o] - minus[o]) / (2.0 * h);
+                    let ad = d.eps.unwrap_generic(nalgebra::Const::<16>, nalgebra::U1)[var];
+                    assert!(
+                        (fd - ad).abs() < 1e-5 * (1.0 + ad.abs()),
+                        "{name}: coordinate {o}, variable {var}, theta {theta}: AD {ad} vs FD {fd}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The knee-band rule: paper-first's pantograph dyads (Q and R) do not count against the
+/// transmission minimum, so its turn check is the lambda dyad's alone, computed here from
+/// the solved dyads directly.
+#[test]
+fn knee_band_dyads_do_not_count_against_the_transmission_minimum() {
+    let t = topology("paper-first");
+    assert_eq!(t.knee_band_dyads(), 0b110);
+    let ex = t.example.as_ref().unwrap();
+    let l = linkage_of(&t, &ex.values, &ex.modes);
+    let grid = CrankGrid::uniform(3600);
+    let cycle = l.simulate(&grid);
+    let lambda = (0..cycle.len())
+        .map(|i| cycle.dyad(i, 0).cos_apex.abs())
+        .fold(0.0f64, f64::max)
+        .acos()
+        .to_degrees();
+    // the rule the other way round: only the pantograph's dyads counted
+    let pantograph = (0..cycle.len())
+        .flat_map(|i| (1..3).map(move |k| (i, k)))
+        .map(|(i, k)| cycle.dyad(i, k).cos_apex.abs())
+        .fold(0.0f64, f64::max)
+        .acos()
+        .to_degrees();
+    let coarse = CrankGrid::uniform(72);
+    let check = l.check_turn_counting(&coarse, &l.simulate(&coarse), t.knee_band_dyads());
+    assert_eq!(check.transmission.dyad, 0);
+    assert!(
+        (check.transmission.value - lambda).abs() < 1e-3,
+        "{} vs {lambda}",
+        check.transmission.value
+    );
+    let other = l.check_turn_counting(&coarse, &l.simulate(&coarse), 0b001);
+    assert!(other.transmission.dyad > 0);
+    assert!(
+        (other.transmission.value - pantograph).abs() < 1e-3,
+        "{} vs {pantograph}",
+        other.transmission.value
+    );
+    assert!(
+        (pantograph - lambda).abs() > 1.0,
+        "the check should tell the dyads apart"
+    );
+}
+
+/// The published and best-known values, from the shipped copy of fourbar-cases.json.
+fn best_known(case: &str) -> f64 {
+    let text = std::fs::read_to_string(repo().join("problems/fourbar/cases.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["cases"][case]["best_known"]["value"].as_f64().unwrap()
+}
+
+/// A four-bar's coupler point by the textbook closed form (circle intersection in the ground
+/// frame, then the ground frame placed at (x0, y0) turned by theta0): independent of the
+/// topology file and of exosynth's dyad solver.
+fn closed_form_sum_sq(x: &[f64; 9], branch: f64, points: &[(f64, f64)], angles: &[f64]) -> f64 {
+    let [r1, r2, r3, r4, rcx, rcy, x0, y0, th0] = *x;
+    let mut total = 0.0;
+    for (&(px, py), &t) in points.iter().zip(angles) {
+        let (p2x, p2y) = (r2 * t.cos(), r2 * t.sin());
+        let (dx, dy) = (r1 - p2x, -p2y);
+        let d = dx.hypot(dy);
+        let a = (r3 * r3 - r4 * r4 + d * d) / (2.0 * d);
+        let h = (r3 * r3 - a * a).max(0.0).sqrt();
+        let (ux, uy) = (dx / d, dy / d);
+        let (p3x, p3y) = (
+            p2x + a * ux - branch * h * uy,
+            p2y + a * uy + branch * h * ux,
+        );
+        let (ex, ey) = ((p3x - p2x) / r3, (p3y - p2y) / r3);
+        let (cx, cy) = (p2x + rcx * ex - rcy * ey, p2y + rcx * ey + rcy * ex);
+        let (c, s) = (th0.cos(), th0.sin());
+        let (wx, wy) = (x0 + c * cx - s * cy, y0 + s * cx + c * cy);
+        total += (wx - px).powi(2) + (wy - py).powi(2);
+    }
+    total
+}
+
+/// A design file's values, by name.
+fn design_values(path: &Path) -> (toml::Table, f64) {
+    let t: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+    let values = t["values"].as_table().unwrap().clone();
+    let branch = t["modes"]["branch"].as_integer().unwrap() as f64;
+    (values, branch)
+}
+
+/// Both classic cases reach the best-known value within 1 %; the best design is re-checked
+/// by `analyse` and by the closed form.
+#[test]
+fn the_point_target_benchmarks_reach_the_best_known_values() {
+    let out = tempfile::tempdir().unwrap();
+    for (problem, case) in [
+        ("fourbar-arc-5", "arc_5_points_prescribed_timing"),
+        (
+            "fourbar-closed-18",
+            "closed_curve_18_points_20_degree_steps",
+        ),
+    ] {
+        let o = out.path().to_str().unwrap();
+        ok(&exosynth(
+            &[
+                "optimise",
+                &format!("problems/{problem}.toml"),
+                "--out",
+                o,
+                "--quiet",
+            ],
+            2,
+        ));
+        let dir = out.path().join(problem);
+        let design = dir.join("design-1.toml");
+        let (v, branch) = design_values(&design);
+        let get = |k: &str| v[k].as_float().unwrap();
+        let x = [
+            get("r1"),
+            get("r2"),
+            get("r3"),
+            get("r4"),
+            get("rcx"),
+            get("rcy"),
+            get("O2.x"),
+            get("O2.y"),
+            get("theta0").to_radians(),
+        ];
+        let t: toml::Table = std::fs::read_to_string(&design).unwrap().parse().unwrap();
+        let points: Vec<(f64, f64)> = t["target"]["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| (p[0].as_float().unwrap(), p[1].as_float().unwrap()))
+            .collect();
+        let angles: Vec<f64> = t["target"]["crank_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_float().unwrap().to_radians())
+            .collect();
+        let hand = closed_form_sum_sq(&x, branch, &points, &angles);
+        let best = best_known(case);
+        assert!(
+            hand <= 1.01 * best,
+            "{problem}: {hand} against best known {best}"
+        );
+        let l = [x[0], x[1], x[2], x[3]];
+        let mut s = l;
+        s.sort_by(f64::total_cmp);
+        assert!(
+            s[0] + s[3] <= s[1] + s[2] + 1e-12,
+            "{problem}: not Grashof: {l:?}"
+        );
+        // the angles of a prescribed case are the file's own
+        if problem == "fourbar-arc-5" {
+            let want = [30.0f64, 45.0, 60.0, 75.0, 90.0];
+            for (a, w) in angles.iter().zip(want) {
+                assert!((a.to_degrees() - w).abs() < 1e-9);
+            }
+        }
+        let analysed = ok(&exosynth(
+            &["analyse", design.to_str().unwrap(), "--out", o],
+            1,
+        ));
+        let line = analysed
+            .lines()
+            .find(|l| l.starts_with("sum of squares"))
+            .unwrap();
+        let printed: f64 = line.trim_start_matches("sum of squares ").parse().unwrap();
+        assert!(
+            (printed - hand).abs() <= 1e-4 * hand,
+            "{problem}: analyse {printed}, hand {hand}"
+        );
+    }
+}
+
+/// The mechanism search on every leg topology, on 1 and on 2 threads: byte-identical files
+/// (manifest times aside), a feasible best design, and `analyse` of its design file gives the
+/// designs.csv path RMS again.
+#[test]
+fn every_leg_topology_is_searched_reproducibly_and_its_design_re_checks() {
+    for name in [
+        "paper-second",
+        "paper-first",
+        "four-bar-leg",
+        "stephenson-leg",
+    ] {
+        let problem = format!("problems/{name}-synthesis.toml");
+        let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        for (dir, threads) in [(&a, 1), (&b, 2)] {
+            let d = dir.path().to_str().unwrap();
+            ok(&exosynth(
+                &[
+                    "optimise",
+                    &problem,
+                    "--evaluations",
+                    "60000",
+                    "--out",
+                    d,
+                    "--quiet",
+                ],
+                threads,
+            ));
+        }
+        let folder = format!("{name}-synthesis");
+        for file in ["designs.csv", "design-1.toml", "topology.toml"] {
+            let x = std::fs::read(a.path().join(&folder).join(file)).unwrap();
+            let y = std::fs::read(b.path().join(&folder).join(file)).unwrap();
+            assert!(x == y, "{name}: {file} differs between 1 and 2 threads");
+        }
+        let csv = std::fs::read_to_string(a.path().join(&folder).join("designs.csv")).unwrap();
+        let mut rows = csv.lines().filter(|l| !l.starts_with('#'));
+        let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+        let best: Vec<&str> = rows.next().unwrap().split(',').collect();
+        let col = |n: &str| best[header.iter().position(|h| *h == n).unwrap()];
+        let rms: f64 = col("path_rms_mm").parse().unwrap();
+        assert!(rms.is_finite() && rms > 0.0);
+        let design = a.path().join(&folder).join("design-1.toml");
+        let out = a.path().to_str().unwrap();
+        let analysed = ok(&exosynth(
+            &["analyse", design.to_str().unwrap(), "--out", out],
+            1,
+        ));
+        let again = format!("path RMS {rms:.3} mm");
+        assert!(
+            analysed.contains(&again),
+            "{name}: {again} not in\n{analysed}"
+        );
+    }
+}
+
+/// `compare` on two topologies and two heights: one row per run, a plot, a table.
+#[test]
+fn compare_writes_one_row_per_run_and_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    std::fs::create_dir_all(problems.join("topologies")).unwrap();
+    std::fs::create_dir_all(problems.join("gait")).unwrap();
+    for f in [
+        "topologies/four-bar-leg.toml",
+        "topologies/paper-second.toml",
+        "gait/normative.csv",
+    ] {
+        std::fs::copy(repo().join("problems").join(f), problems.join(f)).unwrap();
+    }
+    for p in ["four-bar-leg-synthesis", "paper-second-synthesis"] {
+        let text = std::fs::read_to_string(repo().join(format!("problems/{p}.toml"))).unwrap();
+        let text = text.replace("evaluations = 1000000", "evaluations = 30000");
+        std::fs::write(problems.join(format!("{p}.toml")), text).unwrap();
+    }
+    std::fs::write(
+        problems.join("c.toml"),
+        "name = \"c\"\nproblems = [\"four-bar-leg-synthesis.toml\", \"paper-second-synthesis.toml\"]\nheights_mm = [1600.0, 1800.0]\nseeds = [1]\n",
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(["compare", "problems/c.toml", "--out", "out"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let table = ok(&o);
+    assert!(table.contains("| four-bar-leg | 3, 4 | 1600 |"), "{table}");
+    let csv = std::fs::read_to_string(dir.path().join("out/c/compare.csv")).unwrap();
+    let rows: Vec<&str> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .collect();
+    assert_eq!(rows.len(), 4);
+    assert!(rows[0].starts_with("four-bar-leg,3,4,1600,1,"));
+    assert!(rows[3].starts_with("paper-second,5,7,1800,1,"));
+    assert!(
+        std::fs::read_to_string(dir.path().join("out/c/compare.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+}
+
+/// Bad mechanism files exit 2 with one message naming the file, the key and (where it has
+/// one) the line.
+#[test]
+fn bad_mechanism_files_exit_2_naming_file_key_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    std::fs::create_dir_all(problems.join("topologies")).unwrap();
+    std::fs::create_dir_all(problems.join("gait")).unwrap();
+    std::fs::create_dir_all(problems.join("fourbar")).unwrap();
+    for f in [
+        "topologies/four-bar-leg.toml",
+        "topologies/four-bar.toml",
+        "gait/normative.csv",
+        "fourbar/arc-5-points.csv",
+    ] {
+        std::fs::copy(repo().join("problems").join(f), problems.join(f)).unwrap();
+    }
+    let leg = std::fs::read_to_string(repo().join("problems/four-bar-leg-synthesis.toml")).unwrap();
+    let arc = std::fs::read_to_string(repo().join("problems/fourbar-arc-5.toml")).unwrap();
+    let topo =
+        std::fs::read_to_string(repo().join("problems/topologies/four-bar-leg.toml")).unwrap();
+    let cases: Vec<(&str, String, &str, &str)> = vec![
+        (
+            "p.toml",
+            leg.replace("DE = [5.0", "DQ = [5.0"),
+            "free.DQ",
+            "no such dimension",
+        ),
+        (
+            "p.toml",
+            leg.replace("FE = [20.0, 600.0]", "AF = [20.0, 600.0]"),
+            "free.AF",
+            "is a module",
+        ),
+        (
+            "p.toml",
+            leg.replace("FE = [20.0, 600.0]\n", ""),
+            "FE",
+            "neither free",
+        ),
+        (
+            "p.toml",
+            leg.replace("FM = [350.0, 550.0]", "FM = [350.0, 400.0]"),
+            "modules.FM",
+            "cannot hold",
+        ),
+        (
+            "p.toml",
+            leg.replace("[budget]", "[modes]\nmode_X = 1\n\n[budget]"),
+            "modes.mode_X",
+            "no such mode",
+        ),
+        (
+            "p.toml",
+            leg.replace("topologies/four-bar-leg.toml", "topologies/none.toml"),
+            "topology",
+            "cannot read",
+        ),
+        (
+            "p.toml",
+            arc.replace("timing = \"prescribed\"", "timing = \"sometimes\""),
+            "target.timing",
+            "prescribed",
+        ),
+        (
+            "p.toml",
+            arc.replace("\"r4\"]", "\"rcx\"]"),
+            "target.grashof",
+            "not a length",
+        ),
+        (
+            "p.toml",
+            arc.replace("timing = \"prescribed\"", "timing = \"uniform\""),
+            "target.step_deg",
+            "missing",
+        ),
+        (
+            "topologies/four-bar-leg.toml",
+            topo.replace("mode = \"mode_F\"", "mode = \"mode_F\"\nlimit = \"loose\""),
+            "joint[3].limit",
+            "knee-band",
+        ),
+        (
+            "topologies/four-bar-leg.toml",
+            topo.replace(
+                "distance = \"FM\"",
+                "distance = \"FM\"\nlimit = \"knee-band\"",
+            ),
+            "joint[4].limit",
+            "only a dyad",
+        ),
+        (
+            "topologies/four-bar-leg.toml",
+            topo.replace(
+                "mode = \"mode_F\"",
+                "mode = \"mode_F\"\nlimit = \"knee-band\"",
+            ),
+            "joint",
+            "at least one must count",
+        ),
+    ];
+    for (file, text, key, reason) in cases {
+        let path = problems.join(file);
+        let original = std::fs::read_to_string(&path).ok();
+        std::fs::write(&path, &text).unwrap();
+        let target = if file == "p.toml" {
+            "problems/p.toml".to_string()
+        } else {
+            // a topology error shows through the problem that names it
+            std::fs::write(problems.join("q.toml"), &leg).unwrap();
+            "problems/q.toml".to_string()
+        };
+        let o = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+            .args(["optimise", &target, "--out", "out", "--quiet"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(&format!("`{key}`")), "{key}: {err}");
+        assert!(err.contains(reason), "{key}: {err}");
+        assert!(
+            err.contains(file.rsplit('/').next().unwrap()),
+            "{key}: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            !dir.path().join("out").exists(),
+            "{key}: something was written"
+        );
+        if let Some(o) = original {
+            std::fs::write(&path, o).unwrap();
+        }
+    }
+}
+
+/// `verify` re-checks a mechanism results folder from its own files, and finds a changed value
+/// or a changed score.
+#[test]
+fn verify_rechecks_mechanism_results_and_finds_a_changed_design() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().to_str().unwrap();
+    ok(&exosynth(
+        &[
+            "optimise",
+            "problems/fourbar-arc-5.toml",
+            "--evaluations",
+            "40000",
+            "--out",
+            o,
+            "--quiet",
+        ],
+        2,
+    ));
+    let folder = dir.path().join("fourbar-arc-5");
+    let clean = ok(&exosynth(&["verify", folder.to_str().unwrap()], 1));
+    assert!(clean.contains("0 findings"), "{clean}");
+    let design = folder.join("design-2.toml");
+    let text = std::fs::read_to_string(&design).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("\"r2\" = "))
+        .unwrap()
+        .to_string();
+    let v: f64 = line.trim_start_matches("\"r2\" = ").parse().unwrap();
+    std::fs::write(
+        &design,
+        text.replace(&line, &format!("\"r2\" = {:?}", v * 1.001)),
+    )
+    .unwrap();
+    let o = exosynth(&["verify", folder.to_str().unwrap()], 1);
+    assert_eq!(o.status.code(), Some(1));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    assert!(
+        out.contains("design-2.toml") && out.contains("r2") && out.contains("sum_sq"),
+        "{out}"
+    );
+}
+
+/// The shipped mechanism results regenerate bit for bit from their problems (the manifest's
+/// times aside); the comparison's (5 minutes) by `bash results/regenerate`.
+#[test]
+fn shipped_mechanism_results_are_regenerated_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().to_str().unwrap();
+    for p in [
+        "fourbar-arc-5",
+        "fourbar-closed-18",
+        "four-bar-leg-synthesis",
+    ] {
+        ok(&exosynth(
+            &[
+                "optimise",
+                &format!("problems/{p}.toml"),
+                "--out",
+                o,
+                "--quiet",
+            ],
+            2,
+        ));
+        let shipped = repo().join("results").join(p);
+        let mut names: Vec<String> = std::fs::read_dir(&shipped)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "manifest.json")
+            .collect();
+        names.sort();
+        assert!(names.iter().any(|n| n == "design-1.toml"), "{p}: {names:?}");
+        for n in names {
+            let a = std::fs::read(shipped.join(&n)).unwrap();
+            let b = std::fs::read(dir.path().join(p).join(&n)).unwrap();
+            assert!(a == b, "{p}/{n} is not what its problem gives");
+        }
+    }
+}
