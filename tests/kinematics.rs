@@ -704,18 +704,9 @@ fn paper_second() -> exosynth::linkage::Topology {
     exosynth::problem::parse_topology("paper-second.toml", text).unwrap()
 }
 
-/// A design's values in the topology's order, angles in radians.
+/// A design's values in the topology's order (angles in degrees, as the file gives them).
 fn values_of(d: &LegDesign) -> Vec<f64> {
-    d.named_parameters()
-        .iter()
-        .map(|(k, v)| {
-            if k.starts_with("offset") {
-                v.to_radians()
-            } else {
-                *v
-            }
-        })
-        .collect()
+    d.named_parameters().iter().map(|(_, v)| *v).collect()
 }
 
 proptest! {

@@ -62,7 +62,7 @@ fn perturbed(t: &Topology, factors: &[f64]) -> Vec<f64> {
         .zip(&t.dimensions)
         .zip(factors.iter().cycle())
         .map(|((v, (_, kind)), f)| match kind {
-            exosynth::linkage::DimensionKind::AngleDeg => v + (f - 1.0),
+            exosynth::linkage::DimensionKind::AngleDeg => v + 10.0 * (f - 1.0),
             _ => v * f,
         })
         .collect()
@@ -680,4 +680,72 @@ fn shipped_mechanism_results_are_regenerated_bit_for_bit() {
             assert!(a == b, "{p}/{n} is not what its problem gives");
         }
     }
+}
+
+/// A sweep whose variants are topologies: the paper's leg by its own search and a four-bar
+/// leg by the mechanism search, side by side for each patient; `verify` re-checks both kinds
+/// of job folder.
+#[test]
+fn a_sweep_may_vary_the_topology() {
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    std::fs::create_dir_all(problems.join("topologies")).unwrap();
+    std::fs::create_dir_all(problems.join("gait")).unwrap();
+    std::fs::create_dir_all(problems.join("seeds")).unwrap();
+    for f in [
+        "topologies/four-bar-leg.toml",
+        "gait/normative.csv",
+        "seeds/leg-designs.csv",
+        "leg-synthesis.toml",
+        "four-bar-leg-synthesis.toml",
+    ] {
+        std::fs::copy(repo().join("problems").join(f), problems.join(f)).unwrap();
+    }
+    std::fs::write(
+        problems.join("s.toml"),
+        "name = \"s\"\nproblem = \"leg-synthesis.toml\"\nevaluations = 30000\n\n[patients]\nheights_mm = { from = 1600.0, to = 1800.0, step = 200.0 }\n\n[[variants]]\nname = \"paper-second\"\n\n[[variants]]\nname = \"four-bar-leg\"\nproblem = \"four-bar-leg-synthesis.toml\"\n",
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_exosynth"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    ok(&run(&[
+        "sweep",
+        "problems/s.toml",
+        "--out",
+        "out",
+        "--quiet",
+    ]));
+    let summary = std::fs::read_to_string(dir.path().join("out/s/summary.csv")).unwrap();
+    let rows: Vec<&str> = summary
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .collect();
+    assert_eq!(rows.len(), 4, "{summary}");
+    assert!(
+        rows[1].starts_with("h1600,1600,") && rows[1].contains(",four-bar-leg,1,done,"),
+        "{}",
+        rows[1]
+    );
+    let job: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("out/s/h1600/four-bar-leg/job.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(job["best"]["mode_F"].is_i64(), "{job}");
+    assert!(job["best"]["parameters"]["FE"].is_f64(), "{job}");
+    let leg: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("out/s/h1600/paper-second/job.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        leg["best"]["mode_B"].is_i64() && leg["best"]["mode_G"].is_i64(),
+        "{leg}"
+    );
+    let verified = ok(&run(&["verify", "out/s"]));
+    assert!(verified.contains("0 findings"), "{verified}");
 }

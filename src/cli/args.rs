@@ -87,6 +87,9 @@ pub(super) enum Command {
     },
     /// Run a synthesis problem for many patients (and variants and seeds), overnight-safe.
     ///
+    /// A variant's problem may name a topology file: the sweep then compares topologies
+    /// patient by patient.
+    ///
     /// Writes results/<sweep>/<patient>/<variant>/ for every job (as `optimise` does, each job
     /// committed atomically: a killed run leaves no half-written job), summary.csv with one row
     /// per job, SVG plots across sizes, and manifest.json (version, git commit, sha256 of every

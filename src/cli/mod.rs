@@ -245,14 +245,7 @@ fn optimise_command(
         problem.budget.evaluations = e;
     }
     let target = problem.patient.target()?;
-    let mut command = format!("exosynth optimise {}", file_name(file));
-    if let Some(s) = seed {
-        command.push_str(&format!(" --seed {s}"));
-    }
-    if let Some(e) = evaluations {
-        command.push_str(&format!(" --evaluations {e}"));
-    }
-    let provenance = Provenance::new(command, text.as_bytes());
+    let provenance = Provenance::new(optimise_line(file, seed, evaluations), text.as_bytes());
     let started = Instant::now();
     let outcome = counted(
         problem.budget.evaluations,
@@ -288,6 +281,18 @@ fn optimise_command(
         );
     }
     Ok(())
+}
+
+/// The command that reproduces an `optimise` run, for its result files.
+fn optimise_line(file: &Path, seed: Option<u64>, evaluations: Option<u64>) -> String {
+    let mut command = format!("exosynth optimise {}", file_name(file));
+    if let Some(s) = seed {
+        command.push_str(&format!(" --seed {s}"));
+    }
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    command
 }
 
 /// `compare`: every topology's problem for every height and seed, one table and one plot.
@@ -345,14 +350,7 @@ fn mechanism_command(
         exosynth::problem::Goal::Leg { patient, .. } => Some(patient.target()?),
         exosynth::problem::Goal::Points { .. } => None,
     };
-    let mut command = format!("exosynth optimise {}", file_name(file));
-    if let Some(s) = seed {
-        command.push_str(&format!(" --seed {s}"));
-    }
-    if let Some(e) = evaluations {
-        command.push_str(&format!(" --evaluations {e}"));
-    }
-    let provenance = Provenance::new(command, text.as_bytes());
+    let provenance = Provenance::new(optimise_line(file, seed, evaluations), text.as_bytes());
     let started = Instant::now();
     let outcome = counted(
         problem.budget.evaluations,

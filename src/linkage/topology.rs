@@ -10,8 +10,8 @@ use nalgebra::Point2;
 use std::sync::Arc;
 
 /// A number of a step, computed from the design's values: sums, differences and products of
-/// dimensions and constants (`pi` among them). An angle dimension stands for its value in
-/// radians.
+/// dimensions and constants (`pi` among them). An angle dimension is given in degrees; the
+/// parser multiplies it by pi / 180 where it is used, so an expression works in radians.
 ///
 /// ```
 /// use exosynth::linkage::Expr;
@@ -168,7 +168,7 @@ pub enum DyadLimit {
 
 impl StepSpec {
     /// The [`Step`] of a design: `values` in [`Topology::dimensions`] order (angles in
-    /// radians), `modes` one per [`Topology::modes`].
+    /// degrees), `modes` one per [`Topology::modes`].
     ///
     /// ```
     /// use exosynth::linkage::{Expr, StepSpec, Step};
@@ -232,7 +232,7 @@ impl StepSpec {
 }
 
 /// What a dimension is: a length (mm), a fixed point (two values, x and y, mm) or an angle
-/// (given in degrees, used in radians).
+/// (given in degrees everywhere; an expression sees radians).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DimensionKind {
     /// A length, mm.
@@ -288,7 +288,7 @@ pub struct Topology {
     pub example: Option<Example>,
 }
 
-/// A design of a topology: its values (in [`Topology::dimensions`] order, angles in radians)
+/// A design of a topology: its values (in [`Topology::dimensions`] order, angles in degrees)
 /// and one mode per dyad.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Example {
@@ -299,16 +299,14 @@ pub struct Example {
 }
 
 impl Topology {
-    /// The steps of a design: `values` in [`Topology::dimensions`] order (angles in radians),
+    /// The steps of a design: `values` in [`Topology::dimensions`] order (angles in degrees),
     /// `modes` one per [`Topology::modes`].
     ///
     /// ```
     /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
     /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
     /// let d = exosynth::linkage::leg::LegDesign::paper();
-    /// let values: Vec<f64> = d.named_parameters().iter().map(|(k, v)| {
-    ///     if k.starts_with("offset") { v.to_radians() } else { *v }
-    /// }).collect();
+    /// let values: Vec<f64> = d.named_parameters().iter().map(|(_, v)| *v).collect();
     /// let steps = t.steps(&values, &[d.mode_b, d.mode_g]);
     /// assert_eq!(steps.as_slice(), d.steps().as_slice());
     /// ```
@@ -391,7 +389,7 @@ impl Topology {
 }
 
 /// A design of a topology: the topology, its values (in [`Topology::dimensions`] order, angles
-/// in radians), one mode per [`Topology::modes`], the walking direction and the crank speed.
+/// in degrees), one mode per [`Topology::modes`], the walking direction and the crank speed.
 /// Its names, CSV columns and TOML keys all come from the topology.
 ///
 /// ```
@@ -405,7 +403,7 @@ impl Topology {
 pub struct Mechanism {
     /// Its topology.
     pub topology: Arc<Topology>,
-    /// Its values, angles in radians.
+    /// Its values, angles in degrees (as a design file gives them).
     pub values: Vec<f64>,
     /// Its dyads' modes, in [`Topology::modes`] order.
     pub modes: Vec<AssemblyMode>,
@@ -501,14 +499,7 @@ impl Mechanism {
             .dimensions
             .iter()
             .zip(&self.values)
-            .map(|((n, kind), v)| {
-                let v = if *kind == DimensionKind::AngleDeg {
-                    v.to_degrees()
-                } else {
-                    *v
-                };
-                (n.clone(), v)
-            })
+            .map(|((n, _), v)| (n.clone(), *v))
             .collect()
     }
 }

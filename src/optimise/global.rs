@@ -56,15 +56,7 @@ pub(super) fn global_stage(
     };
     // one phase offset per patient
     bounds.extend(std::iter::repeat_n((0.0, TAU), cases.len()));
-    let population = (POPULATION_PER_DIMENSION * bounds.len()).max(20);
-    let schedule = Schedule {
-        min_run: MIN_GENERATIONS * population as u64,
-        ..Schedule::new(problem.budget.evaluations)
-    };
-    let deadline = problem
-        .budget
-        .seconds
-        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let (population, schedule, deadline) = plan(bounds.len(), &problem.budget);
     // One restart of a start: its index among the start's restarts gives its seed and its
     // seed design, if the start has that many.
     let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
@@ -97,6 +89,24 @@ pub(super) fn global_stage(
         stages,
         pool.into_iter().map(|(_, si, x)| (starts[si], x)).collect(),
     ))
+}
+
+/// The plan of a global stage over `dimensions` searched variables: each restart's population
+/// (5 per dimension, at least 20), the schedule that shares out the budget's evaluations, and
+/// the deadline its seconds set.
+pub(super) fn plan(
+    dimensions: usize,
+    budget: &crate::problem::Budget,
+) -> (usize, Schedule, Option<Instant>) {
+    let population = (POPULATION_PER_DIMENSION * dimensions).max(20);
+    let schedule = Schedule {
+        min_run: MIN_GENERATIONS * population as u64,
+        ..Schedule::new(budget.evaluations)
+    };
+    let deadline = budget
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    (population, schedule, deadline)
 }
 
 /// What the restarts of one start did, summed.

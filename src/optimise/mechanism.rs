@@ -10,7 +10,7 @@
 //! timing, the first point's crank angle; its score is exact at the points.
 
 use super::global::{Restart, summarise};
-use super::{RunResult, SAMPLING_SLACK, Schedule};
+use super::{RunResult, SAMPLING_SLACK, near, pick_distinct};
 use crate::Error;
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
 use crate::gait::Target;
@@ -22,18 +22,11 @@ use rayon::prelude::*;
 use std::cell::RefCell;
 use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::{Duration, Instant};
 
-/// Population of each restart, per searched dimension (at least 20 in all).
-const POPULATION_PER_DIMENSION: usize = 5;
-/// A wave whose restarts would get fewer generations than this is not started.
-const MIN_GENERATIONS: u64 = 40;
 /// Distinct designs polished, chosen by the full score and by the global stage's key.
 const POLISHED: usize = 4;
 /// Nelder-Mead iterations per polish at most.
 const POLISH_ITERATIONS: u64 = 400;
-/// Designs closer than this (in the unit box of the bounds) are the same design.
-const DISTINCT: f64 = 0.05;
 
 /// One start of a mechanism search: a mode per dyad choice and, for a leg, the crank
 /// direction against gait phase.
@@ -413,15 +406,7 @@ pub fn optimise_mechanism(
         }
     };
     let starts = mechanism_starts(problem);
-    let population = (POPULATION_PER_DIMENSION * bounds.len()).max(20);
-    let schedule = Schedule {
-        min_run: MIN_GENERATIONS * population as u64,
-        ..Schedule::new(problem.budget.evaluations)
-    };
-    let deadline = problem
-        .budget
-        .seconds
-        .map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let (population, schedule, deadline) = super::global::plan(bounds.len(), &problem.budget);
     // A point goal's sums of squares are tiny: its restarts stop on a far smaller change.
     let tolerance = match goal {
         Prepared::Leg { .. } => super::global::STAGNATION_TOLERANCE,
@@ -463,30 +448,13 @@ pub fn optimise_mechanism(
     let mut ranked = by_stage.clone();
     ranked.sort_by_key(|a| a.2);
     let spans: Vec<f64> = bounds.iter().map(|(lo, hi)| (hi - lo).max(1e-12)).collect();
+    let same = |a: &(usize, Vec<f64>, Rank), b: &(usize, Vec<f64>, Rank)| {
+        starts[a.0].modes == starts[b.0].modes && near(&spans, &a.1, &b.1)
+    };
     let distinct = |kept: &[(usize, Vec<f64>, Rank)], cand: &(usize, Vec<f64>, Rank)| {
-        !kept.iter().any(|(s, x, _)| {
-            starts[*s].modes == starts[cand.0].modes
-                && x.iter()
-                    .zip(&cand.1)
-                    .zip(&spans)
-                    .map(|((a, b), span)| ((a - b) / span).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-                    < DISTINCT
-        })
+        !kept.iter().any(|k| same(k, cand))
     };
-    let pick = |list: Vec<(usize, Vec<f64>, Rank)>, count: usize| {
-        let mut kept: Vec<(usize, Vec<f64>, Rank)> = Vec::new();
-        for cand in list {
-            if distinct(&kept, &cand) {
-                kept.push(cand);
-            }
-            if kept.len() == count {
-                break;
-            }
-        }
-        kept
-    };
+    let pick = |list: Vec<(usize, Vec<f64>, Rank)>, count: usize| pick_distinct(list, count, same);
     // Nelder-Mead on the full score from the best distinct designs by either score.
     let mut to_polish = Vec::new();
     for cand in pick(ranked.clone(), POLISHED)

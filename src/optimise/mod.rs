@@ -382,6 +382,40 @@ const REFINE_ITERATIONS: usize = 40;
 /// Designs closer than this (in the unit box of the bounds) are the same design.
 const DISTINCT: f64 = 0.05;
 
+/// Whether two searched vectors are one design: closer than [`DISTINCT`] in the unit box of
+/// the bounds (`spans` their widths).
+///
+/// ```ignore
+/// assert!(near(&[10.0], &[1.0], &[1.4]) && !near(&[10.0], &[1.0], &[2.0]));
+/// ```
+pub(crate) fn near(spans: &[f64], a: &[f64], b: &[f64]) -> bool {
+    a.iter()
+        .zip(b)
+        .zip(spans)
+        .map(|((a, b), span)| ((a - b) / span).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        < DISTINCT
+}
+
+/// The first `count` of `list` (best first) that are not `same` as one kept before them.
+pub(crate) fn pick_distinct<T>(
+    list: impl IntoIterator<Item = T>,
+    count: usize,
+    same: impl Fn(&T, &T) -> bool,
+) -> Vec<T> {
+    let mut kept: Vec<T> = Vec::new();
+    for cand in list {
+        if !kept.iter().any(|k| same(k, &cand)) {
+            kept.push(cand);
+        }
+        if kept.len() == count {
+            break;
+        }
+    }
+    kept
+}
+
 /// Runs the optimiser. `progress` counts objective evaluations as they happen (for a progress
 /// bar); it does not influence the outcome.
 ///
@@ -486,31 +520,15 @@ pub fn optimise_with(
         .iter()
         .map(|(lo, hi)| (hi - lo).max(1e-12))
         .collect();
+    let same = |a: &(Start, Vec<f64>, RankedDesign), b: &(Start, Vec<f64>, RankedDesign)| {
+        (a.0.mode_b, a.0.mode_g) == (b.0.mode_b, b.0.mode_g) && near(&spans, &a.1, &b.1)
+    };
     let distinct = |kept: &[(Start, Vec<f64>, RankedDesign)],
                     cand: &(Start, Vec<f64>, RankedDesign)| {
-        !kept.iter().any(|(s, x, _)| {
-            s.mode_b == cand.0.mode_b
-                && s.mode_g == cand.0.mode_g
-                && x.iter()
-                    .zip(&cand.1)
-                    .zip(&spans)
-                    .map(|((a, b), span)| ((a - b) / span).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-                    < DISTINCT
-        })
+        !kept.iter().any(|k| same(k, cand))
     };
     let pick = |ranked: Vec<(Start, Vec<f64>, RankedDesign)>, count: usize| {
-        let mut kept: Vec<(Start, Vec<f64>, RankedDesign)> = Vec::new();
-        for cand in ranked {
-            if distinct(&kept, &cand) {
-                kept.push(cand);
-            }
-            if kept.len() == count {
-                break;
-            }
-        }
-        kept
+        pick_distinct(ranked, count, same)
     };
     // Local refinement of the best distinct designs, in parallel, each independent.
     let mut to_refine = Vec::new();

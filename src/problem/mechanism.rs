@@ -109,7 +109,7 @@ pub struct MechanismProblem {
     pub forward: Forward,
     /// Crank speed, rad/s.
     pub omega_rad_s: f64,
-    /// One per topology dimension: searched or fixed (angles in radians). A leg's modules
+    /// One per topology dimension: searched or fixed (angles in degrees). A leg's modules
     /// are `Fixed(0)` here: the patient sets them.
     pub dimensions: Vec<Dimension>,
     /// One per topology mode.
@@ -121,7 +121,7 @@ pub struct MechanismProblem {
 }
 
 impl MechanismProblem {
-    /// Bounds of the searched dimensions, in dimension order (angles in radians).
+    /// Bounds of the searched dimensions, in dimension order (angles in degrees).
     ///
     /// ```
     /// # use exosynth::problem::parse_mechanism_problem;
@@ -272,13 +272,6 @@ pub fn parse_mechanism_problem(
     }
     let mut dimensions = Vec::with_capacity(topology.dimensions.len());
     for (name, kind) in &topology.dimensions {
-        let unit = |x: f64| {
-            if *kind == DimensionKind::AngleDeg {
-                x.to_radians()
-            } else {
-                x
-            }
-        };
         let length = matches!(kind, DimensionKind::Length);
         let d = match (raw.free.get(name), raw.fixed.get(name)) {
             _ if module_names.contains(&name.as_str()) => Dimension::Fixed(0.0),
@@ -292,10 +285,7 @@ pub fn parse_mechanism_problem(
                         format!("a length's bounds must be >= 0, got [{lo}, {hi}]"),
                     ));
                 }
-                Dimension::Free {
-                    lo: unit(lo),
-                    hi: unit(hi),
-                }
+                Dimension::Free { lo, hi }
             }
             (None, Some(v)) => {
                 let x = *v.get_ref();
@@ -306,7 +296,7 @@ pub fn parse_mechanism_problem(
                         format!("not a valid value: {x}"),
                     ));
                 }
-                Dimension::Fixed(unit(x))
+                Dimension::Fixed(x)
             }
             (Some(b), Some(_)) => {
                 return Err(cx.err(

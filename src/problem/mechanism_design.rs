@@ -5,7 +5,7 @@
 
 use super::sections::{Ctx, RawPatientSection};
 use super::{PatientSpec, ProblemError, toml_error};
-use crate::linkage::{AssemblyMode, DimensionKind, Mechanism};
+use crate::linkage::{AssemblyMode, Mechanism};
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -113,7 +113,7 @@ pub fn parse_mechanism_design(
         }
     }
     let mut values = Vec::with_capacity(topology.dimensions.len());
-    for (n, kind) in &topology.dimensions {
+    for (n, _) in &topology.dimensions {
         let v = given
             .get(n)
             .ok_or_else(|| cx.err(raw.values.span(), &format!("values.{n}"), "missing".into()))?;
@@ -125,11 +125,7 @@ pub fn parse_mechanism_design(
                 format!("not a finite number: {x}"),
             ));
         }
-        values.push(if *kind == DimensionKind::AngleDeg {
-            x.to_radians()
-        } else {
-            x
-        });
+        values.push(x);
     }
     let mut modes = Vec::with_capacity(topology.modes.len());
     for m in &topology.modes {

@@ -77,13 +77,18 @@ fn chosen(modes: &mut Vec<String>, name: &str) -> usize {
     }
 }
 
+/// Radians in a degree, as `f64::to_radians` multiplies by it (so that an angle given in
+/// degrees gives, bit for bit, what the coded leg's `to_radians` gives).
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
 /// Parses an expression of dimension names, numbers, `pi`, + - *, `cos(..)`, `sin(..)` (of
 /// radians) and parentheses.
-fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> {
+fn parse_expr(src: &str, dims: &HashMap<String, usize>, angles: &[bool]) -> Result<Expr, String> {
     struct P<'a> {
         t: Vec<String>,
         i: usize,
         dims: &'a HashMap<String, usize>,
+        angles: &'a [bool],
     }
     impl P<'_> {
         fn peek(&self) -> Option<&str> {
@@ -138,9 +143,20 @@ fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> 
                 }
                 t => match t.parse::<f64>() {
                     Ok(x) if x.is_finite() => Ok(Expr::Num(x)),
-                    _ => self.dims.get(t).map(|&i| Expr::Dim(i)).ok_or_else(|| {
-                        format!("`{t}` is not a dimension of this topology, a number or pi")
-                    }),
+                    // an angle dimension is given in degrees and stands for radians here
+                    _ => self
+                        .dims
+                        .get(t)
+                        .map(|&i| {
+                            if self.angles.get(i).copied().unwrap_or(false) {
+                                Expr::Mul(Box::new(Expr::Dim(i)), Box::new(Expr::Num(DEG)))
+                            } else {
+                                Expr::Dim(i)
+                            }
+                        })
+                        .ok_or_else(|| {
+                            format!("`{t}` is not a dimension of this topology, a number or pi")
+                        }),
                 },
             }
         }
@@ -164,7 +180,12 @@ fn parse_expr(src: &str, dims: &HashMap<String, usize>) -> Result<Expr, String> 
     if !word.is_empty() {
         t.push(word);
     }
-    let mut p = P { t, i: 0, dims };
+    let mut p = P {
+        t,
+        i: 0,
+        dims,
+        angles,
+    };
     let e = p.expr()?;
     if p.i != p.t.len() {
         return Err(format!("unexpected `{}`", p.t[p.i]));
@@ -211,6 +232,10 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     for n in raw.dimensions.coordinates.iter().flatten() {
         dimensions.push((n.clone(), DimensionKind::Coordinate));
     }
+    let angles: Vec<bool> = dimensions
+        .iter()
+        .map(|(_, k)| *k == DimensionKind::AngleDeg)
+        .collect();
     let mut dims = HashMap::new();
     for (i, (n, _)) in dimensions.iter().enumerate() {
         if dims.insert(n.clone(), i).is_some() {
@@ -227,7 +252,7 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
             toml::Value::Float(x) => Ok(Expr::Num(*x)),
             toml::Value::Integer(x) => Ok(Expr::Num(*x as f64)),
             toml::Value::String(s) => {
-                parse_expr(s, &dims).map_err(|r| err(v.span(), key, format!("{s:?}: {r}")))
+                parse_expr(s, &dims, &angles).map_err(|r| err(v.span(), key, format!("{s:?}: {r}")))
             }
             _ => Err(err(
                 v.span(),
@@ -615,8 +640,8 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
     Ok(topology)
 }
 
-/// The `[example]` design: a value for every dimension (angles in degrees, stored in
-/// radians) and +1 or -1 for every mode. Errors give the key and the reason.
+/// The `[example]` design: a value for every dimension (angles in degrees, kept so) and +1
+/// or -1 for every mode. Errors give the key and the reason.
 fn example_of(
     table: &Spanned<toml::Table>,
     dimensions: &[(String, DimensionKind)],
@@ -635,13 +660,8 @@ fn example_of(
         }
     };
     let mut values = Vec::with_capacity(dimensions.len());
-    for (name, kind) in dimensions {
-        let v = number(name)?;
-        values.push(if *kind == DimensionKind::AngleDeg {
-            v.to_radians()
-        } else {
-            v
-        });
+    for (name, _) in dimensions {
+        values.push(number(name)?);
     }
     let mut chosen = Vec::with_capacity(modes.len());
     for m in modes {

@@ -5,6 +5,7 @@
 
 use super::plots::{self, PathSeries};
 use super::synthesis::toml_float;
+use super::topology::mechanism_svg;
 use super::{Provenance, ResultFile, copy_gait};
 use crate::Error;
 use crate::fit::Metrics;
@@ -238,25 +239,16 @@ fn best_plots(
         .linkage()
         .map_err(|e| Error::Solver(format!("the best design does not build: {e}")))?;
     let cycle = linkage.simulate(&CrankGrid::uniform(360));
-    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
     let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
     let plot_err = |name: &str| {
         let name = name.to_string();
         move |reason| Error::Plot { name, reason }
     };
-    let mechanism = plots::linkage_poses(
-        &format!(
-            "{}: the best design at 8 crank angles, {} traced",
-            t.name, names[t.trace]
-        ),
-        &cycle,
-        &links,
-        &names,
-        t.trace,
-        8,
-        provenance,
-    )
-    .map_err(plot_err("best-mechanism.svg"))?;
+    let caption = format!(
+        "{}: the best design at 8 crank angles, {} traced",
+        t.name, names[t.trace]
+    );
+    let mechanism = mechanism_svg(&caption, &linkage, t, "best-mechanism.svg", provenance)?;
     let to_human = |p: nalgebra::Point2<f64>| m.forward.to_human(p);
     let traced: Vec<(f64, f64)> = (0..cycle.len())
         .map(|i| {
@@ -503,22 +495,8 @@ pub fn mechanism_analysis_files(
     let linkage = m
         .linkage()
         .map_err(|e| Error::Solver(format!("the design does not build: {e}")))?;
-    let cycle = linkage.simulate(&CrankGrid::uniform(360));
-    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
-    let names: Vec<&str> = m.topology.joints.iter().map(String::as_str).collect();
-    let svg = plots::linkage_poses(
-        &format!("{}: {} at 8 crank angles", a.design.name, m.topology.name),
-        &cycle,
-        &links,
-        &names,
-        m.topology.trace,
-        8,
-        provenance,
-    )
-    .map_err(|reason| Error::Plot {
-        name: "mechanism.svg".into(),
-        reason,
-    })?;
+    let caption = format!("{}: {} at 8 crank angles", a.design.name, m.topology.name);
+    let svg = mechanism_svg(&caption, &linkage, &m.topology, "mechanism.svg", provenance)?;
     Ok(vec![
         ResultFile::new("check.csv", csv),
         ResultFile::new("mechanism.svg", svg),

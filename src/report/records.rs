@@ -309,10 +309,10 @@ pub enum JobStatus {
 pub struct BestDesign {
     /// Every dimension, by its designs.csv column name.
     pub parameters: BTreeMap<String, f64>,
-    /// Assembly mode of dyad B (+1 or -1).
-    pub mode_B: i8,
-    /// Assembly mode of dyad G.
-    pub mode_G: i8,
+    /// Each dyad's assembly mode (+1 or -1) by its name: mode_B and mode_G for the paper's
+    /// leg, the topology's own names otherwise.
+    #[serde(flatten)]
+    pub modes: BTreeMap<String, i8>,
     /// Its metrics.
     pub metrics: Metrics,
     /// Constraint shortfall (0 when feasible).
@@ -338,11 +338,44 @@ impl BestDesign {
                 .into_iter()
                 .map(|(k, v)| (k.to_string(), v))
                 .collect(),
-            mode_B: d.design.mode_b.as_int(),
-            mode_G: d.design.mode_g.as_int(),
+            modes: BTreeMap::from([
+                ("mode_B".to_string(), d.design.mode_b.as_int()),
+                ("mode_G".to_string(), d.design.mode_g.as_int()),
+            ]),
             metrics: d.metrics,
             violation: d.violation,
         }
+    }
+
+    /// The record of a leg design of any topology (`None` for a point target's).
+    ///
+    /// ```
+    /// # use exosynth::optimise::{RankedMechanism, MechanismScore};
+    /// # let path = "results/four-bar-leg-synthesis/design-1.toml";
+    /// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// # let a = exosynth::analysis::analyse_mechanism(d.clone(), &Default::default()).unwrap();
+    /// let metrics = a.fit.unwrap().1.metrics;
+    /// let r = RankedMechanism { mechanism: d.mechanism, score: MechanismScore::Leg(metrics), violation: 0.0 };
+    /// let b = exosynth::report::records::BestDesign::of_mechanism(&r).unwrap();
+    /// assert!(b.parameters.contains_key("FE") && b.modes.contains_key("mode_F"));
+    /// ```
+    pub fn of_mechanism(d: &crate::optimise::RankedMechanism) -> Option<Self> {
+        let crate::optimise::MechanismScore::Leg(metrics) = &d.score else {
+            return None;
+        };
+        Some(BestDesign {
+            parameters: d.mechanism.named_values().into_iter().collect(),
+            modes: d
+                .mechanism
+                .topology
+                .modes
+                .iter()
+                .cloned()
+                .zip(d.mechanism.modes.iter().map(|m| m.as_int()))
+                .collect(),
+            metrics: *metrics,
+            violation: d.violation,
+        })
     }
 
     /// Whether it meets every constraint.

@@ -33,7 +33,7 @@ pub fn topology_files(
         let (kind, v) = match kind {
             DimensionKind::Length => ("length", *v),
             DimensionKind::PointX | DimensionKind::PointY => ("point", *v),
-            DimensionKind::AngleDeg => ("angle_deg", v.to_degrees()),
+            DimensionKind::AngleDeg => ("angle_deg", *v),
             DimensionKind::Ratio => ("ratio", *v),
             DimensionKind::Coordinate => ("coordinate", *v),
         };
@@ -42,27 +42,33 @@ pub fn topology_files(
     for (m, mode) in t.modes.iter().zip(&example.modes) {
         let _ = writeln!(csv, "{m},mode,{}", mode.as_int());
     }
-    let cycle = linkage.simulate(&CrankGrid::uniform(360));
-    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
-    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
-    let svg = plots::linkage_poses(
-        &format!(
-            "{}: the example design at 8 crank angles, ankle {} traced",
-            t.name, names[t.trace]
-        ),
-        &cycle,
-        &links,
-        &names,
-        t.trace,
-        8,
-        provenance,
-    )
-    .map_err(|reason| Error::Plot {
-        name: "mechanism.svg".into(),
-        reason,
-    })?;
+    let caption = format!(
+        "{}: the example design at 8 crank angles, ankle {} traced",
+        t.name, t.joints[t.trace]
+    );
+    let svg = mechanism_svg(&caption, linkage, t, "mechanism.svg", provenance)?;
     Ok(vec![
         ResultFile::new("dimensions.csv", csv),
         ResultFile::new("mechanism.svg", svg),
     ])
+}
+
+/// A linkage of a topology drawn at 8 crank angles, its joints named, over the path of its
+/// traced point: the one mechanism figure (`name` is the file it goes to, for errors).
+pub(crate) fn mechanism_svg(
+    caption: &str,
+    linkage: &Linkage,
+    t: &Topology,
+    name: &str,
+    provenance: &Provenance,
+) -> Result<String, Error> {
+    let cycle = linkage.simulate(&CrankGrid::uniform(360));
+    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    plots::linkage_poses(caption, &cycle, &links, &names, t.trace, 8, provenance).map_err(
+        |reason| Error::Plot {
+            name: name.into(),
+            reason,
+        },
+    )
 }

@@ -1,9 +1,11 @@
 //! Reading a sweep file: the problem, the patients, the variants and the seeds, every file it
 //! names checked before any job runs.
 
+use crate::fit::Constraints;
 use crate::problem::cohort::{RawPatients, patients_of};
 use crate::problem::{
-    GaitSource, ProblemError, SweepPatient, SynthesisProblem, line_of, parse_synthesis_problem,
+    Budget, GaitSource, Goal, MechanismProblem, PatientSpec, ProblemError, SweepPatient,
+    SynthesisProblem, line_of, names_topology, parse_mechanism_problem, parse_synthesis_problem,
     read_text, toml_error,
 };
 use serde::Deserialize;
@@ -11,13 +13,83 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
+/// A variant's problem: the paper's leg (a synthesis problem), or any leg topology (a
+/// mechanism problem that names its topology file).
+#[derive(Debug, Clone, PartialEq)]
+pub enum VariantProblem {
+    /// The paper's leg, searched by its own search (seeds, SQP).
+    Leg(SynthesisProblem),
+    /// A leg topology, searched by the mechanism search.
+    Mechanism(MechanismProblem),
+}
+
+impl VariantProblem {
+    /// Its patient.
+    pub fn patient_mut(&mut self) -> Option<&mut PatientSpec> {
+        match self {
+            VariantProblem::Leg(p) => Some(&mut p.patient),
+            VariantProblem::Mechanism(p) => match &mut p.goal {
+                Goal::Leg { patient, .. } => Some(patient),
+                Goal::Points { .. } => None,
+            },
+        }
+    }
+
+    /// Its constraints.
+    pub fn constraints_mut(&mut self) -> Option<&mut Constraints> {
+        match self {
+            VariantProblem::Leg(p) => Some(&mut p.constraints),
+            VariantProblem::Mechanism(p) => match &mut p.goal {
+                Goal::Leg { constraints, .. } => Some(constraints),
+                Goal::Points { .. } => None,
+            },
+        }
+    }
+
+    /// Its constraints, as the manifest records them.
+    pub fn constraints(&self) -> Constraints {
+        self.clone().constraints_mut().copied().unwrap_or_default()
+    }
+
+    /// Its budget.
+    pub fn budget_mut(&mut self) -> &mut Budget {
+        match self {
+            VariantProblem::Leg(p) => &mut p.budget,
+            VariantProblem::Mechanism(p) => &mut p.budget,
+        }
+    }
+
+    /// The femur and tibia modules' ranges, mm.
+    pub fn module_ranges(&self) -> Option<((f64, f64), (f64, f64))> {
+        match self {
+            VariantProblem::Leg(p) => Some((p.femur_range_mm, p.tibia_range_mm)),
+            VariantProblem::Mechanism(p) => match p.goal {
+                Goal::Leg {
+                    femur_range_mm,
+                    tibia_range_mm,
+                    ..
+                } => Some((femur_range_mm, tibia_range_mm)),
+                Goal::Points { .. } => None,
+            },
+        }
+    }
+
+    /// Renames it (the job's folder name).
+    pub fn set_name(&mut self, name: String) {
+        match self {
+            VariantProblem::Leg(p) => p.name = name,
+            VariantProblem::Mechanism(p) => p.name = name,
+        }
+    }
+}
+
 /// One variant: a problem, possibly with constraints changed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variant {
     /// The variant's name (a folder name).
     pub name: String,
-    /// Its synthesis problem as parsed (patient to be replaced per job).
-    pub problem: SynthesisProblem,
+    /// Its problem as parsed (patient to be replaced per job).
+    pub problem: VariantProblem,
     /// The problem file, for the manifest.
     pub problem_file: PathBuf,
 }
@@ -89,16 +161,21 @@ impl Sweep {
     }
 
     /// The problem of a job: the variant's, for this patient and seed.
-    pub fn job_problem(&self, job: &Job) -> SynthesisProblem {
+    pub fn job_problem(&self, job: &Job) -> VariantProblem {
         let mut p = self.variants[job.variant].problem.clone();
-        p.patient.height_mm = job.patient.height_mm;
-        p.patient.thigh_mm = job.patient.thigh_mm;
-        p.patient.shank_mm = job.patient.shank_mm;
-        if let Some(g) = &job.patient.gait {
-            p.patient.gait = GaitSource::File(g.clone());
+        if let Some(patient) = p.patient_mut() {
+            patient.height_mm = job.patient.height_mm;
+            patient.thigh_mm = job.patient.thigh_mm;
+            patient.shank_mm = job.patient.shank_mm;
+            if let Some(g) = &job.patient.gait {
+                patient.gait = GaitSource::File(g.clone());
+            }
         }
-        p.budget.seed = job.seed;
-        p.name = format!("{}-{}", job.patient.id, self.variants[job.variant].name);
+        p.budget_mut().seed = job.seed;
+        p.set_name(format!(
+            "{}-{}",
+            job.patient.id, self.variants[job.variant].name
+        ));
         p
     }
 }
@@ -137,13 +214,36 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     let mut inputs = vec![file.to_path_buf()];
     let load = |rel: &Spanned<String>,
                 inputs: &mut Vec<PathBuf>|
-     -> Result<(SynthesisProblem, PathBuf), ProblemError> {
+     -> Result<(VariantProblem, PathBuf), ProblemError> {
         let path = dir.join(rel.get_ref());
         let t = read_text(&path).map_err(|e| ProblemError {
             line: at(rel.span()),
             ..e
         })?;
         inputs.push(path.clone());
+        if names_topology(&t) {
+            let problem = parse_mechanism_problem(&path, &t)?;
+            if !matches!(problem.goal, Goal::Leg { .. }) {
+                return Err(ProblemError::new(
+                    file,
+                    at(rel.span()),
+                    Some("problem"),
+                    format!(
+                        "{} has a point target: a sweep is over patients",
+                        rel.get_ref()
+                    ),
+                ));
+            }
+            // the topology file is an input too
+            let topology = path
+                .parent()
+                .unwrap_or(Path::new(""))
+                .join(toml_topology(&t).unwrap_or_default());
+            if !inputs.contains(&topology) {
+                inputs.push(topology);
+            }
+            return Ok((VariantProblem::Mechanism(problem), path));
+        }
         let problem = parse_synthesis_problem(&path, &t)?;
         // The seed designs are an input too: a changed file changes the results.
         if let Some(s) = &problem.seed_designs
@@ -151,7 +251,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
         {
             inputs.push(s.file.clone());
         }
-        Ok((problem, path))
+        Ok((VariantProblem::Leg(problem), path))
     };
     let (base, base_file) = load(&raw.problem, &mut inputs)?;
     let evaluations = match &raw.evaluations {
@@ -190,11 +290,13 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
             Some(p) => load(p, &mut inputs)?,
             None => (base.clone(), base_file.clone()),
         };
-        if let Some(t) = v.min_transmission_deg {
-            problem.constraints.min_transmission_deg = t;
-        }
-        if let Some(t) = v.rom_tolerance_deg {
-            problem.constraints.rom_tolerance_deg = t;
+        if let Some(c) = problem.constraints_mut() {
+            if let Some(t) = v.min_transmission_deg {
+                c.min_transmission_deg = t;
+            }
+            if let Some(t) = v.rom_tolerance_deg {
+                c.rom_tolerance_deg = t;
+            }
         }
         variants.push(Variant {
             name,
@@ -204,7 +306,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     }
     for v in &mut variants {
         if let Some(e) = evaluations {
-            v.problem.budget.evaluations = e;
+            v.problem.budget_mut().evaluations = e;
         }
     }
     let patients = patients_of(file, text, &raw.patients, &dir, &mut inputs)?;
@@ -212,7 +314,9 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     for p in &patients {
         for v in &variants {
             let sizes = crate::gait::Patient::new(file, p.height_mm, p.thigh_mm, p.shank_mm)?;
-            let (f, t) = (v.problem.femur_range_mm, v.problem.tibia_range_mm);
+            let Some((f, t)) = v.problem.module_ranges() else {
+                continue;
+            };
             if !(f.0..=f.1).contains(&sizes.thigh_mm) || !(t.0..=t.1).contains(&sizes.shank_mm) {
                 return Err(ProblemError::new(
                     &v.problem_file,
@@ -248,4 +352,10 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
         seeds,
         inputs,
     })
+}
+
+/// The `topology` key of a problem file's text.
+fn toml_topology(text: &str) -> Option<String> {
+    let t: toml::Table = text.parse().ok()?;
+    t.get("topology")?.as_str().map(str::to_string)
 }

@@ -2,9 +2,10 @@
 //! ([`crate::store::commit_dir`]). A killed run leaves no half-written job; `resume` skips the
 //! jobs whose folder is in place.
 
+use super::VariantProblem;
 use super::{Job, Sweep};
 use crate::Error;
-use crate::optimise::optimise;
+use crate::optimise::{optimise, optimise_mechanism};
 use crate::problem::ProblemError;
 use crate::report::records::{
     BestDesign, InputFile, JobRecord, JobStatus, SweepManifest, Tool, VariantRecord, read_json,
@@ -182,8 +183,11 @@ pub fn run_sweep(
             .map(|v| VariantRecord {
                 name: v.name.clone(),
                 problem: v.problem_file.display().to_string(),
-                constraints: v.problem.constraints,
-                budget: v.problem.budget,
+                constraints: v.problem.constraints(),
+                budget: match &v.problem {
+                    VariantProblem::Leg(p) => p.budget,
+                    VariantProblem::Mechanism(p) => p.budget,
+                },
             })
             .collect(),
         threads: rayon::current_num_threads(),
@@ -243,9 +247,9 @@ pub fn run_sweep(
 /// Runs one job and renders its files (designs, design files, plots, job.json). A job whose
 /// problem fails for this patient is a failed record, not an error.
 pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>), Error> {
-    let problem = sweep.job_problem(job);
+    let mut problem = sweep.job_problem(job);
     let variant = &sweep.variants[job.variant];
-    let sizes = problem.patient.patient().ok();
+    let sizes = problem.patient_mut().and_then(|p| p.patient().ok());
     let mut record = JobRecord {
         index: job.index,
         dir: sweep.job_dir(job).to_string_lossy().into_owned(),
@@ -260,13 +264,52 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
         evaluations: 0,
         best: None,
     };
-    let result = problem
-        .patient
-        .target()
-        .map_err(Error::from)
-        .and_then(|target| optimise(&problem, &target, &Default::default()).map(|o| (target, o)));
+    let problem_text = crate::store::read(&variant.problem_file)?;
+    let provenance = Provenance::new(
+        format!("exosynth sweep {} (job {})", sweep.name, record.dir),
+        &problem_text,
+    );
+    // The job's search and its files; its best design as (record, feasible, shortfall).
+    type Ran = (u64, Option<(BestDesign, f64)>, Vec<ResultFile>);
+    let ran: Result<Ran, Error> = match &problem {
+        VariantProblem::Leg(p) => p.patient.target().map_err(Error::from).and_then(|target| {
+            let outcome = optimise(p, &target, &Default::default())?;
+            let best = outcome
+                .designs
+                .first()
+                .map(|b| (BestDesign::of(b), b.violation));
+            let files = report::synthesis_files(p, &target, &outcome, &provenance)?;
+            Ok((outcome.evaluations, best, files))
+        }),
+        VariantProblem::Mechanism(p) => {
+            let target = match &p.goal {
+                crate::problem::Goal::Leg { patient, .. } => patient.target().map_err(Error::from),
+                crate::problem::Goal::Points { .. } => {
+                    Err(Error::Solver(format!("{} is not a leg problem", p.name)))
+                }
+            };
+            target.and_then(|target| {
+                let started = std::time::Instant::now();
+                let outcome = optimise_mechanism(p, Some(&target), &Default::default())?;
+                let best = outcome
+                    .designs
+                    .first()
+                    .and_then(|b| BestDesign::of_mechanism(b).map(|r| (r, b.violation)));
+                let mut files = report::mechanism_files(
+                    p,
+                    &outcome,
+                    Some(&target),
+                    &provenance,
+                    started.elapsed().as_secs_f64(),
+                )?;
+                // a job's files carry no times: the sweep's manifest has them
+                files.retain(|f| f.name != "manifest.json");
+                Ok((outcome.evaluations, best, files))
+            })
+        }
+    };
     let mut files = Vec::new();
-    match result {
+    match ran {
         // Bad input for this patient (a size the modules cannot hold): the job fails, the
         // sweep goes on. A solver fault stops the sweep.
         Err(Error::Input(e)) => {
@@ -274,26 +317,23 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
             record.reason = Some(e.to_string());
         }
         Err(e) => return Err(e),
-        Ok((target, outcome)) => {
-            record.evaluations = outcome.evaluations;
-            if let Some(best) = outcome.designs.first() {
-                record.best = Some(BestDesign::of(best));
-                if !best.feasible() {
-                    record.reason = Some(format!(
-                        "the best design misses the constraints by {:.4}",
-                        best.violation
-                    ));
+        Ok((evaluations, best, job_files)) => {
+            record.evaluations = evaluations;
+            match best {
+                Some((best, violation)) => {
+                    if violation > 0.0 {
+                        record.reason = Some(format!(
+                            "the best design misses the constraints by {violation:.4}"
+                        ));
+                    }
+                    record.best = Some(best);
                 }
-            } else {
-                record.status = JobStatus::Failed;
-                record.reason = Some("no design could be evaluated".into());
+                None => {
+                    record.status = JobStatus::Failed;
+                    record.reason = Some("no design could be evaluated".into());
+                }
             }
-            let problem_text = crate::store::read(&variant.problem_file)?;
-            let provenance = Provenance::new(
-                format!("exosynth sweep {} (job {})", sweep.name, record.dir),
-                &problem_text,
-            );
-            files = report::synthesis_files(&problem, &target, &outcome, &provenance)?;
+            files = job_files;
         }
     }
     files.push(ResultFile::new("job.json", to_json(&record)));
