@@ -18,9 +18,9 @@ use toml::Spanned;
 #[derive(Debug, Clone, PartialEq)]
 pub enum VariantProblem {
     /// The paper's leg, searched by its own search (seeds, SQP).
-    Leg(SynthesisProblem),
+    Leg(Box<SynthesisProblem>),
     /// A leg topology, searched by the mechanism search.
-    Mechanism(MechanismProblem),
+    Mechanism(Box<MechanismProblem>),
 }
 
 impl VariantProblem {
@@ -242,7 +242,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
             if !inputs.contains(&topology) {
                 inputs.push(topology);
             }
-            return Ok((VariantProblem::Mechanism(problem), path));
+            return Ok((VariantProblem::Mechanism(Box::new(problem)), path));
         }
         let problem = parse_synthesis_problem(&path, &t)?;
         // The seed designs are an input too: a changed file changes the results.
@@ -251,7 +251,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
         {
             inputs.push(s.file.clone());
         }
-        Ok((VariantProblem::Leg(problem), path))
+        Ok((VariantProblem::Leg(Box::new(problem)), path))
     };
     let (base, base_file) = load(&raw.problem, &mut inputs)?;
     let evaluations = match &raw.evaluations {
