@@ -768,7 +768,15 @@ fn the_four_bar_leg_file_obeys_freudenstein() {
     // crank 60, femur 420, coupler 400, frame |DA| = 300 (D straight ahead of the hip): a
     // Grashof crank-rocker (60 + 420 <= 400 + 300)
     let (crank, femur, coupler, frame) = (60.0, 420.0, 400.0, 300.0);
-    let values = [crank, femur, coupler, 380.0, frame, 0.0, 0.3];
+    let values = [
+        crank,
+        femur,
+        coupler,
+        380.0,
+        frame,
+        0.0,
+        0.3f64.to_degrees(),
+    ]; // angles in degrees
     let steps = t.steps(&values, &[AssemblyMode::Minus]);
     let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
     let linkage = exosynth::linkage::Linkage::from_steps(&names, &steps).unwrap();
