@@ -749,3 +749,68 @@ fn a_sweep_may_vary_the_topology() {
     let verified = ok(&run(&["verify", "out/s"]));
     assert!(verified.contains("0 findings"), "{verified}");
 }
+
+/// Bad compare files exit 2, naming the file and the key, and write nothing.
+#[test]
+fn bad_compare_files_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    for sub in ["topologies", "gait", "fourbar"] {
+        std::fs::create_dir_all(problems.join(sub)).unwrap();
+    }
+    for f in [
+        "topologies/four-bar-leg.toml",
+        "topologies/four-bar.toml",
+        "gait/normative.csv",
+        "fourbar/arc-5-points.csv",
+        "four-bar-leg-synthesis.toml",
+        "fourbar-arc-5.toml",
+    ] {
+        std::fs::copy(repo().join("problems").join(f), problems.join(f)).unwrap();
+    }
+    let good =
+        "name = \"c\"\nproblems = [\"four-bar-leg-synthesis.toml\"]\nheights_mm = [1600.0]\n";
+    for (text, key, reason) in [
+        (
+            good.replace("[\"four-bar-leg-synthesis.toml\"]", "[]"),
+            "problems",
+            "at least one",
+        ),
+        (
+            good.replace("four-bar-leg-synthesis.toml", "fourbar-arc-5.toml"),
+            "problems",
+            "point target",
+        ),
+        (
+            good.replace(
+                "[\"four-bar-leg-synthesis.toml\"]",
+                "[\"four-bar-leg-synthesis.toml\", \"four-bar-leg-synthesis.toml\"]",
+            ),
+            "problems",
+            "twice",
+        ),
+        (good.replace("[1600.0]", "[]"), "heights_mm", "at least one"),
+        (
+            good.replace("[1600.0]", "[1300.0]"),
+            "heights_mm",
+            "does not fit",
+        ),
+        (format!("{good}seeds = [-1]\n"), "seeds", ">= 0"),
+        (format!("{good}evaluations = 0\n"), "evaluations", "> 0"),
+    ] {
+        std::fs::write(problems.join("c.toml"), &text).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+            .args(["compare", "problems/c.toml", "--out", "out", "--quiet"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(
+            err.contains("c.toml") && err.contains(&format!("`{key}`")),
+            "{key}: {err}"
+        );
+        assert!(err.contains(reason), "{key}: {err}");
+        assert!(!dir.path().join("out").exists());
+    }
+}

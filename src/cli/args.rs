@@ -16,7 +16,9 @@ pub(super) const DEFAULT_SWEEP: &str = "problems/default-sweep.toml";
              closed chain driven by one crank).",
     long_about = "Dimensional synthesis of a single-actuator leg exoskeleton: the closed 5-link, \
                   7-joint chain of \"Kinematics and Design of a New Leg Exoskeleton for Human \
-                  Motion Assistance\", driven by one crank.\n\nWith no command it runs \
+                  Motion Assistance\", driven by one crank, and any other one-crank leg \
+                  mechanism written as a topology file (problems/topologies/; `exosynth compare` \
+                  weighs them against each other).\n\nWith no command it runs \
                   problems/default-sweep.toml: the paper's topology synthesised for patients of \
                   1500 to 1900 mm.\n\n\
                   Exit codes: 0 done, 2 bad input (the message names the file, the key and the \
@@ -42,7 +44,9 @@ pub(super) enum Command {
     /// assembly_margin_mm, phase_offset_deg and direction, and draws fit-path.svg and
     /// fit-angles.svg.
     Analyse {
-        /// The design file (TOML with the paper's joint pairs as keys, see README).
+        /// The design file (TOML with the paper's joint pairs as keys, see README), or a design
+        /// file of any topology as `optimise` writes them (its full turn, and its patient or
+        /// target points, re-checked).
         file: PathBuf,
         /// Print the table as JSON instead.
         #[arg(long)]
@@ -66,6 +70,12 @@ pub(super) enum Command {
     /// distinct designs), design-<rank>.toml (each a file `analyse` accepts), manifest.json
     /// (version, problem sha256, seed, settings, evaluations, wall time, why each start
     /// stopped) and SVG plots of the best design and of convergence.
+    ///
+    /// A problem that names a topology file (`topology = "topologies/four-bar-leg.toml"`) is
+    /// searched by the mechanism search, the same for every topology: with a [patient] (a leg)
+    /// or a point [target] (the path-synthesis benchmarks, problems/fourbar-*.toml). Its
+    /// folder holds designs.csv with the topology's own columns, self-contained design files
+    /// (topology.toml and gait.csv copied beside them), best-mechanism.svg and best-path.svg.
     Optimise {
         /// The synthesis problem (TOML, see problems/leg-synthesis.toml).
         file: PathBuf,

@@ -6,6 +6,7 @@
 //! problems = ["paper-first-synthesis.toml", "paper-second-synthesis.toml"]
 //! heights_mm = [1500.0, 1700.0, 1900.0]
 //! seeds = [1, 2, 3]
+//! evaluations = 2000000   # optional: every run's budget, the same for every topology
 //! ```
 
 use super::{
@@ -70,6 +71,7 @@ struct RawCompare {
     problems: Spanned<Vec<Spanned<String>>>,
     heights_mm: Spanned<Vec<f64>>,
     seeds: Option<Spanned<Vec<i64>>>,
+    evaluations: Option<Spanned<i64>>,
 }
 
 /// Parses a compare file: every problem a leg problem of its own topology, every height a
@@ -81,6 +83,10 @@ struct RawCompare {
 /// let text = std::fs::read_to_string(path).unwrap();
 /// let e = parse_compare(path, &text.replace("1500.0", "900.0")).unwrap_err();
 /// assert!(e.to_string().contains("heights_mm"));
+/// let e = parse_compare(path, &text.replace("evaluations = 2000000", "evaluations = 0")).unwrap_err();
+/// assert!(e.to_string().contains("`evaluations`"));
+/// let c = parse_compare(path, &text).unwrap();
+/// assert!(c.problems.iter().all(|p| p.budget.evaluations == 2_000_000));
 /// ```
 pub fn parse_compare(file: impl AsRef<Path>, text: &str) -> Result<Compare, ProblemError> {
     let file = file.as_ref();
@@ -166,6 +172,18 @@ pub fn parse_compare(file: impl AsRef<Path>, text: &str) -> Result<Compare, Prob
             s.get_ref().iter().map(|v| *v as u64).collect()
         }
     };
+    if let Some(e) = &raw.evaluations {
+        if *e.get_ref() <= 0 {
+            return Err(err(
+                e.span(),
+                "evaluations",
+                "must be a whole number > 0".into(),
+            ));
+        }
+        for p in &mut problems {
+            p.budget.evaluations = *e.get_ref() as u64;
+        }
+    }
     let name = super::folder_name(file, text, raw.name, "compare")?;
     Ok(Compare {
         name,
