@@ -609,3 +609,88 @@ fn the_device_refinement_improves_a_rough_family_device() {
     assert_eq!(worst.to_bits(), refined.key.objective.to_bits());
     assert!(refined.settings.iter().all(|s| s.violation <= 0.0));
 }
+
+/// The quick score finds the flexion extremes by a pseudo-angle and takes atan2 only at them:
+/// on random legs (feasible or not, folded knees included) it must equal, bit for bit, the
+/// same score with atan2 at every sample, written here as the reference.
+#[test]
+fn the_quick_score_equals_atan2_at_every_sample() {
+    use exosynth::fit::{ConstraintValues, Constraints, QuickFit, crank_dirs, phase_units};
+    use exosynth::linkage::leg::{hip_flexion_deg, joints, knee_flexion_deg};
+    use exosynth::linkage::{DyadSolution, MAX_JOINTS};
+    let target = target_1750();
+    let constraints = Constraints::default();
+    let quick = QuickFit::new(&target, constraints);
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut folded = 0;
+    for case in 0..20_000 {
+        let mut d = LegDesign::paper();
+        d.de = 5.0 + 145.0 * rnd();
+        d.ab = 30.0 + 270.0 * rnd();
+        d.be = 50.0 + 450.0 * rnd();
+        d.ce = 300.0 * rnd();
+        d.fg = 50.0 + 350.0 * rnd();
+        d.cg = 50.0 + 450.0 * rnd();
+        d.d = Point2::new(-300.0 + 600.0 * rnd(), -400.0 + 500.0 * rnd());
+        // half with the offsets at zero: locked dyads there fold the knee onto +-180 deg
+        if case % 2 == 1 {
+            d.offset_b_deg = -60.0 + 120.0 * rnd();
+            d.offset_g_deg = -60.0 + 120.0 * rnd();
+        }
+        let linkage = d.linkage().unwrap();
+        let (offset, direction) = (TAU * rnd(), if rnd() < 0.5 { 1i8 } else { -1 });
+        let got = quick.score(&linkage, d.forward, offset, direction);
+        folded += usize::from(got.violation > 100.0);
+        // the reference: atan2 at every sample
+        let mut dirs = Vec::new();
+        crank_dirs(&phase_units(&target.phase), offset, direction, &mut dirs);
+        let (mut j, mut s) = (
+            [Point2::origin(); MAX_JOINTS],
+            [DyadSolution::UNSOLVED; MAX_JOINTS],
+        );
+        let (mut sum2, mut margin, mut max_cos) = (0.0, f64::INFINITY, 0.0f64);
+        let (mut hip, mut knee) = (
+            (f64::INFINITY, f64::NEG_INFINITY),
+            (f64::INFINITY, f64::NEG_INFINITY),
+        );
+        for (dir, a) in dirs.iter().zip(&target.ankle) {
+            linkage.pose(*dir, &mut j, &mut s);
+            sum2 += (d.forward.to_human(j[joints::M]) - a).norm_squared();
+            let h = hip_flexion_deg(j[joints::A], j[joints::F], d.forward);
+            let k = knee_flexion_deg(j[joints::A], j[joints::F], j[joints::M], d.forward);
+            hip = (hip.0.min(h), hip.1.max(h));
+            knee = (knee.0.min(k), knee.1.max(k));
+            for x in &s[..2] {
+                margin = margin.min(x.margin);
+                max_cos = max_cos.max(x.cos_apex.abs());
+            }
+        }
+        let values = ConstraintValues {
+            hip_rom_error_deg: (hip.1 - hip.0) - target.hip_rom_deg(),
+            knee_rom_error_deg: (knee.1 - knee.0) - target.knee_rom_deg(),
+            min_transmission_deg: max_cos.min(1.0).acos().to_degrees(),
+            assembly_margin_mm: margin,
+            hip_flexion_deg: hip,
+            knee_flexion_deg: knee,
+        };
+        let rms = (sum2 / dirs.len() as f64).sqrt();
+        assert_eq!(
+            got.path_rms_mm,
+            if rms.is_finite() { rms } else { 1e6 },
+            "case {case}"
+        );
+        assert_eq!(
+            got.violation,
+            constraints.violation(&values),
+            "case {case}: {d:?}"
+        );
+    }
+    // the sample reaches the hard cases: legs far outside the wearable bands
+    assert!(folded > 100, "{folded}");
+}

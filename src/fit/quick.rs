@@ -7,9 +7,101 @@
 use super::phase::crank_dir;
 use super::{ConstraintValues, Constraints, phase_units};
 use crate::gait::Target;
-use crate::linkage::leg::{Forward, hip_flexion_deg, knee_flexion_deg};
+use crate::linkage::leg::{Forward, hip_flexion_deg, knee_flexion_deg, pseudo_angle};
 use crate::linkage::{Aligned, DyadSolution, Linkage, MAX_JOINTS, counted_cos, counted_margin};
 use nalgebra::{Point2, Vector2};
+
+/// Pseudo-angles beyond this (within about 0.6 deg of +-180 deg) take the exact flexion: near
+/// the cut, the pseudo-angle and the difference of two atan2 may round to opposite sides.
+const NEAR_CUT: f64 = 1.99;
+/// Pseudo-angles closer than this are a near-tie, settled by the exact flexion (rounding
+/// errors are some 1e-15; this is far above them and far below any real difference).
+const NEAR_TIE: f64 = 1e-9;
+
+/// The running minimum (or maximum) of a flexion over the samples, kept by pseudo-angle: the
+/// pose that holds it, its exact value once computed, and the exact extreme of the poses
+/// near +-180 deg, which are compared exactly.
+struct Extreme {
+    /// -1 for a minimum, +1 for a maximum.
+    sign: f64,
+    /// The held pose's pseudo-angle, times `sign` (so that larger is better).
+    key: f64,
+    pose: Option<[Point2<f64>; 3]>,
+    /// The held pose's exact value, if computed (NaN if not).
+    exact: f64,
+    /// The best exact value among poses near the cut, times `sign`.
+    cut: f64,
+}
+
+impl Extreme {
+    fn low() -> Self {
+        Extreme {
+            sign: -1.0,
+            key: f64::NEG_INFINITY,
+            pose: None,
+            exact: f64::NAN,
+            cut: f64::NEG_INFINITY,
+        }
+    }
+
+    fn high() -> Self {
+        Extreme {
+            sign: 1.0,
+            ..Extreme::low()
+        }
+    }
+
+    /// Offers a pose with pseudo-angle `p`; `exact` gives a pose's flexion, deg.
+    #[inline(always)]
+    fn offer(
+        &mut self,
+        p: f64,
+        pose: &[Point2<f64>; 3],
+        exact: &impl Fn(&[Point2<f64>; 3]) -> f64,
+    ) {
+        if p.is_nan() || p.abs() > NEAR_CUT {
+            // near the cut, or 0/0: exactly
+            self.cut = self.cut.max(self.sign * exact(pose));
+            return;
+        }
+        let key = self.sign * p;
+        if key > self.key + NEAR_TIE {
+            *self = Extreme {
+                key,
+                pose: Some(*pose),
+                exact: f64::NAN,
+                ..*self
+            };
+        } else if key >= self.key - NEAR_TIE {
+            // a near-tie: settled by the exact values
+            let held = match self.pose {
+                Some(q) if self.exact.is_nan() => exact(&q),
+                _ => self.exact,
+            };
+            let v = exact(pose);
+            if self.sign * v > self.sign * held {
+                *self = Extreme {
+                    key,
+                    pose: Some(*pose),
+                    exact: v,
+                    ..*self
+                };
+            } else {
+                self.exact = held;
+            }
+        }
+    }
+
+    /// The extreme's exact value (+-infinity where no pose counted, as f64::min gives).
+    fn value(&self, exact: &impl Fn(&[Point2<f64>; 3]) -> f64) -> f64 {
+        let held = match self.pose {
+            Some(q) if self.exact.is_nan() => self.sign * exact(&q),
+            Some(_) => self.sign * self.exact,
+            None => f64::NEG_INFINITY,
+        };
+        self.sign * held.max(self.cut)
+    }
+}
 
 /// A design's quick score.
 ///
@@ -157,25 +249,36 @@ impl QuickFit {
         let mut dyads = [DyadSolution::UNSOLVED; MAX_JOINTS];
         let n_dyads = linkage.dyad_apexes().len();
         let mut sum2: f64 = 0.0;
-        let (mut hip_lo, mut hip_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut knee_lo, mut knee_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        // The flexion extremes are found by a monotone pseudo-angle (no atan2 per sample); the
+        // exact flexion is computed at the extreme poses, at near-ties and near +-180 deg only,
+        // so the values are the ones atan2 at every sample gives (a test checks it bit for bit).
+        let fwd = forward.sign();
+        let (mut hip_lo, mut hip_hi) = (Extreme::low(), Extreme::high());
+        let (mut knee_lo, mut knee_hi) = (Extreme::low(), Extreme::high());
+        let hip_of = |p: &[Point2<f64>; 3]| hip_flexion_deg(p[0], p[1], forward);
+        let knee_of = |p: &[Point2<f64>; 3]| knee_flexion_deg(p[0], p[1], p[2], forward);
         let mut margin = f64::INFINITY;
         let mut max_cos: f64 = 0.0;
         for (u, a) in self.units.iter().zip(&self.ankle) {
             linkage.pose(crank_dir(*u, so, co, d), &mut joints_buf, &mut dyads);
-            let m = forward.to_human(joints_buf[at.ankle]);
-            sum2 += (m - a).norm_squared();
-            let hip = hip_flexion_deg(joints_buf[at.hip], joints_buf[at.knee], forward);
-            let knee = knee_flexion_deg(
+            let (h, k, m) = (
                 joints_buf[at.hip],
                 joints_buf[at.knee],
                 joints_buf[at.ankle],
-                forward,
             );
-            hip_lo = hip_lo.min(hip);
-            hip_hi = hip_hi.max(hip);
-            knee_lo = knee_lo.min(knee);
-            knee_hi = knee_hi.max(knee);
+            let mh = forward.to_human(m);
+            sum2 += (mh - a).norm_squared();
+            // thigh and shank as atan2's (x, y) arguments of flexion_deg
+            let (tx, ty) = (-(k.y - h.y), (k.x - h.x) * fwd);
+            let (sx, sy) = (-(m.y - k.y), (m.x - k.x) * fwd);
+            let pose = [h, k, m];
+            let hip = pseudo_angle(ty, tx);
+            hip_lo.offer(hip, &pose, &hip_of);
+            hip_hi.offer(hip, &pose, &hip_of);
+            // the knee is the thigh's angle less the shank's: the angle of thigh * conj(shank)
+            let knee = pseudo_angle(ty * sx - tx * sy, tx * sx + ty * sy);
+            knee_lo.offer(knee, &pose, &knee_of);
+            knee_hi.offer(knee, &pose, &knee_of);
             if at.knee_band == 0 {
                 for s in &dyads[..n_dyads] {
                     margin = margin.min(s.margin);
@@ -188,6 +291,8 @@ impl QuickFit {
                 }
             }
         }
+        let (hip_lo, hip_hi) = (hip_lo.value(&hip_of), hip_hi.value(&hip_of));
+        let (knee_lo, knee_hi) = (knee_lo.value(&knee_of), knee_hi.value(&knee_of));
         let values = ConstraintValues {
             hip_rom_error_deg: (hip_hi - hip_lo) - self.hip_rom,
             knee_rom_error_deg: (knee_hi - knee_lo) - self.knee_rom,

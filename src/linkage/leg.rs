@@ -293,6 +293,33 @@ fn thigh_angle<S: Scalar>(hip: Point2<S>, knee: Point2<S>, forward: f64) -> S {
     ((knee.x - hip.x) * forward).atan2(-(knee.y - hip.y))
 }
 
+/// A monotone stand-in for `y.atan2(x)` on (-pi, pi], in (-2, 2] (the "diamond angle"): it
+/// orders angles as atan2 does, with one division and no transcendental function, so a search
+/// can find the extreme of an angle over many poses and take atan2 at that pose alone. (Only
+/// `y = -0.0` with `x < 0` sorts at +pi where atan2 says -pi.)
+///
+/// ```
+/// use exosynth::linkage::leg::pseudo_angle;
+/// let angles: Vec<f64> = (0..720).map(|i| -3.14 + i as f64 * 0.00872).collect();
+/// for w in angles.windows(2) {
+///     let (a, b) = (pseudo_angle(w[0].sin(), w[0].cos()), pseudo_angle(w[1].sin(), w[1].cos()));
+///     assert!(a < b, "{} {}", w[0], w[1]);
+/// }
+/// assert_eq!(pseudo_angle(0.0, -1.0), 2.0);
+/// assert_eq!(pseudo_angle(1.0, 0.0), 1.0);
+/// ```
+#[inline(always)]
+pub fn pseudo_angle(y: f64, x: f64) -> f64 {
+    let r = y / (x.abs() + y.abs());
+    if x >= 0.0 {
+        r
+    } else if y >= 0.0 {
+        2.0 - r
+    } else {
+        -2.0 - r
+    }
+}
+
 /// Hip flexion in degrees, in any number type ([`hip_flexion_deg`]; `forward` +1 or -1).
 fn hip_flexion<S: Scalar>(hip: Point2<S>, knee: Point2<S>, forward: f64) -> S {
     thigh_angle(hip, knee, forward) * TO_DEG
