@@ -169,12 +169,7 @@ pub fn mechanism_starts(problem: &MechanismProblem) -> Vec<MechanismStart> {
     let mut out = Vec::new();
     for modes in combos {
         for &direction in directions {
-            // as the leg's starts: a large odd multiplier keeps neighbouring seeds apart
-            let seed = problem
-                .budget
-                .seed
-                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                .wrapping_add(out.len() as u64);
+            let seed = super::start_seed(problem.budget.seed, out.len());
             out.push(MechanismStart {
                 modes: modes.clone(),
                 direction,

@@ -350,13 +350,7 @@ pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
     for mode_b in problem.mode_b.candidates() {
         for mode_g in problem.mode_g.candidates() {
             for direction in [1i8, -1] {
-                // A seed per start, spread by a large odd multiplier so neighbouring problem
-                // seeds do not share streams.
-                let seed = problem
-                    .budget
-                    .seed
-                    .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                    .wrapping_add(out.len() as u64);
+                let seed = start_seed(problem.budget.seed, out.len());
                 out.push(Start {
                     mode_b,
                     mode_g,
@@ -367,6 +361,17 @@ pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
         }
     }
     out
+}
+
+/// The seed of start `index` of a problem seeded `seed`: spread by a large odd multiplier so
+/// that neighbouring problem seeds do not share streams.
+///
+/// ```ignore
+/// assert_ne!(start_seed(1, 1), start_seed(2, 0));
+/// ```
+pub(crate) fn start_seed(seed: u64, index: usize) -> u64 {
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(index as u64)
 }
 
 /// How much stricter (deg, mm) the global stage's sampled constraints are than the problem's.

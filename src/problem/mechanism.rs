@@ -474,14 +474,7 @@ fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<G
     let bad = |line: usize, key: &str, reason: String| {
         ProblemError::new(&path, Some(line), Some(key), reason)
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let headers = reader
-        .headers()
-        .map_err(|e| bad(1, "header", e.to_string()))?
-        .clone();
+    let (mut reader, headers) = crate::gait::csv_with_headers(&path, &text, false)?;
     let col = |name: &str| headers.iter().position(|h| h == name);
     let (Some(xi), Some(yi)) = (col("x"), col("y")) else {
         return Err(bad(1, "header", "needs columns x and y".into()));

@@ -4,7 +4,7 @@
 //! is written into each), manifest.json, and figures of the best design.
 
 use super::plots::{self, PathSeries};
-use super::synthesis::toml_float;
+use super::synthesis::{shortfall_comment, toml_float};
 use super::topology::mechanism_svg;
 use super::{Provenance, ResultFile, copy_gait};
 use crate::Error;
@@ -93,16 +93,7 @@ fn design_toml(
         MechanismScore::Leg(x) => format!("path_rms_mm {:.3}", x.path_rms_mm),
         MechanismScore::Points { sum_sq, .. } => format!("sum of squares {sum_sq:.6e}"),
     };
-    let _ = writeln!(
-        s,
-        "# {what}, {} (constraint shortfall {:.6})",
-        if d.feasible() {
-            "meets every constraint"
-        } else {
-            "MISSES the constraints"
-        },
-        d.violation
-    );
+    let _ = writeln!(s, "{}", shortfall_comment(&what, d.violation));
     let _ = writeln!(s, "name = \"{name}\"");
     let _ = writeln!(s, "topology = \"{TOPOLOGY_FILE}\"   # {}", m.topology.name);
     let _ = writeln!(s, "forward = \"{}\"", m.forward.as_str());

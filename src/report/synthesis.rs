@@ -83,17 +83,8 @@ pub(crate) fn design_toml(
     let g = &d.design;
     let mut s = String::new();
     let _ = writeln!(s, "# {name}: {}", provenance.line());
-    let _ = writeln!(
-        s,
-        "# path_rms_mm {:.3}, {} (constraint shortfall {:.6})",
-        d.metrics.path_rms_mm,
-        if d.feasible() {
-            "meets every constraint"
-        } else {
-            "MISSES the constraints"
-        },
-        d.violation
-    );
+    let what = format!("path_rms_mm {:.3}", d.metrics.path_rms_mm);
+    let _ = writeln!(s, "{}", shortfall_comment(&what, d.violation));
     let _ = writeln!(s, "name = \"{name}\"");
     let _ = writeln!(s, "forward = \"{}\"", g.forward.as_str());
     let _ = writeln!(s, "omega_rad_s = {}", g.omega_rad_s);
@@ -130,6 +121,22 @@ pub(crate) fn design_toml(
     };
     let _ = writeln!(s, "thigh_reference = \"{r}\"");
     s
+}
+
+/// A design file's second line: its objective, and whether it meets the constraints.
+///
+/// ```ignore
+/// assert_eq!(shortfall_comment("x 1", 0.0), "# x 1, meets every constraint (constraint shortfall 0.000000)");
+/// ```
+pub(crate) fn shortfall_comment(what: &str, violation: f64) -> String {
+    format!(
+        "# {what}, {} (constraint shortfall {violation:.6})",
+        if violation <= 0.0 {
+            "meets every constraint"
+        } else {
+            "MISSES the constraints"
+        }
+    )
 }
 
 /// A float as TOML: always with a decimal point or exponent, shortest round-trip digits.
