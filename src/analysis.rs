@@ -241,6 +241,15 @@ pub fn analyse_leg(
 /// A design of any topology analysed: its full-turn assembly and transmission check, and its
 /// goal re-checked -- the leg's full metrics against the patient, or each target point's
 /// distance.
+///
+/// ```
+/// # use exosynth::analysis::*;
+/// # let path = "results/fourbar-arc-5/design-1.toml";
+/// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
+/// assert_eq!(a.points.len(), 5);
+/// assert!(a.points.iter().all(|p| p.assembles) && a.fit.is_none());
+/// ```
 #[derive(Debug, Clone)]
 pub struct MechanismAnalysis {
     /// The design, its modules set to the patient where one is given.
@@ -253,7 +262,7 @@ pub struct MechanismAnalysis {
     pub points: Vec<PointCheck>,
 }
 
-/// One target point re-checked.
+/// One target point re-checked (see [`MechanismAnalysis`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointCheck {
     /// The target point.

@@ -8,6 +8,12 @@ use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
 /// One run of a comparison.
+///
+/// ```
+/// let run = exosynth::optimise::CompareRun { problem: 0, topology: "four-bar-leg".into(),
+///     links_joints: (3, 4), height_mm: 1700.0, seed: 1, best: None, evaluations: 0, seconds: 0.0 };
+/// assert!(run.best.is_none()); // a search that kept no design
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompareRun {
     /// Index of the problem in the compare file.

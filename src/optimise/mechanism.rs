@@ -61,6 +61,11 @@ impl MechanismStart {
 }
 
 /// How a mechanism design scores.
+///
+/// ```
+/// let s = exosynth::optimise::MechanismScore::Points { sum_sq: 1e-3, start_rad: 0.5 };
+/// assert!(matches!(s, exosynth::optimise::MechanismScore::Points { .. }));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum MechanismScore {
     /// A leg's full metrics.
@@ -74,7 +79,7 @@ pub enum MechanismScore {
     },
 }
 
-/// A design of a mechanism search, with its score.
+/// A design of a mechanism search, with its score (see [`RankedMechanism::objective`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RankedMechanism {
     /// The design.
@@ -116,6 +121,13 @@ impl RankedMechanism {
 }
 
 /// What one start of a mechanism search did.
+///
+/// ```
+/// use exosynth::optimise::{MechanismStage, MechanismStart};
+/// let s = MechanismStage { start: MechanismStart { modes: vec![], direction: 1, seed: 0 },
+///     evaluations: 10, stopped: "1 restarts: 1 stagnated".into(), best: exosynth::fit::Rank::new(1.0, 0.0) };
+/// assert!(s.best.feasible());
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MechanismStage {
     /// The start.
@@ -129,6 +141,11 @@ pub struct MechanismStage {
 }
 
 /// Everything a mechanism search produced.
+///
+/// ```
+/// let none = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0 };
+/// assert!(none.designs.first().is_none());
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MechanismOutcome {
     /// The distinct designs, best first, at most `budget.keep`.

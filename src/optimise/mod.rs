@@ -364,11 +364,7 @@ pub fn starts(problem: &SynthesisProblem) -> Vec<Start> {
 }
 
 /// The seed of start `index` of a problem seeded `seed`: spread by a large odd multiplier so
-/// that neighbouring problem seeds do not share streams.
-///
-/// ```ignore
-/// assert_ne!(start_seed(1, 1), start_seed(2, 0));
-/// ```
+/// that neighbouring problem seeds do not share streams (unit test below).
 pub(crate) fn start_seed(seed: u64, index: usize) -> u64 {
     seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
         .wrapping_add(index as u64)
@@ -388,11 +384,7 @@ const REFINE_ITERATIONS: usize = 40;
 const DISTINCT: f64 = 0.05;
 
 /// Whether two searched vectors are one design: closer than [`DISTINCT`] in the unit box of
-/// the bounds (`spans` their widths).
-///
-/// ```ignore
-/// assert!(near(&[10.0], &[1.0], &[1.4]) && !near(&[10.0], &[1.0], &[2.0]));
-/// ```
+/// the bounds (`spans` their widths; unit test below).
 pub(crate) fn near(spans: &[f64], a: &[f64], b: &[f64]) -> bool {
     a.iter()
         .zip(b)
@@ -706,4 +698,34 @@ pub fn random_search(
         }
     }
     Ok(history)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_is_a_distance_in_the_unit_box_and_picking_keeps_the_first_of_each() {
+        // 0.4 of a span of 10 is 0.04 < 0.05; 1.0 is 0.1
+        assert!(near(&[10.0], &[1.0], &[1.4]) && !near(&[10.0], &[1.0], &[2.0]));
+        let list = [1.0, 1.2, 3.0, 3.1, 9.0];
+        let kept = pick_distinct(list, 10, |a: &f64, b: &f64| near(&[10.0], &[*a], &[*b]));
+        assert_eq!(kept, [1.0, 3.0, 9.0]);
+        assert_eq!(
+            pick_distinct(list, 2, |a: &f64, b: &f64| a == b),
+            [1.0, 1.2]
+        );
+    }
+
+    #[test]
+    fn start_seeds_of_neighbouring_problem_seeds_do_not_collide() {
+        let mut all: Vec<u64> = (0..50u64)
+            .flat_map(|s| (0..16).map(move |i| start_seed(s, i)))
+            .collect();
+        let n = all.len();
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), n);
+        assert_eq!(start_seed(1, 3), 0x9E37_79B9_7F4A_7C15 + 3);
+    }
 }

@@ -60,6 +60,15 @@ pub enum Timing {
 }
 
 /// What a mechanism problem asks of its designs.
+///
+/// ```
+/// # use exosynth::problem::{parse_mechanism_problem, Goal, Timing};
+/// let path = "problems/fourbar-closed-18.toml";
+/// let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let Goal::Points { points, timing, grashof, .. } = &p.goal else { panic!() };
+/// assert_eq!((points.len(), grashof.is_some()), (18, true));
+/// assert!(matches!(timing, Timing::Uniform { step_rad } if (step_rad.to_degrees() - 20.0).abs() < 1e-12));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum Goal {
     /// A leg's: the ankle traces the patient's path, under the leg's constraints.

@@ -14,6 +14,13 @@ use std::sync::Arc;
 use toml::Spanned;
 
 /// What a design file says its design must do.
+///
+/// ```
+/// # use exosynth::problem::{parse_mechanism_design, DesignGoal};
+/// let path = "results/four-bar-leg-synthesis/design-1.toml";
+/// let d = parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// assert!(matches!(d.goal, DesignGoal::Patient(p) if p.height_mm == Some(1750.0)));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum DesignGoal {
     /// Nothing given: simulate only.

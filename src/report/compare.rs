@@ -158,6 +158,14 @@ struct RunTime {
 }
 
 /// Every file of a comparison's result folder.
+///
+/// ```
+/// # let path = "problems/compare-topologies.toml";
+/// # let c = exosynth::problem::parse_compare(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let files = exosynth::report::compare_files(&c, &[], &exosynth::report::Provenance::new("c", b""), 2).unwrap();
+/// let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
+/// assert_eq!(names, ["compare.csv", "compare.svg", "summary.md", "manifest.json"]);
+/// ```
 pub fn compare_files(
     c: &Compare,
     runs: &[CompareRun],

@@ -17,6 +17,10 @@ use serde::Serialize;
 use std::fmt::Write as _;
 
 /// The name the topology file has in a result folder.
+///
+/// ```
+/// assert!(std::path::Path::new("results/fourbar-arc-5").join(exosynth::report::TOPOLOGY_FILE).is_file());
+/// ```
 pub const TOPOLOGY_FILE: &str = "topology.toml";
 
 /// designs.csv: rank, feasibility, the objective, every value under its topology's name
@@ -451,6 +455,16 @@ pub fn mechanism_analysis_table(a: &crate::analysis::MechanismAnalysis) -> Strin
 
 /// The files of `analyse` on a design of a topology: check.csv (the metrics, or each point)
 /// and mechanism.svg.
+///
+/// ```
+/// # use exosynth::analysis::*;
+/// # let path = "results/fourbar-arc-5/design-1.toml";
+/// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
+/// let files = exosynth::report::mechanism_analysis_files(&a, &exosynth::report::Provenance::new("c", b"")).unwrap();
+/// let csv = String::from_utf8_lossy(&files[0].bytes).into_owned();
+/// assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 1 + 5); // header, 5 points
+/// ```
 pub fn mechanism_analysis_files(
     a: &crate::analysis::MechanismAnalysis,
     provenance: &Provenance,

@@ -123,11 +123,8 @@ pub(crate) fn design_toml(
     s
 }
 
-/// A design file's second line: its objective, and whether it meets the constraints.
-///
-/// ```ignore
-/// assert_eq!(shortfall_comment("x 1", 0.0), "# x 1, meets every constraint (constraint shortfall 0.000000)");
-/// ```
+/// A design file's second line: its objective, and whether it meets the constraints (unit
+/// test below).
 pub(crate) fn shortfall_comment(what: &str, violation: f64) -> String {
     format!(
         "# {what}, {} (constraint shortfall {violation:.6})",
@@ -380,4 +377,19 @@ pub fn synthesis_files(
         files.push(ResultFile::new("convergence-refinement.svg", svg));
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_shortfall_comment_says_whether_the_design_meets_the_constraints() {
+        assert_eq!(
+            super::shortfall_comment("x 1", 0.0),
+            "# x 1, meets every constraint (constraint shortfall 0.000000)"
+        );
+        assert!(
+            super::shortfall_comment("x 1", 0.25)
+                .contains("MISSES the constraints (constraint shortfall 0.250000)")
+        );
+    }
 }
