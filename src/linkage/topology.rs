@@ -485,6 +485,23 @@ impl Mechanism {
         linkage.recompile();
     }
 
+    /// Each dyad's mode (+1 or -1) under its topology's name: the mode columns and keys.
+    ///
+    /// ```
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let m = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
+    /// assert_eq!(m.named_modes(), [("mode_F".to_string(), -1)]);
+    /// ```
+    pub fn named_modes(&self) -> Vec<(String, i8)> {
+        self.topology
+            .modes
+            .iter()
+            .cloned()
+            .zip(self.modes.iter().map(|m| m.as_int()))
+            .collect()
+    }
+
     /// Every value under its topology's name, angles in degrees: the columns of a design
     /// table and the keys of a design file.
     ///

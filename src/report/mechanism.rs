@@ -107,8 +107,8 @@ fn design_toml(
         let _ = writeln!(s, "\"{k}\" = {}", toml_float(v));
     }
     let _ = writeln!(s, "\n[modes]");
-    for (k, v) in m.topology.modes.iter().zip(&m.modes) {
-        let _ = writeln!(s, "{k} = {}", v.as_int());
+    for (k, v) in m.named_modes() {
+        let _ = writeln!(s, "{k} = {v}");
     }
     match (&problem.goal, &d.score) {
         (Goal::Leg { patient, .. }, _) => {
@@ -376,11 +376,9 @@ pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
             values: d.mechanism.named_values().into_iter().collect(),
             modes: d
                 .mechanism
-                .topology
-                .modes
-                .iter()
-                .cloned()
-                .zip(d.mechanism.modes.iter().map(|m| m.as_int() as i64))
+                .named_modes()
+                .into_iter()
+                .map(|(k, v)| (k, i64::from(v)))
                 .collect(),
         })
         .collect();

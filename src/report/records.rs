@@ -365,14 +365,7 @@ impl BestDesign {
         };
         Some(BestDesign {
             parameters: d.mechanism.named_values().into_iter().collect(),
-            modes: d
-                .mechanism
-                .topology
-                .modes
-                .iter()
-                .cloned()
-                .zip(d.mechanism.modes.iter().map(|m| m.as_int()))
-                .collect(),
+            modes: d.mechanism.named_modes().into_iter().collect(),
             metrics: *metrics,
             violation: d.violation,
         })
