@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod dynamics;
 mod error;
 pub mod fit;
 pub mod gait;

@@ -6,7 +6,7 @@
 //! root) branch on the real part for a dual number and compile to the plain `f64` instruction
 //! for `f64`: the hot path stays branch-free and its numbers stay bit for bit what they were.
 
-use num_dual::{DualNum, DualSVec64, DualStruct};
+use num_dual::{Dual2_64, DualNum, DualSVec64, DualStruct};
 use std::f64::consts::{PI, TAU};
 
 /// A number type the kinematics run in.
@@ -69,28 +69,50 @@ impl Scalar for f64 {
     }
 }
 
-impl<const N: usize> Scalar for DualSVec64<N> {
-    fn real(self) -> f64 {
-        self.re
-    }
-    fn at_least(self, lo: f64) -> Self {
-        if self.re >= lo { self } else { Self::from(lo) }
-    }
-    fn smaller(self, other: Self) -> Self {
-        if self.re <= other.re { self } else { other }
-    }
-    fn magnitude(self) -> Self {
-        if self.re >= 0.0 { self } else { -self }
-    }
-    fn sqrt_clamped(self) -> Self {
-        // sqrt's derivative is infinite at 0: a dead point keeps a zero derivative instead
-        if self.re > 0.0 {
-            self.sqrt()
-        } else {
-            Self::from(0.0)
+/// The branching operations of a dual number, by its real part; one body for every dual type
+/// the kinematics run in (first derivatives in the refinement, second ones in the dynamics).
+macro_rules! dual_scalar {
+    () => {
+        fn real(self) -> f64 {
+            self.re
         }
-    }
-    fn wrap_pi(self) -> Self {
-        self + (wrap(self.re) - self.re)
-    }
+        fn at_least(self, lo: f64) -> Self {
+            if self.re >= lo { self } else { Self::from(lo) }
+        }
+        fn smaller(self, other: Self) -> Self {
+            if self.re <= other.re { self } else { other }
+        }
+        fn magnitude(self) -> Self {
+            if self.re >= 0.0 { self } else { -self }
+        }
+        fn sqrt_clamped(self) -> Self {
+            // sqrt's derivative is infinite at 0: a dead point keeps a zero derivative instead
+            if self.re > 0.0 {
+                self.sqrt()
+            } else {
+                Self::from(0.0)
+            }
+        }
+        fn wrap_pi(self) -> Self {
+            self + (wrap(self.re) - self.re)
+        }
+    };
+}
+
+impl<const N: usize> Scalar for DualSVec64<N> {
+    dual_scalar!();
+}
+
+/// Second-order duals: position, velocity and acceleration with respect to the crank angle in
+/// one pass, for the crank torque.
+///
+/// ```
+/// use exosynth::linkage::Scalar;
+/// use num_dual::Dual2_64;
+/// let x = Dual2_64::new(-4.0, 1.0, 0.0);
+/// assert_eq!(Scalar::sqrt_clamped(x).v1, 0.0); // a dead point: no derivative
+/// assert_eq!(Scalar::magnitude(x).v1, -1.0);
+/// ```
+impl Scalar for Dual2_64 {
+    dual_scalar!();
 }

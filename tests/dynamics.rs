@@ -1,0 +1,317 @@
+//! The crank torque checked against independent methods: closed forms (a pendulum, a
+//! parallelogram four-bar), the potential energy differentiated numerically from plain `f64`
+//! poses, zero net work of gravity and of inertia over a turn, and the power balance
+//! `tau * omega = dE/dt` with every velocity taken by finite differences -- for every shipped
+//! topology. And the walking figures on a path whose answers are known by hand.
+
+use exosynth::dynamics::{Body, BodyKind, DynamicsSpec, bodies, crank_torque, walk};
+use exosynth::linkage::{CrankGrid, Linkage, LinkageBuilder, Topology};
+use exosynth::problem::parse_topology;
+use nalgebra::Point2;
+use std::f64::consts::{PI, TAU};
+use std::path::PathBuf;
+
+const G: f64 = 9.81;
+
+fn topology(name: &str) -> Topology {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("problems/topologies/{name}.toml"));
+    parse_topology(&path, &std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+/// Each shipped topology's example as a linkage, with its bodies (the patient's too for legs).
+fn examples() -> Vec<(String, Linkage, Vec<Body>)> {
+    [
+        "paper-second",
+        "paper-first",
+        "four-bar-leg",
+        "stephenson-leg",
+        "four-bar",
+    ]
+    .iter()
+    .map(|name| {
+        let t = topology(name);
+        let ex = t.example.as_ref().unwrap();
+        let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+        let l = Linkage::from_steps(&names, &t.steps(&ex.values, &ex.modes)).unwrap();
+        let b = bodies(&l, t.aligned(), &DynamicsSpec::default());
+        (name.to_string(), l, b)
+    })
+    .collect()
+}
+
+/// A body's centre of mass (m) and angle (rad) at crank angle `phi`, from a plain pose.
+fn state(l: &Linkage, b: &Body, phi: f64) -> (Point2<f64>, f64) {
+    let pose = l.pose_at_angle(phi);
+    let (p, q) = (pose.joints[b.from], pose.joints[b.to]);
+    let c = p + (q - p) * b.com;
+    (
+        Point2::new(c.x * 1e-3, c.y * 1e-3),
+        (q.y - p.y).atan2(q.x - p.x),
+    )
+}
+
+fn potential(l: &Linkage, bodies: &[Body], phi: f64) -> f64 {
+    bodies
+        .iter()
+        .map(|b| b.mass_kg * G * state(l, b, phi).0.y)
+        .sum()
+}
+
+/// Kinetic energy at constant speed omega, velocities by central differences of positions.
+fn kinetic(l: &Linkage, bodies: &[Body], phi: f64, omega: f64) -> f64 {
+    let h = 1e-5;
+    bodies
+        .iter()
+        .map(|b| {
+            let (c1, a1) = state(l, b, phi + h);
+            let (c0, a0) = state(l, b, phi - h);
+            let v = (c1 - c0) / (2.0 * h) * omega;
+            let mut da = a1 - a0;
+            if da > PI {
+                da -= TAU;
+            } else if da < -PI {
+                da += TAU;
+            }
+            let w = da / (2.0 * h) * omega;
+            0.5 * b.mass_kg * v.norm_squared() + 0.5 * b.inertia_kg_m2 * w * w
+        })
+        .sum()
+}
+
+fn peak(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+#[test]
+fn a_pendulum_crank_needs_m_g_half_l_cos_phi_at_any_speed() {
+    let l = LinkageBuilder::new()
+        .fixed("O", Point2::origin())
+        .unwrap()
+        .crank("P", "O", 300.0, 0.4)
+        .unwrap()
+        .build()
+        .unwrap();
+    let rod = Body::bar(1, 0, 1, 0.3, 2.0); // 0.6 kg
+    let grid = CrankGrid::uniform(72);
+    let t = crank_torque(&l, &[rod], &grid, 7.0, G, None);
+    for (i, phi) in grid.angles().iter().enumerate() {
+        let closed = 0.6 * G * 0.15 * (phi + 0.4).cos();
+        assert!(
+            (t.total(i) - closed).abs() < 1e-12,
+            "at {phi}: {} vs {closed}",
+            t.total(i)
+        );
+        assert!(t.inertia_nm[i].abs() < 1e-12);
+    }
+}
+
+#[test]
+fn a_parallelogram_four_bar_matches_its_closed_form() {
+    // crank O-A and rocker Q-B of 100 mm, coupler A-B of 250 mm, ground O-Q 250 mm: the coupler
+    // translates on a circle, so at constant speed no body's kinetic energy changes
+    // (each centre moves on a circle at constant speed) and only gravity needs torque:
+    // tau = g r cos(phi) (m_crank / 2 + m_coupler + m_rocker / 2).
+    let l = LinkageBuilder::new()
+        .fixed("O", Point2::origin())
+        .unwrap()
+        .fixed("Q", Point2::new(250.0, 0.0))
+        .unwrap()
+        .crank("A", "O", 100.0, 0.0)
+        .unwrap()
+        .dyad(
+            "B",
+            "A",
+            "Q",
+            250.0,
+            100.0,
+            exosynth::linkage::AssemblyMode::Plus,
+        )
+        .unwrap()
+        .build()
+        .unwrap();
+    // At phi = 0 and pi the linkage folds flat and may change branch; keep to the upper half
+    // turn, where this assembly mode is the parallelogram.
+    let grid = CrankGrid::from_angles((1..90).map(|i| PI * i as f64 / 90.0).collect());
+    for phi in grid.angles() {
+        let p = l.pose_at_angle(*phi);
+        assert!((p.joints[3] - p.joints[2] - nalgebra::Vector2::new(250.0, 0.0)).norm() < 1e-9);
+    }
+    let b = bodies(&l, None, &DynamicsSpec::default());
+    assert_eq!(b.len(), 3);
+    let m: f64 = 0.6 * 0.1; // crank and rocker
+    let mc: f64 = 0.6 * 0.25;
+    let t = crank_torque(&l, &b, &grid, 5.0, G, None);
+    for (i, phi) in grid.angles().iter().enumerate() {
+        let closed = G * 0.1 * phi.cos() * (m / 2.0 + mc + m / 2.0);
+        assert!(
+            (t.total(i) - closed).abs() < 1e-12,
+            "{} vs {closed}",
+            t.total(i)
+        );
+    }
+}
+
+#[test]
+fn gravity_torque_is_the_derivative_of_the_potential_energy_and_does_no_work_over_a_turn() {
+    let grid = CrankGrid::uniform(720);
+    for (name, l, b) in examples() {
+        let t = crank_torque(&l, &b, &grid, 3.0, G, None);
+        let scale = peak(&t.gravity_nm);
+        assert!(scale > 0.0, "{name}: no gravity torque at all");
+        let h = 1e-5;
+        for (i, phi) in grid.angles().iter().enumerate().step_by(7) {
+            let dv = (potential(&l, &b, phi + h) - potential(&l, &b, phi - h)) / (2.0 * h);
+            assert!(
+                (t.gravity_nm[i] - dv).abs() < 1e-6 * scale,
+                "{name} at {phi}: {} vs dV/dphi {dv}",
+                t.gravity_nm[i]
+            );
+        }
+        let work_g: f64 = t.gravity_nm.iter().sum::<f64>() * TAU / 720.0;
+        let work_i: f64 = t.inertia_nm.iter().sum::<f64>() * TAU / 720.0;
+        assert!(
+            work_g.abs() < 1e-9 * scale,
+            "{name}: gravity does {work_g} J a turn"
+        );
+        assert!(
+            work_i.abs() < 1e-9 * peak(&t.inertia_nm).max(1e-9),
+            "{name}: inertia does {work_i} J a turn"
+        );
+    }
+}
+
+#[test]
+fn torque_times_speed_is_the_rate_of_change_of_total_energy_at_every_angle() {
+    let grid = CrankGrid::uniform(360);
+    let omega = 5.3;
+    for (name, l, b) in examples() {
+        let t = crank_torque(&l, &b, &grid, omega, G, None);
+        let scale = peak(&t.totals());
+        let h = 1e-3;
+        let energy = |phi: f64| kinetic(&l, &b, phi, omega) + potential(&l, &b, phi);
+        for (i, phi) in grid.angles().iter().enumerate().step_by(5) {
+            // dE/dt = omega dE/dphi
+            let de_dt = omega * (energy(phi + h) - energy(phi - h)) / (2.0 * h);
+            let power = t.total(i) * omega;
+            assert!(
+                (power - de_dt).abs() < 1e-4 * scale * omega,
+                "{name} at {phi}: tau omega {power} vs dE/dt {de_dt}"
+            );
+        }
+    }
+}
+
+#[test]
+fn inertia_grows_with_the_square_of_speed_and_the_shaft_sums_both_legs() {
+    let (_, l, b) = examples().remove(0);
+    let grid = CrankGrid::uniform(360);
+    let slow = crank_torque(&l, &b, &grid, 3.0, G, None);
+    let fast = crank_torque(&l, &b, &grid, 6.0, G, None);
+    let scaled = slow.at_speed(6.0);
+    for i in 0..360 {
+        assert!((fast.inertia_nm[i] - 4.0 * slow.inertia_nm[i]).abs() < 1e-12);
+        assert!((scaled.total(i) - fast.total(i)).abs() < 1e-12);
+    }
+    let shaft = slow.shaft(&slow).unwrap();
+    assert!((shaft.total(10) - slow.total(10) - slow.total(190)).abs() < 1e-12);
+    // a shaft of two identical legs half a turn apart repeats every half turn
+    assert!((shaft.total(10) - shaft.total(190)).abs() < 1e-12);
+}
+
+#[test]
+fn a_stance_load_at_the_ankle_costs_its_work_and_the_leg_carries_the_patient() {
+    let t = topology("paper-second");
+    let ex = t.example.as_ref().unwrap();
+    let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+    let l = Linkage::from_steps(&names, &t.steps(&ex.values, &ex.modes)).unwrap();
+    let at = t.aligned().unwrap();
+    let b = bodies(
+        &l,
+        Some(at),
+        &DynamicsSpec {
+            mass_kg: 80.0,
+            ..Default::default()
+        },
+    );
+    let kinds: Vec<BodyKind> = b.iter().map(|b| b.kind).collect();
+    assert!(kinds.contains(&BodyKind::Thigh) && kinds.contains(&BodyKind::Foot));
+    let patient: f64 = b
+        .iter()
+        .filter(|b| !matches!(b.kind, BodyKind::Bar { .. }))
+        .map(|b| b.mass_kg)
+        .sum();
+    assert!((patient - 80.0 * (0.1 + 0.0465 + 0.0145)).abs() < 1e-12);
+    // a constant upward 100 N at M: torque -F dy_M/dphi, whose integral over a turn is zero
+    let grid = CrankGrid::uniform(360);
+    let load = vec![100.0; 360];
+    let with = crank_torque(&l, &b, &grid, 3.0, G, Some((at.ankle, &load)));
+    let h = 1e-6;
+    for i in (0..360).step_by(11) {
+        let phi = grid.angles()[i];
+        let dy = (l.pose_at_angle(phi + h).joints[at.ankle].y
+            - l.pose_at_angle(phi - h).joints[at.ankle].y)
+            / (2.0 * h)
+            * 1e-3;
+        assert!((with.load_nm[i] + 100.0 * dy).abs() < 1e-6);
+    }
+    assert!(with.load_nm.iter().sum::<f64>().abs() < 1e-9);
+}
+
+#[test]
+fn walking_on_a_known_path_gives_its_stance_step_height_and_clearance() {
+    // An ankle path relative to the hip: a flat 240 mm stroke back along y = -850 over 62 % of
+    // the turn, then a return lifted by 80 sin (pi u); the hip is carried level.
+    let n = 400;
+    let path: Vec<Point2<f64>> = (0..n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            if s < 0.62 {
+                Point2::new(120.0 - 240.0 * s / 0.62, -850.0)
+            } else {
+                let u = (s - 0.62) / 0.38;
+                Point2::new(-120.0 + 240.0 * u, -850.0 + 80.0 * (PI * u).sin())
+            }
+        })
+        .collect();
+    let w = walk(&path, 10.0, TAU * 0.85).unwrap();
+    // contact also in the swing's first and last 10 mm of lift: u < asin(1/8) / pi
+    let lift = (1.0f64 / 8.0).asin() / PI * 0.38;
+    assert!((w.stance_share - (0.62 + 2.0 * lift)).abs() < 2.0 / n as f64);
+    // both feet down while the other's stance overlaps: 2 x (0.62 + 2 lift - 0.5)
+    assert!((w.double_support_share - 2.0 * (0.62 + 2.0 * lift - 0.5)).abs() < 3.0 / n as f64);
+    assert!(w.hip_vertical_excursion_mm.abs() < 1e-9);
+    let stride = 240.0 / 0.62;
+    assert!(
+        (w.stride_length_mm - stride).abs() < 0.01 * stride,
+        "{}",
+        w.stride_length_mm
+    );
+    assert!((w.walking_speed_m_s - stride * 1e-3 * 0.85).abs() < 0.01);
+    // the swing is where the lift exceeds 10 mm, u0 < u < 1 - u0; its middle half starts a
+    // quarter of the way in
+    let u0 = (1.0f64 / 8.0).asin() / PI;
+    let clearance = 80.0 * (PI * (u0 + (1.0 - 2.0 * u0) / 4.0)).sin();
+    assert!(
+        (w.swing_clearance_mm - clearance).abs() < 2.0,
+        "{}",
+        w.swing_clearance_mm
+    );
+    // an odd grid has no ankle half a turn later
+    assert!(walk(&path[1..], 10.0, 1.0).is_none());
+}
+
+#[test]
+fn a_hip_that_bobs_is_measured_from_the_lower_ankle() {
+    // both ankles on circles of radius 40 mm: the lower one is 40 |sin| below the centre
+    let n = 360;
+    let path: Vec<Point2<f64>> = (0..n)
+        .map(|i| {
+            let a = TAU * i as f64 / n as f64;
+            Point2::new(40.0 * a.cos(), -800.0 + 40.0 * a.sin())
+        })
+        .collect();
+    let w = walk(&path, 0.0, 1.0).unwrap();
+    // the lower of the two is at -800 - 40 |sin a|: hip height 800 .. 840
+    assert!((w.hip_vertical_excursion_mm - 40.0).abs() < 1e-9);
+}
