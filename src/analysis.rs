@@ -1,5 +1,8 @@
 //! `exosynth analyse`: one leg design over a full crank turn, in each of its assembly modes.
 
+use crate::dynamics::{
+    Drive, DynamicsSpec, Forces, NORMATIVE_CADENCE_STRIDES_PER_MIN, analyse_forces,
+};
 use crate::fit::{Fit, evaluate};
 use crate::gait::{Target, ThighReference};
 use crate::linkage::leg::{LegCurves, LegDesign, ModeSummary, analyse_modes, joints};
@@ -134,6 +137,29 @@ pub struct LegAnalysis {
     pub curves: LegCurves,
     /// The chosen mode's fit to the patient, where one is given.
     pub patient: Option<PatientFit>,
+    /// Crank torque and walking on `grid` (`None` for an odd number of samples: the other
+    /// leg is half a turn away).
+    pub forces: Option<Forces>,
+}
+
+/// The cadence the forces are also given at: the file's, else the built-in normative table's
+/// when that is the patient's gait.
+///
+/// ```
+/// use exosynth::analysis::cadence;
+/// use exosynth::dynamics::{DynamicsSpec, NORMATIVE_CADENCE_STRIDES_PER_MIN};
+/// use exosynth::problem::GaitSource;
+/// let d = DynamicsSpec::default();
+/// assert_eq!(cadence(&d, Some(&GaitSource::Normative)), Some(NORMATIVE_CADENCE_STRIDES_PER_MIN));
+/// assert_eq!(cadence(&d, None), None);
+/// let mine = DynamicsSpec { cadence_strides_per_min: Some(40.0), ..d };
+/// assert_eq!(cadence(&mine, Some(&GaitSource::Normative)), Some(40.0));
+/// ```
+pub fn cadence(spec: &DynamicsSpec, gait: Option<&GaitSource>) -> Option<f64> {
+    spec.cadence_strides_per_min.or(match gait {
+        Some(GaitSource::Normative) => Some(NORMATIVE_CADENCE_STRIDES_PER_MIN),
+        _ => None,
+    })
 }
 
 fn lock_description(m: &ModeSummary) -> String {
@@ -226,6 +252,19 @@ pub fn analyse_leg(
         }
         _ => None,
     };
+    // the crank turns the way the fit's gait phase runs (forwards without a patient)
+    let forces = analyse_forces(
+        &linkage,
+        Some(crate::linkage::Aligned::LEG),
+        Drive {
+            forward: design.forward,
+            omega_rad_s: design.omega_rad_s,
+            direction: patient.as_ref().map_or(1, |p| p.fit.metrics.direction),
+        },
+        &problem.dynamics,
+        cadence(&problem.dynamics, patient.as_ref().map(|p| &p.spec.gait)),
+        samples,
+    );
     Ok(LegAnalysis {
         problem,
         modes,
@@ -235,6 +274,7 @@ pub fn analyse_leg(
         cycle,
         curves,
         patient,
+        forces,
     })
 }
 
@@ -260,6 +300,8 @@ pub struct MechanismAnalysis {
     pub fit: Option<(PatientSpec, Fit)>,
     /// Each target point: the traced point at its crank angle, and the distance.
     pub points: Vec<PointCheck>,
+    /// Crank torque (and, for a leg, walking) over 360 crank angles.
+    pub forces: Forces,
 }
 
 /// One target point re-checked (see [`MechanismAnalysis`]).
@@ -340,6 +382,24 @@ pub fn analyse_mechanism(
     }
     let linkage = linkage_of(&design)?;
     let grid = CrankGrid::uniform(360);
+    let gait = fit
+        .as_ref()
+        .map(|(spec, _): &(PatientSpec, Fit)| spec.gait.clone());
+    let forces = analyse_forces(
+        &linkage,
+        design.mechanism.topology.aligned(),
+        Drive {
+            forward: design.mechanism.forward,
+            omega_rad_s: design.mechanism.omega_rad_s,
+            direction: fit.as_ref().map_or(1, |(_, f)| f.metrics.direction),
+        },
+        &design.dynamics,
+        cadence(&design.dynamics, gait.as_ref()),
+        grid.len(),
+    )
+    .ok_or_else(|| {
+        ProblemError::new(design.name.as_str(), None, None, "no forces on an odd grid")
+    })?;
     let knee_band = design.mechanism.topology.knee_band_dyads();
     let turn = linkage.check_turn_counting(&grid, &linkage.simulate(&grid), knee_band);
     let points = match &design.goal {
@@ -364,6 +424,7 @@ pub fn analyse_mechanism(
         turn,
         fit,
         points,
+        forces,
     })
 }
 

@@ -80,7 +80,7 @@ fn analyse_writes_curves_and_four_figures() {
     let mut lines = csv.lines();
     assert!(lines.next().unwrap().starts_with("# exosynth"));
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 2 + 16 + 4 + 2);
+    assert_eq!(header.len(), 2 + 16 + 4 + 2 + 5);
     assert_eq!(&header[..4], ["t_s", "crank_deg", "A_x_mm", "A_y_mm"]);
     assert_eq!(
         &header[18..],
@@ -90,7 +90,12 @@ fn analyse_writes_curves_and_four_figures() {
             "phi4_deg",
             "phi5_deg",
             "hip_flexion_deg",
-            "knee_flexion_deg"
+            "knee_flexion_deg",
+            "crank_torque_nm",
+            "gravity_torque_nm",
+            "inertia_torque_nm",
+            "load_torque_nm",
+            "shaft_torque_nm"
         ]
     );
     let rows: Vec<Vec<f64>> = lines
@@ -210,7 +215,7 @@ fn results_are_byte_identical_across_runs() {
             .success()
     );
     assert_eq!(first, read_all(dir.path()));
-    assert_eq!(first.len(), 7);
+    assert_eq!(first.len(), 10); // curves, 4 figures, 2 fit plots, torque, walking, animation
 }
 
 /// Runs `analyse` on a broken file and checks: exit code 2, one message naming the file and

@@ -315,3 +315,473 @@ fn a_hip_that_bobs_is_measured_from_the_lower_ankle() {
     // the lower of the two is at -800 - 40 |sin a|: hip height 800 .. 840
     assert!((w.hip_vertical_excursion_mm - 40.0).abs() < 1e-9);
 }
+
+// ---- through the command line ----
+
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn exosynth_in(dir: &std::path::Path, args: &[&str], threads: usize) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(args)
+        .current_dir(dir)
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()
+        .expect("run exosynth")
+}
+
+/// A scratch copy of problems/ (the files the problems name).
+fn problems_copy() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("problems");
+    for sub in ["topologies", "gait"] {
+        std::fs::create_dir_all(p.join(sub)).unwrap();
+        for e in std::fs::read_dir(repo().join("problems").join(sub)).unwrap() {
+            let e = e.unwrap().path();
+            std::fs::copy(&e, p.join(sub).join(e.file_name().unwrap())).unwrap();
+        }
+    }
+    for f in [
+        "paper-leg.toml",
+        "paper-second-synthesis.toml",
+        "leg-synthesis.toml",
+    ] {
+        std::fs::copy(repo().join("problems").join(f), p.join(f)).unwrap();
+    }
+    dir
+}
+
+fn column(csv: &str, name: &str) -> Vec<f64> {
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no {name}"));
+    lines
+        .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn analyse_reports_torque_and_walking_and_curves_csv_agrees() {
+    let dir = problems_copy();
+    let o = exosynth_in(
+        dir.path(),
+        &["analyse", "problems/paper-leg.toml", "--json"],
+        2,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = &v["forces"];
+    let csv = std::fs::read_to_string(dir.path().join("results/paper-leg/curves.csv")).unwrap();
+    let crank = column(&csv, "crank_torque_nm");
+    let shaft = column(&csv, "shaft_torque_nm");
+    let parts: Vec<f64> = ["gravity_torque_nm", "inertia_torque_nm", "load_torque_nm"]
+        .iter()
+        .map(|c| column(&csv, c))
+        .fold(vec![0.0; 360], |acc, c| {
+            acc.iter().zip(c).map(|(a, b)| a + b).collect()
+        });
+    for i in 0..360 {
+        // the shaft carries this leg and its twin half a turn later; the parts sum up
+        assert!((shaft[i] - crank[i] - crank[(i + 180) % 360]).abs() < 3e-6);
+        assert!((parts[i] - crank[i]).abs() < 3e-6);
+    }
+    let peak = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let json_peak = f["at_file_speed"]["crank"]["peak_crank_torque_nm"]
+        .as_f64()
+        .unwrap();
+    assert!((json_peak - peak(&crank)).abs() < 1e-6);
+    assert!(
+        (f["at_file_speed"]["shaft"]["peak_crank_torque_nm"]
+            .as_f64()
+            .unwrap()
+            - peak(&shaft))
+        .abs()
+            < 1e-6
+    );
+    // the file's cadence: 51.06 strides per minute
+    let omega = f["at_cadence"]["omega_rad_s"].as_f64().unwrap();
+    assert!((omega - TAU * 51.06 / 60.0).abs() < 1e-12);
+    for key in [
+        "stance_share",
+        "double_support_share",
+        "hip_vertical_excursion_mm",
+        "step_length_mm",
+        "walking_speed_m_s",
+        "swing_clearance_mm",
+    ] {
+        assert!(f["walking"][key].is_number(), "walking.{key}");
+    }
+    for svg in ["torque.svg", "walking.svg", "animation.svg"] {
+        let text = std::fs::read_to_string(dir.path().join("results/paper-leg").join(svg)).unwrap();
+        assert!(
+            text.contains("<desc>exosynth"),
+            "{svg} lacks its provenance"
+        );
+    }
+    let anim = std::fs::read_to_string(dir.path().join("results/paper-leg/animation.svg")).unwrap();
+    assert_eq!(anim.matches("<line").count(), 8); // the paper leg's 8 bars
+    assert!(anim.contains("repeatCount=\"indefinite\""));
+}
+
+#[test]
+fn the_paper_leg_has_the_same_forces_through_its_topology_file() {
+    // problems/paper-leg.toml by the coded leg, and the same numbers as a paper-second design
+    let dir = problems_copy();
+    let leg = LegDesignValues::paper();
+    let mut text = String::from(
+        "topology = \"topologies/paper-second.toml\"\nforward = \"-x\"\nomega_rad_s = 3.0\n\n[values]\n",
+    );
+    for (k, v) in leg.0 {
+        text.push_str(&format!("\"{k}\" = {v:?}\n"));
+    }
+    text.push_str(
+        "\n[modes]\nmode_B = -1\nmode_G = -1\n\n[dynamics]\ncadence_strides_per_min = 51.06\n",
+    );
+    std::fs::write(dir.path().join("problems/paper-as-topology.toml"), text).unwrap();
+    for file in ["problems/paper-leg.toml", "problems/paper-as-topology.toml"] {
+        let o = exosynth_in(dir.path(), &["analyse", file], 1);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let a = std::fs::read_to_string(dir.path().join("results/paper-leg/curves.csv")).unwrap();
+    let b =
+        std::fs::read_to_string(dir.path().join("results/paper-as-topology/torque.csv")).unwrap();
+    // paper-leg.toml has a patient whose fit runs with the crank, the topology file none:
+    // both turn the crank forwards
+    for c in ["crank_torque_nm", "shaft_torque_nm", "gravity_torque_nm"] {
+        let (x, y) = (column(&a, c), column(&b, c));
+        assert_eq!(x.len(), y.len());
+        for (p, q) in x.iter().zip(&y) {
+            assert!((p - q).abs() < 2e-6, "{c}: {p} vs {q}");
+        }
+    }
+}
+
+/// The paper's published leg by the topology file's dimension names (angles in degrees).
+struct LegDesignValues(Vec<(&'static str, f64)>);
+
+impl LegDesignValues {
+    fn paper() -> Self {
+        let d = exosynth::linkage::leg::LegDesign::paper();
+        LegDesignValues(d.named_parameters().to_vec())
+    }
+}
+
+#[test]
+fn bad_force_and_walking_input_exits_2_naming_file_and_key() {
+    let dir = problems_copy();
+    let leg = std::fs::read_to_string(repo().join("problems/paper-leg.toml")).unwrap();
+    let mech =
+        std::fs::read_to_string(repo().join("problems/paper-second-synthesis.toml")).unwrap();
+    let synth = std::fs::read_to_string(repo().join("problems/leg-synthesis.toml")).unwrap();
+    let cases: Vec<(&str, String, &str, &str)> = vec![
+        (
+            "analyse",
+            leg.replace("shank_mm = 440.0", "shank_mm = 440.0\nmass_kg = 250.0"),
+            "patient.mass_kg",
+            "30 to 200",
+        ),
+        (
+            "analyse",
+            leg.replace("shank_mm = 440.0", "shank_mm = 440.0\nmass_kg = -70.0"),
+            "patient.mass_kg",
+            "30 to 200",
+        ),
+        (
+            "analyse",
+            leg.replace("link_kg_per_m = 0.6", "link_kg_per_m = -0.6"),
+            "dynamics.link_kg_per_m",
+            ">= 0",
+        ),
+        (
+            "analyse",
+            leg.replace("link_kg_per_m = 0.6", "stance_load_share = 1.5"),
+            "dynamics.stance_load_share",
+            "[0, 1]",
+        ),
+        (
+            "analyse",
+            leg.replace("link_kg_per_m = 0.6", "reducer_efficiency = 0.0"),
+            "dynamics.reducer_efficiency",
+            "(0, 1]",
+        ),
+        (
+            "analyse",
+            leg.replace("link_kg_per_m = 0.6", "reducer_ratio = -3.0"),
+            "dynamics.reducer_ratio",
+            "> 0",
+        ),
+        (
+            "analyse",
+            leg.replace("link_kg_per_m = 0.6", "motor = 3.0"),
+            "motor",
+            "unknown field",
+        ),
+        (
+            "optimise",
+            mech.replace("[budget]", "[dynamics]\ncontact_tol_mm = nan\n\n[budget]"),
+            "dynamics.contact_tol_mm",
+            ">= 0",
+        ),
+        (
+            "optimise",
+            mech.replace(
+                "hip_flexion_deg = [-30.0, 90.0]",
+                "hip_flexion_deg = [-30.0, 90.0]\nmax_peak_torque_nm = 0.0",
+            ),
+            "constraints.max_peak_torque_nm",
+            "> 0",
+        ),
+        (
+            "optimise",
+            mech.replace(
+                "hip_flexion_deg = [-30.0, 90.0]",
+                "hip_flexion_deg = [-30.0, 90.0]\nmax_hip_vertical_excursion_mm = -4.0",
+            ),
+            "constraints.max_hip_vertical_excursion_mm",
+            "> 0",
+        ),
+        (
+            "optimise",
+            synth.replace("[constraints]", "[constraints]\nmax_peak_torque_nm = 3.0"),
+            "constraints.max_peak_torque_nm",
+            "paper-second",
+        ),
+        ("pareto", synth.clone(), "topology", "names a topology"),
+    ];
+    for (command, text, key, reason) in cases {
+        let path = dir.path().join("problems/bad.toml");
+        std::fs::write(&path, &text).unwrap();
+        let o = exosynth_in(
+            dir.path(),
+            &[command, "problems/bad.toml", "--out", "out"],
+            1,
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains("bad.toml"), "{key}: {err}");
+        assert!(err.contains(key), "{key}: {err}");
+        assert!(err.contains(reason), "{key}: {err}");
+        assert!(
+            !dir.path().join("out").exists(),
+            "{key}: something was written"
+        );
+    }
+    // a zero torque level on the command line
+    let o = exosynth_in(
+        dir.path(),
+        &[
+            "pareto",
+            "problems/paper-second-synthesis.toml",
+            "--levels",
+            "2,0",
+            "--out",
+            "out",
+        ],
+        1,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--levels"));
+}
+
+#[test]
+fn a_stance_load_and_a_reducer_show_in_the_figures() {
+    let dir = problems_copy();
+    let leg = std::fs::read_to_string(repo().join("problems/paper-leg.toml")).unwrap();
+    let text = leg.replace("link_kg_per_m = 0.6", "link_kg_per_m = 0.6\nstance_load_share = 0.5\nreducer_ratio = 40.0\nreducer_efficiency = 0.8");
+    std::fs::write(dir.path().join("problems/loaded.toml"), text).unwrap();
+    let o = exosynth_in(
+        dir.path(),
+        &["analyse", "problems/loaded.toml", "--json"],
+        1,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let fig = &v["forces"]["at_file_speed"];
+    let peak = fig["shaft"]["peak_crank_torque_nm"].as_f64().unwrap();
+    let motor = fig["motor_peak_torque_nm"].as_f64().unwrap();
+    assert!((motor - peak / (40.0 * 0.8)).abs() < 1e-12);
+    let rpm = fig["motor_speed_rpm"].as_f64().unwrap();
+    assert!((rpm - 3.0 * 40.0 * 60.0 / TAU).abs() < 1e-9);
+    let csv = std::fs::read_to_string(dir.path().join("results/loaded/curves.csv")).unwrap();
+    let load = column(&csv, "load_torque_nm");
+    // the load acts only while the ankle is on the ground, and then it is -F dy/dphi
+    let on = load.iter().filter(|t| **t != 0.0).count();
+    let stance = v["forces"]["walking"]["stance_share"].as_f64().unwrap();
+    assert!(
+        ((on as f64) / 360.0 - stance).abs() < 0.02,
+        "{on} loaded samples, stance {stance}"
+    );
+}
+
+#[test]
+fn the_crank_turned_backwards_needs_the_opposite_torque() {
+    use exosynth::dynamics::{Drive, DynamicsSpec, analyse_forces};
+    use exosynth::linkage::{Aligned, leg::LegDesign};
+    let d = LegDesign::paper();
+    let l = d.linkage().unwrap();
+    let spec = DynamicsSpec::default();
+    let ahead = analyse_forces(
+        &l,
+        Some(Aligned::LEG),
+        Drive {
+            forward: d.forward,
+            omega_rad_s: 3.0,
+            direction: 1,
+        },
+        &spec,
+        None,
+        360,
+    )
+    .unwrap();
+    let back = analyse_forces(
+        &l,
+        Some(Aligned::LEG),
+        Drive {
+            forward: d.forward,
+            omega_rad_s: 3.0,
+            direction: -1,
+        },
+        &spec,
+        None,
+        360,
+    )
+    .unwrap();
+    for i in 0..360 {
+        assert!((ahead.crank.total(i) + back.crank.total(i)).abs() < 1e-12);
+    }
+    assert_eq!(
+        ahead.at_file_speed.crank.peak_crank_torque_nm,
+        back.at_file_speed.crank.peak_crank_torque_nm
+    );
+    assert!(
+        (ahead.at_file_speed.crank.peak_crank_power_w + back.at_file_speed.crank.min_crank_power_w)
+            .abs()
+            < 1e-12
+    );
+    // the walk runs the other way round the ankle's loop
+    let (wa, wb) = (ahead.walking.unwrap(), back.walking.unwrap());
+    assert!(wa.stride_length_mm * wb.stride_length_mm < 0.0);
+    assert!((wa.hip_vertical_excursion_mm - wb.hip_vertical_excursion_mm).abs() < 1e-9);
+}
+
+#[test]
+fn pareto_keeps_the_non_dominated_designs_each_within_its_torque_limit() {
+    let dir = problems_copy();
+    let run = |threads: usize, out: &str| {
+        let o = exosynth_in(
+            dir.path(),
+            &[
+                "pareto",
+                "problems/paper-second-synthesis.toml",
+                "--evaluations",
+                "40000",
+                "--levels",
+                "4.5,3.5,0.2",
+                "--out",
+                out,
+                "--quiet",
+            ],
+            threads,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(
+            dir.path()
+                .join(out)
+                .join("paper-second-synthesis-pareto/pareto.csv"),
+        )
+        .unwrap()
+    };
+    let csv = run(2, "two");
+    assert_eq!(csv, run(1, "one"), "1 and 2 threads differ");
+    let rows: Vec<Vec<String>> = csv
+        .lines()
+        .skip(2)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 4); // unconstrained and three limits
+    // 0.2 N m cannot even hold the leg up: nothing feasible
+    assert_eq!(rows[3][2], "false");
+    let pairs: Vec<Option<(f64, f64)>> = rows
+        .iter()
+        .map(|r| (r[2] == "true").then(|| (r[4].parse().unwrap(), r[5].parse().unwrap())))
+        .collect();
+    for (i, r) in rows.iter().enumerate() {
+        let Some((rms, peak)) = pairs[i] else {
+            continue;
+        };
+        let dominated = pairs.iter().enumerate().any(|(j, q)| {
+            j != i
+                && q.is_some_and(|(r2, t2)| {
+                    r2 <= rms && t2 <= peak && (r2 < rms || t2 < peak || j < i)
+                })
+        });
+        assert_eq!(r[3] == "true", !dominated, "row {i}");
+        if let Ok(limit) = r[1].parse::<f64>() {
+            assert!(
+                peak <= limit * (1.0 + 1e-12),
+                "row {i}: {peak} N m over its limit {limit}"
+            );
+        }
+        if r[3] == "true" {
+            // the design file re-checks by analyse, forces included
+            let file = format!("two/paper-second-synthesis-pareto/{}", r[10]);
+            let o = exosynth_in(dir.path(), &["analyse", &file, "--out", "check"], 1);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let name = format!("paper-second-synthesis-pareto-{i}");
+            let t = std::fs::read_to_string(dir.path().join("check").join(name).join("torque.csv"))
+                .unwrap();
+            let again = column(&t, "shaft_torque_nm")
+                .iter()
+                .fold(0.0f64, |m, x| m.max(x.abs()));
+            // torque.csv keeps 6 decimals
+            assert!((again - peak).abs() < 1e-6, "row {i}: {again} vs {peak}");
+        }
+    }
+}
+
+#[test]
+fn a_hip_excursion_limit_holds_for_every_feasible_design() {
+    let dir = problems_copy();
+    let text = std::fs::read_to_string(repo().join("problems/paper-second-synthesis.toml"))
+        .unwrap()
+        .replace(
+            "hip_flexion_deg = [-30.0, 90.0]",
+            "hip_flexion_deg = [-30.0, 90.0]\nmax_hip_vertical_excursion_mm = 60.0",
+        );
+    std::fs::write(dir.path().join("problems/flat.toml"), text).unwrap();
+    let o = exosynth_in(
+        dir.path(),
+        &[
+            "optimise",
+            "problems/flat.toml",
+            "--evaluations",
+            "60000",
+            "--quiet",
+        ],
+        2,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(
+        dir.path()
+            .join("results/paper-second-synthesis/designs.csv"),
+    )
+    .unwrap();
+    let hip = column(&csv, "hip_vertical_excursion_mm");
+    let feasible: Vec<bool> = csv
+        .lines()
+        .skip(2)
+        .map(|l| l.split(',').nth(1) == Some("true"))
+        .collect();
+    assert!(feasible.iter().any(|f| *f), "no feasible design at all");
+    for (h, f) in hip.iter().zip(&feasible) {
+        if *f {
+            assert!(*h <= 60.0, "a feasible design bobs {h} mm");
+        }
+    }
+}

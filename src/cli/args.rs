@@ -207,6 +207,35 @@ pub(super) enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The trade-off between path RMS and motor size: search a leg problem (one that names a
+    /// topology) without a torque limit, then under ever lower limits on the peak torque of
+    /// the shaft that drives both legs (`max_peak_torque_nm`, at the file's crank speed), and
+    /// keep the non-dominated designs.
+    ///
+    /// Without --levels the limits are 0.9, 0.8, ... 0.4 times the unconstrained optimum's
+    /// peak torque. Writes results/<name>-pareto/: pareto.csv (each search: limit, path RMS,
+    /// peak and RMS shaft torque, peak power, one crank's peak, hip excursion), pareto-<k>.toml
+    /// for each design on the front (`exosynth analyse` re-checks it, forces included),
+    /// pareto.svg (the front), summary.md (the table it prints) and manifest.json.
+    Pareto {
+        /// The problem file (TOML; it must name a topology and a patient).
+        file: PathBuf,
+        /// Torque limits to search under, N m, comma-separated (each > 0).
+        #[arg(long, value_delimiter = ',', value_parser = positive_nm)]
+        levels: Option<Vec<f64>>,
+        /// Override the file's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override the file's evaluation budget (per search).
+        #[arg(long)]
+        evaluations: Option<u64>,
+        /// Folder that receives <out>/<name>-pareto.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// No progress bar and no table.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Gait data: turn recordings into gait tables.
     Gait {
         #[command(subcommand)]
@@ -294,4 +323,15 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
         return Err(format!("needs 1 <= i <= n, got {i}/{n}"));
     }
     Ok((i, n))
+}
+
+/// A torque limit: a finite number > 0 (N m).
+fn positive_nm(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!(
+            "a torque limit is a finite number > 0 (N m), got {v}"
+        )),
+        Err(e) => Err(format!("not a number ({e})")),
+    }
 }

@@ -120,6 +120,15 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             frames,
         }) => family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
         Some(Command::Topology { file, out }) => topology_command(&file, &out).map(|()| Done::All),
+        Some(Command::Pareto {
+            file,
+            levels,
+            seed,
+            evaluations,
+            out,
+            quiet,
+        }) => pareto_command(&file, levels.as_deref(), seed, evaluations, &out, quiet)
+            .map(|()| Done::All),
         Some(Command::Compare { file, out, quiet }) => {
             compare_command(&file, &out, quiet).map(|()| Done::All)
         }
@@ -324,6 +333,88 @@ fn compare_command(file: &Path, out: &Path, quiet: bool) -> Result<(), Error> {
     write_files(&dir, &files)?;
     if !quiet {
         say_raw!("{}", report::compare_table(&c, &runs));
+        say!("results: {}", dir.display());
+    }
+    Ok(())
+}
+
+/// `pareto`: path RMS against the motor's peak torque, by a series of torque limits.
+fn pareto_command(
+    file: &Path,
+    levels: Option<&[f64]>,
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), Error> {
+    let text = read_text(file)?;
+    if !exosynth::problem::names_topology(&text) {
+        return Err(exosynth::problem::ProblemError::new(
+            file,
+            None,
+            Some("topology"),
+            "pareto needs a problem that names a topology (the paper's leg is topologies/paper-second.toml; see problems/paper-second-synthesis.toml)",
+        )
+        .into());
+    }
+    let mut problem = exosynth::problem::parse_mechanism_problem(file, &text)?;
+    if let Some(s) = seed {
+        problem.budget.seed = s;
+    }
+    if let Some(e) = evaluations {
+        problem.budget.evaluations = e;
+    }
+    let exosynth::problem::Goal::Leg { patient, .. } = &problem.goal else {
+        return Err(exosynth::problem::ProblemError::new(
+            file,
+            None,
+            Some("target"),
+            "pareto trades a leg's path against its motor: the problem needs a [patient], not a point [target]",
+        )
+        .into());
+    };
+    let target = patient.target()?;
+    let runs = 1 + levels.map_or(exosynth::optimise::DEFAULT_LEVELS.len(), <[f64]>::len);
+    let mut command = optimise_line(file, seed, evaluations).replacen("optimise", "pareto", 1);
+    if let Some(l) = levels {
+        let l: Vec<String> = l.iter().map(|v| v.to_string()).collect();
+        command.push_str(&format!(" --levels {}", l.join(",")));
+    }
+    let provenance = Provenance::new(command, text.as_bytes());
+    let bar = shown(quiet).then(|| {
+        progress_bar(
+            runs as u64,
+            "{spinner} pareto [{bar:40}] {pos}/{len} searches, ETA {eta} {msg}",
+        )
+    });
+    let started = Instant::now();
+    let points = exosynth::optimise::pareto(&problem, &target, levels, &Default::default(), |p| {
+        if let Some(b) = &bar {
+            b.inc(1);
+            b.set_message(match p.limit_nm {
+                Some(l) => format!("under {l:.3} N m: path RMS {:.2} mm", p.path_rms_mm),
+                None => format!(
+                    "no limit: {:.3} N m, path RMS {:.2} mm",
+                    p.peak_torque_nm, p.path_rms_mm
+                ),
+            });
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let files = report::pareto_files(
+        &problem,
+        &points,
+        &provenance,
+        rayon::current_num_threads(),
+        wall,
+    )?;
+    let dir = out.join(format!("{}-pareto", problem.name));
+    write_files(&dir, &files)?;
+    if !quiet {
+        say_raw!("{}", report::pareto_table(&problem.name, &points));
         say!("results: {}", dir.display());
     }
     Ok(())

@@ -11,10 +11,14 @@
 //! assert!(t.summary().peak_crank_torque_nm > 1.0);
 //! ```
 
+mod forces;
 mod mass;
 mod torque;
 mod walking;
 
+pub use forces::{
+    Drive, Forces, Limits, NORMATIVE_CADENCE_STRIDES_PER_MIN, SpeedFigures, analyse_forces,
+};
 pub use mass::{Body, BodyKind, DynamicsSpec, bodies};
 pub use torque::{TorqueCurve, TorqueSummary, crank_torque};
 pub use walking::{Walking, walk};

@@ -12,6 +12,7 @@
 use super::global::{Restart, summarise};
 use super::{RunResult, SAMPLING_SLACK, near, pick_distinct};
 use crate::Error;
+use crate::dynamics::{Drive, analyse_forces};
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{Aligned, AssemblyMode, Linkage, Mechanism};
@@ -22,6 +23,12 @@ use rayon::prelude::*;
 use std::cell::RefCell;
 use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Crank angles the force and walking limits are checked on in the global stage (every
+/// 4 deg), and in the full score and the reports (every degree).
+pub const FORCE_SEARCH_SAMPLES: usize = 90;
+/// See [`FORCE_SEARCH_SAMPLES`].
+pub const FORCE_SAMPLES: usize = 360;
 
 /// Distinct designs polished, chosen by the full score and by the global stage's key.
 const POLISHED: usize = 4;
@@ -276,7 +283,7 @@ impl<'a> MechanismCost<'a> {
             Prepared::Leg {
                 quick, target, at, ..
             } => {
-                if self.full {
+                let rank = if self.full {
                     let fit = evaluate_aligned(linkage, *at, mechanism.forward, target);
                     Rank::new(
                         fit.metrics.path_rms_mm,
@@ -286,7 +293,8 @@ impl<'a> MechanismCost<'a> {
                     quick
                         .score_aligned(linkage, *at, mechanism.forward, last, self.start.direction)
                         .rank()
-                }
+                };
+                self.within_limits(rank, linkage, *at, mechanism)
             }
             Prepared::Points { target, uniform } => {
                 let start = if *uniform { last } else { 0.0 };
@@ -300,6 +308,39 @@ impl<'a> MechanismCost<'a> {
                     .rank()
             }
         }
+    }
+}
+
+impl MechanismCost<'_> {
+    /// A rank with the force and walking limits' shortfall added: computed only where limits
+    /// are declared and the kinematics already meet every constraint (a design that locks
+    /// has no meaningful torque), on [`FORCE_SEARCH_SAMPLES`] crank angles in the search and
+    /// [`FORCE_SAMPLES`] in the full score.
+    fn within_limits(&self, rank: Rank, linkage: &Linkage, at: Aligned, m: &Mechanism) -> Rank {
+        let limits = &self.problem.limits;
+        if limits.is_empty() || !rank.feasible() {
+            return rank;
+        }
+        let samples = if self.full {
+            FORCE_SAMPLES
+        } else {
+            FORCE_SEARCH_SAMPLES
+        };
+        let v = analyse_forces(
+            linkage,
+            Some(at),
+            Drive {
+                forward: m.forward,
+                omega_rad_s: m.omega_rad_s,
+                direction: self.start.direction,
+            },
+            &self.problem.dynamics,
+            None,
+            samples,
+        )
+        .map_or(f64::INFINITY, |f| f.violation(limits));
+        // a non-finite figure (a dead point) counts as far out of bounds, never as NaN
+        Rank::new(rank.objective, if v.is_finite() { v } else { 1e6 })
     }
 }
 

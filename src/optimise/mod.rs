@@ -29,6 +29,7 @@ pub mod frames;
 mod global;
 mod inner;
 mod mechanism;
+mod pareto;
 mod qp;
 mod refine;
 mod refine_device;
@@ -40,9 +41,11 @@ pub use de::{DeError, DifferentialEvolution};
 pub use family::{FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_with};
 pub(crate) use inner::{polish_device, settle};
 pub use mechanism::{
-    MechanismOutcome, MechanismScore, MechanismStage, MechanismStart, RankedMechanism,
+    FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, MechanismOutcome, MechanismScore, MechanismStage,
+    MechanismStart, RankedMechanism,
     mechanism_starts, optimise_mechanism,
 };
+pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
 pub use refine::{Refinement, refine};
 pub(crate) use refine_device::refine_device;
 pub use restarts::{RunResult, Schedule};

@@ -49,6 +49,7 @@ struct RawLeg {
     mode_B: Option<Spanned<i64>>,
     mode_G: Option<Spanned<i64>>,
     patient: Option<RawPatient>,
+    dynamics: Option<super::sections::RawDynamics>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -59,6 +60,7 @@ struct RawPatient {
     shank_mm: Option<Spanned<f64>>,
     gait: Option<Spanned<String>>,
     thigh_reference: Option<Spanned<String>>,
+    mass_kg: Option<Spanned<f64>>,
 }
 
 /// A validated leg design file.
@@ -81,6 +83,8 @@ pub struct LegProblem {
     pub modes_given: bool,
     /// The `[patient]` section, where the file has one.
     pub patient: Option<PatientSpec>,
+    /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
+    pub dynamics: crate::dynamics::DynamicsSpec,
 }
 
 /// Parses and validates a leg design file. `file` is only used in messages and for the name.
@@ -208,6 +212,11 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
     };
     let _ = raw.description;
     let name = super::folder_name(file, text, raw.name, "problem")?;
+    let cx = super::sections::Ctx { file, text };
+    let dynamics = cx.dynamics(
+        raw.dynamics.as_ref(),
+        raw.patient.as_ref().and_then(|p| p.mass_kg.as_ref()),
+    )?;
     let patient = raw
         .patient
         .map(|p| parse_patient(file, text, &p))
@@ -217,6 +226,7 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
         design,
         modes_given,
         patient,
+        dynamics,
     })
 }
 

@@ -29,8 +29,9 @@
 //! "uniform" with `step_deg`, the first point's crank angle then searched) and the
 //! constraints it has (`grashof = [four lengths]`).
 
-use super::sections::{Ctx, RawBudget, RawConstraints, RawPatientSection};
+use super::sections::{Ctx, RawBudget, RawConstraints, RawDynamics, RawPatientSection};
 use super::{Budget, Dimension, ModeChoice, PatientSpec, ProblemError, line_of, toml_error};
+use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
 use crate::linkage::leg::Forward;
 use crate::linkage::{DimensionKind, Topology};
@@ -127,6 +128,10 @@ pub struct MechanismProblem {
     pub goal: Goal,
     /// The budget.
     pub budget: Budget,
+    /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
+    pub dynamics: DynamicsSpec,
+    /// Force and walking limits of `[constraints]` (a leg's only).
+    pub limits: Limits,
 }
 
 impl MechanismProblem {
@@ -197,6 +202,7 @@ struct RawMechanism {
     #[serde(default)]
     modes: BTreeMap<String, Spanned<toml::Value>>,
     constraints: Option<Spanned<RawConstraints>>,
+    dynamics: Option<RawDynamics>,
     budget: RawBudget,
 }
 
@@ -450,6 +456,11 @@ pub fn parse_mechanism_problem(
         modes,
         goal,
         budget: cx.budget(&raw.budget)?,
+        dynamics: cx.dynamics(
+            raw.dynamics.as_ref(),
+            raw.patient.as_ref().and_then(|p| p.mass_kg()),
+        )?,
+        limits: cx.limits(raw.constraints.as_ref().map(|c| c.get_ref()))?,
     })
 }
 

@@ -3,7 +3,7 @@
 //! patient, or the target points with the crank angle of each -- so that `exosynth analyse`
 //! re-checks a design from its own folder.
 
-use super::sections::{Ctx, RawPatientSection};
+use super::sections::{Ctx, RawDynamics, RawPatientSection};
 use super::{PatientSpec, ProblemError, toml_error};
 use crate::linkage::{AssemblyMode, Mechanism};
 use nalgebra::Point2;
@@ -53,6 +53,8 @@ pub struct MechanismDesign {
     pub mechanism: Mechanism,
     /// Its goal.
     pub goal: DesignGoal,
+    /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
+    pub dynamics: crate::dynamics::DynamicsSpec,
 }
 
 #[derive(Debug, Deserialize)]
@@ -67,6 +69,7 @@ struct RawDesign {
     modes: BTreeMap<String, Spanned<i64>>,
     patient: Option<RawPatientSection>,
     target: Option<Spanned<RawTargetPoints>>,
+    dynamics: Option<RawDynamics>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -209,5 +212,9 @@ pub fn parse_mechanism_design(
         name: super::folder_name(file, text, raw.name, "design")?,
         mechanism,
         goal,
+        dynamics: cx.dynamics(
+            raw.dynamics.as_ref(),
+            raw.patient.as_ref().and_then(|p| p.mass_kg()),
+        )?,
     })
 }

@@ -3,6 +3,7 @@
 //! read and checked once, here, with the file, key and line of any refusal.
 
 use super::{GaitSource, PatientSpec, ProblemError, line_of};
+use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
@@ -22,6 +23,27 @@ pub(super) struct RawPatientSection {
     shank_mm: Option<Spanned<f64>>,
     gait: Option<Spanned<String>>,
     thigh_reference: Option<Spanned<String>>,
+    mass_kg: Option<Spanned<f64>>,
+}
+
+impl RawPatientSection {
+    /// `mass_kg`, which belongs to the mass model rather than the fit.
+    pub(super) fn mass_kg(&self) -> Option<&Spanned<f64>> {
+        self.mass_kg.as_ref()
+    }
+}
+
+/// `[dynamics]`: the mass model's numbers, a reducer, the cadence and the ground contact.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawDynamics {
+    link_kg_per_m: Option<Spanned<f64>>,
+    gravity_m_s2: Option<Spanned<f64>>,
+    stance_load_share: Option<Spanned<f64>>,
+    reducer_ratio: Option<Spanned<f64>>,
+    reducer_efficiency: Option<Spanned<f64>>,
+    cadence_strides_per_min: Option<Spanned<f64>>,
+    contact_tol_mm: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -32,6 +54,8 @@ pub(super) struct RawConstraints {
     min_assembly_margin_mm: Option<Spanned<f64>>,
     knee_flexion_deg: Option<Spanned<Vec<f64>>>,
     hip_flexion_deg: Option<Spanned<Vec<f64>>>,
+    pub(super) max_peak_torque_nm: Option<Spanned<f64>>,
+    pub(super) max_hip_vertical_excursion_mm: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -176,6 +200,129 @@ impl Ctx<'_> {
                 "constraints.hip_flexion_deg",
                 &c.hip_flexion_deg,
                 d.hip_flexion_deg,
+            )?,
+        })
+    }
+
+    /// `[dynamics]` and `[patient] mass_kg`, each number checked against its physical range.
+    pub(super) fn dynamics(
+        &self,
+        raw: Option<&RawDynamics>,
+        mass_kg: Option<&Spanned<f64>>,
+    ) -> Result<DynamicsSpec, ProblemError> {
+        let d = DynamicsSpec::default();
+        // a number in [lo, hi] (or above lo where hi is infinite), lo itself allowed or not
+        let ranged = |key: &str,
+                      v: Option<&Spanned<f64>>,
+                      default: f64,
+                      (lo, lo_ok, hi): (f64, bool, f64),
+                      what: &str|
+         -> Result<f64, ProblemError> {
+            let Some(v) = v else { return Ok(default) };
+            let x = *v.get_ref();
+            let inside = x.is_finite() && (x > lo || (lo_ok && x == lo)) && x <= hi;
+            if inside {
+                Ok(x)
+            } else {
+                Err(self.err(v.span(), key, format!("{what}, got {x}")))
+            }
+        };
+        let mass_kg = ranged(
+            "patient.mass_kg",
+            mass_kg,
+            d.mass_kg,
+            (30.0, true, 200.0),
+            "a body mass is 30 to 200 kg",
+        )?;
+        let Some(r) = raw else {
+            return Ok(DynamicsSpec { mass_kg, ..d });
+        };
+        let inf = f64::INFINITY;
+        Ok(DynamicsSpec {
+            mass_kg,
+            link_kg_per_m: ranged(
+                "dynamics.link_kg_per_m",
+                r.link_kg_per_m.as_ref(),
+                d.link_kg_per_m,
+                (0.0, true, inf),
+                "a linear density is a finite number >= 0",
+            )?,
+            gravity_m_s2: ranged(
+                "dynamics.gravity_m_s2",
+                r.gravity_m_s2.as_ref(),
+                d.gravity_m_s2,
+                (0.0, true, inf),
+                "gravity is a finite number >= 0",
+            )?,
+            stance_load_share: ranged(
+                "dynamics.stance_load_share",
+                r.stance_load_share.as_ref(),
+                d.stance_load_share,
+                (0.0, true, 1.0),
+                "a share of body weight is in [0, 1]",
+            )?,
+            reducer_ratio: r
+                .reducer_ratio
+                .as_ref()
+                .map(|v| {
+                    ranged(
+                        "dynamics.reducer_ratio",
+                        Some(v),
+                        1.0,
+                        (0.0, false, inf),
+                        "a reducer ratio is a finite number > 0",
+                    )
+                })
+                .transpose()?,
+            reducer_efficiency: ranged(
+                "dynamics.reducer_efficiency",
+                r.reducer_efficiency.as_ref(),
+                d.reducer_efficiency,
+                (0.0, false, 1.0),
+                "an efficiency is in (0, 1]",
+            )?,
+            cadence_strides_per_min: r
+                .cadence_strides_per_min
+                .as_ref()
+                .map(|v| {
+                    ranged(
+                        "dynamics.cadence_strides_per_min",
+                        Some(v),
+                        0.0,
+                        (0.0, false, 200.0),
+                        "a cadence is more than 0 and at most 200 strides per minute",
+                    )
+                })
+                .transpose()?,
+            contact_tol_mm: ranged(
+                "dynamics.contact_tol_mm",
+                r.contact_tol_mm.as_ref(),
+                d.contact_tol_mm,
+                (0.0, true, inf),
+                "a contact tolerance is a finite number >= 0 (mm)",
+            )?,
+        })
+    }
+
+    /// The force and walking limits of `[constraints]`: each a finite number > 0.
+    pub(super) fn limits(&self, raw: Option<&RawConstraints>) -> Result<Limits, ProblemError> {
+        let Some(c) = raw else {
+            return Ok(Limits::default());
+        };
+        let positive = |key: &str, v: &Option<Spanned<f64>>| match v {
+            None => Ok(None),
+            Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(Some(*s.get_ref())),
+            Some(s) => Err(self.err(
+                s.span(),
+                key,
+                format!("a limit is a finite number > 0, got {}", s.get_ref()),
+            )),
+        };
+        Ok(Limits {
+            max_peak_torque_nm: positive("constraints.max_peak_torque_nm", &c.max_peak_torque_nm)?,
+            max_hip_vertical_excursion_mm: positive(
+                "constraints.max_hip_vertical_excursion_mm",
+                &c.max_hip_vertical_excursion_mm,
             )?,
         })
     }

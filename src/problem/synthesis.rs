@@ -397,6 +397,29 @@ struct RawModes {
     mode_G: Option<Spanned<toml::Value>>,
 }
 
+/// The paper's coded leg searches kinematics only: force and walking limits (and the mass
+/// they need) belong to a topology problem, whose `paper-second` topology is the same leg.
+fn refuse_forces(
+    cx: Ctx,
+    constraints: Option<&RawConstraints>,
+    patient: &RawPatientSection,
+) -> Result<(), ProblemError> {
+    let limits = cx.limits(constraints)?;
+    let why = "force and walking limits are searched on a topology: name `topology = \"topologies/paper-second.toml\"` (the same leg; see problems/paper-second-synthesis.toml)";
+    if !limits.is_empty() {
+        let key = if limits.max_peak_torque_nm.is_some() {
+            "constraints.max_peak_torque_nm"
+        } else {
+            "constraints.max_hip_vertical_excursion_mm"
+        };
+        return Err(ProblemError::new(cx.file, None, Some(key), why));
+    }
+    if let Some(m) = patient.mass_kg() {
+        return Err(cx.err(m.span(), "patient.mass_kg", why.into()));
+    }
+    Ok(())
+}
+
 /// Parses and validates a synthesis problem; `file` names it in messages, and relative gait
 /// paths are found from its folder. The patient's sizes are checked here, and that the module
 /// ranges can hold them.
@@ -515,6 +538,7 @@ pub fn parse_synthesis_problem(
         ),
     };
     let constraints = cx.constraints(raw.constraints.as_ref())?;
+    refuse_forces(cx, raw.constraints.as_ref(), &raw.patient)?;
     let budget = cx.budget(&raw.budget)?;
     let patient = cx.patient(&raw.patient)?;
     let sizes = patient.patient()?;

@@ -41,6 +41,7 @@ struct AnalysisJson {
     chosen: ChosenJson,
     modes: Vec<ModeJson>,
     fit: Option<FitJson>,
+    forces: Option<serde_json::Value>,
 }
 
 #[derive(Serialize)]
@@ -135,6 +136,7 @@ pub fn analysis_json(a: &LegAnalysis) -> String {
         },
         modes: a.modes.iter().map(mode_json).collect(),
         fit: a.patient.as_ref().map(fit_json),
+        forces: a.forces.as_ref().map(super::forces::forces_json),
     };
     // Serialising plain numbers and strings cannot fail.
     serde_json::to_string_pretty(&json).unwrap_or_default()
@@ -201,6 +203,10 @@ pub fn analysis_table(a: &LegAnalysis) -> String {
     }
     if let Some(p) = &a.patient {
         s.push_str(&fit_table(p));
+    }
+    match &a.forces {
+        Some(f) => s.push_str(&super::forces::forces_table(f, &a.problem.dynamics)),
+        None => s.push_str("no forces or walking: they need an even number of --samples\n"),
     }
     s
 }
@@ -312,6 +318,9 @@ pub fn curves_csv(a: &LegAnalysis, provenance: &Provenance) -> String {
     }
     header.push("hip_flexion_deg".into());
     header.push("knee_flexion_deg".into());
+    if a.forces.is_some() {
+        header.extend(super::forces::TORQUE_COLUMNS.map(String::from));
+    }
     let _ = writeln!(s, "{}", header.join(","));
     for (i, theta) in a.grid.angles().iter().enumerate() {
         let mut row = vec![
@@ -327,6 +336,9 @@ pub fn curves_csv(a: &LegAnalysis, provenance: &Provenance) -> String {
         }
         row.push(format!("{:.6}", a.curves.hip_flexion_deg[i]));
         row.push(format!("{:.6}", a.curves.knee_flexion_deg[i]));
+        if let Some(f) = &a.forces {
+            row.extend(super::forces::torque_row(f, i).map(|t| format!("{t:.6}")));
+        }
         let _ = writeln!(s, "{}", row.join(","));
     }
     s
@@ -430,6 +442,23 @@ pub fn leg_result_files(
     files.push(ResultFile::new("fig8-m-path.svg", svg));
     if let Some(p) = &a.patient {
         files.extend(fit_files(a, p, provenance)?);
+    }
+    if let Some(f) = &a.forces {
+        let linkage = a
+            .design
+            .linkage()
+            .map_err(|e| Error::Solver(format!("the design does not build: {e}")))?;
+        let g = super::forces::Geometry {
+            linkage: &linkage,
+            aligned: Some(crate::linkage::Aligned::LEG),
+            forward: a.design.forward,
+        };
+        files.extend(super::forces::forces_files(
+            &a.problem.name,
+            f,
+            g,
+            provenance,
+        )?);
     }
     Ok(files)
 }

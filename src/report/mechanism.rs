@@ -54,6 +54,11 @@ pub fn mechanism_designs_csv(
     if leg {
         header.extend(Metrics::NAMES);
     }
+    // the figures the force and walking limits bound, where the problem declares any
+    let limited = !problem.limits.is_empty();
+    if limited {
+        header.extend(["shaft_peak_torque_nm", "hip_vertical_excursion_mm"]);
+    }
     let _ = writeln!(s, "{}", header.join(","));
     for (i, d) in outcome.designs.iter().enumerate() {
         let mut row = vec![
@@ -75,6 +80,19 @@ pub fn mechanism_designs_csv(
         if let MechanismScore::Leg(m) = &d.score {
             row.extend(m.named().iter().map(|(_, v)| format!("{v:?}")));
         }
+        if limited {
+            let f = crate::optimise::design_forces(problem, d);
+            let torque = f
+                .as_ref()
+                .map(|f| f.at_file_speed.shaft.peak_crank_torque_nm);
+            let hip = f
+                .as_ref()
+                .and_then(|f| f.walking.as_ref())
+                .map(|w| w.hip_vertical_excursion_mm);
+            for v in [torque, hip] {
+                row.push(v.map_or(String::new(), |v| format!("{v:?}")));
+            }
+        }
         let _ = writeln!(s, "{}", row.join(","));
     }
     s
@@ -83,7 +101,7 @@ pub fn mechanism_designs_csv(
 /// One design as a file `exosynth analyse` accepts: its topology (copied next to it as
 /// topology.toml), values, modes, and its goal (the patient, or the points and their crank
 /// angles).
-fn design_toml(
+pub(crate) fn design_toml(
     problem: &MechanismProblem,
     d: &RankedMechanism,
     name: &str,
@@ -128,6 +146,9 @@ fn design_toml(
                 ThighReference::Vertical => "vertical",
             };
             let _ = writeln!(s, "thigh_reference = \"{r}\"");
+            if problem.dynamics.mass_kg != crate::dynamics::DynamicsSpec::default().mass_kg {
+                let _ = writeln!(s, "mass_kg = {}", toml_float(problem.dynamics.mass_kg));
+            }
         }
         (Goal::Points { points, timing, .. }, MechanismScore::Points { start_rad, .. }) => {
             let _ = writeln!(s, "\n[target]   # the points and the crank angle of each");
@@ -143,6 +164,34 @@ fn design_toml(
             let _ = writeln!(s, "crank_deg = [{}]", angles.join(", "));
         }
         (Goal::Points { .. }, MechanismScore::Leg(_)) => {}
+    }
+    s.push_str(&dynamics_toml(&problem.dynamics));
+    s
+}
+
+/// A `[dynamics]` section for a design file, where any number differs from its default
+/// (`mass_kg` goes in `[patient]`).
+fn dynamics_toml(d: &crate::dynamics::DynamicsSpec) -> String {
+    let base = crate::dynamics::DynamicsSpec {
+        mass_kg: d.mass_kg,
+        ..Default::default()
+    };
+    if *d == base {
+        return String::new();
+    }
+    let mut s = String::from("\n[dynamics]\n");
+    for (k, v) in [
+        ("link_kg_per_m", Some(d.link_kg_per_m)),
+        ("gravity_m_s2", Some(d.gravity_m_s2)),
+        ("stance_load_share", Some(d.stance_load_share)),
+        ("reducer_ratio", d.reducer_ratio),
+        ("reducer_efficiency", Some(d.reducer_efficiency)),
+        ("cadence_strides_per_min", d.cadence_strides_per_min),
+        ("contact_tol_mm", Some(d.contact_tol_mm)),
+    ] {
+        if let Some(v) = v {
+            let _ = writeln!(s, "{k} = {}", toml_float(v));
+        }
     }
     s
 }
@@ -448,7 +497,20 @@ pub fn mechanism_analysis_table(a: &crate::analysis::MechanismAnalysis) -> Strin
         }
         let _ = writeln!(s, "sum of squares {:.4e}", a.sum_sq());
     }
+    s.push_str(&super::forces::forces_table(&a.forces, &a.design.dynamics));
     s
+}
+
+/// The torque per crank angle of a design of a topology (its analysis has no curves.csv).
+fn torque_csv(f: &crate::dynamics::Forces, provenance: &Provenance) -> String {
+    let mut csv = String::new();
+    let _ = writeln!(csv, "# {}", provenance.line());
+    let _ = writeln!(csv, "crank_deg,{}", super::forces::TORQUE_COLUMNS.join(","));
+    for (i, a) in f.crank.crank_rad.iter().enumerate() {
+        let row = super::forces::torque_row(f, i).map(|t| format!("{t:.6}"));
+        let _ = writeln!(csv, "{:.6},{}", a.to_degrees(), row.join(","));
+    }
+    csv
 }
 
 /// The files of `analyse` on a design of a topology: check.csv (the metrics, or each point)
@@ -500,8 +562,21 @@ pub fn mechanism_analysis_files(
         .map_err(|e| Error::Solver(format!("the design does not build: {e}")))?;
     let caption = format!("{}: {} at 8 crank angles", a.design.name, m.topology.name);
     let svg = mechanism_svg(&caption, &linkage, &m.topology, "mechanism.svg", provenance)?;
-    Ok(vec![
+    let mut files = vec![
         ResultFile::new("check.csv", csv),
         ResultFile::new("mechanism.svg", svg),
-    ])
+        ResultFile::new("torque.csv", torque_csv(&a.forces, provenance)),
+    ];
+    let g = super::forces::Geometry {
+        linkage: &linkage,
+        aligned: m.topology.aligned(),
+        forward: m.forward,
+    };
+    files.extend(super::forces::forces_files(
+        &a.design.name,
+        &a.forces,
+        g,
+        provenance,
+    )?);
+    Ok(files)
 }

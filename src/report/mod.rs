@@ -4,9 +4,11 @@
 
 mod compare;
 mod family;
+mod forces;
 mod gait;
 mod leg;
 mod mechanism;
+mod pareto;
 pub mod plots;
 pub mod records;
 mod synthesis;
@@ -15,12 +17,16 @@ mod topology;
 
 pub use compare::{compare_csv, compare_files, compare_table};
 pub use family::{device_record, family_files, family_manifest, frames_files, frames_manifest};
+pub use forces::{
+    HUMAN_HIP_EXCURSION_MM, HUMAN_STANCE_SHARE, NORMATIVE_FOOT_OFF_PCT, NORMATIVE_STEP_MM,
+};
 pub use gait::gait_average_files;
 pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
 pub use mechanism::{
     TOPOLOGY_FILE, mechanism_analysis_files, mechanism_analysis_table, mechanism_designs_csv,
     mechanism_files, mechanism_json,
 };
+pub use pareto::{pareto_files, pareto_table};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
 pub use topology::topology_files;
 

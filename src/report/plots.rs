@@ -567,3 +567,91 @@ pub fn panels_chart(
     }
     Ok(with_provenance(svg, provenance))
 }
+
+/// One frame of a walking sequence: each leg's bars as segments, in the floor's frame (mm).
+pub type WalkFrame = [Vec<(Xy, Xy)>; 2];
+
+/// Two legs walking along the floor (y = 0): the ankles' paths over the ground and the legs
+/// drawn at several frames, on axes of equal scale -- the half of the paper's Fig. 8 that
+/// walks.
+///
+/// ```
+/// use exosynth::report::{plots::walking_sequence, Provenance};
+/// let frame = [vec![((0.0, 800.0), (0.0, 0.0))], vec![((0.0, 800.0), (100.0, 0.0))]];
+/// let paths = [vec![(0.0, 0.0), (100.0, 0.0)], vec![(100.0, 0.0), (200.0, 0.0)]];
+/// let svg = walking_sequence("walk", &[frame], &paths, &Provenance::new("c", b"")).unwrap();
+/// assert!(svg.contains("floor"));
+/// ```
+pub fn walking_sequence(
+    caption: &str,
+    frames: &[WalkFrame],
+    ankle_paths: &[Vec<Xy>; 2],
+    provenance: &Provenance,
+) -> Result<String, PlotError> {
+    let all = frames
+        .iter()
+        .flat_map(|f| f.iter().flatten().flat_map(|(a, b)| [*a, *b]))
+        .chain(ankle_paths.iter().flatten().copied())
+        .chain(std::iter::once((0.0, 0.0)))
+        .map(|(x, y)| nalgebra::Point2::new(x, y))
+        .collect::<Vec<_>>();
+    let (xs, ys, (width, height)) = equal_scale(all.iter().copied(), 1200.0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(16)
+            .x_label_area_size(LABEL_H as u32)
+            .y_label_area_size(LABEL_W as u32)
+            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("along the walk (mm)")
+            .y_desc("height over the floor (mm)")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(plot_err)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(xs.0, 0.0), (xs.1, 0.0)],
+                BLACK.stroke_width(2),
+            )))
+            .map_err(plot_err)?
+            .label("floor")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(2)));
+        for (k, (label, path)) in ["first leg's ankle", "second leg's ankle"]
+            .iter()
+            .zip(ankle_paths)
+            .enumerate()
+        {
+            let color = PALETTE[k];
+            chart
+                .draw_series(LineSeries::new(
+                    path.iter().copied(),
+                    color.mix(0.5).stroke_width(1),
+                ))
+                .map_err(plot_err)?
+                .label(*label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                });
+        }
+        for frame in frames {
+            for (k, bars) in frame.iter().enumerate() {
+                let style = PALETTE[k].stroke_width(2);
+                chart
+                    .draw_series(
+                        bars.iter()
+                            .map(|(a, b)| PathElement::new(vec![*a, *b], style)),
+                    )
+                    .map_err(plot_err)?;
+            }
+        }
+        draw_legend(&mut chart, 14, SeriesLabelPosition::UpperRight)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(with_provenance(svg, provenance))
+}
