@@ -47,11 +47,41 @@ fn forces(c: &mut Criterion) {
             },
         );
     }
+    let limit = exosynth::dynamics::Limits {
+        max_peak_torque_nm: Some(1.0),
+        max_hip_vertical_excursion_mm: None,
+    };
+    c.bench_function(
+        &format!("torque limit check as the search does it, {FORCE_SEARCH_SAMPLES} crank angles"),
+        |b| {
+            b.iter(|| {
+                black_box(exosynth::dynamics::limit_violation(
+                    black_box(&linkage),
+                    Aligned::LEG,
+                    drive,
+                    &spec,
+                    &limit,
+                    FORCE_SEARCH_SAMPLES,
+                ))
+            })
+        },
+    );
     let b = bodies(&linkage, Some(Aligned::LEG), &spec);
     let grid = CrankGrid::uniform(FORCE_SEARCH_SAMPLES);
     c.bench_function(
         &format!("crank torque alone, {FORCE_SEARCH_SAMPLES} crank angles"),
-        |bench| bench.iter(|| black_box(crank_torque(black_box(&linkage), &b, &grid, 3.0, 9.81, None))),
+        |bench| {
+            bench.iter(|| {
+                black_box(crank_torque(
+                    black_box(&linkage),
+                    &b,
+                    &grid,
+                    3.0,
+                    9.81,
+                    None,
+                ))
+            })
+        },
     );
 }
 

@@ -168,61 +168,20 @@ pub fn analyse_forces(
     cadence_strides_per_min: Option<f64>,
     samples: usize,
 ) -> Option<Forces> {
-    let Drive {
-        forward,
-        omega_rad_s,
-        direction,
-    } = drive;
     if samples == 0 || samples % 2 == 1 {
         return None;
     }
-    let n = samples;
-    let sample_of = |k: usize| if direction < 0 { (n - k) % n } else { k };
-    let grid = CrankGrid::uniform(samples);
     let bodies = bodies(linkage, aligned, spec);
-    let walking = aligned.and_then(|at| {
-        let ankle: Vec<_> = (0..n)
-            .map(|k| {
-                let p = linkage.pose_at(grid.dirs()[sample_of(k)]);
-                forward.to_human(nalgebra::Point2::from(
-                    p.joints[at.ankle] - p.joints[at.hip],
-                ))
-            })
-            .collect();
-        walk(&ankle, spec.contact_tol_mm, omega_rad_s)
-    });
-    // the stance leg carries its share of body weight while its ankle is on the ground
-    let load: Option<(usize, Vec<f64>)> = match (aligned, &walking) {
-        (Some(at), Some(w)) if spec.stance_load_share > 0.0 => {
-            let f = spec.stance_load_share * spec.mass_kg * spec.gravity_m_s2;
-            // sample_of is its own inverse: the time step of sample s is sample_of(s)
-            Some((
-                at.ankle,
-                (0..n)
-                    .map(|s| if w.contact[sample_of(s)][0] { f } else { 0.0 })
-                    .collect(),
-            ))
-        }
-        _ => None,
-    };
-    let mut crank = crank_torque(
+    let walking = aligned.and_then(|at| walking_of(linkage, at, drive, spec, samples));
+    let crank = torque_of(
         linkage,
         &bodies,
-        &grid,
-        omega_rad_s,
-        spec.gravity_m_s2,
-        load.as_ref().map(|(j, f)| (*j, f.as_slice())),
+        aligned,
+        walking.as_ref(),
+        drive,
+        spec,
+        samples,
     );
-    if direction < 0 {
-        // the torque about the crank angle, taken in the turning direction
-        for v in [
-            &mut crank.gravity_nm,
-            &mut crank.inertia_nm,
-            &mut crank.load_nm,
-        ] {
-            v.iter_mut().for_each(|t| *t = -*t);
-        }
-    }
     // both legs follow the same contact rule at their own crank angle, so the other leg's
     // curve is this one half a turn later
     let shaft = crank.shaft(&crank)?;
@@ -241,6 +200,142 @@ pub fn analyse_forces(
         at_file_speed,
         at_cadence,
         walking,
-        direction: if direction < 0 { -1 } else { 1 },
+        direction: if drive.direction < 0 { -1 } else { 1 },
     })
+}
+
+/// How far a design misses `limits`, computing only what they bound: the shaft's torque for
+/// a torque limit, the walk for a hip limit (and for the torque where a stance load needs
+/// the ground contact). 0 without limits; infinite for an odd grid.
+///
+/// ```
+/// use exosynth::dynamics::{Drive, DynamicsSpec, Limits, limit_violation, analyse_forces};
+/// use exosynth::linkage::{Aligned, leg::LegDesign};
+/// let d = LegDesign::paper();
+/// let l = d.linkage().unwrap();
+/// let drive = Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 };
+/// let spec = DynamicsSpec::default();
+/// let limits = Limits { max_peak_torque_nm: Some(0.5), max_hip_vertical_excursion_mm: Some(40.0) };
+/// let all = analyse_forces(&l, Some(Aligned::LEG), drive, &spec, None, 90).unwrap();
+/// assert_eq!(limit_violation(&l, Aligned::LEG, drive, &spec, &limits, 90), all.violation(&limits));
+/// ```
+pub fn limit_violation(
+    linkage: &Linkage,
+    at: Aligned,
+    drive: Drive,
+    spec: &DynamicsSpec,
+    limits: &Limits,
+    samples: usize,
+) -> f64 {
+    if limits.is_empty() {
+        return 0.0;
+    }
+    if samples == 0 || samples % 2 == 1 {
+        return f64::INFINITY;
+    }
+    let walk_needed = limits.max_hip_vertical_excursion_mm.is_some()
+        || (limits.max_peak_torque_nm.is_some() && spec.stance_load_share > 0.0);
+    let walking = if walk_needed {
+        walking_of(linkage, at, drive, spec, samples)
+    } else {
+        None
+    };
+    let peak = match limits.max_peak_torque_nm {
+        Some(_) => {
+            let bodies = bodies(linkage, Some(at), spec);
+            let crank = torque_of(
+                linkage,
+                &bodies,
+                Some(at),
+                walking.as_ref(),
+                drive,
+                spec,
+                samples,
+            );
+            crank
+                .shaft(&crank)
+                .map_or(f64::INFINITY, |s| s.summary().peak_crank_torque_nm)
+        }
+        None => 0.0,
+    };
+    let hip = walking
+        .as_ref()
+        .map_or(0.0, |w| w.hip_vertical_excursion_mm);
+    limits.violation(peak, hip)
+}
+
+/// The crank sample at time step `k` of `n`, the crank turning `direction`; its own inverse.
+fn sample_of(k: usize, n: usize, direction: i8) -> usize {
+    if direction < 0 { (n - k) % n } else { k }
+}
+
+/// The walk of two such legs, in time order.
+fn walking_of(
+    linkage: &Linkage,
+    at: Aligned,
+    drive: Drive,
+    spec: &DynamicsSpec,
+    n: usize,
+) -> Option<Walking> {
+    let grid = CrankGrid::uniform(n);
+    let ankle: Vec<_> = (0..n)
+        .map(|k| {
+            let p = linkage.pose_at(grid.dirs()[sample_of(k, n, drive.direction)]);
+            drive.forward.to_human(nalgebra::Point2::from(
+                p.joints[at.ankle] - p.joints[at.hip],
+            ))
+        })
+        .collect();
+    walk(&ankle, spec.contact_tol_mm, drive.omega_rad_s)
+}
+
+/// One crank's torque on a uniform grid of `n`, in the turning direction, with the stance
+/// load where the spec asks for one and the walk gives the ground contact.
+fn torque_of(
+    linkage: &Linkage,
+    bodies: &[Body],
+    aligned: Option<Aligned>,
+    walking: Option<&Walking>,
+    drive: Drive,
+    spec: &DynamicsSpec,
+    n: usize,
+) -> TorqueCurve {
+    // the stance leg carries its share of body weight while its ankle is on the ground
+    let load: Option<(usize, Vec<f64>)> = match (aligned, walking) {
+        (Some(at), Some(w)) if spec.stance_load_share > 0.0 => {
+            let f = spec.stance_load_share * spec.mass_kg * spec.gravity_m_s2;
+            Some((
+                at.ankle,
+                (0..n)
+                    .map(|s| {
+                        if w.contact[sample_of(s, n, drive.direction)][0] {
+                            f
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect(),
+            ))
+        }
+        _ => None,
+    };
+    let mut crank = crank_torque(
+        linkage,
+        bodies,
+        &CrankGrid::uniform(n),
+        drive.omega_rad_s,
+        spec.gravity_m_s2,
+        load.as_ref().map(|(j, f)| (*j, f.as_slice())),
+    );
+    if drive.direction < 0 {
+        // the torque about the crank angle, taken in the turning direction
+        for v in [
+            &mut crank.gravity_nm,
+            &mut crank.inertia_nm,
+            &mut crank.load_nm,
+        ] {
+            v.iter_mut().for_each(|t| *t = -*t);
+        }
+    }
+    crank
 }

@@ -12,7 +12,7 @@
 use super::global::{Restart, summarise};
 use super::{RunResult, SAMPLING_SLACK, near, pick_distinct};
 use crate::Error;
-use crate::dynamics::{Drive, analyse_forces};
+use crate::dynamics::{Drive, limit_violation};
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{Aligned, AssemblyMode, Linkage, Mechanism};
@@ -326,19 +326,12 @@ impl MechanismCost<'_> {
         } else {
             FORCE_SEARCH_SAMPLES
         };
-        let v = analyse_forces(
-            linkage,
-            Some(at),
-            Drive {
-                forward: m.forward,
-                omega_rad_s: m.omega_rad_s,
-                direction: self.start.direction,
-            },
-            &self.problem.dynamics,
-            None,
-            samples,
-        )
-        .map_or(f64::INFINITY, |f| f.violation(limits));
+        let drive = Drive {
+            forward: m.forward,
+            omega_rad_s: m.omega_rad_s,
+            direction: self.start.direction,
+        };
+        let v = limit_violation(linkage, at, drive, &self.problem.dynamics, limits, samples);
         // a non-finite figure (a dead point) counts as far out of bounds, never as NaN
         Rank::new(rank.objective, if v.is_finite() { v } else { 1e6 })
     }

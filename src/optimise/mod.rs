@@ -42,8 +42,7 @@ pub use family::{FamilyOutcome, FamilyStages, Setting, optimise_family, optimise
 pub(crate) use inner::{polish_device, settle};
 pub use mechanism::{
     FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, MechanismOutcome, MechanismScore, MechanismStage,
-    MechanismStart, RankedMechanism,
-    mechanism_starts, optimise_mechanism,
+    MechanismStart, RankedMechanism, mechanism_starts, optimise_mechanism,
 };
 pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
 pub use refine::{Refinement, refine};
