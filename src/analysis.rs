@@ -142,8 +142,9 @@ pub struct LegAnalysis {
     pub forces: Option<Forces>,
 }
 
-/// The cadence the forces are also given at: the file's, else the built-in normative table's
-/// when that is the patient's gait.
+/// The cadence the forces are also given at: the file's, else the normative table's when that
+/// is the patient's gait (built in, or a file holding exactly its text, as results folders
+/// copy it).
 ///
 /// ```
 /// use exosynth::analysis::cadence;
@@ -152,14 +153,21 @@ pub struct LegAnalysis {
 /// let d = DynamicsSpec::default();
 /// assert_eq!(cadence(&d, Some(&GaitSource::Normative)), Some(NORMATIVE_CADENCE_STRIDES_PER_MIN));
 /// assert_eq!(cadence(&d, None), None);
+/// let copy = GaitSource::File("problems/gait/normative.csv".into());
+/// assert_eq!(cadence(&d, Some(&copy)), Some(NORMATIVE_CADENCE_STRIDES_PER_MIN));
 /// let mine = DynamicsSpec { cadence_strides_per_min: Some(40.0), ..d };
 /// assert_eq!(cadence(&mine, Some(&GaitSource::Normative)), Some(40.0));
 /// ```
 pub fn cadence(spec: &DynamicsSpec, gait: Option<&GaitSource>) -> Option<f64> {
-    spec.cadence_strides_per_min.or(match gait {
-        Some(GaitSource::Normative) => Some(NORMATIVE_CADENCE_STRIDES_PER_MIN),
-        _ => None,
-    })
+    let normative = match gait {
+        Some(GaitSource::Normative) => true,
+        Some(GaitSource::File(p)) => {
+            std::fs::read(p).is_ok_and(|bytes| bytes == crate::gait::NORMATIVE_CSV.as_bytes())
+        }
+        None => false,
+    };
+    spec.cadence_strides_per_min
+        .or(normative.then_some(NORMATIVE_CADENCE_STRIDES_PER_MIN))
 }
 
 fn lock_description(m: &ModeSummary) -> String {

@@ -785,3 +785,40 @@ fn a_hip_excursion_limit_holds_for_every_feasible_design() {
         }
     }
 }
+
+#[test]
+fn the_shipped_pareto_front_is_regenerated_bit_for_bit() {
+    // results/paper-second-synthesis-pareto: seven searches of the default budget (about a
+    // minute on 2 cores)
+    let dir = problems_copy();
+    let o = exosynth_in(
+        dir.path(),
+        &[
+            "pareto",
+            "problems/paper-second-synthesis.toml",
+            "--out",
+            "out",
+            "--quiet",
+        ],
+        2,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let shipped = repo().join("results/paper-second-synthesis-pareto");
+    let made = dir.path().join("out/paper-second-synthesis-pareto");
+    let names = |d: &std::path::Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "manifest.json")
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names(&shipped), names(&made));
+    for n in names(&shipped) {
+        assert!(
+            std::fs::read(shipped.join(&n)).unwrap() == std::fs::read(made.join(&n)).unwrap(),
+            "{n} is not what its problem gives"
+        );
+    }
+}

@@ -43,6 +43,14 @@ pub(super) enum Command {
     /// ranges against the target's, hip_rms_deg, knee_rms_deg, min_transmission_deg,
     /// assembly_margin_mm, phase_offset_deg and direction, and draws fit-path.svg and
     /// fit-angles.svg.
+    ///
+    /// Forces and walking: the crank torque at constant speed (one crank and the shaft that
+    /// drives both legs half a turn apart: peak, RMS, power, gravity and inertia parts, at the
+    /// file's crank speed and at the patient's cadence) and two legs walking on the ground
+    /// (stance and double-support shares, hip vertical excursion, step length, speed, swing
+    /// clearance); torque columns in curves.csv, torque.svg, walking.svg and animation.svg.
+    /// The mass model and the rest are the file's [dynamics] and [patient] mass_kg (README,
+    /// "Forces and walking").
     Analyse {
         /// The design file (TOML with the paper's joint pairs as keys, see README), or a design
         /// file of any topology as `optimise` writes them (its full turn, and its patient or

@@ -338,6 +338,23 @@ fn compare_command(file: &Path, out: &Path, quiet: bool) -> Result<(), Error> {
     Ok(())
 }
 
+/// A mechanism problem with the command line's seed and budget applied.
+fn mechanism_problem(
+    file: &Path,
+    text: &str,
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+) -> Result<exosynth::problem::MechanismProblem, Error> {
+    let mut problem = exosynth::problem::parse_mechanism_problem(file, text)?;
+    if let Some(s) = seed {
+        problem.budget.seed = s;
+    }
+    if let Some(e) = evaluations {
+        problem.budget.evaluations = e;
+    }
+    Ok(problem)
+}
+
 /// `pareto`: path RMS against the motor's peak torque, by a series of torque limits.
 fn pareto_command(
     file: &Path,
@@ -357,13 +374,7 @@ fn pareto_command(
         )
         .into());
     }
-    let mut problem = exosynth::problem::parse_mechanism_problem(file, &text)?;
-    if let Some(s) = seed {
-        problem.budget.seed = s;
-    }
-    if let Some(e) = evaluations {
-        problem.budget.evaluations = e;
-    }
+    let problem = mechanism_problem(file, &text, seed, evaluations)?;
     let exosynth::problem::Goal::Leg { patient, .. } = &problem.goal else {
         return Err(exosynth::problem::ProblemError::new(
             file,
@@ -430,13 +441,7 @@ fn mechanism_command(
     out: &Path,
     quiet: bool,
 ) -> Result<(), Error> {
-    let mut problem = exosynth::problem::parse_mechanism_problem(file, text)?;
-    if let Some(s) = seed {
-        problem.budget.seed = s;
-    }
-    if let Some(e) = evaluations {
-        problem.budget.evaluations = e;
-    }
+    let problem = mechanism_problem(file, text, seed, evaluations)?;
     let target = match &problem.goal {
         exosynth::problem::Goal::Leg { patient, .. } => Some(patient.target()?),
         exosynth::problem::Goal::Points { .. } => None,

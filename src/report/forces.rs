@@ -6,6 +6,7 @@ use super::plots::{self, WalkFrame, Xy};
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::dynamics::{BodyKind, DynamicsSpec, Forces, SpeedFigures, TorqueSummary};
+use crate::fit::Metrics;
 use crate::linkage::leg::Forward;
 use crate::linkage::{Aligned, CrankGrid, Linkage};
 use std::fmt::Write as _;
@@ -27,11 +28,21 @@ pub(crate) struct Geometry<'a> {
     pub(crate) forward: Forward,
 }
 
-fn speed_rows(s: &mut String, label: &str, f: &SpeedFigures) {
+/// The gait phase (%) at a crank angle, by the fit's timing: crank = offset + direction *
+/// 360 * phase.
+fn phase_pct(crank_deg: f64, fit: &Metrics) -> f64 {
+    let d = f64::from(fit.direction);
+    (100.0 * (crank_deg - fit.phase_offset_deg) / (d * 360.0)).rem_euclid(100.0)
+}
+
+fn speed_rows(s: &mut String, label: &str, f: &SpeedFigures, fit: Option<&Metrics>) {
     let row = |s: &mut String, what: &str, t: &TorqueSummary| {
+        let phase = fit.map_or(String::new(), |m| {
+            format!("{:>7.1}", phase_pct(t.peak_at_crank_deg, m))
+        });
         let _ = writeln!(
             s,
-            "  {:<38} {:>6.2} {:>8.3} {:>7.1} {:>8.3} {:>9.2} {:>9.2} {:>9.3} {:>9.3}",
+            "  {:<38} {:>6.2} {:>8.3} {:>7.1}{phase} {:>8.3} {:>9.2} {:>9.2} {:>9.3} {:>9.3}",
             format!("{what}, {label}"),
             t.omega_rad_s,
             t.peak_crank_torque_nm,
@@ -54,8 +65,9 @@ fn speed_rows(s: &mut String, label: &str, f: &SpeedFigures) {
     }
 }
 
-/// The forces and walking section of `analyse`'s table.
-pub(crate) fn forces_table(f: &Forces, spec: &DynamicsSpec) -> String {
+/// The forces and walking section of `analyse`'s table; with the patient's fit, each peak's
+/// crank angle is also given as a gait phase (0 % at foot strike of the table).
+pub(crate) fn forces_table(f: &Forces, spec: &DynamicsSpec, fit: Option<&Metrics>) -> String {
     let mut s = String::new();
     let exo: f64 = f
         .bodies
@@ -90,20 +102,25 @@ pub(crate) fn forces_table(f: &Forces, spec: &DynamicsSpec) -> String {
             "  the crank turns against the crank angle, as the fit's gait phase runs"
         );
     }
+    let (ph1, ph2) = if fit.is_some() {
+        (format!("{:>7}", "phase"), format!("{:>7}", "%"))
+    } else {
+        (String::new(), String::new())
+    };
     let _ = writeln!(
         s,
-        "  {:<38} {:>6} {:>8} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9}",
+        "  {:<38} {:>6} {:>8} {:>7}{ph1} {:>8} {:>9} {:>9} {:>9} {:>9}",
         "", "omega", "peak", "at", "rms", "power", "min pow", "gravity", "inertia"
     );
     let _ = writeln!(
         s,
-        "  {:<38} {:>6} {:>8} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9}",
+        "  {:<38} {:>6} {:>8} {:>7}{ph2} {:>8} {:>9} {:>9} {:>9} {:>9}",
         "", "rad/s", "N m", "deg", "N m", "W", "W", "peak N m", "peak N m"
     );
-    speed_rows(&mut s, "file's speed", &f.at_file_speed);
+    speed_rows(&mut s, "file's speed", &f.at_file_speed, fit);
     if let Some((omega, c)) = &f.at_cadence {
         let per_min = omega * 60.0 / std::f64::consts::TAU;
-        speed_rows(&mut s, &format!("cadence {per_min:.1}/min"), c);
+        speed_rows(&mut s, &format!("cadence {per_min:.1}/min"), c, fit);
     }
     if let Some(w) = &f.walking {
         let _ = writeln!(
@@ -364,4 +381,35 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_crank_angle_becomes_the_gait_phase_of_the_fit() {
+        let mut m = crate::fit::evaluate(
+            &crate::linkage::leg::LegDesign::paper(),
+            &crate::problem::GaitSource::Normative
+                .load()
+                .map(|t| {
+                    crate::gait::Target::new(
+                        crate::gait::Patient::new("t", Some(1750.0), None, None).unwrap(),
+                        &t,
+                        crate::gait::ThighReference::Pelvis,
+                    )
+                    .unwrap()
+                })
+                .unwrap(),
+        )
+        .unwrap()
+        .metrics;
+        m.phase_offset_deg = 90.0;
+        m.direction = 1;
+        assert!((phase_pct(180.0, &m) - 25.0).abs() < 1e-12);
+        assert!((phase_pct(45.0, &m) - 87.5).abs() < 1e-12); // a quarter turn before the offset
+        m.direction = -1;
+        assert!((phase_pct(0.0, &m) - 25.0).abs() < 1e-12);
+    }
 }

@@ -205,7 +205,11 @@ pub fn analysis_table(a: &LegAnalysis) -> String {
         s.push_str(&fit_table(p));
     }
     match &a.forces {
-        Some(f) => s.push_str(&super::forces::forces_table(f, &a.problem.dynamics)),
+        Some(f) => s.push_str(&super::forces::forces_table(
+            f,
+            &a.problem.dynamics,
+            a.patient.as_ref().map(|p| &p.fit.metrics),
+        )),
         None => s.push_str("no forces or walking: they need an even number of --samples\n"),
     }
     s

@@ -497,7 +497,11 @@ pub fn mechanism_analysis_table(a: &crate::analysis::MechanismAnalysis) -> Strin
         }
         let _ = writeln!(s, "sum of squares {:.4e}", a.sum_sq());
     }
-    s.push_str(&super::forces::forces_table(&a.forces, &a.design.dynamics));
+    s.push_str(&super::forces::forces_table(
+        &a.forces,
+        &a.design.dynamics,
+        a.fit.as_ref().map(|(_, f)| &f.metrics),
+    ));
     s
 }
 

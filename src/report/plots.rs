@@ -108,6 +108,32 @@ fn equal_scale(
     (xs, ys, (width, height))
 }
 
+/// Captioned axes of equal scale (ranges from [`equal_scale`]) for drawings in the plane:
+/// mechanisms, paths, walking frames.
+fn plane_axes<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    xs: (f64, f64),
+    ys: (f64, f64),
+    (x_desc, y_desc): (&str, &str),
+) -> Result<Chart<'a, 'b>, PlotError> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 18))
+        .margin(16)
+        .x_label_area_size(LABEL_H as u32)
+        .y_label_area_size(LABEL_W as u32)
+        .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(plot_err)?;
+    Ok(chart)
+}
+
 /// A chart of f64 against f64 drawn into an SVG string.
 type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
@@ -284,25 +310,17 @@ pub fn linkage_poses(
     let n = cycle.len();
     let all = || (0..n).flat_map(|i| cycle.pose(i).iter().copied());
     let (xs, ys, (width, height)) = equal_scale(all(), 720.0);
-    let (label_w, label_h) = (LABEL_W, LABEL_H);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(caption, ("sans-serif", 18))
-            .margin(16)
-            .x_label_area_size(label_h as u32)
-            .y_label_area_size(label_w as u32)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("x, problem frame (mm)")
-            .y_desc("y, up (mm)")
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(plot_err)?;
+        let mut chart = plane_axes(
+            &root,
+            caption,
+            xs,
+            ys,
+            ("x, problem frame (mm)", "y, up (mm)"),
+        )?;
         let path: Vec<(f64, f64)> = (0..=n)
             .map(|i| cycle.joint(i % n, traced))
             .map(|p| (p.x, p.y))
@@ -403,20 +421,7 @@ pub fn path_overlay(
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(caption, ("sans-serif", 18))
-            .margin(16)
-            .x_label_area_size(LABEL_H as u32)
-            .y_label_area_size(LABEL_W as u32)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(plot_err)?;
+        let mut chart = plane_axes(&root, caption, xs, ys, (x_desc, y_desc))?;
         let grey = RGBColor(150, 150, 150);
         if !links.is_empty() {
             chart
@@ -600,20 +605,8 @@ pub fn walking_sequence(
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(caption, ("sans-serif", 18))
-            .margin(16)
-            .x_label_area_size(LABEL_H as u32)
-            .y_label_area_size(LABEL_W as u32)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("along the walk (mm)")
-            .y_desc("height over the floor (mm)")
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(plot_err)?;
+        let axes = ("along the walk (mm)", "height over the floor (mm)");
+        let mut chart = plane_axes(&root, caption, xs, ys, axes)?;
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(xs.0, 0.0), (xs.1, 0.0)],
