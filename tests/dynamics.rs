@@ -699,6 +699,40 @@ fn pareto_keeps_the_non_dominated_designs_each_within_its_torque_limit() {
     };
     let csv = run(2, "two");
     assert_eq!(csv, run(1, "one"), "1 and 2 threads differ");
+    // verify re-checks every point on the front from its design file
+    let folder = dir.path().join("one/paper-second-synthesis-pareto");
+    let o = exosynth_in(dir.path(), &["verify", folder.to_str().unwrap()], 1);
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let front_rows = csv
+        .lines()
+        .skip(2)
+        .filter(|l| l.split(',').nth(3) == Some("true"))
+        .count();
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains(&format!("verified {front_rows} designs: 0 findings"))
+    );
+    // ... and finds a torque the file does not give
+    let first = csv
+        .lines()
+        .skip(2)
+        .find(|l| l.split(',').nth(3) == Some("true"))
+        .unwrap();
+    let cells: Vec<&str> = first.split(',').collect();
+    let changed = first.replacen(cells[5], "0.123", 1);
+    std::fs::write(folder.join("pareto.csv"), csv.replacen(first, &changed, 1)).unwrap();
+    let o = exosynth_in(dir.path(), &["verify", folder.to_str().unwrap()], 1);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("shaft_peak_torque_nm"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     let rows: Vec<Vec<String>> = csv
         .lines()
         .skip(2)

@@ -16,13 +16,14 @@ pub struct Finding {
 }
 
 /// Re-evaluates every design below `dir` from its own files: each row of every designs.csv
-/// against its design-<rank>.toml (parameters, and every metric recomputed, to 1e-9), and each
+/// against its design-<rank>.toml (parameters, and every metric recomputed, to 1e-9), each
+/// point on a pareto front against its pareto-<k>.toml (and its torque against its limit), and each
 /// row of a family's settings.csv against its design-<patient>.toml (the columns the table has,
 /// and every dimension that is not set per patient equal to device.toml's); reports a design
 /// file the table lacks, or a row whose file is missing. Returns the number of designs checked
 /// and the findings.
 pub fn verify(dir: &Path) -> Result<(usize, Vec<Finding>), Error> {
-    let tables = crate::store::files_named(dir, &["designs.csv", "settings.csv"]);
+    let tables = crate::store::files_named(dir, &["designs.csv", "settings.csv", "pareto.csv"]);
     if tables.is_empty() {
         return Err(ProblemError::new(
             dir,
@@ -52,6 +53,9 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let family = table == "settings.csv";
+    // a pareto series names the design file of each point on its front
+    let pareto = table == "pareto.csv";
+    let prefix = if pareto { "pareto-" } else { "design-" };
     let text = read_text(csv_path)?;
     let (mut reader, headers) = crate::gait::csv_with_headers(csv_path, &text, false)?;
     let col = |n: &str| headers.iter().position(|h| h == &n.to_ascii_lowercase());
@@ -67,8 +71,16 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
     let mut listed = BTreeSet::new();
     for rec in reader.records().flatten() {
         let key = rec.get(0).unwrap_or("").to_string();
-        listed.insert(format!("design-{key}.toml"));
-        let file = t.join(format!("design-{key}.toml"));
+        let name = if pareto {
+            match col("design_file").and_then(|c| rec.get(c)) {
+                Some(n) if !n.is_empty() => n.to_string(),
+                _ => continue,
+            }
+        } else {
+            format!("design-{key}.toml")
+        };
+        listed.insert(name.clone());
+        let file = t.join(&name);
         let Ok(design_text) = std::fs::read_to_string(&file) else {
             findings.push(Finding {
                 file,
@@ -87,6 +99,14 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
             match mechanism_columns(&file, &design_text) {
                 Ok(fresh) => {
                     for (k, v) in fresh {
+                        // force and walking figures are in the tables that bound them
+                        if FORCE_COLUMNS.contains(&k.as_str()) && col(&k).is_none() {
+                            continue;
+                        }
+                        // a pareto series lists its figures, not every value and metric
+                        if pareto && col(&k).is_none() && k != "path_rms_mm" {
+                            continue;
+                        }
                         match stored(&k) {
                             Some(s) if (s - v).abs() <= 1e-9 * (1.0 + v.abs()) => {}
                             s => findings.push(Finding {
@@ -96,7 +116,21 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
                         }
                     }
                 }
-                Err(what) => findings.push(Finding { file, what }),
+                Err(what) => findings.push(Finding {
+                    file: file.clone(),
+                    what,
+                }),
+            }
+            let limit = col("limit_nm")
+                .and_then(|c| rec.get(c))
+                .and_then(|v| v.parse::<f64>().ok());
+            if let (Some(l), Some(peak)) = (limit, stored("shaft_peak_torque_nm"))
+                && peak > l
+            {
+                findings.push(Finding {
+                    file: file.clone(),
+                    what: format!("peak shaft torque {peak} N m over its limit {l}"),
+                });
             }
             continue;
         }
@@ -160,7 +194,7 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
         let mut extra: Vec<String> = entries
             .flatten()
             .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with("design-") && n.ends_with(".toml") && !listed.contains(n))
+            .filter(|n| n.starts_with(prefix) && n.ends_with(".toml") && !listed.contains(n))
             .collect();
         extra.sort();
         for n in extra {
@@ -188,5 +222,30 @@ fn mechanism_columns(file: &Path, text: &str) -> Result<Vec<(String, f64)>, Stri
         }
         None => out.push(("sum_sq".into(), a.sum_sq())),
     }
+    let f = &a.forces.at_file_speed;
+    out.extend(
+        [
+            f.shaft.peak_crank_torque_nm,
+            f.shaft.rms_crank_torque_nm,
+            f.shaft.peak_crank_power_w,
+            f.crank.peak_crank_torque_nm,
+        ]
+        .into_iter()
+        .zip(&FORCE_COLUMNS[..4])
+        .map(|(v, k)| (k.to_string(), v)),
+    );
+    if let Some(w) = &a.forces.walking {
+        out.push((FORCE_COLUMNS[4].into(), w.hip_vertical_excursion_mm));
+    }
     Ok(out)
 }
+
+/// The force and walking columns a designs.csv or pareto.csv may have (those of a problem
+/// with limits, and of a pareto series), re-checked where the table has them.
+const FORCE_COLUMNS: [&str; 5] = [
+    "shaft_peak_torque_nm",
+    "shaft_rms_torque_nm",
+    "shaft_peak_power_w",
+    "crank_peak_torque_nm",
+    "hip_vertical_excursion_mm",
+];
