@@ -269,6 +269,52 @@ pub(super) enum GaitCommand {
         #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(8..=10_000))]
         samples: u32,
     },
+    /// Import a gait-lab file into a gait table: an OpenSim motion file (.mot or .sto).
+    ///
+    /// Reads time, hip_flexion_<side> and knee_angle_<side> (and pelvis_tilt, which becomes
+    /// the table's anterior pelvic_tilt_deg: OpenSim counts it posterior-positive). The
+    /// header's inDegrees=yes|no gives the unit (radians are converted). The knee's sign
+    /// differs between models (gait2392 flexion negative, Rajagopal positive): it is found
+    /// from the data unless --knee-sign says. A motion file has no gait events, so cycles are
+    /// cut as `gait average` cuts them (where the hip rises through its mean; at least 3
+    /// cycles), and the output says so. Writes MEAN.csv and MEAN.svg (every cycle and the
+    /// mean). C3D files are not read yet.
+    Import {
+        /// The lab file (.mot or .sto).
+        file: PathBuf,
+        /// The gait table to write.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Which leg.
+        #[arg(long, value_enum, default_value = "right")]
+        side: SideArg,
+        /// How the file counts knee flexion.
+        #[arg(long, value_enum, default_value = "detect")]
+        knee_sign: KneeSignArg,
+        /// Samples per cycle in the table (phases k/N, 0 to (N-1)/N).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(8..=10_000))]
+        samples: u32,
+    },
+}
+
+/// `--side`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub(super) enum SideArg {
+    /// The left leg's coordinates (`_l`).
+    Left,
+    /// The right leg's coordinates (`_r`).
+    Right,
+}
+
+/// `--knee-sign`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub(super) enum KneeSignArg {
+    /// Found from the data (the sign with the larger excursion is flexion).
+    Detect,
+    /// Flexion positive (Rajagopal).
+    Positive,
+    /// Flexion negative (gait2392).
+    Negative,
 }
 
 #[derive(Args)]

@@ -112,6 +112,16 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
                     samples,
                 },
         }) => gait_average(&recording, &output, samples as usize).map(|()| Done::All),
+        Some(Command::Gait {
+            command:
+                GaitCommand::Import {
+                    file,
+                    output,
+                    side,
+                    knee_sign,
+                    samples,
+                },
+        }) => gait_import(&file, &output, side, knee_sign, samples as usize).map(|()| Done::All),
         Some(Command::Family {
             file,
             evaluations,
@@ -682,22 +692,81 @@ fn topology_command(file: &Path, out: &Path) -> Result<(), Error> {
 fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), Error> {
     let text = read_text(recording)?;
     let rec = Recording::parse(recording, &text)?;
-    let avg = average(&rec, samples)?;
     let command = format!(
         "exosynth gait average {} -o {} --samples {samples}",
         file_name(recording),
         file_name(output)
     );
+    write_average(&rec, &text, command, output, samples)
+}
+
+/// Averages a recording and writes the table and its plot; says how many strides it used.
+fn write_average(
+    rec: &Recording,
+    text: &str,
+    command: String,
+    output: &Path,
+    samples: usize,
+) -> Result<(), Error> {
+    let avg = average(rec, samples)?;
     let (csv, svg) = report::gait_average_files(&avg, &Provenance::new(command, text.as_bytes()))?;
     let plot = output.with_extension("svg");
     write_atomic(output, csv.as_bytes())?;
     write_atomic(&plot, svg.as_bytes())?;
     say!(
-        "averaged {} strides ({} rejected) into {} and {}",
+        "averaged {} strides ({} dropped: duration more than 30 % from the median) into {} and {}",
         avg.strides.len(),
         avg.rejected,
         output.display(),
         plot.display()
     );
     Ok(())
+}
+
+/// `gait import`: a lab file into a gait table.
+fn gait_import(
+    file: &Path,
+    output: &Path,
+    side: args::SideArg,
+    knee_sign: args::KneeSignArg,
+    samples: usize,
+) -> Result<(), Error> {
+    use exosynth::gait::opensim::{KneeSign, Side, read_motion};
+    let ext = file
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if ext != "mot" && ext != "sto" {
+        return Err(exosynth::problem::ProblemError::new(
+            file,
+            None,
+            None,
+            format!("cannot import a .{ext} file: gait import reads OpenSim .mot and .sto files"),
+        )
+        .into());
+    }
+    let text = read_text(file)?;
+    let (side, side_name) = match side {
+        args::SideArg::Left => (Side::Left, "left"),
+        args::SideArg::Right => (Side::Right, "right"),
+    };
+    let (knee, knee_name) = match knee_sign {
+        args::KneeSignArg::Detect => (KneeSign::Detect, "detect"),
+        args::KneeSignArg::Positive => (KneeSign::FlexionPositive, "positive"),
+        args::KneeSignArg::Negative => (KneeSign::FlexionNegative, "negative"),
+    };
+    let motion = read_motion(file, &text, side, knee)?;
+    for n in &motion.notes {
+        say!("{}: {n}", file_name(file));
+    }
+    say!(
+        "{}: no gait events in a motion file: cycles cut where the hip rises through its mean (as `gait average` does)",
+        file_name(file)
+    );
+    let command = format!(
+        "exosynth gait import {} -o {} --side {side_name} --knee-sign {knee_name} --samples {samples}",
+        file_name(file),
+        file_name(output)
+    );
+    write_average(&motion.recording, &text, command, output, samples)
 }

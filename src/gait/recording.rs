@@ -28,6 +28,8 @@ pub struct Recording {
     pub hip_deg: Vec<f64>,
     /// Knee flexion, deg (NaN where missing).
     pub knee_deg: Vec<f64>,
+    /// Anterior pelvic tilt, deg, where the source has it (NaN where missing).
+    pub pelvic_tilt_deg: Option<Vec<f64>>,
 }
 
 impl Recording {
@@ -115,6 +117,7 @@ impl Recording {
             time_s,
             hip_deg,
             knee_deg,
+            pelvic_tilt_deg: None,
         })
     }
 }
@@ -130,6 +133,8 @@ pub struct Stride {
     pub hip_deg: Vec<f64>,
     /// Knee flexion at each output phase, deg.
     pub knee_deg: Vec<f64>,
+    /// Anterior pelvic tilt at each output phase, deg, where the recording has it.
+    pub pelvic_tilt_deg: Option<Vec<f64>>,
 }
 
 /// The mean cycle of a recording and the strides it came from.
@@ -252,6 +257,7 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
     let time = &rec.time_s;
     let hip = fill_missing(time, &rec.hip_deg);
     let knee = fill_missing(time, &rec.knee_deg);
+    let tilt = rec.pelvic_tilt_deg.as_ref().map(|v| fill_missing(time, v));
     // Uniform resampling at the median step, for the period estimate and the smoothing.
     let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
     steps.sort_by(f64::total_cmp);
@@ -313,6 +319,7 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
                 duration_s: duration,
                 hip_deg: at(&hip),
                 knee_deg: at(&knee),
+                pelvic_tilt_deg: tilt.as_ref().map(|v| at(v)),
             }
         })
         .collect();
@@ -337,6 +344,18 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
             .unzip()
     };
     let (hip_mean, hip_sd) = mean_sd(|s| &s.hip_deg);
+    let tilt_mean = tilt.as_ref().map(|_| {
+        let c = strides.len() as f64;
+        (0..samples)
+            .map(|k| {
+                strides
+                    .iter()
+                    .filter_map(|s| s.pelvic_tilt_deg.as_ref().map(|v| v[k]))
+                    .sum::<f64>()
+                    / c
+            })
+            .collect()
+    });
     let (knee_mean, knee_sd) = mean_sd(|s| &s.knee_deg);
     let table = GaitTable {
         source: rec.source.clone(),
@@ -345,7 +364,7 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
         knee_deg: knee_mean,
         hip_spread_deg: Some(hip_sd),
         knee_spread_deg: Some(knee_sd),
-        pelvic_tilt_deg: None,
+        pelvic_tilt_deg: tilt_mean,
     };
     Ok(AveragedGait {
         table,

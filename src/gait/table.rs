@@ -351,6 +351,9 @@ impl GaitTable {
         if knee_sd {
             header.push("knee_flexion_sd_deg");
         }
+        if self.pelvic_tilt_deg.is_some() {
+            header.push("pelvic_tilt_deg");
+        }
         let _ = writeln!(s, "{}", header.join(","));
         for i in 0..self.len() {
             let percent = (self.phase[i] * 100.0 * 1e9).round() / 1e9;
@@ -361,6 +364,9 @@ impl GaitTable {
             row.push(format_number(self.knee_deg[i]));
             if let Some(sd) = &self.knee_spread_deg {
                 row.push(format_number(sd[i]));
+            }
+            if let Some(tilt) = &self.pelvic_tilt_deg {
+                row.push(format_number(tilt[i]));
             }
             let _ = writeln!(s, "{}", row.join(","));
         }

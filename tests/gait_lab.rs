@@ -1,0 +1,260 @@
+//! `exosynth gait import` of OpenSim motion files, on fixtures written here from the
+//! normative cycle (a few strides with stride-time variation and noise): the imported table
+//! recovers the cycle, the unit and knee-sign conventions give one table, and bad files are
+//! refused naming file and label.
+
+use exosynth::gait::GaitTable;
+use std::f64::consts::TAU;
+use std::path::Path;
+use std::process::{Command, Output};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.next().max(1e-300), self.next());
+        (-2.0 * u.ln()).sqrt() * (TAU * v).cos()
+    }
+}
+
+fn normative() -> GaitTable {
+    GaitTable::parse("normative.csv", exosynth::gait::NORMATIVE_CSV).unwrap()
+}
+
+/// How a fixture writes its angles.
+#[derive(Clone, Copy)]
+struct Style {
+    radians: bool,
+    knee_negative: bool,
+    noise_deg: f64,
+}
+
+/// A .mot of 6 strides of the normative cycle (stride time 1.1 s +- 10 %), 100 Hz, both
+/// sides (the left half a cycle later), pelvis_tilt posterior-positive as OpenSim writes it.
+fn mot(style: Style) -> String {
+    let table = normative();
+    let (hip, knee) = table.splines();
+    let tilt = table.pelvic_tilt_deg.clone().unwrap();
+    let tilt_at = |p: f64| {
+        let n = tilt.len();
+        let x = p.rem_euclid(1.0) * n as f64;
+        let (i, w) = (x.floor() as usize % n, x.fract());
+        tilt[i] * (1.0 - w) + tilt[(i + 1) % n] * w
+    };
+    let mut rng = Rng(11);
+    let durations: Vec<f64> = (0..6)
+        .map(|_| 1.1 * (1.0 + 0.1 * (2.0 * rng.next() - 1.0)))
+        .collect();
+    let unit = if style.radians {
+        1.0f64.to_radians()
+    } else {
+        1.0
+    };
+    let k = if style.knee_negative { -1.0 } else { 1.0 };
+    let mut s = format!(
+        "walk\nversion=1\nnRows=0\nnColumns=6\ninDegrees={}\nendheader\ntime\tpelvis_tilt\thip_flexion_r\tknee_angle_r\thip_flexion_l\tknee_angle_l\n",
+        if style.radians { "no" } else { "yes" }
+    );
+    let (mut t, mut start, mut stride) = (0.0f64, 0.0, 0);
+    while stride < durations.len() {
+        let p = (t - start) / durations[stride];
+        let mut noise = || style.noise_deg * rng.normal();
+        let row = [
+            -tilt_at(p) + noise(),
+            hip.eval(p) + noise(),
+            k * (knee.eval(p) + noise()),
+            hip.eval(p + 0.5) + noise(),
+            k * (knee.eval(p + 0.5) + noise()),
+        ];
+        let cells: Vec<String> = row.iter().map(|v| format!("{:.8}", v * unit)).collect();
+        s += &format!("{t:.4}\t{}\n", cells.join("\t"));
+        t += 0.01;
+        if t - start >= durations[stride] {
+            start += durations[stride];
+            stride += 1;
+        }
+    }
+    s
+}
+
+fn exosynth(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run exosynth")
+}
+
+fn import(dir: &Path, text: &str, name: &str, extra: &[&str]) -> (Output, Option<GaitTable>) {
+    std::fs::write(dir.join(name), text).unwrap();
+    let out = format!("{name}.csv");
+    let mut args = vec!["gait", "import", name, "-o", &out];
+    args.extend(extra);
+    let o = exosynth(dir, &args);
+    let table = GaitTable::from_path(dir.join(&out)).ok();
+    (o, table)
+}
+
+/// RMS distance (deg) of a table from the normative cycle at the best phase shift (the
+/// import cuts at mid-swing, not at foot strike).
+fn misfit(t: &GaitTable) -> f64 {
+    let (hip, knee) = normative().splines();
+    let at = |shift: f64| -> f64 {
+        let e: f64 = (0..t.len())
+            .map(|k| {
+                let p = t.phase[k] + shift;
+                (hip.eval(p) - t.hip_deg[k]).powi(2) + (knee.eval(p) - t.knee_deg[k]).powi(2)
+            })
+            .sum();
+        (e / (2.0 * t.len() as f64)).sqrt()
+    };
+    (0..2000)
+        .map(|i| at(i as f64 / 2000.0))
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn a_motion_file_imports_back_to_its_generating_cycle() {
+    let dir = tempfile::tempdir().unwrap();
+    let style = Style {
+        radians: false,
+        knee_negative: false,
+        noise_deg: 1.0,
+    };
+    let (o, table) = import(dir.path(), &mot(style), "walk.mot", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = table.unwrap();
+    let m = misfit(&t);
+    assert!(m < 1.0, "imported cycle is {m} deg RMS from the generator");
+    // the pelvis becomes anterior tilt: the normative table's own range, sign and all
+    let tilt = t.pelvic_tilt_deg.as_ref().expect("a pelvic tilt column");
+    let mean = tilt.iter().sum::<f64>() / tilt.len() as f64;
+    let norm = normative().pelvic_tilt_deg.unwrap();
+    let norm_mean = norm.iter().sum::<f64>() / norm.len() as f64;
+    assert!((mean - norm_mean).abs() < 0.5, "{mean} vs {norm_mean}");
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("no gait events"), "{said}");
+    assert!(said.contains("averaged"), "{said}");
+    assert!(
+        std::fs::read_to_string(dir.path().join("walk.mot.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+    // the left side is the same cycle half a stride later
+    let (o, left) = import(dir.path(), &mot(style), "walk.mot", &["--side", "left"]);
+    assert!(o.status.success());
+    assert!(misfit(&left.unwrap()) < 1.0);
+}
+
+#[test]
+fn radians_and_a_negative_knee_give_the_same_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let exact = |radians, knee_negative| Style {
+        radians,
+        knee_negative,
+        noise_deg: 0.0,
+    };
+    let (_, plain) = import(dir.path(), &mot(exact(false, false)), "a.mot", &[]);
+    let (o, rad) = import(dir.path(), &mot(exact(true, false)), "b.mot", &[]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("radians, converted"));
+    let (o, neg) = import(dir.path(), &mot(exact(false, true)), "c.sto", &[]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("negative, sign flipped"));
+    let (o, forced) = import(
+        dir.path(),
+        &mot(exact(true, true)),
+        "d.mot",
+        &["--knee-sign", "negative"],
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("as the command line says"));
+    let plain = plain.unwrap();
+    for other in [rad.unwrap(), neg.unwrap(), forced.unwrap()] {
+        for k in 0..plain.len() {
+            // 8 decimals of radians in the file: agreement to 1e-4 deg
+            assert!((plain.hip_deg[k] - other.hip_deg[k]).abs() < 1e-4);
+            assert!((plain.knee_deg[k] - other.knee_deg[k]).abs() < 1e-4);
+        }
+    }
+    // and a wrong sign forced on the command line is not silently corrected
+    let (_, wrong) = import(
+        dir.path(),
+        &mot(exact(false, true)),
+        "e.mot",
+        &["--knee-sign", "positive"],
+    );
+    assert!(wrong.unwrap().knee_deg.iter().all(|k| *k < 1.0));
+}
+
+#[test]
+fn bad_motion_files_exit_2_naming_file_and_label() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = mot(Style {
+        radians: false,
+        knee_negative: false,
+        noise_deg: 0.0,
+    });
+    let nan_knee: String = good
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i > 6 {
+                let mut c: Vec<&str> = l.split('\t').collect();
+                c[3] = "NaN";
+                c.join("\t")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let cases: Vec<(&str, String, &[&str], &str)> = vec![
+        ("a.mot", good.replace("endheader\n", ""), &[], "endheader"),
+        (
+            "b.mot",
+            good.replace("hip_flexion_r", "hip_flex_r"),
+            &[],
+            "hip_flexion_r",
+        ),
+        ("c.mot", nan_knee, &[], "knee_angle_r"),
+        (
+            "d.mot",
+            good.replace("inDegrees=yes", "inDegrees=maybe"),
+            &[],
+            "inDegrees",
+        ),
+        (
+            "e.mot",
+            good.replacen("0.0100\t", "0.0000\t", 1),
+            &[],
+            "time",
+        ),
+        ("f.c3d", good.clone(), &[], ".mot and .sto"),
+        (
+            "g.mot",
+            good.lines().take(60).collect::<Vec<_>>().join("\n"),
+            &[],
+            "at least 3",
+        ),
+    ];
+    for (name, text, extra, fragment) in cases {
+        let (o, table) = import(dir.path(), &text, name, extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(name), "{name}: {err}");
+        assert!(err.contains(fragment), "{name}: {err}");
+        assert!(table.is_none(), "{name}: a table was written");
+    }
+    // the missing label's message lists the columns that are there
+    let (o, _) = import(
+        dir.path(),
+        &good.replace("hip_flexion_r", "hip_flex_r"),
+        "h.mot",
+        &[],
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("hip_flex_r, knee_angle_r"));
+}
