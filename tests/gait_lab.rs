@@ -233,7 +233,7 @@ fn bad_motion_files_exit_2_naming_file_and_label() {
             &[],
             "time",
         ),
-        ("f.c3d", good.clone(), &[], ".mot and .sto"),
+        ("f.txt", good.clone(), &[], ".mot and .sto"),
         (
             "g.mot",
             good.lines().take(60).collect::<Vec<_>>().join("\n"),
@@ -257,4 +257,268 @@ fn bad_motion_files_exit_2_naming_file_and_label() {
         &[],
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("hip_flex_r, knee_angle_r"));
+}
+
+// ---- C3D, fixtures written with c3dio's own writer ----
+
+use c3dio::prelude::*;
+use c3dio::{Event, MarkerPoint};
+
+const THIGH_MM: f64 = 432.1;
+const SHANK_MM: f64 = 421.7;
+
+/// A Plug-in Gait trial of `strides` left strides (stride time 1.1 s +- 10 %), 100 Hz: the
+/// angles, the left joint centres (thigh and shank of known length, 0.5 mm noise), and a
+/// "Foot Strike"/"Left" event at each stride's start when `events`.
+fn c3d_trial(path: &Path, strides: usize, events: bool, labels: &[&str]) {
+    let table = normative();
+    let (hip, knee) = table.splines();
+    let mut rng = Rng(5);
+    let durations: Vec<f64> = (0..strides)
+        .map(|_| 1.1 * (1.0 + 0.1 * (2.0 * rng.next() - 1.0)))
+        .collect();
+    let mut rows: Vec<Vec<[f32; 3]>> = Vec::new();
+    let mut strikes = vec![0.0];
+    let (mut t, mut start, mut stride) = (0.0f64, 0.0, 0);
+    while stride < strides {
+        let p = (t - start) / durations[stride];
+        let (h, k) = (
+            hip.eval(p) + 0.5 * rng.normal(),
+            knee.eval(p) + 0.5 * rng.normal(),
+        );
+        let (hr, sr) = (h.to_radians(), (h - k).to_radians());
+        let fep = [10.0 * t, 0.0, 900.0];
+        let feo = [
+            fep[0] + THIGH_MM * hr.sin(),
+            0.0,
+            fep[2] - THIGH_MM * hr.cos(),
+        ];
+        let tio = [
+            feo[0] + SHANK_MM * sr.sin(),
+            0.0,
+            feo[2] - SHANK_MM * sr.cos(),
+        ];
+        let mut jitter = |q: [f64; 3]| q.map(|v| (v + 0.5 * rng.normal()) as f32);
+        let mut row = vec![[h as f32, 0.0, 0.0], [k as f32, 0.0, 0.0], [10.0, 0.0, 0.0]];
+        row.extend([jitter(fep), jitter(feo), jitter(tio)]);
+        rows.push(row);
+        t += 0.01;
+        if t - start >= durations[stride] {
+            start += durations[stride];
+            stride += 1;
+            strikes.push(start);
+        }
+    }
+    let mut c = C3d::new();
+    for g in [
+        "POINT",
+        "ANALOG",
+        "FORCE_PLATFORM",
+        "EVENT",
+        "EVENT_CONTEXT",
+        "MANUFACTURER",
+        "SEG",
+        "TRIAL",
+        "SUBJECTS",
+        "PROCESSING",
+    ] {
+        c.parameters.insert_group(g, String::new());
+    }
+    c.points.labels = labels.iter().map(|l| l.to_string()).collect();
+    c.points.descriptions = vec![String::new(); labels.len()];
+    c.points.frame_rate = 100.0;
+    c.points.scale_factor = 1.0;
+    c.points.format = c3dio::DataFormat::Float;
+    c.points.units = ['m', 'm', ' ', ' '];
+    let mut g = grid::Grid::new(rows.len(), labels.len());
+    for (f, row) in rows.iter().enumerate() {
+        for (j, p) in row.iter().enumerate().take(labels.len()) {
+            g[(f, j)] = MarkerPoint {
+                point: *p,
+                residual: 0.0,
+                cameras: [false; 7],
+            };
+        }
+    }
+    c.points.points = g;
+    c.points.first_frame = 1;
+    c.points.last_frame = rows.len() as u16;
+    if events {
+        c.events.supports_events_labels = true;
+        for s in &strikes {
+            let mut e = Event::new();
+            e.label = "Foot Strike".into();
+            e.context = "Left".into();
+            e.time = *s as f32;
+            e.id = ['L', 'F', 'S', ' '];
+            c.events.push(e);
+        }
+    }
+    c.parameters.insert(
+        "PROCESSING",
+        "Bodymass",
+        Parameter::floats(vec![71.5]).unwrap(),
+    );
+    c.parameters.insert(
+        "PROCESSING",
+        "Height",
+        Parameter::floats(vec![1762.0]).unwrap(),
+    );
+    c.write_path(path.to_path_buf()).unwrap();
+}
+
+const PIG: [&str; 6] = [
+    "LHipAngles",
+    "LKneeAngles",
+    "LPelvisAngles",
+    "LFEP",
+    "LFEO",
+    "LTIO",
+];
+
+#[test]
+fn a_c3d_trial_imports_its_cycle_and_the_patients_own_segments() {
+    let dir = tempfile::tempdir().unwrap();
+    c3d_trial(&dir.path().join("trial.c3d"), 3, true, &PIG);
+    let o = exosynth(
+        dir.path(),
+        &[
+            "gait",
+            "import",
+            "trial.c3d",
+            "-o",
+            "mean.csv",
+            "--side",
+            "left",
+        ],
+    );
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(said.contains("left foot strikes"), "{said}");
+    assert!(said.contains("averaged 3 strides"), "{said}");
+    let t = GaitTable::from_path(dir.path().join("mean.csv")).unwrap();
+    // cut at foot strike, as the table is: no phase shift needed
+    let (hip, knee) = normative().splines();
+    let e: f64 = (0..t.len())
+        .map(|k| {
+            (hip.eval(t.phase[k]) - t.hip_deg[k]).powi(2)
+                + (knee.eval(t.phase[k]) - t.knee_deg[k]).powi(2)
+        })
+        .sum();
+    let rms = (e / (2.0 * t.len() as f64)).sqrt();
+    assert!(rms < 1.0, "{rms} deg RMS from the generator");
+    assert!(
+        t.pelvic_tilt_deg
+            .as_ref()
+            .unwrap()
+            .iter()
+            .all(|v| (v - 10.0).abs() < 1e-4)
+    );
+    // the patient file: the segments within 1 mm, the subject's height, the table
+    let p = std::fs::read_to_string(dir.path().join("mean.patient.toml")).unwrap();
+    let v: toml::Table = toml::from_str(&p).unwrap();
+    let thigh = v["patient"]["thigh_mm"].as_float().unwrap();
+    let shank = v["patient"]["shank_mm"].as_float().unwrap();
+    assert!(
+        (thigh - THIGH_MM).abs() < 1.0 && (shank - SHANK_MM).abs() < 1.0,
+        "{thigh} {shank}"
+    );
+    assert_eq!(v["patient"]["height_mm"].as_float(), Some(1762.0));
+    assert_eq!(v["patient"]["gait"].as_str(), Some("mean.csv"));
+    assert!(p.contains("mass_kg = 71.5"));
+    // the patient section is one a leg design file accepts
+    let leg = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper-leg.toml"),
+    )
+    .unwrap();
+    let at = leg.find("[patient]").unwrap();
+    let end = leg[at..].find("\n\n").map_or(leg.len(), |e| at + e);
+    std::fs::write(
+        dir.path().join("leg.toml"),
+        format!(
+            "{}{}{}",
+            &leg[..at],
+            p.replace("# mass_kg", "mass_kg"),
+            &leg[end..]
+        ),
+    )
+    .unwrap();
+    let o = exosynth(dir.path(), &["analyse", "leg.toml"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_c3d_without_events_still_imports() {
+    let dir = tempfile::tempdir().unwrap();
+    c3d_trial(&dir.path().join("free.c3d"), 5, false, &PIG);
+    let o = exosynth(
+        dir.path(),
+        &[
+            "gait", "import", "free.c3d", "-o", "m.csv", "--side", "left",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("no gait events"));
+    assert!(misfit(&GaitTable::from_path(dir.path().join("m.csv")).unwrap()) < 1.0);
+}
+
+#[test]
+fn bad_c3d_files_exit_2_naming_file_and_label() {
+    let dir = tempfile::tempdir().unwrap();
+    c3d_trial(&dir.path().join("good.c3d"), 3, true, &PIG);
+    let bytes = std::fs::read(dir.path().join("good.c3d")).unwrap();
+    std::fs::write(dir.path().join("cut.c3d"), &bytes[..bytes.len() - 2048]).unwrap();
+    std::fs::write(dir.path().join("junk.c3d"), b"not a c3d file at all").unwrap();
+    c3d_trial(
+        &dir.path().join("markers.c3d"),
+        3,
+        true,
+        &["LASI", "RASI", "LKNE"],
+    );
+    // right-side angles, but only left foot strikes
+    let right = [
+        "RHipAngles",
+        "RKneeAngles",
+        "RPelvisAngles",
+        "RFEP",
+        "RFEO",
+        "RTIO",
+    ];
+    c3d_trial(&dir.path().join("right.c3d"), 3, true, &right);
+    let cases: [(&str, &str, &str); 4] = [
+        ("cut.c3d", "left", "truncated"),
+        ("junk.c3d", "left", "not a readable C3D"),
+        ("markers.c3d", "left", "LHipAngles"),
+        ("right.c3d", "right", "Foot Strike"),
+    ];
+    for (file, side, fragment) in cases {
+        let o = exosynth(
+            dir.path(),
+            &["gait", "import", file, "-o", "x.csv", "--side", side],
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert!(
+            err.contains(file) && err.contains(fragment),
+            "{file}: {err}"
+        );
+        assert!(
+            !dir.path().join("x.csv").exists(),
+            "{file}: a table was written"
+        );
+    }
+    // the missing labels' message lists those there
+    let o = exosynth(
+        dir.path(),
+        &[
+            "gait",
+            "import",
+            "markers.c3d",
+            "-o",
+            "x.csv",
+            "--side",
+            "left",
+        ],
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("LASI, RASI, LKNE"));
 }

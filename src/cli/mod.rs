@@ -697,24 +697,40 @@ fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), E
         file_name(recording),
         file_name(output)
     );
-    write_average(&rec, &text, command, output, samples)
+    write_average(&rec, text.as_bytes(), command, output, samples)
 }
 
-/// Averages a recording and writes the table and its plot; says how many strides it used.
+/// Averages a recording (cut where its hip rises through its mean) and writes the table and
+/// its plot; says how many strides it used.
 fn write_average(
     rec: &Recording,
-    text: &str,
+    text: &[u8],
     command: String,
     output: &Path,
     samples: usize,
 ) -> Result<(), Error> {
-    let avg = average(rec, samples)?;
-    let (csv, svg) = report::gait_average_files(&avg, &Provenance::new(command, text.as_bytes()))?;
+    write_averaged(&average(rec, samples)?, text, command, output)
+}
+
+/// Writes an averaged cycle and its plot; says which strides it used and which it dropped.
+fn write_averaged(
+    avg: &exosynth::gait::recording::AveragedGait,
+    source: &[u8],
+    command: String,
+    output: &Path,
+) -> Result<(), Error> {
+    let (csv, svg) = report::gait_average_files(avg, &Provenance::new(command, source))?;
     let plot = output.with_extension("svg");
     write_atomic(output, csv.as_bytes())?;
     write_atomic(&plot, svg.as_bytes())?;
+    for (start, d) in &avg.dropped {
+        say!(
+            "dropped the cycle from {start:.3} s: {d:.3} s long, more than 30 % from the median {:.3} s",
+            avg.median_s
+        );
+    }
     say!(
-        "averaged {} strides ({} dropped: duration more than 30 % from the median) into {} and {}",
+        "averaged {} strides ({} dropped) into {} and {}",
         avg.strides.len(),
         avg.rejected,
         output.display(),
@@ -736,20 +752,23 @@ fn gait_import(
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    if ext != "mot" && ext != "sto" {
+    if ext != "mot" && ext != "sto" && ext != "c3d" {
         return Err(exosynth::problem::ProblemError::new(
             file,
             None,
             None,
-            format!("cannot import a .{ext} file: gait import reads OpenSim .mot and .sto files"),
+            format!("cannot import a .{ext} file: gait import reads C3D (.c3d) and OpenSim .mot and .sto files"),
         )
         .into());
     }
-    let text = read_text(file)?;
     let (side, side_name) = match side {
         args::SideArg::Left => (Side::Left, "left"),
         args::SideArg::Right => (Side::Right, "right"),
     };
+    if ext == "c3d" {
+        return c3d_import(file, output, side, side_name, samples);
+    }
+    let text = read_text(file)?;
     let (knee, knee_name) = match knee_sign {
         args::KneeSignArg::Detect => (KneeSign::Detect, "detect"),
         args::KneeSignArg::Positive => (KneeSign::FlexionPositive, "positive"),
@@ -768,5 +787,81 @@ fn gait_import(
         file_name(file),
         file_name(output)
     );
-    write_average(&motion.recording, &text, command, output, samples)
+    write_average(&motion.recording, text.as_bytes(), command, output, samples)
+}
+
+/// `gait import` of a C3D trial: cycles cut at the side's foot strikes (or as `gait average`
+/// cuts them where the file has no events), and the patient's own segments and size.
+fn c3d_import(
+    file: &Path,
+    output: &Path,
+    side: exosynth::gait::opensim::Side,
+    side_name: &str,
+    samples: usize,
+) -> Result<(), Error> {
+    use exosynth::problem::ProblemError;
+    let bytes = exosynth::store::read(file)?;
+    let trial = exosynth::gait::c3d::read_c3d(file, &bytes, side)?;
+    let name = file_name(file);
+    let command = format!(
+        "exosynth gait import {name} -o {} --side {side_name} --samples {samples}",
+        file_name(output)
+    );
+    let avg = match &trial.foot_strikes {
+        Some(strikes) if strikes.len() >= 2 => {
+            say!(
+                "{name}: cycles cut at the {side_name} foot strikes ({} events)",
+                strikes.len()
+            );
+            exosynth::gait::recording::average_between(&trial.recording, strikes, samples, 1)?
+        }
+        Some(strikes) => {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("EVENT"),
+                format!(
+                    "the {side_name} side has {} \"Foot Strike\" event{}: a cycle needs two",
+                    strikes.len(),
+                    if strikes.len() == 1 { "" } else { "s" }
+                ),
+            )
+            .into());
+        }
+        None => {
+            say!(
+                "{name}: no gait events: cycles cut where the hip rises through its mean (as `gait average` does)"
+            );
+            average(&trial.recording, samples)?
+        }
+    };
+    write_averaged(&avg, &bytes, command.clone(), output)?;
+    if let (Some(thigh), Some(shank)) = (trial.thigh_mm, trial.shank_mm) {
+        let patient = output.with_extension("patient.toml");
+        let mut text = format!(
+            "# {}\n# the patient measured in {name}: joint centres FEP-FEO (thigh) and FEO-TIO (shank), median over frames\n[patient]\nthigh_mm = {thigh:.1}\nshank_mm = {shank:.1}\n",
+            Provenance::new(command, &bytes).line()
+        );
+        if let Some(h) = trial.height_mm {
+            text.push_str(&format!("height_mm = {h:.1}   # PROCESSING:Height\n"));
+        }
+        if let Some(m) = trial.mass_kg {
+            text.push_str(&format!(
+                "# mass_kg = {m:.1}   # PROCESSING:Bodymass: for forces (design files and topology problems)\n"
+            ));
+        }
+        text.push_str(&format!("gait = \"{}\"\n", file_name(output)));
+        write_atomic(&patient, text.as_bytes())?;
+        say!(
+            "{name}: thigh {thigh:.1} mm, shank {shank:.1} mm (joint centres){}{}; patient file {}",
+            trial
+                .height_mm
+                .map_or(String::new(), |h| format!(", height {h:.0} mm")),
+            trial
+                .mass_kg
+                .map_or(String::new(), |m| format!(", body mass {m:.1} kg")),
+            patient.display()
+        );
+    }
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! The human side: gait tables, averaged recordings, patient sizes and the target path. The
 //! gait module knows nothing of linkages.
 
+pub mod c3d;
 pub mod opensim;
 mod patient;
 pub mod recording;

@@ -164,6 +164,10 @@ pub struct AveragedGait {
     /// Strides found but left out because their duration was far from the median (from a
     /// long gap in the data, say).
     pub rejected: usize,
+    /// Those strides: start and duration, s.
+    pub dropped: Vec<(f64, f64)>,
+    /// The median stride duration, s.
+    pub median_s: f64,
 }
 
 /// Fills missing samples by linear interpolation in time (the nearest value at the ends).
@@ -256,8 +260,6 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
     }
     let time = &rec.time_s;
     let hip = fill_missing(time, &rec.hip_deg);
-    let knee = fill_missing(time, &rec.knee_deg);
-    let tilt = rec.pelvic_tilt_deg.as_ref().map(|v| fill_missing(time, v));
     // Uniform resampling at the median step, for the period estimate and the smoothing.
     let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
     steps.sort_by(f64::total_cmp);
@@ -291,12 +293,46 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
             armed = false;
         }
     }
+    average_between(rec, &crossings, samples, 3)
+}
+
+/// Averages the cycles between consecutive cut times (s) -- the hip's rises through its mean,
+/// or a gait lab's foot strikes -- into a mean cycle sampled at `samples` phases; cycles more
+/// than 30 % off the median duration are left out. Refuses, naming the file, fewer than
+/// `min_cycles` cycles.
+///
+/// ```
+/// use exosynth::gait::recording::{average_between, Recording};
+/// let mut text = String::from("time_s,hip_deg,knee_deg\n");
+/// for i in 0..300 {
+///     let t = i as f64 * 0.01;
+///     text += &format!("{t},{},{}\n", (std::f64::consts::TAU * t).sin(), 1.0);
+/// }
+/// let rec = Recording::parse("r.csv", &text).unwrap();
+/// let one = average_between(&rec, &[0.5, 1.5], 20, 1).unwrap();
+/// assert_eq!(one.strides.len(), 1);
+/// assert!(average_between(&rec, &[0.5, 1.5], 20, 2).is_err());
+/// ```
+pub fn average_between(
+    rec: &Recording,
+    cuts: &[f64],
+    samples: usize,
+    min_cycles: usize,
+) -> Result<AveragedGait, ProblemError> {
+    let err = |reason: String| ProblemError::new(&rec.source, None, None, reason);
+    let time = &rec.time_s;
+    let hip = fill_missing(time, &rec.hip_deg);
+    let knee = fill_missing(time, &rec.knee_deg);
+    let tilt = rec.pelvic_tilt_deg.as_ref().map(|v| fill_missing(time, v));
+    let crossings = cuts;
     let mut durations: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
     let found = durations.len();
-    if found < 3 {
+    if found < min_cycles.max(1) {
         return Err(err(format!(
-            "found {found} whole gait cycle{} in the recording; at least 3 are needed",
-            if found == 1 { "" } else { "s" }
+            "found {found} whole gait cycle{} in the recording; at least {} {} needed",
+            if found == 1 { "" } else { "s" },
+            min_cycles.max(1),
+            if min_cycles > 1 { "are" } else { "is" }
         )));
     }
     durations.sort_by(f64::total_cmp);
@@ -323,10 +359,11 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
             }
         })
         .collect();
-    if strides.len() < 3 {
+    if strides.len() < min_cycles.max(1) {
         return Err(err(format!(
-            "only {} gait cycles have a regular duration (within 30 % of the median {median:.3} s); at least 3 are needed",
-            strides.len()
+            "only {} gait cycles have a regular duration (within 30 % of the median {median:.3} s); at least {} needed",
+            strides.len(),
+            min_cycles.max(1)
         )));
     }
     let mean_sd = |pick: fn(&Stride) -> &Vec<f64>| -> (Vec<f64>, Vec<f64>) {
@@ -366,9 +403,16 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
         knee_spread_deg: Some(knee_sd),
         pelvic_tilt_deg: tilt_mean,
     };
+    let dropped = crossings
+        .windows(2)
+        .map(|w| (w[0], w[1] - w[0]))
+        .filter(|(_, d)| !(0.7 * median..=1.3 * median).contains(d))
+        .collect();
     Ok(AveragedGait {
         table,
         rejected: found - strides.len(),
         strides,
+        dropped,
+        median_s: median,
     })
 }
