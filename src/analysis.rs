@@ -26,8 +26,10 @@ pub struct PatientOverrides {
     pub thigh_mm: Option<f64>,
     /// `--shank-mm`.
     pub shank_mm: Option<f64>,
-    /// `--gait`.
-    pub gait: Option<PathBuf>,
+    /// `--gait`: a gait table, or gait-lab files (empty: the file's gait).
+    pub gait: Vec<PathBuf>,
+    /// `--side`: the leg of gait-lab files.
+    pub side: Option<crate::gait::opensim::Side>,
     /// `--thigh-reference`.
     pub reference: Option<ThighReference>,
 }
@@ -87,8 +89,17 @@ impl PatientOverrides {
                 ..e
             })?;
         }
-        if let Some(g) = &self.gait {
-            spec.gait = GaitSource::File(g.clone());
+        if !self.gait.is_empty() {
+            spec.gait = GaitSource::of_files(self.gait.clone(), self.side).map_err(|reason| {
+                ProblemError::new("command line", None, Some("--gait"), reason)
+            })?;
+        } else if self.side.is_some() {
+            return Err(ProblemError::new(
+                "command line",
+                None,
+                Some("--side"),
+                "a side without gait-lab files in --gait",
+            ));
         }
         if let Some(r) = self.reference {
             spec.reference = r;
@@ -164,7 +175,7 @@ pub fn cadence(spec: &DynamicsSpec, gait: Option<&GaitSource>) -> Option<f64> {
         Some(GaitSource::File(p)) => {
             std::fs::read(p).is_ok_and(|bytes| bytes == crate::gait::NORMATIVE_CSV.as_bytes())
         }
-        None => false,
+        Some(GaitSource::Lab { .. }) | None => false,
     };
     spec.cadence_strides_per_min
         .or(normative.then_some(NORMATIVE_CADENCE_STRIDES_PER_MIN))

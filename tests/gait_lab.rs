@@ -522,3 +522,156 @@ fn bad_c3d_files_exit_2_naming_file_and_label() {
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("LASI, RASI, LKNE"));
 }
+
+// ---- lab files named directly by problems and patient lists ----
+
+/// A scratch folder with two left C3D trials of one patient and the leg problem files.
+fn lab_folder() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    c3d_trial(&dir.path().join("t1.c3d"), 2, true, &PIG);
+    c3d_trial(&dir.path().join("t2.c3d"), 3, true, &PIG);
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in [
+        "paper-leg.toml",
+        "leg-synthesis.toml",
+        "seeds/leg-designs.csv",
+        "gait/normative.csv",
+    ] {
+        let to = dir.path().join(f);
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(repo.join("problems").join(f), to).unwrap();
+    }
+    dir
+}
+
+fn with_gait(dir: &Path, name: &str, gait: &str) {
+    let leg = std::fs::read_to_string(dir.join("paper-leg.toml")).unwrap();
+    std::fs::write(
+        dir.join(name),
+        leg.replace("gait = \"gait/normative.csv\"", gait),
+    )
+    .unwrap();
+}
+
+#[test]
+fn a_design_file_may_name_lab_trials_which_are_pooled_as_gait_import_pools_them() {
+    let dir = lab_folder();
+    let o = exosynth(
+        dir.path(),
+        &[
+            "gait", "import", "t1.c3d", "t2.c3d", "-o", "m.csv", "--side", "left",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("averaged 5 strides"));
+    with_gait(dir.path(), "by-table.toml", "gait = \"m.csv\"");
+    with_gait(
+        dir.path(),
+        "by-lab.toml",
+        "gait = [\"t1.c3d\", \"t2.c3d\"]\nside = \"left\"",
+    );
+    let rms = |file: &str| -> f64 {
+        let o = exosynth(dir.path(), &["analyse", file, "--json"]);
+        assert!(
+            o.status.success(),
+            "{file}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["fit"]["path_rms_mm"].as_f64().unwrap()
+    };
+    assert_eq!(rms("by-table.toml"), rms("by-lab.toml"));
+    // the command line names them too
+    let o = exosynth(
+        dir.path(),
+        &[
+            "analyse",
+            "paper-leg.toml",
+            "--json",
+            "--gait",
+            "t1.c3d",
+            "--gait",
+            "t2.c3d",
+            "--side",
+            "left",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let patient_rms = v["fit"]["path_rms_mm"].as_f64().unwrap();
+    assert!(patient_rms.is_finite());
+}
+
+#[test]
+fn lab_files_without_a_side_or_mixed_with_a_table_are_refused() {
+    let dir = lab_folder();
+    std::fs::write(dir.path().join("g.csv"), exosynth::gait::NORMATIVE_CSV).unwrap();
+    let cases = [
+        ("a.toml", "gait = \"t1.c3d\"", "side"),
+        (
+            "b.toml",
+            "gait = [\"t1.c3d\", \"g.csv\"]\nside = \"left\"",
+            "mixes",
+        ),
+        ("c.toml", "gait = \"t1.c3d\"\nside = \"up\"", "patient.side"),
+        (
+            "d.toml",
+            "gait = \"g.csv\"\nside = \"left\"",
+            "not gait tables",
+        ),
+        (
+            "e.toml",
+            "gait = [\"t1.c3d\", \"t2.c3d\"]\nside = \"right\"",
+            "RHipAngles",
+        ),
+    ];
+    for (name, gait, fragment) in cases {
+        with_gait(dir.path(), name, gait);
+        let o = exosynth(dir.path(), &["analyse", name, "--out", "out"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(fragment), "{name}: {err}");
+        assert!(
+            !dir.path().join("out").exists(),
+            "{name}: something was written"
+        );
+    }
+}
+
+#[test]
+fn a_patient_list_may_point_at_the_labs_files() {
+    let dir = lab_folder();
+    let sweep = "name = \"lab-sweep\"\nproblem = \"leg-synthesis.toml\"\nseeds = [1]\nevaluations = 1000\n\n[patients]\ncsv = \"patients.csv\"\n";
+    std::fs::write(dir.path().join("sweep.toml"), sweep).unwrap();
+    let parse = |csv: &str| {
+        std::fs::write(dir.path().join("patients.csv"), csv).unwrap();
+        let path = dir.path().join("sweep.toml");
+        exosynth::sweep::parse_sweep(&path, sweep)
+    };
+    let s =
+        parse("id,height_mm,gait_file,side\nanna,1700,t1.c3d;t2.c3d,left\nben,1800,,\n").unwrap();
+    let jobs = s.jobs();
+    assert!(
+        matches!(&jobs[0].patient.gait, Some(exosynth::problem::GaitSource::Lab { files, .. }) if files.len() == 2)
+    );
+    assert!(jobs[1].patient.gait.is_none());
+    // checked before any job starts: a side without foot strikes, a missing side, a bad side
+    for (csv, fragment) in [
+        (
+            "id,height_mm,gait_file,side\nanna,1700,t1.c3d,right\n",
+            "RHipAngles",
+        ),
+        ("id,height_mm,gait_file\nanna,1700,t1.c3d\n", "side"),
+        (
+            "id,height_mm,gait_file,side\nanna,1700,t1.c3d,up\n",
+            "\"up\"",
+        ),
+        (
+            "id,height_mm,gait_file,side\nanna,1700,t9.c3d,left\n",
+            "no such gait file",
+        ),
+    ] {
+        let e = parse(csv).unwrap_err();
+        assert!(e.to_string().contains(fragment), "{csv}: {e}");
+    }
+}

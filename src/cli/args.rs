@@ -269,19 +269,23 @@ pub(super) enum GaitCommand {
         #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(8..=10_000))]
         samples: u32,
     },
-    /// Import a gait-lab file into a gait table: an OpenSim motion file (.mot or .sto).
+    /// Import a patient's gait-lab files into one gait table: C3D trials (Vicon Nexus,
+    /// Plug-in Gait) and OpenSim motion files (.mot, .sto); the cycles of all files are pooled.
     ///
-    /// Reads time, hip_flexion_<side> and knee_angle_<side> (and pelvis_tilt, which becomes
-    /// the table's anterior pelvic_tilt_deg: OpenSim counts it posterior-positive). The
-    /// header's inDegrees=yes|no gives the unit (radians are converted). The knee's sign
-    /// differs between models (gait2392 flexion negative, Rajagopal positive): it is found
-    /// from the data unless --knee-sign says. A motion file has no gait events, so cycles are
-    /// cut as `gait average` cuts them (where the hip rises through its mean; at least 3
-    /// cycles), and the output says so. Writes MEAN.csv and MEAN.svg (every cycle and the
-    /// mean). C3D files are not read yet.
+    /// C3D: the side's HipAngles, KneeAngles and PelvisAngles (first component), cycles cut
+    /// at its "Foot Strike" events; the joint centres FEP, FEO and TIO give the thigh and
+    /// shank (median over frames), written with PROCESSING:Height (and Bodymass) to
+    /// MEAN.patient.toml. OpenSim: time, hip_flexion_<side> and knee_angle_<side> (and
+    /// pelvis_tilt, counted posterior-positive by OpenSim, which becomes the anterior
+    /// pelvic_tilt_deg); inDegrees=yes|no gives the unit; the knee's sign differs between
+    /// models (gait2392 flexion negative, Rajagopal positive) and is found from the data
+    /// unless --knee-sign says. A file without events is cut as `gait average` cuts (where the
+    /// hip rises through its mean), and the output says so. Writes MEAN.csv and MEAN.svg
+    /// (every cycle and the mean).
     Import {
-        /// The lab file (.mot or .sto).
-        file: PathBuf,
+        /// The lab files of one patient (.c3d, .mot, .sto): their cycles are pooled.
+        #[arg(required = true, num_args = 1..)]
+        files: Vec<PathBuf>,
         /// The gait table to write.
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
@@ -329,10 +333,14 @@ pub(super) struct PatientArgs {
     /// Measured shank (knee joint to ankle joint), mm.
     #[arg(long, value_name = "S")]
     shank_mm: Option<f64>,
-    /// The patient's gait table (CSV; see problems/gait/README.md). Default: the file's, else
-    /// the built-in normative table.
+    /// The patient's gait table (CSV; see problems/gait/README.md), or gait-lab files of one
+    /// patient (.c3d, .mot, .sto; repeat the flag to pool several trials, and give --side).
+    /// Default: the file's, else the built-in normative table.
     #[arg(long, value_name = "FILE")]
-    gait: Option<PathBuf>,
+    gait: Vec<PathBuf>,
+    /// The leg of the --gait lab files.
+    #[arg(long, value_enum)]
+    side: Option<SideArg>,
     /// What the table's hip flexion is measured against; "vertical" subtracts the table's
     /// pelvic tilt.
     #[arg(long, value_enum)]
@@ -352,6 +360,10 @@ impl PatientArgs {
             thigh_mm: self.thigh_mm,
             shank_mm: self.shank_mm,
             gait: self.gait.clone(),
+            side: self.side.map(|s| match s {
+                SideArg::Left => exosynth::gait::opensim::Side::Left,
+                SideArg::Right => exosynth::gait::opensim::Side::Right,
+            }),
             reference: self.thigh_reference.map(|r| match r {
                 Reference::Pelvis => ThighReference::Pelvis,
                 Reference::Vertical => ThighReference::Vertical,

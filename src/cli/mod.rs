@@ -115,13 +115,13 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
         Some(Command::Gait {
             command:
                 GaitCommand::Import {
-                    file,
+                    files,
                     output,
                     side,
                     knee_sign,
                     samples,
                 },
-        }) => gait_import(&file, &output, side, knee_sign, samples as usize).map(|()| Done::All),
+        }) => gait_import(&files, &output, side, knee_sign, samples as usize).map(|()| Done::All),
         Some(Command::Family {
             file,
             evaluations,
@@ -194,8 +194,16 @@ fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> St
             command.push_str(&format!(" {flag} {v}"));
         }
     }
-    if let Some(g) = &overrides.gait {
+    for g in &overrides.gait {
         command.push_str(&format!(" --gait {}", file_name(g)));
+    }
+    if let Some(side) = overrides.side {
+        let side = if side == exosynth::gait::opensim::Side::Left {
+            "left"
+        } else {
+            "right"
+        };
+        command.push_str(&format!(" --side {side}"));
     }
     if let Some(r) = overrides.reference {
         let r = if r == ThighReference::Vertical {
@@ -739,113 +747,63 @@ fn write_averaged(
     Ok(())
 }
 
-/// `gait import`: a lab file into a gait table.
+/// `gait import`: a patient's lab files into one gait table, and a patient file where the
+/// C3D files give the segments.
 fn gait_import(
-    file: &Path,
+    files: &[std::path::PathBuf],
     output: &Path,
     side: args::SideArg,
     knee_sign: args::KneeSignArg,
     samples: usize,
 ) -> Result<(), Error> {
-    use exosynth::gait::opensim::{KneeSign, Side, read_motion};
-    let ext = file
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    if ext != "mot" && ext != "sto" && ext != "c3d" {
-        return Err(exosynth::problem::ProblemError::new(
-            file,
-            None,
-            None,
-            format!("cannot import a .{ext} file: gait import reads C3D (.c3d) and OpenSim .mot and .sto files"),
-        )
-        .into());
-    }
+    use exosynth::gait::opensim::{KneeSign, Side};
     let (side, side_name) = match side {
         args::SideArg::Left => (Side::Left, "left"),
         args::SideArg::Right => (Side::Right, "right"),
     };
-    if ext == "c3d" {
-        return c3d_import(file, output, side, side_name, samples);
-    }
-    let text = read_text(file)?;
     let (knee, knee_name) = match knee_sign {
         args::KneeSignArg::Detect => (KneeSign::Detect, "detect"),
         args::KneeSignArg::Positive => (KneeSign::FlexionPositive, "positive"),
         args::KneeSignArg::Negative => (KneeSign::FlexionNegative, "negative"),
     };
-    let motion = read_motion(file, &text, side, knee)?;
-    for n in &motion.notes {
-        say!("{}: {n}", file_name(file));
-    }
-    say!(
-        "{}: no gait events in a motion file: cycles cut where the hip rises through its mean (as `gait average` does)",
-        file_name(file)
-    );
-    let command = format!(
-        "exosynth gait import {} -o {} --side {side_name} --knee-sign {knee_name} --samples {samples}",
-        file_name(file),
-        file_name(output)
-    );
-    write_average(&motion.recording, text.as_bytes(), command, output, samples)
-}
-
-/// `gait import` of a C3D trial: cycles cut at the side's foot strikes (or as `gait average`
-/// cuts them where the file has no events), and the patient's own segments and size.
-fn c3d_import(
-    file: &Path,
-    output: &Path,
-    side: exosynth::gait::opensim::Side,
-    side_name: &str,
-    samples: usize,
-) -> Result<(), Error> {
-    use exosynth::problem::ProblemError;
-    let bytes = exosynth::store::read(file)?;
-    let trial = exosynth::gait::c3d::read_c3d(file, &bytes, side)?;
-    let name = file_name(file);
-    let command = format!(
-        "exosynth gait import {name} -o {} --side {side_name} --samples {samples}",
-        file_name(output)
-    );
-    let avg = match &trial.foot_strikes {
-        Some(strikes) if strikes.len() >= 2 => {
-            say!(
-                "{name}: cycles cut at the {side_name} foot strikes ({} events)",
-                strikes.len()
-            );
-            exosynth::gait::recording::average_between(&trial.recording, strikes, samples, 1)?
-        }
-        Some(strikes) => {
-            return Err(ProblemError::new(
-                file,
+    for f in files {
+        if !exosynth::gait::lab::is_lab_file(f) {
+            return Err(exosynth::problem::ProblemError::new(
+                f,
                 None,
-                Some("EVENT"),
-                format!(
-                    "the {side_name} side has {} \"Foot Strike\" event{}: a cycle needs two",
-                    strikes.len(),
-                    if strikes.len() == 1 { "" } else { "s" }
-                ),
+                None,
+                "cannot import this file: gait import reads C3D (.c3d) and OpenSim .mot and .sto files",
             )
             .into());
         }
-        None => {
-            say!(
-                "{name}: no gait events: cycles cut where the hip rises through its mean (as `gait average` does)"
-            );
-            average(&trial.recording, samples)?
-        }
-    };
-    write_averaged(&avg, &bytes, command.clone(), output)?;
-    if let (Some(thigh), Some(shank)) = (trial.thigh_mm, trial.shank_mm) {
+    }
+    let lab = exosynth::gait::lab::import_lab(files, side, knee, samples)?;
+    for n in &lab.notes {
+        say!("{n}");
+    }
+    let names: Vec<String> = files.iter().map(|f| file_name(f)).collect();
+    let command = format!(
+        "exosynth gait import {} -o {} --side {side_name} --knee-sign {knee_name} --samples {samples}",
+        names.join(" "),
+        file_name(output)
+    );
+    // the provenance hashes every input file, in order
+    let mut source = Vec::new();
+    for f in files {
+        source.extend(exosynth::store::read(f)?);
+    }
+    write_averaged(&lab.averaged, &source, command.clone(), output)?;
+    if let Some((thigh, shank)) = lab.segments_mm {
         let patient = output.with_extension("patient.toml");
         let mut text = format!(
-            "# {}\n# the patient measured in {name}: joint centres FEP-FEO (thigh) and FEO-TIO (shank), median over frames\n[patient]\nthigh_mm = {thigh:.1}\nshank_mm = {shank:.1}\n",
-            Provenance::new(command, &bytes).line()
+            "# {}\n# the patient measured in {}: joint centres FEP-FEO (thigh) and FEO-TIO (shank), median over frames\n[patient]\nthigh_mm = {thigh:.1}\nshank_mm = {shank:.1}\n",
+            Provenance::new(command, &source).line(),
+            names.join(", ")
         );
-        if let Some(h) = trial.height_mm {
+        if let Some(h) = lab.height_mm {
             text.push_str(&format!("height_mm = {h:.1}   # PROCESSING:Height\n"));
         }
-        if let Some(m) = trial.mass_kg {
+        if let Some(m) = lab.mass_kg {
             text.push_str(&format!(
                 "# mass_kg = {m:.1}   # PROCESSING:Bodymass: for forces (design files and topology problems)\n"
             ));
@@ -853,12 +811,10 @@ fn c3d_import(
         text.push_str(&format!("gait = \"{}\"\n", file_name(output)));
         write_atomic(&patient, text.as_bytes())?;
         say!(
-            "{name}: thigh {thigh:.1} mm, shank {shank:.1} mm (joint centres){}{}; patient file {}",
-            trial
-                .height_mm
+            "thigh {thigh:.1} mm, shank {shank:.1} mm (joint centres){}{}; patient file {}",
+            lab.height_mm
                 .map_or(String::new(), |h| format!(", height {h:.0} mm")),
-            trial
-                .mass_kg
+            lab.mass_kg
                 .map_or(String::new(), |m| format!(", body mass {m:.1} kg")),
             patient.display()
         );

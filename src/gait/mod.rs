@@ -2,6 +2,7 @@
 //! gait module knows nothing of linkages.
 
 pub mod c3d;
+pub mod lab;
 pub mod opensim;
 mod patient;
 pub mod recording;

@@ -245,6 +245,24 @@ fn period_samples(x: &[f64]) -> Option<usize> {
 /// assert!(average(&rec, 50).unwrap_err().to_string().contains("r.csv"));
 /// ```
 pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemError> {
+    average_between(rec, &hip_cuts(rec)?, samples, 3)
+}
+
+/// Where a recording's cycles are cut when it has no gait events: each time the hip,
+/// smoothed over an eighth of a stride, rises through its mean flexion (s). Refuses, naming
+/// the file, a recording with too few valid samples or no periodic stride.
+///
+/// ```
+/// use exosynth::gait::recording::{hip_cuts, Recording};
+/// let mut text = String::from("time_s,hip_deg,knee_deg\n");
+/// for i in 0..500 {
+///     let t = i as f64 * 0.01;
+///     text += &format!("{t},{},1\n", (std::f64::consts::TAU * t).sin());
+/// }
+/// let cuts = hip_cuts(&Recording::parse("r.csv", &text).unwrap()).unwrap();
+/// assert_eq!(cuts.len(), 4); // 1, 2, 3 and 4 s
+/// ```
+pub fn hip_cuts(rec: &Recording) -> Result<Vec<f64>, ProblemError> {
     let err = |reason: String| ProblemError::new(&rec.source, None, None, reason);
     let n = rec.time_s.len();
     for (name, v) in [("hip_deg", &rec.hip_deg), ("knee_deg", &rec.knee_deg)] {
@@ -293,7 +311,7 @@ pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemE
             armed = false;
         }
     }
-    average_between(rec, &crossings, samples, 3)
+    Ok(crossings)
 }
 
 /// Averages the cycles between consecutive cut times (s) -- the hip's rises through its mean,
@@ -319,30 +337,16 @@ pub fn average_between(
     samples: usize,
     min_cycles: usize,
 ) -> Result<AveragedGait, ProblemError> {
-    let err = |reason: String| ProblemError::new(&rec.source, None, None, reason);
+    pool(&rec.source, cycles(rec, cuts, samples), samples, min_cycles)
+}
+
+/// Every cycle between consecutive cut times, resampled at `samples` phases (none dropped).
+pub fn cycles(rec: &Recording, cuts: &[f64], samples: usize) -> Vec<Stride> {
     let time = &rec.time_s;
     let hip = fill_missing(time, &rec.hip_deg);
     let knee = fill_missing(time, &rec.knee_deg);
     let tilt = rec.pelvic_tilt_deg.as_ref().map(|v| fill_missing(time, v));
-    let crossings = cuts;
-    let mut durations: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
-    let found = durations.len();
-    if found < min_cycles.max(1) {
-        return Err(err(format!(
-            "found {found} whole gait cycle{} in the recording; at least {} {} needed",
-            if found == 1 { "" } else { "s" },
-            min_cycles.max(1),
-            if min_cycles > 1 { "are" } else { "is" }
-        )));
-    }
-    durations.sort_by(f64::total_cmp);
-    let median = durations[found / 2];
-    let strides: Vec<Stride> = crossings
-        .windows(2)
-        .filter(|w| {
-            let d = w[1] - w[0];
-            (0.7 * median..=1.3 * median).contains(&d)
-        })
+    cuts.windows(2)
         .map(|w| {
             let duration = w[1] - w[0];
             let at = |v: &[f64]| -> Vec<f64> {
@@ -358,16 +362,46 @@ pub fn average_between(
                 pelvic_tilt_deg: tilt.as_ref().map(|v| at(v)),
             }
         })
-        .collect();
-    if strides.len() < min_cycles.max(1) {
+        .collect()
+}
+
+/// The mean cycle of strides (from one recording or pooled from several), those more than
+/// 30 % off the median duration left out; `source` names the table and the refusal of fewer
+/// than `min_cycles` strides. The pelvic tilt is averaged where every stride has it.
+pub fn pool(
+    source: &Path,
+    all: Vec<Stride>,
+    samples: usize,
+    min_cycles: usize,
+) -> Result<AveragedGait, ProblemError> {
+    let err = |reason: String| ProblemError::new(source, None, None, reason);
+    let found = all.len();
+    let need = min_cycles.max(1);
+    if found < need {
         return Err(err(format!(
-            "only {} gait cycles have a regular duration (within 30 % of the median {median:.3} s); at least {} needed",
-            strides.len(),
-            min_cycles.max(1)
+            "found {found} whole gait cycle{} in the recording; at least {need} {} needed",
+            if found == 1 { "" } else { "s" },
+            if need > 1 { "are" } else { "is" }
         )));
     }
+    let mut durations: Vec<f64> = all.iter().map(|s| s.duration_s).collect();
+    durations.sort_by(f64::total_cmp);
+    let median = durations[found / 2];
+    let regular = |s: &Stride| (0.7 * median..=1.3 * median).contains(&s.duration_s);
+    let dropped = all
+        .iter()
+        .filter(|s| !regular(s))
+        .map(|s| (s.start_s, s.duration_s))
+        .collect();
+    let strides: Vec<Stride> = all.into_iter().filter(|s| regular(s)).collect();
+    if strides.len() < need {
+        return Err(err(format!(
+            "only {} gait cycles have a regular duration (within 30 % of the median {median:.3} s); at least {need} needed",
+            strides.len()
+        )));
+    }
+    let c = strides.len() as f64;
     let mean_sd = |pick: fn(&Stride) -> &Vec<f64>| -> (Vec<f64>, Vec<f64>) {
-        let c = strides.len() as f64;
         (0..samples)
             .map(|k| {
                 let mean = strides.iter().map(|s| pick(s)[k]).sum::<f64>() / c;
@@ -375,27 +409,29 @@ pub fn average_between(
                     .iter()
                     .map(|s| (pick(s)[k] - mean).powi(2))
                     .sum::<f64>()
-                    / (c - 1.0);
+                    / (c - 1.0).max(1.0);
                 (mean, var.sqrt())
             })
             .unzip()
     };
     let (hip_mean, hip_sd) = mean_sd(|s| &s.hip_deg);
-    let tilt_mean = tilt.as_ref().map(|_| {
-        let c = strides.len() as f64;
-        (0..samples)
-            .map(|k| {
-                strides
-                    .iter()
-                    .filter_map(|s| s.pelvic_tilt_deg.as_ref().map(|v| v[k]))
-                    .sum::<f64>()
-                    / c
-            })
-            .collect()
-    });
     let (knee_mean, knee_sd) = mean_sd(|s| &s.knee_deg);
+    let tilt_mean = strides
+        .iter()
+        .all(|s| s.pelvic_tilt_deg.is_some())
+        .then(|| {
+            (0..samples)
+                .map(|k| {
+                    strides
+                        .iter()
+                        .filter_map(|s| s.pelvic_tilt_deg.as_ref().map(|v| v[k]))
+                        .sum::<f64>()
+                        / c
+                })
+                .collect()
+        });
     let table = GaitTable {
-        source: rec.source.clone(),
+        source: source.to_path_buf(),
         phase: (0..samples).map(|k| k as f64 / samples as f64).collect(),
         hip_deg: hip_mean,
         knee_deg: knee_mean,
@@ -403,11 +439,6 @@ pub fn average_between(
         knee_spread_deg: Some(knee_sd),
         pelvic_tilt_deg: tilt_mean,
     };
-    let dropped = crossings
-        .windows(2)
-        .map(|w| (w[0], w[1] - w[0]))
-        .filter(|(_, d)| !(0.7 * median..=1.3 * median).contains(d))
-        .collect();
     Ok(AveragedGait {
         table,
         rejected: found - strides.len(),

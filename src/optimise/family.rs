@@ -8,7 +8,7 @@ use crate::Error;
 use crate::fit::{Metrics, QuickFit, Rank, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
-use crate::problem::{Dimension, Family, GaitSource, PARAMETERS, ProblemError, SweepPatient};
+use crate::problem::{Dimension, Family, PARAMETERS, ProblemError, SweepPatient};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
@@ -224,7 +224,7 @@ fn search_family(
     let mut targets: Vec<Target> = Vec::new();
     for (pat, size) in family.patients.iter().zip(&family.sizes) {
         let gait = match &pat.gait {
-            Some(g) => GaitSource::File(g.clone()),
+            Some(g) => g.clone(),
             None => p.patient.gait.clone(),
         };
         let table = gait.load()?;

@@ -24,8 +24,8 @@ pub struct SweepPatient {
     pub thigh_mm: Option<f64>,
     /// Measured shank, mm.
     pub shank_mm: Option<f64>,
-    /// The patient's own gait table.
-    pub gait: Option<PathBuf>,
+    /// The patient's own gait: a table, or gait-lab files of one side.
+    pub gait: Option<super::GaitSource>,
 }
 
 #[derive(Deserialize)]
@@ -52,11 +52,12 @@ fn read_patients(file: &Path) -> Result<Vec<SweepPatient>, ProblemError> {
     let col = |n: &str| headers.iter().position(|h| h == n);
     let id =
         col("id").ok_or_else(|| ProblemError::new(file, Some(1), Some("id"), "no id column"))?;
-    let (h, t, s, g) = (
+    let (h, t, s, g, side) = (
         col("height_mm"),
         col("thigh_mm"),
         col("shank_mm"),
         col("gait_file"),
+        col("side"),
     );
     if h.is_none() && (t.is_none() || s.is_none()) {
         return Err(ProblemError::new(
@@ -114,21 +115,69 @@ fn read_patients(file: &Path) -> Result<Vec<SweepPatient>, ProblemError> {
             height_mm: number(h, "height_mm")?,
             thigh_mm: number(t, "thigh_mm")?,
             shank_mm: number(s, "shank_mm")?,
-            gait: cell(g).map(|v| file.parent().unwrap_or(Path::new("")).join(v)),
+            gait: None,
         };
         crate::gait::Patient::new(file, patient.height_mm, patient.thigh_mm, patient.shank_mm)
             .map_err(|e| ProblemError { line, ..e })?;
-        if let Some(g) = &patient.gait
-            && !g.is_file()
-        {
+        // several lab trials of one patient are separated by ';'
+        let files: Vec<PathBuf> = cell(g)
+            .map(|v| {
+                v.split(';')
+                    .map(str::trim)
+                    .filter(|f| !f.is_empty())
+                    .map(|f| file.parent().unwrap_or(Path::new("")).join(f))
+                    .collect()
+            })
+            .unwrap_or_default();
+        if let Some(missing) = files.iter().find(|f| !f.is_file()) {
             return Err(ProblemError::new(
                 file,
                 line,
                 Some("gait_file"),
-                format!("no such gait file: {}", g.display()),
+                format!("no such gait file: {}", missing.display()),
             ));
         }
-        out.push(patient);
+        let side_value = match cell(side) {
+            None => None,
+            Some("left") => Some(crate::gait::opensim::Side::Left),
+            Some("right") => Some(crate::gait::opensim::Side::Right),
+            Some(other) => {
+                return Err(ProblemError::new(
+                    file,
+                    line,
+                    Some("side"),
+                    format!("\"left\" or \"right\", got {other:?}"),
+                ));
+            }
+        };
+        let gait = match (files.is_empty(), side_value) {
+            (true, None) => None,
+            (true, Some(_)) => {
+                return Err(ProblemError::new(
+                    file,
+                    line,
+                    Some("side"),
+                    "a side without gait-lab files in gait_file",
+                ));
+            }
+            (false, side) => Some(
+                super::GaitSource::of_files(files, side)
+                    .map_err(|reason| ProblemError::new(file, line, Some("gait_file"), reason))?,
+            ),
+        };
+        // a lab import is checked now, before any job starts, as a table is read
+        if let Some(lab @ super::GaitSource::Lab { .. }) = &gait {
+            lab.load().map_err(|e| ProblemError {
+                reason: format!(
+                    "{} (patient {}, line {})",
+                    e.reason,
+                    patient.id,
+                    line.unwrap_or(0)
+                ),
+                ..e
+            })?;
+        }
+        out.push(SweepPatient { gait, ..patient });
     }
     if out.is_empty() {
         return Err(ProblemError::new(
@@ -189,7 +238,11 @@ pub(crate) fn patients_of(
             let path = dir.join(c.get_ref());
             inputs.push(path.clone());
             let list = read_patients(&path)?;
-            inputs.extend(list.iter().filter_map(|p| p.gait.clone()));
+            inputs.extend(list.iter().flat_map(|p| match &p.gait {
+                Some(super::GaitSource::File(f)) => vec![f.clone()],
+                Some(super::GaitSource::Lab { files, .. }) => files.clone(),
+                _ => Vec::new(),
+            }));
             list
         }
         _ => {

@@ -17,7 +17,7 @@
 //! offset_B_deg = 0.0  # optional, as are offset_C_deg and offset_G_deg
 //! ```
 
-use super::{GaitSource, PatientSpec, ProblemError, line_of, toml_error};
+use super::{PatientSpec, ProblemError, line_of, toml_error};
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
 use crate::linkage::leg::{Forward, LegDesign};
@@ -58,7 +58,8 @@ struct RawPatient {
     height_mm: Option<Spanned<f64>>,
     thigh_mm: Option<Spanned<f64>>,
     shank_mm: Option<Spanned<f64>>,
-    gait: Option<Spanned<String>>,
+    gait: Option<Spanned<toml::Value>>,
+    side: Option<Spanned<String>>,
     thigh_reference: Option<Spanned<String>>,
     mass_kg: Option<Spanned<f64>>,
 }
@@ -238,11 +239,8 @@ fn parse_patient(file: &Path, text: &str, raw: &RawPatient) -> Result<PatientSpe
         height_mm: value(&raw.height_mm),
         thigh_mm: value(&raw.thigh_mm),
         shank_mm: value(&raw.shank_mm),
-        gait: match &raw.gait {
-            None => GaitSource::Normative,
-            // A gait file is found relative to the problem file, wherever it is run from.
-            Some(g) => GaitSource::File(file.parent().unwrap_or(Path::new("")).join(g.get_ref())),
-        },
+        // A gait file is found relative to the problem file, wherever it is run from.
+        gait: super::sections::Ctx { file, text }.gait(&raw.gait, &raw.side, "patient")?,
         reference: match &raw.thigh_reference {
             None => ThighReference::Pelvis,
             Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {

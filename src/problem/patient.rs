@@ -1,7 +1,12 @@
 //! A patient as a problem file or the command line describes one, resolved into the target.
 
 use super::ProblemError;
+use crate::gait::opensim::Side;
 use crate::gait::{GaitTable, Patient, Target, ThighReference};
+
+/// Phases per cycle of a table imported from gait-lab files named in a problem (as `gait
+/// import` writes by default).
+pub const LAB_SAMPLES: usize = 50;
 use std::path::PathBuf;
 
 /// Where a patient's gait table comes from.
@@ -16,6 +21,14 @@ pub enum GaitSource {
     Normative,
     /// A gait table file.
     File(PathBuf),
+    /// A patient's gait-lab files (C3D, OpenSim), one side, imported and pooled into a table
+    /// (see [`crate::gait::lab`]).
+    Lab {
+        /// The files.
+        files: Vec<PathBuf>,
+        /// Which leg.
+        side: Side,
+    },
 }
 
 impl GaitSource {
@@ -29,6 +42,49 @@ impl GaitSource {
         match self {
             GaitSource::Normative => "built-in normative table".into(),
             GaitSource::File(p) => p.display().to_string(),
+            GaitSource::Lab { files, side } => {
+                let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+                format!(
+                    "{} ({} side)",
+                    names.join(", "),
+                    if *side == Side::Left { "left" } else { "right" }
+                )
+            }
+        }
+    }
+
+    /// The source of `files`: one gait table, or gait-lab files of one `side` (which they
+    /// then need). The reason is for the caller to place.
+    ///
+    /// ```
+    /// use exosynth::problem::GaitSource;
+    /// use exosynth::gait::opensim::Side;
+    /// assert!(matches!(GaitSource::of_files(vec!["g.csv".into()], None), Ok(GaitSource::File(_))));
+    /// assert!(GaitSource::of_files(vec!["t.c3d".into()], None).unwrap_err().contains("side"));
+    /// let lab = GaitSource::of_files(vec!["a.c3d".into(), "b.mot".into()], Some(Side::Left)).unwrap();
+    /// assert!(matches!(lab, GaitSource::Lab { .. }));
+    /// ```
+    pub fn of_files(files: Vec<PathBuf>, side: Option<Side>) -> Result<GaitSource, String> {
+        let lab = files
+            .iter()
+            .filter(|f| crate::gait::lab::is_lab_file(f))
+            .count();
+        match (files.len(), lab, side) {
+            (0, _, _) => Err("no gait file named".into()),
+            (1, 0, None) => Ok(GaitSource::File(
+                files.into_iter().next().unwrap_or_default(),
+            )),
+            (_, 0, Some(_)) => {
+                Err("`side` is for gait-lab files (.c3d, .mot, .sto), not gait tables".into())
+            }
+            (n, 0, None) => Err(format!(
+                "{n} gait tables: give one (several files pool gait-lab trials only)"
+            )),
+            (n, l, _) if l < n => Err(
+                "mixes gait tables and gait-lab files: give one table, or lab files only".into(),
+            ),
+            (_, _, None) => Err("gait-lab files need a `side`: \"left\" or \"right\"".into()),
+            (_, _, Some(side)) => Ok(GaitSource::Lab { files, side }),
         }
     }
 
@@ -45,6 +101,15 @@ impl GaitSource {
                 GaitTable::parse("built-in normative gait", crate::gait::NORMATIVE_CSV)
             }
             GaitSource::File(p) => GaitTable::from_path(p),
+            GaitSource::Lab { files, side } => {
+                let lab = crate::gait::lab::import_lab(
+                    files,
+                    *side,
+                    crate::gait::opensim::KneeSign::Detect,
+                    LAB_SAMPLES,
+                )?;
+                Ok(lab.averaged.table)
+            }
         }
     }
 }

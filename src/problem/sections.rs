@@ -21,7 +21,8 @@ pub(super) struct RawPatientSection {
     height_mm: Option<Spanned<f64>>,
     thigh_mm: Option<Spanned<f64>>,
     shank_mm: Option<Spanned<f64>>,
-    gait: Option<Spanned<String>>,
+    gait: Option<Spanned<toml::Value>>,
+    side: Option<Spanned<String>>,
     thigh_reference: Option<Spanned<String>>,
     mass_kg: Option<Spanned<f64>>,
 }
@@ -378,6 +379,59 @@ impl Ctx<'_> {
         })
     }
 
+    /// `[patient] gait` and `side`: one gait table, or gait-lab files (a name or a list of
+    /// names, found from the problem file's folder) of one side; the normative table without
+    /// either.
+    pub(super) fn gait(
+        &self,
+        gait: &Option<Spanned<toml::Value>>,
+        side: &Option<Spanned<String>>,
+        section: &str,
+    ) -> Result<GaitSource, ProblemError> {
+        let folder = self.file.parent().unwrap_or(Path::new(""));
+        let key = format!("{section}.gait");
+        let side_value = match side {
+            None => None,
+            Some(s) => Some(match s.get_ref().as_str() {
+                "left" => crate::gait::opensim::Side::Left,
+                "right" => crate::gait::opensim::Side::Right,
+                other => {
+                    return Err(self.err(
+                        s.span(),
+                        &format!("{section}.side"),
+                        format!("\"left\" or \"right\", got {other:?}"),
+                    ));
+                }
+            }),
+        };
+        let Some(g) = gait else {
+            return match side {
+                Some(s) => Err(self.err(
+                    s.span(),
+                    &format!("{section}.side"),
+                    "a side without gait-lab files in `gait`".into(),
+                )),
+                None => Ok(GaitSource::Normative),
+            };
+        };
+        let names: Vec<String> = match g.get_ref() {
+            toml::Value::String(n) => vec![n.clone()],
+            toml::Value::Array(a) if a.iter().all(|v| v.is_str()) => a
+                .iter()
+                .filter_map(|v| v.as_str().map(String::from))
+                .collect(),
+            other => {
+                return Err(self.err(
+                    g.span(),
+                    &key,
+                    format!("a file name, or a list of gait-lab file names, got {other}"),
+                ));
+            }
+        };
+        GaitSource::of_files(names.iter().map(|n| folder.join(n)).collect(), side_value)
+            .map_err(|reason| self.err(g.span(), &key, reason))
+    }
+
     /// `[patient]`, resolved now so that bad sizes fail before any search.
     pub(super) fn patient(&self, p: &RawPatientSection) -> Result<PatientSpec, ProblemError> {
         let value = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| *v.get_ref());
@@ -386,15 +440,7 @@ impl Ctx<'_> {
             height_mm: value(&p.height_mm),
             thigh_mm: value(&p.thigh_mm),
             shank_mm: value(&p.shank_mm),
-            gait: match &p.gait {
-                None => GaitSource::Normative,
-                Some(g) => GaitSource::File(
-                    self.file
-                        .parent()
-                        .unwrap_or(Path::new(""))
-                        .join(g.get_ref()),
-                ),
-            },
+            gait: self.gait(&p.gait, &p.side, "patient")?,
             reference: match &p.thigh_reference {
                 None => ThighReference::Pelvis,
                 Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {

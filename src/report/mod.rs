@@ -92,5 +92,12 @@ fn copy_gait(
             files.push(ResultFile::new("gait.csv", crate::store::read(p)?));
             Ok(Some("gait.csv"))
         }
+        // lab files: the table imported from them, so that the folder re-checks on its own
+        lab @ crate::problem::GaitSource::Lab { .. } => {
+            let table = lab.load()?;
+            let note = format!("imported from {}", lab.describe());
+            files.push(ResultFile::new("gait.csv", table.to_csv(&[&note])));
+            Ok(Some("gait.csv"))
+        }
     }
 }

@@ -4,9 +4,9 @@
 use crate::fit::Constraints;
 use crate::problem::cohort::{RawPatients, patients_of};
 use crate::problem::{
-    Budget, GaitSource, Goal, MechanismProblem, PatientSpec, ProblemError, SweepPatient,
-    SynthesisProblem, line_of, names_topology, parse_mechanism_problem, parse_synthesis_problem,
-    read_text, toml_error,
+    Budget, Goal, MechanismProblem, PatientSpec, ProblemError, SweepPatient, SynthesisProblem,
+    line_of, names_topology, parse_mechanism_problem, parse_synthesis_problem, read_text,
+    toml_error,
 };
 use serde::Deserialize;
 use std::collections::BTreeSet;
@@ -168,7 +168,7 @@ impl Sweep {
             patient.thigh_mm = job.patient.thigh_mm;
             patient.shank_mm = job.patient.shank_mm;
             if let Some(g) = &job.patient.gait {
-                patient.gait = GaitSource::File(g.clone());
+                patient.gait = g.clone();
             }
         }
         p.budget_mut().seed = job.seed;
