@@ -675,3 +675,67 @@ fn a_patient_list_may_point_at_the_labs_files() {
         assert!(e.to_string().contains(fragment), "{csv}: {e}");
     }
 }
+
+#[test]
+fn optimise_takes_the_patient_from_the_command_line_lab_files_included() {
+    let dir = lab_folder();
+    let o = exosynth(
+        dir.path(),
+        &[
+            "optimise",
+            "leg-synthesis.toml",
+            "--evaluations",
+            "3000",
+            "--quiet",
+            "--thigh-mm",
+            "432.1",
+            "--shank-mm",
+            "421.7",
+            "--gait",
+            "t1.c3d",
+            "--gait",
+            "t2.c3d",
+            "--side",
+            "left",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.path().join("results/leg-synthesis");
+    let design = std::fs::read_to_string(out.join("design-1.toml")).unwrap();
+    assert!(
+        design.contains("thigh_mm = 432.1") && design.contains("shank_mm = 421.7"),
+        "{design}"
+    );
+    assert!(
+        design.contains("--gait t1.c3d --gait t2.c3d --side left"),
+        "{design}"
+    );
+    // the folder holds the imported table, and re-checks on its own
+    let gait = std::fs::read_to_string(out.join("gait.csv")).unwrap();
+    assert!(gait.contains("imported from"), "{gait}");
+    let o = exosynth(dir.path(), &["verify", "results/leg-synthesis"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    // a patient the modules cannot hold
+    let o = exosynth(
+        dir.path(),
+        &[
+            "optimise",
+            "leg-synthesis.toml",
+            "--evaluations",
+            "3000",
+            "--thigh-mm",
+            "590",
+            "--shank-mm",
+            "560",
+            "--out",
+            "out",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("modules.AF") && err.contains("cannot hold"),
+        "{err}"
+    );
+    assert!(!dir.path().join("out").exists());
+}

@@ -102,6 +102,10 @@ pub(super) enum Command {
         /// Print nothing but errors.
         #[arg(long)]
         quiet: bool,
+        /// The patient to design for, instead of the file's (any size flag replaces all of
+        /// the file's sizes; the modules' ranges must hold the patient).
+        #[command(flatten)]
+        patient: PatientArgs,
     },
     /// Run a synthesis problem for many patients (and variants and seeds), overnight-safe.
     ///

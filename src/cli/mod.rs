@@ -95,7 +95,15 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             evaluations,
             out,
             quiet,
-        }) => optimise_command(&file, json, seed, evaluations, &out, quiet).map(|()| Done::All),
+            patient,
+        }) => {
+            let run = RunFlags {
+                seed,
+                evaluations,
+                patient: patient.overrides(),
+            };
+            optimise_command(&file, json, &run, &out, quiet).map(|()| Done::All)
+        }
         Some(Command::Sweep {
             file,
             resume,
@@ -184,7 +192,16 @@ fn file_name(path: &Path) -> String {
 
 /// The command line that reproduces an `analyse` run, for its result files.
 fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> String {
-    let mut command = format!("exosynth analyse {} --samples {samples}", file_name(file));
+    format!(
+        "exosynth analyse {} --samples {samples}{}",
+        file_name(file),
+        patient_flags(overrides)
+    )
+}
+
+/// The patient flags of a command line, as they were given.
+fn patient_flags(overrides: &PatientOverrides) -> String {
+    let mut command = String::new();
     for (flag, v) in [
         ("--height-mm", overrides.height_mm),
         ("--thigh-mm", overrides.thigh_mm),
@@ -252,27 +269,43 @@ fn analyse(
     Ok(())
 }
 
+/// What the command line changes in a problem: its seed, its budget and its patient.
+struct RunFlags {
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+    patient: PatientOverrides,
+}
+
 fn optimise_command(
     file: &Path,
     json: bool,
-    seed: Option<u64>,
-    evaluations: Option<u64>,
+    run: &RunFlags,
     out: &Path,
     quiet: bool,
 ) -> Result<(), Error> {
     let text = read_text(file)?;
     if exosynth::problem::names_topology(&text) {
-        return mechanism_command(file, &text, json, seed, evaluations, out, quiet);
+        return mechanism_command(file, &text, json, run, out, quiet);
     }
     let mut problem = parse_synthesis_problem(file, &text)?;
-    if let Some(s) = seed {
+    if let Some(s) = run.seed {
         problem.budget.seed = s;
     }
-    if let Some(e) = evaluations {
+    if let Some(e) = run.evaluations {
         problem.budget.evaluations = e;
     }
+    if let Some(spec) = run.patient.apply(Some(&problem.patient))?
+        && !run.patient.is_empty()
+    {
+        exosynth::problem::modules_hold(
+            &spec,
+            ("modules.AF", problem.femur_range_mm),
+            ("modules.FM", problem.tibia_range_mm),
+        )?;
+        problem.patient = spec;
+    }
     let target = problem.patient.target()?;
-    let provenance = Provenance::new(optimise_line(file, seed, evaluations), text.as_bytes());
+    let provenance = Provenance::new(optimise_line(file, run), text.as_bytes());
     let started = Instant::now();
     let outcome = counted(
         problem.budget.evaluations,
@@ -311,14 +344,15 @@ fn optimise_command(
 }
 
 /// The command that reproduces an `optimise` run, for its result files.
-fn optimise_line(file: &Path, seed: Option<u64>, evaluations: Option<u64>) -> String {
+fn optimise_line(file: &Path, run: &RunFlags) -> String {
     let mut command = format!("exosynth optimise {}", file_name(file));
-    if let Some(s) = seed {
+    if let Some(s) = run.seed {
         command.push_str(&format!(" --seed {s}"));
     }
-    if let Some(e) = evaluations {
+    if let Some(e) = run.evaluations {
         command.push_str(&format!(" --evaluations {e}"));
     }
+    command.push_str(&patient_flags(&run.patient));
     command
 }
 
@@ -404,7 +438,12 @@ fn pareto_command(
     };
     let target = patient.target()?;
     let runs = 1 + levels.map_or(exosynth::optimise::DEFAULT_LEVELS.len(), <[f64]>::len);
-    let mut command = optimise_line(file, seed, evaluations).replacen("optimise", "pareto", 1);
+    let run = RunFlags {
+        seed,
+        evaluations,
+        patient: PatientOverrides::default(),
+    };
+    let mut command = optimise_line(file, &run).replacen("optimise", "pareto", 1);
     if let Some(l) = levels {
         let l: Vec<String> = l.iter().map(|v| v.to_string()).collect();
         command.push_str(&format!(" --levels {}", l.join(",")));
@@ -454,17 +493,35 @@ fn mechanism_command(
     file: &Path,
     text: &str,
     json: bool,
-    seed: Option<u64>,
-    evaluations: Option<u64>,
+    run: &RunFlags,
     out: &Path,
     quiet: bool,
 ) -> Result<(), Error> {
-    let problem = mechanism_problem(file, text, seed, evaluations)?;
+    let mut problem = mechanism_problem(file, text, run.seed, run.evaluations)?;
+    if let exosynth::problem::Goal::Leg {
+        patient,
+        femur_range_mm,
+        tibia_range_mm,
+        ..
+    } = &mut problem.goal
+        && !run.patient.is_empty()
+        && let Some(spec) = run.patient.apply(Some(patient))?
+    {
+        let names = problem.topology.roles.map(|r| {
+            (
+                format!("modules.{}", problem.topology.dimensions[r.femur].0),
+                format!("modules.{}", problem.topology.dimensions[r.tibia].0),
+            )
+        });
+        let (f, t) = names.unwrap_or_default();
+        exosynth::problem::modules_hold(&spec, (&f, *femur_range_mm), (&t, *tibia_range_mm))?;
+        *patient = spec;
+    }
     let target = match &problem.goal {
         exosynth::problem::Goal::Leg { patient, .. } => Some(patient.target()?),
         exosynth::problem::Goal::Points { .. } => None,
     };
-    let provenance = Provenance::new(optimise_line(file, seed, evaluations), text.as_bytes());
+    let provenance = Provenance::new(optimise_line(file, run), text.as_bytes());
     let started = Instant::now();
     let outcome = counted(
         problem.budget.evaluations,

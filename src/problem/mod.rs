@@ -21,7 +21,7 @@ pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use mechanism::{Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem};
 pub use mechanism_design::{DesignGoal, MechanismDesign, parse_mechanism_design};
-pub use patient::{GaitSource, PatientSpec};
+pub use patient::{GaitSource, LAB_SAMPLES, PatientSpec, modules_hold};
 pub use seeds::{SeedDesign, SeedDesigns};
 pub use synthesis::{
     Budget, Dimension, ModeChoice, PARAMETERS, ScaledSeed, SynthesisProblem,

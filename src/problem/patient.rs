@@ -108,7 +108,9 @@ impl GaitSource {
                     crate::gait::opensim::KneeSign::Detect,
                     LAB_SAMPLES,
                 )?;
-                Ok(lab.averaged.table)
+                // as the CSV a results folder keeps, so that the folder re-checks exactly
+                let text = lab.averaged.table.to_csv(&[]);
+                GaitTable::parse(&lab.averaged.table.source, &text)
             }
         }
     }
@@ -171,4 +173,39 @@ impl PatientSpec {
     pub fn target(&self) -> Result<Target, ProblemError> {
         Target::new(self.patient()?, &self.gait.load()?, self.reference)
     }
+}
+
+/// Checks that the femur and tibia modules' ranges hold a patient's thigh and shank; the
+/// refusal names `source` and the module (`modules.AF`, say, by the names given).
+///
+/// ```
+/// use exosynth::problem::{GaitSource, PatientSpec, modules_hold};
+/// use exosynth::gait::ThighReference;
+/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(2100.0), thigh_mm: None,
+///     shank_mm: None, gait: GaitSource::Normative, reference: ThighReference::Pelvis };
+/// let e = modules_hold(&spec, ("modules.AF", (350.0, 500.0)), ("modules.FM", (350.0, 550.0))).unwrap_err();
+/// assert!(e.to_string().contains("cannot hold the patient's thigh"));
+/// ```
+pub fn modules_hold(
+    spec: &PatientSpec,
+    femur: (&str, (f64, f64)),
+    tibia: (&str, (f64, f64)),
+) -> Result<(), ProblemError> {
+    let sizes = spec.patient()?;
+    for ((key, (lo, hi)), need, what) in [
+        (femur, sizes.thigh_mm, "thigh"),
+        (tibia, sizes.shank_mm, "shank"),
+    ] {
+        if !(lo..=hi).contains(&need) {
+            return Err(ProblemError::new(
+                &spec.source,
+                None,
+                Some(key),
+                format!(
+                    "the module's range [{lo}, {hi}] mm cannot hold the patient's {what} of {need} mm"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
