@@ -1,6 +1,9 @@
 //! Gait targets and fit metrics, checked against hand calculations, closed forms and
 //! synthetic data whose answer is known.
 
+mod common;
+use common::Rng;
+
 use exosynth::fit::{best_phase, evaluate, rms_difference, shape_distance};
 use exosynth::gait::recording::{Recording, average};
 use exosynth::gait::{GaitTable, Patient, PeriodicSpline, Target, ThighReference, ankle_position};
@@ -276,20 +279,6 @@ fn shape_of_concentric_circles_is_their_gap() {
 
 /// A small deterministic generator (SplitMix64), so the synthetic recording is the same on
 /// every machine.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.next().max(1e-300), self.next());
-        (-2.0 * u.ln()).sqrt() * (TAU * v).cos()
-    }
-}
 
 #[test]
 fn a_noisy_recording_averages_back_to_its_generating_cycle() {

@@ -3,25 +3,12 @@
 //! recovers the cycle, the unit and knee-sign conventions give one table, and bad files are
 //! refused naming file and label.
 
+mod common;
+use common::Rng;
+
 use exosynth::gait::GaitTable;
-use std::f64::consts::TAU;
 use std::path::Path;
 use std::process::{Command, Output};
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.next().max(1e-300), self.next());
-        (-2.0 * u.ln()).sqrt() * (TAU * v).cos()
-    }
-}
 
 fn normative() -> GaitTable {
     GaitTable::parse("normative.csv", exosynth::gait::NORMATIVE_CSV).unwrap()

@@ -115,13 +115,36 @@ fn plane_axes<'a, 'b>(
     caption: &str,
     xs: (f64, f64),
     ys: (f64, f64),
+    descs: (&str, &str),
+) -> Result<Chart<'a, 'b>, PlotError> {
+    let style = AxesStyle {
+        caption_font: 18,
+        label_area: (LABEL_H as u32, LABEL_W as u32),
+    };
+    styled_axes(root, caption, style, xs, ys, descs)
+}
+
+/// The caption's font size and the label areas (below, left) of a chart's axes.
+#[derive(Clone, Copy)]
+struct AxesStyle {
+    caption_font: u32,
+    label_area: (u32, u32),
+}
+
+/// Captioned axes with their mesh and descriptions: the one way every chart draws them.
+fn styled_axes<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    style: AxesStyle,
+    xs: (f64, f64),
+    ys: (f64, f64),
     (x_desc, y_desc): (&str, &str),
 ) -> Result<Chart<'a, 'b>, PlotError> {
     let mut chart = ChartBuilder::on(root)
-        .caption(caption, ("sans-serif", 18))
+        .caption(caption, ("sans-serif", style.caption_font))
         .margin(16)
-        .x_label_area_size(LABEL_H as u32)
-        .y_label_area_size(LABEL_W as u32)
+        .x_label_area_size(style.label_area.0)
+        .y_label_area_size(style.label_area.1)
         .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
         .map_err(plot_err)?;
     chart
@@ -180,21 +203,11 @@ fn axes<'a, 'b>(
     xs: (f64, f64),
     ys: (f64, f64),
 ) -> Result<Chart<'a, 'b>, PlotError> {
-    let mut chart = ChartBuilder::on(root)
-        .caption(caption, ("sans-serif", 20))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(72)
-        .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-        .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(plot_err)?;
-    Ok(chart)
+    let style = AxesStyle {
+        caption_font: 20,
+        label_area: (48, 72),
+    };
+    styled_axes(root, caption, style, xs, ys, (x_desc, y_desc))
 }
 
 /// A line chart of several labelled series against a common x.
