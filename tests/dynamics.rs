@@ -683,6 +683,8 @@ fn pareto_keeps_the_non_dominated_designs_each_within_its_torque_limit() {
                 "40000",
                 "--levels",
                 "4.5,3.5,0.2",
+                "--seeds",
+                "1,2",
                 "--out",
                 out,
                 "--quiet",
@@ -822,14 +824,16 @@ fn a_hip_excursion_limit_holds_for_every_feasible_design() {
 
 #[test]
 fn the_shipped_pareto_front_is_regenerated_bit_for_bit() {
-    // results/paper-second-synthesis-pareto: seven searches of the default budget (about a
-    // minute on 2 cores)
+    // results/paper-second-synthesis-pareto: 7 points x 3 seeds of the default budget (about
+    // two minutes on 2 cores)
     let dir = problems_copy();
     let o = exosynth_in(
         dir.path(),
         &[
             "pareto",
             "problems/paper-second-synthesis.toml",
+            "--seeds",
+            "1,2,3",
             "--out",
             "out",
             "--quiet",

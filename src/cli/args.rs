@@ -236,8 +236,12 @@ pub(super) enum Command {
         #[arg(long, value_delimiter = ',', value_parser = positive_nm)]
         levels: Option<Vec<f64>>,
         /// Override the file's seed.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "seeds")]
         seed: Option<u64>,
+        /// Search every point with each of these seeds and keep the best (a torque limit makes
+        /// one search far less reliable than the unconstrained one), comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        seeds: Option<Vec<u64>>,
         /// Override the file's evaluation budget (per search).
         #[arg(long)]
         evaluations: Option<u64>,

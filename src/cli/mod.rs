@@ -142,11 +142,26 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             file,
             levels,
             seed,
+            seeds,
             evaluations,
             out,
             quiet,
-        }) => pareto_command(&file, levels.as_deref(), seed, evaluations, &out, quiet)
-            .map(|()| Done::All),
+        }) => {
+            let run = RunFlags {
+                seed,
+                evaluations,
+                patient: PatientOverrides::default(),
+            };
+            pareto_command(
+                &file,
+                levels.as_deref(),
+                seeds.as_deref(),
+                &run,
+                &out,
+                quiet,
+            )
+            .map(|()| Done::All)
+        }
         Some(Command::Compare { file, out, quiet }) => {
             compare_command(&file, &out, quiet).map(|()| Done::All)
         }
@@ -411,11 +426,12 @@ fn mechanism_problem(
 fn pareto_command(
     file: &Path,
     levels: Option<&[f64]>,
-    seed: Option<u64>,
-    evaluations: Option<u64>,
+    seeds: Option<&[u64]>,
+    run: &RunFlags,
     out: &Path,
     quiet: bool,
 ) -> Result<(), Error> {
+    let (seed, evaluations) = (run.seed, run.evaluations);
     let text = read_text(file)?;
     if !exosynth::problem::names_topology(&text) {
         return Err(exosynth::problem::ProblemError::new(
@@ -438,12 +454,11 @@ fn pareto_command(
     };
     let target = patient.target()?;
     let runs = 1 + levels.map_or(exosynth::optimise::DEFAULT_LEVELS.len(), <[f64]>::len);
-    let run = RunFlags {
-        seed,
-        evaluations,
-        patient: PatientOverrides::default(),
-    };
-    let mut command = optimise_line(file, &run).replacen("optimise", "pareto", 1);
+    let mut command = optimise_line(file, run).replacen("optimise", "pareto", 1);
+    if let Some(list) = seeds {
+        let list: Vec<String> = list.iter().map(u64::to_string).collect();
+        command.push_str(&format!(" --seeds {}", list.join(",")));
+    }
     if let Some(l) = levels {
         let l: Vec<String> = l.iter().map(|v| v.to_string()).collect();
         command.push_str(&format!(" --levels {}", l.join(",")));
@@ -452,22 +467,24 @@ fn pareto_command(
     let bar = shown(quiet).then(|| {
         progress_bar(
             runs as u64,
-            "{spinner} pareto [{bar:40}] {pos}/{len} searches, ETA {eta} {msg}",
+            "{spinner} pareto [{bar:40}] {pos}/{len} points, ETA {eta} {msg}",
         )
     });
     let started = Instant::now();
-    let points = exosynth::optimise::pareto(&problem, &target, levels, &Default::default(), |p| {
-        if let Some(b) = &bar {
-            b.inc(1);
-            b.set_message(match p.limit_nm {
-                Some(l) => format!("under {l:.3} N m: path RMS {:.2} mm", p.path_rms_mm),
-                None => format!(
-                    "no limit: {:.3} N m, path RMS {:.2} mm",
-                    p.peak_torque_nm, p.path_rms_mm
-                ),
-            });
-        }
-    })?;
+    let seeds = seeds.unwrap_or(&[]);
+    let points =
+        exosynth::optimise::pareto(&problem, &target, levels, seeds, &Default::default(), |p| {
+            if let Some(b) = &bar {
+                b.inc(1);
+                b.set_message(match p.limit_nm {
+                    Some(l) => format!("under {l:.3} N m: path RMS {:.2} mm", p.path_rms_mm),
+                    None => format!(
+                        "no limit: {:.3} N m, path RMS {:.2} mm",
+                        p.peak_torque_nm, p.path_rms_mm
+                    ),
+                });
+            }
+        })?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

@@ -22,7 +22,7 @@ pub const DEFAULT_LEVELS: [f64; 6] = [0.9, 0.8, 0.7, 0.6, 0.5, 0.4];
 /// One search of the series.
 ///
 /// ```
-/// let p = exosynth::optimise::ParetoPoint { limit_nm: None, best: None, peak_torque_nm: 0.0, path_rms_mm: 0.0, on_front: false };
+/// let p = exosynth::optimise::ParetoPoint { limit_nm: None, best: None, peak_torque_nm: 0.0, path_rms_mm: 0.0, on_front: false, seed: 1 };
 /// assert!(p.best.is_none()); // nothing feasible under that limit
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -37,6 +37,8 @@ pub struct ParetoPoint {
     pub path_rms_mm: f64,
     /// Whether no other point is at least as good in both and better in one.
     pub on_front: bool,
+    /// The seed whose search found `best` (the first of the seeds when none did).
+    pub seed: u64,
 }
 
 /// The forces of a kept leg design, by the problem's mass model, at [`FORCE_SAMPLES`] crank
@@ -96,28 +98,48 @@ fn mark_front(points: &mut [ParetoPoint]) {
 }
 
 /// The series: unconstrained first, then each limit in turn (`levels_nm`, or
-/// [`DEFAULT_LEVELS`] times the unconstrained optimum's peak). `done` hears of each point as
-/// it ends. Fails only where a search itself fails.
+/// [`DEFAULT_LEVELS`] times the unconstrained optimum's peak). Each point is searched with
+/// every one of `seeds` and keeps the best feasible design (a limit makes the search far less
+/// reliable than the unconstrained one, so one seed gives only an upper bound). `done` hears
+/// of each point as it ends. Fails only where a search itself fails.
 ///
 /// ```no_run
 /// use exosynth::optimise::pareto;
 /// # let problem: exosynth::problem::MechanismProblem = todo!();
 /// let target = match &problem.goal { exosynth::problem::Goal::Leg { patient, .. } => patient.target().unwrap(), _ => unreachable!() };
-/// let points = pareto(&problem, &target, None, &Default::default(), |_| {}).unwrap();
+/// let points = pareto(&problem, &target, None, &[1, 2, 3], &Default::default(), |_| {}).unwrap();
 /// assert!(points.iter().any(|p| p.on_front));
 /// ```
 pub fn pareto(
     problem: &MechanismProblem,
     target: &Target,
     levels_nm: Option<&[f64]>,
+    seeds: &[u64],
     progress: &AtomicU64,
     mut done: impl FnMut(&ParetoPoint),
 ) -> Result<Vec<ParetoPoint>, Error> {
+    let seeds: Vec<u64> = if seeds.is_empty() {
+        vec![problem.budget.seed]
+    } else {
+        seeds.to_vec()
+    };
     let run = |limit: Option<f64>| -> Result<ParetoPoint, Error> {
         let mut p = problem.clone();
         p.limits.max_peak_torque_nm = limit;
-        let outcome = optimise_mechanism(&p, Some(target), progress)?;
-        let best = outcome.designs.into_iter().next().filter(|d| d.feasible());
+        // the best feasible design over the seeds (the earlier seed on a tie)
+        let mut best: Option<(u64, RankedMechanism)> = None;
+        for &seed in &seeds {
+            p.budget.seed = seed;
+            let outcome = optimise_mechanism(&p, Some(target), progress)?;
+            if let Some(d) = outcome.designs.into_iter().next().filter(|d| d.feasible())
+                && best.as_ref().is_none_or(|(_, b)| d.rank() < b.rank())
+            {
+                best = Some((seed, d));
+            }
+        }
+        let seed = best.as_ref().map_or(seeds[0], |(s, _)| *s);
+        let best = best.map(|(_, d)| d);
+        p.budget.seed = seed;
         let (peak, rms) = match &best {
             Some(d) => (
                 design_forces(&p, d).map_or(f64::INFINITY, |f| {
@@ -133,6 +155,7 @@ pub fn pareto(
             peak_torque_nm: peak,
             path_rms_mm: rms,
             on_front: false,
+            seed,
         })
     };
     let first = run(None)?;

@@ -21,7 +21,7 @@ fn limit_text(p: &ParetoPoint) -> String {
 ///
 /// ```
 /// use exosynth::optimise::ParetoPoint;
-/// let p = ParetoPoint { limit_nm: Some(2.0), best: None, peak_torque_nm: f64::INFINITY, path_rms_mm: f64::INFINITY, on_front: false };
+/// let p = ParetoPoint { limit_nm: Some(2.0), best: None, peak_torque_nm: f64::INFINITY, path_rms_mm: f64::INFINITY, on_front: false, seed: 1 };
 /// assert!(exosynth::report::pareto_table("leg", &[p]).contains("| 2.0000 | no feasible design |"));
 /// ```
 pub fn pareto_table(name: &str, points: &[ParetoPoint]) -> String {
@@ -32,17 +32,17 @@ pub fn pareto_table(name: &str, points: &[ParetoPoint]) -> String {
     );
     let _ = writeln!(
         s,
-        "| limit (N m) | path RMS (mm) | peak shaft torque (N m) | on the front | design file |"
+        "| limit (N m) | path RMS (mm) | peak shaft torque (N m) | on the front | design file | best seed |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
     for (i, p) in points.iter().enumerate() {
         if p.best.is_none() {
-            let _ = writeln!(s, "| {} | no feasible design |  |  |  |", limit_text(p));
+            let _ = writeln!(s, "| {} | no feasible design |  |  |  |  |", limit_text(p));
             continue;
         }
         let _ = writeln!(
             s,
-            "| {} | {:.3} | {:.4} | {} | {} |",
+            "| {} | {:.3} | {:.4} | {} | {} | {} |",
             limit_text(p),
             p.path_rms_mm,
             p.peak_torque_nm,
@@ -51,7 +51,8 @@ pub fn pareto_table(name: &str, points: &[ParetoPoint]) -> String {
                 design_name(i)
             } else {
                 String::new()
-            }
+            },
+            p.seed
         );
     }
     s
@@ -80,7 +81,7 @@ pub fn pareto_files(
     let _ = writeln!(csv, "# {}", provenance.line());
     let _ = writeln!(
         csv,
-        "point,limit_nm,found,on_front,path_rms_mm,shaft_peak_torque_nm,shaft_rms_torque_nm,shaft_peak_power_w,crank_peak_torque_nm,hip_vertical_excursion_mm,design_file"
+        "point,limit_nm,found,on_front,path_rms_mm,shaft_peak_torque_nm,shaft_rms_torque_nm,shaft_peak_power_w,crank_peak_torque_nm,hip_vertical_excursion_mm,design_file,seed"
     );
     let mut files = vec![ResultFile::new(
         TOPOLOGY_FILE,
@@ -93,7 +94,7 @@ pub fn pareto_files(
     for (i, p) in points.iter().enumerate() {
         let limit = p.limit_nm.map_or(String::new(), |l| format!("{l:?}"));
         let Some(d) = &p.best else {
-            let _ = writeln!(csv, "{i},{limit},false,false,,,,,,,");
+            let _ = writeln!(csv, "{i},{limit},false,false,,,,,,,,{}", p.seed);
             continue;
         };
         let f = design_forces(problem, d)
@@ -101,6 +102,7 @@ pub fn pareto_files(
         let file = if p.on_front {
             let mut limited = problem.clone();
             limited.limits.max_peak_torque_nm = p.limit_nm;
+            limited.budget.seed = p.seed;
             let name = format!("{}-pareto-{i}", problem.name);
             files.push(ResultFile::new(
                 design_name(i),
@@ -112,7 +114,7 @@ pub fn pareto_files(
         };
         let _ = writeln!(
             csv,
-            "{i},{limit},true,{},{:?},{:?},{:?},{:?},{:?},{},{file}",
+            "{i},{limit},true,{},{:?},{:?},{:?},{:?},{:?},{},{file},{}",
             p.on_front,
             p.path_rms_mm,
             f.at_file_speed.shaft.peak_crank_torque_nm,
@@ -123,6 +125,7 @@ pub fn pareto_files(
                 "{:?}",
                 w.hip_vertical_excursion_mm
             )),
+            p.seed,
         );
     }
     let found: Vec<(f64, f64)> = points
