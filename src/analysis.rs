@@ -155,7 +155,7 @@ pub struct LegAnalysis {
 
 /// The cadence the forces are also given at: the file's, else the normative table's when that
 /// is the patient's gait (built in, or a file holding exactly its text, as results folders
-/// copy it).
+/// copy it), else the patient's own mean stride time when the gait is gait-lab trials.
 ///
 /// ```
 /// use exosynth::analysis::cadence;
@@ -170,15 +170,27 @@ pub struct LegAnalysis {
 /// assert_eq!(cadence(&mine, Some(&GaitSource::Normative)), Some(40.0));
 /// ```
 pub fn cadence(spec: &DynamicsSpec, gait: Option<&GaitSource>) -> Option<f64> {
-    let normative = match gait {
-        Some(GaitSource::Normative) => true,
-        Some(GaitSource::File(p)) => {
-            std::fs::read(p).is_ok_and(|bytes| bytes == crate::gait::NORMATIVE_CSV.as_bytes())
-        }
-        Some(GaitSource::Lab { .. }) | None => false,
+    let of_gait = match gait {
+        Some(GaitSource::Normative) => Some(NORMATIVE_CADENCE_STRIDES_PER_MIN),
+        Some(GaitSource::File(p)) => std::fs::read(p)
+            .is_ok_and(|bytes| bytes == crate::gait::NORMATIVE_CSV.as_bytes())
+            .then_some(NORMATIVE_CADENCE_STRIDES_PER_MIN),
+        // the patient's own stride time, from the lab trials' cycles
+        Some(GaitSource::Lab { files, side }) => crate::gait::lab::import_lab(
+            files,
+            *side,
+            crate::gait::opensim::KneeSign::Detect,
+            crate::problem::LAB_SAMPLES,
+        )
+        .ok()
+        .and_then(|lab| {
+            let d = &lab.averaged.strides;
+            let mean = d.iter().map(|s| s.duration_s).sum::<f64>() / d.len().max(1) as f64;
+            (mean > 0.0).then(|| 60.0 / mean)
+        }),
+        None => None,
     };
-    spec.cadence_strides_per_min
-        .or(normative.then_some(NORMATIVE_CADENCE_STRIDES_PER_MIN))
+    spec.cadence_strides_per_min.or(of_gait)
 }
 
 fn lock_description(m: &ModeSummary) -> String {

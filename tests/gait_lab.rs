@@ -7,6 +7,7 @@ mod common;
 use common::Rng;
 
 use exosynth::gait::GaitTable;
+use std::f64::consts::TAU;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -354,6 +355,14 @@ fn c3d_trial(path: &Path, strides: usize, events: bool, labels: &[&str]) {
     c.write_path(path.to_path_buf()).unwrap();
 }
 
+/// The stride times `c3d_trial` draws for `strides` strides (its generator, first draws).
+fn durations(strides: usize, seed: u64) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    (0..strides)
+        .map(|_| 1.1 * (1.0 + 0.1 * (2.0 * rng.next() - 1.0)))
+        .collect()
+}
+
 const PIG: [&str; 6] = [
     "LHipAngles",
     "LKneeAngles",
@@ -568,6 +577,27 @@ fn a_design_file_may_name_lab_trials_which_are_pooled_as_gait_import_pools_them(
         v["fit"]["path_rms_mm"].as_f64().unwrap()
     };
     assert_eq!(rms("by-table.toml"), rms("by-lab.toml"));
+    // the forces are also given at the patient's own cadence: 60 / the trials' mean stride time
+    // (paper-leg.toml's own cadence key taken out: a file's cadence comes first)
+    let own = std::fs::read_to_string(dir.path().join("by-lab.toml"))
+        .unwrap()
+        .replace("cadence_strides_per_min = 51.06", "");
+    std::fs::write(dir.path().join("own.toml"), own).unwrap();
+    let o = exosynth(dir.path(), &["analyse", "own.toml", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let omega = v["forces"]["at_cadence"]["omega_rad_s"].as_f64().unwrap();
+    let strides: Vec<f64> = [(2usize, 5u64), (3, 5)]
+        .iter()
+        .flat_map(|&(n, seed)| durations(n, seed))
+        .collect();
+    let mean = strides.iter().sum::<f64>() / strides.len() as f64;
+    // event times are f32 in a C3D file: agreement to about 1e-7
+    assert!(
+        (omega / (TAU / mean) - 1.0).abs() < 1e-6,
+        "{omega} vs {}",
+        TAU / mean
+    );
     // the command line names them too
     let o = exosynth(
         dir.path(),
