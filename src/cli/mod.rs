@@ -27,12 +27,13 @@ macro_rules! say_raw {
 }
 
 /// Where [`say!`] goes when stdout is gone.
-fn stdout_closed() -> ! {
+pub(super) fn stdout_closed() -> ! {
     eprintln!("exosynth: standard output was closed; stopping");
     std::process::exit(1)
 }
 
 mod args;
+mod gait;
 mod progress;
 
 use args::{Cli, Command, DEFAULT_SWEEP, GaitCommand, PatientArgs};
@@ -40,13 +41,12 @@ use clap::Parser;
 use exosynth::Error;
 use exosynth::analysis::{PatientOverrides, analyse_leg};
 use exosynth::gait::ThighReference;
-use exosynth::gait::recording::{Recording, average};
 use exosynth::optimise::{frames::fewest_frames, optimise, optimise_family};
 use exosynth::problem::{
     Family, parse_family, parse_leg_problem, parse_synthesis_problem, read_text,
 };
 use exosynth::report::{self, Provenance, ResultFile, tables};
-use exosynth::store::{write_atomic, write_files};
+use exosynth::store::write_files;
 use exosynth::sweep::{SweepOptions, parse_sweep, run_sweep};
 use progress::{counted, follow, progress_bar, shown};
 use std::path::Path;
@@ -119,7 +119,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
                     output,
                     samples,
                 },
-        }) => gait_average(&recording, &output, samples as usize).map(|()| Done::All),
+        }) => gait::gait_average(&recording, &output, samples as usize).map(|()| Done::All),
         Some(Command::Gait {
             command:
                 GaitCommand::Import {
@@ -129,7 +129,8 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
                     knee_sign,
                     samples,
                 },
-        }) => gait_import(&files, &output, side, knee_sign, samples as usize).map(|()| Done::All),
+        }) => gait::gait_import(&files, &output, side, knee_sign, samples as usize)
+            .map(|()| Done::All),
         Some(Command::Family {
             file,
             evaluations,
@@ -199,7 +200,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
     }
 }
 
-fn file_name(path: &Path) -> String {
+pub(super) fn file_name(path: &Path) -> String {
     path.file_name()
         .map(|f| f.to_string_lossy().into_owned())
         .unwrap_or_default()
@@ -768,130 +769,5 @@ fn topology_command(file: &Path, out: &Path) -> Result<(), Error> {
     write_files(&dir, &files)?;
     say_raw!("{}", tables::topology_table(&topology));
     say!("results: {}", dir.display());
-    Ok(())
-}
-
-fn gait_average(recording: &Path, output: &Path, samples: usize) -> Result<(), Error> {
-    let text = read_text(recording)?;
-    let rec = Recording::parse(recording, &text)?;
-    let command = format!(
-        "exosynth gait average {} -o {} --samples {samples}",
-        file_name(recording),
-        file_name(output)
-    );
-    write_average(&rec, text.as_bytes(), command, output, samples)
-}
-
-/// Averages a recording (cut where its hip rises through its mean) and writes the table and
-/// its plot; says how many strides it used.
-fn write_average(
-    rec: &Recording,
-    text: &[u8],
-    command: String,
-    output: &Path,
-    samples: usize,
-) -> Result<(), Error> {
-    write_averaged(&average(rec, samples)?, text, command, output)
-}
-
-/// Writes an averaged cycle and its plot; says which strides it used and which it dropped.
-fn write_averaged(
-    avg: &exosynth::gait::recording::AveragedGait,
-    source: &[u8],
-    command: String,
-    output: &Path,
-) -> Result<(), Error> {
-    let (csv, svg) = report::gait_average_files(avg, &Provenance::new(command, source))?;
-    let plot = output.with_extension("svg");
-    write_atomic(output, csv.as_bytes())?;
-    write_atomic(&plot, svg.as_bytes())?;
-    for (start, d) in &avg.dropped {
-        say!(
-            "dropped the cycle from {start:.3} s: {d:.3} s long, more than 30 % from the median {:.3} s",
-            avg.median_s
-        );
-    }
-    say!(
-        "averaged {} strides ({} dropped) into {} and {}",
-        avg.strides.len(),
-        avg.rejected,
-        output.display(),
-        plot.display()
-    );
-    Ok(())
-}
-
-/// `gait import`: a patient's lab files into one gait table, and a patient file where the
-/// C3D files give the segments.
-fn gait_import(
-    files: &[std::path::PathBuf],
-    output: &Path,
-    side: args::SideArg,
-    knee_sign: args::KneeSignArg,
-    samples: usize,
-) -> Result<(), Error> {
-    use exosynth::gait::opensim::{KneeSign, Side};
-    let (side, side_name) = match side {
-        args::SideArg::Left => (Side::Left, "left"),
-        args::SideArg::Right => (Side::Right, "right"),
-    };
-    let (knee, knee_name) = match knee_sign {
-        args::KneeSignArg::Detect => (KneeSign::Detect, "detect"),
-        args::KneeSignArg::Positive => (KneeSign::FlexionPositive, "positive"),
-        args::KneeSignArg::Negative => (KneeSign::FlexionNegative, "negative"),
-    };
-    for f in files {
-        if !exosynth::gait::lab::is_lab_file(f) {
-            return Err(exosynth::problem::ProblemError::new(
-                f,
-                None,
-                None,
-                "cannot import this file: gait import reads C3D (.c3d) and OpenSim .mot and .sto files",
-            )
-            .into());
-        }
-    }
-    let lab = exosynth::gait::lab::import_lab(files, side, knee, samples)?;
-    for n in &lab.notes {
-        say!("{n}");
-    }
-    let names: Vec<String> = files.iter().map(|f| file_name(f)).collect();
-    let command = format!(
-        "exosynth gait import {} -o {} --side {side_name} --knee-sign {knee_name} --samples {samples}",
-        names.join(" "),
-        file_name(output)
-    );
-    // the provenance hashes every input file, in order
-    let mut source = Vec::new();
-    for f in files {
-        source.extend(exosynth::store::read(f)?);
-    }
-    write_averaged(&lab.averaged, &source, command.clone(), output)?;
-    if let Some((thigh, shank)) = lab.segments_mm {
-        let patient = output.with_extension("patient.toml");
-        let mut text = format!(
-            "# {}\n# the patient measured in {}: joint centres FEP-FEO (thigh) and FEO-TIO (shank), median over frames\n[patient]\nthigh_mm = {thigh:.1}\nshank_mm = {shank:.1}\n",
-            Provenance::new(command, &source).line(),
-            names.join(", ")
-        );
-        if let Some(h) = lab.height_mm {
-            text.push_str(&format!("height_mm = {h:.1}   # PROCESSING:Height\n"));
-        }
-        if let Some(m) = lab.mass_kg {
-            text.push_str(&format!(
-                "# mass_kg = {m:.1}   # PROCESSING:Bodymass: for forces (design files and topology problems)\n"
-            ));
-        }
-        text.push_str(&format!("gait = \"{}\"\n", file_name(output)));
-        write_atomic(&patient, text.as_bytes())?;
-        say!(
-            "thigh {thigh:.1} mm, shank {shank:.1} mm (joint centres){}{}; patient file {}",
-            lab.height_mm
-                .map_or(String::new(), |h| format!(", height {h:.0} mm")),
-            lab.mass_kg
-                .map_or(String::new(), |m| format!(", body mass {m:.1} kg")),
-            patient.display()
-        );
-    }
     Ok(())
 }

@@ -44,11 +44,16 @@ pub struct ParetoPoint {
 /// The forces of a kept leg design, by the problem's mass model, at [`FORCE_SAMPLES`] crank
 /// angles, the crank turning as its fit's gait phase runs.
 ///
-/// ```no_run
-/// # let problem: exosynth::problem::MechanismProblem = todo!();
-/// # let design: exosynth::optimise::RankedMechanism = todo!();
-/// let f = exosynth::optimise::design_forces(&problem, &design).unwrap();
-/// println!("{} N m", f.at_file_speed.shaft.peak_crank_torque_nm);
+/// ```
+/// use exosynth::{optimise::{design_forces, optimise_mechanism}, problem::*};
+/// let path = "problems/four-bar-leg-synthesis.toml";
+/// let mut problem = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// problem.budget.evaluations = 3000;
+/// let Goal::Leg { patient, .. } = &problem.goal else { unreachable!() };
+/// let target = patient.target().unwrap();
+/// let out = optimise_mechanism(&problem, Some(&target), &Default::default()).unwrap();
+/// let f = design_forces(&problem, &out.designs[0]).unwrap();
+/// assert!(f.at_file_speed.shaft.peak_crank_torque_nm > 0.0 && f.walking.is_some());
 /// ```
 pub fn design_forces(problem: &MechanismProblem, d: &RankedMechanism) -> Option<Forces> {
     let linkage = d.mechanism.linkage().ok()?;
@@ -104,9 +109,11 @@ fn mark_front(points: &mut [ParetoPoint]) {
 /// of each point as it ends. Fails only where a search itself fails.
 ///
 /// ```no_run
-/// use exosynth::optimise::pareto;
-/// # let problem: exosynth::problem::MechanismProblem = todo!();
-/// let target = match &problem.goal { exosynth::problem::Goal::Leg { patient, .. } => patient.target().unwrap(), _ => unreachable!() };
+/// use exosynth::{optimise::pareto, problem::*};
+/// let path = "problems/paper-second-synthesis.toml";
+/// let problem = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let Goal::Leg { patient, .. } = &problem.goal else { unreachable!() };
+/// let target = patient.target().unwrap();
 /// let points = pareto(&problem, &target, None, &[1, 2, 3], &Default::default(), |_| {}).unwrap();
 /// assert!(points.iter().any(|p| p.on_front));
 /// ```

@@ -325,11 +325,11 @@ fn animation_svg(title: &str, f: &Forces, g: Geometry, provenance: &Provenance) 
         720.0,
         720.0 * h / w
     );
-    let _ = writeln!(s, "<desc>{}</desc>", escape(&provenance.line()));
+    let _ = writeln!(s, "<desc>{}</desc>", plots::escape_xml(&provenance.line()));
     let _ = writeln!(
         s,
         "<title>{}: one crank turn, {:.2} s at {:.2} rad/s</title>",
-        escape(title),
+        plots::escape_xml(title),
         std::f64::consts::TAU / f.crank.omega_rad_s,
         f.crank.omega_rad_s
     );
@@ -375,12 +375,6 @@ fn animation_svg(title: &str, f: &Forces, g: Geometry, provenance: &Provenance) 
     }
     let _ = writeln!(s, "</svg>");
     s
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(153, 153, 153),
 ];
 
-fn escape_xml(s: &str) -> String {
+pub(crate) fn escape_xml(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
