@@ -165,6 +165,42 @@ pub(super) enum Command {
         #[arg(long)]
         frames: bool,
     },
+    /// Fit a new patient to a device that exists: a family's device.toml, the family's results
+    /// folder, or a `family --frames` folder (each frame is tried and the best is chosen).
+    ///
+    /// Holds every shared dimension of the device fixed, sets the femur module AF to the
+    /// patient's thigh and the tibia module FM to the shank, and sets the device's adjustments
+    /// (AB or FG on their module, the crank pivot D on its slot) by the family's inner
+    /// optimisation, under the constraints and path RMS threshold that device.toml records.
+    /// Prints the settings to make with their ranges, the predicted metrics and whether the
+    /// patient is served, and writes <out>/<device>-fit-<id>/: settings.csv (the family's
+    /// columns), design-<id>.toml (a file `analyse` accepts), device.toml (the chosen frame's,
+    /// copied), gait.csv (a patient's own gait), fit-path.svg, fit-angles.svg and
+    /// manifest.json (every frame tried). `exosynth verify` re-checks the folder.
+    ///
+    /// A patient whose thigh or shank is outside the modules' ranges is refused (exit 2,
+    /// naming the range). A patient who is fitted but not served still exits 0: the table
+    /// and manifest.json say so.
+    Fit {
+        /// device.toml, a family's results folder, or a `family --frames` folder.
+        device: std::path::PathBuf,
+        /// The patient (at least --height-mm, or --thigh-mm and --shank-mm).
+        #[command(flatten)]
+        patient: PatientArgs,
+        /// The patient's id, which names the result folder and the design file (default: from
+        /// the sizes, such as h1725).
+        #[arg(long)]
+        id: Option<String>,
+        /// Seed of the inner searches.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Folder that receives <out>/<device>-fit-<id>.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Print nothing but errors.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Combine the folders of a sweep's shards into the folder one run would have written.
     Merge {
         /// The shard folders (each a results/<sweep> folder).

@@ -33,6 +33,7 @@ pub(super) fn stdout_closed() -> ! {
 }
 
 mod args;
+mod fit;
 mod gait;
 mod progress;
 
@@ -163,6 +164,22 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             )
             .map(|()| Done::All)
         }
+        Some(Command::Fit {
+            device,
+            patient,
+            id,
+            seed,
+            out,
+            quiet,
+        }) => fit::fit_command(
+            &device,
+            &patient.overrides(),
+            id.as_deref(),
+            seed,
+            &out,
+            quiet,
+        )
+        .map(|()| Done::All),
         Some(Command::Compare { file, out, quiet }) => {
             compare_command(&file, &out, quiet).map(|()| Done::All)
         }
@@ -216,7 +233,7 @@ fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> St
 }
 
 /// The patient flags of a command line, as they were given.
-fn patient_flags(overrides: &PatientOverrides) -> String {
+pub(super) fn patient_flags(overrides: &PatientOverrides) -> String {
     let mut command = String::new();
     for (flag, v) in [
         ("--height-mm", overrides.height_mm),

@@ -35,6 +35,19 @@ impl ThighReference {
             _ => None,
         }
     }
+
+    /// The file spelling, which [`ThighReference::parse`] reads back.
+    ///
+    /// ```
+    /// use exosynth::gait::ThighReference;
+    /// assert_eq!(ThighReference::parse(ThighReference::Vertical.as_str()), Some(ThighReference::Vertical));
+    /// ```
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ThighReference::Pelvis => "pelvis",
+            ThighReference::Vertical => "vertical",
+        }
+    }
 }
 
 /// The ankle relative to the hip (x forward, y up, mm) for hip flexion `h` and knee flexion

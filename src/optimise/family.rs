@@ -2,6 +2,7 @@
 //! a global stage over the shared dimensions, each patient's modules set by rule and any
 //! adjustments by an inner optimisation, then a gradient refinement of the whole device.
 
+use super::device_fit::{Settled, fit_settings};
 use super::global::global_stage;
 use super::{Case, Layout, Start, polish_device, refine_device, settle};
 use crate::Error;
@@ -63,6 +64,8 @@ pub struct FamilyOutcome {
     /// The device's dimensions in [`crate::problem::PARAMETERS`] order, with each adjustable
     /// pivot at its slot's centre.
     pub device: [f64; 11],
+    /// The crank direction against gait phase the device was searched with (+1 or -1).
+    pub direction: i8,
     /// Per patient, in order.
     pub settings: Vec<Setting>,
     /// The family's objective (the aggregate path RMS), or 1e6 + total shortfall.
@@ -85,7 +88,7 @@ impl FamilyOutcome {
     /// # let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
     /// let fits = Setting { patient, weight: 3.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
     /// let misses = Setting { weight: 1.0, violation: 2.0, ..fits.clone() };
-    /// let out = FamilyOutcome { device: [0.0; 11], settings: vec![fits, misses], key: exosynth::fit::Rank::new(f64::INFINITY, 2.0), evaluations: 0, inner_evaluations: 0 };
+    /// let out = FamilyOutcome { device: [0.0; 11], direction: 1, settings: vec![fits, misses], key: exosynth::fit::Rank::new(f64::INFINITY, 2.0), evaluations: 0, inner_evaluations: 0 };
     /// assert_eq!(out.served(None), 1);
     /// assert_eq!(out.served_share(None), 0.75); // weights 3 and 1
     /// ```
@@ -100,7 +103,7 @@ impl FamilyOutcome {
     ///
     /// ```
     /// use exosynth::optimise::FamilyOutcome;
-    /// let none = FamilyOutcome { device: [0.0; 11], settings: vec![], key: exosynth::fit::Rank::new(0.0, 0.0), evaluations: 0, inner_evaluations: 0 };
+    /// let none = FamilyOutcome { device: [0.0; 11], direction: 1, settings: vec![], key: exosynth::fit::Rank::new(0.0, 0.0), evaluations: 0, inner_evaluations: 0 };
     /// assert_eq!(none.worst_mm(), f64::NEG_INFINITY);
     /// ```
     pub fn worst_mm(&self) -> f64 {
@@ -121,6 +124,39 @@ impl FamilyOutcome {
             .fold(0.0, |t, s| t + s.weight);
         if total > 0.0 { served / total } else { 0.0 }
     }
+}
+
+/// One patient of a device: the case the search scores, the target the full metrics fit, and
+/// who it is.
+#[derive(Clone, Copy)]
+pub(crate) struct Patient<'a> {
+    pub case: &'a Case,
+    pub target: &'a Target,
+    pub who: &'a SweepPatient,
+}
+
+/// Patient `k`'s fit of the device in `x` by the full metrics: its design (the shared
+/// dimensions with its modules and settings), metrics and shortfall; `None` when the design
+/// cannot be evaluated. The family's search and `exosynth fit` score a setting by this one rule.
+pub(crate) fn setting_of(
+    p: &crate::problem::SynthesisProblem,
+    layout: Layout<'_>,
+    start: &Start,
+    x: &[f64],
+    k: usize,
+    on: Patient<'_>,
+) -> Option<Setting> {
+    let design = layout.design(p, x, k, on.case, start);
+    let metrics = evaluate(&design, on.target).ok()?.metrics;
+    let first = layout.block(k) + 1;
+    Some(Setting {
+        patient: on.who.clone(),
+        weight: on.case.weight,
+        offsets_mm: x[first..first + layout.adjustments.len()].to_vec(),
+        design,
+        violation: p.constraints.violation(&metrics.constraint_values()),
+        metrics,
+    })
 }
 
 /// Candidates of the global stage whose settings the inner optimisation polishes.
@@ -296,17 +332,12 @@ fn search_family(
     };
     // One patient's fit by the full metrics (None when its target cannot be evaluated).
     let fit = |start: &Start, x: &[f64], k: usize| -> Option<Setting> {
-        let design = layout.design(p, x, k, &cases[k], start);
-        let metrics = evaluate(&design, &targets[k]).ok()?.metrics;
-        let first = layout.block(k) + 1;
-        Some(Setting {
-            patient: family.patients[k].clone(),
-            weight: family.weights[k],
-            offsets_mm: x[first..first + m].to_vec(),
-            design,
-            violation: p.constraints.violation(&metrics.constraint_values()),
-            metrics,
-        })
+        let on = Patient {
+            case: &cases[k],
+            target: &targets[k],
+            who: &family.patients[k],
+        };
+        setting_of(p, layout, start, x, k, on)
     };
     let key_of = |settings: &[Setting]| -> Rank {
         let total: f64 = settings.iter().map(|s| s.violation).sum();
@@ -494,6 +525,37 @@ fn search_family(
             scored.sort_by_key(|a| a.key);
         }
         refine(&mut scored, true);
+        // The refinement moves the settings for the family's objective, and under "worst"
+        // that is the worst patient's alone: every other patient's settings are then left
+        // where the joint step put them. Settling each patient again on the final device
+        // (kept only where it improves, so neither the device nor the objective can get
+        // worse) gave the shipped adjustable family's patients up to 12 mm better fits, the
+        // settings `exosynth fit` finds for them on the same device (the same function, with
+        // the same seeds).
+        if let Some(best) = scored.first_mut().filter(|b| b.settings.len() == n) {
+            let found: Vec<Option<Settled>> = (0..n)
+                .into_par_iter()
+                .map(|k| {
+                    let on = Patient {
+                        case: &cases[k],
+                        target: &targets[k],
+                        who: &family.patients[k],
+                    };
+                    fit_settings(p, layout, &best.start, &best.x, k, on, p.budget.seed)
+                })
+                .collect();
+            for (k, f) in found.into_iter().enumerate() {
+                let Some(f) = f else { continue };
+                inner_evaluations += f.evaluations;
+                if f.best.rank() < best.settings[k].rank() {
+                    let at = layout.block(k);
+                    best.x[at..at + 1 + m].copy_from_slice(&f.block);
+                    best.settings[k] = f.best;
+                }
+            }
+            best.key = key_of(&best.settings);
+        }
+        scored.sort_by_key(|a| a.key);
     }
     let evaluations = stages.iter().map(|s| s.evaluations).sum::<u64>() + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths
@@ -501,6 +563,7 @@ fn search_family(
     match scored.into_iter().next() {
         Some(b) if b.settings.len() == n => Ok(FamilyOutcome {
             device: p.full_parameters(&b.x[..layout.nfree]),
+            direction: b.start.direction,
             settings: b.settings,
             key: b.key,
             evaluations,

@@ -24,6 +24,7 @@
 
 pub mod compare;
 mod de;
+mod device_fit;
 pub mod family;
 pub mod frames;
 mod global;
@@ -38,6 +39,7 @@ mod restarts;
 pub use crate::problem::Aggregate;
 pub use compare::{CompareRun, compare};
 pub use de::{DeError, DifferentialEvolution};
+pub use device_fit::{DeviceFit, FIT_MARGINS, FrameChoice, Unfit, fit_device, fit_frames};
 pub use family::{FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_with};
 pub(crate) use inner::{polish_device, settle};
 pub use mechanism::{

@@ -4,6 +4,7 @@
 mod adjustment;
 pub mod cohort;
 mod compare;
+pub mod device;
 pub mod family;
 mod leg_file;
 mod mechanism;
@@ -74,7 +75,12 @@ pub(crate) fn folder_name(
 
 /// True for a name that is safe as a folder: letters, digits, '-', '_' and '.', not starting
 /// with '.'.
-pub(crate) fn valid_folder_name(s: &str) -> bool {
+///
+/// ```
+/// assert!(exosynth::problem::valid_folder_name("h1725"));
+/// assert!(!exosynth::problem::valid_folder_name("../x"));
+/// ```
+pub fn valid_folder_name(s: &str) -> bool {
     !s.is_empty()
         && !s.starts_with('.')
         && s.chars()

@@ -67,7 +67,7 @@ pub const PARAMETERS: [&str; 11] = [
 ];
 
 /// Whether a parameter is a length (must stay positive; CE may be zero).
-fn is_length(name: &str) -> bool {
+pub(super) fn is_length(name: &str) -> bool {
     matches!(name, "DE" | "AB" | "BE" | "CE" | "FG" | "CG")
 }
 

@@ -59,54 +59,12 @@ pub fn family_files(
     }
     let mut csv = String::new();
     let _ = writeln!(csv, "# {}", provenance.line());
-    let _ = writeln!(
-        csv,
-        "patient,height_mm,weight,AF,FM,{}phase_offset_deg,direction,path_rms_mm,shape_mm,hip_rom_error_deg,knee_rom_error_deg,min_transmission_deg,assembly_margin_mm,violation,feasible,served",
-        family
-            .adjustments
-            .iter()
-            .map(|a| match a {
-                Adjustment::Length { parameter, .. } => format!("{parameter},"),
-                Adjustment::Slot { .. } => "D_slot_offset_mm,D.x,D.y,".to_string(),
-            })
-            .collect::<String>()
-    );
+    let _ = writeln!(csv, "{}", settings_header(&family.adjustments));
     for s in &outcome.settings {
-        let m = &s.metrics;
-        let adjusted: String = family
-            .adjustments
-            .iter()
-            .zip(&s.offsets_mm)
-            .map(|(a, off)| match a {
-                Adjustment::Length { parameter, .. } if *parameter == "AB" => {
-                    format!("{},", s.design.ab)
-                }
-                Adjustment::Length { .. } => format!("{},", s.design.fg),
-                Adjustment::Slot { .. } => format!("{off},{},{},", s.design.d.x, s.design.d.y),
-            })
-            .collect();
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{adjusted}{},{},{},{},{},{},{},{},{},{},{}",
-            s.patient.id,
-            s.patient
-                .height_mm
-                .map(|h| format!("{h}"))
-                .unwrap_or_default(),
-            s.weight,
-            s.design.af,
-            s.design.fm,
-            m.phase_offset_deg,
-            m.direction,
-            m.path_rms_mm,
-            m.shape_mm,
-            m.hip_rom_error_deg,
-            m.knee_rom_error_deg,
-            m.min_transmission_deg,
-            m.assembly_margin_mm,
-            s.violation,
-            s.violation <= 0.0,
-            s.served(family.threshold_mm)
+            "{}",
+            settings_row(&family.adjustments, s, family.threshold_mm)
         );
         let ranked = RankedDesign {
             design: s.design,
@@ -220,6 +178,64 @@ pub fn family_files(
     })?;
     files.push(ResultFile::new("coverage.svg", svg));
     Ok(files)
+}
+
+/// settings.csv's header: the patient, its weight, the modules and each adjustment's setting
+/// (a sliding pivot's length; the crank pivot's offset on its slot and where that puts D),
+/// then the metrics. `family` and `fit` write the same table, which `verify` re-checks.
+pub(crate) fn settings_header(adjustments: &[Adjustment]) -> String {
+    format!(
+        "patient,height_mm,weight,AF,FM,{}phase_offset_deg,direction,path_rms_mm,shape_mm,hip_rom_error_deg,knee_rom_error_deg,min_transmission_deg,assembly_margin_mm,violation,feasible,served",
+        adjustments
+            .iter()
+            .map(|a| match a {
+                Adjustment::Length { parameter, .. } => format!("{parameter},"),
+                Adjustment::Slot { .. } => "D_slot_offset_mm,D.x,D.y,".to_string(),
+            })
+            .collect::<String>()
+    )
+}
+
+/// One patient's row of settings.csv (see [`settings_header`]).
+pub(crate) fn settings_row(
+    adjustments: &[Adjustment],
+    s: &Setting,
+    threshold_mm: Option<f64>,
+) -> String {
+    let m = &s.metrics;
+    let adjusted: String = adjustments
+        .iter()
+        .zip(&s.offsets_mm)
+        .map(|(a, off)| match a {
+            Adjustment::Length { parameter, .. } if *parameter == "AB" => {
+                format!("{},", s.design.ab)
+            }
+            Adjustment::Length { .. } => format!("{},", s.design.fg),
+            Adjustment::Slot { .. } => format!("{off},{},{},", s.design.d.x, s.design.d.y),
+        })
+        .collect();
+    format!(
+        "{},{},{},{},{},{adjusted}{},{},{},{},{},{},{},{},{},{},{}",
+        s.patient.id,
+        s.patient
+            .height_mm
+            .map(|h| format!("{h}"))
+            .unwrap_or_default(),
+        s.weight,
+        s.design.af,
+        s.design.fm,
+        m.phase_offset_deg,
+        m.direction,
+        m.path_rms_mm,
+        m.shape_mm,
+        m.hip_rom_error_deg,
+        m.knee_rom_error_deg,
+        m.min_transmission_deg,
+        m.assembly_margin_mm,
+        s.violation,
+        s.violation <= 0.0,
+        s.served(threshold_mm)
+    )
 }
 
 /// Every result file of a frame-size search except the manifest: frames.csv (one row per
@@ -485,7 +501,14 @@ pub fn device_record(family: &Family, outcome: &FamilyOutcome) -> Option<DeviceR
         }
     }
     Some(DeviceRecord {
+        name: family.name.clone(),
         patients: outcome.settings.len(),
+        forward: p.forward.as_str().to_string(),
+        omega_rad_s: p.omega_rad_s,
+        direction: outcome.direction,
+        thigh_reference: p.patient.reference.as_str().to_string(),
+        path_rms_threshold_mm: family.threshold_mm,
+        constraints: p.constraints,
         mode_B: shared.mode_b.as_int(),
         mode_G: shared.mode_g.as_int(),
         dimensions: shared

@@ -4,7 +4,6 @@ use super::plots;
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::analysis::{LegAnalysis, PatientFit};
-use crate::gait::ThighReference;
 use crate::linkage::leg::{ModeSummary, joints};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -69,16 +68,9 @@ fn fit_json(p: &PatientFit) -> FitJson {
             shank_mm: p.target.patient.shank_mm,
             gait: p.spec.gait.describe(),
             gait_samples: p.target.len(),
-            thigh_reference: reference_name(p.target.reference),
+            thigh_reference: p.target.reference.as_str(),
         },
         metrics: p.fit.metrics,
-    }
-}
-
-fn reference_name(r: ThighReference) -> &'static str {
-    match r {
-        ThighReference::Pelvis => "pelvis",
-        ThighReference::Vertical => "vertical",
     }
 }
 
@@ -231,7 +223,7 @@ fn fit_table(p: &PatientFit) -> String {
         pat.shank_mm,
         p.spec.gait.describe(),
         p.target.len(),
-        reference_name(p.target.reference)
+        p.target.reference.as_str()
     );
     let rows: [(&str, String, &str); 12] = [
         (

@@ -9,7 +9,6 @@ use super::topology::mechanism_svg;
 use super::{Provenance, ResultFile, copy_gait};
 use crate::Error;
 use crate::fit::Metrics;
-use crate::gait::ThighReference;
 use crate::linkage::{CrankGrid, Mechanism};
 use crate::optimise::{MechanismOutcome, MechanismScore, RankedMechanism};
 use crate::problem::{Goal, MechanismProblem, Timing};
@@ -141,10 +140,7 @@ pub(crate) fn design_toml(
             if let Some(f) = gait_file {
                 let _ = writeln!(s, "gait = \"{f}\"");
             }
-            let r = match patient.reference {
-                ThighReference::Pelvis => "pelvis",
-                ThighReference::Vertical => "vertical",
-            };
+            let r = patient.reference.as_str();
             let _ = writeln!(s, "thigh_reference = \"{r}\"");
             if problem.dynamics.mass_kg != crate::dynamics::DynamicsSpec::default().mass_kg {
                 let _ = writeln!(s, "mass_kg = {}", toml_float(problem.dynamics.mass_kg));

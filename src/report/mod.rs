@@ -3,6 +3,7 @@
 //! command shows are rendered here too, as text.
 
 mod compare;
+mod device_fit;
 mod family;
 mod forces;
 mod gait;
@@ -16,6 +17,7 @@ pub mod tables;
 mod topology;
 
 pub use compare::{compare_csv, compare_files, compare_table};
+pub use device_fit::{FitManifest, FrameRecord, fit_files};
 pub use family::{device_record, family_files, family_manifest, frames_files, frames_manifest};
 pub use forces::{
     HUMAN_HIP_EXCURSION_MM, HUMAN_STANCE_SHARE, NORMATIVE_FOOT_OFF_PCT, NORMATIVE_STEP_MM,

@@ -421,112 +421,9 @@ impl JobRecord {
     }
 }
 
-/// A length that is set per patient: the range the patients use, and the range it can take.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ModuleRange {
-    /// The lengths the family's patients use, mm.
-    pub used_mm: [f64; 2],
-    /// What the module can be set to (the problem's range), mm.
-    pub range_mm: [f64; 2],
-}
-
-/// A pivot that slides along its module (AB on the femur, FG on the tibia).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LengthSlot {
-    /// The module it slides on: "femur" or "tibia".
-    pub module: String,
-    /// The slot's length, mm.
-    pub travel_mm: f64,
-    /// The slot's ends, as the length, mm.
-    pub slot_mm: [f64; 2],
-    /// The lengths the family's patients use, mm.
-    pub used_mm: [f64; 2],
-}
-
-/// The crank pivot D on a straight slotted bracket.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PivotSlot {
-    /// The slot's direction, deg from the frame's x axis.
-    pub slot_deg: f64,
-    /// Its length, mm.
-    pub travel_mm: f64,
-    /// One end (x, y), mm.
-    pub from: [f64; 2],
-    /// The other end, mm.
-    pub to: [f64; 2],
-    /// The offsets from the slot's centre the family's patients use, mm.
-    pub used_offsets_mm: [f64; 2],
-}
-
-/// What is set per patient on a family's device.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
-pub struct DeviceAdjustments {
-    /// The femur module.
-    pub AF: ModuleRange,
-    /// The tibia module.
-    pub FM: ModuleRange,
-    /// B's slot on the femur module, if adjustable.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub AB: Option<LengthSlot>,
-    /// G's slot on the tibia module, if adjustable.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub FG: Option<LengthSlot>,
-    /// D's slot, if adjustable.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub D: Option<PivotSlot>,
-}
-
-/// device.toml: a family's one frame. The shared dimensions (each adjustable pivot at its
-/// slot's centre), the assembly modes, and what each patient sets.
-///
-/// ```
-/// use exosynth::report::records::*;
-/// let d = DeviceRecord {
-///     patients: 2,
-///     dimensions: [("DE".to_string(), 100.0)].into(),
-///     mode_B: 1, mode_G: -1,
-///     adjustment: DeviceAdjustments {
-///         AF: ModuleRange { used_mm: [360.0, 400.0], range_mm: [350.0, 550.0] },
-///         FM: ModuleRange { used_mm: [370.0, 410.0], range_mm: [350.0, 550.0] },
-///         AB: None, FG: None, D: None,
-///     },
-/// };
-/// let back: DeviceRecord = toml::from_str(&toml::to_string(&d).unwrap()).unwrap();
-/// assert_eq!(back, d);
-/// assert_eq!(back.shared("DE"), Some(100.0));
-/// assert_eq!(back.shared("AF"), None);
-/// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
-pub struct DeviceRecord {
-    /// Patients the device was designed for.
-    pub patients: usize,
-    /// Assembly mode of dyad B.
-    pub mode_B: i8,
-    /// Assembly mode of dyad G.
-    pub mode_G: i8,
-    /// Every dimension the patients share (adjustable pivots at their slot's centre), by the
-    /// designs.csv names; the modules are not among them.
-    pub dimensions: BTreeMap<String, f64>,
-    /// What each patient sets.
-    pub adjustment: DeviceAdjustments,
-}
-
-impl DeviceRecord {
-    /// The value every patient's design must have for dimension `k`: none for a module or an
-    /// adjustable pivot, which are set per patient.
-    pub fn shared(&self, k: &str) -> Option<f64> {
-        let a = &self.adjustment;
-        let adjusted = (k == "AB" && a.AB.is_some())
-            || (k == "FG" && a.FG.is_some())
-            || (k.starts_with("D.") && a.D.is_some());
-        if adjusted {
-            return None;
-        }
-        self.dimensions.get(k).copied()
-    }
-}
+pub use crate::problem::device::{
+    DeviceAdjustments, DeviceRecord, LengthSlot, ModuleRange, PivotSlot, read_device,
+};
 
 /// A record as pretty JSON.
 ///
@@ -560,20 +457,5 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, Error> {
             format!("not the record exosynth wrote here: {e}"),
         )
         .into()
-    })
-}
-
-/// Reads device.toml.
-///
-/// ```
-/// let e = exosynth::report::records::read_device(std::path::Path::new("/no/device.toml")).unwrap_err();
-/// assert_eq!(e.exit_code(), 1);
-/// ```
-pub fn read_device(path: &Path) -> Result<DeviceRecord, Error> {
-    let bytes = crate::store::read(path)?;
-    let text = String::from_utf8_lossy(&bytes);
-    toml::from_str(&text).map_err(|e| {
-        let line = e.span().map(|s| crate::problem::line_of(&text, s.start));
-        ProblemError::new(path, line, None, e.message().trim().to_string()).into()
     })
 }

@@ -8,7 +8,7 @@ use super::records::{
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::fit::{Metrics, Rank, evaluate};
-use crate::gait::{Target, ThighReference};
+use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
 use crate::optimise::{Outcome, RankedDesign};
 use crate::problem::SynthesisProblem;
@@ -115,10 +115,7 @@ pub(crate) fn design_toml(
     if let Some(f) = gait_file {
         let _ = writeln!(s, "gait = \"{f}\"");
     }
-    let r = match problem.patient.reference {
-        ThighReference::Pelvis => "pelvis",
-        ThighReference::Vertical => "vertical",
-    };
+    let r = problem.patient.reference.as_str();
     let _ = writeln!(s, "thigh_reference = \"{r}\"");
     s
 }

@@ -422,3 +422,129 @@ pub fn mechanism_table(
     let _ = writeln!(s, "results: {}", dir.display());
     s
 }
+
+/// What `exosynth fit` prints: the frame chosen (and every frame's path RMS), the settings to
+/// make with their ranges, the predicted metrics, and whether the patient is served.
+///
+/// ```no_run
+/// # use exosynth::problem::{device::read_devices, GaitSource, PatientSpec, SweepPatient};
+/// let frames = read_devices(std::path::Path::new("results/family-1500-1900-adjustable")).unwrap();
+/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(1725.0), thigh_mm: None,
+///     shank_mm: None, gait: GaitSource::Normative, reference: frames[0].device.reference };
+/// let who = SweepPatient { id: "h1725".into(), height_mm: Some(1725.0), thigh_mm: None, shank_mm: None, gait: None };
+/// let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, 1).unwrap();
+/// let text = exosynth::report::tables::fit_table(&frames, &choice, std::path::Path::new("out"));
+/// assert!(text.contains("settings to make"));
+/// ```
+pub fn fit_table(
+    frames: &[crate::problem::device::DeviceFrame],
+    choice: &crate::optimise::FrameChoice,
+    dir: &Path,
+) -> String {
+    use crate::problem::Adjustment;
+    let best = choice.best();
+    let st = &best.setting;
+    let d = super::device_fit::chosen_device(frames, choice);
+    let r = &d.record.adjustment;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "patient {}: thigh {:.1} mm, shank {:.1} mm",
+        st.patient.id, st.design.af, st.design.fm
+    );
+    if frames.len() > 1 {
+        let each: Vec<String> = choice
+            .fits
+            .iter()
+            .map(|f| {
+                format!(
+                    "{} {:.2} mm{}",
+                    f.frame.as_deref().unwrap_or("?"),
+                    f.setting.metrics.path_rms_mm,
+                    if f.setting.violation > 0.0 {
+                        " (misses the constraints)"
+                    } else {
+                        ""
+                    }
+                )
+            })
+            .chain(choice.unfit.iter().map(|u| {
+                format!(
+                    "{} cannot take the patient",
+                    u.frame.as_deref().unwrap_or("?")
+                )
+            }))
+            .collect();
+        let _ = writeln!(
+            s,
+            "frame {} chosen (path RMS per frame: {})",
+            best.frame.as_deref().unwrap_or("?"),
+            each.join(", ")
+        );
+    }
+    let _ = writeln!(s, "settings to make on {}:", d.name);
+    let _ = writeln!(
+        s,
+        "  AF  femur module        {:>8.2} mm   range [{}, {}] mm",
+        st.design.af, r.AF.range_mm[0], r.AF.range_mm[1]
+    );
+    let _ = writeln!(
+        s,
+        "  FM  tibia module        {:>8.2} mm   range [{}, {}] mm",
+        st.design.fm, r.FM.range_mm[0], r.FM.range_mm[1]
+    );
+    for (a, off) in d.adjustments.iter().zip(&st.offsets_mm) {
+        let h = 0.5 * a.travel_mm();
+        let _ = match a {
+            Adjustment::Length { parameter, .. } => {
+                let (v, module) = if *parameter == "AB" {
+                    (st.design.ab, "femur")
+                } else {
+                    (st.design.fg, "tibia")
+                };
+                writeln!(
+                    s,
+                    "  {parameter}  on the {module} module {v:>8.2} mm   slot centre {:+.2} mm of +-{h} mm",
+                    off
+                )
+            }
+            Adjustment::Slot { slot_deg, .. } => writeln!(
+                s,
+                "  D   crank pivot         {off:>+8.2} mm   on its {slot_deg} deg slot of +-{h} mm: D = ({:.2}, {:.2})",
+                st.design.d.x, st.design.d.y
+            ),
+        };
+    }
+    let m = &st.metrics;
+    let _ = writeln!(
+        s,
+        "predicted: path RMS {:.2} mm (every slot at its centre: {:.2} mm), shape {:.2} mm, hip range {:+.2} deg, knee range {:+.2} deg, transmission >= {:.1} deg, assembly margin {:.1} mm",
+        m.path_rms_mm,
+        best.centre.metrics.path_rms_mm,
+        m.shape_mm,
+        m.hip_rom_error_deg,
+        m.knee_rom_error_deg,
+        m.min_transmission_deg,
+        m.assembly_margin_mm
+    );
+    let verdict = if st.served(d.threshold_mm) {
+        match d.threshold_mm {
+            Some(t) => format!("served: meets every constraint, path RMS within {t} mm"),
+            None => "served: meets every constraint (the device has no path RMS threshold)".into(),
+        }
+    } else if st.violation > 0.0 {
+        format!(
+            "NOT served: misses the device's constraints (shortfall {:.3})",
+            st.violation
+        )
+    } else {
+        format!(
+            "NOT served: path RMS {:.2} mm is over the device's threshold {} mm",
+            m.path_rms_mm,
+            d.threshold_mm.unwrap_or(f64::INFINITY)
+        )
+    };
+    let _ = writeln!(s, "{verdict}");
+    let _ = writeln!(s, "results: {}", dir.display());
+    s
+}

@@ -189,6 +189,9 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
                 });
             }
         }
+        if let Some(d) = &device {
+            findings.extend(outside_device(&file, &problem.design, d));
+        }
     }
     if let Ok(entries) = std::fs::read_dir(&t) {
         let mut extra: Vec<String> = entries
@@ -205,6 +208,56 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
         }
     }
     Ok((checked, findings))
+}
+
+/// What a patient's design sets beyond the device's ranges: a module outside its physical
+/// range, a sliding pivot off its slot, the crank pivot off its slot's line or past its ends.
+fn outside_device(
+    file: &Path,
+    g: &crate::linkage::leg::LegDesign,
+    d: &DeviceRecord,
+) -> Vec<Finding> {
+    let a = &d.adjustment;
+    let mut out = Vec::new();
+    let mut within = |what: &str, v: f64, [lo, hi]: [f64; 2], range: &str| {
+        if !(lo - 1e-9..=hi + 1e-9).contains(&v) {
+            out.push(Finding {
+                file: file.to_path_buf(),
+                what: format!("{what} is {v}, outside device.toml's {range} [{lo}, {hi}]"),
+            });
+        }
+    };
+    within("AF", g.af, a.AF.range_mm, "adjustment.AF.range_mm");
+    within("FM", g.fm, a.FM.range_mm, "adjustment.FM.range_mm");
+    if let Some(slot) = &a.AB {
+        within("AB", g.ab, slot.slot_mm, "adjustment.AB.slot_mm");
+    }
+    if let Some(slot) = &a.FG {
+        within("FG", g.fg, slot.slot_mm, "adjustment.FG.slot_mm");
+    }
+    if let Some(slot) = &a.D {
+        // D's offset along the slot from its centre, and its distance off the slot's line
+        let (sn, cs) = slot.slot_deg.to_radians().sin_cos();
+        let centre = [
+            0.5 * (slot.from[0] + slot.to[0]),
+            0.5 * (slot.from[1] + slot.to[1]),
+        ];
+        let (dx, dy) = (g.d.x - centre[0], g.d.y - centre[1]);
+        let h = 0.5 * slot.travel_mm;
+        within(
+            "D's offset on its slot",
+            dx * cs + dy * sn,
+            [-h, h],
+            "adjustment.D travel",
+        );
+        within(
+            "D's distance off its slot",
+            -dx * sn + dy * cs,
+            [0.0, 0.0],
+            "adjustment.D line",
+        );
+    }
+    out
 }
 
 /// A design file of a topology, re-checked: every value under its name, and its path RMS and

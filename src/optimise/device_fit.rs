@@ -1,0 +1,280 @@
+//! A new patient on a device that exists: every shared dimension held, the femur and tibia
+//! modules set to the patient's segments, and the device's adjustments (sliding pivots, the
+//! crank pivot's slot) set by the family's own inner optimisation, scored by the family's own
+//! rule ([`super::family`]). With several frames, each is fitted and the best kept.
+
+use super::family::{Patient, Setting, setting_of};
+use super::inner::settle;
+use super::{Case, Layout, SAMPLING_SLACK, Start};
+use crate::Error;
+use crate::fit::QuickFit;
+use crate::gait::Target;
+use crate::problem::device::{Device, DeviceFrame};
+use crate::problem::{PatientSpec, ProblemError, SweepPatient, modules_hold};
+use rayon::prelude::*;
+use std::f64::consts::TAU;
+
+/// The margins (deg or mm) by which the inner searches tighten the constraints, one search
+/// each: the search scores the gait samples, the full metrics a 360-step turn, and a setting
+/// the samples call feasible by the usual 0.03 can miss by more (the shipped adjustable
+/// family's shortest patient: hip range 2.035 deg off against 2.0 allowed). A wider margin
+/// finds settings that hold; the full metrics then choose.
+pub const FIT_MARGINS: [f64; 4] = [SAMPLING_SLACK, 0.1, 0.3, 1.0];
+
+/// One patient's fit of one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeviceFit {
+    /// The frame's label, for a device of several frames.
+    pub frame: Option<String>,
+    /// The settings and the fit they give.
+    pub setting: Setting,
+    /// The fit with every adjustment at its slot's centre (the same as `setting` for a device
+    /// without adjustments).
+    pub centre: Setting,
+    /// Evaluations of the inner optimisation.
+    pub inner_evaluations: u64,
+}
+
+/// A frame that could not take the patient, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unfit {
+    /// The frame's label.
+    pub frame: Option<String>,
+    /// Why: its modules cannot reach the patient's segments, or no design assembles.
+    pub reason: String,
+}
+
+/// Every frame's fit of the patient and the one chosen (the best by shortfall, then path RMS;
+/// the first of equals).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameChoice {
+    /// The frames that took the patient, in the device's order.
+    pub fits: Vec<DeviceFit>,
+    /// The frames that could not.
+    pub unfit: Vec<Unfit>,
+    /// Index into `fits` of the chosen frame.
+    pub chosen: usize,
+}
+
+impl FrameChoice {
+    /// The chosen frame's fit.
+    ///
+    /// ```no_run
+    /// # use exosynth::problem::{device::read_devices, GaitSource, PatientSpec, SweepPatient};
+    /// # let frames = read_devices(std::path::Path::new("results/family-1500-1900-frames")).unwrap();
+    /// # let spec = PatientSpec { source: "command line".into(), height_mm: Some(1760.0), thigh_mm: None,
+    /// #     shank_mm: None, gait: GaitSource::Normative, reference: frames[0].device.reference };
+    /// # let who = SweepPatient { id: "h1760".into(), height_mm: Some(1760.0), thigh_mm: None, shank_mm: None, gait: None };
+    /// let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, 1).unwrap();
+    /// assert_eq!(choice.best().frame.as_deref(), Some("M"));
+    /// ```
+    pub fn best(&self) -> &DeviceFit {
+        &self.fits[self.chosen]
+    }
+}
+
+/// Fits one patient to one device: the modules at the patient's thigh and shank (refused,
+/// naming the device's range, when a module cannot reach them), then the adjustments by
+/// one inner search per margin of [`FIT_MARGINS`] and crank direction; a setting is kept only when its full-metric rank beats the
+/// centre's, so the answer is never worse than leaving every slot at its centre.
+/// Deterministic for a seed, on any number of threads.
+///
+/// ```
+/// use exosynth::problem::{device::parse_device, GaitSource, PatientSpec, SweepPatient};
+/// let file = std::path::Path::new("results/family-1500-1900/device.toml");
+/// let device = parse_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(1750.0), thigh_mm: None,
+///     shank_mm: None, gait: GaitSource::Normative, reference: device.reference };
+/// let who = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
+/// let fit = exosynth::optimise::fit_device(&device, &who, &spec, 1).unwrap();
+/// assert_eq!(fit.setting.design.af, 0.245 * 1750.0);
+/// assert!(fit.setting.offsets_mm.is_empty() && fit.setting == fit.centre);
+/// ```
+pub fn fit_device(
+    device: &Device,
+    who: &SweepPatient,
+    spec: &PatientSpec,
+    seed: u64,
+) -> Result<DeviceFit, Error> {
+    let key = |k: &str| format!("{} ({})", k, device.file.display());
+    modules_hold(
+        spec,
+        (&key("adjustment.AF.range_mm"), device.femur_range_mm),
+        (&key("adjustment.FM.range_mm"), device.tibia_range_mm),
+    )?;
+    let sizes = spec.patient()?;
+    let table = spec.gait.load()?;
+    let target = Target::new(sizes, &table, spec.reference)?;
+    let problem = device.problem(spec.clone(), seed);
+    let case = Case {
+        quick: QuickFit::new(&target, problem.constraints.tightened(SAMPLING_SLACK)),
+        thigh_mm: sizes.thigh_mm,
+        shank_mm: sizes.shank_mm,
+        weight: 1.0,
+    };
+    let layout = Layout {
+        nfree: 0,
+        adjustments: &device.adjustments,
+    };
+    let start = Start {
+        mode_b: device.mode_b,
+        mode_g: device.mode_g,
+        direction: device.direction,
+        seed,
+    };
+    let on = Patient {
+        case: &case,
+        target: &target,
+        who,
+    };
+    let x = vec![0.0; 1 + device.adjustments.len()];
+    let found = fit_settings(&problem, layout, &start, &x, 0, on, seed).ok_or_else(|| {
+        Error::from(ProblemError::new(
+            &device.file,
+            None,
+            None,
+            format!(
+                "the device does not assemble for this patient (thigh {} mm, shank {} mm)",
+                sizes.thigh_mm, sizes.shank_mm
+            ),
+        ))
+    })?;
+    Ok(DeviceFit {
+        frame: None,
+        setting: found.best,
+        centre: found.centre,
+        inner_evaluations: found.evaluations,
+    })
+}
+
+/// What [`fit_settings`] found for one patient.
+pub(crate) struct Settled {
+    /// The best setting.
+    pub best: Setting,
+    /// Its block of the searched vector (phase offset, then the settings).
+    pub block: Vec<f64>,
+    /// Every slot at its centre.
+    pub centre: Setting,
+    /// Evaluations spent.
+    pub evaluations: u64,
+}
+
+/// Patient `k`'s best settings on the device of `x` (whose block `k` is ignored): the centre
+/// of every slot, then one inner search per margin of [`FIT_MARGINS`] and crank direction from it (the phase from the centre's full
+/// metrics), the best by full-metric rank. `exosynth fit` and the family's last step both use
+/// it, with the same seeds, so that fitting a family's patient to its device.toml gives the
+/// family's own settings unless the family found better.
+pub(crate) fn fit_settings(
+    problem: &crate::problem::SynthesisProblem,
+    layout: Layout<'_>,
+    start: &Start,
+    x: &[f64],
+    k: usize,
+    on: Patient<'_>,
+    seed: u64,
+) -> Option<Settled> {
+    let at = layout.block(k);
+    let width = 1 + layout.adjustments.len();
+    let mut x = x.to_vec();
+    x[at..at + width].fill(0.0);
+    let centre = setting_of(problem, layout, start, &x, k, on)?;
+    x[at] = centre.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+    let mut best = (centre.clone(), x[at..at + width].to_vec());
+    let mut evaluations = 0;
+    if layout.adjustments.is_empty() {
+        return Some(Settled {
+            best: best.0,
+            block: best.1,
+            centre,
+            evaluations,
+        });
+    }
+    // the same seed mixing as the family's inner searches
+    let base = seed.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    // each search's evaluations, and its setting with its block
+    type Found = (u64, Option<(Setting, Vec<f64>)>);
+    // The search scores one crank direction; the device's recorded one is the family
+    // search's start, which need not be the direction this patient's full metrics choose
+    // (the shipped adjustable device: +1, against -1 for every patient; searching +1 alone
+    // left 1725 mm at the centre's 89.5 mm, -1 gives 84.5 mm). So both, the centre's first.
+    let d0 = centre.metrics.direction;
+    let tries: Vec<Found> = (0..2 * FIT_MARGINS.len())
+        .into_par_iter()
+        .map(|t| {
+            let margin = FIT_MARGINS[t % FIT_MARGINS.len()];
+            let start = &Start {
+                direction: if t < FIT_MARGINS.len() { d0 } else { -d0 },
+                ..*start
+            };
+            let case = Case {
+                quick: QuickFit::new(on.target, problem.constraints.tightened(margin)),
+                thigh_mm: on.case.thigh_mm,
+                shank_mm: on.case.shank_mm,
+                weight: on.case.weight,
+            };
+            match settle(problem, layout, &case, *start, &x, k, base ^ t as u64) {
+                Ok((y, used)) => (
+                    used,
+                    setting_of(problem, layout, start, &y, k, on)
+                        .map(|s| (s, y[at..at + width].to_vec())),
+                ),
+                Err(_) => (0, None),
+            }
+        })
+        .collect();
+    for (used, found) in tries {
+        evaluations += used;
+        if let Some((s, block)) = found
+            && s.rank() < best.0.rank()
+        {
+            best = (s, block);
+        }
+    }
+    Some(Settled {
+        best: best.0,
+        block: best.1,
+        centre,
+        evaluations,
+    })
+}
+
+/// Fits the patient to every frame of a device ([`fit_device`]) and chooses the best. A frame
+/// whose modules cannot reach the patient is listed as unfit; when no frame can take the
+/// patient, the first frame's refusal (which names its range) is the error.
+pub fn fit_frames(
+    frames: &[DeviceFrame],
+    who: &SweepPatient,
+    spec: &PatientSpec,
+    seed: u64,
+) -> Result<FrameChoice, Error> {
+    let mut fits = Vec::new();
+    let mut unfit = Vec::new();
+    let mut first_error = None;
+    for f in frames {
+        match fit_device(&f.device, who, spec, seed) {
+            Ok(fit) => fits.push(DeviceFit {
+                frame: f.label.clone(),
+                ..fit
+            }),
+            // bad input (a module out of range, a device that does not assemble) rules the
+            // frame out; a read error of the gait is the same for every frame, so it stops
+            Err(e) if e.exit_code() == 2 && frames.len() > 1 => {
+                unfit.push(Unfit {
+                    frame: f.label.clone(),
+                    reason: e.to_string(),
+                });
+                first_error.get_or_insert(e);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    let Some(chosen) = (0..fits.len()).min_by_key(|&i| (fits[i].setting.rank(), i)) else {
+        return Err(first_error
+            .unwrap_or_else(|| ProblemError::new("device", None, None, "no frame to fit").into()));
+    };
+    Ok(FrameChoice {
+        fits,
+        unfit,
+        chosen,
+    })
+}

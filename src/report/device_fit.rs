@@ -1,0 +1,190 @@
+//! The report of `exosynth fit`: one new patient on a device that exists. The folder holds the
+//! chosen frame's device.toml (a byte copy), settings.csv in the family's columns (so that
+//! `verify` re-checks it as it does a family), the patient's design file, the gait it was
+//! fitted to, the fit plots and manifest.json.
+
+use super::family::{settings_header, settings_row};
+use super::leg::fit_plots;
+use super::records::{Tool, to_json};
+use super::synthesis::design_toml;
+use super::{Provenance, ResultFile};
+use crate::Error;
+use crate::optimise::{FrameChoice, RankedDesign};
+use crate::problem::PatientSpec;
+use crate::problem::device::{Device, DeviceFrame};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// One frame's outcome in manifest.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameRecord {
+    /// The frame's label, if the device has several.
+    pub frame: Option<String>,
+    /// The path RMS of its best setting, mm (none for a frame that could not take the patient).
+    pub path_rms_mm: Option<f64>,
+    /// Its constraint shortfall.
+    pub violation: Option<f64>,
+    /// Why it could not take the patient.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refused: Option<String>,
+}
+
+/// manifest.json of `exosynth fit`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// The command that makes this folder.
+    pub command: String,
+    /// The chosen frame's device.toml, as given.
+    pub device: String,
+    /// Its sha256.
+    pub device_sha256: String,
+    /// The chosen frame.
+    pub frame: Option<String>,
+    /// The patient's id.
+    pub patient: String,
+    /// Thigh and shank the modules are set to, mm.
+    pub segments_mm: [f64; 2],
+    /// The gait the fit is against.
+    pub gait: String,
+    /// The seed of the inner searches.
+    pub seed: u64,
+    /// Feasible, and within the device's threshold where it has one.
+    pub served: bool,
+    /// The device's threshold, mm.
+    pub path_rms_threshold_mm: Option<f64>,
+    /// Path RMS with every adjustment at its slot's centre, mm.
+    pub centre_path_rms_mm: f64,
+    /// Every frame tried, in the device's order.
+    pub frames: Vec<FrameRecord>,
+    /// Evaluations of the inner searches over all frames.
+    pub inner_evaluations: u64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Threads used.
+    pub threads: usize,
+}
+
+/// Every result file of a fit: device.toml, settings.csv, design-<patient>.toml, gait.csv (a
+/// patient's own gait), fit-path.svg, fit-angles.svg and manifest.json. `device_bytes` are the
+/// chosen frame's device.toml as read.
+///
+/// ```no_run
+/// # use exosynth::problem::{device::read_devices, GaitSource, PatientSpec, SweepPatient};
+/// # use exosynth::report::{Provenance, fit_files};
+/// let frames = read_devices(std::path::Path::new("results/family-1500-1900")).unwrap();
+/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(1725.0), thigh_mm: None,
+///     shank_mm: None, gait: GaitSource::Normative, reference: frames[0].device.reference };
+/// let who = SweepPatient { id: "h1725".into(), height_mm: Some(1725.0), thigh_mm: None, shank_mm: None, gait: None };
+/// let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, 1).unwrap();
+/// let bytes = std::fs::read("results/family-1500-1900/device.toml").unwrap();
+/// let p = Provenance::new("exosynth fit results/family-1500-1900 --height-mm 1725", &bytes);
+/// let files = fit_files(&frames, &choice, &spec, 1, &bytes, &p, 0.0).unwrap();
+/// assert!(files.iter().any(|f| f.name == "design-h1725.toml"));
+/// ```
+pub fn fit_files(
+    frames: &[DeviceFrame],
+    choice: &FrameChoice,
+    spec: &PatientSpec,
+    seed: u64,
+    device_bytes: &[u8],
+    provenance: &Provenance,
+    wall_s: f64,
+) -> Result<Vec<ResultFile>, Error> {
+    let best = choice.best();
+    let s = &best.setting;
+    let device = chosen_device(frames, choice);
+    let problem = device.problem(spec.clone(), seed);
+    let mut files = vec![ResultFile::new("device.toml", device_bytes.to_vec())];
+    let gait_file = super::copy_gait(&spec.gait, &mut files)?;
+    let mut csv = String::new();
+    let _ = writeln!(csv, "# {}", provenance.line());
+    let _ = writeln!(csv, "{}", settings_header(&device.adjustments));
+    let _ = writeln!(
+        csv,
+        "{}",
+        settings_row(&device.adjustments, s, device.threshold_mm)
+    );
+    files.push(ResultFile::new("settings.csv", csv));
+    let name = format!("{}-{}", device.name, s.patient.id);
+    let ranked = RankedDesign {
+        design: s.design,
+        metrics: s.metrics,
+        violation: s.violation,
+    };
+    files.push(ResultFile::new(
+        format!("design-{}.toml", s.patient.id),
+        design_toml(
+            &problem,
+            &ranked,
+            &name,
+            s.patient.height_mm,
+            gait_file,
+            provenance,
+        ),
+    ));
+    let target = spec.target()?;
+    let fit = crate::fit::evaluate(&s.design, &target)
+        .map_err(|e| Error::Solver(format!("the fitted design does not build: {e}")))?;
+    files.extend(fit_plots(
+        &name,
+        "device",
+        ["fit-path.svg", "fit-angles.svg"],
+        &target,
+        &fit,
+        provenance,
+    )?);
+    let mut tried: Vec<FrameRecord> = choice
+        .fits
+        .iter()
+        .map(|f| FrameRecord {
+            frame: f.frame.clone(),
+            path_rms_mm: Some(f.setting.metrics.path_rms_mm),
+            violation: Some(f.setting.violation),
+            refused: None,
+        })
+        .chain(choice.unfit.iter().map(|u| FrameRecord {
+            frame: u.frame.clone(),
+            path_rms_mm: None,
+            violation: None,
+            refused: Some(u.reason.clone()),
+        }))
+        .collect();
+    // in the device's order
+    let order = |f: &Option<String>| frames.iter().position(|d| &d.label == f);
+    tried.sort_by_key(|r| order(&r.frame));
+    files.push(ResultFile::new(
+        "manifest.json",
+        to_json(&FitManifest {
+            tool: Tool::this(),
+            command: provenance.command.clone(),
+            device: device.file.display().to_string(),
+            device_sha256: provenance.problem_sha256.clone(),
+            frame: best.frame.clone(),
+            patient: s.patient.id.clone(),
+            segments_mm: [s.design.af, s.design.fm],
+            gait: spec.gait.describe(),
+            seed,
+            served: s.served(device.threshold_mm),
+            path_rms_threshold_mm: device.threshold_mm,
+            centre_path_rms_mm: best.centre.metrics.path_rms_mm,
+            frames: tried,
+            inner_evaluations: choice.fits.iter().map(|f| f.inner_evaluations).sum(),
+            wall_time_s: wall_s,
+            threads: rayon::current_num_threads(),
+        }),
+    ));
+    Ok(files)
+}
+
+/// The device of the chosen frame.
+pub(crate) fn chosen_device<'a>(frames: &'a [DeviceFrame], choice: &FrameChoice) -> &'a Device {
+    let label = &choice.best().frame;
+    frames
+        .iter()
+        .find(|f| &f.label == label)
+        .map(|f| &f.device)
+        .unwrap_or(&frames[0].device)
+}
