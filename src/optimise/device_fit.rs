@@ -75,8 +75,9 @@ impl FrameChoice {
 
 /// Fits one patient to one device: the modules at the patient's thigh and shank (refused,
 /// naming the device's range, when a module cannot reach them), then the adjustments by
-/// one inner search per margin of [`FIT_MARGINS`] and crank direction; a setting is kept only when its full-metric rank beats the
-/// centre's, so the answer is never worse than leaving every slot at its centre.
+/// one inner search per margin of [`FIT_MARGINS`] and crank direction; a setting is kept
+/// only when its full-metric rank beats the centre's, so the answer is never worse than
+/// leaving every slot at its centre.
 /// Deterministic for a seed, on any number of threads.
 ///
 /// ```
@@ -160,8 +161,8 @@ pub(crate) struct Settled {
 }
 
 /// Patient `k`'s best settings on the device of `x` (whose block `k` is ignored): the centre
-/// of every slot, then one inner search per margin of [`FIT_MARGINS`] and crank direction from it (the phase from the centre's full
-/// metrics), the best by full-metric rank. `exosynth fit` and the family's last step both use
+/// of every slot, then one inner search from it per margin of [`FIT_MARGINS`] and crank
+/// direction (the phase from the centre's full metrics), the best by full-metric rank. `exosynth fit` and the family's last step both use
 /// it, with the same seeds, so that fitting a family's patient to its device.toml gives the
 /// family's own settings unless the family found better.
 pub(crate) fn fit_settings(
