@@ -63,24 +63,35 @@ fn fit(c: &mut Criterion) {
     );
     // The same objective for a design given as a topology file: the values written through
     // the topology's expressions into the reused linkage, then the same quick score.
-    let text = std::fs::read_to_string("problems/topologies/paper-second.toml").expect("shipped");
-    let topology = std::sync::Arc::new(
-        exosynth::problem::parse_topology("paper-second.toml", &text).expect("valid topology"),
-    );
-    let at = topology.aligned().expect("a leg");
-    let mut mechanism = exosynth::linkage::Mechanism::example(topology).expect("an example");
-    mechanism.forward = design.forward;
-    let mut reused_t = mechanism.linkage().expect("valid");
-    c.bench_function(
-        "global-stage objective via the topology file: retune + quick score, 50 samples",
-        |b| {
-            b.iter(|| {
-                mechanism.values[0] = black_box(12.5);
-                mechanism.retune(&mut reused_t);
-                black_box(quick.score_aligned(&reused_t, at, mechanism.forward, black_box(1.0), 1))
-            })
-        },
-    );
+    // Every shipped leg topology at its file's example design (the crank's value rewritten
+    // each time, as the search writes every candidate).
+    for name in [
+        "paper-second",
+        "paper-first",
+        "four-bar-leg",
+        "stephenson-leg",
+    ] {
+        let file = format!("problems/topologies/{name}.toml");
+        let text = std::fs::read_to_string(&file).expect("shipped");
+        let topology = std::sync::Arc::new(
+            exosynth::problem::parse_topology(&file, &text).expect("valid topology"),
+        );
+        let at = topology.aligned().expect("a leg");
+        let mut mechanism = exosynth::linkage::Mechanism::example(topology).expect("an example");
+        mechanism.forward = design.forward;
+        let mut reused_t = mechanism.linkage().expect("valid");
+        let first = mechanism.values[0];
+        c.bench_function(
+            &format!("global-stage objective via the topology file {name}: retune + quick score, 50 samples"),
+            |b| {
+                b.iter(|| {
+                    mechanism.values[0] = black_box(first);
+                    mechanism.retune(&mut reused_t);
+                    black_box(quick.score_aligned(&reused_t, at, mechanism.forward, black_box(1.0), 1))
+                })
+            },
+        );
+    }
     let dense = target.dense_ankle_path(400);
     c.bench_function("shape metric alone (360 vs 400 points)", |b| {
         b.iter(|| black_box(shape_distance(black_box(&path), &dense)))
