@@ -63,6 +63,40 @@ fn fit(c: &mut Criterion) {
     );
     // The same objective for a design given as a topology file: the values written through
     // the topology's expressions into the reused linkage, then the same quick score.
+    // The objective's parts, to say where its time goes (the score loop is the rest): the
+    // retune, and the 50 poses of the samples solved one at a time and LANES at a time.
+    c.bench_function("objective part: retune alone", |b| {
+        b.iter(|| {
+            variant.de = black_box(12.5);
+            variant.retune(&mut reused);
+        })
+    });
+    let units = exosynth::fit::phase_units(&target.phase);
+    let mut dirs = Vec::new();
+    exosynth::fit::crank_dirs(&units, 1.0, 1, &mut dirs);
+    c.bench_function("objective part: 50 poses one at a time", |b| {
+        let mut joints = [Point2::origin(); exosynth::linkage::MAX_JOINTS];
+        let mut dyads = [exosynth::linkage::DyadSolution::UNSOLVED; 2];
+        b.iter(|| {
+            for d in &dirs {
+                reused.pose(*black_box(d), &mut joints, &mut dyads);
+                black_box(&joints);
+            }
+        })
+    });
+    c.bench_function(
+        &format!(
+            "objective part: 50 poses, {} at a time",
+            exosynth::linkage::LANES
+        ),
+        |b| {
+            let mut out = Vec::new();
+            b.iter(|| {
+                reused.trace(black_box(&dirs), joints::M, &mut out);
+                black_box(&out);
+            })
+        },
+    );
     // Every shipped leg topology at its file's example design (the crank's value rewritten
     // each time, as the search writes every candidate).
     for name in [

@@ -120,6 +120,47 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The search poses several crank angles at once: every lane must equal the one-pose
+    /// solver bit for bit, on every topology, for designs that assemble and designs that lock
+    /// (values scaled by 0.5-1.5), and in a short block's repeated lanes.
+    #[test]
+    fn lane_poses_equal_single_poses_bit_for_bit(
+        which in 0usize..TOPOLOGIES.len(),
+        factors in prop::collection::vec(0.5f64..1.5, 16),
+        angles in prop::collection::vec(-10.0f64..10.0, exosynth::linkage::LANES),
+    ) {
+        use exosynth::linkage::{JointLanes, PoseLanes, LANES};
+        let t = topology(TOPOLOGIES[which]);
+        let values = perturbed(&t, &factors);
+        let ex = t.example.as_ref().unwrap();
+        let names: Vec<&str> = t.joints.iter().map(String::as_str).collect();
+        let Ok(l) = Linkage::from_steps(&names, &t.steps(&values, &ex.modes)) else {
+            return Ok(()); // a negative length: not a linkage
+        };
+        let mut dirs = JointLanes::ZERO;
+        for (i, a) in angles.iter().enumerate() {
+            dirs.set(i, Point2::new(a.cos(), a.sin()));
+        }
+        let mut lanes = PoseLanes::new();
+        l.pose_lanes(&dirs, &mut lanes);
+        for i in 0..LANES {
+            let (mut j, mut d) = ([Point2::origin(); MAX_JOINTS], [DyadSolution::UNSOLVED; MAX_JOINTS]);
+            l.pose(Vector2::new(dirs.x[i], dirs.y[i]), &mut j, &mut d);
+            for (k, (lane, one)) in lanes.joints.iter().zip(&j).take(l.joint_count()).enumerate() {
+                prop_assert_eq!(lane.at(i).x.to_bits(), one.x.to_bits(), "{} joint {} lane {}", t.name, k, i);
+                prop_assert_eq!(lane.at(i).y.to_bits(), one.y.to_bits());
+            }
+            for (lane, one) in lanes.dyads.iter().zip(&d).take(l.dyad_apexes().len()) {
+                prop_assert_eq!(lane.margin[i].to_bits(), one.margin.to_bits());
+                prop_assert_eq!(lane.cos_apex[i].to_bits(), one.cos_apex.to_bits());
+            }
+        }
+    }
+}
+
 type D = DualSVec64<16>;
 
 /// Every joint's coordinates at crank angle `theta`, in any number type.

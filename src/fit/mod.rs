@@ -401,11 +401,10 @@ pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target
         &path,
         COARSE_OFFSETS,
         |dirs, out| {
-            out.clear();
-            out.extend(
-                dirs.iter()
-                    .map(|&d| forward.to_human(linkage.pose_at(d).joints[ankle_j])),
-            );
+            linkage.trace(dirs, ankle_j, out);
+            for p in out.iter_mut() {
+                *p = forward.to_human(*p);
+            }
         },
     );
     // The samples at the best timing.

@@ -75,6 +75,22 @@ pub(crate) fn crank_dir(u: Vector2<f64>, so: f64, co: f64, d: f64) -> Vector2<f6
     Vector2::new(co * u.x - so * sp, so * u.x + co * sp)
 }
 
+/// `x.rem_euclid(turn)` bit for bit, without its `fmod` where `x` lies within one turn either
+/// side (always, for an offset in [0, turn) plus a phase position in (-turn, turn)): there
+/// `fmod` returns `x` exactly, and `x - turn` is exact for `turn <= x < 2 turn`.
+#[inline(always)]
+fn rem_turn(x: f64, turn: f64) -> f64 {
+    if (0.0..turn).contains(&x) {
+        x
+    } else if x >= turn && x < 2.0 * turn {
+        x - turn
+    } else if x < 0.0 && x > -turn {
+        x + turn
+    } else {
+        x.rem_euclid(turn)
+    }
+}
+
 /// Finds the offset and direction that bring `path` closest, in RMS over the samples, to
 /// `target` (one point per sample, at `phases`).
 ///
@@ -115,12 +131,15 @@ pub fn best_phase(
     let shift = nd as f64 / nc as f64;
     let mut coarse_best = [(f64::INFINITY, 0usize); 2];
     let mut at: Vec<(usize, f64)> = Vec::with_capacity(n);
+    let mut along: Vec<f64> = Vec::with_capacity(n);
+    let turn = nd as f64;
     for (slot, direction) in [(0, 1.0), (1, -1.0)] {
+        along.clear();
+        along.extend(phases[..n].iter().map(|p| direction * p * turn));
         for m in 0..nc {
             at.clear();
-            at.extend((0..n).map(|k| {
-                let x =
-                    (m as f64 * shift + direction * phases[k] * nd as f64).rem_euclid(nd as f64);
+            at.extend(along.iter().map(|a| {
+                let x = rem_turn(m as f64 * shift + a, turn);
                 let i = x.floor();
                 ((i as usize) % nd, x - i)
             }));
@@ -180,5 +199,48 @@ pub fn best_phase(
         direction,
         rms_mm: (d2.iter().sum::<f64>() / n.max(1) as f64).sqrt(),
         max_mm: d2.iter().copied().fold(0.0, f64::max).sqrt(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rem_turn;
+
+    /// The coarse pass's cheap wrap must be `rem_euclid` bit for bit, at the edges of each
+    /// branch and far outside them.
+    #[test]
+    fn rem_turn_is_rem_euclid_bit_for_bit() {
+        let turn = 360.0;
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            turn,
+            -turn,
+            2.0 * turn,
+            -1e-300,
+            -1e-17,
+            1e-17,
+            turn - 1e-13,
+            2.0 * turn - 1e-13,
+            -turn + 1e-13,
+            5e9,
+            -5e9,
+            f64::MAX,
+            f64::MIN,
+        ];
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            cases.push(((x >> 11) as f64 / (1u64 << 53) as f64 - 0.4) * 4.0 * turn);
+        }
+        for c in cases {
+            assert_eq!(
+                rem_turn(c, turn).to_bits(),
+                c.rem_euclid(turn).to_bits(),
+                "{c:e}"
+            );
+        }
     }
 }

@@ -8,7 +8,9 @@ use super::phase::crank_dir;
 use super::{ConstraintValues, Constraints, phase_units};
 use crate::gait::Target;
 use crate::linkage::leg::{Forward, hip_flexion_deg, knee_flexion_deg, pseudo_angle};
-use crate::linkage::{Aligned, DyadSolution, Linkage, MAX_JOINTS, counted_cos, counted_margin};
+use crate::linkage::{
+    Aligned, DyadSolution, JointLanes, LANES, Linkage, PoseLanes, counted_cos, counted_margin,
+};
 use nalgebra::{Point2, Vector2};
 
 /// Pseudo-angles beyond this (within about 0.6 deg of +-180 deg) take the exact flexion: near
@@ -245,8 +247,7 @@ impl QuickFit {
     ) -> QuickScore {
         let (so, co) = offset_rad.sin_cos();
         let d = f64::from(direction);
-        let mut joints_buf = [Point2::origin(); MAX_JOINTS];
-        let mut dyads = [DyadSolution::UNSOLVED; MAX_JOINTS];
+        let mut poses = PoseLanes::new();
         let n_dyads = linkage.dyad_apexes().len();
         let mut sum2: f64 = 0.0;
         // The flexion extremes are found by a monotone pseudo-angle (no atan2 per sample); the
@@ -259,35 +260,55 @@ impl QuickFit {
         let knee_of = |p: &[Point2<f64>; 3]| knee_flexion_deg(p[0], p[1], p[2], forward);
         let mut margin = f64::INFINITY;
         let mut max_cos: f64 = 0.0;
-        for (u, a) in self.units.iter().zip(&self.ankle) {
-            linkage.pose(crank_dir(*u, so, co, d), &mut joints_buf, &mut dyads);
-            let (h, k, m) = (
-                joints_buf[at.hip],
-                joints_buf[at.knee],
-                joints_buf[at.ankle],
-            );
-            let mh = forward.to_human(m);
-            sum2 += (mh - a).norm_squared();
-            // thigh and shank as atan2's (x, y) arguments of flexion_deg
-            let (tx, ty) = (-(k.y - h.y), (k.x - h.x) * fwd);
-            let (sx, sy) = (-(m.y - k.y), (m.x - k.x) * fwd);
-            let pose = [h, k, m];
-            let hip = pseudo_angle(ty, tx);
-            hip_lo.offer(hip, &pose, &hip_of);
-            hip_hi.offer(hip, &pose, &hip_of);
-            // the knee is the thigh's angle less the shank's: the angle of thigh * conj(shank)
-            let knee = pseudo_angle(ty * sx - tx * sy, tx * sx + ty * sy);
-            knee_lo.offer(knee, &pose, &knee_of);
-            knee_hi.offer(knee, &pose, &knee_of);
-            if at.knee_band == 0 {
-                for s in &dyads[..n_dyads] {
-                    margin = margin.min(s.margin);
-                    max_cos = max_cos.max(s.cos_apex.abs());
-                }
-            } else {
-                for (k, s) in dyads[..n_dyads].iter().enumerate() {
-                    margin = margin.min(counted_margin(s, k, at.knee_band));
-                    max_cos = max_cos.max(counted_cos(s, k, at.knee_band));
+        // LANES samples are posed at once (a short last block repeats its last sample in the
+        // spare lanes, which are not read); each sample is then taken in order, as one at a
+        // time would, so every sum and extreme is the same bit for bit.
+        let n = self.units.len();
+        for first in (0..n).step_by(LANES) {
+            let used = (n - first).min(LANES);
+            let mut dirs = JointLanes::ZERO;
+            for l in 0..LANES {
+                let u = self.units[first + l.min(used - 1)];
+                let c = crank_dir(u, so, co, d);
+                dirs.x[l] = c.x;
+                dirs.y[l] = c.y;
+            }
+            linkage.pose_lanes(&dirs, &mut poses);
+            for l in 0..used {
+                let (h, k, m) = (
+                    poses.joints[at.hip].at(l),
+                    poses.joints[at.knee].at(l),
+                    poses.joints[at.ankle].at(l),
+                );
+                let mh = forward.to_human(m);
+                sum2 += (mh - self.ankle[first + l]).norm_squared();
+                // thigh and shank as atan2's (x, y) arguments of flexion_deg
+                let (tx, ty) = (-(k.y - h.y), (k.x - h.x) * fwd);
+                let (sx, sy) = (-(m.y - k.y), (m.x - k.x) * fwd);
+                let pose = [h, k, m];
+                let hip = pseudo_angle(ty, tx);
+                hip_lo.offer(hip, &pose, &hip_of);
+                hip_hi.offer(hip, &pose, &hip_of);
+                // the knee is the thigh's angle less the shank's: the angle of thigh * conj(shank)
+                let knee = pseudo_angle(ty * sx - tx * sy, tx * sx + ty * sy);
+                knee_lo.offer(knee, &pose, &knee_of);
+                knee_hi.offer(knee, &pose, &knee_of);
+                let dyads = &poses.dyads[..n_dyads];
+                if at.knee_band == 0 {
+                    for s in dyads {
+                        margin = margin.min(s.margin[l]);
+                        max_cos = max_cos.max(s.cos_apex[l].abs());
+                    }
+                } else {
+                    for (k, s) in dyads.iter().enumerate() {
+                        let s = DyadSolution {
+                            apex: Point2::origin(),
+                            margin: s.margin[l],
+                            cos_apex: s.cos_apex[l],
+                        };
+                        margin = margin.min(counted_margin(&s, k, at.knee_band));
+                        max_cos = max_cos.max(counted_cos(&s, k, at.knee_band));
+                    }
                 }
             }
         }

@@ -1,6 +1,6 @@
 //! A linkage simulated over a set of crank angles.
 
-use super::{DyadSolution, Linkage};
+use super::{DyadSolution, JointLanes, LANES, Linkage, PoseLanes};
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 
@@ -236,12 +236,31 @@ impl Linkage {
                 cos_apex: 0.0,
             },
         );
-        for (i, dir) in grid.dirs().iter().enumerate() {
-            self.pose(
-                *dir,
-                &mut cycle.joints[i * nj..(i + 1) * nj],
-                &mut cycle.dyads[i * nd..(i + 1) * nd],
-            );
+        // LANES angles at a time (see [`Linkage::pose_lanes`]: the same numbers as one pose at a
+        // time, with the latency of one pose's divisions and square roots shared).
+        let mut poses = PoseLanes::new();
+        for (b, block) in grid.dirs().chunks(LANES).enumerate() {
+            let mut dirs = JointLanes::ZERO;
+            for l in 0..LANES {
+                let d = block[l.min(block.len() - 1)];
+                dirs.x[l] = d.x;
+                dirs.y[l] = d.y;
+            }
+            self.pose_lanes(&dirs, &mut poses);
+            for l in 0..block.len() {
+                let i = b * LANES + l;
+                for (j, out) in cycle.joints[i * nj..(i + 1) * nj].iter_mut().enumerate() {
+                    *out = poses.joints[j].at(l);
+                }
+                let apexes = self.dyad_apexes();
+                for (k, out) in cycle.dyads[i * nd..(i + 1) * nd].iter_mut().enumerate() {
+                    *out = DyadSolution {
+                        apex: poses.joints[apexes[k]].at(l),
+                        margin: poses.dyads[k].margin[l],
+                        cos_apex: poses.dyads[k].cos_apex[l],
+                    };
+                }
+            }
         }
     }
 }

@@ -6,6 +6,7 @@
 
 mod cycle;
 mod dyad;
+mod lanes;
 pub mod leg;
 mod program;
 mod scalar;
@@ -15,6 +16,7 @@ mod turn;
 pub use cycle::{CrankGrid, Cycle};
 use dyad::DyadConstants;
 pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos};
+pub use lanes::{DyadLanes, JointLanes, LANES, PoseLanes};
 use program::Op;
 pub use program::Program;
 pub use scalar::Scalar;
@@ -709,5 +711,47 @@ impl Linkage {
         dyads: &mut [DyadSolution],
     ) {
         self.program.pose(crank_dir, joints, dyads);
+    }
+
+    /// Where `joint` is at each crank direction of `dirs` (`(cos, sin)`), into `out` (cleared
+    /// first): [`LANES`] poses at a time, each the one [`Linkage::pose`] gives bit for bit.
+    ///
+    /// ```
+    /// use exosynth::linkage::leg::{LegDesign, joints};
+    /// use nalgebra::Vector2;
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let dirs: Vec<Vector2<f64>> = (0..11).map(|i| Vector2::new((i as f64).cos(), (i as f64).sin())).collect();
+    /// let mut m = Vec::new();
+    /// l.trace(&dirs, joints::M, &mut m);
+    /// assert_eq!(m[10], l.pose_at(dirs[10]).joints[joints::M]);
+    /// ```
+    pub fn trace(&self, dirs: &[Vector2<f64>], joint: JointId, out: &mut Vec<Point2<f64>>) {
+        out.clear();
+        let mut poses = PoseLanes::new();
+        for block in dirs.chunks(LANES) {
+            let mut lanes = JointLanes::ZERO;
+            for l in 0..LANES {
+                let d = block[l.min(block.len() - 1)];
+                lanes.x[l] = d.x;
+                lanes.y[l] = d.y;
+            }
+            self.pose_lanes(&lanes, &mut poses);
+            out.extend((0..block.len()).map(|l| poses.joints[joint].at(l)));
+        }
+    }
+
+    /// Solves [`LANES`] poses at once ([`Program::pose_lanes`]): lane `l` at crank direction
+    /// `(dirs.x[l], dirs.y[l])`, each lane equal to [`Linkage::pose`] there bit for bit.
+    ///
+    /// ```
+    /// use exosynth::linkage::{leg::LegDesign, JointLanes, PoseLanes};
+    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let mut out = PoseLanes::new();
+    /// l.pose_lanes(&JointLanes::splat(nalgebra::Point2::new(0.0, 1.0)), &mut out);
+    /// assert_eq!(out.joints[6].at(2), l.pose_at(nalgebra::Vector2::new(0.0, 1.0)).joints[6]);
+    /// ```
+    #[inline]
+    pub fn pose_lanes(&self, dirs: &JointLanes, out: &mut PoseLanes) {
+        self.program.pose_lanes(dirs, out);
     }
 }

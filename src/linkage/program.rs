@@ -112,11 +112,20 @@ impl<S: Scalar> Op<S> {
 /// `o` plus `arm` turned (and scaled) by the complex factor `by`: how every step but a dyad
 /// places its joint.
 #[inline(always)]
-fn turned<S: Scalar>(o: Point2<S>, arm: (S, S), by: (S, S)) -> Point2<S> {
+pub(super) fn turned<S: Scalar>(o: Point2<S>, arm: (S, S), by: (S, S)) -> Point2<S> {
     Point2::new(
         o.x + (arm.0 * by.0 - arm.1 * by.1),
         o.y + (arm.0 * by.1 + arm.1 * by.0),
     )
+}
+
+/// `o` plus `arm` turned by the unit ray from `o` to `t`: a point on a link whose reference
+/// ray's length is not fixed.
+#[inline(always)]
+pub(super) fn on_unit_ray<S: Scalar>(o: Point2<S>, t: Point2<S>, arm: (S, S)) -> Point2<S> {
+    let (rx, ry) = (t.x - o.x, t.y - o.y);
+    let norm = (rx * rx + ry * ry).sqrt().at_least(1e-300);
+    turned(o, arm, (rx / norm, ry / norm))
 }
 
 /// A linkage's steps compiled for solving in the number type `S`: `f64` for the search, a
@@ -182,12 +191,7 @@ impl<S: Scalar> Program<S> {
                     origin,
                     toward,
                     arm,
-                } => {
-                    let (o, t) = (joints[origin], joints[toward]);
-                    let (rx, ry) = (t.x - o.x, t.y - o.y);
-                    let norm = (rx * rx + ry * ry).sqrt().at_least(1e-300);
-                    turned(o, arm, (rx / norm, ry / norm))
-                }
+                } => on_unit_ray(joints[origin], joints[toward], arm),
             };
         }
     }
