@@ -12,6 +12,7 @@ use crate::linkage::{
     Aligned, DyadSolution, JointLanes, LANES, Linkage, PoseLanes, counted_cos, counted_margin,
 };
 use nalgebra::{Point2, Vector2};
+use std::cell::RefCell;
 
 /// Pseudo-angles beyond this (within about 0.6 deg of +-180 deg) take the exact flexion: near
 /// the cut, the pseudo-angle and the difference of two atan2 may round to opposite sides.
@@ -103,6 +104,12 @@ impl Extreme {
         };
         self.sign * held.max(self.cut)
     }
+}
+
+thread_local! {
+    /// Each thread's pose buffers for the quick score (scratch only: every entry read is
+    /// written first by the same call).
+    static POSES: RefCell<PoseLanes> = RefCell::new(PoseLanes::new());
 }
 
 /// A design's quick score.
@@ -245,9 +252,26 @@ impl QuickFit {
         offset_rad: f64,
         direction: i8,
     ) -> QuickScore {
+        // The pose buffers (8 lanes x 32 joints) are the thread's own and reused: zeroing
+        // 8 KB per design cost as much as the four-bar leg's poses.
+        POSES.with_borrow_mut(|poses| {
+            self.score_with(linkage, at, forward, offset_rad, direction, poses)
+        })
+    }
+
+    /// [`QuickFit::score_aligned`] into given pose buffers.
+    #[inline(always)]
+    fn score_with(
+        &self,
+        linkage: &Linkage,
+        at: Aligned,
+        forward: Forward,
+        offset_rad: f64,
+        direction: i8,
+        poses: &mut PoseLanes,
+    ) -> QuickScore {
         let (so, co) = offset_rad.sin_cos();
         let d = f64::from(direction);
-        let mut poses = PoseLanes::new();
         let n_dyads = linkage.dyad_apexes().len();
         let mut sum2: f64 = 0.0;
         // The flexion extremes are found by a monotone pseudo-angle (no atan2 per sample); the
@@ -273,7 +297,7 @@ impl QuickFit {
                 dirs.x[l] = c.x;
                 dirs.y[l] = c.y;
             }
-            linkage.pose_lanes(&dirs, &mut poses);
+            linkage.pose_lanes(&dirs, poses);
             for l in 0..used {
                 let (h, k, m) = (
                     poses.joints[at.hip].at(l),
