@@ -290,13 +290,7 @@ impl QuickFit {
         let n = self.units.len();
         for first in (0..n).step_by(LANES) {
             let used = (n - first).min(LANES);
-            let mut dirs = JointLanes::ZERO;
-            for l in 0..LANES {
-                let u = self.units[first + l.min(used - 1)];
-                let c = crank_dir(u, so, co, d);
-                dirs.x[l] = c.x;
-                dirs.y[l] = c.y;
-            }
+            let dirs = JointLanes::from_fn(used, |l| crank_dir(self.units[first + l], so, co, d));
             linkage.pose_lanes(&dirs, poses);
             for l in 0..used {
                 let (h, k, m) = (

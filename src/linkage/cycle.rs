@@ -240,13 +240,7 @@ impl Linkage {
         // time, with the latency of one pose's divisions and square roots shared).
         let mut poses = PoseLanes::new();
         for (b, block) in grid.dirs().chunks(LANES).enumerate() {
-            let mut dirs = JointLanes::ZERO;
-            for l in 0..LANES {
-                let d = block[l.min(block.len() - 1)];
-                dirs.x[l] = d.x;
-                dirs.y[l] = d.y;
-            }
-            self.pose_lanes(&dirs, &mut poses);
+            self.pose_lanes(&JointLanes::from_fn(block.len(), |l| block[l]), &mut poses);
             for l in 0..block.len() {
                 let i = b * LANES + l;
                 for (j, out) in cycle.joints[i * nj..(i + 1) * nj].iter_mut().enumerate() {

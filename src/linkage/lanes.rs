@@ -7,7 +7,7 @@
 
 use super::program::{Op, turned};
 use super::{MAX_JOINTS, Program};
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 
 /// How many poses [`Program::pose_lanes`] solves at once.
 pub const LANES: usize = 8;
@@ -50,6 +50,25 @@ impl JointLanes {
             x: [p.x; LANES],
             y: [p.y; LANES],
         }
+    }
+
+    /// Crank directions (or points) for a block of `used` poses: lane `l` is `at(l)`, and the
+    /// spare lanes of a short block repeat the last one (solved again, never read).
+    ///
+    /// ```
+    /// use exosynth::linkage::{JointLanes, LANES};
+    /// let j = JointLanes::from_fn(2, |l| nalgebra::Vector2::new(l as f64, 0.0));
+    /// assert_eq!((j.x[0], j.x[1], j.x[LANES - 1]), (0.0, 1.0, 1.0));
+    /// ```
+    #[inline(always)]
+    pub fn from_fn(used: usize, at: impl Fn(usize) -> Vector2<f64>) -> Self {
+        let mut lanes = JointLanes::ZERO;
+        for l in 0..LANES {
+            let v = at(l.min(used.max(1) - 1));
+            lanes.x[l] = v.x;
+            lanes.y[l] = v.y;
+        }
+        lanes
     }
 
     /// Lane `l` as a point.

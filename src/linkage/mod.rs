@@ -729,13 +729,7 @@ impl Linkage {
         out.clear();
         let mut poses = PoseLanes::new();
         for block in dirs.chunks(LANES) {
-            let mut lanes = JointLanes::ZERO;
-            for l in 0..LANES {
-                let d = block[l.min(block.len() - 1)];
-                lanes.x[l] = d.x;
-                lanes.y[l] = d.y;
-            }
-            self.pose_lanes(&lanes, &mut poses);
+            self.pose_lanes(&JointLanes::from_fn(block.len(), |l| block[l]), &mut poses);
             out.extend((0..block.len()).map(|l| poses.joints[joint].at(l)));
         }
     }
