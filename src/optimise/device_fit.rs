@@ -162,9 +162,10 @@ pub(crate) struct Settled {
 
 /// Patient `k`'s best settings on the device of `x` (whose block `k` is ignored): the centre
 /// of every slot, then one inner search from it per margin of [`FIT_MARGINS`] and crank
-/// direction (the phase from the centre's full metrics), the best by full-metric rank. `exosynth fit` and the family's last step both use
-/// it, with the same seeds, so that fitting a family's patient to its device.toml gives the
-/// family's own settings unless the family found better.
+/// direction (the phase from the centre's full metrics), the best by full-metric rank.
+/// `exosynth fit` and the family's last step both use it, with the same seeds, so that fitting
+/// a family's patient to its device.toml gives the family's own settings unless the family
+/// found better.
 pub(crate) fn fit_settings(
     problem: &crate::problem::SynthesisProblem,
     layout: Layout<'_>,

@@ -3,13 +3,12 @@
 //! `verify` re-checks it as it does a family), the patient's design file, the gait it was
 //! fitted to, the fit plots and manifest.json.
 
-use super::family::{settings_header, settings_row};
+use super::family::{settings_header, settings_row, settled_design_file};
 use super::leg::fit_plots;
 use super::records::{Tool, to_json};
-use super::synthesis::design_toml;
 use super::{Provenance, ResultFile};
 use crate::Error;
-use crate::optimise::{FrameChoice, RankedDesign};
+use crate::optimise::FrameChoice;
 use crate::problem::PatientSpec;
 use crate::problem::device::{Device, DeviceFrame};
 use serde::{Deserialize, Serialize};
@@ -109,21 +108,12 @@ pub fn fit_files(
     );
     files.push(ResultFile::new("settings.csv", csv));
     let name = format!("{}-{}", device.name, s.patient.id);
-    let ranked = RankedDesign {
-        design: s.design,
-        metrics: s.metrics,
-        violation: s.violation,
-    };
-    files.push(ResultFile::new(
-        format!("design-{}.toml", s.patient.id),
-        design_toml(
-            &problem,
-            &ranked,
-            &name,
-            s.patient.height_mm,
-            gait_file,
-            provenance,
-        ),
+    files.push(settled_design_file(
+        &problem,
+        &device.name,
+        s,
+        gait_file,
+        provenance,
     ));
     let target = spec.target()?;
     let fit = crate::fit::evaluate(&s.design, &target)

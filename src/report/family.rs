@@ -66,21 +66,12 @@ pub fn family_files(
             "{}",
             settings_row(&family.adjustments, s, family.threshold_mm)
         );
-        let ranked = RankedDesign {
-            design: s.design,
-            metrics: s.metrics,
-            violation: s.violation,
-        };
-        files.push(ResultFile::new(
-            format!("design-{}.toml", s.patient.id),
-            design_toml(
-                p,
-                &ranked,
-                &format!("{}-{}", family.name, s.patient.id),
-                s.patient.height_mm,
-                gait_file,
-                provenance,
-            ),
+        files.push(settled_design_file(
+            p,
+            &family.name,
+            s,
+            gait_file,
+            provenance,
         ));
     }
     files.push(ResultFile::new("settings.csv", csv));
@@ -178,6 +169,33 @@ pub fn family_files(
     })?;
     files.push(ResultFile::new("coverage.svg", svg));
     Ok(files)
+}
+
+/// A patient's settled design as `design-<id>.toml`, named `<device>-<id>`: a file `analyse`
+/// accepts. `family` and `fit` write it by this one rule.
+pub(crate) fn settled_design_file(
+    problem: &crate::problem::SynthesisProblem,
+    device: &str,
+    s: &Setting,
+    gait_file: Option<&str>,
+    provenance: &Provenance,
+) -> ResultFile {
+    let ranked = RankedDesign {
+        design: s.design,
+        metrics: s.metrics,
+        violation: s.violation,
+    };
+    ResultFile::new(
+        format!("design-{}.toml", s.patient.id),
+        design_toml(
+            problem,
+            &ranked,
+            &format!("{device}-{}", s.patient.id),
+            s.patient.height_mm,
+            gait_file,
+            provenance,
+        ),
+    )
 }
 
 /// settings.csv's header: the patient, its weight, the modules and each adjustment's setting
