@@ -29,12 +29,14 @@ pub mod family;
 pub mod frames;
 mod global;
 mod inner;
+mod linearise;
 mod mechanism;
 mod pareto;
 mod qp;
 mod refine;
 mod refine_device;
 mod restarts;
+mod sqp;
 
 pub use crate::problem::Aggregate;
 pub use compare::{CompareRun, compare};

@@ -18,18 +18,17 @@
 //! the objective's gradient: `|S (grad f + sum_i lambda_i grad c_i)|_inf / (1 + |S grad f|_inf)`.
 
 use super::Start;
-use super::qp::{self, Rows};
+use super::linearise::{Chain, Row, chain_residuals, chain_rows};
+use super::qp::Rows;
+use super::sqp::{Model, sqp};
 use crate::fit::{Constraints, Rank, evaluate};
 use crate::gait::Target;
 use crate::linkage::leg::LegDesign;
-use crate::linkage::leg::{LegNumbers, flexion_deg, leg_steps};
-use crate::linkage::{DyadSolution, Program};
-use crate::numeric::minimise_on;
+use crate::linkage::leg::{LegNumbers, leg_steps};
+use crate::linkage::{Aligned, Linkage, Program};
 use crate::problem::{Adjustment, Dimension, PARAMETERS, SynthesisProblem};
-use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
-use nalgebra::{Point2, Vector2};
 
-use num_dual::{DualNum as _, DualSVec64};
+use num_dual::DualSVec64;
 use std::f64::consts::TAU;
 
 /// Derivatives are carried for up to this many variables: 11 dimensions and the offset, or a
@@ -122,67 +121,15 @@ fn numbers(
     }
 }
 
-/// The leg solved in dual numbers: the program the search runs in `f64`, compiled over the
-/// numbers with derivatives.
-struct DualLeg {
-    program: Program<Dual>,
-}
-
-/// One pose in dual numbers: the joints and the two dyads.
-struct DualPose {
-    joints: [Point2<Dual>; 8],
-    dyads: [DyadSolution<Dual>; 2],
-}
-
-impl DualLeg {
-    fn new(n: &LegNumbers<Dual>, design: &LegDesign) -> Self {
-        DualLeg {
-            program: Program::compile(&leg_steps(n, design.mode_b, design.mode_g)),
-        }
+/// The leg's chain at `x`: its `f64` linkage and, over dual numbers, the same steps in the
+/// variables [`numbers`] lays out.
+fn leg_chain<'a>(linkage: &'a Linkage, design: &LegDesign, n: &LegNumbers<Dual>) -> Chain<'a> {
+    Chain {
+        linkage,
+        dual: Program::compile(&leg_steps(n, design.mode_b, design.mode_g)),
+        at: Aligned::LEG,
+        forward: design.forward,
     }
-
-    fn pose(&self, theta: Dual) -> DualPose {
-        let zero = dual(0.0);
-        let origin = Point2::new(zero, zero);
-        let mut p = DualPose {
-            joints: [origin; 8],
-            dyads: [DyadSolution {
-                apex: origin,
-                margin: zero,
-                cos_apex: zero,
-            }; 2],
-        };
-        let (s, c) = theta.sin_cos();
-        self.program
-            .pose(Vector2::new(c, s), &mut p.joints, &mut p.dyads);
-        p
-    }
-}
-
-/// A linearised constraint: c(x) + grad . dx <= 0.
-pub(super) struct Row {
-    pub value: f64,
-    pub grad: Vec<f64>,
-}
-
-/// Sampled local extrema (minima of `f`) over a uniform turn, each refined by Brent.
-fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
-    let h = TAU / n as f64;
-    let v: Vec<f64> = (0..n).map(|i| f(i as f64 * h)).collect();
-    let mut out = Vec::new();
-    for i in 0..n {
-        let (p, q) = (v[(i + n - 1) % n], v[(i + 1) % n]);
-        if v[i] <= p && v[i] < q {
-            let m = minimise_on((i as f64 - 1.0) * h, (i as f64 + 1.0) * h, 1e-9, f);
-            let (t, val) = if m.value < v[i] {
-                (m.x, m.value)
-            } else {
-                (i as f64 * h, v[i])
-            };
-            out.push((t.rem_euclid(TAU), val));
-        }
-    }
-    out
 }
 
 /// Builds the QP's constraint rows at `x` (laid out as [`numbers`] says).
@@ -197,113 +144,16 @@ pub(super) fn constraint_rows(
     shank: f64,
     adjustments: &[Adjustment],
 ) -> Vec<Row> {
-    let n = x.len();
     let Ok(linkage) = design.linkage() else {
         return Vec::new();
     };
-    let fwd = design.forward.sign();
-    let pose = |t: f64| {
-        let p = linkage.pose_at_angle(t);
-        (p.joints, p.dyads)
-    };
-    let flex = |t: f64| {
-        let (j, _) = pose(t);
-        let h = crate::linkage::leg::hip_flexion_deg(j[0], j[5], design.forward);
-        let k = crate::linkage::leg::knee_flexion_deg(j[0], j[5], j[7], design.forward);
-        (h, k)
-    };
-    let leg = DualLeg::new(&numbers(problem, x, thigh, shank, adjustments), design);
-    let at = |t: f64| leg.pose(dual(t));
-    let mut rows = Vec::new();
-    let near = 15.0; // only extremes within this many mm or deg of their bound are rows
-    for k in 0..2 {
-        for (t, m) in local_minima(TURN, &|t| pose(t).1[k].margin) {
-            if m - c.min_assembly_margin_mm < near {
-                let p = at(t);
-                rows.push(Row {
-                    value: c.min_assembly_margin_mm - m,
-                    grad: gradient(&-p.dyads[k].margin, n),
-                });
-            }
-        }
-        let cos_lim = c.min_transmission_deg.to_radians().cos();
-        for sign in [1.0, -1.0] {
-            for (t, neg) in local_minima(TURN, &|t| -sign * pose(t).1[k].cos_apex) {
-                let value = -neg;
-                // transmission within `near` deg of its bound, expressed on the cosine
-                if value > (c.min_transmission_deg + near).to_radians().cos() {
-                    let p = at(t);
-                    rows.push(Row {
-                        value: value - cos_lim,
-                        grad: gradient(&(p.dyads[k].cos_apex * sign), n),
-                    });
-                }
-            }
-        }
-    }
-    // Hip and knee extremes over the turn: every local extreme within 1 deg of the global one
-    // can become it after a step, so each gives its rows.
-    let extremes = |which: usize, max: bool| -> Vec<(f64, f64)> {
-        let s = if max { -1.0 } else { 1.0 };
-        let all: Vec<(f64, f64)> = local_minima(TURN, &|t| {
-            let (h, kn) = flex(t);
-            s * if which == 0 { h } else { kn }
-        })
-        .into_iter()
-        .map(|(t, v)| (t, s * v))
-        .collect();
-        let best = all.iter().map(|p| s * p.1).fold(f64::INFINITY, f64::min);
-        all.into_iter().filter(|p| s * p.1 <= best + 1.0).collect()
-    };
-    let grad_at = |which: usize, t: f64| {
-        let p = at(t);
-        let [a, _, _, _, _, f, _, m] = p.joints;
-        let (h, k) = flexion_deg(a, f, m, fwd);
-        gradient(if which == 0 { &h } else { &k }, n)
-    };
-    let neg = |g: &[f64]| g.iter().map(|v| -v).collect::<Vec<_>>();
-    for (which, band, rom_target) in [
-        (0usize, c.hip_flexion_deg, target_roms.0),
-        (1usize, c.knee_flexion_deg, target_roms.1),
-    ] {
-        let lows: Vec<(f64, f64, Vec<f64>)> = extremes(which, false)
-            .into_iter()
-            .map(|(t, v)| (t, v, grad_at(which, t)))
-            .collect();
-        let highs: Vec<(f64, f64, Vec<f64>)> = extremes(which, true)
-            .into_iter()
-            .map(|(t, v)| (t, v, grad_at(which, t)))
-            .collect();
-        for (_, v, g) in &lows {
-            rows.push(Row {
-                value: band.0 - v,
-                grad: neg(g),
-            });
-        }
-        for (_, v, g) in &highs {
-            rows.push(Row {
-                value: v - band.1,
-                grad: g.clone(),
-            });
-        }
-        for (_, vl, gl) in &lows {
-            for (_, vh, gh) in &highs {
-                let diff: Vec<f64> = gh.iter().zip(gl).map(|(a, b)| a - b).collect();
-                let rom = vh - vl;
-                rows.push(Row {
-                    value: rom - rom_target - c.rom_tolerance_deg,
-                    grad: diff.clone(),
-                });
-                rows.push(Row {
-                    value: rom_target - c.rom_tolerance_deg - rom,
-                    grad: neg(&diff),
-                });
-            }
-        }
-    }
-    // A row that is not finite (a singular pose) would poison the QP.
-    rows.retain(|r| r.value.is_finite() && r.grad.iter().all(|g| g.is_finite()));
-    rows
+    let numbers = numbers(problem, x, thigh, shank, adjustments);
+    chain_rows(
+        &leg_chain(&linkage, design, &numbers),
+        c,
+        target_roms,
+        x.len(),
+    )
 }
 
 /// The box trust region's next radius (in units of the spans): doubled, up to 0.2, after a kept
@@ -361,9 +211,6 @@ pub(super) fn box_rows(
 /// How far inside its bound (deg, mm, or cosine) each linearised constraint is aimed.
 pub(super) const INSIDE: f64 = 1e-3;
 
-/// Crank angles per turn when looking for constraints' active angles.
-const TURN: usize = 180;
-
 /// Residuals of M against the target at the samples, and their Jacobian (rows: x then y of
 /// each sample).
 #[allow(clippy::too_many_arguments)]
@@ -377,23 +224,13 @@ pub(super) fn residuals(
     direction: f64,
     adjustments: &[Adjustment],
 ) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let n = x.len();
-    let leg = DualLeg::new(&numbers(problem, x, thigh, shank, adjustments), design);
+    let Ok(linkage) = design.linkage() else {
+        return (Vec::new(), Vec::new());
+    };
+    let numbers = numbers(problem, x, thigh, shank, adjustments);
     let phase = problem.free_count();
-    let psi = Dual::from_re(x[phase]).derivative(phase);
-    let fwd = design.forward.sign();
-    let (mut r, mut jac) = (Vec::new(), Vec::new());
-    for (p, a) in target.phase.iter().zip(&target.ankle) {
-        let m = leg.pose(psi + direction * TAU * p).joints[7];
-        let (mx, my) = (m.x, m.y);
-        let ex = mx * fwd - a.x;
-        let ey = my - a.y;
-        r.push(ex.re);
-        jac.push(gradient(&ex, n));
-        r.push(ey.re);
-        jac.push(gradient(&ey, n));
-    }
-    (r, jac)
+    let chain = leg_chain(&linkage, design, &numbers);
+    chain_residuals(&chain, target, phase, x[phase], direction, x.len())
 }
 
 /// The rank of a design by the full metrics.
@@ -417,167 +254,60 @@ pub fn refine(
     shank: f64,
     max_iterations: usize,
 ) -> Refinement {
-    let n = x0.len();
-    let c = problem.constraints;
     let mut bounds = problem.free_bounds();
     bounds.push((f64::NEG_INFINITY, f64::INFINITY));
-    let spans = spans_of(&bounds);
-    let design_of = |x: &[f64]| {
-        let all = problem.full_parameters(&x[..n - 1]);
-        problem.design(&all, thigh, shank, start.mode_b, start.mode_g)
+    let model = LegModel {
+        problem,
+        target,
+        start,
+        thigh,
+        shank,
     };
-    let roms = (target.hip_rom_deg(), target.knee_rom_deg());
-    let mut x = x0.to_vec();
-    let mut design = design_of(&x);
-    let mut key = key_of(&c, &design, target);
-    let key_before = key;
-    let mut radius = 0.05;
-    let (mut iterations, mut accepted, mut kkt) = (0, 0, f64::INFINITY);
-    let mut history = Vec::new();
-    let mut stopped = format!("iteration limit ({max_iterations})");
-    let settings = qp::settings();
-    if n > NV || settings.is_none() {
-        return Refinement {
-            design,
-            x,
-            iterations,
-            accepted,
-            kkt_residual: kkt,
-            stopped: if n > NV {
-                "too many variables".into()
-            } else {
-                "clarabel settings refused".into()
-            },
-            key_before,
-            key_after: key,
-            history,
-        };
-    }
-    while iterations < max_iterations {
-        iterations += 1;
-        let (r, jac) = residuals(
-            problem,
-            target,
-            &design,
-            &x,
-            thigh,
-            shank,
-            f64::from(start.direction),
-            &[],
-        );
-        let rows = constraint_rows(problem, &c, roms, &design, &x, thigh, shank, &[]);
-        // Scaled variables u = dx / span.
-        let grad_f: Vec<f64> = (0..n)
-            .map(|j| r.iter().zip(&jac).map(|(ri, row)| ri * row[j]).sum::<f64>() * spans[j])
-            .collect();
-        let mut h = vec![vec![0.0; n]; n];
-        for row in &jac {
-            for a in 0..n {
-                for b in 0..n {
-                    h[a][b] += row[a] * spans[a] * row[b] * spans[b];
-                }
-            }
-        }
-        let trace = (0..n).map(|a| h[a][a]).sum::<f64>().max(1.0);
-        for (a, row) in h.iter_mut().enumerate() {
-            row[a] += 1e-9 * trace;
-        }
-        let m = rows.len();
-        let nx = n + m; // steps and one elastic slack per constraint
-        let rho = 10.0 * (1.0 + grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs())));
-        let mut q = grad_f.clone();
-        q.extend(std::iter::repeat_n(rho, m));
-        let mut a = Rows::new(nx);
-        let mut line = vec![0.0; nx];
-        for (i, row) in rows.iter().enumerate() {
-            line.fill(0.0);
-            for j in 0..n {
-                line[j] = row.grad[j] * spans[j];
-            }
-            line[n + i] = -1.0;
-            // Aim a hair inside each constraint, so that the step's second-order error does
-            // not carry an active constraint just past its bound.
-            a.push_dense(&line, -row.value - INSIDE);
-        }
-        for i in 0..m {
-            a.push(&[(n + i, -1.0)], 0.0);
-        }
-        let bound_rows = box_rows(&bounds, &x, &spans, radius, &mut a);
-        let p_csc = qp::upper_triangle(&h, nx);
-        let a_csc = a.csc();
-        let cones = [NonnegativeConeT(a.len())];
-        let Some(settings) = settings.clone() else {
-            break;
-        };
-        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &a.b, &cones, settings) else {
-            stopped = "QP refused by clarabel".into();
-            break;
-        };
-        solver.solve();
-        let status = solver.solution.status;
-        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            stopped = format!("QP not solved ({status:?})");
-            radius *= 0.25;
-            if radius < 1e-7 {
-                break;
-            }
-            continue;
-        }
-        let u: Vec<f64> = solver.solution.x[..n].to_vec();
-        let z = &solver.solution.z;
-        // Stationarity of the original Lagrangian with the QP's multipliers (trust-region rows
-        // excluded: at convergence the region is not binding).
-        let mut lag = grad_f.clone();
-        for (i, row) in rows.iter().enumerate() {
-            for j in 0..n {
-                lag[j] += z[i] * row.grad[j] * spans[j];
-            }
-        }
-        for &i in &bound_rows {
-            for (j, v) in a.row(i).filter(|(j, _)| *j < n) {
-                lag[j] += z[i] * v;
-            }
-        }
-        let gmax = grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        kkt = lag.iter().fold(0.0f64, |a, v| a.max(v.abs())) / (1.0 + gmax);
-        let step_max = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let trial: Vec<f64> = x
-            .iter()
-            .zip(&u)
-            .zip(&spans)
-            .map(|((xi, ui), s)| xi + ui * s)
-            .collect();
-        let mut trial = trial;
-        trial[n - 1] = trial[n - 1].rem_euclid(TAU);
-        let trial_design = design_of(&trial);
-        let trial_key = key_of(&c, &trial_design, target);
-        let kept = trial_key < key;
-        radius = next_radius(radius, kept, step_max);
-        if kept {
-            x = trial;
-            design = trial_design;
-            key = trial_key;
-            accepted += 1;
-        }
-        history.push(key);
-        if key.feasible() && kkt < 1e-6 {
-            stopped = format!("KKT residual {kkt:.1e} below 1e-6");
-            break;
-        }
-        if radius < 1e-7 {
-            stopped = "trust region below 1e-7 of the bounds' span".into();
-            break;
-        }
-    }
+    let out = sqp(&model, x0, &bounds, max_iterations);
     Refinement {
-        design,
-        x,
-        iterations,
-        accepted,
-        kkt_residual: kkt,
-        stopped,
-        key_before,
-        key_after: key,
-        history,
+        design: model.design(&out.x),
+        x: out.x,
+        iterations: out.iterations,
+        accepted: out.accepted,
+        kkt_residual: out.kkt_residual,
+        stopped: out.stopped,
+        key_before: out.key_before,
+        key_after: out.key_after,
+        history: out.history,
+    }
+}
+
+/// The paper's leg as a refinement's [`Model`]: one patient, one start's modes and direction.
+struct LegModel<'a> {
+    problem: &'a SynthesisProblem,
+    target: &'a Target,
+    start: Start,
+    thigh: f64,
+    shank: f64,
+}
+
+impl LegModel<'_> {
+    fn design(&self, x: &[f64]) -> LegDesign {
+        let all = self.problem.full_parameters(&x[..x.len() - 1]);
+        let s = self.start;
+        self.problem
+            .design(&all, self.thigh, self.shank, s.mode_b, s.mode_g)
+    }
+}
+
+impl Model for LegModel<'_> {
+    fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
+        let design = self.design(x);
+        let (p, t) = (self.problem, self.target);
+        let roms = (t.hip_rom_deg(), t.knee_rom_deg());
+        let direction = f64::from(self.start.direction);
+        let (r, jac) = residuals(p, t, &design, x, self.thigh, self.shank, direction, &[]);
+        let c = p.constraints;
+        let rows = constraint_rows(p, &c, roms, &design, x, self.thigh, self.shank, &[]);
+        (r, jac, rows)
+    }
+
+    fn rank(&self, x: &[f64]) -> Rank {
+        key_of(&self.problem.constraints, &self.design(x), self.target)
     }
 }

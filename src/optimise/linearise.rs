@@ -1,0 +1,227 @@
+//! The local model the SQP refinements solve, for any one-crank leg: the path residuals of the
+//! ankle and their Jacobian, and every constraint linearised at its active crank angles. One
+//! implementation serves the paper's leg, a family's patients and any topology file's
+//! mechanism: each gives a [`Chain`], its `f64` linkage (to find the active angles) and the
+//! same chain compiled over dual numbers (for exact derivatives at them).
+
+use super::refine::{Dual, gradient};
+use crate::fit::Constraints;
+use crate::gait::Target;
+use crate::linkage::leg::{Forward, flexion_deg, hip_flexion_deg, knee_flexion_deg};
+use crate::linkage::{Aligned, DyadSolution, Linkage, Program};
+use crate::numeric::minimise_on;
+use nalgebra::{Point2, Vector2};
+use num_dual::DualNum as _;
+use std::f64::consts::TAU;
+
+/// Crank angles per turn when looking for constraints' active angles.
+const TURN: usize = 180;
+
+/// A linearised constraint: c(x) + grad . dx <= 0.
+pub(super) struct Row {
+    pub value: f64,
+    pub grad: Vec<f64>,
+}
+
+/// A design's chain twice: in `f64`, and over dual numbers whose variables are the searched
+/// ones, with the joints that are the wearer's hip, knee and ankle.
+pub(super) struct Chain<'a> {
+    pub linkage: &'a Linkage,
+    pub dual: Program<Dual>,
+    pub at: Aligned,
+    pub forward: Forward,
+}
+
+impl Chain<'_> {
+    /// One pose in dual numbers: the joints and the dyads.
+    fn dual_pose(&self, theta: Dual) -> (Vec<Point2<Dual>>, Vec<DyadSolution<Dual>>) {
+        let zero = Dual::from_re(0.0);
+        let origin = Point2::new(zero, zero);
+        let mut joints = vec![origin; self.linkage.joint_count()];
+        let unsolved = DyadSolution {
+            apex: origin,
+            margin: zero,
+            cos_apex: zero,
+        };
+        let mut dyads = vec![unsolved; self.linkage.dyad_apexes().len()];
+        let (s, c) = theta.sin_cos();
+        self.dual.pose(Vector2::new(c, s), &mut joints, &mut dyads);
+        (joints, dyads)
+    }
+
+    /// Hip and knee flexion (deg) of the `f64` pose at crank angle `t`.
+    fn flexion(&self, t: f64) -> (f64, f64) {
+        let j = self.linkage.pose_at_angle(t).joints;
+        let (a, f, m) = (j[self.at.hip], j[self.at.knee], j[self.at.ankle]);
+        (
+            hip_flexion_deg(a, f, self.forward),
+            knee_flexion_deg(a, f, m, self.forward),
+        )
+    }
+
+    /// The gradients of hip (`which` 0) or knee flexion at crank angle `t`.
+    fn flexion_gradient(&self, which: usize, t: f64, n: usize) -> Vec<f64> {
+        let (j, _) = self.dual_pose(Dual::from_re(t));
+        let (a, f, m) = (j[self.at.hip], j[self.at.knee], j[self.at.ankle]);
+        let (h, k) = flexion_deg(a, f, m, self.forward.sign());
+        gradient(if which == 0 { &h } else { &k }, n)
+    }
+}
+
+/// Sampled local extrema (minima of `f`) over a uniform turn, each refined by Brent.
+fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    let h = TAU / n as f64;
+    let v: Vec<f64> = (0..n).map(|i| f(i as f64 * h)).collect();
+    let mut out = Vec::new();
+    for i in 0..n {
+        let (p, q) = (v[(i + n - 1) % n], v[(i + 1) % n]);
+        if v[i] <= p && v[i] < q {
+            let m = minimise_on((i as f64 - 1.0) * h, (i as f64 + 1.0) * h, 1e-9, f);
+            let (t, val) = if m.value < v[i] {
+                (m.x, m.value)
+            } else {
+                (i as f64 * h, v[i])
+            };
+            out.push((t.rem_euclid(TAU), val));
+        }
+    }
+    out
+}
+
+/// The constraint rows of a chain in `n` variables:
+/// - each dyad's assembly margin at its local minima: at least the minimum, or for a dyad the
+///   knee band bounds, at least zero (it must assemble, nothing more);
+/// - each counted dyad's apex cosine at its local extremes (the transmission minimum);
+/// - the hip and knee flexion extremes: the wearable bands and the ranges of motion against
+///   `target_roms` (deg).
+///
+/// Only extremes within 15 mm or deg of their bound become rows.
+pub(super) fn chain_rows(
+    chain: &Chain,
+    c: &Constraints,
+    target_roms: (f64, f64),
+    n: usize,
+) -> Vec<Row> {
+    let pose = |t: f64| chain.linkage.pose_at_angle(t).dyads;
+    let at = |t: f64| chain.dual_pose(Dual::from_re(t));
+    let mut rows = Vec::new();
+    let near = 15.0; // only extremes within this many mm or deg of their bound are rows
+    for k in 0..chain.linkage.dyad_apexes().len() {
+        let knee_band = chain.at.is_knee_band(k);
+        let least = if knee_band {
+            0.0
+        } else {
+            c.min_assembly_margin_mm
+        };
+        for (t, m) in local_minima(TURN, &|t| pose(t)[k].margin) {
+            if m - least < near {
+                let (_, d) = at(t);
+                rows.push(Row {
+                    value: least - m,
+                    grad: gradient(&-d[k].margin, n),
+                });
+            }
+        }
+        if knee_band {
+            continue;
+        }
+        let cos_lim = c.min_transmission_deg.to_radians().cos();
+        for sign in [1.0, -1.0] {
+            for (t, neg) in local_minima(TURN, &|t| -sign * pose(t)[k].cos_apex) {
+                let value = -neg;
+                // transmission within `near` deg of its bound, expressed on the cosine
+                if value > (c.min_transmission_deg + near).to_radians().cos() {
+                    let (_, d) = at(t);
+                    rows.push(Row {
+                        value: value - cos_lim,
+                        grad: gradient(&(d[k].cos_apex * sign), n),
+                    });
+                }
+            }
+        }
+    }
+    // Hip and knee extremes over the turn: every local extreme within 1 deg of the global one
+    // can become it after a step, so each gives its rows.
+    let extremes = |which: usize, max: bool| -> Vec<(f64, f64)> {
+        let s = if max { -1.0 } else { 1.0 };
+        let all: Vec<(f64, f64)> = local_minima(TURN, &|t| {
+            let (h, kn) = chain.flexion(t);
+            s * if which == 0 { h } else { kn }
+        })
+        .into_iter()
+        .map(|(t, v)| (t, s * v))
+        .collect();
+        let best = all.iter().map(|p| s * p.1).fold(f64::INFINITY, f64::min);
+        all.into_iter().filter(|p| s * p.1 <= best + 1.0).collect()
+    };
+    let neg = |g: &[f64]| g.iter().map(|v| -v).collect::<Vec<_>>();
+    for (which, band, rom_target) in [
+        (0usize, c.hip_flexion_deg, target_roms.0),
+        (1usize, c.knee_flexion_deg, target_roms.1),
+    ] {
+        let with_gradient = |(t, v): (f64, f64)| (t, v, chain.flexion_gradient(which, t, n));
+        let lows: Vec<(f64, f64, Vec<f64>)> = extremes(which, false)
+            .into_iter()
+            .map(with_gradient)
+            .collect();
+        let highs: Vec<(f64, f64, Vec<f64>)> = extremes(which, true)
+            .into_iter()
+            .map(with_gradient)
+            .collect();
+        for (_, v, g) in &lows {
+            rows.push(Row {
+                value: band.0 - v,
+                grad: neg(g),
+            });
+        }
+        for (_, v, g) in &highs {
+            rows.push(Row {
+                value: v - band.1,
+                grad: g.clone(),
+            });
+        }
+        for (_, vl, gl) in &lows {
+            for (_, vh, gh) in &highs {
+                let diff: Vec<f64> = gh.iter().zip(gl).map(|(a, b)| a - b).collect();
+                let rom = vh - vl;
+                rows.push(Row {
+                    value: rom - rom_target - c.rom_tolerance_deg,
+                    grad: diff.clone(),
+                });
+                rows.push(Row {
+                    value: rom_target - c.rom_tolerance_deg - rom,
+                    grad: neg(&diff),
+                });
+            }
+        }
+    }
+    // A row that is not finite (a singular pose) would poison the QP.
+    rows.retain(|r| r.value.is_finite() && r.grad.iter().all(|g| g.is_finite()));
+    rows
+}
+
+/// Residuals of the ankle against the target at the samples, and their Jacobian in `n`
+/// variables (rows: x then y of each sample). The crank runs `direction` (+1 or -1) against
+/// gait phase from the phase offset, variable `phase`, at `x_phase` rad.
+pub(super) fn chain_residuals(
+    chain: &Chain,
+    target: &Target,
+    phase: usize,
+    x_phase: f64,
+    direction: f64,
+    n: usize,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let psi = Dual::from_re(x_phase).derivative(phase);
+    let fwd = chain.forward.sign();
+    let (mut r, mut jac) = (Vec::new(), Vec::new());
+    for (p, a) in target.phase.iter().zip(&target.ankle) {
+        let m = chain.dual_pose(psi + direction * TAU * p).0[chain.at.ankle];
+        let ex = m.x * fwd - a.x;
+        let ey = m.y - a.y;
+        r.push(ex.re);
+        jac.push(gradient(&ex, n));
+        r.push(ey.re);
+        jac.push(gradient(&ey, n));
+    }
+    (r, jac)
+}

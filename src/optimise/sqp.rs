@@ -1,0 +1,183 @@
+//! The SQP loop every single-design refinement runs: the paper's leg ([`super::refine`]) and
+//! any topology file's mechanism ([`super::mechanism`]). A [`Model`] gives the path residuals,
+//! their Jacobian and the linearised constraints at a point, and ranks a point by the full
+//! metrics; the loop solves the elastic, trust-region QP of [`super::refine`]'s notes with
+//! clarabel and keeps a step only when the rank improves.
+
+use super::linearise::Row;
+use super::qp::{self, Rows};
+use super::refine::{INSIDE, NV, box_rows, next_radius, spans_of};
+use crate::fit::Rank;
+use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use std::f64::consts::TAU;
+
+/// What a refinement needs of a design space. The last variable is the phase offset (rad),
+/// which wraps round the turn.
+pub(super) trait Model {
+    /// The path residuals, their Jacobian (a row per residual) and the linearised
+    /// constraints at `x`.
+    fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>);
+    /// The rank of `x` by the full metrics.
+    fn rank(&self, x: &[f64]) -> Rank;
+}
+
+/// What one SQP run did.
+pub(super) struct Sqp {
+    pub x: Vec<f64>,
+    pub iterations: usize,
+    pub accepted: usize,
+    pub kkt_residual: f64,
+    pub stopped: String,
+    pub key_before: Rank,
+    pub key_after: Rank,
+    pub history: Vec<Rank>,
+}
+
+/// Runs at most `max_iterations` QPs from `x0` within `bounds` (the phase offset's last, may
+/// be infinite).
+pub(super) fn sqp(
+    model: &impl Model,
+    x0: &[f64],
+    bounds: &[(f64, f64)],
+    max_iterations: usize,
+) -> Sqp {
+    let n = x0.len();
+    let spans = spans_of(bounds);
+    let mut x = x0.to_vec();
+    let mut key = model.rank(&x);
+    let key_before = key;
+    let mut radius = 0.05;
+    let (mut iterations, mut accepted, mut kkt) = (0, 0, f64::INFINITY);
+    let mut history = Vec::new();
+    let mut stopped = format!("iteration limit ({max_iterations})");
+    let settings = qp::settings();
+    if n > NV || settings.is_none() {
+        return Sqp {
+            x,
+            iterations,
+            accepted,
+            kkt_residual: kkt,
+            stopped: if n > NV {
+                "too many variables".into()
+            } else {
+                "clarabel settings refused".into()
+            },
+            key_before,
+            key_after: key,
+            history,
+        };
+    }
+    while iterations < max_iterations {
+        iterations += 1;
+        let (r, jac, rows) = model.linearise(&x);
+        // Scaled variables u = dx / span.
+        let grad_f: Vec<f64> = (0..n)
+            .map(|j| r.iter().zip(&jac).map(|(ri, row)| ri * row[j]).sum::<f64>() * spans[j])
+            .collect();
+        let mut h = vec![vec![0.0; n]; n];
+        for row in &jac {
+            for a in 0..n {
+                for b in 0..n {
+                    h[a][b] += row[a] * spans[a] * row[b] * spans[b];
+                }
+            }
+        }
+        let trace = (0..n).map(|a| h[a][a]).sum::<f64>().max(1.0);
+        for (a, row) in h.iter_mut().enumerate() {
+            row[a] += 1e-9 * trace;
+        }
+        let m = rows.len();
+        let nx = n + m; // steps and one elastic slack per constraint
+        let rho = 10.0 * (1.0 + grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+        let mut q = grad_f.clone();
+        q.extend(std::iter::repeat_n(rho, m));
+        let mut a = Rows::new(nx);
+        let mut line = vec![0.0; nx];
+        for (i, row) in rows.iter().enumerate() {
+            line.fill(0.0);
+            for j in 0..n {
+                line[j] = row.grad[j] * spans[j];
+            }
+            line[n + i] = -1.0;
+            // Aim a hair inside each constraint, so that the step's second-order error does
+            // not carry an active constraint just past its bound.
+            a.push_dense(&line, -row.value - INSIDE);
+        }
+        for i in 0..m {
+            a.push(&[(n + i, -1.0)], 0.0);
+        }
+        let bound_rows = box_rows(bounds, &x, &spans, radius, &mut a);
+        let p_csc = qp::upper_triangle(&h, nx);
+        let a_csc = a.csc();
+        let cones = [NonnegativeConeT(a.len())];
+        let Some(settings) = settings.clone() else {
+            break;
+        };
+        let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &a.b, &cones, settings) else {
+            stopped = "QP refused by clarabel".into();
+            break;
+        };
+        solver.solve();
+        let status = solver.solution.status;
+        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            stopped = format!("QP not solved ({status:?})");
+            radius *= 0.25;
+            if radius < 1e-7 {
+                break;
+            }
+            continue;
+        }
+        let u: Vec<f64> = solver.solution.x[..n].to_vec();
+        let z = &solver.solution.z;
+        // Stationarity of the original Lagrangian with the QP's multipliers (trust-region rows
+        // excluded: at convergence the region is not binding).
+        let mut lag = grad_f.clone();
+        for (i, row) in rows.iter().enumerate() {
+            for j in 0..n {
+                lag[j] += z[i] * row.grad[j] * spans[j];
+            }
+        }
+        for &i in &bound_rows {
+            for (j, v) in a.row(i).filter(|(j, _)| *j < n) {
+                lag[j] += z[i] * v;
+            }
+        }
+        let gmax = grad_f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        kkt = lag.iter().fold(0.0f64, |a, v| a.max(v.abs())) / (1.0 + gmax);
+        let step_max = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut trial: Vec<f64> = x
+            .iter()
+            .zip(&u)
+            .zip(&spans)
+            .map(|((xi, ui), s)| xi + ui * s)
+            .collect();
+        trial[n - 1] = trial[n - 1].rem_euclid(TAU);
+        let trial_key = model.rank(&trial);
+        let kept = trial_key < key;
+        radius = next_radius(radius, kept, step_max);
+        if kept {
+            x = trial;
+            key = trial_key;
+            accepted += 1;
+        }
+        history.push(key);
+        if key.feasible() && kkt < 1e-6 {
+            stopped = format!("KKT residual {kkt:.1e} below 1e-6");
+            break;
+        }
+        if radius < 1e-7 {
+            stopped = "trust region below 1e-7 of the bounds' span".into();
+            break;
+        }
+    }
+    Sqp {
+        x,
+        iterations,
+        accepted,
+        kkt_residual: kkt,
+        stopped,
+        key_before,
+        key_after: key,
+        history,
+    }
+}
