@@ -516,11 +516,13 @@ fn bad_mechanism_files_exit_2_naming_file_key_and_line() {
     std::fs::create_dir_all(problems.join("topologies")).unwrap();
     std::fs::create_dir_all(problems.join("gait")).unwrap();
     std::fs::create_dir_all(problems.join("fourbar")).unwrap();
+    std::fs::create_dir_all(problems.join("seeds")).unwrap();
     for f in [
         "topologies/four-bar-leg.toml",
         "topologies/four-bar.toml",
         "gait/normative.csv",
         "fourbar/arc-5-points.csv",
+        "seeds/four-bar-leg.csv",
     ] {
         std::fs::copy(repo().join("problems").join(f), problems.join(f)).unwrap();
     }
@@ -528,7 +530,58 @@ fn bad_mechanism_files_exit_2_naming_file_key_and_line() {
     let arc = std::fs::read_to_string(repo().join("problems/fourbar-arc-5.toml")).unwrap();
     let topo =
         std::fs::read_to_string(repo().join("problems/topologies/four-bar-leg.toml")).unwrap();
+    // The seed file with one named column of its design row changed.
+    let seeds = std::fs::read_to_string(repo().join("problems/seeds/four-bar-leg.csv")).unwrap();
+    let seed_with = |column: &str, value: &str| {
+        let lines: Vec<&str> = seeds.lines().filter(|l| !l.starts_with('#')).collect();
+        let header: Vec<&str> = lines[0].split(',').collect();
+        let mut row: Vec<&str> = lines[1].split(',').collect();
+        row[header.iter().position(|h| *h == column).unwrap()] = value;
+        format!("{}\n{}\n", lines[0], row.join(","))
+    };
     let cases: Vec<(&str, String, &str, &str)> = vec![
+        (
+            "seeds/four-bar-leg.csv",
+            seeds.replace(",direction", ",dir"),
+            "direction",
+            "no such column",
+        ),
+        (
+            "seeds/four-bar-leg.csv",
+            seed_with("direction", "0.5"),
+            "direction",
+            "+1 or -1",
+        ),
+        (
+            "seeds/four-bar-leg.csv",
+            seed_with("DE", "-5"),
+            "DE",
+            "cannot be negative",
+        ),
+        (
+            "seeds/four-bar-leg.csv",
+            seed_with("FM", "0"),
+            "FM",
+            "must be positive",
+        ),
+        (
+            "seeds/four-bar-leg.csv",
+            seed_with("offset_M_deg", "inf"),
+            "offset_M_deg",
+            "finite",
+        ),
+        (
+            "p.toml",
+            leg.replace("seeds/four-bar-leg.csv", "seeds/none.csv"),
+            "seed_designs",
+            "no file",
+        ),
+        (
+            "p.toml",
+            arc.replacen("\n[", "\nseed_designs = \"seeds/four-bar-leg.csv\"\n\n[", 1),
+            "seed_designs",
+            "a leg's",
+        ),
         (
             "p.toml",
             leg.replace("DE = [5.0", "DQ = [5.0"),
@@ -853,5 +906,53 @@ fn bad_compare_files_exit_2() {
         );
         assert!(err.contains(reason), "{key}: {err}");
         assert!(!dir.path().join("out").exists());
+    }
+}
+
+/// A leg problem's seed design reaches the search: at the seed's own patient and a budget far
+/// too small to find its basin otherwise, every leg topology's search ends no worse than the
+/// seed itself, scored independently of the search (the seed's design file values through
+/// `evaluate_aligned`), and the search without the seed ends worse on the Stephenson leg.
+#[test]
+fn a_seed_design_is_where_a_small_search_starts() {
+    use exosynth::fit::evaluate_aligned;
+    use exosynth::linkage::Mechanism;
+    use exosynth::optimise::optimise_mechanism;
+    use exosynth::problem::{Goal, parse_mechanism_problem};
+    for name in ["four-bar-leg", "stephenson-leg", "paper-first"] {
+        let path = repo().join(format!("problems/{name}-synthesis.toml"));
+        let mut p =
+            parse_mechanism_problem(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+        p.budget.evaluations = 20_000;
+        let Goal::Leg { patient, .. } = &p.goal else {
+            panic!("{name} is a leg problem")
+        };
+        let target = patient.target().unwrap();
+        let sizes = patient.patient().unwrap();
+        let seed = p.seed_designs.as_ref().unwrap().designs[0].clone();
+        let seed_design = Mechanism {
+            topology: p.topology.clone(),
+            values: seed.scaled_to(&p.topology, sizes.thigh_mm, sizes.shank_mm),
+            modes: seed.modes.clone(),
+            forward: p.forward,
+            omega_rad_s: p.omega_rad_s,
+        };
+        let at = p.topology.aligned().unwrap();
+        let seed_rms = evaluate_aligned(&seed_design.linkage().unwrap(), at, p.forward, &target)
+            .metrics
+            .path_rms_mm;
+        let out = optimise_mechanism(&p, Some(&target), &Default::default()).unwrap();
+        let best = &out.designs[0];
+        assert!(best.feasible(), "{name}");
+        assert!(
+            best.objective() <= seed_rms + 1e-9,
+            "{name}: {} against the seed's {seed_rms}",
+            best.objective()
+        );
+        if name == "stephenson-leg" {
+            p.seed_designs = None;
+            let alone = optimise_mechanism(&p, Some(&target), &Default::default()).unwrap();
+            assert!(alone.designs[0].objective() > 1.05 * best.objective());
+        }
     }
 }

@@ -10,13 +10,14 @@
 //! timing, the first point's crank angle; its score is exact at the points.
 
 use super::global::{Restart, summarise};
+use super::mechanism_refine::{MechanismModel, refine_mechanism};
 use super::{RunResult, SAMPLING_SLACK, near, pick_distinct};
 use crate::Error;
 use crate::dynamics::{Drive, limit_violation};
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{Aligned, AssemblyMode, Linkage, Mechanism};
-use crate::problem::{Goal, MechanismProblem, Timing};
+use crate::problem::{Dimension, Goal, MechanismProblem, Timing};
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
 use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
@@ -220,7 +221,7 @@ enum Prepared<'a> {
 
 /// The objective of one start: a searched vector in, a rank key out, by the stage's score
 /// (`full` false) or by the full one.
-struct MechanismCost<'a> {
+pub(super) struct MechanismCost<'a> {
     problem: &'a MechanismProblem,
     goal: &'a Prepared<'a>,
     start: MechanismStart,
@@ -261,7 +262,7 @@ impl<'a> MechanismCost<'a> {
     }
 
     /// The rank of a searched vector (clamped into the bounds, as Nelder-Mead may step out).
-    fn rank(&self, x: &[f64]) -> Rank {
+    pub(super) fn rank(&self, x: &[f64]) -> Rank {
         let mut cell = self.linkage.borrow_mut();
         let (linkage, mechanism) = &mut *cell;
         let nfree = self.problem.free_bounds().len();
@@ -458,15 +459,19 @@ pub fn optimise_mechanism(
         Prepared::Leg { .. } => super::global::STAGNATION_TOLERANCE,
         Prepared::Points { .. } => 1e-12,
     };
+    let seeds = seed_candidates(problem, &goal, &starts, &bounds);
+    // A restart's index among its start's restarts gives its seed and its seed design, if the
+    // start has that many.
     let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
         let start = starts[si].clone();
         let seed = start
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
         let cost = MechanismCost::new(problem, &goal, start, &bounds, false, progress)?;
+        let mut mine = seeds.iter().filter(|(s, _)| *s == si);
         Restart::spec(&bounds, &periodic, population, seed, deadline)
             .with_tolerance(tolerance)
-            .run(cost, None, cap)
+            .run(cost, mine.nth(index).map(|(_, x)| x.clone()), cap)
     };
     let done = schedule.run(starts.len(), deadline, run)?;
     let (summaries, pool) = summarise(&done, starts.len());
@@ -491,6 +496,10 @@ pub fn optimise_mechanism(
         .into_par_iter()
         .map(|(_, si, x)| full((si, x)))
         .collect::<Result<_, _>>()?;
+    // The seeds themselves are refined too (clipped into the bounds, a seed may miss a
+    // constraint that the refinement mends).
+    let seeded: Vec<(usize, Vec<f64>, Rank)> =
+        seeds.into_par_iter().map(full).collect::<Result<_, _>>()?;
     let mut ranked = by_stage.clone();
     ranked.sort_by_key(|a| a.2);
     let spans: Vec<f64> = bounds.iter().map(|(lo, hi)| (hi - lo).max(1e-12)).collect();
@@ -506,6 +515,7 @@ pub fn optimise_mechanism(
     for cand in pick(ranked.clone(), POLISHED)
         .into_iter()
         .chain(pick(by_stage, POLISHED))
+        .chain(seeded)
     {
         if distinct(&to_polish, &cand) {
             to_polish.push(cand);
@@ -515,11 +525,16 @@ pub fn optimise_mechanism(
         .par_iter()
         .map(|(si, x, _)| {
             let counter = AtomicU64::new(0);
-            let cost =
-                MechanismCost::new(problem, &goal, starts[*si].clone(), &bounds, true, &counter)?;
-            let x = polish(cost, x, &bounds)?;
-            let cost =
-                MechanismCost::new(problem, &goal, starts[*si].clone(), &bounds, true, &counter)?;
+            // A leg design is first refined by the SQP, in the timing its full metrics chose.
+            let (start, x) = match &goal {
+                Prepared::Leg { .. } => {
+                    refined(problem, &goal, &starts[*si], x, &bounds, &counter)?
+                }
+                Prepared::Points { .. } => (starts[*si].clone(), x.clone()),
+            };
+            let cost = MechanismCost::new(problem, &goal, start.clone(), &bounds, true, &counter)?;
+            let x = polish(cost, &x, &bounds)?;
+            let cost = MechanismCost::new(problem, &goal, start, &bounds, true, &counter)?;
             let rank = cost.rank(&x);
             Ok((*si, x, rank, counter.load(Ordering::Relaxed)))
         })
@@ -594,4 +609,92 @@ fn polish(cost: MechanismCost, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f
         .zip(bounds)
         .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
         .collect())
+}
+
+/// SQP iterations per refinement of a leg design at most (as the paper's leg's).
+const REFINE_ITERATIONS: usize = 40;
+
+/// A leg candidate refined by the SQP: timed first as its full metrics fit it (phase offset
+/// and crank direction), then refined in that timing. Returns the timed start and the refined
+/// vector; a design that does not build comes back as it was.
+fn refined(
+    problem: &MechanismProblem,
+    goal: &Prepared,
+    start: &MechanismStart,
+    x: &[f64],
+    bounds: &[(f64, f64)],
+    counter: &AtomicU64,
+) -> Result<(MechanismStart, Vec<f64>), Error> {
+    let Prepared::Leg {
+        target,
+        at,
+        modules,
+        ..
+    } = goal
+    else {
+        return Ok((start.clone(), x.to_vec()));
+    };
+    let Goal::Leg { constraints, .. } = &problem.goal else {
+        return Ok((start.clone(), x.to_vec()));
+    };
+    let mechanism = design_of(problem, goal, start, x);
+    let Ok(linkage) = mechanism.linkage() else {
+        return Ok((start.clone(), x.to_vec()));
+    };
+    let metrics = evaluate_aligned(&linkage, *at, mechanism.forward, target).metrics;
+    let timed = MechanismStart {
+        direction: metrics.direction,
+        ..start.clone()
+    };
+    let mut x = x.to_vec();
+    if let Some(phase) = x.last_mut() {
+        *phase = metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+    }
+    let cost = MechanismCost::new(problem, goal, timed.clone(), bounds, true, counter)?;
+    let model = MechanismModel {
+        cost: &cost,
+        problem,
+        target,
+        constraints: *constraints,
+        at: *at,
+        modules: *modules,
+        modes: &timed.modes,
+        direction: timed.direction,
+    };
+    let out = refine_mechanism(&model, &x, REFINE_ITERATIONS);
+    Ok((timed, out.x))
+}
+
+/// The problem's seed designs for its patient, as searched vectors of the start whose modes
+/// and direction they have (free dimensions clipped into their bounds, then the phase offset);
+/// a seed whose modes no start searches is left out.
+fn seed_candidates(
+    problem: &MechanismProblem,
+    goal: &Prepared,
+    starts: &[MechanismStart],
+    bounds: &[(f64, f64)],
+) -> Vec<(usize, Vec<f64>)> {
+    let (Some(seeds), Prepared::Leg { modules, .. }) = (&problem.seed_designs, goal) else {
+        return Vec::new();
+    };
+    let topology = &problem.topology;
+    seeds
+        .designs
+        .iter()
+        .filter_map(|seed| {
+            let si = starts
+                .iter()
+                .position(|s| s.modes == seed.modes && s.direction == seed.direction)?;
+            let values = seed.scaled_to(topology, modules.0, modules.1);
+            let mut x: Vec<f64> = values
+                .iter()
+                .zip(&problem.dimensions)
+                .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
+                .zip(bounds)
+                .map(|((v, _), (lo, hi))| v.clamp(*lo, *hi))
+                .collect();
+            x.push(seed.phase_offset_deg.to_radians().rem_euclid(TAU));
+            Some((si, x))
+        })
+        .collect()
 }

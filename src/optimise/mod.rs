@@ -31,6 +31,7 @@ mod global;
 mod inner;
 mod linearise;
 mod mechanism;
+mod mechanism_refine;
 mod pareto;
 mod qp;
 mod refine;

@@ -30,7 +30,9 @@
 //! constraints it has (`grashof = [four lengths]`).
 
 use super::sections::{Ctx, RawBudget, RawConstraints, RawDynamics, RawPatientSection};
-use super::{Budget, Dimension, ModeChoice, PatientSpec, ProblemError, line_of, toml_error};
+use super::{
+    Budget, Dimension, MechanismSeeds, ModeChoice, PatientSpec, ProblemError, line_of, toml_error,
+};
 use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
 use crate::linkage::leg::Forward;
@@ -132,6 +134,9 @@ pub struct MechanismProblem {
     pub dynamics: DynamicsSpec,
     /// Force and walking limits of `[constraints]` (a leg's only).
     pub limits: Limits,
+    /// Known designs the search starts from, scaled to the patient (`seed_designs`, a leg's
+    /// only).
+    pub seed_designs: Option<MechanismSeeds>,
 }
 
 impl MechanismProblem {
@@ -190,6 +195,7 @@ struct RawMechanism {
     #[allow(dead_code)]
     description: Option<String>,
     topology: Spanned<String>,
+    seed_designs: Option<Spanned<String>>,
     forward: Option<Spanned<String>>,
     omega_rad_s: Option<Spanned<f64>>,
     patient: Option<RawPatientSection>,
@@ -445,6 +451,27 @@ pub fn parse_mechanism_problem(
             }
         }
     };
+    let seed_designs = match &raw.seed_designs {
+        None => None,
+        Some(f) if !matches!(goal, Goal::Leg { .. }) => {
+            return Err(cx.err(
+                f.span(),
+                "seed_designs",
+                "seed designs are a leg's: a point goal has none".into(),
+            ));
+        }
+        Some(f) => {
+            let path = file.parent().unwrap_or(Path::new("")).join(f.get_ref());
+            if !path.is_file() {
+                return Err(cx.err(
+                    f.span(),
+                    "seed_designs",
+                    format!("no file {}", path.display()),
+                ));
+            }
+            Some(MechanismSeeds::from_path(&path, &topology)?)
+        }
+    };
     let name = super::folder_name(file, text, raw.name, "mechanism")?;
     Ok(MechanismProblem {
         name,
@@ -461,6 +488,7 @@ pub fn parse_mechanism_problem(
             raw.patient.as_ref().and_then(|p| p.mass_kg()),
         )?,
         limits: cx.limits(raw.constraints.as_ref().map(|c| c.get_ref()))?,
+        seed_designs,
     })
 }
 

@@ -207,6 +207,8 @@ struct MechanismManifest<'a> {
     problem_sha256: &'a str,
     topology: &'a str,
     topology_sha256: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seed_designs: Option<super::records::InputFile>,
     seed: u64,
     evaluations_budget: u64,
     seconds_budget: Option<f64>,
@@ -239,6 +241,7 @@ fn manifest_json(
         problem_sha256: &provenance.problem_sha256,
         topology: &problem.topology.name,
         topology_sha256: crate::store::sha256_hex(problem.topology_text.as_bytes()),
+        seed_designs: super::records::InputFile::mechanism_seeds(&problem.seed_designs),
         seed: problem.budget.seed,
         evaluations_budget: problem.budget.evaluations,
         seconds_budget: problem.budget.seconds,

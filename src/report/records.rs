@@ -65,11 +65,31 @@ impl InputFile {
     /// assert_eq!(f.sha256.len(), 64);
     /// ```
     pub fn seeds(seeds: &Option<crate::problem::SeedDesigns>) -> Option<Self> {
-        seeds.as_ref().map(|s| InputFile {
-            file: s.file.display().to_string(),
-            sha256: s.sha256.clone(),
-            designs: Some(s.designs.len()),
-        })
+        seeds
+            .as_ref()
+            .map(|s| Self::of_seeds(&s.file, &s.sha256, s.designs.len()))
+    }
+
+    /// The record of a mechanism problem's seed designs, if it has any.
+    ///
+    /// ```
+    /// # let path = "problems/stephenson-leg-synthesis.toml";
+    /// # let p = exosynth::problem::parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// let f = exosynth::report::records::InputFile::mechanism_seeds(&p.seed_designs).unwrap();
+    /// assert_eq!(f.designs, Some(p.seed_designs.unwrap().designs.len()));
+    /// ```
+    pub fn mechanism_seeds(seeds: &Option<crate::problem::MechanismSeeds>) -> Option<Self> {
+        seeds
+            .as_ref()
+            .map(|s| Self::of_seeds(&s.file, &s.sha256, s.designs.len()))
+    }
+
+    fn of_seeds(file: &std::path::Path, sha256: &str, designs: usize) -> Self {
+        InputFile {
+            file: file.display().to_string(),
+            sha256: sha256.to_string(),
+            designs: Some(designs),
+        }
     }
 }
 
