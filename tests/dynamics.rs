@@ -337,7 +337,7 @@ fn exosynth_in(dir: &std::path::Path, args: &[&str], threads: usize) -> Output {
 fn problems_copy() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("problems");
-    for sub in ["topologies", "gait"] {
+    for sub in ["topologies", "gait", "seeds"] {
         std::fs::create_dir_all(p.join(sub)).unwrap();
         for e in std::fs::read_dir(repo().join("problems").join(sub)).unwrap() {
             let e = e.unwrap().path();

@@ -467,10 +467,13 @@ fn compare_writes_one_row_per_run_and_a_plot() {
     let problems = dir.path().join("problems");
     std::fs::create_dir_all(problems.join("topologies")).unwrap();
     std::fs::create_dir_all(problems.join("gait")).unwrap();
+    std::fs::create_dir_all(problems.join("seeds")).unwrap();
     for f in [
         "topologies/four-bar-leg.toml",
         "topologies/paper-second.toml",
         "gait/normative.csv",
+        "seeds/four-bar-leg.csv",
+        "seeds/paper-second.csv",
     ] {
         std::fs::copy(repo().join("problems").join(f), problems.join(f)).unwrap();
     }
@@ -790,6 +793,7 @@ fn a_sweep_may_vary_the_topology() {
         "topologies/four-bar-leg.toml",
         "gait/normative.csv",
         "seeds/leg-designs.csv",
+        "seeds/four-bar-leg.csv",
         "leg-synthesis.toml",
         "four-bar-leg-synthesis.toml",
     ] {
@@ -849,7 +853,7 @@ fn a_sweep_may_vary_the_topology() {
 fn bad_compare_files_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let problems = dir.path().join("problems");
-    for sub in ["topologies", "gait", "fourbar"] {
+    for sub in ["topologies", "gait", "fourbar", "seeds"] {
         std::fs::create_dir_all(problems.join(sub)).unwrap();
     }
     for f in [
@@ -857,6 +861,7 @@ fn bad_compare_files_exit_2() {
         "topologies/four-bar.toml",
         "gait/normative.csv",
         "fourbar/arc-5-points.csv",
+        "seeds/four-bar-leg.csv",
         "four-bar-leg-synthesis.toml",
         "fourbar-arc-5.toml",
     ] {

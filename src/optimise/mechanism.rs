@@ -1,8 +1,10 @@
 //! The optimiser for any topology file: the same global stage as the paper's leg (restarts of
-//! differential evolution per start, shared out by a [`Schedule`], feasibility rules), then
-//! the best distinct designs re-ranked by their full scores and polished by Nelder-Mead on
-//! those scores (argmin). One code path serves every topology, so that topologies compared
-//! under it are compared under the same rules.
+//! differential evolution per start, shared out by a [`Schedule`], feasibility rules, a
+//! restart started from each of the problem's seed designs), then the best distinct designs
+//! re-ranked by their full scores, refined (a leg's: by the leg's SQP, see
+//! [`super::mechanism_refine`]) and polished by Nelder-Mead on those scores (argmin). One code
+//! path serves every topology, so that topologies compared under it are compared under the
+//! same rules.
 //!
 //! A leg goal searches the free dimensions and the phase offset, with the modules set to the
 //! patient; its full score is [`crate::fit::evaluate_aligned`] (continuous timing, extremes

@@ -242,6 +242,12 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
             if !inputs.contains(&topology) {
                 inputs.push(topology);
             }
+            // and so are its seed designs
+            if let Some(s) = &problem.seed_designs
+                && !inputs.contains(&s.file)
+            {
+                inputs.push(s.file.clone());
+            }
             return Ok((VariantProblem::Mechanism(Box::new(problem)), path));
         }
         let problem = parse_synthesis_problem(&path, &t)?;
