@@ -934,7 +934,17 @@ fn a_seed_design_is_where_a_small_search_starts() {
         };
         let target = patient.target().unwrap();
         let sizes = patient.patient().unwrap();
-        let seed = p.seed_designs.as_ref().unwrap().designs[0].clone();
+        // the seed designed for this very patient (the others scale, and may be clipped)
+        let femur = p.topology.roles.unwrap().femur;
+        let seed = p
+            .seed_designs
+            .as_ref()
+            .unwrap()
+            .designs
+            .iter()
+            .find(|s| s.values[femur] == sizes.thigh_mm)
+            .unwrap()
+            .clone();
         let seed_design = Mechanism {
             topology: p.topology.clone(),
             values: seed.scaled_to(&p.topology, sizes.thigh_mm, sizes.shank_mm),

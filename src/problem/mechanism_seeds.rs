@@ -99,11 +99,7 @@ impl MechanismSeeds {
     /// ```
     pub fn from_path(path: impl AsRef<Path>, topology: &Topology) -> Result<Self, ProblemError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path)
-            .map_err(|e| ProblemError::new(path, None, None, format!("cannot read: {e}")))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| ProblemError::new(path, None, None, "not UTF-8 text"))?;
-        Self::parse(path, &text, topology)
+        Self::parse(path, &super::read_text(path)?, topology)
     }
 
     /// [`MechanismSeeds::from_path`] on text already read: every column present, every number
@@ -132,14 +128,9 @@ impl MechanismSeeds {
                 format!("{} has no [roles]: seed designs are a leg's", topology.name),
             ));
         };
-        let mut reader = csv::ReaderBuilder::new()
-            .comment(Some(b'#'))
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| ProblemError::new(path, Some(1), None, format!("no header row: {e}")))?
-            .clone();
+        let (mut reader, _) = crate::gait::csv_with_headers(path, text, false)?;
+        // the names as written: a topology's names are case-sensitive
+        let headers = reader.headers().cloned().unwrap_or_default();
         // the header is the first line that is not a comment
         let header_line = text
             .lines()
