@@ -462,6 +462,24 @@ pub fn optimise_mechanism(
         Prepared::Points { .. } => 1e-12,
     };
     let seeds = seed_candidates(problem, &goal, &starts, &bounds);
+    // Only a seed that meets the stage's constraints joins a population: an infeasible one
+    // (a force limit the unlimited seed exceeds, say) anchors its restart, which stagnates at
+    // once, and the schedule then starves the seed's start. Every seed is refined below.
+    let counter = AtomicU64::new(0);
+    let mut joining = Vec::new();
+    for (si, x) in &seeds {
+        let cost = MechanismCost::new(
+            problem,
+            &goal,
+            starts[*si].clone(),
+            &bounds,
+            false,
+            &counter,
+        )?;
+        if cost.rank(x).feasible() {
+            joining.push((*si, x.clone()));
+        }
+    }
     // A restart's index among its start's restarts gives its seed and its seed design, if the
     // start has that many.
     let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
@@ -470,7 +488,7 @@ pub fn optimise_mechanism(
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
         let cost = MechanismCost::new(problem, &goal, start, &bounds, false, progress)?;
-        let mut mine = seeds.iter().filter(|(s, _)| *s == si);
+        let mut mine = joining.iter().filter(|(s, _)| *s == si);
         Restart::spec(&bounds, &periodic, population, seed, deadline)
             .with_tolerance(tolerance)
             .run(cost, mine.nth(index).map(|(_, x)| x.clone()), cap)
