@@ -971,3 +971,38 @@ fn a_seed_design_is_where_a_small_search_starts() {
         }
     }
 }
+
+/// `optimise --no-seeds` searches without the problem's seed designs, says so in the line that
+/// reproduces the run, and leaves them out of the manifest; on the Stephenson leg at a small
+/// budget that costs path (the seeded search ends better).
+#[test]
+fn no_seeds_searches_without_the_seed_designs() {
+    let dir = tempfile::tempdir().unwrap();
+    let rms = |flag: Option<&str>, out: &str| {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "optimise",
+            "problems/stephenson-leg-synthesis.toml",
+            "--evaluations",
+            "20000",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(flag);
+        ok(&exosynth(&args, 2));
+        let folder = out.join("stephenson-leg-synthesis");
+        let csv = std::fs::read_to_string(folder.join("designs.csv")).unwrap();
+        let manifest = std::fs::read_to_string(folder.join("manifest.json")).unwrap();
+        let first = csv.lines().next().unwrap().to_string();
+        let row = csv.lines().nth(2).unwrap().to_string();
+        let rms: f64 = row.split(',').nth(3).unwrap().parse().unwrap();
+        (rms, first, manifest)
+    };
+    let (seeded, line, manifest) = rms(None, "a");
+    assert!(!line.contains("--no-seeds") && manifest.contains("\"seed_designs\""));
+    let (alone, line, manifest) = rms(Some("--no-seeds"), "b");
+    assert!(line.contains("--no-seeds"), "{line}");
+    assert!(!manifest.contains("\"seed_designs\""));
+    assert!(alone > 1.05 * seeded, "{alone} against {seeded}");
+}

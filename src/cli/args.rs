@@ -96,6 +96,10 @@ pub(super) enum Command {
         /// Override the problem's evaluation budget.
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         evaluations: Option<u64>,
+        /// Search without the problem's seed designs (`seed_designs`): what the search alone
+        /// finds, as for a patient whose own gait is far from the seeds' normative one.
+        #[arg(long)]
+        no_seeds: bool,
         /// Folder that receives the result folder <out>/<name>.
         #[arg(long, default_value = "results")]
         out: PathBuf,
@@ -248,6 +252,10 @@ pub(super) enum Command {
     Compare {
         /// The compare file (TOML, see problems/compare-topologies.toml).
         file: PathBuf,
+        /// Search without the problems' seed designs (`seed_designs`): what the search alone
+        /// finds, as for a patient whose own gait is far from the seeds' normative one.
+        #[arg(long)]
+        no_seeds: bool,
         /// Folder that receives <out>/<name>.
         #[arg(long, default_value = "results")]
         out: PathBuf,

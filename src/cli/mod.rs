@@ -33,6 +33,7 @@ pub(super) fn stdout_closed() -> ! {
 }
 
 mod args;
+mod compare;
 mod fit;
 mod gait;
 mod progress;
@@ -94,6 +95,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             json,
             seed,
             evaluations,
+            no_seeds,
             out,
             quiet,
             patient,
@@ -101,6 +103,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             let run = RunFlags {
                 seed,
                 evaluations,
+                no_seeds,
                 patient: patient.overrides(),
             };
             optimise_command(&file, json, &run, &out, quiet).map(|()| Done::All)
@@ -152,6 +155,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             let run = RunFlags {
                 seed,
                 evaluations,
+                no_seeds: false,
                 patient: PatientOverrides::default(),
             };
             pareto_command(
@@ -180,9 +184,12 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             quiet,
         )
         .map(|()| Done::All),
-        Some(Command::Compare { file, out, quiet }) => {
-            compare_command(&file, &out, quiet).map(|()| Done::All)
-        }
+        Some(Command::Compare {
+            file,
+            no_seeds,
+            out,
+            quiet,
+        }) => compare::compare_command(&file, no_seeds, &out, quiet).map(|()| Done::All),
         Some(Command::Merge { dirs, output }) => {
             let r = exosynth::sweep::merge(&dirs, &output)?;
             say!(
@@ -302,10 +309,12 @@ fn analyse(
     Ok(())
 }
 
-/// What the command line changes in a problem: its seed, its budget and its patient.
+/// What the command line changes in a problem: its seed, its budget, its seed designs and its
+/// patient.
 struct RunFlags {
     seed: Option<u64>,
     evaluations: Option<u64>,
+    no_seeds: bool,
     patient: PatientOverrides,
 }
 
@@ -323,6 +332,9 @@ fn optimise_command(
     let mut problem = parse_synthesis_problem(file, &text)?;
     if let Some(s) = run.seed {
         problem.budget.seed = s;
+    }
+    if run.no_seeds {
+        problem.seed_designs = None;
     }
     if let Some(e) = run.evaluations {
         problem.budget.evaluations = e;
@@ -385,42 +397,11 @@ fn optimise_line(file: &Path, run: &RunFlags) -> String {
     if let Some(e) = run.evaluations {
         command.push_str(&format!(" --evaluations {e}"));
     }
+    if run.no_seeds {
+        command.push_str(" --no-seeds");
+    }
     command.push_str(&patient_flags(&run.patient));
     command
-}
-
-/// `compare`: every topology's problem for every height and seed, one table and one plot.
-fn compare_command(file: &Path, out: &Path, quiet: bool) -> Result<(), Error> {
-    let text = read_text(file)?;
-    let c = exosynth::problem::parse_compare(file, &text)?;
-    let total = (c.problems.len() * c.heights_mm.len() * c.seeds.len()) as u64;
-    let bar = shown(quiet).then(|| {
-        progress_bar(
-            total,
-            "{spinner} compare [{bar:40}] {pos}/{len} runs, ETA {eta} {msg}",
-        )
-    });
-    let provenance = Provenance::new(
-        format!("exosynth compare {}", file_name(file)),
-        text.as_bytes(),
-    );
-    let runs = exosynth::optimise::compare(&c, &Default::default(), |r| {
-        if let Some(b) = &bar {
-            b.inc(1);
-            b.set_message(format!("{} {} mm seed {}", r.topology, r.height_mm, r.seed));
-        }
-    })?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let files = report::compare_files(&c, &runs, &provenance, rayon::current_num_threads())?;
-    let dir = out.join(&c.name);
-    write_files(&dir, &files)?;
-    if !quiet {
-        say_raw!("{}", report::compare_table(&c, &runs));
-        say!("results: {}", dir.display());
-    }
-    Ok(())
 }
 
 /// A mechanism problem with the command line's seed and budget applied.
@@ -533,6 +514,9 @@ fn mechanism_command(
     quiet: bool,
 ) -> Result<(), Error> {
     let mut problem = mechanism_problem(file, text, run.seed, run.evaluations)?;
+    if run.no_seeds {
+        problem.seed_designs = None;
+    }
     if let exosynth::problem::Goal::Leg {
         patient,
         femur_range_mm,
