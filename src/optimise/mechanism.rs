@@ -263,6 +263,21 @@ impl<'a> MechanismCost<'a> {
         })
     }
 
+    /// The design of a searched vector (free dimensions, then any phase offset).
+    pub(super) fn design(&self, x: &[f64]) -> Mechanism {
+        design_of(self.problem, self.goal, &self.start, x)
+    }
+
+    /// The problem it scores.
+    pub(super) fn problem(&self) -> &MechanismProblem {
+        self.problem
+    }
+
+    /// The crank direction it scores with.
+    pub(super) fn direction(&self) -> i8 {
+        self.start.direction
+    }
+
     /// The rank of a searched vector (clamped into the bounds, as Nelder-Mead may step out).
     pub(super) fn rank(&self, x: &[f64]) -> Rank {
         let mut cell = self.linkage.borrow_mut();
@@ -645,13 +660,7 @@ fn refined(
     bounds: &[(f64, f64)],
     counter: &AtomicU64,
 ) -> Result<(MechanismStart, Vec<f64>), Error> {
-    let Prepared::Leg {
-        target,
-        at,
-        modules,
-        ..
-    } = goal
-    else {
+    let Prepared::Leg { target, at, .. } = goal else {
         return Ok((start.clone(), x.to_vec()));
     };
     let Goal::Leg { constraints, .. } = &problem.goal else {
@@ -666,20 +675,13 @@ fn refined(
         direction: metrics.direction,
         ..start.clone()
     };
-    let mut x = x.to_vec();
-    if let Some(phase) = x.last_mut() {
-        *phase = metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
-    }
+    let x = super::phased_as_fitted(x, &metrics);
     let cost = MechanismCost::new(problem, goal, timed.clone(), bounds, true, counter)?;
     let model = MechanismModel {
         cost: &cost,
-        problem,
         target,
         constraints: *constraints,
         at: *at,
-        modules: *modules,
-        modes: &timed.modes,
-        direction: timed.direction,
     };
     let out = refine_mechanism(&model, &x, REFINE_ITERATIONS);
     Ok((timed, out.x))

@@ -13,51 +13,31 @@ use crate::gait::Target;
 use crate::linkage::{Aligned, Mechanism, Program};
 use crate::problem::{Dimension, MechanismProblem};
 
-/// A leg goal's design space as a refinement's [`Model`]: one start's modes and (timed as its
-/// full metrics found) crank direction, and the patient's modules.
+/// A leg goal's design space as a refinement's [`Model`]: the full score of one start (its
+/// modes and, timed as its full metrics found, its crank direction) gives the designs and
+/// ranks them.
 pub(super) struct MechanismModel<'a> {
-    /// The full score, with the start's modes and the refined direction.
     pub cost: &'a MechanismCost<'a>,
-    pub problem: &'a MechanismProblem,
     pub target: &'a Target,
     pub constraints: Constraints,
     pub at: Aligned,
-    pub modules: (f64, f64),
-    pub modes: &'a [crate::linkage::AssemblyMode],
-    pub direction: i8,
-}
-
-impl MechanismModel<'_> {
-    /// The design of the free dimensions of `x` (its last entry is the phase offset).
-    fn mechanism(&self, x: &[f64]) -> Mechanism {
-        let mut values = vec![0.0; self.problem.dimensions.len()];
-        self.problem
-            .write_values(&x[..x.len() - 1], self.modules, &mut values);
-        Mechanism {
-            topology: self.problem.topology.clone(),
-            values,
-            modes: self.modes.to_vec(),
-            forward: self.problem.forward,
-            omega_rad_s: self.problem.omega_rad_s,
-        }
-    }
 }
 
 impl Model for MechanismModel<'_> {
     fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
-        let mechanism = self.mechanism(x);
+        let mechanism = self.cost.design(x);
         let Ok(linkage) = mechanism.linkage() else {
             return (Vec::new(), Vec::new(), Vec::new());
         };
         let chain = Chain {
             linkage: &linkage,
-            dual: dual_program(self.problem, &mechanism),
+            dual: dual_program(self.cost.problem(), &mechanism),
             at: self.at,
             forward: mechanism.forward,
         };
         let n = x.len();
         let t = self.target;
-        let direction = f64::from(self.direction);
+        let direction = f64::from(self.cost.direction());
         let (r, jac) = chain_residuals(&chain, t, n - 1, x[n - 1], direction, n);
         let roms = (t.hip_rom_deg(), t.knee_rom_deg());
         let rows = chain_rows(&chain, &self.constraints, roms, n);
@@ -90,7 +70,7 @@ fn dual_program(problem: &MechanismProblem, mechanism: &Mechanism) -> Program<Du
 
 /// Refines `x0` (free dimensions, then the phase offset) by at most `max_iterations` QPs.
 pub(super) fn refine_mechanism(model: &MechanismModel, x0: &[f64], max_iterations: usize) -> Sqp {
-    let mut bounds = model.problem.free_bounds();
+    let mut bounds = model.cost.problem().free_bounds();
     bounds.push((f64::NEG_INFINITY, f64::INFINITY));
     sqp(model, x0, &bounds, max_iterations)
 }
@@ -180,10 +160,17 @@ mod tests {
         let c = leg.constraints;
         let roms = (target.hip_rom_deg(), target.knee_rom_deg());
         let (t, s) = (sizes.thigh_mm, sizes.shank_mm);
-        let rows_leg =
-            super::super::refine::constraint_rows(&leg, &c, roms, &design, &x_leg, t, s, &[]);
-        let (r_leg, j_leg) =
-            super::super::refine::residuals(&leg, &target, &design, &x_leg, t, s, -1.0, &[]);
+        let (r_leg, j_leg, rows_leg) = super::super::refine::leg_linearisation(
+            &leg,
+            &c,
+            &target,
+            &design,
+            &x_leg,
+            t,
+            s,
+            -1.0,
+            &[],
+        );
         let linkage = m.linkage().expect("builds");
         let chain = Chain {
             linkage: &linkage,

@@ -631,17 +631,23 @@ pub fn seed_candidates(
 /// A candidate in the timing its full metrics found: the phase offset (the last entry of `x`)
 /// and the crank direction the metrics chose.
 fn timed_as_fitted(start: Start, x: &[f64], metrics: &Metrics) -> (Start, Vec<f64>) {
-    let mut x = x.to_vec();
-    if let Some(phase) = x.last_mut() {
-        *phase = metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
-    }
     (
         Start {
             direction: metrics.direction,
             ..start
         },
-        x,
+        phased_as_fitted(x, metrics),
     )
+}
+
+/// A searched vector with its phase offset (the last entry, rad) as its full metrics fit it;
+/// the crank direction to go with it is `metrics.direction`.
+fn phased_as_fitted(x: &[f64], metrics: &Metrics) -> Vec<f64> {
+    let mut x = x.to_vec();
+    if let Some(phase) = x.last_mut() {
+        *phase = metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+    }
+    x
 }
 
 /// A global-stage candidate: its start and its searched vector (dimensions, then one phase

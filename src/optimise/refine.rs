@@ -132,30 +132,6 @@ fn leg_chain<'a>(linkage: &'a Linkage, design: &LegDesign, n: &LegNumbers<Dual>)
     }
 }
 
-/// Builds the QP's constraint rows at `x` (laid out as [`numbers`] says).
-#[allow(clippy::too_many_arguments)]
-pub(super) fn constraint_rows(
-    problem: &SynthesisProblem,
-    c: &Constraints,
-    target_roms: (f64, f64),
-    design: &LegDesign,
-    x: &[f64],
-    thigh: f64,
-    shank: f64,
-    adjustments: &[Adjustment],
-) -> Vec<Row> {
-    let Ok(linkage) = design.linkage() else {
-        return Vec::new();
-    };
-    let numbers = numbers(problem, x, thigh, shank, adjustments);
-    chain_rows(
-        &leg_chain(&linkage, design, &numbers),
-        c,
-        target_roms,
-        x.len(),
-    )
-}
-
 /// The box trust region's next radius (in units of the spans): doubled, up to 0.2, after a kept
 /// step that reached it; a quarter after a refused step.
 pub(super) fn next_radius(radius: f64, kept: bool, step_max: f64) -> f64 {
@@ -211,11 +187,14 @@ pub(super) fn box_rows(
 /// How far inside its bound (deg, mm, or cosine) each linearised constraint is aimed.
 pub(super) const INSIDE: f64 = 1e-3;
 
-/// Residuals of M against the target at the samples, and their Jacobian (rows: x then y of
-/// each sample).
+/// The leg's local model at `x` (laid out as [`numbers`] says): the residuals of M against the
+/// target at the samples and their Jacobian (rows: x then y of each sample), with the crank
+/// running `direction` against gait phase, and the constraint rows. One linkage and one dual
+/// chain serve both.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn residuals(
+pub(super) fn leg_linearisation(
     problem: &SynthesisProblem,
+    c: &Constraints,
     target: &Target,
     design: &LegDesign,
     x: &[f64],
@@ -223,14 +202,17 @@ pub(super) fn residuals(
     shank: f64,
     direction: f64,
     adjustments: &[Adjustment],
-) -> (Vec<f64>, Vec<Vec<f64>>) {
+) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
     let Ok(linkage) = design.linkage() else {
-        return (Vec::new(), Vec::new());
+        return (Vec::new(), Vec::new(), Vec::new());
     };
     let numbers = numbers(problem, x, thigh, shank, adjustments);
     let phase = problem.free_count();
     let chain = leg_chain(&linkage, design, &numbers);
-    chain_residuals(&chain, target, phase, x[phase], direction, x.len())
+    let (r, jac) = chain_residuals(&chain, target, phase, x[phase], direction, x.len());
+    let roms = (target.hip_rom_deg(), target.knee_rom_deg());
+    let rows = chain_rows(&chain, c, roms, x.len());
+    (r, jac, rows)
 }
 
 /// The rank of a design by the full metrics.
@@ -297,14 +279,11 @@ impl LegModel<'_> {
 
 impl Model for LegModel<'_> {
     fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
-        let design = self.design(x);
-        let (p, t) = (self.problem, self.target);
-        let roms = (t.hip_rom_deg(), t.knee_rom_deg());
+        let (p, c) = (self.problem, &self.problem.constraints);
         let direction = f64::from(self.start.direction);
-        let (r, jac) = residuals(p, t, &design, x, self.thigh, self.shank, direction, &[]);
-        let c = p.constraints;
-        let rows = constraint_rows(p, &c, roms, &design, x, self.thigh, self.shank, &[]);
-        (r, jac, rows)
+        let design = self.design(x);
+        let (t, s) = (self.thigh, self.shank);
+        leg_linearisation(p, c, self.target, &design, x, t, s, direction, &[])
     }
 
     fn rank(&self, x: &[f64]) -> Rank {

@@ -17,7 +17,7 @@
 //! full metrics improves, so the refinement never ends worse than its start.
 
 use super::qp::{self, Rows};
-use super::refine::{INSIDE, NV, box_rows, constraint_rows, next_radius, residuals, spans_of};
+use super::refine::{INSIDE, NV, box_rows, leg_linearisation, next_radius, spans_of};
 use super::{Aggregate, Case, Layout, Start};
 use crate::fit::Rank;
 use crate::gait::Target;
@@ -105,9 +105,9 @@ pub(crate) fn refine_device(
                 let index: Vec<usize> = (0..nf).chain(at..at + 1 + m).collect();
                 let local: Vec<f64> = index.iter().map(|&i| x[i]).collect();
                 let design = layout.design(problem, &x, k, &cases[k], &start);
-                let roms = (targets[k].hip_rom_deg(), targets[k].knee_rom_deg());
-                let (r, jac) = residuals(
+                let (r, jac, rows) = leg_linearisation(
                     problem,
+                    &c,
                     &targets[k],
                     &design,
                     &local,
@@ -116,19 +116,7 @@ pub(crate) fn refine_device(
                     f64::from(directions[k]),
                     layout.adjustments,
                 );
-                let rows = constraint_rows(
-                    problem,
-                    &c,
-                    roms,
-                    &design,
-                    &local,
-                    cases[k].thigh_mm,
-                    cases[k].shank_mm,
-                    layout.adjustments,
-                )
-                .into_iter()
-                .map(|row| (row.value, row.grad))
-                .collect();
+                let rows = rows.into_iter().map(|row| (row.value, row.grad)).collect();
                 Local {
                     r,
                     jac,
