@@ -34,6 +34,7 @@ pub(super) fn stdout_closed() -> ! {
 
 mod args;
 mod compare;
+mod family;
 mod fit;
 mod gait;
 mod progress;
@@ -43,14 +44,12 @@ use clap::Parser;
 use exosynth::Error;
 use exosynth::analysis::{PatientOverrides, analyse_leg};
 use exosynth::gait::ThighReference;
-use exosynth::optimise::{frames::fewest_frames, optimise, optimise_family};
-use exosynth::problem::{
-    Family, parse_family, parse_leg_problem, parse_synthesis_problem, read_text,
-};
+use exosynth::optimise::optimise;
+use exosynth::problem::{parse_leg_problem, parse_synthesis_problem, read_text};
 use exosynth::report::{self, Provenance, ResultFile, tables};
 use exosynth::store::write_files;
 use exosynth::sweep::{SweepOptions, parse_sweep, run_sweep};
-use progress::{counted, follow, progress_bar, shown};
+use progress::{counted, progress_bar, shown};
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -141,7 +140,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             out,
             quiet,
             frames,
-        }) => family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
+        }) => family::family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
         Some(Command::Topology { file, out }) => topology_command(&file, &out).map(|()| Done::All),
         Some(Command::Pareto {
             file,
@@ -633,115 +632,6 @@ fn sweep_command(
     } else {
         Done::FailedJobs
     })
-}
-
-/// The command line that reproduces a family run, for its result files.
-fn family_line(file: &Path, flags: &str, evaluations: Option<u64>) -> String {
-    let mut command = format!("exosynth family {}{flags}", file_name(file));
-    if let Some(e) = evaluations {
-        command.push_str(&format!(" --evaluations {e}"));
-    }
-    command
-}
-
-fn family_command(
-    file: &Path,
-    evaluations: Option<u64>,
-    out: &Path,
-    quiet: bool,
-    frames: bool,
-) -> Result<(), Error> {
-    let text = read_text(file)?;
-    let mut family = parse_family(file, &text)?;
-    if let Some(e) = evaluations {
-        family.problem.budget.evaluations = e;
-    }
-    if frames {
-        return frames_command(file, &text, &family, evaluations, out, quiet);
-    }
-    let started = Instant::now();
-    let outcome = counted(
-        family.problem.budget.evaluations,
-        "family search",
-        shown(quiet),
-        |counter| optimise_family(&family, counter),
-    )?;
-    let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
-    let mut files = report::family_files(&family, &outcome, &provenance)?;
-    files.push(ResultFile::new(
-        "manifest.json",
-        report::family_manifest(
-            &family,
-            &outcome,
-            &provenance,
-            started.elapsed().as_secs_f64(),
-            rayon::current_num_threads(),
-        ),
-    ));
-    let dir = out.join(&family.name);
-    write_files(&dir, &files)?;
-    if !quiet {
-        say_raw!("{}", tables::family_table(&family, &outcome, &dir));
-    }
-    Ok(())
-}
-
-fn frames_command(
-    file: &Path,
-    text: &str,
-    family: &Family,
-    evaluations: Option<u64>,
-    out: &Path,
-    quiet: bool,
-) -> Result<(), Error> {
-    let started = Instant::now();
-    let bar = shown(quiet).then(|| {
-        let b = progress_bar(
-            family.problem.budget.evaluations,
-            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} evaluations, ETA {eta}",
-        );
-        b.set_message("try 1");
-        b
-    });
-    let (frames, tries) = follow(bar.as_ref(), |counter, base| {
-        let mut count = 0;
-        fewest_frames(family, counter, |t| {
-            count += 1;
-            let line = tables::try_line(count, family, t);
-            match &bar {
-                Some(b) => {
-                    b.println(line);
-                    b.set_message(format!("try {}", count + 1));
-                }
-                None if !quiet => eprintln!("{line}"),
-                None => {}
-            }
-            // the bar starts again at the next try
-            base.store(counter.load(Ordering::Relaxed), Ordering::Relaxed);
-        })
-    })?;
-    let provenance = Provenance::new(family_line(file, " --frames", evaluations), text.as_bytes());
-    let mut files = report::frames_files(family, &frames, &tries, &provenance)?;
-    files.push(ResultFile::new(
-        "manifest.json",
-        report::frames_manifest(
-            family,
-            frames.len(),
-            tries.len(),
-            &provenance,
-            started.elapsed().as_secs_f64(),
-            rayon::current_num_threads(),
-        ),
-    ));
-    let dir = out.join(format!("{}-frames", family.name));
-    write_files(&dir, &files)?;
-    if !quiet {
-        say_raw!(
-            "{}",
-            tables::frames_table(family, &frames, tries.len(), &dir)
-        );
-    }
-    Ok(())
 }
 
 fn topology_command(file: &Path, out: &Path) -> Result<(), Error> {

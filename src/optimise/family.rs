@@ -115,15 +115,21 @@ impl FamilyOutcome {
 
     /// The weighted share of the patients served, 0 to 1 (see [`FamilyOutcome::served`]).
     pub fn served_share(&self, threshold_mm: Option<f64>) -> f64 {
-        // Folds from +0.0: an empty sum must not print as "-0 %".
-        let total = self.settings.iter().fold(0.0, |t, s| t + s.weight);
-        let served = self
-            .settings
-            .iter()
-            .filter(|s| s.served(threshold_mm))
-            .fold(0.0, |t, s| t + s.weight);
-        if total > 0.0 { served / total } else { 0.0 }
+        weighted_share(
+            self.settings
+                .iter()
+                .map(|s| (s.weight, s.served(threshold_mm))),
+        )
     }
+}
+
+/// The weighted share of patients served, from each one's (weight, served); 0 without
+/// patients.
+pub(super) fn weighted_share(patients: impl Iterator<Item = (f64, bool)> + Clone) -> f64 {
+    // Folds from +0.0: an empty sum must not print as "-0 %".
+    let total = patients.clone().fold(0.0, |t, (w, _)| t + w);
+    let served = patients.filter(|(_, s)| *s).fold(0.0, |t, (w, _)| t + w);
+    if total > 0.0 { served / total } else { 0.0 }
 }
 
 /// One patient of a device: the case the search scores, the target the full metrics fit, and

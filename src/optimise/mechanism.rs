@@ -19,7 +19,7 @@ use crate::dynamics::{Drive, limit_violation};
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{Aligned, AssemblyMode, Linkage, Mechanism};
-use crate::problem::{Dimension, Goal, MechanismProblem, Timing};
+use crate::problem::{Aggregate, Dimension, Goal, MAX_PATIENTS, MechanismProblem, Timing};
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
 use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
@@ -207,18 +207,40 @@ pub fn mechanism_starts(problem: &MechanismProblem) -> Vec<MechanismStart> {
     out
 }
 
-/// The goal, prepared: the leg's quick fit and full target, or the point target.
-enum Prepared<'a> {
+/// One patient of a leg goal: the quick fit the global stage scores, the target the full
+/// metrics fit, and the patient's thigh and shank, which the modules are set to.
+pub(super) struct LegCase<'a> {
+    pub quick: QuickFit,
+    pub target: &'a Target,
+    pub modules: (f64, f64),
+}
+
+/// The goal, prepared: a leg's patients (one for `optimise`, a family's for `family`), or the
+/// point target.
+pub(super) enum Prepared<'a> {
+    /// The searched vector is the free dimensions, then one phase offset per patient; a
+    /// design's rank is the aggregate of its patients' path RMS under the sum of their
+    /// shortfalls (one patient's rank itself).
     Leg {
-        quick: QuickFit,
-        target: &'a Target,
+        cases: Vec<LegCase<'a>>,
+        weights: Vec<f64>,
+        aggregate: Aggregate,
         at: Aligned,
-        modules: (f64, f64),
     },
     Points {
         target: PointTarget,
         uniform: bool,
     },
+}
+
+impl Prepared<'_> {
+    /// Patient `k`'s modules (none for a point goal).
+    fn modules(&self, k: usize) -> (f64, f64) {
+        match self {
+            Prepared::Leg { cases, .. } => cases.get(k).map_or((0.0, 0.0), |c| c.modules),
+            Prepared::Points { .. } => (0.0, 0.0),
+        }
+    }
 }
 
 /// The objective of one start: a searched vector in, a rank key out, by the stage's score
@@ -234,7 +256,7 @@ pub(super) struct MechanismCost<'a> {
 }
 
 impl<'a> MechanismCost<'a> {
-    fn new(
+    pub(super) fn new(
         problem: &'a MechanismProblem,
         goal: &'a Prepared<'a>,
         start: MechanismStart,
@@ -245,7 +267,7 @@ impl<'a> MechanismCost<'a> {
         // A valid linkage of the topology to write every candidate into: the bounds'
         // midpoints (only the topology's structure matters here).
         let mid: Vec<f64> = bounds.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect();
-        let mechanism = design_of(problem, goal, &start, &mid);
+        let mechanism = design_of(problem, goal, &start, &mid, 0);
         let linkage = mechanism.linkage().map_err(|e| {
             Error::Solver(format!(
                 "{} does not build at the middle of the bounds: {e}",
@@ -263,9 +285,10 @@ impl<'a> MechanismCost<'a> {
         })
     }
 
-    /// The design of a searched vector (free dimensions, then any phase offset).
-    pub(super) fn design(&self, x: &[f64]) -> Mechanism {
-        design_of(self.problem, self.goal, &self.start, x)
+    /// The design of a searched vector (free dimensions, then the phase offsets) for patient
+    /// `k`.
+    pub(super) fn design_for(&self, x: &[f64], k: usize) -> Mechanism {
+        design_of(self.problem, self.goal, &self.start, x, k)
     }
 
     /// The problem it scores.
@@ -288,33 +311,52 @@ impl<'a> MechanismCost<'a> {
             .zip(self.bounds)
             .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
             .collect();
-        let modules = match self.goal {
-            Prepared::Leg { modules, .. } => *modules,
-            Prepared::Points { .. } => (0.0, 0.0),
-        };
-        self.problem
-            .write_values(&clamped[..nfree], modules, &mut mechanism.values);
-        mechanism.retune(linkage);
         self.counter.fetch_add(1, Ordering::Relaxed);
         let last = clamped.get(nfree).copied().unwrap_or(0.0);
         match self.goal {
             Prepared::Leg {
-                quick, target, at, ..
+                cases,
+                weights,
+                aggregate,
+                at,
             } => {
-                let rank = if self.full {
-                    let fit = evaluate_aligned(linkage, *at, mechanism.forward, target);
-                    Rank::new(
-                        fit.metrics.path_rms_mm,
-                        leg_violation(self.problem, &fit.metrics),
-                    )
-                } else {
-                    quick
-                        .score_aligned(linkage, *at, mechanism.forward, last, self.start.direction)
-                        .rank()
-                };
-                self.within_limits(rank, linkage, *at, mechanism)
+                // Each patient's rank on the stack: the search calls this for every design.
+                let mut objectives = [0.0; MAX_PATIENTS];
+                let mut violation = 0.0;
+                for (k, case) in cases.iter().enumerate() {
+                    self.problem.write_values(
+                        &clamped[..nfree],
+                        case.modules,
+                        &mut mechanism.values,
+                    );
+                    mechanism.retune(linkage);
+                    let rank = if self.full {
+                        let fit = evaluate_aligned(linkage, *at, mechanism.forward, case.target);
+                        Rank::new(
+                            fit.metrics.path_rms_mm,
+                            leg_violation(self.problem, &fit.metrics),
+                        )
+                    } else {
+                        let phase = clamped.get(nfree + k).copied().unwrap_or(0.0);
+                        let (forward, direction) = (mechanism.forward, self.start.direction);
+                        case.quick
+                            .score_aligned(linkage, *at, forward, phase, direction)
+                            .rank()
+                    };
+                    let rank = self.within_limits(rank, linkage, *at, mechanism);
+                    if cases.len() == 1 {
+                        return rank;
+                    }
+                    objectives[k] = rank.objective;
+                    violation += rank.violation;
+                }
+                let n = cases.len();
+                Rank::new(aggregate.of_weighted(&objectives[..n], weights), violation)
             }
             Prepared::Points { target, uniform } => {
+                self.problem
+                    .write_values(&clamped[..nfree], (0.0, 0.0), &mut mechanism.values);
+                mechanism.retune(linkage);
                 let start = if *uniform { last } else { 0.0 };
                 target
                     .score(
@@ -372,20 +414,17 @@ fn leg_violation(problem: &MechanismProblem, m: &Metrics) -> f64 {
     }
 }
 
-/// The design of a searched vector in a start.
-fn design_of(
+/// The design of a searched vector in a start, for patient `k` of a leg goal.
+pub(super) fn design_of(
     problem: &MechanismProblem,
     goal: &Prepared,
     start: &MechanismStart,
     x: &[f64],
+    k: usize,
 ) -> Mechanism {
     let nfree = problem.free_bounds().len();
     let mut values = vec![0.0; problem.dimensions.len()];
-    let modules = match goal {
-        Prepared::Leg { modules, .. } => *modules,
-        Prepared::Points { .. } => (0.0, 0.0),
-    };
-    problem.write_values(&x[..nfree.min(x.len())], modules, &mut values);
+    problem.write_values(&x[..nfree.min(x.len())], goal.modules(k), &mut values);
     Mechanism {
         topology: problem.topology.clone(),
         values,
@@ -415,26 +454,12 @@ pub fn optimise_mechanism(
     let mut bounds = problem.free_bounds();
     let nfree = bounds.len();
     let (goal, periodic) = match (&problem.goal, target) {
-        (
-            Goal::Leg {
-                patient,
-                constraints,
-                ..
-            },
-            Some(target),
-        ) => {
+        (Goal::Leg { patient, .. }, Some(target)) => {
             let sizes = patient.patient()?;
-            let at = problem.topology.aligned().ok_or_else(|| {
-                Error::Solver(format!("{} has no [roles]", problem.topology.name))
-            })?;
             bounds.push((0.0, TAU));
+            let case = leg_case(problem, target, (sizes.thigh_mm, sizes.shank_mm));
             (
-                Prepared::Leg {
-                    quick: QuickFit::new(target, constraints.tightened(SAMPLING_SLACK)),
-                    target,
-                    at,
-                    modules: (sizes.thigh_mm, sizes.shank_mm),
-                },
+                leg_goal(problem, vec![case], vec![1.0], Aggregate::Worst)?,
                 vec![nfree],
             )
         }
@@ -469,6 +494,101 @@ pub fn optimise_mechanism(
             (Prepared::Points { target: t, uniform }, periodic)
         }
     };
+    let found = search(problem, &goal, &bounds, &periodic, progress)?;
+    let designs = found
+        .kept
+        .into_iter()
+        .map(|(si, x, rank)| {
+            let start = &found.starts[si];
+            let mut mechanism = design_of(problem, &goal, start, &x, 0);
+            let last = x.get(nfree).copied().unwrap_or(0.0);
+            let score = match &goal {
+                Prepared::Leg { cases, at, .. } => {
+                    let linkage = mechanism
+                        .linkage()
+                        .map_err(|e| Error::Solver(format!("a kept design does not build: {e}")))?;
+                    MechanismScore::Leg(
+                        evaluate_aligned(&linkage, *at, mechanism.forward, cases[0].target).metrics,
+                    )
+                }
+                Prepared::Points { uniform, .. } => MechanismScore::Points {
+                    sum_sq: rank.objective,
+                    start_rad: if *uniform { last } else { 0.0 },
+                },
+            };
+            mechanism.modes = start.modes.clone();
+            Ok(RankedMechanism {
+                mechanism,
+                score,
+                violation: rank.violation,
+            })
+        })
+        .collect::<Result<Vec<_>, Error>>()?;
+    Ok(MechanismOutcome {
+        designs,
+        stages: found.stages,
+        evaluations: found.evaluations,
+    })
+}
+
+/// A patient of a leg goal: the stage's quick fit under the problem's constraints tightened
+/// by the sampling slack.
+pub(super) fn leg_case<'a>(
+    problem: &MechanismProblem,
+    target: &'a Target,
+    modules: (f64, f64),
+) -> LegCase<'a> {
+    let constraints = match &problem.goal {
+        Goal::Leg { constraints, .. } => *constraints,
+        Goal::Points { .. } => crate::fit::Constraints::default(),
+    };
+    LegCase {
+        quick: QuickFit::new(target, constraints.tightened(SAMPLING_SLACK)),
+        target,
+        modules,
+    }
+}
+
+/// A leg goal of some patients; the topology must say which joints are the hip, knee and
+/// ankle.
+pub(super) fn leg_goal<'a>(
+    problem: &MechanismProblem,
+    cases: Vec<LegCase<'a>>,
+    weights: Vec<f64>,
+    aggregate: Aggregate,
+) -> Result<Prepared<'a>, Error> {
+    let at = problem
+        .topology
+        .aligned()
+        .ok_or_else(|| Error::Solver(format!("{} has no [roles]", problem.topology.name)))?;
+    Ok(Prepared::Leg {
+        cases,
+        weights,
+        aggregate,
+        at,
+    })
+}
+
+/// What [`search`] found: the starts, each one's report, and the distinct best designs as
+/// (start, searched vector, full-score rank), best first.
+pub(super) struct Searched {
+    pub starts: Vec<MechanismStart>,
+    pub stages: Vec<MechanismStage>,
+    pub kept: Vec<(usize, Vec<f64>, Rank)>,
+    pub evaluations: u64,
+}
+
+/// The search of a prepared goal over `bounds` (the free dimensions, then the phase offsets
+/// or the first point's crank angle; `periodic` lists the angles): the global stage, full
+/// scores, refinement and polish, and the `budget.keep` distinct best designs.
+pub(super) fn search(
+    problem: &MechanismProblem,
+    goal: &Prepared,
+    bounds: &[(f64, f64)],
+    periodic: &[usize],
+    progress: &AtomicU64,
+) -> Result<Searched, Error> {
+    let nfree = problem.free_bounds().len();
     let starts = mechanism_starts(problem);
     let (population, schedule, deadline) = super::global::plan(bounds.len(), &problem.budget);
     // A point goal's sums of squares are tiny: its restarts stop on a far smaller change.
@@ -476,21 +596,14 @@ pub fn optimise_mechanism(
         Prepared::Leg { .. } => super::global::STAGNATION_TOLERANCE,
         Prepared::Points { .. } => 1e-12,
     };
-    let seeds = seed_candidates(problem, &goal, &starts, &bounds);
+    let seeds = seed_candidates(problem, goal, &starts, bounds);
     // Only a seed that meets the stage's constraints joins a population: an infeasible one
     // (a force limit the unlimited seed exceeds, say) anchors its restart, which stagnates at
     // once, and the schedule then starves the seed's start. Every seed is refined below.
     let counter = AtomicU64::new(0);
     let mut joining = Vec::new();
     for (si, x) in &seeds {
-        let cost = MechanismCost::new(
-            problem,
-            &goal,
-            starts[*si].clone(),
-            &bounds,
-            false,
-            &counter,
-        )?;
+        let cost = MechanismCost::new(problem, goal, starts[*si].clone(), bounds, false, &counter)?;
         if cost.rank(x).feasible() {
             joining.push((*si, x.clone()));
         }
@@ -502,9 +615,9 @@ pub fn optimise_mechanism(
         let seed = start
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
-        let cost = MechanismCost::new(problem, &goal, start, &bounds, false, progress)?;
+        let cost = MechanismCost::new(problem, goal, start, bounds, false, progress)?;
         let mut mine = joining.iter().filter(|(s, _)| *s == si);
-        Restart::spec(&bounds, &periodic, population, seed, deadline)
+        Restart::spec(bounds, periodic, population, seed, deadline)
             .with_tolerance(tolerance)
             .run(cost, mine.nth(index).map(|(_, x)| x.clone()), cap)
     };
@@ -523,7 +636,7 @@ pub fn optimise_mechanism(
         .collect();
     // Full scores of the pool, in parallel, order kept.
     let full = |(si, x): (usize, Vec<f64>)| -> Result<(usize, Vec<f64>, Rank), Error> {
-        let cost = MechanismCost::new(problem, &goal, starts[si].clone(), &bounds, true, progress)?;
+        let cost = MechanismCost::new(problem, goal, starts[si].clone(), bounds, true, progress)?;
         let rank = cost.rank(&x);
         Ok((si, x, rank))
     };
@@ -561,15 +674,27 @@ pub fn optimise_mechanism(
         .map(|(si, x, _)| {
             let counter = AtomicU64::new(0);
             // A leg design is first refined by the SQP, in the timing its full metrics chose.
-            let (start, x) = match &goal {
-                Prepared::Leg { .. } => {
-                    refined(problem, &goal, &starts[*si], x, &bounds, &counter)?
-                }
+            let (start, x) = match goal {
+                Prepared::Leg { .. } => refined(problem, goal, &starts[*si], x, bounds, &counter)?,
                 Prepared::Points { .. } => (starts[*si].clone(), x.clone()),
             };
-            let cost = MechanismCost::new(problem, &goal, start.clone(), &bounds, true, &counter)?;
-            let x = polish(cost, &x, &bounds)?;
-            let cost = MechanismCost::new(problem, &goal, start, &bounds, true, &counter)?;
+            let cost = MechanismCost::new(problem, goal, start.clone(), bounds, true, &counter)?;
+            // The full score times each patient itself, so a family's phase offsets are held
+            // (they would be flat directions of the simplex); one patient's is polished with
+            // the rest, as it always was.
+            let held = match goal {
+                Prepared::Leg { cases, .. } if cases.len() > 1 => nfree,
+                _ => bounds.len(),
+            };
+            let x = polish(
+                Held {
+                    cost,
+                    tail: x[held..].to_vec(),
+                },
+                &x[..held],
+                &bounds[..held],
+            )?;
+            let cost = MechanismCost::new(problem, goal, start, bounds, true, &counter)?;
             let rank = cost.rank(&x);
             Ok((*si, x, rank, counter.load(Ordering::Relaxed)))
         })
@@ -580,44 +705,37 @@ pub fn optimise_mechanism(
     }
     ranked.sort_by_key(|a| a.2);
     let kept = pick(ranked, problem.budget.keep);
-    let designs = kept
-        .into_iter()
-        .map(|(si, x, rank)| {
-            let start = &starts[si];
-            let mut mechanism = design_of(problem, &goal, start, &x);
-            let last = x.get(nfree).copied().unwrap_or(0.0);
-            let score = match &goal {
-                Prepared::Leg { target, at, .. } => {
-                    let linkage = mechanism
-                        .linkage()
-                        .map_err(|e| Error::Solver(format!("a kept design does not build: {e}")))?;
-                    MechanismScore::Leg(
-                        evaluate_aligned(&linkage, *at, mechanism.forward, target).metrics,
-                    )
-                }
-                Prepared::Points { uniform, .. } => MechanismScore::Points {
-                    sum_sq: rank.objective,
-                    start_rad: if *uniform { last } else { 0.0 },
-                },
-            };
-            mechanism.modes = start.modes.clone();
-            Ok(RankedMechanism {
-                mechanism,
-                score,
-                violation: rank.violation,
-            })
-        })
-        .collect::<Result<Vec<_>, Error>>()?;
-    Ok(MechanismOutcome {
-        designs,
+    Ok(Searched {
+        starts,
         stages,
+        kept,
         evaluations,
     })
 }
 
+/// A cost over the leading part of a searched vector, the rest held.
+struct Held<'a> {
+    cost: MechanismCost<'a>,
+    tail: Vec<f64>,
+}
+
+impl CostFunction for Held<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
+        if self.tail.is_empty() {
+            return self.cost.cost(x);
+        }
+        let whole: Vec<f64> = x.iter().chain(&self.tail).copied().collect();
+        self.cost.cost(&whole)
+    }
+}
+
 /// Nelder-Mead from `x` on `cost`, its first simplex 5 % of each span around `x`; returns the
-/// best vertex, clamped into the bounds.
-fn polish(cost: MechanismCost, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Error> {
+/// best vertex, clamped into the bounds, with the held part after it.
+fn polish(cost: Held, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Error> {
+    let tail = cost.tail.clone();
     let mut simplex = vec![x.to_vec()];
     for (i, (lo, hi)) in bounds.iter().enumerate() {
         let mut v = x.to_vec();
@@ -643,14 +761,15 @@ fn polish(cost: MechanismCost, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f
         .iter()
         .zip(bounds)
         .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+        .chain(tail)
         .collect())
 }
 
 /// SQP iterations per refinement of a leg design at most (as the paper's leg's).
 const REFINE_ITERATIONS: usize = 40;
 
-/// A leg candidate refined by the SQP: timed first as its full metrics fit it (phase offset
-/// and crank direction), then refined in that timing. Returns the timed start and the refined
+/// A leg candidate refined by the SQP: timed first as its full metrics fit it (phase offsets
+/// and crank direction), then refined in that timing; a family's patients in one SQP. Returns the timed start and the refined
 /// vector; a design that does not build comes back as it was.
 fn refined(
     problem: &MechanismProblem,
@@ -660,26 +779,42 @@ fn refined(
     bounds: &[(f64, f64)],
     counter: &AtomicU64,
 ) -> Result<(MechanismStart, Vec<f64>), Error> {
-    let Prepared::Leg { target, at, .. } = goal else {
+    let Prepared::Leg { cases, at, .. } = goal else {
         return Ok((start.clone(), x.to_vec()));
     };
     let Goal::Leg { constraints, .. } = &problem.goal else {
         return Ok((start.clone(), x.to_vec()));
     };
-    let mechanism = design_of(problem, goal, start, x);
-    let Ok(linkage) = mechanism.linkage() else {
+    let nfree = problem.free_bounds().len();
+    // The chain's derivatives have room for NV variables: a larger family is only polished.
+    if nfree + cases.len() > super::refine::NV {
         return Ok((start.clone(), x.to_vec()));
-    };
-    let metrics = evaluate_aligned(&linkage, *at, mechanism.forward, target).metrics;
+    }
+    // Each patient timed as its full metrics fit it; a family shares one crank direction,
+    // its middle patient's, and a patient whose own fit turns the other way keeps its phase.
+    let mut fitted = Vec::new();
+    for (k, case) in cases.iter().enumerate() {
+        let mechanism = design_of(problem, goal, start, x, k);
+        let Ok(linkage) = mechanism.linkage() else {
+            return Ok((start.clone(), x.to_vec()));
+        };
+        fitted.push(evaluate_aligned(&linkage, *at, mechanism.forward, case.target).metrics);
+    }
+    let direction = fitted[cases.len() / 2].direction;
     let timed = MechanismStart {
-        direction: metrics.direction,
+        direction,
         ..start.clone()
     };
-    let x = super::phased_as_fitted(x, &metrics);
+    let mut x = x.to_vec();
+    for (k, m) in fitted.iter().enumerate() {
+        if m.direction == direction {
+            x[nfree + k] = m.phase_offset_deg.to_radians().rem_euclid(TAU);
+        }
+    }
     let cost = MechanismCost::new(problem, goal, timed.clone(), bounds, true, counter)?;
     let model = MechanismModel {
         cost: &cost,
-        target,
+        targets: cases.iter().map(|c| c.target).collect(),
         constraints: *constraints,
         at: *at,
     };
@@ -696,9 +831,11 @@ fn seed_candidates(
     starts: &[MechanismStart],
     bounds: &[(f64, f64)],
 ) -> Vec<(usize, Vec<f64>)> {
-    let (Some(seeds), Prepared::Leg { modules, .. }) = (&problem.seed_designs, goal) else {
+    let (Some(seeds), Prepared::Leg { cases, .. }) = (&problem.seed_designs, goal) else {
         return Vec::new();
     };
+    // A family's seeds are scaled to its middle patient, each patient in the seed's timing.
+    let modules = goal.modules(cases.len() / 2);
     let topology = &problem.topology;
     seeds
         .designs
@@ -715,7 +852,8 @@ fn seed_candidates(
                 .zip(bounds)
                 .map(|((v, _), (lo, hi))| v.clamp(*lo, *hi))
                 .collect();
-            x.push(seed.phase_offset_deg.to_radians().rem_euclid(TAU));
+            let phase = seed.phase_offset_deg.to_radians().rem_euclid(TAU);
+            x.extend(std::iter::repeat_n(phase, cases.len()));
             Some((si, x))
         })
         .collect()

@@ -15,32 +15,39 @@ use crate::problem::{Dimension, MechanismProblem};
 
 /// A leg goal's design space as a refinement's [`Model`]: the full score of one start (its
 /// modes and, timed as its full metrics found, its crank direction) gives the designs and
-/// ranks them.
+/// ranks them. A family's patients (`targets`, in order) share the dimensions and each has
+/// its phase offset: their residuals and constraint rows are stacked, and a step is kept only
+/// when the family's rank improves.
 pub(super) struct MechanismModel<'a> {
     pub cost: &'a MechanismCost<'a>,
-    pub target: &'a Target,
+    pub targets: Vec<&'a Target>,
     pub constraints: Constraints,
     pub at: Aligned,
 }
 
 impl Model for MechanismModel<'_> {
     fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
-        let mechanism = self.cost.design(x);
-        let Ok(linkage) = mechanism.linkage() else {
-            return (Vec::new(), Vec::new(), Vec::new());
-        };
-        let chain = Chain {
-            linkage: &linkage,
-            dual: dual_program(self.cost.problem(), &mechanism),
-            at: self.at,
-            forward: mechanism.forward,
-        };
         let n = x.len();
-        let t = self.target;
+        let nfree = n - self.targets.len();
         let direction = f64::from(self.cost.direction());
-        let (r, jac) = chain_residuals(&chain, t, n - 1, x[n - 1], direction, n);
-        let roms = (t.hip_rom_deg(), t.knee_rom_deg());
-        let rows = chain_rows(&chain, &self.constraints, roms, n);
+        let (mut r, mut jac, mut rows) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, t) in self.targets.iter().enumerate() {
+            let mechanism = self.cost.design_for(x, k);
+            let Ok(linkage) = mechanism.linkage() else {
+                return (Vec::new(), Vec::new(), Vec::new());
+            };
+            let chain = Chain {
+                linkage: &linkage,
+                dual: dual_program(self.cost.problem(), &mechanism),
+                at: self.at,
+                forward: mechanism.forward,
+            };
+            let (rk, jk) = chain_residuals(&chain, t, nfree + k, x[nfree + k], direction, n);
+            let roms = (t.hip_rom_deg(), t.knee_rom_deg());
+            r.extend(rk);
+            jac.extend(jk);
+            rows.extend(chain_rows(&chain, &self.constraints, roms, n));
+        }
         (r, jac, rows)
     }
 
@@ -68,10 +75,12 @@ fn dual_program(problem: &MechanismProblem, mechanism: &Mechanism) -> Program<Du
     Program::compile(&problem.topology.steps(&values, &mechanism.modes))
 }
 
-/// Refines `x0` (free dimensions, then the phase offset) by at most `max_iterations` QPs.
+/// Refines `x0` (free dimensions, then a phase offset per patient) by at most
+/// `max_iterations` QPs.
 pub(super) fn refine_mechanism(model: &MechanismModel, x0: &[f64], max_iterations: usize) -> Sqp {
     let mut bounds = model.cost.problem().free_bounds();
-    bounds.push((f64::NEG_INFINITY, f64::INFINITY));
+    let phase = (f64::NEG_INFINITY, f64::INFINITY);
+    bounds.extend(std::iter::repeat_n(phase, model.targets.len()));
     sqp(model, x0, &bounds, max_iterations)
 }
 

@@ -152,6 +152,12 @@ pub(super) fn sqp(
             .map(|((xi, ui), s)| xi + ui * s)
             .collect();
         trial[n - 1] = trial[n - 1].rem_euclid(TAU);
+        // a family's other phase offsets, unbounded as the last one is
+        for (t, (lo, hi)) in trial[..n - 1].iter_mut().zip(bounds) {
+            if !lo.is_finite() && !hi.is_finite() {
+                *t = t.rem_euclid(TAU);
+            }
+        }
         let trial_key = model.rank(&trial);
         let kept = trial_key < key;
         radius = next_radius(radius, kept, step_max);

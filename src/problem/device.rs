@@ -258,6 +258,14 @@ const OLDER: &str = " (a device.toml written before `exosynth fit` existed: run 
 /// assert!(parse_device(file, &bad).unwrap_err().to_string().contains("mode_B"));
 /// ```
 pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
+    if super::names_topology(text) {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("topology"),
+            "this is a topology family's device: `fit` sets the paper leg's adjustments, and a topology device's only settings are the femur and tibia modules (the patient's thigh and shank); analyse a design-<patient>.toml of its folder with the new patient's --height-mm",
+        ));
+    }
     let raw: RawDevice = toml::from_str(text).map_err(|e| {
         let mut err = toml_error(file, text, &e);
         if e.message().starts_with("missing field") {

@@ -74,7 +74,7 @@ struct RawFamily {
     evaluations: Option<u64>,
     patients: RawPatients,
     weighting: Option<RawWeighting>,
-    adjustments: Option<RawAdjustments>,
+    adjustments: Option<Spanned<RawAdjustments>>,
 }
 
 #[derive(Deserialize)]
@@ -113,29 +113,52 @@ struct RawSlot {
     travel_mm: f64,
 }
 
-/// Parses a family file and everything it names; refuses a module range that cannot reach a
-/// patient's segment, naming the patient.
-pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
+/// What every family file gives, whichever problem it shares: the problem file and its text,
+/// the patients, the objective over them and their weights.
+pub(crate) struct FamilyHead {
+    pub name: String,
+    pub problem_file: PathBuf,
+    pub problem_text: String,
+    pub evaluations: Option<u64>,
+    pub aggregate: Aggregate,
+    pub threshold_mm: Option<f64>,
+    pub patients: Vec<SweepPatient>,
+    pub weights: Vec<f64>,
+    /// The `[adjustments]` table, where the file has one.
+    adjustments: Option<Spanned<RawAdjustments>>,
+}
+
+impl FamilyHead {
+    /// Whether the file declares `[adjustments]`.
+    pub fn has_adjustments(&self) -> bool {
+        self.adjustments.is_some()
+    }
+
+    /// The line of `[adjustments]` in `text`, the family file's text.
+    pub fn adjustments_line(&self, text: &str) -> Option<usize> {
+        let a = self.adjustments.as_ref()?;
+        Some(line_of(text, a.span().start))
+    }
+}
+
+/// Reads a family file's own keys and the problem file's text (not yet parsed).
+pub(crate) fn family_head(file: &Path, text: &str) -> Result<FamilyHead, ProblemError> {
     let raw: RawFamily = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let _ = raw.description;
     let dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
     let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
     let problem_file = dir.join(raw.problem.get_ref());
-    let ptext = read_text(&problem_file).map_err(|e| ProblemError {
+    let problem_text = read_text(&problem_file).map_err(|e| ProblemError {
         line: at(raw.problem.span()),
         ..e
     })?;
-    let mut problem = parse_synthesis_problem(&problem_file, &ptext)?;
-    if let Some(e) = raw.evaluations {
-        if e == 0 {
-            return Err(ProblemError::new(
-                file,
-                None,
-                Some("evaluations"),
-                "must be > 0",
-            ));
-        }
-        problem.budget.evaluations = e;
+    if raw.evaluations == Some(0) {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("evaluations"),
+            "must be > 0",
+        ));
     }
     let aggregate = match raw
         .aggregate
@@ -174,26 +197,75 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             format!("a family serves at most {} patients", MAX_PATIENTS),
         ));
     }
+    let weights = weights_of(file, text, raw.weighting.as_ref(), &patients)?;
+    let name = crate::problem::folder_name(file, text, raw.name, "family")?;
+    Ok(FamilyHead {
+        name,
+        problem_file,
+        problem_text,
+        evaluations: raw.evaluations,
+        aggregate,
+        threshold_mm: raw.path_rms_threshold_mm,
+        patients,
+        weights,
+        adjustments: raw.adjustments,
+    })
+}
+
+/// Each patient's sizes, refusing a module range that cannot reach a patient's segment (named
+/// by the problem's femur and tibia modules).
+pub(crate) fn sizes_in_range(
+    problem_file: &Path,
+    file: &Path,
+    patients: &[SweepPatient],
+    (femur, tibia): (&str, &str),
+    (f, t): ((f64, f64), (f64, f64)),
+) -> Result<Vec<Patient>, ProblemError> {
     let mut sizes = Vec::new();
-    for p in &patients {
+    for p in patients {
         let s = Patient::new(file, p.height_mm, p.thigh_mm, p.shank_mm)?;
-        let (f, t) = (problem.femur_range_mm, problem.tibia_range_mm);
         if !(f.0..=f.1).contains(&s.thigh_mm) || !(t.0..=t.1).contains(&s.shank_mm) {
             return Err(ProblemError::new(
-                &problem_file,
+                problem_file,
                 None,
                 Some("modules"),
                 format!(
-                    "the adjustment ranges AF {f:?} and FM {t:?} mm cannot reach patient {}'s thigh {:.2} and shank {:.2} mm",
+                    "the adjustment ranges {femur} {f:?} and {tibia} {t:?} mm cannot reach patient {}'s thigh {:.2} and shank {:.2} mm",
                     p.id, s.thigh_mm, s.shank_mm
                 ),
             ));
         }
         sizes.push(s);
     }
-    let weights = weights_of(file, text, raw.weighting.as_ref(), &patients)?;
+    Ok(sizes)
+}
+
+/// Parses a family file of the paper's leg and everything it names; refuses a module range
+/// that cannot reach a patient's segment, naming the patient.
+pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
+    let head = family_head(file, text)?;
+    let FamilyHead {
+        problem_file,
+        problem_text: ptext,
+        patients,
+        aggregate,
+        weights,
+        ..
+    } = &head;
+    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
+    let mut problem = parse_synthesis_problem(problem_file, ptext)?;
+    if let Some(e) = head.evaluations {
+        problem.budget.evaluations = e;
+    }
+    let sizes = sizes_in_range(
+        problem_file,
+        file,
+        patients,
+        ("AF", "FM"),
+        (problem.femur_range_mm, problem.tibia_range_mm),
+    )?;
     let mut adjustments = Vec::new();
-    if let Some(a) = &raw.adjustments {
+    if let Some(a) = head.adjustments.as_ref().map(|a| a.get_ref()) {
         let declared = [
             (
                 "AB",
@@ -244,17 +316,16 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             adjustments.push(adjustment);
         }
     }
-    let name = crate::problem::folder_name(file, text, raw.name, "family")?;
     Ok(Family {
-        name,
+        name: head.name.clone(),
         problem,
-        problem_file,
+        problem_file: problem_file.clone(),
         file: file.to_path_buf(),
-        patients,
+        patients: patients.clone(),
         sizes,
-        aggregate,
-        threshold_mm: raw.path_rms_threshold_mm,
-        weights,
+        aggregate: *aggregate,
+        threshold_mm: head.threshold_mm,
+        weights: weights.clone(),
         adjustments,
     })
 }

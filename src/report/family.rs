@@ -81,50 +81,20 @@ pub fn family_files(
         .iter()
         .map(|s| s.patient.height_mm.unwrap_or(0.0))
         .collect();
-    let line = |f: &dyn Fn(&crate::fit::Metrics) -> f64| -> Vec<(f64, f64)> {
-        heights
-            .iter()
-            .copied()
-            .zip(outcome.settings.iter().map(|s| f(&s.metrics)))
-            .collect()
-    };
-    let (lo, hi) = crate::linkage::leg::extent(&heights);
-    let flat = |v: f64| vec![(lo, v), (hi, v)];
-    let mut rms_lines = vec![(
-        "path RMS of the shared device".to_string(),
-        line(&|m| m.path_rms_mm),
-    )];
-    if let Some(t) = family.threshold_mm {
-        rms_lines.push((format!("threshold {t} mm"), flat(t)));
-    }
-    let tol = p.constraints.rom_tolerance_deg;
-    let mut panels = vec![
-        plots::Panel {
-            title: format!(
-                "path RMS ({} of {} patients served, {:.0} % of the weighted range)",
-                outcome.served(family.threshold_mm),
-                outcome.settings.len(),
-                100.0 * outcome.served_share(family.threshold_mm)
-            ),
-            y_desc: "path RMS (mm)".into(),
-            band: None,
-            thin: None,
-            lines: rms_lines,
-        },
-        plots::Panel {
-            title: "range of motion errors".into(),
-            y_desc: "range minus the target's (deg)".into(),
-            band: Some((
-                format!("allowed +-{tol} deg"),
-                heights.iter().map(|&h| (h, -tol, tol)).collect(),
-            )),
-            thin: None,
-            lines: vec![
-                ("hip".into(), line(&|m| m.hip_rom_error_deg)),
-                ("knee".into(), line(&|m| m.knee_rom_error_deg)),
-            ],
-        },
-    ];
+    let metrics: Vec<&crate::fit::Metrics> = outcome.settings.iter().map(|s| &s.metrics).collect();
+    let served = format!(
+        "{} of {} patients served, {:.0} % of the weighted range",
+        outcome.served(family.threshold_mm),
+        outcome.settings.len(),
+        100.0 * outcome.served_share(family.threshold_mm)
+    );
+    let mut panels = coverage_panels(
+        &heights,
+        &metrics,
+        &served,
+        family.threshold_mm,
+        p.constraints.rom_tolerance_deg,
+    );
     // The settings a fitter makes, when there are adjustments: each offset within its travel.
     if !family.adjustments.is_empty() {
         let half = family
@@ -157,18 +127,79 @@ pub fn family_files(
                 .collect(),
         });
     }
+    let title = format!("{}: one frame", family.name);
+    files.push(coverage_svg(&title, &panels, provenance)?);
+    Ok(files)
+}
+
+/// coverage.svg: a family's panels against patient height, titled `<title> across patient
+/// heights`.
+pub(crate) fn coverage_svg(
+    title: &str,
+    panels: &[plots::Panel],
+    provenance: &Provenance,
+) -> Result<ResultFile, Error> {
     let svg = plots::panels_chart(
-        &format!("{}: one frame across patient heights", family.name),
+        &format!("{title} across patient heights"),
         "patient height (mm)",
-        &panels,
+        panels,
         provenance,
     )
     .map_err(|reason| Error::Plot {
         name: "coverage.svg".into(),
         reason,
     })?;
-    files.push(ResultFile::new("coverage.svg", svg));
-    Ok(files)
+    Ok(ResultFile::new("coverage.svg", svg))
+}
+
+/// coverage.svg's panels of a family: each patient's path RMS (with the threshold) and its
+/// hip and knee range errors (with the allowed band) against height. `family` on the paper's
+/// leg and on a topology file draw them by this one rule.
+pub(crate) fn coverage_panels(
+    heights: &[f64],
+    metrics: &[&crate::fit::Metrics],
+    served: &str,
+    threshold_mm: Option<f64>,
+    tol: f64,
+) -> Vec<plots::Panel> {
+    let line = |f: &dyn Fn(&crate::fit::Metrics) -> f64| -> Vec<(f64, f64)> {
+        heights
+            .iter()
+            .copied()
+            .zip(metrics.iter().map(|m| f(m)))
+            .collect()
+    };
+    let (lo, hi) = crate::linkage::leg::extent(heights);
+    let flat = |v: f64| vec![(lo, v), (hi, v)];
+    let mut rms_lines = vec![(
+        "path RMS of the shared device".to_string(),
+        line(&|m| m.path_rms_mm),
+    )];
+    if let Some(t) = threshold_mm {
+        rms_lines.push((format!("threshold {t} mm"), flat(t)));
+    }
+    vec![
+        plots::Panel {
+            title: format!("path RMS ({served})"),
+            y_desc: "path RMS (mm)".into(),
+            band: None,
+            thin: None,
+            lines: rms_lines,
+        },
+        plots::Panel {
+            title: "range of motion errors".into(),
+            y_desc: "range minus the target's (deg)".into(),
+            band: Some((
+                format!("allowed +-{tol} deg"),
+                heights.iter().map(|&h| (h, -tol, tol)).collect(),
+            )),
+            thin: None,
+            lines: vec![
+                ("hip".into(), line(&|m| m.hip_rom_error_deg)),
+                ("knee".into(), line(&|m| m.knee_rom_error_deg)),
+            ],
+        },
+    ]
 }
 
 /// A patient's settled design as `design-<id>.toml`, named `<device>-<id>`: a file `analyse`

@@ -218,14 +218,34 @@ struct MechanismManifest<'a> {
     starts: Vec<StartRecord>,
 }
 
+/// One start of a mechanism search in its manifest: its modes and direction, evaluations, why
+/// it stopped and its best rank.
 #[derive(Serialize)]
-struct StartRecord {
+pub(super) struct StartRecord {
     start: String,
     evaluations: u64,
     stopped: String,
     best_feasible: bool,
     best_objective: f64,
     best_violation: f64,
+}
+
+impl StartRecord {
+    /// The record of one start, named by the topology's modes.
+    pub(super) fn of(s: &crate::optimise::MechanismStage, modes: &[String]) -> Self {
+        StartRecord {
+            start: s.start.label(modes),
+            evaluations: s.evaluations,
+            stopped: s.stopped.clone(),
+            best_feasible: s.best.feasible(),
+            best_objective: if s.best.objective.is_finite() {
+                s.best.objective
+            } else {
+                f64::MAX
+            },
+            best_violation: s.best.violation,
+        }
+    }
 }
 
 /// manifest.json: how the run was made; the only file with a time in it.
@@ -251,18 +271,7 @@ fn manifest_json(
         starts: outcome
             .stages
             .iter()
-            .map(|s| StartRecord {
-                start: s.start.label(&problem.topology.modes),
-                evaluations: s.evaluations,
-                stopped: s.stopped.clone(),
-                best_feasible: s.best.feasible(),
-                best_objective: if s.best.objective.is_finite() {
-                    s.best.objective
-                } else {
-                    f64::MAX
-                },
-                best_violation: s.best.violation,
-            })
+            .map(|s| StartRecord::of(s, &problem.topology.modes))
             .collect(),
     };
     super::records::to_json(&record)

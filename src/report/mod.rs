@@ -9,6 +9,7 @@ mod forces;
 mod gait;
 mod leg;
 mod mechanism;
+mod mechanism_family;
 mod pareto;
 pub mod plots;
 pub mod records;
@@ -28,6 +29,7 @@ pub use mechanism::{
     TOPOLOGY_FILE, mechanism_analysis_files, mechanism_analysis_table, mechanism_designs_csv,
     mechanism_files, mechanism_json,
 };
+pub use mechanism_family::{mechanism_device_record, mechanism_family_files};
 pub use pareto::{pareto_files, pareto_table};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
 pub use topology::topology_files;

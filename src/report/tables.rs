@@ -199,19 +199,91 @@ pub fn family_table(family: &Family, outcome: &FamilyOutcome, dir: &Path) -> Str
             m.path_rms_mm,
             m.hip_rom_error_deg,
             m.knee_rom_error_deg,
-            if st.served(family.threshold_mm) {
-                "yes"
-            } else if st.violation > 0.0 {
-                "no (misses the constraints)"
-            } else {
-                "no (over the threshold)"
-            }
+            served_word(st.served(family.threshold_mm), st.violation)
         );
     }
     if !family.adjustments.is_empty() {
         let _ = writeln!(
             s,
             "(adjustments: offset from each slot's centre, mm; device.toml gives the slots)"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{} of {} patients served ({:.0} % of the weighted range); results: {}",
+        outcome.served(family.threshold_mm),
+        outcome.settings.len(),
+        100.0 * outcome.served_share(family.threshold_mm),
+        dir.display()
+    );
+    s
+}
+
+/// Whether a family's patient is served, and if not why.
+fn served_word(served: bool, violation: f64) -> &'static str {
+    if served {
+        "yes"
+    } else if violation > 0.0 {
+        "no (misses the constraints)"
+    } else {
+        "no (over the threshold)"
+    }
+}
+
+/// The terminal summary of a topology family: each patient's modules, path RMS and range
+/// errors, and how many are served.
+///
+/// ```no_run
+/// # use exosynth::{optimise::optimise_mechanism_family, problem::parse_mechanism_family};
+/// # let file = std::path::Path::new("problems/family-stephenson-1700-1800.toml");
+/// # let family = parse_mechanism_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// # let out = optimise_mechanism_family(&family, &Default::default()).unwrap();
+/// let t = exosynth::report::tables::mechanism_family_table(&family, &out, std::path::Path::new("results/x"));
+/// assert!(t.contains("patients served"));
+/// ```
+pub fn mechanism_family_table(
+    family: &crate::problem::MechanismFamily,
+    outcome: &crate::optimise::MechanismFamilyOutcome,
+    dir: &Path,
+) -> String {
+    let t = &family.problem.topology;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: one {} frame for {} patients, {} evaluations",
+        family.name,
+        t.name,
+        outcome.settings.len(),
+        outcome.evaluations
+    );
+    let modules: Vec<usize> = t.roles.iter().flat_map(|r| [r.femur, r.tibia]).collect();
+    let names: String = modules
+        .iter()
+        .map(|&i| format!(" {:>8}", t.dimensions[i].0))
+        .collect();
+    let _ = writeln!(
+        s,
+        "{:<8} {:>7}{names} {:>9} {:>8} {:>8}  served",
+        "patient", "height", "path_rms", "hip_rom", "knee_rom"
+    );
+    for st in &outcome.settings {
+        let m = &st.metrics;
+        let lengths: String = modules
+            .iter()
+            .map(|&i| format!(" {:>8.2}", st.mechanism.values[i]))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:<8} {:>7}{lengths} {:>9.2} {:>+8.2} {:>+8.2}  {}",
+            st.patient.id,
+            st.patient
+                .height_mm
+                .map(|h| format!("{h}"))
+                .unwrap_or_default(),
+            m.path_rms_mm,
+            m.hip_rom_error_deg,
+            m.knee_rom_error_deg,
+            served_word(st.served(family.threshold_mm), st.violation)
         );
     }
     let _ = writeln!(

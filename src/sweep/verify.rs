@@ -1,7 +1,7 @@
 //! `exosynth verify`: every design below a folder re-evaluated from its own files.
 
 use crate::Error;
-use crate::problem::{ProblemError, read_text};
+use crate::problem::{MechanismDeviceRecord, ProblemError, read_mechanism_device, read_text};
 use crate::report::records::{DeviceRecord, read_device};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -59,13 +59,27 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
     let text = read_text(csv_path)?;
     let (mut reader, headers) = crate::gait::csv_with_headers(csv_path, &text, false)?;
     let col = |n: &str| headers.iter().position(|h| h == &n.to_ascii_lowercase());
-    // The family's device: its shared dimensions, less those set per patient.
-    let device: Option<DeviceRecord> = if family {
-        Some(read_device(&t.join("device.toml"))?)
+    // The family's device: its shared dimensions, less those set per patient (the paper
+    // leg's record, or a topology family's, which names its topology).
+    let device_file = t.join("device.toml");
+    let topology_device =
+        family && read_text(&device_file).is_ok_and(|d| crate::problem::names_topology(&d));
+    let device: Option<DeviceRecord> = if family && !topology_device {
+        Some(read_device(&device_file)?)
     } else {
         None
     };
-    let shared = |k: &str| device.as_ref().and_then(|d| d.shared(k));
+    let mechanism_device: Option<MechanismDeviceRecord> = if topology_device {
+        Some(read_mechanism_device(&device_file)?)
+    } else {
+        None
+    };
+    let shared = |k: &str| {
+        device
+            .as_ref()
+            .and_then(|d| d.shared(k))
+            .or_else(|| mechanism_device.as_ref().and_then(|d| d.shared(k)))
+    };
     let mut checked = 0;
     let mut findings = Vec::new();
     let mut listed = BTreeSet::new();
@@ -103,8 +117,29 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
                         if FORCE_COLUMNS.contains(&k.as_str()) && col(&k).is_none() {
                             continue;
                         }
-                        // a pareto series lists its figures, not every value and metric
-                        if pareto && col(&k).is_none() && k != "path_rms_mm" {
+                        // a family's device holds what its patients share
+                        if let Some(d) = shared(&k)
+                            && (d - v).abs() > 1e-9 * (1.0 + v.abs())
+                        {
+                            findings.push(Finding {
+                                file: file.clone(),
+                                what: format!("{k} is {v} in the design file, {d} in device.toml"),
+                            });
+                        }
+                        if let Some(m) = mechanism_device.as_ref().and_then(|d| d.modules.get(&k))
+                            && !(m.range_mm[0] - 1e-9..=m.range_mm[1] + 1e-9).contains(&v)
+                        {
+                            findings.push(Finding {
+                                file: file.clone(),
+                                what: format!(
+                                    "{k} is {v}, outside device.toml's modules.{k}.range_mm {:?}",
+                                    m.range_mm
+                                ),
+                            });
+                        }
+                        // a pareto series lists its figures, not every value and metric; a
+                        // settings table the values set per patient and the metrics
+                        if (pareto || family) && col(&k).is_none() && k != "path_rms_mm" {
                             continue;
                         }
                         match stored(&k) {

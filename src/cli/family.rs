@@ -1,0 +1,173 @@
+//! `exosynth family`: one frame for many patients, of the paper's leg (with `--frames`, the
+//! fewest frames) or of any topology file.
+
+use super::progress::{counted, follow, progress_bar, shown};
+use super::{file_name, stdout_closed, tables};
+use exosynth::Error;
+use exosynth::optimise::{frames::fewest_frames, optimise_family};
+use exosynth::problem::{Family, parse_family, read_text};
+use exosynth::report::{self, Provenance, ResultFile};
+use exosynth::store::write_files;
+use std::path::Path;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// The command line that reproduces a family run, for its result files.
+fn family_line(file: &Path, flags: &str, evaluations: Option<u64>) -> String {
+    let mut command = format!("exosynth family {}{flags}", file_name(file));
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    command
+}
+
+/// `family FILE`: the search, its files and its table.
+pub(super) fn family_command(
+    file: &Path,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+    frames: bool,
+) -> Result<(), Error> {
+    let text = read_text(file)?;
+    if exosynth::problem::family_names_topology(file, &text) {
+        if frames {
+            return Err(exosynth::problem::ProblemError::new(
+                file,
+                None,
+                Some("problem"),
+                "--frames splits a family of the paper's leg (leg-synthesis.toml's kind); this family's problem names a topology file",
+            )
+            .into());
+        }
+        return mechanism_family_command(file, &text, evaluations, out, quiet);
+    }
+    let mut family = parse_family(file, &text)?;
+    if let Some(e) = evaluations {
+        family.problem.budget.evaluations = e;
+    }
+    if frames {
+        return frames_command(file, &text, &family, evaluations, out, quiet);
+    }
+    let started = Instant::now();
+    let outcome = counted(
+        family.problem.budget.evaluations,
+        "family search",
+        shown(quiet),
+        |counter| optimise_family(&family, counter),
+    )?;
+    let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
+    let mut files = report::family_files(&family, &outcome, &provenance)?;
+    files.push(ResultFile::new(
+        "manifest.json",
+        report::family_manifest(
+            &family,
+            &outcome,
+            &provenance,
+            started.elapsed().as_secs_f64(),
+            rayon::current_num_threads(),
+        ),
+    ));
+    let dir = out.join(&family.name);
+    write_files(&dir, &files)?;
+    if !quiet {
+        say_raw!("{}", tables::family_table(&family, &outcome, &dir));
+    }
+    Ok(())
+}
+
+/// `family` on a family whose problem names a topology file.
+fn mechanism_family_command(
+    file: &Path,
+    text: &str,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), Error> {
+    let mut family = exosynth::problem::parse_mechanism_family(file, text)?;
+    if let Some(e) = evaluations {
+        family.problem.budget.evaluations = e;
+    }
+    let started = Instant::now();
+    let outcome = counted(
+        family.problem.budget.evaluations,
+        "family search",
+        shown(quiet),
+        |counter| exosynth::optimise::optimise_mechanism_family(&family, counter),
+    )?;
+    let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
+    let files = report::mechanism_family_files(
+        &family,
+        &outcome,
+        &provenance,
+        started.elapsed().as_secs_f64(),
+        rayon::current_num_threads(),
+    )?;
+    let dir = out.join(&family.name);
+    write_files(&dir, &files)?;
+    if !quiet {
+        say_raw!(
+            "{}",
+            tables::mechanism_family_table(&family, &outcome, &dir)
+        );
+    }
+    Ok(())
+}
+
+fn frames_command(
+    file: &Path,
+    text: &str,
+    family: &Family,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+) -> Result<(), Error> {
+    let started = Instant::now();
+    let bar = shown(quiet).then(|| {
+        let b = progress_bar(
+            family.problem.budget.evaluations,
+            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} evaluations, ETA {eta}",
+        );
+        b.set_message("try 1");
+        b
+    });
+    let (frames, tries) = follow(bar.as_ref(), |counter, base| {
+        let mut count = 0;
+        fewest_frames(family, counter, |t| {
+            count += 1;
+            let line = tables::try_line(count, family, t);
+            match &bar {
+                Some(b) => {
+                    b.println(line);
+                    b.set_message(format!("try {}", count + 1));
+                }
+                None if !quiet => eprintln!("{line}"),
+                None => {}
+            }
+            // the bar starts again at the next try
+            base.store(counter.load(Ordering::Relaxed), Ordering::Relaxed);
+        })
+    })?;
+    let provenance = Provenance::new(family_line(file, " --frames", evaluations), text.as_bytes());
+    let mut files = report::frames_files(family, &frames, &tries, &provenance)?;
+    files.push(ResultFile::new(
+        "manifest.json",
+        report::frames_manifest(
+            family,
+            frames.len(),
+            tries.len(),
+            &provenance,
+            started.elapsed().as_secs_f64(),
+            rayon::current_num_threads(),
+        ),
+    ));
+    let dir = out.join(format!("{}-frames", family.name));
+    write_files(&dir, &files)?;
+    if !quiet {
+        say_raw!(
+            "{}",
+            tables::frames_table(family, &frames, tries.len(), &dir)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,278 @@
+//! `exosynth family` on a topology file: one device for several patients, each patient's
+//! modules set to its thigh and shank, every other dimension shared; its files re-checked by
+//! `analyse` and `verify`; bad family files; and the shipped family regenerated bit for bit.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `exosynth` in `dir` on `threads` threads.
+fn exosynth(dir: &Path, args: &[&str], threads: usize) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(args)
+        .current_dir(dir)
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()
+        .expect("run exosynth")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
+
+/// A scratch folder with a copy of problems/ and a family file `f.toml` in it.
+fn with_family(family: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    copy_tree(&repo().join("problems"), &dir.path().join("problems"));
+    std::fs::write(dir.path().join("problems/f.toml"), family).unwrap();
+    dir
+}
+
+fn family_file(heights: &str, evaluations: u64) -> String {
+    format!(
+        "name = \"f\"\nproblem = \"stephenson-leg-synthesis.toml\"\naggregate = \"worst\"\nevaluations = {evaluations}\n[patients]\nheights_mm = {heights}\n"
+    )
+}
+
+/// The rows of a CSV with a `#` provenance line, by column name.
+fn rows(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(r: &HashMap<String, String>, k: &str) -> f64 {
+    r[k].parse()
+        .unwrap_or_else(|_| panic!("{k}: {:?}", r.get(k)))
+}
+
+/// A design file's `[values]`, by name.
+fn values(path: &Path) -> toml::Table {
+    let t: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+    t["values"].as_table().unwrap().clone()
+}
+
+/// A family of one patient is the mechanism search of that patient: the same design and path
+/// RMS as `optimise` on the problem with the same budget.
+#[test]
+fn a_topology_family_of_one_patient_is_that_patients_search() {
+    let dir = with_family(&family_file(
+        "{ from = 1750.0, to = 1750.0, step = 50.0 }",
+        20000,
+    ));
+    let d = dir.path();
+    ok(&exosynth(d, &["family", "problems/f.toml", "--quiet"], 2));
+    ok(&exosynth(
+        d,
+        &[
+            "optimise",
+            "problems/stephenson-leg-synthesis.toml",
+            "--evaluations",
+            "20000",
+            "--quiet",
+        ],
+        2,
+    ));
+    let fam = rows(&d.join("results/f/settings.csv"));
+    let opt = rows(&d.join("results/stephenson-leg-synthesis/designs.csv"));
+    assert_eq!(fam.len(), 1);
+    assert_eq!(fam[0]["path_rms_mm"], opt[0]["path_rms_mm"]);
+    assert_eq!(
+        values(&d.join("results/f/design-h1750.toml")),
+        values(&d.join("results/stephenson-leg-synthesis/design-1.toml"))
+    );
+}
+
+/// Three patients: each one's modules are its thigh and shank (0.245 H and 0.246 H), every
+/// other value is device.toml's, the aggregate is the worst, each design file re-checks by
+/// `analyse`'s code (`verify`, 0 findings), one and two threads give the same bytes, and a
+/// changed shared value is found.
+#[test]
+fn a_topology_family_shares_all_but_the_modules_and_re_checks() {
+    let dir = with_family(&family_file(
+        "{ from = 1700.0, to = 1800.0, step = 50.0 }",
+        30000,
+    ));
+    let d = dir.path();
+    let table = ok(&exosynth(d, &["family", "problems/f.toml"], 2));
+    assert!(table.contains("patients served"), "{table}");
+    let root = d.join("results/f");
+    let settings = rows(&root.join("settings.csv"));
+    assert_eq!(settings.len(), 3);
+    let device: toml::Table = std::fs::read_to_string(root.join("device.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(device["topology_name"].as_str(), Some("stephenson-leg"));
+    let shared = device["dimensions"].as_table().unwrap();
+    assert!(!shared.contains_key("AF") && !shared.contains_key("FM"));
+    for r in &settings {
+        let h = num(r, "height_mm");
+        assert!((num(r, "AF") - 0.245 * h).abs() < 1e-9, "{r:?}");
+        assert!((num(r, "FM") - 0.246 * h).abs() < 1e-9, "{r:?}");
+        let v = values(&root.join(format!("design-{}.toml", r["patient"])));
+        assert_eq!(v.len(), shared.len() + 2);
+        for (k, x) in shared {
+            assert_eq!(v[k].as_float(), x.as_float(), "{k} of {}", r["patient"]);
+        }
+    }
+    let check = ok(&exosynth(d, &["verify", "results/f"], 1));
+    assert!(check.contains("verified 3 designs: 0 findings"), "{check}");
+    // one thread, another folder: the same bytes but the manifest's time
+    std::fs::rename(&root, d.join("results/two")).unwrap();
+    ok(&exosynth(d, &["family", "problems/f.toml", "--quiet"], 1));
+    for e in std::fs::read_dir(d.join("results/two")).unwrap() {
+        let n = e.unwrap().file_name();
+        if n != "manifest.json" {
+            let a = std::fs::read(d.join("results/two").join(&n)).unwrap();
+            let b = std::fs::read(root.join(&n)).unwrap();
+            assert!(a == b, "{n:?} differs between 1 and 2 threads");
+        }
+    }
+    let design = root.join("design-h1750.toml");
+    let text = std::fs::read_to_string(&design).unwrap();
+    let line = text.lines().find(|l| l.starts_with("\"DE\" = ")).unwrap();
+    std::fs::write(&design, text.replace(line, "\"DE\" = 100.0")).unwrap();
+    let o = exosynth(d, &["verify", "results/f"], 1);
+    assert_eq!(o.status.code(), Some(1));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("DE is 100 in the design file"), "{out}");
+    assert!(out.contains("path_rms_mm: recomputed"), "{out}");
+}
+
+/// Bad topology family files exit 2, name the file and the key, and write nothing.
+#[test]
+fn bad_topology_family_files_exit_2() {
+    let grid = "{ from = 1700.0, to = 1800.0, step = 100.0 }";
+    let base = family_file(grid, 1000);
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            format!("{base}[adjustments]\nAB = {{ travel_mm = 20.0 }}\n"),
+            "adjustments",
+            "paper leg's",
+        ),
+        (
+            base.replace("stephenson-leg-synthesis.toml", "fourbar-arc-5.toml"),
+            "problem",
+            "target points",
+        ),
+        (
+            base.replace(&format!("heights_mm = {grid}"), "csv = \"p.csv\""),
+            "patients",
+            "gait of its own",
+        ),
+        (
+            base.replace("stephenson-leg-synthesis.toml", "narrow.toml"),
+            "modules",
+            "cannot reach patient h1700",
+        ),
+    ];
+    for (text, key, reason) in cases {
+        let dir = with_family(&text);
+        let p = dir.path().join("problems");
+        std::fs::write(
+            p.join("p.csv"),
+            "id,height_mm,gait_file\na,1700,gait/normative.csv\n",
+        )
+        .unwrap();
+        let narrow = std::fs::read_to_string(p.join("stephenson-leg-synthesis.toml"))
+            .unwrap()
+            .replace("AF = [350.0, 550.0]", "AF = [420.0, 550.0]");
+        std::fs::write(p.join("narrow.toml"), narrow).unwrap();
+        let o = exosynth(dir.path(), &["family", "problems/f.toml"], 1);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key) && err.contains(reason), "{key}: {err}");
+        assert!(err.contains(".toml"), "{err}");
+        assert!(!dir.path().join("results").exists(), "{key}");
+    }
+    let dir = with_family(&base);
+    let o = exosynth(dir.path(), &["family", "problems/f.toml", "--frames"], 1);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("f.toml") && err.contains("--frames"), "{err}");
+    // `fit` on a topology device: refused by name, not by a TOML key it does not know
+    let shipped = repo().join("results/family-stephenson-1700-1800");
+    let o = exosynth(
+        dir.path(),
+        &["fit", shipped.to_str().unwrap(), "--height-mm", "1725"],
+        1,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("device.toml") && err.contains("topology family"),
+        "{err}"
+    );
+}
+
+/// The shipped topology family regenerates bit for bit (the manifest's time aside), and
+/// `verify` finds it consistent.
+#[test]
+fn the_shipped_topology_family_is_regenerated_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let name = "family-stephenson-1700-1800";
+    ok(&exosynth(
+        &repo(),
+        &[
+            "family",
+            &format!("problems/{name}.toml"),
+            "--out",
+            out,
+            "--quiet",
+        ],
+        2,
+    ));
+    let shipped = repo().join("results").join(name);
+    let mut names: Vec<String> = std::fs::read_dir(&shipped)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "manifest.json")
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|n| n == "settings.csv"), "{names:?}");
+    for n in &names {
+        let a = std::fs::read(shipped.join(n)).unwrap();
+        let b = std::fs::read(dir.path().join(name).join(n)).unwrap();
+        assert!(a == b, "{name}/{n} is not what its family file gives");
+    }
+    let check = ok(&exosynth(
+        &repo(),
+        &["verify", shipped.to_str().unwrap()],
+        1,
+    ));
+    assert!(check.contains("0 findings"), "{check}");
+}
