@@ -4,9 +4,8 @@
 //! of the patients' path RMS under the sum of their shortfalls. One patient's family is the
 //! mechanism search itself.
 
-use super::mechanism::{
-    LegCase, MechanismCost, MechanismStage, Prepared, design_of, leg_case, leg_goal, search,
-};
+use super::mechanism::{MechanismStage, search};
+use super::mechanism_cost::{LegCase, MechanismCost, Prepared, design_of, leg_case, leg_goal};
 use crate::Error;
 use crate::fit::{Metrics, Rank, evaluate_aligned};
 use crate::gait::Target;

@@ -5,7 +5,7 @@
 //! [`super::mechanism`] (metrics, constraints and any force limits) improves.
 
 use super::linearise::{Chain, Row, chain_residuals, chain_rows};
-use super::mechanism::MechanismCost;
+use super::mechanism_cost::MechanismCost;
 use super::refine::Dual;
 use super::sqp::{Model, Sqp, sqp};
 use crate::fit::{Constraints, Rank};

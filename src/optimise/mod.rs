@@ -31,6 +31,7 @@ mod global;
 mod inner;
 mod linearise;
 mod mechanism;
+mod mechanism_cost;
 mod mechanism_family;
 mod mechanism_refine;
 mod pareto;

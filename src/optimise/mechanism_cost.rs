@@ -1,0 +1,281 @@
+//! The objective of a mechanism search ([`super::mechanism`]): a goal prepared for scoring (a
+//! leg's patients, one for `optimise` and several for `family`, or a point target), and the
+//! cost of one start, which writes a searched vector into the topology's linkage and ranks it
+//! by the global stage's quick score or by the full one, force limits included.
+
+use super::SAMPLING_SLACK;
+use super::mechanism::{FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, MechanismStart};
+use crate::Error;
+use crate::dynamics::{Drive, limit_violation};
+use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
+use crate::gait::Target;
+use crate::linkage::{Aligned, Linkage, Mechanism};
+use crate::problem::{Aggregate, Goal, MAX_PATIENTS, MechanismProblem};
+use argmin::core::{CostFunction, Error as ArgminError};
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// One patient of a leg goal: the quick fit the global stage scores, the target the full
+/// metrics fit, and the patient's thigh and shank, which the modules are set to.
+pub(super) struct LegCase<'a> {
+    pub quick: QuickFit,
+    pub target: &'a Target,
+    pub modules: (f64, f64),
+}
+
+/// The goal, prepared: a leg's patients (one for `optimise`, a family's for `family`), or the
+/// point target.
+pub(super) enum Prepared<'a> {
+    /// The searched vector is the free dimensions, then one phase offset per patient; a
+    /// design's rank is the aggregate of its patients' path RMS under the sum of their
+    /// shortfalls (one patient's rank itself).
+    Leg {
+        cases: Vec<LegCase<'a>>,
+        weights: Vec<f64>,
+        aggregate: Aggregate,
+        at: Aligned,
+    },
+    Points {
+        target: PointTarget,
+        uniform: bool,
+    },
+}
+
+impl Prepared<'_> {
+    /// Patient `k`'s modules (none for a point goal).
+    pub(super) fn modules(&self, k: usize) -> (f64, f64) {
+        match self {
+            Prepared::Leg { cases, .. } => cases.get(k).map_or((0.0, 0.0), |c| c.modules),
+            Prepared::Points { .. } => (0.0, 0.0),
+        }
+    }
+}
+
+/// The objective of one start: a searched vector in, a rank key out, by the stage's score
+/// (`full` false) or by the full one.
+pub(super) struct MechanismCost<'a> {
+    problem: &'a MechanismProblem,
+    goal: &'a Prepared<'a>,
+    start: MechanismStart,
+    bounds: &'a [(f64, f64)],
+    linkage: RefCell<(Linkage, Mechanism)>,
+    full: bool,
+    counter: &'a AtomicU64,
+}
+
+impl<'a> MechanismCost<'a> {
+    pub(super) fn new(
+        problem: &'a MechanismProblem,
+        goal: &'a Prepared<'a>,
+        start: MechanismStart,
+        bounds: &'a [(f64, f64)],
+        full: bool,
+        counter: &'a AtomicU64,
+    ) -> Result<Self, Error> {
+        // A valid linkage of the topology to write every candidate into: the bounds'
+        // midpoints (only the topology's structure matters here).
+        let mid: Vec<f64> = bounds.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect();
+        let mechanism = design_of(problem, goal, &start, &mid, 0);
+        let linkage = mechanism.linkage().map_err(|e| {
+            Error::Solver(format!(
+                "{} does not build at the middle of the bounds: {e}",
+                problem.topology.name
+            ))
+        })?;
+        Ok(MechanismCost {
+            problem,
+            goal,
+            start,
+            bounds,
+            linkage: RefCell::new((linkage, mechanism)),
+            full,
+            counter,
+        })
+    }
+
+    /// The design of a searched vector (free dimensions, then the phase offsets) for patient
+    /// `k`.
+    pub(super) fn design_for(&self, x: &[f64], k: usize) -> Mechanism {
+        design_of(self.problem, self.goal, &self.start, x, k)
+    }
+
+    /// The problem it scores.
+    pub(super) fn problem(&self) -> &MechanismProblem {
+        self.problem
+    }
+
+    /// The crank direction it scores with.
+    pub(super) fn direction(&self) -> i8 {
+        self.start.direction
+    }
+
+    /// The rank of a searched vector (clamped into the bounds, as Nelder-Mead may step out).
+    pub(super) fn rank(&self, x: &[f64]) -> Rank {
+        let mut cell = self.linkage.borrow_mut();
+        let (linkage, mechanism) = &mut *cell;
+        let nfree = self.problem.free_bounds().len();
+        let clamped: Vec<f64> = x
+            .iter()
+            .zip(self.bounds)
+            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+            .collect();
+        self.counter.fetch_add(1, Ordering::Relaxed);
+        let last = clamped.get(nfree).copied().unwrap_or(0.0);
+        match self.goal {
+            Prepared::Leg {
+                cases,
+                weights,
+                aggregate,
+                at,
+            } => {
+                // Each patient's rank on the stack: the search calls this for every design.
+                let mut objectives = [0.0; MAX_PATIENTS];
+                let mut violation = 0.0;
+                for (k, case) in cases.iter().enumerate() {
+                    self.problem.write_values(
+                        &clamped[..nfree],
+                        case.modules,
+                        &mut mechanism.values,
+                    );
+                    mechanism.retune(linkage);
+                    let rank = if self.full {
+                        let fit = evaluate_aligned(linkage, *at, mechanism.forward, case.target);
+                        Rank::new(
+                            fit.metrics.path_rms_mm,
+                            leg_violation(self.problem, &fit.metrics),
+                        )
+                    } else {
+                        let phase = clamped.get(nfree + k).copied().unwrap_or(0.0);
+                        let (forward, direction) = (mechanism.forward, self.start.direction);
+                        case.quick
+                            .score_aligned(linkage, *at, forward, phase, direction)
+                            .rank()
+                    };
+                    let rank = self.within_limits(rank, linkage, *at, mechanism);
+                    if cases.len() == 1 {
+                        return rank;
+                    }
+                    objectives[k] = rank.objective;
+                    violation += rank.violation;
+                }
+                let n = cases.len();
+                Rank::new(aggregate.of_weighted(&objectives[..n], weights), violation)
+            }
+            Prepared::Points { target, uniform } => {
+                self.problem
+                    .write_values(&clamped[..nfree], (0.0, 0.0), &mut mechanism.values);
+                mechanism.retune(linkage);
+                let start = if *uniform { last } else { 0.0 };
+                target
+                    .score(
+                        linkage,
+                        self.problem.topology.trace,
+                        &mechanism.values,
+                        start,
+                    )
+                    .rank()
+            }
+        }
+    }
+}
+
+impl MechanismCost<'_> {
+    /// A rank with the force and walking limits' shortfall added: computed only where limits
+    /// are declared and the kinematics already meet every constraint (a design that locks
+    /// has no meaningful torque), on [`FORCE_SEARCH_SAMPLES`] crank angles in the search and
+    /// [`FORCE_SAMPLES`] in the full score.
+    fn within_limits(&self, rank: Rank, linkage: &Linkage, at: Aligned, m: &Mechanism) -> Rank {
+        let limits = &self.problem.limits;
+        if limits.is_empty() || !rank.feasible() {
+            return rank;
+        }
+        let samples = if self.full {
+            FORCE_SAMPLES
+        } else {
+            FORCE_SEARCH_SAMPLES
+        };
+        let drive = Drive {
+            forward: m.forward,
+            omega_rad_s: m.omega_rad_s,
+            direction: self.start.direction,
+        };
+        let v = limit_violation(linkage, at, drive, &self.problem.dynamics, limits, samples);
+        // a non-finite figure (a dead point) counts as far out of bounds, never as NaN
+        Rank::new(rank.objective, if v.is_finite() { v } else { 1e6 })
+    }
+}
+
+impl CostFunction for MechanismCost<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
+        Ok(self.rank(x).key())
+    }
+}
+
+/// A leg design's shortfall by its full metrics and the problem's constraints.
+fn leg_violation(problem: &MechanismProblem, m: &Metrics) -> f64 {
+    match &problem.goal {
+        Goal::Leg { constraints, .. } => constraints.violation(&m.constraint_values()),
+        Goal::Points { .. } => 0.0,
+    }
+}
+
+/// The design of a searched vector in a start, for patient `k` of a leg goal.
+pub(super) fn design_of(
+    problem: &MechanismProblem,
+    goal: &Prepared,
+    start: &MechanismStart,
+    x: &[f64],
+    k: usize,
+) -> Mechanism {
+    let nfree = problem.free_bounds().len();
+    let mut values = vec![0.0; problem.dimensions.len()];
+    problem.write_values(&x[..nfree.min(x.len())], goal.modules(k), &mut values);
+    Mechanism {
+        topology: problem.topology.clone(),
+        values,
+        modes: start.modes.clone(),
+        forward: problem.forward,
+        omega_rad_s: problem.omega_rad_s,
+    }
+}
+
+/// A patient of a leg goal: the stage's quick fit under the problem's constraints tightened
+/// by the sampling slack.
+pub(super) fn leg_case<'a>(
+    problem: &MechanismProblem,
+    target: &'a Target,
+    modules: (f64, f64),
+) -> LegCase<'a> {
+    let constraints = match &problem.goal {
+        Goal::Leg { constraints, .. } => *constraints,
+        Goal::Points { .. } => crate::fit::Constraints::default(),
+    };
+    LegCase {
+        quick: QuickFit::new(target, constraints.tightened(SAMPLING_SLACK)),
+        target,
+        modules,
+    }
+}
+
+/// A leg goal of some patients; the topology must say which joints are the hip, knee and
+/// ankle.
+pub(super) fn leg_goal<'a>(
+    problem: &MechanismProblem,
+    cases: Vec<LegCase<'a>>,
+    weights: Vec<f64>,
+    aggregate: Aggregate,
+) -> Result<Prepared<'a>, Error> {
+    let at = problem
+        .topology
+        .aligned()
+        .ok_or_else(|| Error::Solver(format!("{} has no [roles]", problem.topology.name)))?;
+    Ok(Prepared::Leg {
+        cases,
+        weights,
+        aggregate,
+        at,
+    })
+}
