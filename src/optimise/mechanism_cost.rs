@@ -128,10 +128,9 @@ impl<'a> MechanismCost<'a> {
                 aggregate,
                 at,
             } => {
-                // Each patient's rank on the stack: the search calls this for every design.
-                let mut objectives = [0.0; MAX_PATIENTS];
-                let mut violation = 0.0;
-                for (k, case) in cases.iter().enumerate() {
+                // One patient's rank: its modules written into the shared design, then
+                // the stage's score at its phase offset, or the full one.
+                let mut patient = |k: usize, case: &LegCase| -> Rank {
                     self.problem.write_values(
                         &clamped[..nfree],
                         case.modules,
@@ -151,10 +150,16 @@ impl<'a> MechanismCost<'a> {
                             .score_aligned(linkage, *at, forward, phase, direction)
                             .rank()
                     };
-                    let rank = self.within_limits(rank, linkage, *at, mechanism);
-                    if cases.len() == 1 {
-                        return rank;
-                    }
+                    self.within_limits(rank, linkage, *at, mechanism)
+                };
+                if let [case] = cases.as_slice() {
+                    return patient(0, case);
+                }
+                // A family's ranks on the stack: the search calls this for every design.
+                let mut objectives = [0.0; MAX_PATIENTS];
+                let mut violation = 0.0;
+                for (k, case) in cases.iter().enumerate() {
+                    let rank = patient(k, case);
                     objectives[k] = rank.objective;
                     violation += rank.violation;
                 }

@@ -11,8 +11,8 @@ use crate::fit::Rank;
 use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use std::f64::consts::TAU;
 
-/// What a refinement needs of a design space. The last variable is the phase offset (rad),
-/// which wraps round the turn.
+/// What a refinement needs of a design space. The variables without bounds are phase offsets
+/// (rad), which wrap round the turn: the last one, or a family's one per patient.
 pub(super) trait Model {
     /// The path residuals, their Jacobian (a row per residual) and the linearised
     /// constraints at `x`.
@@ -33,8 +33,8 @@ pub(super) struct Sqp {
     pub history: Vec<Rank>,
 }
 
-/// Runs at most `max_iterations` QPs from `x0` within `bounds` (the phase offset's last, may
-/// be infinite).
+/// Runs at most `max_iterations` QPs from `x0` within `bounds` (a phase offset's are infinite
+/// both ways).
 pub(super) fn sqp(
     model: &impl Model,
     x0: &[f64],
@@ -151,9 +151,8 @@ pub(super) fn sqp(
             .zip(&spans)
             .map(|((xi, ui), s)| xi + ui * s)
             .collect();
-        trial[n - 1] = trial[n - 1].rem_euclid(TAU);
-        // a family's other phase offsets, unbounded as the last one is
-        for (t, (lo, hi)) in trial[..n - 1].iter_mut().zip(bounds) {
+        // the phase offsets (one, or a family's one per patient) wrap round the turn
+        for (t, (lo, hi)) in trial.iter_mut().zip(bounds) {
             if !lo.is_finite() && !hi.is_finite() {
                 *t = t.rem_euclid(TAU);
             }
