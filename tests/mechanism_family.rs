@@ -223,19 +223,6 @@ fn bad_topology_family_files_exit_2() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("f.toml") && err.contains("--frames"), "{err}");
-    // `fit` on a topology device: refused by name, not by a TOML key it does not know
-    let shipped = repo().join("results/family-stephenson-1700-1800");
-    let o = exosynth(
-        dir.path(),
-        &["fit", shipped.to_str().unwrap(), "--height-mm", "1725"],
-        1,
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("device.toml") && err.contains("topology family"),
-        "{err}"
-    );
 }
 
 /// The shipped topology family regenerates bit for bit (the manifest's time aside), and
@@ -275,4 +262,180 @@ fn the_shipped_topology_family_is_regenerated_bit_for_bit() {
         1,
     ));
     assert!(check.contains("0 findings"), "{check}");
+}
+
+/// A scratch copy of the shipped topology family's folder.
+fn shipped_device() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    copy_tree(
+        &repo().join("results/family-stephenson-1700-1800"),
+        &dir.path().join("device"),
+    );
+    dir
+}
+
+/// `fit` on a topology device: the family's own patients get their settings.csv rows back
+/// byte for byte; a new patient's modules are the hand rule's (0.245 H and 0.246 H) and every
+/// other value is device.toml's; `analyse` and `verify` agree with the folder; 1 and 2
+/// threads give the same bytes.
+#[test]
+fn fit_on_a_topology_device_sets_the_modules_and_nothing_else() {
+    let dir = shipped_device();
+    let d = dir.path();
+    let family = std::fs::read_to_string(d.join("device/settings.csv")).unwrap();
+    for h in ["1700", "1750", "1800"] {
+        ok(&exosynth(
+            d,
+            &["fit", "device", "--height-mm", h, "--quiet"],
+            2,
+        ));
+        let fitted = std::fs::read_to_string(d.join(format!(
+            "results/family-stephenson-1700-1800-fit-h{h}/settings.csv"
+        )))
+        .unwrap();
+        let row = fitted.lines().nth(2).unwrap();
+        assert!(
+            family.lines().any(|l| l == row),
+            "h{h}: {row} is not a row of the family's settings.csv"
+        );
+    }
+    let out = ok(&exosynth(d, &["fit", "device", "--height-mm", "1725"], 2));
+    assert!(
+        out.contains("AF  femur module          422.62 mm") && out.contains("served"),
+        "{out}"
+    );
+    let folder = d.join("results/family-stephenson-1700-1800-fit-h1725");
+    let row = &rows(&folder.join("settings.csv"))[0];
+    assert!((num(row, "AF") - 0.245 * 1725.0).abs() < 1e-9);
+    assert!((num(row, "FM") - 0.246 * 1725.0).abs() < 1e-9);
+    let device: toml::Table =
+        toml::from_str(&std::fs::read_to_string(d.join("device/device.toml")).unwrap()).unwrap();
+    let values = values(&folder.join("design-h1725.toml"));
+    let shared = device["dimensions"].as_table().unwrap();
+    assert_eq!(values.len(), shared.len() + 2);
+    for (k, v) in shared {
+        assert_eq!(values[k].as_float(), v.as_float(), "{k}");
+    }
+    let check = ok(&exosynth(d, &["verify", folder.to_str().unwrap()], 1));
+    assert!(check.contains("verified 1 designs: 0 findings"), "{check}");
+    let a = ok(&exosynth(
+        d,
+        &[
+            "analyse",
+            folder.join("design-h1725.toml").to_str().unwrap(),
+            "--out",
+            "analysed",
+        ],
+        1,
+    ));
+    let rms = format!("path RMS {:.3} mm", num(row, "path_rms_mm"));
+    assert!(a.contains(&rms), "analyse does not give {rms} mm: {a}");
+    let two = std::fs::read_dir(&folder).unwrap();
+    std::fs::rename(&folder, d.join("first")).unwrap();
+    ok(&exosynth(
+        d,
+        &["fit", "device", "--height-mm", "1725", "--quiet"],
+        1,
+    ));
+    for e in two {
+        let n = e.unwrap().file_name();
+        if n != "manifest.json" {
+            let a = std::fs::read(d.join("first").join(&n)).unwrap();
+            let b = std::fs::read(folder.join(&n)).unwrap();
+            assert!(a == b, "{n:?} differs between 1 and 2 threads");
+        }
+    }
+    // a thigh the femur module cannot reach: refused by the range's key, nothing written
+    let o = exosynth(
+        d,
+        &["fit", "device", "--thigh-mm", "555", "--shank-mm", "480"],
+        1,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("device.toml") && err.contains("modules.AF.range_mm"),
+        "{err}"
+    );
+    assert!(
+        !d.join("results/family-stephenson-1700-1800-fit-t555-s480")
+            .exists()
+    );
+}
+
+/// Bad topology devices exit 2, naming device.toml, the key and (where the key is there) the
+/// line, and write nothing.
+#[test]
+fn bad_topology_devices_exit_2() {
+    let text =
+        std::fs::read_to_string(repo().join("results/family-stephenson-1700-1800/device.toml"))
+            .unwrap();
+    let de = text.lines().find(|l| l.starts_with("DE = ")).unwrap();
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            text.replace("mode_B = -1", "mode_B = 2"),
+            "modes.mode_B",
+            "device.toml:16:",
+        ),
+        (
+            text.replace("direction = -1", "direction = 0"),
+            "direction",
+            "+1 or -1",
+        ),
+        (text.replace(de, ""), "dimensions.DE", "missing"),
+        (
+            text.replace(de, &format!("{de}\nZZ = 1.0")),
+            "dimensions.ZZ",
+            "no such dimension",
+        ),
+        (
+            text.replace(de, &format!("{de}\nAF = 400.0")),
+            "dimensions.AF",
+            "set per patient",
+        ),
+        (text.replace(de, "DE = -5.0"), "dimensions.DE", ">= 0"),
+        (
+            text.replace(
+                "topology_name = \"stephenson-leg\"",
+                "topology_name = \"four-bar\"",
+            ),
+            "topology_name",
+            "stephenson-leg",
+        ),
+        (
+            text.replacen("range_mm = [350.0, 550.0]", "range_mm = [600.0, 500.0]", 1),
+            "modules.AF.range_mm",
+            "0 < lo <= hi",
+        ),
+        (
+            text.replace("min_transmission_deg = 30.0", "min_transmission_deg = nan"),
+            "constraints.min_transmission_deg",
+            "finite",
+        ),
+        (
+            text.replace("topology = \"topology.toml\"", "topology = \"none.toml\""),
+            "topology",
+            "cannot read",
+        ),
+        (
+            text.replace("thigh_reference = \"pelvis\"", "thigh_reference = \"up\""),
+            "thigh_reference",
+            "pelvis",
+        ),
+    ];
+    for (bad, key, reason) in cases {
+        assert_ne!(bad, text, "{key}: the edit did not apply");
+        let dir = shipped_device();
+        std::fs::write(dir.path().join("device/device.toml"), bad).unwrap();
+        let o = exosynth(dir.path(), &["fit", "device", "--height-mm", "1725"], 1);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(
+            err.contains("device.toml")
+                && err.contains(&format!("`{key}`"))
+                && err.contains(reason),
+            "{key}: {err}"
+        );
+        assert!(!dir.path().join("results").exists(), "{key}");
+    }
 }

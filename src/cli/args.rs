@@ -182,6 +182,12 @@ pub(super) enum Command {
     /// copied), gait.csv (a patient's own gait), fit-path.svg, fit-angles.svg and
     /// manifest.json (every frame tried). `exosynth verify` re-checks the folder.
     ///
+    /// A device of a topology file (its device.toml names topology.toml) has no adjustments:
+    /// the femur and tibia modules, by the topology's names, are its only settings, and its
+    /// patients are fitted on the family's gait (gait.csv beside device.toml, where it has
+    /// one) unless --gait gives the patient's own. Nothing is searched, so --seed has no
+    /// effect; the folder also holds topology.toml.
+    ///
     /// A patient whose thigh or shank is outside the modules' ranges is refused (exit 2,
     /// naming the range). A patient who is fitted but not served still exits 0: the table
     /// and manifest.json say so.

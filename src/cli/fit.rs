@@ -35,7 +35,13 @@ pub(super) fn fit_command(
     quiet: bool,
 ) -> Result<(), Error> {
     let started = Instant::now();
-    let frames = read_devices(device)?;
+    let lone = if device.is_dir() {
+        device.join("device.toml")
+    } else {
+        device.to_path_buf()
+    };
+    let topology_device = lone.is_file()
+        && exosynth::problem::read_text(&lone).is_ok_and(|t| exosynth::problem::names_topology(&t));
     let mut spec = overrides.apply(None)?.ok_or_else(|| {
         ProblemError::new(
             "command line",
@@ -44,10 +50,6 @@ pub(super) fn fit_command(
             "fit needs the patient: give --height-mm, or --thigh-mm and --shank-mm",
         )
     })?;
-    // the device's rule unless the flag says otherwise
-    if overrides.reference.is_none() {
-        spec.reference = frames[0].device.reference;
-    }
     let given = id.is_some();
     let id = id.map_or_else(|| default_id(overrides), str::to_string);
     if !exosynth::problem::valid_folder_name(&id) {
@@ -68,14 +70,25 @@ pub(super) fn fit_command(
         shank_mm: spec.shank_mm,
         gait: None,
     };
+    let mut command = format!("exosynth fit {}", device.display());
+    command.push_str(&patient_flags(overrides));
+    if topology_device {
+        if given {
+            command.push_str(&format!(" --id {id}"));
+        }
+        return fit_topology_device(&lone, overrides, spec, &who, command, out, quiet, started);
+    }
+    let frames = read_devices(device)?;
+    // the device's rule unless the flag says otherwise
+    if overrides.reference.is_none() {
+        spec.reference = frames[0].device.reference;
+    }
     let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, seed)?;
     let chosen = frames
         .iter()
         .find(|f| f.label == choice.best().frame)
         .unwrap_or(&frames[0]);
     let bytes = exosynth::store::read(&chosen.device.file)?;
-    let mut command = format!("exosynth fit {}", device.display());
-    command.push_str(&patient_flags(overrides));
     if seed != 1 {
         command.push_str(&format!(" --seed {seed}"));
     }
@@ -96,6 +109,50 @@ pub(super) fn fit_command(
     write_files(&dir, &files)?;
     if !quiet {
         say_raw!("{}", tables::fit_table(&frames, &choice, &dir));
+    }
+    Ok(())
+}
+
+/// `fit` on a topology family's device: the modules set to the patient, nothing searched (the
+/// seed has nothing to choose). The patient's own gait and thigh reference, where the flags
+/// give them, replace the family's.
+#[allow(clippy::too_many_arguments)]
+fn fit_topology_device(
+    file: &Path,
+    overrides: &PatientOverrides,
+    spec: exosynth::problem::PatientSpec,
+    who: &SweepPatient,
+    command: String,
+    out: &Path,
+    quiet: bool,
+    started: Instant,
+) -> Result<(), Error> {
+    let bytes = exosynth::store::read(file)?;
+    let text = String::from_utf8_lossy(&bytes);
+    let device = exosynth::problem::parse_mechanism_device(file, &text)?;
+    let mut patient = device.patient_spec(spec.height_mm, spec.thigh_mm, spec.shank_mm);
+    patient.source = spec.source;
+    if !overrides.gait.is_empty() {
+        patient.gait = spec.gait;
+    }
+    if let Some(r) = overrides.reference {
+        patient.reference = r;
+    }
+    let family = device.family(who, patient)?;
+    let setting = exosynth::optimise::fit_mechanism_device(&device, &family)?;
+    let provenance = Provenance::new(command, &bytes);
+    let files = report::mechanism_fit_files(
+        &device,
+        &family,
+        &setting,
+        &bytes,
+        &provenance,
+        started.elapsed().as_secs_f64(),
+    )?;
+    let dir = out.join(format!("{}-fit-{}", device.name, who.id));
+    write_files(&dir, &files)?;
+    if !quiet {
+        say_raw!("{}", report::mechanism_fit_table(&device, &setting, &dir));
     }
     Ok(())
 }

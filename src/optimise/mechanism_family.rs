@@ -92,22 +92,9 @@ pub fn optimise_mechanism_family(
     progress: &AtomicU64,
 ) -> Result<MechanismFamilyOutcome, Error> {
     let p = &family.problem;
-    let crate::problem::Goal::Leg { patient, .. } = &p.goal else {
-        return Err(Error::Solver("a family needs a leg goal".into()));
-    };
-    let table = patient.gait.load()?;
-    let targets: Vec<Target> = family
-        .sizes
-        .iter()
-        .map(|s| Target::new(*s, &table, patient.reference))
-        .collect::<Result<_, _>>()?;
-    let cases: Vec<LegCase> = targets
-        .iter()
-        .zip(&family.sizes)
-        .map(|(t, s)| leg_case(p, t, (s.thigh_mm, s.shank_mm)))
-        .collect();
-    let n = cases.len();
-    let goal = leg_goal(p, cases, family.weights.clone(), family.aggregate)?;
+    let targets = family_targets(family)?;
+    let n = targets.len();
+    let goal = family_goal(family, &targets)?;
     let mut bounds = p.free_bounds();
     let nfree = bounds.len();
     bounds.extend(std::iter::repeat_n((0.0, TAU), n));
@@ -134,6 +121,69 @@ pub fn optimise_mechanism_family(
         key,
         stages: found.stages,
         evaluations: found.evaluations,
+    })
+}
+
+/// Each patient's target, on the family's gait.
+fn family_targets(family: &MechanismFamily) -> Result<Vec<Target>, Error> {
+    let crate::problem::Goal::Leg { patient, .. } = &family.problem.goal else {
+        return Err(Error::Solver("a family needs a leg goal".into()));
+    };
+    let table = patient.gait.load()?;
+    Ok(family
+        .sizes
+        .iter()
+        .map(|s| Target::new(*s, &table, patient.reference))
+        .collect::<Result<_, _>>()?)
+}
+
+/// The family's goal: each patient's case, its modules set to its thigh and shank.
+fn family_goal<'a>(family: &MechanismFamily, targets: &'a [Target]) -> Result<Prepared<'a>, Error> {
+    let p = &family.problem;
+    let cases: Vec<LegCase> = targets
+        .iter()
+        .zip(&family.sizes)
+        .map(|(t, s)| leg_case(p, t, (s.thigh_mm, s.shank_mm)))
+        .collect();
+    leg_goal(p, cases, family.weights.clone(), family.aggregate)
+}
+
+/// A new patient on a topology family's device: its modules set to the patient's thigh and
+/// shank, every other value, the modes and the crank direction the device's, scored by the
+/// same full metrics and shortfall as each patient of the family (so a family's own patient
+/// gets its settings.csv row back). `family` is [`crate::problem::MechanismDevice::family`].
+///
+/// ```
+/// use exosynth::problem::{parse_mechanism_device, SweepPatient};
+/// let file = std::path::Path::new("results/family-stephenson-1700-1800/device.toml");
+/// let d = parse_mechanism_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let who = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
+/// let family = d.family(&who, d.patient_spec(Some(1750.0), None, None)).unwrap();
+/// let s = exosynth::optimise::fit_mechanism_device(&d, &family).unwrap();
+/// assert!(s.violation == 0.0 && (s.metrics.path_rms_mm - 17.737).abs() < 1e-3);
+/// ```
+pub fn fit_mechanism_device(
+    device: &crate::problem::MechanismDevice,
+    family: &MechanismFamily,
+) -> Result<MechanismSetting, Error> {
+    let targets = family_targets(family)?;
+    let goal = family_goal(family, &targets)?;
+    let start = super::MechanismStart {
+        modes: device.modes.clone(),
+        direction: device.direction,
+        seed: 0,
+    };
+    setting(family, &goal, &start, &[0.0], &[(0.0, TAU)], 0).ok_or_else(|| {
+        ProblemError::new(
+            &device.file,
+            None,
+            None,
+            format!(
+                "{} does not assemble as a linkage with patient {}'s modules",
+                device.name, family.patients[0].id
+            ),
+        )
+        .into()
     })
 }
 

@@ -51,7 +51,9 @@ pub use mechanism::{
     FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, MechanismOutcome, MechanismScore, MechanismStage,
     MechanismStart, RankedMechanism, mechanism_starts, optimise_mechanism,
 };
-pub use mechanism_family::{MechanismFamilyOutcome, MechanismSetting, optimise_mechanism_family};
+pub use mechanism_family::{
+    MechanismFamilyOutcome, MechanismSetting, fit_mechanism_device, optimise_mechanism_family,
+};
 pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
 pub use refine::{Refinement, refine};
 pub(crate) use refine_device::refine_device;

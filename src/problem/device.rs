@@ -263,7 +263,7 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
             file,
             None,
             Some("topology"),
-            "this is a topology family's device: `fit` sets the paper leg's adjustments, and a topology device's only settings are the femur and tibia modules (the patient's thigh and shank); analyse a design-<patient>.toml of its folder with the new patient's --height-mm",
+            "this is a topology family's device, which has no frames: give `exosynth fit` its device.toml or its folder",
         ));
     }
     let raw: RawDevice = toml::from_str(text).map_err(|e| {

@@ -9,6 +9,7 @@ pub mod family;
 mod leg_file;
 mod mechanism;
 mod mechanism_design;
+mod mechanism_device;
 pub mod mechanism_family;
 mod mechanism_seeds;
 mod patient;
@@ -24,10 +25,11 @@ pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use leg_file::{LegProblem, parse_leg_problem};
 pub use mechanism::{Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem};
 pub use mechanism_design::{DesignGoal, MechanismDesign, parse_mechanism_design};
-pub use mechanism_family::{
-    MechanismDeviceRecord, MechanismFamily, family_names_topology, parse_mechanism_family,
+pub use mechanism_device::{
+    DeviceConstraints, MechanismDevice, MechanismDeviceRecord, parse_mechanism_device,
     read_mechanism_device,
 };
+pub use mechanism_family::{MechanismFamily, family_names_topology, parse_mechanism_family};
 pub use mechanism_seeds::{MechanismSeed, MechanismSeeds};
 pub use patient::{GaitSource, LAB_SAMPLES, PatientSpec, modules_hold};
 pub use seeds::{SeedDesign, SeedDesigns};

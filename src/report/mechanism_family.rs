@@ -11,7 +11,7 @@ use crate::Error;
 use crate::fit::Metrics;
 use crate::optimise::{MechanismFamilyOutcome, MechanismScore, MechanismSetting, RankedMechanism};
 use crate::problem::device::ModuleRange;
-use crate::problem::{Goal, MechanismDeviceRecord, MechanismFamily};
+use crate::problem::{DeviceConstraints, Goal, MechanismDeviceRecord, MechanismFamily};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -45,7 +45,8 @@ pub fn mechanism_family_files(
     };
     let mut files = vec![ResultFile::new(TOPOLOGY_FILE, p.topology_text.clone())];
     let gait = copy_gait(&patient.gait, &mut files)?;
-    let record = mechanism_device_record(family, outcome);
+    let mut record = mechanism_device_record(family, outcome);
+    record.gait = gait.map(str::to_string);
     let mut device = String::new();
     let _ = writeln!(device, "# {}", provenance.line());
     let _ = writeln!(
@@ -68,6 +69,49 @@ pub fn mechanism_family_files(
     device.push_str(&body);
     files.push(ResultFile::new("device.toml", device));
     let modules: Vec<String> = record.modules.keys().cloned().collect();
+    for st in &outcome.settings {
+        files.push(design_file(family, st, gait, provenance));
+    }
+    files.push(ResultFile::new(
+        "settings.csv",
+        settings_csv(&modules, &outcome.settings, family.threshold_mm, provenance),
+    ));
+    let heights: Vec<f64> = outcome
+        .settings
+        .iter()
+        .map(|s| s.patient.height_mm.unwrap_or(0.0))
+        .collect();
+    let metrics: Vec<&Metrics> = outcome.settings.iter().map(|s| &s.metrics).collect();
+    let served = format!(
+        "{} of {} patients served, {:.0} % of the weighted range",
+        outcome.served(family.threshold_mm),
+        outcome.settings.len(),
+        100.0 * outcome.served_share(family.threshold_mm)
+    );
+    let panels = coverage_panels(
+        &heights,
+        &metrics,
+        &served,
+        family.threshold_mm,
+        constraints.rom_tolerance_deg,
+    );
+    let title = format!("{}: one {} frame", family.name, p.topology.name);
+    files.push(coverage_svg(&title, &panels, provenance)?);
+    files.push(ResultFile::new(
+        "manifest.json",
+        manifest(family, outcome, provenance, wall_time_s, threads),
+    ));
+    Ok(files)
+}
+
+/// settings.csv of a topology family (and of a fit to its device): per patient, the modules by
+/// the topology's names and every metric.
+pub(super) fn settings_csv(
+    modules: &[String],
+    settings: &[MechanismSetting],
+    threshold_mm: Option<f64>,
+    provenance: &Provenance,
+) -> String {
     let mut csv = String::new();
     let _ = writeln!(csv, "# {}", provenance.line());
     let _ = writeln!(
@@ -76,7 +120,7 @@ pub fn mechanism_family_files(
         modules.join(","),
         Metrics::NAMES.join(",")
     );
-    for s in &outcome.settings {
+    for s in settings {
         let values = s.mechanism.named_values();
         let module_values: Vec<String> = modules
             .iter()
@@ -107,42 +151,15 @@ pub fn mechanism_family_files(
             metrics.join(","),
             s.violation,
             s.violation <= 0.0,
-            s.served(family.threshold_mm)
+            s.served(threshold_mm)
         );
-        files.push(design_file(family, s, gait, provenance));
     }
-    files.push(ResultFile::new("settings.csv", csv));
-    let heights: Vec<f64> = outcome
-        .settings
-        .iter()
-        .map(|s| s.patient.height_mm.unwrap_or(0.0))
-        .collect();
-    let metrics: Vec<&Metrics> = outcome.settings.iter().map(|s| &s.metrics).collect();
-    let served = format!(
-        "{} of {} patients served, {:.0} % of the weighted range",
-        outcome.served(family.threshold_mm),
-        outcome.settings.len(),
-        100.0 * outcome.served_share(family.threshold_mm)
-    );
-    let panels = coverage_panels(
-        &heights,
-        &metrics,
-        &served,
-        family.threshold_mm,
-        constraints.rom_tolerance_deg,
-    );
-    let title = format!("{}: one {} frame", family.name, p.topology.name);
-    files.push(coverage_svg(&title, &panels, provenance)?);
-    files.push(ResultFile::new(
-        "manifest.json",
-        manifest(family, outcome, provenance, wall_time_s, threads),
-    ));
-    Ok(files)
+    csv
 }
 
 /// A patient's design as `design-<id>.toml`: the mechanism design file `analyse` accepts, with
 /// the patient's own sizes.
-fn design_file(
+pub(super) fn design_file(
     family: &MechanismFamily,
     s: &MechanismSetting,
     gait: Option<&str>,
@@ -181,22 +198,29 @@ pub fn mechanism_device_record(
 ) -> MechanismDeviceRecord {
     let p = &family.problem;
     let t = &p.topology;
-    let (femur, tibia, reference, ranges) = match (&t.roles, &p.goal) {
+    let (femur, tibia, reference, ranges, leg) = match (&t.roles, &p.goal) {
         (
             Some(r),
             Goal::Leg {
                 patient,
                 femur_range_mm,
                 tibia_range_mm,
-                ..
+                constraints,
             },
         ) => (
             Some(r.femur),
             Some(r.tibia),
             patient.reference.as_str().to_string(),
             [*femur_range_mm, *tibia_range_mm],
+            *constraints,
         ),
-        _ => (None, None, String::new(), [(0.0, 0.0); 2]),
+        _ => (
+            None,
+            None,
+            String::new(),
+            [(0.0, 0.0); 2],
+            crate::fit::Constraints::default(),
+        ),
     };
     let module = |i: usize, range: (f64, f64)| {
         let v: Vec<f64> = outcome
@@ -226,6 +250,7 @@ pub fn mechanism_device_record(
         omega_rad_s: p.omega_rad_s,
         direction: outcome.direction,
         thigh_reference: reference,
+        gait: None,
         path_rms_threshold_mm: family.threshold_mm,
         modes: first
             .map(|s| {
@@ -246,6 +271,12 @@ pub fn mechanism_device_record(
             })
             .unwrap_or_default(),
         modules,
+        constraints: DeviceConstraints {
+            leg,
+            limits: p.limits,
+        },
+        // force limits are computed with the mass model: a device with limits carries it
+        dynamics: (!p.limits.is_empty()).then_some(p.dynamics),
     }
 }
 

@@ -10,6 +10,7 @@ mod gait;
 mod leg;
 mod mechanism;
 mod mechanism_family;
+mod mechanism_fit;
 mod pareto;
 pub mod plots;
 pub mod records;
@@ -30,6 +31,7 @@ pub use mechanism::{
     mechanism_files, mechanism_json,
 };
 pub use mechanism_family::{mechanism_device_record, mechanism_family_files};
+pub use mechanism_fit::{mechanism_fit_files, mechanism_fit_table};
 pub use pareto::{pareto_files, pareto_table};
 pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
 pub use topology::topology_files;

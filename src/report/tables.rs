@@ -599,24 +599,38 @@ pub fn fit_table(
         m.min_transmission_deg,
         m.assembly_margin_mm
     );
-    let verdict = if st.served(d.threshold_mm) {
-        match d.threshold_mm {
+    let _ = writeln!(
+        s,
+        "{}",
+        fit_verdict(
+            st.served(d.threshold_mm),
+            st.violation,
+            m.path_rms_mm,
+            d.threshold_mm
+        )
+    );
+    let _ = writeln!(s, "results: {}", dir.display());
+    s
+}
+
+/// Whether a fitted patient is served, and if not why: a fit's last line.
+pub(crate) fn fit_verdict(
+    served: bool,
+    violation: f64,
+    path_rms_mm: f64,
+    threshold_mm: Option<f64>,
+) -> String {
+    if served {
+        match threshold_mm {
             Some(t) => format!("served: meets every constraint, path RMS within {t} mm"),
             None => "served: meets every constraint (the device has no path RMS threshold)".into(),
         }
-    } else if st.violation > 0.0 {
-        format!(
-            "NOT served: misses the device's constraints (shortfall {:.3})",
-            st.violation
-        )
+    } else if violation > 0.0 {
+        format!("NOT served: misses the device's constraints (shortfall {violation:.3})")
     } else {
         format!(
-            "NOT served: path RMS {:.2} mm is over the device's threshold {} mm",
-            m.path_rms_mm,
-            d.threshold_mm.unwrap_or(f64::INFINITY)
+            "NOT served: path RMS {path_rms_mm:.2} mm is over the device's threshold {} mm",
+            threshold_mm.unwrap_or(f64::INFINITY)
         )
-    };
-    let _ = writeln!(s, "{verdict}");
-    let _ = writeln!(s, "results: {}", dir.display());
-    s
+    }
 }
