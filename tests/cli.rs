@@ -1419,6 +1419,54 @@ fn family_settings_stay_in_their_ranges_and_runs_are_deterministic() {
     same_family_results(&root, &b.path().join("results/f"));
 }
 
+/// A family patient with a gait of its own is fitted to it, and its design file names a copy
+/// of that gait (not the family's): `analyse` and `verify` then agree with settings.csv.
+#[test]
+fn a_family_patients_own_gait_is_in_its_design_file() {
+    let dir = synthesis_dir(SYNTHESIS);
+    let p = dir.path().join("problems");
+    // the normative table with the knee bent 8 deg further at every sample
+    let normative = std::fs::read_to_string(p.join("gait/normative.csv")).unwrap();
+    let mut lines = normative.lines();
+    let mut own = format!("{}\n", lines.next().unwrap());
+    for l in lines {
+        let mut cells: Vec<String> = l.split(',').map(String::from).collect();
+        cells[3] = format!("{}", cells[3].parse::<f64>().unwrap() + 8.0);
+        own.push_str(&format!("{}\n", cells.join(",")));
+    }
+    std::fs::write(p.join("bent.csv"), own).unwrap();
+    std::fs::write(
+        p.join("patients.csv"),
+        "id,height_mm,gait_file\nplain,1700,\nbent,1750,bent.csv\n",
+    )
+    .unwrap();
+    let family = FAMILY.replace(
+        "heights_mm = { from = 1600.0, to = 1800.0, step = 100.0 }",
+        "csv = \"patients.csv\"",
+    );
+    std::fs::write(p.join("f.toml"), family).unwrap();
+    let o = exosynth(dir.path(), &["family", "problems/f.toml", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let root = dir.path().join("results/f");
+    let design = std::fs::read_to_string(root.join("design-bent.toml")).unwrap();
+    assert!(design.contains("gait = \"gait-bent.csv\""), "{design}");
+    assert_eq!(
+        std::fs::read_to_string(root.join("gait-bent.csv")).unwrap(),
+        std::fs::read_to_string(p.join("bent.csv")).unwrap()
+    );
+    let plain = std::fs::read_to_string(root.join("design-plain.toml")).unwrap();
+    assert!(plain.contains("gait = \"gait.csv\""), "{plain}");
+    let rows = csv_rows(&std::fs::read_to_string(root.join("settings.csv")).unwrap());
+    designs_reanalyse(&root, &rows);
+    let v = exosynth(dir.path(), &["verify", "results/f"]);
+    assert!(
+        v.status.success() && stdout(&v).contains("verified 2 designs: 0 findings"),
+        "{}{}",
+        stdout(&v),
+        stderr(&v)
+    );
+}
+
 /// The two result folders hold the same files, byte for byte (the manifests and the `check`
 /// folder analyse wrote aside).
 fn same_family_results(a: &Path, b: &Path) {

@@ -66,11 +66,19 @@ pub fn family_files(
             "{}",
             settings_row(&family.adjustments, s, family.threshold_mm)
         );
+        // a patient with a gait of its own was fitted to it: its design file names its copy
+        let own = match &s.patient.gait {
+            Some(g) => {
+                let name = format!("gait-{}.csv", s.patient.id);
+                super::copy_gait_as(g, &name, &mut files)?.then_some(name)
+            }
+            None => gait_file.map(str::to_string),
+        };
         files.push(settled_design_file(
             p,
             &family.name,
             s,
-            gait_file,
+            own.as_deref(),
             provenance,
         ));
     }

@@ -92,18 +92,28 @@ fn copy_gait(
     gait: &crate::problem::GaitSource,
     files: &mut Vec<ResultFile>,
 ) -> Result<Option<&'static str>, crate::Error> {
+    Ok(copy_gait_as(gait, "gait.csv", files)?.then_some("gait.csv"))
+}
+
+/// [`copy_gait`] under another name (a family patient's own gait beside the family's); false
+/// for the built-in table, which is not copied.
+fn copy_gait_as(
+    gait: &crate::problem::GaitSource,
+    name: &str,
+    files: &mut Vec<ResultFile>,
+) -> Result<bool, crate::Error> {
     match gait {
-        crate::problem::GaitSource::Normative => Ok(None),
+        crate::problem::GaitSource::Normative => Ok(false),
         crate::problem::GaitSource::File(p) => {
-            files.push(ResultFile::new("gait.csv", crate::store::read(p)?));
-            Ok(Some("gait.csv"))
+            files.push(ResultFile::new(name, crate::store::read(p)?));
+            Ok(true)
         }
         // lab files: the table imported from them, so that the folder re-checks on its own
         lab @ crate::problem::GaitSource::Lab { .. } => {
             let table = lab.load()?;
             let note = format!("imported from {}", lab.describe());
-            files.push(ResultFile::new("gait.csv", table.to_csv(&[&note])));
-            Ok(Some("gait.csv"))
+            files.push(ResultFile::new(name, table.to_csv(&[&note])));
+            Ok(true)
         }
     }
 }
