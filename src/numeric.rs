@@ -85,49 +85,54 @@ pub fn minimise_on(a: f64, b: f64, tol: f64, f: impl FnMut(f64) -> f64) -> Minim
     }
 }
 
-/// The minimum over a turn of a quantity sampled at `angles` (sorted, spanning less than a
-/// turn, periodic), refined between samples. `sampled(i)` gives the value at sample `i` with a
-/// tag (which dyad, say); `eval(theta)` evaluates both anywhere. Returns the angle (in
-/// [0, 2 pi) where it was refined) and the value with its tag.
+/// Every sampled local minimum of a quantity over a turn that could lie within `window` of the
+/// lowest, refined: the one place where exosynth looks for extremes over the crank turn (the
+/// full-turn checks, the flexion extremes of the fit, and the SQP's constraint rows). The
+/// quantity is sampled at `angles` (sorted, spanning less than a turn, periodic): `sampled(i)`
+/// is its value at sample `i` and `eval(theta)` anywhere.
 ///
-/// A sampled local minimum is refined (Brent on the bracket of its two neighbours) when it
-/// lies within twice its larger neighbouring step of the lowest sample: a smooth function
-/// cannot dip further than that between samples.
+/// A sample no higher than its two neighbours is refined (Brent to `tol` rad on the bracket of
+/// its neighbours) when it lies within `window` plus twice its larger neighbouring step of the
+/// lowest sample: a smooth function cannot dip further than that between samples. `visit(i,
+/// found)` gets each one's sample, with its refinement where that is lower than the sample
+/// (or the sample is not a number).
 ///
 /// ```
-/// use exosynth::numeric::periodic_minimum;
+/// use exosynth::numeric::periodic_minima;
 /// use std::f64::consts::TAU;
-/// // cos(3 t) has minima of -1 at t = pi/3, pi, 5 pi/3; none is on this grid of 8 angles.
-/// let angles: Vec<f64> = (0..8).map(|i| TAU * i as f64 / 8.0 + 0.1).collect();
-/// let f = |t: f64| ((3.0 * t).cos(), 0usize);
-/// let (_, (value, _)) = periodic_minimum(&angles, |i| f(angles[i]), f);
-/// assert!((value + 1.0).abs() < 1e-12);
+/// // cos(3 t) + 0.1 cos(t): three minima, the lowest at pi
+/// let angles: Vec<f64> = (0..120).map(|i| TAU * i as f64 / 120.0 + 0.01).collect();
+/// let f = |t: f64| (3.0 * t).cos() + 0.1 * t.cos();
+/// let mut lows = Vec::new();
+/// periodic_minima(&angles, |i| f(angles[i]), f, 1e-9, f64::INFINITY, |i, m| {
+///     lows.push(m.map_or(f(angles[i]), |m| m.value))
+/// });
+/// assert_eq!(lows.len(), 3);
+/// let mut near = 0;
+/// periodic_minima(&angles, |i| f(angles[i]), f, 1e-9, 0.0, |_, _| near += 1);
+/// assert_eq!(near, 1); // the others are 0.15 higher: more than twice a step away
 /// ```
-pub fn periodic_minimum(
+pub fn periodic_minima(
     angles: &[f64],
-    sampled: impl Fn(usize) -> (f64, usize),
-    mut eval: impl FnMut(f64) -> (f64, usize),
-) -> (f64, (f64, usize)) {
+    sampled: impl Fn(usize) -> f64,
+    mut eval: impl FnMut(f64) -> f64,
+    tol: f64,
+    window: f64,
+    mut visit: impl FnMut(usize, Option<Minimum>),
+) {
     let n = angles.len();
-    let mut best = (angles[0], sampled(0));
-    for (i, &angle) in angles.iter().enumerate().skip(1) {
-        let v = sampled(i);
-        if v.0 < best.1.0 {
-            best = (angle, v);
-        }
-    }
     if n < 3 {
-        return best;
+        return;
     }
-    let level = best.1.0;
+    let level = (0..n).map(&sampled).fold(f64::INFINITY, f64::min);
     for i in 0..n {
         let (prev, next) = ((i + n - 1) % n, (i + 1) % n);
         let (vp, vi, vn) = (sampled(prev), sampled(i), sampled(next));
-        if vi.0 > vp.0 || vi.0 > vn.0 {
+        if vi > vp || vi > vn {
             continue;
         }
-        let step = (vp.0 - vi.0).max(vn.0 - vi.0);
-        if vi.0 - level > 2.0 * step {
+        let step = (vp - vi).max(vn - vi);
+        if vi - level > window + 2.0 * step {
             continue;
         }
         // Unwrap the bracket across the seam of the turn.
@@ -139,11 +144,60 @@ pub fn periodic_minimum(
         if hi < angles[i] {
             hi += TAU;
         }
-        // 1e-7 rad: the refined minimum's value is then within ~1e-12 of the true one.
-        let found = minimise_on(lo, hi, 1e-7, |t| eval(t).0);
-        if found.value < best.1.0 {
-            best = (found.x.rem_euclid(TAU), eval(found.x));
+        let found = minimise_on(lo, hi, tol, &mut eval);
+        // a sample that is not a number is never the lower one
+        visit(i, (found.value < vi || vi.is_nan()).then_some(found));
+    }
+}
+
+/// The minimum over a turn of a quantity sampled at `angles` (sorted, spanning less than a
+/// turn, periodic), refined between samples ([`periodic_minima`], to 1e-7 rad: the refined
+/// minimum's value is then within ~1e-12 of the true one). `sampled(i)` gives the value at
+/// sample `i` with a tag (which dyad, say); `eval(theta)` evaluates both anywhere. Returns the
+/// angle (in [0, 2 pi) where it was refined) and the value with its tag.
+///
+/// ```
+/// use exosynth::numeric::periodic_minimum;
+/// use std::f64::consts::TAU;
+/// // cos(3 t) has minima of -1 at t = pi/3, pi, 5 pi/3; none is on this grid of 8 angles.
+/// let angles: Vec<f64> = (0..8).map(|i| TAU * i as f64 / 8.0 + 0.1).collect();
+/// let f = |t: f64| ((3.0 * t).cos(), 0usize);
+/// let (_, (value, _)) = periodic_minimum(&angles, |i| f(angles[i]), f);
+/// assert!((value + 1.0).abs() < 1e-12);
+/// ```
+pub fn periodic_minimum<T: Copy>(
+    angles: &[f64],
+    sampled: impl Fn(usize) -> (f64, T),
+    mut eval: impl FnMut(f64) -> (f64, T),
+) -> (f64, (f64, T)) {
+    let n = angles.len();
+    let mut best = (angles[0], sampled(0));
+    for (i, &angle) in angles.iter().enumerate().skip(1) {
+        let v = sampled(i);
+        if v.0 < best.1.0 {
+            best = (angle, v);
         }
+    }
+    // the lowest refinement below the lowest sample, by where Brent found it
+    let mut refined: Option<Minimum> = None;
+    periodic_minima(
+        angles,
+        |i| sampled(i).0,
+        |t| eval(t).0,
+        1e-7,
+        0.0,
+        |_, found| {
+            if let Some(m) = found
+                && m.value < refined.map_or(best.1.0, |r| r.value)
+            {
+                refined = Some(m);
+            }
+        },
+    );
+    if n >= 3
+        && let Some(m) = refined
+    {
+        best = (m.x.rem_euclid(TAU), eval(m.x));
     }
     best
 }

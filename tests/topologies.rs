@@ -1006,3 +1006,139 @@ fn no_seeds_searches_without_the_seed_designs() {
     assert!(!manifest.contains("\"seed_designs\""));
     assert!(alone > 1.05 * seeded, "{alone} against {seeded}");
 }
+
+/// A leg design file names the built-in leg, `paper-second`, and that is the same leg as the
+/// topology file of that name: the design written both ways analyses to the same fit. A file
+/// without the key is still the leg, and a leg file naming anything else is refused by its key.
+#[test]
+fn leg_design_files_name_the_built_in_paper_second() {
+    let shipped = repo().join("results/leg-synthesis");
+    let text = std::fs::read_to_string(shipped.join("design-1.toml")).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("topology = "))
+        .expect("a leg design file names its topology");
+    assert!(line.starts_with("topology = \"paper-second\""), "{line}");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::copy(shipped.join("gait.csv"), d.join("gait.csv")).unwrap();
+    std::fs::copy(
+        repo().join("problems/topologies/paper-second.toml"),
+        d.join("paper-second.toml"),
+    )
+    .unwrap();
+    let leg: toml::Table = text.parse().unwrap();
+    let num = |k: &str| {
+        leg[k]
+            .as_float()
+            .unwrap_or_else(|| leg[k].as_integer().unwrap() as f64)
+    };
+    let point = leg["D"].as_array().unwrap();
+    let mut values = String::from("[values]\n");
+    for k in ["DE", "AB", "AF", "BE", "CE", "FG", "CG", "FM"] {
+        values.push_str(&format!("\"{k}\" = {:?}\n", num(k)));
+    }
+    for (k, v) in [("D.x", &point[0]), ("D.y", &point[1])] {
+        values.push_str(&format!("\"{k}\" = {:?}\n", v.as_float().unwrap()));
+    }
+    for k in ["offset_B_deg", "offset_C_deg", "offset_G_deg"] {
+        values.push_str(&format!("\"{k}\" = {:?}\n", num(k)));
+    }
+    let patient = &text[text.find("[patient]").unwrap()..];
+    let as_topology = format!(
+        "name = \"t\"\ntopology = \"paper-second.toml\"\nforward = \"{}\"\nomega_rad_s = {}\n{values}\n[modes]\nmode_B = {}\nmode_G = {}\n\n{patient}",
+        leg["forward"].as_str().unwrap(),
+        num("omega_rad_s"),
+        leg["mode_B"].as_integer().unwrap(),
+        leg["mode_G"].as_integer().unwrap(),
+    );
+    std::fs::write(d.join("with.toml"), &text).unwrap();
+    std::fs::write(
+        d.join("without.toml"),
+        text.replace(&format!("{line}\n"), ""),
+    )
+    .unwrap();
+    std::fs::write(d.join("as-topology.toml"), as_topology).unwrap();
+    let out = d.join("out");
+    let leg_rms = |file: &str| -> f64 {
+        let o = ok(&exosynth(
+            &[
+                "analyse",
+                d.join(file).to_str().unwrap(),
+                "--json",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            1,
+        ));
+        let j: serde_json::Value = serde_json::from_str(&o).unwrap();
+        j["fit"]["path_rms_mm"].as_f64().unwrap()
+    };
+    ok(&exosynth(
+        &[
+            "analyse",
+            d.join("as-topology.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        1,
+    ));
+    let check = std::fs::read_to_string(out.join("t/check.csv")).unwrap();
+    let topology_rms: f64 = check
+        .lines()
+        .find_map(|l| l.strip_prefix("path_rms_mm,"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let (with, without) = (leg_rms("with.toml"), leg_rms("without.toml"));
+    assert_eq!(with, without);
+    assert!(
+        (with - topology_rms).abs() < 1e-9,
+        "{with} against {topology_rms}"
+    );
+    assert!((with - 55.019).abs() < 1e-3, "{with}");
+    // a synthesis problem of the leg may name it too, and is the same problem
+    let problem = std::fs::read_to_string(repo().join("problems/leg-synthesis.toml"))
+        .unwrap()
+        .replace("evaluations = 2000000", "evaluations = 3000");
+    let folder = repo().join("problems");
+    let named = format!("topology = \"paper-second\"\n{problem}");
+    for (name, body) in [("plain", &problem), ("named", &named)] {
+        let f = d.join(format!("{name}.toml"));
+        // the gait and seeds it names are found next to it
+        std::fs::write(
+            &f,
+            body.replace("\"gait/", &format!("\"{}/gait/", folder.display()))
+                .replace("\"seeds/", &format!("\"{}/seeds/", folder.display()))
+                .replace("name = \"leg-synthesis\"", &format!("name = \"{name}\"")),
+        )
+        .unwrap();
+        ok(&exosynth(
+            &[
+                "optimise",
+                f.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ],
+            2,
+        ));
+    }
+    let table = |name: &str| -> Vec<String> {
+        std::fs::read_to_string(out.join(name).join("designs.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(table("plain"), table("named"));
+    // the library refuses another topology in a file of the leg's own keys
+    let other = text.replace(line, "topology = \"four-bar.toml\"");
+    let e = exosynth::problem::parse_leg_problem(d.join("with.toml"), &other).unwrap_err();
+    assert_eq!(
+        (e.key.as_deref(), e.line),
+        (Some("topology"), Some(4)),
+        "{e}"
+    );
+}

@@ -20,9 +20,10 @@ pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;
-use crate::linkage::leg::{Forward, LegDesign, flexion_curves, hip_flexion_deg, knee_flexion_deg};
-use crate::linkage::{Aligned, CrankGrid, Cycle, Linkage, LinkageError, MAX_JOINTS, TurnCheck};
-use crate::numeric::periodic_minimum;
+use crate::linkage::leg::{Forward, LegDesign, hip_flexion_deg, knee_flexion_deg};
+use crate::linkage::{
+    Aligned, CrankGrid, Cycle, Linkage, LinkageError, MAX_JOINTS, TurnCheck, turn_flexion_extremes,
+};
 use nalgebra::Point2;
 use serde::Serialize;
 
@@ -331,25 +332,6 @@ pub fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / n as f64).sqrt()
 }
 
-/// The extremes of a flexion curve over the whole turn: sampled, then refined around every
-/// sampled extreme that could hide a larger one (see [`periodic_minimum`]). `at(theta)` gives
-/// the flexion anywhere; `sampled` is the curve on `grid`, unwrapped.
-fn turn_extremes(grid: &CrankGrid, sampled: &[f64], at: impl Fn(f64) -> f64) -> (f64, f64) {
-    let n = sampled.len();
-    // Unwrap a freshly computed angle onto the branch of the nearest sample.
-    let near = |theta: f64| {
-        let i = ((theta.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU) * n as f64)
-            .round() as usize
-            % n;
-        let v = at(theta);
-        v + 360.0 * ((sampled[i] - v) / 360.0).round()
-    };
-    let angles = grid.angles();
-    let (_, (lo, _)) = periodic_minimum(angles, |i| (sampled[i], 0), |t| (near(t), 0));
-    let (_, (neg_hi, _)) = periodic_minimum(angles, |i| (-sampled[i], 0), |t| (-near(t), 0));
-    (lo, -neg_hi)
-}
-
 /// Evaluates a design against a target: every metric of DESIGN.md §4.
 ///
 /// Fails only if the design's dimensions are not a valid linkage; a design that locks is a
@@ -426,17 +408,8 @@ pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target
         .iter()
         .map(|p| knee_flexion_deg(p[hip_j], p[knee_j], p[ankle_j], forward))
         .collect();
-    // Whole-turn flexion extremes.
-    let (hip_curve, knee_curve) = flexion_curves(&cycle, at, forward);
-    let theta_pose = |t: f64| linkage.pose_at_angle(t).joints;
-    let (hip_min, hip_max) = turn_extremes(&grid, &hip_curve, |t| {
-        let p = theta_pose(t);
-        hip_flexion_deg(p[hip_j], p[knee_j], forward)
-    });
-    let (knee_min, knee_max) = turn_extremes(&grid, &knee_curve, |t| {
-        let p = theta_pose(t);
-        knee_flexion_deg(p[hip_j], p[knee_j], p[ankle_j], forward)
-    });
+    let [(hip_min, hip_max), (knee_min, knee_max)] =
+        turn_flexion_extremes(linkage, at, forward, &grid, &cycle);
     // A whole number of points per sample interval, so the target's polyline passes through
     // its own samples (and the shape metric does not depend on where the table starts) --
     // exact for uniformly spaced tables.

@@ -523,9 +523,14 @@ impl ModeSummary {
         let grid = CrankGrid::uniform(samples);
         let cycle = linkage.simulate(&grid);
         let turn = linkage.check_turn(&grid, &cycle);
-        let curves = LegCurves::new(design, &cycle);
-        let hip_deg = extent(&curves.hip_flexion_deg);
-        let knee_deg = extent(&curves.knee_flexion_deg);
+        // refined between samples, as the fit finds them
+        let [hip_deg, knee_deg] = super::turn_flexion_extremes(
+            &linkage,
+            super::Aligned::LEG,
+            design.forward,
+            &grid,
+            &cycle,
+        );
         let mx: Vec<f64> = (0..cycle.len()).map(|i| cycle.joint(i, M).x).collect();
         let my: Vec<f64> = (0..cycle.len()).map(|i| cycle.joint(i, M).y).collect();
         let within = |(lo, hi): (f64, f64), (blo, bhi): (f64, f64)| lo >= blo && hi <= bhi;

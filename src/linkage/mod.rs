@@ -6,6 +6,7 @@
 
 mod cycle;
 mod dyad;
+mod flexion;
 mod lanes;
 pub mod leg;
 mod program;
@@ -16,6 +17,7 @@ mod turn;
 pub use cycle::{CrankGrid, Cycle};
 use dyad::DyadConstants;
 pub use dyad::{AssemblyMode, DyadSolution, solve_dyad, transmission_deg_from_cos};
+pub use flexion::{flexion_extremes, turn_flexion_extremes};
 pub use lanes::{DyadLanes, JointLanes, LANES, PoseLanes};
 use program::Op;
 pub use program::Program;

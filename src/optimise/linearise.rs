@@ -8,8 +8,8 @@ use super::refine::{Dual, gradient};
 use crate::fit::Constraints;
 use crate::gait::Target;
 use crate::linkage::leg::{Forward, flexion_deg, hip_flexion_deg, knee_flexion_deg};
-use crate::linkage::{Aligned, DyadSolution, Linkage, Program};
-use crate::numeric::minimise_on;
+use crate::linkage::{Aligned, DyadSolution, Linkage, Program, flexion_extremes};
+use crate::numeric::periodic_minima;
 use nalgebra::{Point2, Vector2};
 use num_dual::DualNum as _;
 use std::f64::consts::TAU;
@@ -68,23 +68,31 @@ impl Chain<'_> {
     }
 }
 
-/// Sampled local extrema (minima of `f`) over a uniform turn, each refined by Brent.
-fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
+/// The turn's uniform samples, `n` of them.
+fn turn_angles(n: usize) -> Vec<f64> {
     let h = TAU / n as f64;
-    let v: Vec<f64> = (0..n).map(|i| f(i as f64 * h)).collect();
+    (0..n).map(|i| i as f64 * h).collect()
+}
+
+/// Every sampled local minimum of `f` over a uniform turn, each refined by Brent
+/// ([`periodic_minima`], no window: each may bind after a step).
+fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    let angles = turn_angles(n);
+    let v: Vec<f64> = angles.iter().map(|&t| f(t)).collect();
     let mut out = Vec::new();
-    for i in 0..n {
-        let (p, q) = (v[(i + n - 1) % n], v[(i + 1) % n]);
-        if v[i] <= p && v[i] < q {
-            let m = minimise_on((i as f64 - 1.0) * h, (i as f64 + 1.0) * h, 1e-9, f);
-            let (t, val) = if m.value < v[i] {
-                (m.x, m.value)
-            } else {
-                (i as f64 * h, v[i])
-            };
-            out.push((t.rem_euclid(TAU), val));
-        }
-    }
+    periodic_minima(
+        &angles,
+        |i| v[i],
+        f,
+        1e-9,
+        f64::INFINITY,
+        |i, found| {
+            out.push(match found {
+                Some(m) if m.value < v[i] => (m.x.rem_euclid(TAU), m.value),
+                _ => (angles[i], v[i]),
+            })
+        },
+    );
     out
 }
 
@@ -142,17 +150,15 @@ pub(super) fn chain_rows(
     }
     // Hip and knee extremes over the turn: every local extreme within 1 deg of the global one
     // can become it after a step, so each gives its rows.
-    let extremes = |which: usize, max: bool| -> Vec<(f64, f64)> {
-        let s = if max { -1.0 } else { 1.0 };
-        let all: Vec<(f64, f64)> = local_minima(TURN, &|t| {
+    // (the fit's function for them, with a window of 1 deg)
+    let angles = turn_angles(TURN);
+    let extremes = |which: usize| -> [Vec<(f64, f64)>; 2] {
+        let one = |t: f64| {
             let (h, kn) = chain.flexion(t);
-            s * if which == 0 { h } else { kn }
-        })
-        .into_iter()
-        .map(|(t, v)| (t, s * v))
-        .collect();
-        let best = all.iter().map(|p| s * p.1).fold(f64::INFINITY, f64::min);
-        all.into_iter().filter(|p| s * p.1 <= best + 1.0).collect()
+            if which == 0 { h } else { kn }
+        };
+        let sampled: Vec<f64> = angles.iter().map(|&t| one(t)).collect();
+        flexion_extremes(&angles, &sampled, one, 1e-9, 1.0)
     };
     let neg = |g: &[f64]| g.iter().map(|v| -v).collect::<Vec<_>>();
     for (which, band, rom_target) in [
@@ -160,14 +166,11 @@ pub(super) fn chain_rows(
         (1usize, c.knee_flexion_deg, target_roms.1),
     ] {
         let with_gradient = |(t, v): (f64, f64)| (t, v, chain.flexion_gradient(which, t, n));
-        let lows: Vec<(f64, f64, Vec<f64>)> = extremes(which, false)
-            .into_iter()
-            .map(with_gradient)
-            .collect();
-        let highs: Vec<(f64, f64, Vec<f64>)> = extremes(which, true)
-            .into_iter()
-            .map(with_gradient)
-            .collect();
+        let [lows, highs] = extremes(which).map(|side| {
+            side.into_iter()
+                .map(with_gradient)
+                .collect::<Vec<(f64, f64, Vec<f64>)>>()
+        });
         for (_, v, g) in &lows {
             rows.push(Row {
                 value: band.0 - v,

@@ -32,6 +32,7 @@ use toml::Spanned;
 struct RawLeg {
     name: Option<Spanned<String>>,
     description: Option<String>,
+    topology: Option<Spanned<String>>,
     forward: Option<Spanned<String>>,
     omega_rad_s: Spanned<f64>,
     DE: Spanned<f64>,
@@ -99,6 +100,7 @@ pub struct LegProblem {
 pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProblem, ProblemError> {
     let file = file.as_ref();
     let raw: RawLeg = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    super::mechanism::check_built_in(file, text, raw.topology.as_ref())?;
     let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
     let length = |key: &str, v: &Spanned<f64>, allow_zero: bool| {
         let x = *v.get_ref();

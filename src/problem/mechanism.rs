@@ -224,13 +224,47 @@ struct RawTarget {
 /// Whether a problem file names a topology (and so is read by [`parse_mechanism_problem`]
 /// rather than as the paper's leg).
 ///
+/// The paper's built-in leg, which a file names as `topology = "paper-second"`, is not a
+/// topology file.
+///
 /// ```
 /// assert!(exosynth::problem::names_topology("topology = \"t.toml\"\n[budget]\n"));
 /// assert!(!exosynth::problem::names_topology("name = \"leg\"\n"));
+/// assert!(!exosynth::problem::names_topology("topology = \"paper-second\"\n"));
 /// ```
 pub fn names_topology(text: &str) -> bool {
-    text.parse::<toml::Table>()
-        .is_ok_and(|t| t.contains_key("topology"))
+    text.parse::<toml::Table>().is_ok_and(|t| {
+        t.get("topology")
+            .is_some_and(|v| v.as_str() != Some(BUILT_IN_LEG))
+    })
+}
+
+/// The name by which files name the paper's leg, which exosynth has built in (its dimensions
+/// are the design file's keys; problems/topologies/paper-second.toml is the same leg as a
+/// topology file).
+///
+/// ```
+/// assert_eq!(exosynth::problem::BUILT_IN_LEG, "paper-second");
+/// ```
+pub const BUILT_IN_LEG: &str = "paper-second";
+
+/// A leg file's `topology` key, where it has one: the built-in leg's name, nothing else.
+pub(super) fn check_built_in(
+    file: &Path,
+    text: &str,
+    topology: Option<&Spanned<String>>,
+) -> Result<(), ProblemError> {
+    match topology {
+        Some(t) if t.get_ref() != BUILT_IN_LEG => Err(ProblemError::new(
+            file,
+            Some(super::line_of(text, t.span().start)),
+            Some("topology"),
+            format!(
+                "a file with the leg's own keys names the built-in leg, {BUILT_IN_LEG:?}; a topology file's design gives its file here and its values under [values]"
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Parses and validates a mechanism problem; `file` names it in messages, and the topology,

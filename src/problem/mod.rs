@@ -23,7 +23,9 @@ pub use cohort::SweepPatient;
 pub use compare::{Compare, parse_compare};
 pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use leg_file::{LegProblem, parse_leg_problem};
-pub use mechanism::{Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem};
+pub use mechanism::{
+    BUILT_IN_LEG, Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem,
+};
 pub use mechanism_design::{DesignGoal, MechanismDesign, parse_mechanism_design};
 pub use mechanism_device::{
     DeviceConstraints, MechanismDevice, MechanismDeviceRecord, parse_mechanism_device,

@@ -366,6 +366,7 @@ impl SynthesisProblem {
 struct RawSynthesis {
     name: Option<Spanned<String>>,
     description: Option<String>,
+    topology: Option<Spanned<String>>,
     forward: Option<Spanned<String>>,
     omega_rad_s: Option<Spanned<f64>>,
     patient: RawPatientSection,
@@ -437,6 +438,7 @@ pub fn parse_synthesis_problem(
 ) -> Result<SynthesisProblem, ProblemError> {
     let file = file.as_ref();
     let raw: RawSynthesis = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    super::mechanism::check_built_in(file, text, raw.topology.as_ref())?;
     let _ = &raw.description;
     // The optimiser minimises the path RMS under the constraints, always; a section that
     // claimed to choose would be a promise the search does not keep.

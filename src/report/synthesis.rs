@@ -86,6 +86,11 @@ pub(crate) fn design_toml(
     let what = format!("path_rms_mm {:.3}", d.metrics.path_rms_mm);
     let _ = writeln!(s, "{}", shortfall_comment(&what, d.violation));
     let _ = writeln!(s, "name = \"{name}\"");
+    let _ = writeln!(
+        s,
+        "topology = \"{}\"   # built in: the paper's leg (problems/topologies/paper-second.toml)",
+        crate::problem::BUILT_IN_LEG
+    );
     let _ = writeln!(s, "forward = \"{}\"", g.forward.as_str());
     let _ = writeln!(s, "omega_rad_s = {}", g.omega_rad_s);
     for (key, v) in [
