@@ -5,7 +5,7 @@
 
 use super::sections::{Ctx, RawDynamics, RawPatientSection};
 use super::{PatientSpec, ProblemError, toml_error};
-use crate::linkage::{AssemblyMode, Mechanism};
+use crate::linkage::Mechanism;
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -137,24 +137,7 @@ pub fn parse_mechanism_design(
         }
         values.push(x);
     }
-    let mut modes = Vec::with_capacity(topology.modes.len());
-    for m in &topology.modes {
-        let v = raw.modes.get(m).ok_or_else(|| {
-            ProblemError::new(file, None, Some(&format!("modes.{m}")), "missing: +1 or -1")
-        })?;
-        modes.push(AssemblyMode::from_sign(*v.get_ref()).ok_or_else(|| {
-            cx.err(
-                v.span(),
-                &format!("modes.{m}"),
-                "an assembly mode is +1 or -1".into(),
-            )
-        })?);
-    }
-    for (k, v) in &raw.modes {
-        if !topology.modes.contains(k) {
-            return Err(cx.err(v.span(), &format!("modes.{k}"), "no such mode".into()));
-        }
-    }
+    let modes = cx.built_modes(&topology.modes, &raw.modes)?;
     let goal = match (&raw.patient, &raw.target) {
         (Some(_), Some(t)) => {
             return Err(cx.err(

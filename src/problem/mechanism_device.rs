@@ -349,30 +349,7 @@ pub fn parse_mechanism_device(file: &Path, text: &str) -> Result<MechanismDevice
             "must be a finite number > 0".into(),
         ));
     }
-    let mut modes = Vec::with_capacity(topology.modes.len());
-    for m in &topology.modes {
-        let v = raw.modes.get(m).ok_or_else(|| {
-            ProblemError::new(file, None, Some(&format!("modes.{m}")), "missing: +1 or -1")
-        })?;
-        modes.push(AssemblyMode::from_sign(*v.get_ref()).ok_or_else(|| {
-            refuse(
-                v.span(),
-                &format!("modes.{m}"),
-                "a built device has one assembly mode: +1 or -1".into(),
-            )
-        })?);
-    }
-    if let Some((k, v)) = raw.modes.iter().find(|(k, _)| !topology.modes.contains(k)) {
-        return Err(refuse(
-            v.span(),
-            &format!("modes.{k}"),
-            format!(
-                "no such mode; {}'s are {}",
-                topology.name,
-                topology.modes.join(", ")
-            ),
-        ));
-    }
+    let modes = cx.built_modes(&topology.modes, &raw.modes)?;
     let mut values = vec![0.0; topology.dimensions.len()];
     for (slot, (name, kind)) in values.iter_mut().zip(&topology.dimensions) {
         if module_names.contains(name) {

@@ -108,6 +108,41 @@ impl Ctx<'_> {
         }
     }
 
+    /// A built design's modes, one per mode the topology names (+1 or -1 each), in its order;
+    /// a mode it does not name is refused.
+    pub(super) fn built_modes(
+        &self,
+        names: &[String],
+        raw: &std::collections::BTreeMap<String, Spanned<i64>>,
+    ) -> Result<Vec<AssemblyMode>, ProblemError> {
+        let mut modes = Vec::with_capacity(names.len());
+        for m in names {
+            let v = raw.get(m).ok_or_else(|| {
+                ProblemError::new(
+                    self.file,
+                    None,
+                    Some(&format!("modes.{m}")),
+                    "missing: +1 or -1",
+                )
+            })?;
+            modes.push(AssemblyMode::from_sign(*v.get_ref()).ok_or_else(|| {
+                self.err(
+                    v.span(),
+                    &format!("modes.{m}"),
+                    "a built design has one assembly mode: +1 or -1".into(),
+                )
+            })?);
+        }
+        if let Some((k, v)) = raw.iter().find(|(k, _)| !names.contains(k)) {
+            return Err(self.err(
+                v.span(),
+                &format!("modes.{k}"),
+                format!("no such mode; the topology's are {}", names.join(", ")),
+            ));
+        }
+        Ok(modes)
+    }
+
     /// `forward`: "+x" (the default) or "-x".
     pub(super) fn forward(&self, v: &Option<Spanned<String>>) -> Result<Forward, ProblemError> {
         match v.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {

@@ -118,14 +118,7 @@ pub fn fit_files(
     let target = spec.target()?;
     let fit = crate::fit::evaluate(&s.design, &target)
         .map_err(|e| Error::Solver(format!("the fitted design does not build: {e}")))?;
-    files.extend(fit_plots(
-        &name,
-        "device",
-        ["fit-path.svg", "fit-angles.svg"],
-        &target,
-        &fit,
-        provenance,
-    )?);
+    files.extend(device_fit_plots(&name, &target, &fit, provenance)?);
     let mut tried: Vec<FrameRecord> = choice
         .fits
         .iter()
@@ -177,4 +170,21 @@ pub(crate) fn chosen_device<'a>(frames: &'a [DeviceFrame], choice: &FrameChoice)
         .find(|f| &f.label == label)
         .map(|f| &f.device)
         .unwrap_or(&frames[0].device)
+}
+
+/// A fit's plots, fit-path.svg and fit-angles.svg, for the paper leg's device and a topology's.
+pub(super) fn device_fit_plots(
+    name: &str,
+    target: &crate::gait::Target,
+    fit: &crate::fit::Fit,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    fit_plots(
+        name,
+        "device",
+        ["fit-path.svg", "fit-angles.svg"],
+        target,
+        fit,
+        provenance,
+    )
 }

@@ -3,7 +3,7 @@
 //! folder as it does a family's), the patient's design file, the gait it was fitted to, the fit
 //! plots and manifest.json.
 
-use super::leg::fit_plots;
+use super::device_fit::device_fit_plots;
 use super::mechanism::TOPOLOGY_FILE;
 use super::mechanism_family::{design_file, settings_csv};
 use super::records::{Tool, to_json};
@@ -91,14 +91,7 @@ pub fn mechanism_fit_files(
         .unwrap_or(crate::linkage::Aligned::LEG);
     let fit = crate::fit::evaluate_aligned(&linkage, at, setting.mechanism.forward, &target);
     let name = format!("{}-{}", device.name, setting.patient.id);
-    files.extend(fit_plots(
-        &name,
-        "device",
-        ["fit-path.svg", "fit-angles.svg"],
-        &target,
-        &fit,
-        provenance,
-    )?);
+    files.extend(device_fit_plots(&name, &target, &fit, provenance)?);
     let values = setting.mechanism.named_values();
     files.push(ResultFile::new(
         "manifest.json",
