@@ -40,8 +40,12 @@ pub(super) fn fit_command(
     } else {
         device.to_path_buf()
     };
-    let topology_device = lone.is_file()
-        && exosynth::problem::read_text(&lone).is_ok_and(|t| exosynth::problem::names_topology(&t));
+    // a topology family's device, as read (the paper leg's devices are read by read_devices)
+    let topology_device = lone
+        .is_file()
+        .then(|| exosynth::store::read(&lone).ok())
+        .flatten()
+        .filter(|b| exosynth::problem::names_topology(&String::from_utf8_lossy(b)));
     let mut spec = overrides.apply(None)?.ok_or_else(|| {
         ProblemError::new(
             "command line",
@@ -72,11 +76,12 @@ pub(super) fn fit_command(
     };
     let mut command = format!("exosynth fit {}", device.display());
     command.push_str(&patient_flags(overrides));
-    if topology_device {
+    if let Some(bytes) = topology_device {
         if given {
             command.push_str(&format!(" --id {id}"));
         }
-        return fit_topology_device(&lone, overrides, spec, &who, command, out, quiet, started);
+        let device = (lone.as_path(), bytes.as_slice());
+        return fit_topology_device(device, overrides, spec, &who, command, out, quiet, started);
     }
     let frames = read_devices(device)?;
     // the device's rule unless the flag says otherwise
@@ -118,7 +123,7 @@ pub(super) fn fit_command(
 /// give them, replace the family's.
 #[allow(clippy::too_many_arguments)]
 fn fit_topology_device(
-    file: &Path,
+    (file, bytes): (&Path, &[u8]),
     overrides: &PatientOverrides,
     spec: exosynth::problem::PatientSpec,
     who: &SweepPatient,
@@ -127,8 +132,7 @@ fn fit_topology_device(
     quiet: bool,
     started: Instant,
 ) -> Result<(), Error> {
-    let bytes = exosynth::store::read(file)?;
-    let text = String::from_utf8_lossy(&bytes);
+    let text = String::from_utf8_lossy(bytes);
     let device = exosynth::problem::parse_mechanism_device(file, &text)?;
     let mut patient = device.patient_spec(spec.height_mm, spec.thigh_mm, spec.shank_mm);
     patient.source = spec.source;
@@ -140,12 +144,12 @@ fn fit_topology_device(
     }
     let family = device.family(who, patient)?;
     let setting = exosynth::optimise::fit_mechanism_device(&device, &family)?;
-    let provenance = Provenance::new(command, &bytes);
+    let provenance = Provenance::new(command, bytes);
     let files = report::mechanism_fit_files(
         &device,
         &family,
         &setting,
-        &bytes,
+        bytes,
         &provenance,
         started.elapsed().as_secs_f64(),
     )?;

@@ -37,25 +37,17 @@ pub fn family_files(
     let mut files = Vec::new();
     let gait_file = super::copy_gait(&p.patient.gait, &mut files)?;
     if let Some(record) = device_record(family, outcome) {
-        let mut device = String::new();
-        let _ = writeln!(device, "# {}", provenance.line());
         let set: Vec<&str> = ["AF", "FM"]
             .into_iter()
             .chain(family.adjustments.iter().map(|a| a.name()))
             .collect();
-        let _ = writeln!(
-            device,
-            "# One frame for {} patients; set {} per patient (settings.csv). [dimensions] holds\n\
-             # what they share, each adjustable pivot at its slot's centre; [adjustment] what each sets.",
+        let about = format!(
+            "One frame for {} patients; set {} per patient (settings.csv). [dimensions] holds\n\
+             what they share, each adjustable pivot at its slot's centre; [adjustment] what each sets.",
             outcome.settings.len(),
             set.join(", ")
         );
-        let body = toml::to_string(&record).map_err(|e| Error::Write {
-            path: "device.toml".into(),
-            source: std::io::Error::other(e),
-        })?;
-        device.push_str(&body);
-        files.push(ResultFile::new("device.toml", device));
+        files.push(device_toml(&record, &about, provenance)?);
     }
     let mut csv = String::new();
     let _ = writeln!(csv, "# {}", provenance.line());
@@ -208,6 +200,26 @@ pub(crate) fn coverage_panels(
             ],
         },
     ]
+}
+
+/// device.toml: the provenance line, `about` as comment lines, then the record (the paper
+/// leg's or a topology family's).
+pub(super) fn device_toml(
+    record: &impl serde::Serialize,
+    about: &str,
+    provenance: &Provenance,
+) -> Result<ResultFile, Error> {
+    let mut device = String::new();
+    let _ = writeln!(device, "# {}", provenance.line());
+    for line in about.lines() {
+        let _ = writeln!(device, "# {line}");
+    }
+    let body = toml::to_string(record).map_err(|e| Error::Write {
+        path: "device.toml".into(),
+        source: std::io::Error::other(e),
+    })?;
+    device.push_str(&body);
+    Ok(ResultFile::new("device.toml", device))
 }
 
 /// A patient's settled design as `design-<id>.toml`, named `<device>-<id>`: a file `analyse`

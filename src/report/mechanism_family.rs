@@ -45,14 +45,10 @@ pub fn mechanism_family_files(
     };
     let mut files = vec![ResultFile::new(TOPOLOGY_FILE, p.topology_text.clone())];
     let gait = copy_gait(&patient.gait, &mut files)?;
-    let mut record = mechanism_device_record(family, outcome);
-    record.gait = gait.map(str::to_string);
-    let mut device = String::new();
-    let _ = writeln!(device, "# {}", provenance.line());
-    let _ = writeln!(
-        device,
-        "# One frame of {} for {} patients; set {} per patient (settings.csv).\n\
-         # [dimensions] holds what they share, by the topology's names (angles in degrees).",
+    let record = mechanism_device_record(family, outcome, gait);
+    let about = format!(
+        "One frame of {} for {} patients; set {} per patient (settings.csv).\n\
+         [dimensions] holds what they share, by the topology's names (angles in degrees).",
         p.topology.name,
         outcome.settings.len(),
         record
@@ -62,12 +58,7 @@ pub fn mechanism_family_files(
             .collect::<Vec<_>>()
             .join(" and ")
     );
-    let body = toml::to_string(&record).map_err(|e| Error::Write {
-        path: "device.toml".into(),
-        source: std::io::Error::other(e),
-    })?;
-    device.push_str(&body);
-    files.push(ResultFile::new("device.toml", device));
+    files.push(super::family::device_toml(&record, &about, provenance)?);
     let modules: Vec<String> = record.modules.keys().cloned().collect();
     for st in &outcome.settings {
         files.push(design_file(family, st, gait, provenance));
@@ -182,19 +173,21 @@ pub(super) fn design_file(
 }
 
 /// The record of a topology family's device: every dimension but the modules, the modes, and
-/// each module's range and the lengths its patients use.
+/// each module's range and the lengths its patients use; `gait_file` is the family's gait as
+/// copied beside it (none for the built-in table).
 ///
 /// ```no_run
 /// # use exosynth::{optimise::optimise_mechanism_family, problem::parse_mechanism_family};
 /// # let file = std::path::Path::new("problems/family-stephenson-1700-1800.toml");
 /// # let family = parse_mechanism_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
 /// # let out = optimise_mechanism_family(&family, &Default::default()).unwrap();
-/// let d = exosynth::report::mechanism_device_record(&family, &out);
+/// let d = exosynth::report::mechanism_device_record(&family, &out, Some("gait.csv"));
 /// assert!(d.shared("AF").is_none() && d.shared("DE").is_some());
 /// ```
 pub fn mechanism_device_record(
     family: &MechanismFamily,
     outcome: &MechanismFamilyOutcome,
+    gait_file: Option<&str>,
 ) -> MechanismDeviceRecord {
     let p = &family.problem;
     let t = &p.topology;
@@ -250,7 +243,7 @@ pub fn mechanism_device_record(
         omega_rad_s: p.omega_rad_s,
         direction: outcome.direction,
         thigh_reference: reference,
-        gait: None,
+        gait: gait_file.map(str::to_string),
         path_rms_threshold_mm: family.threshold_mm,
         modes: first
             .map(|s| {
