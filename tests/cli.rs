@@ -1754,9 +1754,9 @@ fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
     );
 }
 
-/// About five minutes on two cores: run with `cargo test --release -- --ignored`.
+/// Both frames folders, 21 family searches of the paper leg: about 90 s on two cores, which the
+/// CI budget holds.
 #[test]
-#[ignore = "regenerates both frames folders: about 4 minutes on 2 cores, beyond the CI budget; run with --ignored"]
 fn shipped_frames_results_are_regenerated_bit_for_bit() {
     for name in ["family-1500-1900", "family-1500-1900-adjustable"] {
         family_regenerates(
