@@ -30,6 +30,8 @@ pub struct PatientOverrides {
     pub gait: Vec<PathBuf>,
     /// `--side`: the leg of gait-lab files.
     pub side: Option<crate::gait::opensim::Side>,
+    /// `--angle-labels`: the C3D angle labels of gait-lab files.
+    pub angle_labels: Option<crate::gait::c3d::AngleLabels>,
     /// `--thigh-reference`.
     pub reference: Option<ThighReference>,
 }
@@ -100,6 +102,12 @@ impl PatientOverrides {
                 Some("--side"),
                 "a side without gait-lab files in --gait",
             ));
+        }
+        if let Some(labels) = &self.angle_labels {
+            // the labels apply to the lab files of --gait, or else of the file's [patient]
+            spec.gait = spec.gait.with_labels(labels.clone()).map_err(|reason| {
+                ProblemError::new("command line", None, Some("--angle-labels"), reason)
+            })?;
         }
         if let Some(r) = self.reference {
             spec.reference = r;
@@ -176,14 +184,7 @@ pub fn cadence(spec: &DynamicsSpec, gait: Option<&GaitSource>) -> Option<f64> {
             .is_ok_and(|bytes| bytes == crate::gait::NORMATIVE_CSV.as_bytes())
             .then_some(NORMATIVE_CADENCE_STRIDES_PER_MIN),
         // the patient's own stride time, from the lab trials' cycles
-        Some(GaitSource::Lab { files, side }) => crate::gait::lab::import_lab(
-            files,
-            *side,
-            crate::gait::opensim::KneeSign::Detect,
-            crate::problem::LAB_SAMPLES,
-        )
-        .ok()
-        .and_then(|lab| {
+        Some(lab @ GaitSource::Lab { .. }) => lab.import().ok().flatten().and_then(|lab| {
             let d = &lab.averaged.strides;
             let mean = d.iter().map(|s| s.duration_s).sum::<f64>() / d.len().max(1) as f64;
             (mean > 0.0).then(|| 60.0 / mean)

@@ -45,10 +45,7 @@ fn mot(style: Style) -> String {
         1.0
     };
     let k = if style.knee_negative { -1.0 } else { 1.0 };
-    let mut s = format!(
-        "walk\nversion=1\nnRows=0\nnColumns=6\ninDegrees={}\nendheader\ntime\tpelvis_tilt\thip_flexion_r\tknee_angle_r\thip_flexion_l\tknee_angle_l\n",
-        if style.radians { "no" } else { "yes" }
-    );
+    let mut s = String::new();
     let (mut t, mut start, mut stride) = (0.0f64, 0.0, 0);
     while stride < durations.len() {
         let p = (t - start) / durations[stride];
@@ -68,7 +65,11 @@ fn mot(style: Style) -> String {
             stride += 1;
         }
     }
-    s
+    format!(
+        "walk\nversion=1\nnRows={}\nnColumns=6\ninDegrees={}\nendheader\ntime\tpelvis_tilt\thip_flexion_r\tknee_angle_r\thip_flexion_l\tknee_angle_l\n{s}",
+        s.lines().count(),
+        if style.radians { "no" } else { "yes" }
+    )
 }
 
 fn exosynth(dir: &Path, args: &[&str]) -> Output {
@@ -225,6 +226,20 @@ fn bad_motion_files_exit_2_naming_file_and_label() {
         (
             "g.mot",
             good.lines().take(60).collect::<Vec<_>>().join("\n"),
+            &[],
+            "truncated",
+        ),
+        (
+            "g2.mot",
+            good.lines()
+                .take(60)
+                .collect::<Vec<_>>()
+                .join("\n")
+                .replacen(
+                    &format!("nRows={}", good.lines().count() - 7),
+                    "nRows=53",
+                    1,
+                ),
             &[],
             "at least 3",
         ),
@@ -755,4 +770,99 @@ fn optimise_takes_the_patient_from_the_command_line_lab_files_included() {
         "{err}"
     );
     assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn opensim_headers_with_extra_keys_and_a_late_start_give_the_same_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let exact = Style {
+        radians: false,
+        knee_negative: false,
+        noise_deg: 0.0,
+    };
+    let good = mot(exact);
+    let (_, plain) = import(dir.path(), &good, "a.mot", &[]);
+    let plain = plain.unwrap();
+    // keys OpenSim 4 writes, and one of a lab's own, are read past
+    let extra = good.replace(
+        "inDegrees=yes\n",
+        "inDegrees=yes\nDataRate=100.000000\nOpenSimVersion=4.4\nlab_operator=someone\n",
+    );
+    let (o, with_keys) = import(dir.path(), &extra, "b.mot", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(with_keys.unwrap().hip_deg, plain.hip_deg);
+    // a trial cut from a longer capture: time starts at 12.5 s
+    let late: String = good
+        .lines()
+        .map(|l| match l.split_once('\t') {
+            Some((t, rest)) if t.parse::<f64>().is_ok() => {
+                format!("{:.4}\t{rest}", t.parse::<f64>().unwrap() + 12.5)
+            }
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let (o, shifted) = import(dir.path(), &late, "c.mot", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let shifted = shifted.unwrap();
+    // the shifted times differ from the plain ones in their last bits (12.51 - 12.5 is not
+    // 0.01), which moves the hip-rise cuts by a small fraction of a sample: 0.03 deg
+    for k in 0..plain.len() {
+        assert!((shifted.hip_deg[k] - plain.hip_deg[k]).abs() < 0.1);
+        assert!((shifted.knee_deg[k] - plain.knee_deg[k]).abs() < 0.1);
+    }
+}
+
+#[test]
+fn opensim_columns_differing_only_in_case_and_a_wrong_row_count_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = mot(Style {
+        radians: false,
+        knee_negative: false,
+        noise_deg: 0.0,
+    });
+    // a second hip column that differs only in case
+    let twice: String = good
+        .lines()
+        .enumerate()
+        .map(|(i, l)| match i {
+            6 => format!("{l}\tHip_Flexion_R"),
+            i if i > 6 => format!("{l}\t0.0"),
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let (o, table) = import(dir.path(), &twice, "twice.mot", &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("twice.mot:7")
+            && err.contains("`hip_flexion_r` and `Hip_Flexion_R` differ only in case"),
+        "{err}"
+    );
+    assert!(table.is_none());
+    // a column in another case alone is found
+    let (o, table) = import(
+        dir.path(),
+        &good.replace("knee_angle_r", "Knee_Angle_R"),
+        "case.mot",
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(table.is_some());
+    // more rows than nRows promises: the header and the table disagree
+    let rows = good.lines().count() - 7;
+    let (o, table) = import(
+        dir.path(),
+        &good.replace(&format!("nRows={rows}"), &format!("nRows={}", rows - 5)),
+        "rows.mot",
+        &[],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("rows.mot:3") && err.contains("nRows") && err.contains("disagree"),
+        "{err}"
+    );
+    assert!(table.is_none());
 }

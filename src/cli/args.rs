@@ -330,10 +330,13 @@ pub(super) enum GaitCommand {
     /// Import a patient's gait-lab files into one gait table: C3D trials (Vicon Nexus,
     /// Plug-in Gait) and OpenSim motion files (.mot, .sto); the cycles of all files are pooled.
     ///
-    /// C3D: the side's HipAngles, KneeAngles and PelvisAngles (first component), cycles cut
-    /// at its "Foot Strike" events; the joint centres FEP, FEO and TIO give the thigh and
+    /// C3D: the side's HipAngles, KneeAngles and PelvisAngles (first component; other names
+    /// by --angle-labels), cycles cut at its "Foot Strike" events (from the EVENT parameter
+    /// group, else the header's slots); the joint centres FEP, FEO and TIO give the thigh and
     /// shank (median over frames), written with PROCESSING:Height (and Bodymass) to
-    /// MEAN.patient.toml. OpenSim: time, hip_flexion_<side> and knee_angle_<side> (and
+    /// MEAN.patient.toml. Refused (exit 2): foot strikes that are not gait cycles (fewer
+    /// than two, repeated, a stride outside 0.5-5 s); a stride whose hip or knee has a gap
+    /// over 5 % of it is dropped, and none left is refused. See docs/gait-lab.md. OpenSim: time, hip_flexion_<side> and knee_angle_<side> (and
     /// pelvis_tilt, counted posterior-positive by OpenSim, which becomes the anterior
     /// pelvic_tilt_deg); inDegrees=yes|no gives the unit; the knee's sign differs between
     /// models (gait2392 flexion negative, Rajagopal positive) and is found from the data
@@ -353,6 +356,12 @@ pub(super) enum GaitCommand {
         /// How the file counts knee flexion.
         #[arg(long, value_enum, default_value = "detect")]
         knee_sign: KneeSignArg,
+        /// The C3D point labels of the hip, knee and (optionally) pelvis angles, `{S}` for
+        /// the side's L or R: for model outputs named otherwise than Plug-in Gait's
+        /// {S}HipAngles, {S}KneeAngles, {S}PelvisAngles, e.g. '{S}HipAnglesV,{S}KneeAnglesV,{S}PelvisAnglesV'.
+        /// Given two, no pelvis is read; given three, the pelvis must be there.
+        #[arg(long, value_name = "HIP,KNEE[,PELVIS]", value_parser = angle_labels)]
+        angle_labels: Option<exosynth::gait::c3d::AngleLabels>,
         /// Samples per cycle in the table (phases k/N, 0 to (N-1)/N).
         #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(8..=10_000))]
         samples: u32,
@@ -399,6 +408,10 @@ pub(super) struct PatientArgs {
     /// The leg of the --gait lab files.
     #[arg(long, value_enum)]
     side: Option<SideArg>,
+    /// The C3D point labels of the --gait lab files' angles, `{S}` for L or R (as `gait
+    /// import --angle-labels`).
+    #[arg(long, value_name = "HIP,KNEE[,PELVIS]", value_parser = angle_labels)]
+    angle_labels: Option<exosynth::gait::c3d::AngleLabels>,
     /// What the table's hip flexion is measured against; "vertical" subtracts the table's
     /// pelvic tilt.
     #[arg(long, value_enum)]
@@ -422,12 +435,18 @@ impl PatientArgs {
                 SideArg::Left => exosynth::gait::opensim::Side::Left,
                 SideArg::Right => exosynth::gait::opensim::Side::Right,
             }),
+            angle_labels: self.angle_labels.clone(),
             reference: self.thigh_reference.map(|r| match r {
                 Reference::Pelvis => ThighReference::Pelvis,
                 Reference::Vertical => ThighReference::Vertical,
             }),
         }
     }
+}
+
+/// Parses `--angle-labels`.
+fn angle_labels(s: &str) -> Result<exosynth::gait::c3d::AngleLabels, String> {
+    exosynth::gait::c3d::AngleLabels::parse(s)
 }
 
 /// Parses `--shard i/n` (1 <= i <= n).

@@ -44,16 +44,18 @@ fn write_averaged(
     let plot = output.with_extension("svg");
     write_atomic(output, csv.as_bytes())?;
     write_atomic(&plot, svg.as_bytes())?;
-    for (start, d) in &avg.dropped {
+    for d in &avg.dropped {
         say!(
-            "dropped the cycle from {start:.3} s: {d:.3} s long, more than 30 % from the median {:.3} s",
-            avg.median_s
+            "dropped the cycle from {:.3} s ({:.3} s): {}",
+            d.start_s,
+            d.duration_s,
+            d.reason
         );
     }
     say!(
         "averaged {} strides ({} dropped) into {} and {}",
         avg.strides.len(),
-        avg.rejected,
+        avg.dropped.len(),
         output.display(),
         plot.display()
     );
@@ -67,6 +69,7 @@ pub(super) fn gait_import(
     output: &Path,
     side: args::SideArg,
     knee_sign: args::KneeSignArg,
+    labels: Option<exosynth::gait::c3d::AngleLabels>,
     samples: usize,
 ) -> Result<(), Error> {
     use exosynth::gait::opensim::{KneeSign, Side};
@@ -90,15 +93,25 @@ pub(super) fn gait_import(
             .into());
         }
     }
-    let lab = exosynth::gait::lab::import_lab(files, side, knee, samples)?;
+    let options = exosynth::gait::lab::LabOptions {
+        side,
+        knee,
+        labels: labels.clone().unwrap_or_default(),
+        samples,
+    };
+    let lab = exosynth::gait::lab::import_lab(files, &options)?;
     for n in &lab.notes {
         say!("{n}");
     }
     let names: Vec<String> = files.iter().map(|f| file_name(f)).collect();
     let command = format!(
-        "exosynth gait import {} -o {} --side {side_name} --knee-sign {knee_name} --samples {samples}",
+        "exosynth gait import {} -o {} --side {side_name} --knee-sign {knee_name}{} --samples {samples}",
         names.join(" "),
-        file_name(output)
+        file_name(output),
+        labels.map_or(String::new(), |l| format!(
+            " --angle-labels '{}'",
+            l.template()
+        ))
     );
     // the provenance hashes every input file, in order
     let mut source = Vec::new();

@@ -67,6 +67,8 @@ enum Done {
 
 /// Parses the command line, runs the command, and maps the outcome to the README's exit code.
 pub fn main() -> ExitCode {
+    // a panic of the C3D reader is caught and reported as the file's refusal, not printed
+    exosynth::gait::c3d::quiet_reader_panics();
     let cli = Cli::parse();
     match run(cli.command) {
         Ok(Done::All) => ExitCode::SUCCESS,
@@ -130,10 +132,18 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
                     output,
                     side,
                     knee_sign,
+                    angle_labels,
                     samples,
                 },
-        }) => gait::gait_import(&files, &output, side, knee_sign, samples as usize)
-            .map(|()| Done::All),
+        }) => gait::gait_import(
+            &files,
+            &output,
+            side,
+            knee_sign,
+            angle_labels,
+            samples as usize,
+        )
+        .map(|()| Done::All),
         Some(Command::Family {
             file,
             evaluations,
@@ -260,6 +270,9 @@ pub(super) fn patient_flags(overrides: &PatientOverrides) -> String {
             "right"
         };
         command.push_str(&format!(" --side {side}"));
+    }
+    if let Some(labels) = &overrides.angle_labels {
+        command.push_str(&format!(" --angle-labels '{}'", labels.template()));
     }
     if let Some(r) = overrides.reference {
         let r = if r == ThighReference::Vertical {

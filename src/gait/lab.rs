@@ -4,9 +4,12 @@
 //! cycle is the table. A lab trial holds 1-3 strides, so several trials of one patient are
 //! given together.
 
-use super::c3d::read_c3d;
+use super::c3d::parameters::EventSource;
+use super::c3d::{AngleLabels, read_c3d};
 use super::opensim::{KneeSign, Side, read_motion};
-use super::recording::{AveragedGait, Stride, cycles, hip_cuts, pool};
+use super::recording::{
+    AveragedGait, CycleOrigin, Dropped, Recording, STRIDE_RANGE_S, Stride, cycles, hip_cuts, pool,
+};
 use crate::input::ProblemError;
 use std::path::{Path, PathBuf};
 
@@ -43,26 +46,150 @@ pub struct LabImport {
     pub height_mm: Option<f64>,
 }
 
-/// Imports and pools `files` of one patient's `side`. Every file is read and checked before
-/// the pool is averaged; any bad file is refused naming it.
+/// How lab files are read: the side, the knee's sign in OpenSim files, the C3D angle
+/// labels, and the phases per cycle of the table.
 ///
-/// ```no_run
-/// use exosynth::gait::{lab::import_lab, opensim::{KneeSign, Side}};
-/// let lab = import_lab(&["t1.c3d".into(), "t2.c3d".into()], Side::Left, KneeSign::Detect, 50).unwrap();
-/// println!("{} strides", lab.averaged.strides.len());
 /// ```
-pub fn import_lab(
-    files: &[PathBuf],
-    side: Side,
-    knee: KneeSign,
-    samples: usize,
-) -> Result<LabImport, ProblemError> {
-    let side_name = match side {
+/// use exosynth::gait::lab::LabOptions;
+/// use exosynth::gait::opensim::Side;
+/// let o = LabOptions::new(Side::Left);
+/// assert_eq!(o.samples, 50);
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LabOptions {
+    /// Which leg.
+    pub side: Side,
+    /// How OpenSim files count knee flexion.
+    pub knee: KneeSign,
+    /// The C3D point labels of the angles.
+    pub labels: AngleLabels,
+    /// Phases per cycle of the imported table.
+    pub samples: usize,
+}
+
+impl LabOptions {
+    /// `side`, with the knee's sign found from the data, the default Plug-in Gait labels and
+    /// 50 phases.
+    ///
+    /// ```
+    /// use exosynth::gait::lab::LabOptions;
+    /// use exosynth::gait::opensim::{KneeSign, Side};
+    /// assert_eq!(LabOptions::new(Side::Right).knee, KneeSign::Detect);
+    /// ```
+    pub fn new(side: Side) -> Self {
+        LabOptions {
+            side,
+            knee: KneeSign::Detect,
+            labels: AngleLabels::default(),
+            samples: 50,
+        }
+    }
+}
+
+/// The side's name, as events' contexts and messages give it.
+fn side_name(side: Side) -> &'static str {
+    match side {
         Side::Left => "left",
         Side::Right => "right",
+    }
+}
+
+/// Checks a trial's foot strikes (in time order) cut gait cycles: at least two, no two at
+/// the same time, each stride within [`STRIDE_RANGE_S`]. The refusal names the file, the
+/// side and the event times.
+fn check_strikes(file: &Path, side: Side, strikes: &[f64]) -> Result<(), ProblemError> {
+    let side = side_name(side);
+    let times = || {
+        strikes
+            .iter()
+            .map(|t| format!("{t:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
+    let refuse = |reason: String| {
+        Err(ProblemError::new(
+            file,
+            None,
+            Some("EVENT"),
+            format!(
+                "the {side} foot strikes ({} s) {reason}: not a gait cycle",
+                times()
+            ),
+        ))
+    };
+    if strikes.len() < 2 {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("EVENT"),
+            format!(
+                "the {side} side has {} \"Foot Strike\" event{}{}: a cycle needs two",
+                strikes.len(),
+                if strikes.len() == 1 { "" } else { "s" },
+                if strikes.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (at {} s)", times())
+                }
+            ),
+        ));
+    }
+    if let Some(t) = strikes.iter().find(|t| !t.is_finite()) {
+        return refuse(format!("hold a time that is not a number ({t})"));
+    }
+    let (lo, hi) = STRIDE_RANGE_S;
+    for w in strikes.windows(2) {
+        let d = w[1] - w[0];
+        if d <= 0.0 {
+            return refuse(format!(
+                "do not increase: two at {:.3} s, a stride of {d:.3} s",
+                w[0]
+            ));
+        }
+        if !(lo..=hi).contains(&d) {
+            return refuse(format!(
+                "give a stride of {d:.3} s from {:.3} s, outside the {lo}-{hi} s of a stride of walking",
+                w[0]
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// How many samples of each angle a recording misses, for the refusal when no stride is
+/// left.
+fn missing_counts(name: &str, rec: &Recording) -> String {
+    let n = rec.time_s.len();
+    let count = |v: &[f64]| v.iter().filter(|x| !x.is_finite()).count();
+    format!(
+        "in {name}, {} misses {} of {n} frames and {} {} of {n}",
+        rec.names.hip,
+        count(&rec.hip_deg),
+        rec.names.knee,
+        count(&rec.knee_deg)
+    )
+}
+
+/// Imports and pools `files` of one patient as `options` say. Every file is read and checked
+/// before the pool is averaged; any bad file is refused naming it, and so are: foot strikes
+/// that do not cut gait cycles (see `check_strikes`), files with events pooled with files
+/// without (their cycles start at different phases), and no stride left once strides with
+/// gaps too long to bridge are dropped (naming each angle and how many frames it misses).
+///
+/// ```no_run
+/// use exosynth::gait::{lab::{import_lab, LabOptions}, opensim::Side};
+/// let lab = import_lab(&["t1.c3d".into(), "t2.c3d".into()], &LabOptions::new(Side::Left)).unwrap();
+/// println!("{} strides", lab.averaged.strides.len());
+/// ```
+pub fn import_lab(files: &[PathBuf], options: &LabOptions) -> Result<LabImport, ProblemError> {
+    let side = options.side;
+    let side_name = side_name(side);
+    let samples = options.samples;
     let mut all: Vec<Stride> = Vec::new();
+    let mut dropped: Vec<Dropped> = Vec::new();
     let mut notes = Vec::new();
+    let mut missing = Vec::new();
+    let mut origins: Vec<(CycleOrigin, String)> = Vec::new();
     let (mut thighs, mut shanks) = (Vec::new(), Vec::new());
     let (mut mass_kg, mut height_mm) = (None, None);
     for file in files {
@@ -73,13 +200,23 @@ pub fn import_lab(
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
         let (recording, strikes) = if c3d {
-            let t = read_c3d(file, &bytes, side)?;
+            let t = read_c3d(file, &bytes, side, &options.labels)?;
             if let (Some(a), Some(b)) = (t.thigh_mm, t.shank_mm) {
                 thighs.push(a);
                 shanks.push(b);
             }
             mass_kg = mass_kg.or(t.mass_kg);
             height_mm = height_mm.or(t.height_mm);
+            notes.extend(t.notes.iter().map(|n| format!("{name}: {n}")));
+            if t.foot_strikes.is_some() {
+                notes.push(format!(
+                    "{name}: events read from {}",
+                    match t.events_from {
+                        EventSource::Parameters => "the EVENT parameter group",
+                        _ => "the header's event slots (the EVENT group has no TIMES)",
+                    }
+                ));
+            }
             (t.recording, t.foot_strikes)
         } else if is_lab_file(file) {
             let text = String::from_utf8(bytes).map_err(|_| {
@@ -90,7 +227,7 @@ pub fn import_lab(
                     "not a text file (an OpenSim motion file is text)",
                 )
             })?;
-            let m = read_motion(file, &text, side, knee)?;
+            let m = read_motion(file, &text, side, options.knee)?;
             notes.extend(m.notes.iter().map(|n| format!("{name}: {n}")));
             (m.recording, None)
         } else {
@@ -101,43 +238,79 @@ pub fn import_lab(
                 "not a gait-lab file: C3D (.c3d) and OpenSim (.mot, .sto) files are read",
             ));
         };
-        let cuts = match strikes {
-            Some(s) if s.len() >= 2 => {
-                notes.push(format!(
-                    "{name}: cycles cut at the {side_name} foot strikes ({} events)",
-                    s.len()
-                ));
-                s
-            }
+        let (cuts, origin) = match strikes {
             Some(s) => {
-                return Err(ProblemError::new(
-                    file,
-                    None,
-                    Some("EVENT"),
-                    format!(
-                        "the {side_name} side has {} \"Foot Strike\" event{}: a cycle needs two",
-                        s.len(),
-                        if s.len() == 1 { "" } else { "s" }
-                    ),
+                check_strikes(file, side, &s)?;
+                notes.push(format!(
+                    "{name}: cycles cut at the {side_name} foot strikes ({} events: {} s)",
+                    s.len(),
+                    s.iter()
+                        .map(|t| format!("{t:.3}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ));
+                (s, CycleOrigin::FootStrike)
             }
             None => {
                 notes.push(format!(
                     "{name}: no gait events: cycles cut where the hip rises through its mean (as `gait average` does)"
                 ));
-                hip_cuts(&recording)?
+                (hip_cuts(&recording)?, CycleOrigin::HipRise)
             }
         };
-        let found = cycles(&recording, &cuts, samples);
+        if let Some((other, other_name)) = origins.iter().find(|(o, _)| *o != origin) {
+            let with = |o: &CycleOrigin| match o {
+                CycleOrigin::FootStrike => "has gait events",
+                CycleOrigin::HipRise => "has none",
+            };
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("EVENT"),
+                format!(
+                    "{other_name} {} and this file {}: their cycles start at different phases and cannot be pooled",
+                    with(other),
+                    with(&origin)
+                ),
+            ));
+        }
+        origins.push((origin, name.clone()));
+        let (found, lost) = cycles(&recording, &cuts, samples);
         notes.push(format!(
-            "{name}: {} cycle{}",
+            "{name}: {} cycle{}{}",
             found.len(),
-            if found.len() == 1 { "" } else { "s" }
+            if found.len() == 1 { "" } else { "s" },
+            if lost.is_empty() {
+                String::new()
+            } else {
+                format!(", {} dropped", lost.len())
+            }
         ));
+        missing.push(missing_counts(&name, &recording));
         all.extend(found);
+        // the reason names the file, as several files are pooled
+        dropped.extend(lost.into_iter().map(|d| Dropped {
+            reason: format!("{name}: {}", d.reason),
+            ..d
+        }));
+    }
+    if all.is_empty() && !dropped.is_empty() {
+        let source = files.first().cloned().unwrap_or_default();
+        return Err(ProblemError::new(
+            &source,
+            None,
+            None,
+            format!(
+                "no complete {side_name} stride: all {} were dropped (the first: {}); {}",
+                dropped.len(),
+                dropped[0].reason,
+                missing.join("; ")
+            ),
+        ));
     }
     let source = files.first().cloned().unwrap_or_default();
-    let averaged = pool(&source, all, samples, 1)?;
+    let origin = origins.first().map_or(CycleOrigin::FootStrike, |(o, _)| *o);
+    let averaged = pool(&source, all, dropped, samples, 1, origin)?;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(LabImport {
         averaged,

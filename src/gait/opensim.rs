@@ -95,7 +95,20 @@ pub fn read_motion(
         })?;
     let mut notes = Vec::new();
     let mut degrees = None;
+    let mut n_rows: Option<(usize, usize)> = None;
     for (i, l) in lines[..end].iter().enumerate() {
+        if let Some((k, v)) = l.split_once('=')
+            && k.trim().eq_ignore_ascii_case("nrows")
+        {
+            let n = v.trim().parse::<usize>().map_err(|_| {
+                err(
+                    Some(i + 1),
+                    Some("nRows"),
+                    format!("is a whole number of rows, got {:?}", v.trim()),
+                )
+            })?;
+            n_rows = Some((n, i + 1));
+        }
         if let Some((k, v)) = l.split_once('=')
             && k.trim().eq_ignore_ascii_case("indegrees")
         {
@@ -135,8 +148,26 @@ pub fn read_motion(
         return Err(err(None, None, "no table after `endheader`".into()));
     };
     let names: Vec<&str> = names.split('\t').map(str::trim).collect();
+    // columns are found in any case; two that differ only in case are ambiguous
+    let find_any = |name: &str| -> Result<Option<usize>, ProblemError> {
+        let hits: Vec<usize> = (0..names.len())
+            .filter(|&i| names[i].eq_ignore_ascii_case(name))
+            .collect();
+        match hits.as_slice() {
+            [] => Ok(None),
+            [one] => Ok(Some(*one)),
+            [a, b, ..] => Err(err(
+                Some(header_line),
+                Some(name),
+                format!(
+                    "ambiguous: columns `{}` and `{}` differ only in case",
+                    names[*a], names[*b]
+                ),
+            )),
+        }
+    };
     let find = |name: &str| -> Result<usize, ProblemError> {
-        names.iter().position(|n| *n == name).ok_or_else(|| {
+        find_any(name)?.ok_or_else(|| {
             err(
                 Some(header_line),
                 Some(name),
@@ -148,7 +179,7 @@ pub fn read_motion(
     let hip_name = format!("hip_flexion{}", side.suffix());
     let knee_name = format!("knee_angle{}", side.suffix());
     let (h_col, k_col) = (find(&hip_name)?, find(&knee_name)?);
-    let p_col = names.iter().position(|n| *n == "pelvis_tilt");
+    let p_col = find_any("pelvis_tilt")?;
     let scale = if degrees {
         1.0
     } else {
@@ -183,6 +214,23 @@ pub fn read_motion(
             // OpenSim's pelvis_tilt is positive backwards; gait tables hold anterior tilt
             tilt.push(-value(p, "pelvis_tilt")? * scale);
         }
+    }
+    if let Some((n, line)) = n_rows
+        && n != time.len()
+    {
+        return Err(err(
+            Some(line),
+            Some("nRows"),
+            format!(
+                "the header promises {n} rows, the table holds {}: {}",
+                time.len(),
+                if time.len() < n {
+                    "truncated"
+                } else {
+                    "the header and the table disagree"
+                }
+            ),
+        ));
     }
     for (name, v) in [(&hip_name, &hip), (&knee_name, &knee)] {
         if !v.iter().any(|x| x.is_finite()) {
@@ -232,6 +280,11 @@ pub fn read_motion(
             hip_deg: hip,
             knee_deg: knee,
             pelvic_tilt_deg,
+            names: super::recording::ChannelNames {
+                hip: names[h_col].to_string(),
+                knee: names[k_col].to_string(),
+                pelvis: "pelvis_tilt".into(),
+            },
         },
         notes,
     })

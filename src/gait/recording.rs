@@ -30,6 +30,85 @@ pub struct Recording {
     pub knee_deg: Vec<f64>,
     /// Anterior pelvic tilt, deg, where the source has it (NaN where missing).
     pub pelvic_tilt_deg: Option<Vec<f64>>,
+    /// What the source calls each channel, for messages.
+    pub names: ChannelNames,
+}
+
+/// What a recording's source calls its channels (a CSV's columns, a C3D file's point labels,
+/// an OpenSim file's coordinates), so that a message names the angle as the file does.
+///
+/// ```
+/// use exosynth::gait::recording::ChannelNames;
+/// assert_eq!(ChannelNames::default().knee, "knee_deg");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelNames {
+    /// The hip flexion's name.
+    pub hip: String,
+    /// The knee flexion's.
+    pub knee: String,
+    /// The pelvic tilt's.
+    pub pelvis: String,
+}
+
+impl Default for ChannelNames {
+    fn default() -> Self {
+        ChannelNames {
+            hip: "hip_deg".into(),
+            knee: "knee_deg".into(),
+            pelvis: "pelvic_tilt_deg".into(),
+        }
+    }
+}
+
+/// The stride durations accepted as a gait cycle, s: from 0.5 s (a cadence of 240 steps a
+/// minute, beyond race walking's some 200) to 5 s (12 strides a minute, slower than the
+/// slowest pathological gait the literature reports, some 20-30 steps a minute). A cut
+/// outside it is not a stride of walking: two events missed, or a pause.
+pub const STRIDE_RANGE_S: (f64, f64) = (0.5, 5.0);
+
+/// The longest gap in an angle that a stride may hold, as a share of the stride: a gap is
+/// bridged linearly, whose error is at most g^2/8 times the angle's second derivative; the
+/// knee's sharpest bend in the normative cycle is about 6,500 deg per stride^2, so a gap of
+/// 5 % errs by at most 2 deg. A stride with a longer gap is dropped, not filled.
+pub const MAX_GAP_FRACTION: f64 = 0.05;
+
+/// Where a mean cycle's phase 0 is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CycleOrigin {
+    /// Where the hip, smoothed, rises through its mean flexion (mid-swing): a recording
+    /// without gait events.
+    HipRise,
+    /// The side's foot strike, from a gait lab's events.
+    FootStrike,
+}
+
+impl CycleOrigin {
+    /// A sentence for the table's comment.
+    ///
+    /// ```
+    /// use exosynth::gait::recording::CycleOrigin;
+    /// assert!(CycleOrigin::FootStrike.describe().contains("foot strike"));
+    /// ```
+    pub fn describe(self) -> &'static str {
+        match self {
+            CycleOrigin::HipRise => {
+                "phase 0 % is where the hip rises through its mean flexion (mid-swing)"
+            }
+            CycleOrigin::FootStrike => "phase 0 % is the foot strike (the gait lab's events)",
+        }
+    }
+}
+
+/// A stride found but left out of the mean, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dropped {
+    /// When it starts, s.
+    pub start_s: f64,
+    /// How long it lasts, s.
+    pub duration_s: f64,
+    /// Why it was left out.
+    pub reason: String,
 }
 
 impl Recording {
@@ -118,6 +197,11 @@ impl Recording {
             hip_deg,
             knee_deg,
             pelvic_tilt_deg: None,
+            names: ChannelNames {
+                hip: headers[h_col].clone(),
+                knee: headers[k_col].clone(),
+                pelvis: "pelvic_tilt_deg".into(),
+            },
         })
     }
 }
@@ -161,13 +245,13 @@ pub struct AveragedGait {
     pub table: GaitTable,
     /// Every stride that went into it.
     pub strides: Vec<Stride>,
-    /// Strides found but left out because their duration was far from the median (from a
-    /// long gap in the data, say).
-    pub rejected: usize,
-    /// Those strides: start and duration, s.
-    pub dropped: Vec<(f64, f64)>,
+    /// Strides found but left out (a gap too long to bridge, a duration far from the
+    /// median), with the reason.
+    pub dropped: Vec<Dropped>,
     /// The median stride duration, s.
     pub median_s: f64,
+    /// Where the cycle's phase 0 is.
+    pub origin: CycleOrigin,
 }
 
 /// Fills missing samples by linear interpolation in time (the nearest value at the ends).
@@ -245,7 +329,7 @@ fn period_samples(x: &[f64]) -> Option<usize> {
 /// assert!(average(&rec, 50).unwrap_err().to_string().contains("r.csv"));
 /// ```
 pub fn average(rec: &Recording, samples: usize) -> Result<AveragedGait, ProblemError> {
-    average_between(rec, &hip_cuts(rec)?, samples, 3)
+    average_between(rec, &hip_cuts(rec)?, samples, 3, CycleOrigin::HipRise)
 }
 
 /// Where a recording's cycles are cut when it has no gait events: each time the hip,
@@ -315,71 +399,174 @@ pub fn hip_cuts(rec: &Recording) -> Result<Vec<f64>, ProblemError> {
 }
 
 /// Averages the cycles between consecutive cut times (s) -- the hip's rises through its mean,
-/// or a gait lab's foot strikes -- into a mean cycle sampled at `samples` phases; cycles more
-/// than 30 % off the median duration are left out. Refuses, naming the file, fewer than
-/// `min_cycles` cycles.
+/// or a gait lab's foot strikes, as `origin` says -- into a mean cycle sampled at `samples`
+/// phases; strides with a gap longer than [`MAX_GAP_FRACTION`] of them, outside
+/// [`STRIDE_RANGE_S`], or more than 30 % off the median duration are left out. Refuses,
+/// naming the file, fewer than `min_cycles` cycles.
 ///
 /// ```
-/// use exosynth::gait::recording::{average_between, Recording};
+/// use exosynth::gait::recording::{average_between, CycleOrigin, Recording};
 /// let mut text = String::from("time_s,hip_deg,knee_deg\n");
 /// for i in 0..300 {
 ///     let t = i as f64 * 0.01;
 ///     text += &format!("{t},{},{}\n", (std::f64::consts::TAU * t).sin(), 1.0);
 /// }
 /// let rec = Recording::parse("r.csv", &text).unwrap();
-/// let one = average_between(&rec, &[0.5, 1.5], 20, 1).unwrap();
+/// let one = average_between(&rec, &[0.5, 1.5], 20, 1, CycleOrigin::FootStrike).unwrap();
 /// assert_eq!(one.strides.len(), 1);
-/// assert!(average_between(&rec, &[0.5, 1.5], 20, 2).is_err());
+/// assert!(average_between(&rec, &[0.5, 1.5], 20, 2, CycleOrigin::FootStrike).is_err());
 /// ```
 pub fn average_between(
     rec: &Recording,
     cuts: &[f64],
     samples: usize,
     min_cycles: usize,
+    origin: CycleOrigin,
 ) -> Result<AveragedGait, ProblemError> {
-    pool(&rec.source, cycles(rec, cuts, samples), samples, min_cycles)
+    let (strides, dropped) = cycles(rec, cuts, samples);
+    pool(&rec.source, strides, dropped, samples, min_cycles, origin)
 }
 
-/// Every cycle between consecutive cut times, resampled at `samples` phases (none dropped).
-pub fn cycles(rec: &Recording, cuts: &[f64], samples: usize) -> Vec<Stride> {
+/// The missing runs of a channel: for each, the times of the valid samples either side
+/// (infinite where there is none), and the times of its first and last missing sample.
+fn missing_runs(time: &[f64], v: &[f64]) -> Vec<(f64, f64, f64, f64, usize)> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < v.len() {
+        if v[i].is_finite() {
+            i += 1;
+            continue;
+        }
+        let first = i;
+        while i < v.len() && !v[i].is_finite() {
+            i += 1;
+        }
+        let before = first.checked_sub(1).map_or(f64::NEG_INFINITY, |b| time[b]);
+        let after = time.get(i).copied().unwrap_or(f64::INFINITY);
+        runs.push((before, after, time[first], time[i - 1], i - first));
+    }
+    runs
+}
+
+/// The longest gap of a channel that a stride over `[a, b]` would bridge: its span (s,
+/// between the valid samples either side), where it starts, and how many samples it misses.
+fn longest_gap(runs: &[(f64, f64, f64, f64, usize)], a: f64, b: f64) -> Option<(f64, f64, usize)> {
+    runs.iter()
+        .filter(|r| r.2 <= b && r.3 >= a)
+        .map(|r| (r.1 - r.0, r.2, r.4))
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+}
+
+/// Every cycle between consecutive cut times, resampled at `samples` phases, and those left
+/// out: a stride whose hip or knee has a gap longer than [`MAX_GAP_FRACTION`] of it, or
+/// whose duration is outside [`STRIDE_RANGE_S`]. A pelvic tilt with such a gap is left off
+/// that stride (the mean then has none).
+///
+/// ```
+/// use exosynth::gait::recording::{cycles, Recording};
+/// let mut text = String::from("time_s,hip_deg,knee_deg\n");
+/// for i in 0..300 {
+///     let t = i as f64 * 0.01;
+///     // the knee is missing from 1.2 to 1.4 s: a 0.21 s gap in the second stride
+///     let knee = if (1.2..1.4).contains(&t) { String::new() } else { "1".into() };
+///     text += &format!("{t},{},{knee}\n", (std::f64::consts::TAU * t).sin());
+/// }
+/// let rec = Recording::parse("r.csv", &text).unwrap();
+/// let (kept, dropped) = cycles(&rec, &[0.0, 1.0, 2.0], 20);
+/// assert_eq!((kept.len(), dropped.len()), (1, 1));
+/// assert!(dropped[0].reason.contains("knee_deg"));
+/// ```
+pub fn cycles(rec: &Recording, cuts: &[f64], samples: usize) -> (Vec<Stride>, Vec<Dropped>) {
     let time = &rec.time_s;
     let hip = fill_missing(time, &rec.hip_deg);
     let knee = fill_missing(time, &rec.knee_deg);
     let tilt = rec.pelvic_tilt_deg.as_ref().map(|v| fill_missing(time, v));
-    cuts.windows(2)
-        .map(|w| {
-            let duration = w[1] - w[0];
-            let at = |v: &[f64]| -> Vec<f64> {
-                (0..samples)
-                    .map(|k| interp(time, v, w[0] + duration * k as f64 / samples as f64))
-                    .collect()
+    let hip_runs = missing_runs(time, &rec.hip_deg);
+    let knee_runs = missing_runs(time, &rec.knee_deg);
+    let tilt_runs = rec.pelvic_tilt_deg.as_ref().map(|v| missing_runs(time, v));
+    let (lo, hi) = STRIDE_RANGE_S;
+    let (mut kept, mut dropped) = (Vec::new(), Vec::new());
+    for w in cuts.windows(2) {
+        let duration = w[1] - w[0];
+        let limit = MAX_GAP_FRACTION * duration;
+        let drop = |reason: String| Dropped {
+            start_s: w[0],
+            duration_s: duration,
+            reason,
+        };
+        if !(lo..=hi).contains(&duration) {
+            dropped.push(drop(format!(
+                "lasts {duration:.3} s, outside the {lo}-{hi} s of a stride of walking"
+            )));
+            continue;
+        }
+        let gap = [(&rec.names.hip, &hip_runs), (&rec.names.knee, &knee_runs)]
+            .into_iter()
+            .filter_map(|(name, runs)| longest_gap(runs, w[0], w[1]).map(|g| (name, g)))
+            .find(|(_, g)| g.0 > limit);
+        if let Some((name, (span, at, missing))) = gap {
+            let span = if span.is_finite() {
+                format!("{span:.3} s")
+            } else {
+                "to the end of the recording".into()
             };
-            Stride {
-                start_s: w[0],
-                duration_s: duration,
-                hip_deg: at(&hip),
-                knee_deg: at(&knee),
-                pelvic_tilt_deg: tilt.as_ref().map(|v| at(v)),
-            }
-        })
-        .collect()
+            dropped.push(drop(format!(
+                "{name} has a gap of {span} from {at:.3} s ({missing} samples missing): longer than the {limit:.3} s (5 % of the stride) that can be bridged"
+            )));
+            continue;
+        }
+        let at = |v: &[f64]| -> Vec<f64> {
+            (0..samples)
+                .map(|k| interp(time, v, w[0] + duration * k as f64 / samples as f64))
+                .collect()
+        };
+        let tilt_ok = tilt_runs
+            .as_ref()
+            .is_some_and(|r| longest_gap(r, w[0], w[1]).is_none_or(|g| g.0 <= limit));
+        kept.push(Stride {
+            start_s: w[0],
+            duration_s: duration,
+            hip_deg: at(&hip),
+            knee_deg: at(&knee),
+            pelvic_tilt_deg: tilt.as_ref().filter(|_| tilt_ok).map(|v| at(v)),
+        });
+    }
+    (kept, dropped)
 }
 
 /// The mean cycle of strides (from one recording or pooled from several), those more than
-/// 30 % off the median duration left out; `source` names the table and the refusal of fewer
-/// than `min_cycles` strides. The pelvic tilt is averaged where every stride has it.
+/// 30 % off the median duration left out and added to `dropped`; `source` names the table
+/// and the refusal of fewer than `min_cycles` strides. The pelvic tilt is averaged where
+/// every stride has it.
+///
+/// ```
+/// use exosynth::gait::recording::{pool, CycleOrigin};
+/// let e = pool("t.c3d".as_ref(), vec![], vec![], 50, 1, CycleOrigin::FootStrike).unwrap_err();
+/// assert!(e.to_string().contains("found 0 whole gait cycles"));
+/// ```
 pub fn pool(
     source: &Path,
     all: Vec<Stride>,
+    mut dropped: Vec<Dropped>,
     samples: usize,
     min_cycles: usize,
+    origin: CycleOrigin,
 ) -> Result<AveragedGait, ProblemError> {
     let err = |reason: String| ProblemError::new(source, None, None, reason);
     let found = all.len();
     let need = min_cycles.max(1);
     if found < need {
+        let why = match dropped.first() {
+            Some(d) => format!(
+                " ({} left out; the first, from {:.3} s: {})",
+                dropped.len(),
+                d.start_s,
+                d.reason
+            ),
+            None => String::new(),
+        };
         return Err(err(format!(
-            "found {found} whole gait cycle{} in the recording; at least {need} {} needed",
+            "found {found} whole gait cycle{} in the recording{why}; at least {need} {} needed",
             if found == 1 { "" } else { "s" },
             if need > 1 { "are" } else { "is" }
         )));
@@ -388,11 +575,14 @@ pub fn pool(
     durations.sort_by(f64::total_cmp);
     let median = durations[found / 2];
     let regular = |s: &Stride| (0.7 * median..=1.3 * median).contains(&s.duration_s);
-    let dropped = all
-        .iter()
-        .filter(|s| !regular(s))
-        .map(|s| (s.start_s, s.duration_s))
-        .collect();
+    dropped.extend(all.iter().filter(|s| !regular(s)).map(|s| Dropped {
+        start_s: s.start_s,
+        duration_s: s.duration_s,
+        reason: format!(
+            "{:.3} s long, more than 30 % from the median {median:.3} s",
+            s.duration_s
+        ),
+    }));
     let strides: Vec<Stride> = all.into_iter().filter(|s| regular(s)).collect();
     if strides.len() < need {
         return Err(err(format!(
@@ -441,9 +631,9 @@ pub fn pool(
     };
     Ok(AveragedGait {
         table,
-        rejected: found - strides.len(),
         strides,
         dropped,
         median_s: median,
+        origin,
     })
 }

@@ -44,20 +44,22 @@ struct RawGrid {
 }
 
 /// Reads a patient list: `id,height_mm` or `id,thigh_mm,shank_mm`, optionally `gait_file`
-/// (relative to the list). Refuses a malformed row, a duplicate id, an impossible size or a
-/// missing gait file, naming the row.
+/// (relative to the list; lab trials separated by ';'), `side` and `angle_labels` (as
+/// `[patient]`'s). Refuses a malformed row, a duplicate id, an impossible size or a missing
+/// gait file, naming the row.
 fn read_patients(file: &Path) -> Result<Vec<SweepPatient>, ProblemError> {
     let text = read_text(file)?;
     let (mut reader, headers) = crate::gait::csv_with_headers(file, &text, false)?;
     let col = |n: &str| headers.iter().position(|h| h == n);
     let id =
         col("id").ok_or_else(|| ProblemError::new(file, Some(1), Some("id"), "no id column"))?;
-    let (h, t, s, g, side) = (
+    let (h, t, s, g, side, labels) = (
         col("height_mm"),
         col("thigh_mm"),
         col("shank_mm"),
         col("gait_file"),
         col("side"),
+        col("angle_labels"),
     );
     if h.is_none() && (t.is_none() || s.is_none()) {
         return Err(ProblemError::new(
@@ -164,6 +166,24 @@ fn read_patients(file: &Path) -> Result<Vec<SweepPatient>, ProblemError> {
                 super::GaitSource::of_files(files, side)
                     .map_err(|reason| ProblemError::new(file, line, Some("gait_file"), reason))?,
             ),
+        };
+        let gait = match (gait, cell(labels)) {
+            (gait, None) => gait,
+            (Some(g), Some(l)) => Some(
+                crate::gait::c3d::AngleLabels::parse(l)
+                    .and_then(|l| g.with_labels(l))
+                    .map_err(|reason| {
+                        ProblemError::new(file, line, Some("angle_labels"), reason)
+                    })?,
+            ),
+            (None, Some(_)) => {
+                return Err(ProblemError::new(
+                    file,
+                    line,
+                    Some("angle_labels"),
+                    "angle labels without gait-lab files in gait_file",
+                ));
+            }
         };
         // a lab import is checked now, before any job starts, as a table is read
         if let Some(lab @ super::GaitSource::Lab { .. }) = &gait {

@@ -18,7 +18,6 @@
 //! ```
 
 use super::{PatientSpec, ProblemError, line_of, toml_error};
-use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
 use crate::linkage::leg::{Forward, LegDesign};
 use nalgebra::Point2;
@@ -49,20 +48,8 @@ struct RawLeg {
     offset_G_deg: Option<Spanned<f64>>,
     mode_B: Option<Spanned<i64>>,
     mode_G: Option<Spanned<i64>>,
-    patient: Option<RawPatient>,
+    patient: Option<super::sections::RawPatientSection>,
     dynamics: Option<super::sections::RawDynamics>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawPatient {
-    height_mm: Option<Spanned<f64>>,
-    thigh_mm: Option<Spanned<f64>>,
-    shank_mm: Option<Spanned<f64>>,
-    gait: Option<Spanned<toml::Value>>,
-    side: Option<Spanned<String>>,
-    thigh_reference: Option<Spanned<String>>,
-    mass_kg: Option<Spanned<f64>>,
 }
 
 /// A validated leg design file.
@@ -218,11 +205,11 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
     let cx = super::sections::Ctx { file, text };
     let dynamics = cx.dynamics(
         raw.dynamics.as_ref(),
-        raw.patient.as_ref().and_then(|p| p.mass_kg.as_ref()),
+        raw.patient.as_ref().and_then(|p| p.mass_kg()),
     )?;
     let patient = raw
         .patient
-        .map(|p| parse_patient(file, text, &p))
+        .map(|p| super::sections::Ctx { file, text }.patient(&p))
         .transpose()?;
     Ok(LegProblem {
         name,
@@ -231,46 +218,4 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
         patient,
         dynamics,
     })
-}
-
-fn parse_patient(file: &Path, text: &str, raw: &RawPatient) -> Result<PatientSpec, ProblemError> {
-    let line = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| line_of(text, v.span().start));
-    let value = |s: &Option<Spanned<f64>>| s.as_ref().map(|v| *v.get_ref());
-    let spec = PatientSpec {
-        source: file.to_path_buf(),
-        height_mm: value(&raw.height_mm),
-        thigh_mm: value(&raw.thigh_mm),
-        shank_mm: value(&raw.shank_mm),
-        // A gait file is found relative to the problem file, wherever it is run from.
-        gait: super::sections::Ctx { file, text }.gait(&raw.gait, &raw.side, "patient")?,
-        reference: match &raw.thigh_reference {
-            None => ThighReference::Pelvis,
-            Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {
-                ProblemError::new(
-                    file,
-                    Some(line_of(text, r.span().start)),
-                    Some("thigh_reference"),
-                    format!(
-                        "thigh angles are relative to \"pelvis\" or \"vertical\", got {:?}",
-                        r.get_ref()
-                    ),
-                )
-            })?,
-        },
-    };
-    // Check the sizes now, so a bad patient fails before anything runs, with its line.
-    spec.patient().map_err(|e| {
-        let at = match e.key.as_deref() {
-            Some("height_mm") => line(&raw.height_mm),
-            Some("thigh_mm") => line(&raw.thigh_mm).or(line(&raw.height_mm)),
-            Some("shank_mm") => line(&raw.shank_mm).or(line(&raw.height_mm)),
-            _ => None,
-        };
-        ProblemError {
-            line: at,
-            key: e.key.map(|k| format!("patient.{k}")),
-            ..e
-        }
-    })?;
-    Ok(spec)
 }

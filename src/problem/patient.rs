@@ -28,6 +28,8 @@ pub enum GaitSource {
         files: Vec<PathBuf>,
         /// Which leg.
         side: Side,
+        /// The C3D files' angle labels.
+        labels: crate::gait::c3d::AngleLabels,
     },
 }
 
@@ -42,12 +44,21 @@ impl GaitSource {
         match self {
             GaitSource::Normative => "built-in normative table".into(),
             GaitSource::File(p) => p.display().to_string(),
-            GaitSource::Lab { files, side } => {
+            GaitSource::Lab {
+                files,
+                side,
+                labels,
+            } => {
                 let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
                 format!(
-                    "{} ({} side)",
+                    "{} ({} side{})",
                     names.join(", "),
-                    if *side == Side::Left { "left" } else { "right" }
+                    if *side == Side::Left { "left" } else { "right" },
+                    if labels.explicit {
+                        format!(", angle labels '{}'", labels.template())
+                    } else {
+                        String::new()
+                    }
                 )
             }
         }
@@ -84,7 +95,55 @@ impl GaitSource {
                 "mixes gait tables and gait-lab files: give one table, or lab files only".into(),
             ),
             (_, _, None) => Err("gait-lab files need a `side`: \"left\" or \"right\"".into()),
-            (_, _, Some(side)) => Ok(GaitSource::Lab { files, side }),
+            (_, _, Some(side)) => Ok(GaitSource::Lab {
+                files,
+                side,
+                labels: Default::default(),
+            }),
+        }
+    }
+
+    /// Lab files imported as a problem reads them (the knee's sign found from the data,
+    /// [`LAB_SAMPLES`] phases); `None` for a gait table.
+    ///
+    /// ```
+    /// use exosynth::problem::GaitSource;
+    /// assert!(GaitSource::Normative.import().unwrap().is_none());
+    /// ```
+    pub fn import(&self) -> Result<Option<crate::gait::lab::LabImport>, ProblemError> {
+        match self {
+            GaitSource::Lab {
+                files,
+                side,
+                labels,
+            } => {
+                let options = crate::gait::lab::LabOptions {
+                    labels: labels.clone(),
+                    samples: LAB_SAMPLES,
+                    ..crate::gait::lab::LabOptions::new(*side)
+                };
+                crate::gait::lab::import_lab(files, &options).map(Some)
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// The same source with C3D angle labels `labels`; the reason, for the caller to place,
+    /// when it is not gait-lab files.
+    ///
+    /// ```
+    /// use exosynth::problem::GaitSource;
+    /// use exosynth::gait::c3d::AngleLabels;
+    /// assert!(GaitSource::Normative.with_labels(AngleLabels::default()).is_err());
+    /// ```
+    pub fn with_labels(self, labels: crate::gait::c3d::AngleLabels) -> Result<GaitSource, String> {
+        match self {
+            GaitSource::Lab { files, side, .. } => Ok(GaitSource::Lab {
+                files,
+                side,
+                labels,
+            }),
+            _ => Err("angle labels are for gait-lab files (.c3d), not gait tables".into()),
         }
     }
 
@@ -101,13 +160,10 @@ impl GaitSource {
                 GaitTable::parse("built-in normative gait", crate::gait::NORMATIVE_CSV)
             }
             GaitSource::File(p) => GaitTable::from_path(p),
-            GaitSource::Lab { files, side } => {
-                let lab = crate::gait::lab::import_lab(
-                    files,
-                    *side,
-                    crate::gait::opensim::KneeSign::Detect,
-                    LAB_SAMPLES,
-                )?;
+            GaitSource::Lab { .. } => {
+                let lab = self
+                    .import()?
+                    .ok_or_else(|| ProblemError::new("gait", None, None, "not gait-lab files"))?;
                 // as the CSV a results folder keeps, so that the folder re-checks exactly
                 let text = lab.averaged.table.to_csv(&[]);
                 GaitTable::parse(&lab.averaged.table.source, &text)

@@ -23,6 +23,7 @@ pub(super) struct RawPatientSection {
     shank_mm: Option<Spanned<f64>>,
     gait: Option<Spanned<toml::Value>>,
     side: Option<Spanned<String>>,
+    angle_labels: Option<Spanned<String>>,
     thigh_reference: Option<Spanned<String>>,
     mass_kg: Option<Spanned<f64>>,
 }
@@ -414,10 +415,30 @@ impl Ctx<'_> {
         })
     }
 
-    /// `[patient] gait` and `side`: one gait table, or gait-lab files (a name or a list of
-    /// names, found from the problem file's folder) of one side; the normative table without
-    /// either.
+    /// `[patient] gait`, `side` and `angle_labels`: one gait table, or gait-lab files (a
+    /// name or a list of names, found from the problem file's folder) of one side, their C3D
+    /// angles under the labels given; the normative table without either.
     pub(super) fn gait(
+        &self,
+        p: &RawPatientSection,
+        section: &str,
+    ) -> Result<GaitSource, ProblemError> {
+        let source = self.gait_files(&p.gait, &p.side, section)?;
+        match &p.angle_labels {
+            None => Ok(source),
+            Some(l) => {
+                let key = format!("{section}.angle_labels");
+                let labels = crate::gait::c3d::AngleLabels::parse(l.get_ref())
+                    .map_err(|reason| self.err(l.span(), &key, reason))?;
+                source
+                    .with_labels(labels)
+                    .map_err(|reason| self.err(l.span(), &key, reason))
+            }
+        }
+    }
+
+    /// `gait` and `side` of [`Ctx::gait`].
+    fn gait_files(
         &self,
         gait: &Option<Spanned<toml::Value>>,
         side: &Option<Spanned<String>>,
@@ -475,7 +496,7 @@ impl Ctx<'_> {
             height_mm: value(&p.height_mm),
             thigh_mm: value(&p.thigh_mm),
             shank_mm: value(&p.shank_mm),
-            gait: self.gait(&p.gait, &p.side, "patient")?,
+            gait: self.gait(p, "patient")?,
             reference: match &p.thigh_reference {
                 None => ThighReference::Pelvis,
                 Some(r) => ThighReference::parse(r.get_ref()).ok_or_else(|| {
@@ -487,9 +508,21 @@ impl Ctx<'_> {
                 })?,
             },
         };
-        patient.patient().map_err(|e| ProblemError {
-            key: e.key.map(|k| format!("patient.{k}")),
-            ..e
+        // a bad size fails now, before anything runs, at its line
+        patient.patient().map_err(|e| {
+            let line =
+                |s: &Option<Spanned<f64>>| s.as_ref().map(|v| line_of(self.text, v.span().start));
+            let at = match e.key.as_deref() {
+                Some("height_mm") => line(&p.height_mm),
+                Some("thigh_mm") => line(&p.thigh_mm).or(line(&p.height_mm)),
+                Some("shank_mm") => line(&p.shank_mm).or(line(&p.height_mm)),
+                _ => None,
+            };
+            ProblemError {
+                line: at.or(e.line),
+                key: e.key.map(|k| format!("patient.{k}")),
+                ..e
+            }
         })?;
         Ok(patient)
     }

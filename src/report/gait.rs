@@ -31,11 +31,12 @@ pub fn gait_average_files(
     let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (d.len() as f64 - 1.0).max(1.0))
         .sqrt();
     let stats = format!(
-        "{} strides averaged ({} rejected for irregular duration); stride time {:.3} s mean, {:.3} s SD; phase 0 % is where the hip rises through its mean flexion (mid-swing)",
+        "{} strides averaged ({} dropped); stride time {:.3} s mean, {:.3} s SD; {}",
         avg.strides.len(),
-        avg.rejected,
+        avg.dropped.len(),
         mean,
-        sd
+        sd,
+        avg.origin.describe()
     );
     let csv = avg.table.to_csv(&[&provenance.line(), &stats]);
     let pct: Vec<f64> = avg.table.phase.iter().map(|p| 100.0 * p).collect();
