@@ -208,9 +208,9 @@ fn metrics_of_the_paper_design_against_closed_forms_and_dense_sampling() {
     let grid = exosynth::linkage::CrankGrid::uniform(200_000);
     let cycle = linkage.simulate(&grid);
     let curves = exosynth::linkage::leg::LegCurves::new(&design, &cycle);
-    let (lo, hi) = exosynth::linkage::leg::extent(&curves.hip_flexion_deg);
+    let (lo, hi) = exosynth::linkage::human::extent(&curves.hip_flexion_deg);
     assert!((m.hip_flexion_min_deg - lo).abs() < 1e-7 && (m.hip_flexion_max_deg - hi).abs() < 1e-7);
-    let (lo, hi) = exosynth::linkage::leg::extent(&curves.knee_flexion_deg);
+    let (lo, hi) = exosynth::linkage::human::extent(&curves.knee_flexion_deg);
     assert!(
         (m.knee_flexion_min_deg - lo).abs() < 1e-7 && (m.knee_flexion_max_deg - hi).abs() < 1e-7
     );
@@ -605,8 +605,11 @@ fn the_device_refinement_improves_a_rough_family_device() {
 #[test]
 fn the_quick_score_equals_atan2_at_every_sample() {
     use exosynth::fit::{ConstraintValues, Constraints, QuickFit, crank_dirs, phase_units};
-    use exosynth::linkage::leg::{hip_flexion_deg, joints, knee_flexion_deg};
     use exosynth::linkage::{DyadSolution, MAX_JOINTS};
+    use exosynth::linkage::{
+        human::{hip_flexion_deg, knee_flexion_deg},
+        leg::joints,
+    };
     let target = target_1750();
     let constraints = Constraints::default();
     let quick = QuickFit::new(&target, constraints);

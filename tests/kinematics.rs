@@ -227,7 +227,7 @@ fn random_leg() -> impl Strategy<Value = LegDesign> {
                     offset_g_deg: og,
                     mode_b: mode(mb),
                     mode_g: mode(mg),
-                    forward: exosynth::linkage::leg::Forward::PlusX,
+                    forward: exosynth::linkage::human::Forward::PlusX,
                     omega_rad_s: 3.0,
                 }
                 .with_g_at(g)
@@ -496,8 +496,11 @@ fn flexion_matches_a_hand_computed_pose() {
 // exactly the values the f64 search computes, and derivatives equal to finite differences.
 // ---------------------------------------------------------------------------------------
 
-use exosynth::linkage::leg::{LegNumbers, flexion_deg, leg_steps};
 use exosynth::linkage::{DyadSolution, Program, Scalar};
+use exosynth::linkage::{
+    human::flexion_deg,
+    leg::{LegNumbers, leg_steps},
+};
 use num_dual::DualSVec64;
 
 /// The leg's pose in any number type: the one program, compiled over `S`.

@@ -2,7 +2,7 @@
 //! force and walking constraints bound them.
 
 use super::{Body, DynamicsSpec, TorqueCurve, TorqueSummary, Walking, bodies, crank_torque, walk};
-use crate::linkage::leg::Forward;
+use crate::linkage::human::Forward;
 use crate::linkage::{Aligned, CrankGrid, Linkage};
 use std::f64::consts::TAU;
 
@@ -64,7 +64,7 @@ pub struct SpeedFigures {
 ///
 /// ```
 /// use exosynth::dynamics::{analyse_forces, Drive, DynamicsSpec};
-/// use exosynth::linkage::{Aligned, leg::{Forward, LegDesign}};
+/// use exosynth::linkage::{Aligned, {leg::LegDesign, human::Forward}};
 /// let d = LegDesign::paper();
 /// let f = analyse_forces(&d.linkage().unwrap(), Some(Aligned::LEG), Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 }, &DynamicsSpec::default(), Some(51.06), 360).unwrap();
 /// assert!(f.at_cadence.is_some() && f.walking.is_some());
@@ -142,7 +142,7 @@ fn figures(crank: &TorqueCurve, shaft: &TorqueCurve, spec: &DynamicsSpec) -> Spe
 ///
 /// ```
 /// use exosynth::dynamics::Drive;
-/// use exosynth::linkage::leg::Forward;
+/// use exosynth::linkage::human::Forward;
 /// let d = Drive { forward: Forward::PlusX, omega_rad_s: 3.0, direction: 1 };
 /// assert_eq!(d.direction, 1);
 /// ```

@@ -20,9 +20,12 @@ pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};
 
 use crate::gait::Target;
-use crate::linkage::leg::{Forward, LegDesign, hip_flexion_deg, knee_flexion_deg};
 use crate::linkage::{
     Aligned, CrankGrid, Cycle, Linkage, LinkageError, MAX_JOINTS, TurnCheck, turn_flexion_extremes,
+};
+use crate::linkage::{
+    human::{Forward, hip_flexion_deg, knee_flexion_deg},
+    leg::LegDesign,
 };
 use nalgebra::Point2;
 use serde::Serialize;

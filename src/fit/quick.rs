@@ -7,7 +7,7 @@
 use super::phase::crank_dir;
 use super::{ConstraintValues, Constraints, phase_units};
 use crate::gait::Target;
-use crate::linkage::leg::{Forward, hip_flexion_deg, knee_flexion_deg, pseudo_angle};
+use crate::linkage::human::{Forward, hip_flexion_deg, knee_flexion_deg, pseudo_angle};
 use crate::linkage::{
     Aligned, DyadSolution, JointLanes, LANES, Linkage, PoseLanes, counted_cos, counted_margin,
 };

@@ -381,7 +381,7 @@ pub fn hip_cuts(rec: &Recording) -> Result<Vec<f64>, ProblemError> {
         })
         .collect();
     let level = smooth.iter().sum::<f64>() / m as f64;
-    let (lo, hi) = crate::linkage::leg::extent(&smooth);
+    let (lo, hi) = crate::linkage::human::extent(&smooth);
     let band = 0.2 * 0.5 * (hi - lo);
     let mut crossings = Vec::new();
     let mut armed = false;

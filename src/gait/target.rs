@@ -217,7 +217,7 @@ impl Target {
     /// assert!(t.ankle_extent_x_mm().0 < 0.0);
     /// ```
     pub fn ankle_extent_x_mm(&self) -> (f64, f64) {
-        crate::linkage::leg::extent(&self.ankle.iter().map(|p| p.x).collect::<Vec<_>>())
+        crate::linkage::human::extent(&self.ankle.iter().map(|p| p.x).collect::<Vec<_>>())
     }
 
     /// Hip and knee flexion anywhere in the cycle (periodic cubic through the samples).
@@ -260,6 +260,6 @@ impl Target {
 }
 
 fn range(v: &[f64]) -> f64 {
-    let (lo, hi) = crate::linkage::leg::extent(v);
+    let (lo, hi) = crate::linkage::human::extent(v);
     hi - lo
 }

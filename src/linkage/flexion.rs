@@ -1,7 +1,7 @@
 //! Hip and knee flexion extremes over the crank turn: the one function the analysis, the fit
 //! and the SQP's constraint rows all find them with (sampled, then refined between samples).
 
-use super::leg::{Forward, flexion_curves, hip_flexion_deg, knee_flexion_deg};
+use super::human::{Forward, flexion_curves, hip_flexion_deg, knee_flexion_deg};
 use super::{Aligned, CrankGrid, Cycle, Linkage};
 use crate::numeric::periodic_minima;
 use std::f64::consts::TAU;

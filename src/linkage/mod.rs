@@ -7,6 +7,7 @@
 mod cycle;
 mod dyad;
 mod flexion;
+pub mod human;
 mod lanes;
 pub mod leg;
 mod program;

@@ -4,7 +4,7 @@
 //! from a TOML file; [`Topology::steps`] turns a design's values into the [`Step`]s that
 //! [`super::Program`] solves in any number type.
 
-use super::leg::Forward;
+use super::human::Forward;
 use super::{AssemblyMode, JointId, Linkage, LinkageError, Scalar, Step};
 use nalgebra::Point2;
 use std::sync::Arc;

@@ -7,7 +7,7 @@
 use super::refine::{Dual, gradient};
 use crate::fit::Constraints;
 use crate::gait::Target;
-use crate::linkage::leg::{Forward, flexion_deg, hip_flexion_deg, knee_flexion_deg};
+use crate::linkage::human::{Forward, flexion_deg, hip_flexion_deg, knee_flexion_deg};
 use crate::linkage::{Aligned, DyadSolution, Linkage, Program, flexion_extremes};
 use crate::numeric::periodic_minima;
 use nalgebra::{Point2, Vector2};

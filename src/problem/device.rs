@@ -17,7 +17,7 @@ use crate::Error;
 use crate::fit::Constraints;
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
-use crate::linkage::leg::Forward;
+use crate::linkage::human::Forward;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -19,7 +19,7 @@
 
 use super::{PatientSpec, ProblemError, line_of, toml_error};
 use crate::linkage::AssemblyMode;
-use crate::linkage::leg::{Forward, LegDesign};
+use crate::linkage::{human::Forward, leg::LegDesign};
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::path::Path;

@@ -35,7 +35,7 @@ use super::{
 };
 use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
-use crate::linkage::leg::Forward;
+use crate::linkage::human::Forward;
 use crate::linkage::{DimensionKind, Topology};
 use nalgebra::Point2;
 use serde::Deserialize;

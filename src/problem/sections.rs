@@ -7,7 +7,7 @@ use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
 use crate::gait::ThighReference;
 use crate::linkage::AssemblyMode;
-use crate::linkage::leg::Forward;
+use crate::linkage::human::Forward;
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::Path;

@@ -43,7 +43,7 @@ use super::sections::{Ctx, RawBudget, RawConstraints, RawPatientSection};
 use super::{PatientSpec, ProblemError, SeedDesigns, line_of, toml_error};
 use crate::fit::Constraints;
 use crate::linkage::AssemblyMode;
-use crate::linkage::leg::{Forward, LegDesign};
+use crate::linkage::{human::Forward, leg::LegDesign};
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::collections::BTreeMap;

@@ -169,7 +169,7 @@ pub(crate) fn coverage_panels(
             .zip(metrics.iter().map(|m| f(m)))
             .collect()
     };
-    let (lo, hi) = crate::linkage::leg::extent(heights);
+    let (lo, hi) = crate::linkage::human::extent(heights);
     let flat = |v: f64| vec![(lo, v), (hi, v)];
     let mut rms_lines = vec![(
         "path RMS of the shared device".to_string(),
@@ -406,7 +406,7 @@ pub fn frames_files(
         })
         .collect();
     let heights: Vec<f64> = family.patients.iter().filter_map(|p| p.height_mm).collect();
-    let (lo, hi) = crate::linkage::leg::extent(&heights);
+    let (lo, hi) = crate::linkage::human::extent(&heights);
     if let Some(t) = family.threshold_mm {
         lines.push((format!("threshold {t} mm"), vec![(lo, t), (hi, t)]));
     }
@@ -511,7 +511,7 @@ pub fn device_record(family: &Family, outcome: &FamilyOutcome) -> Option<DeviceR
     );
     let used = |f: &dyn Fn(&Setting) -> f64| {
         let v: Vec<f64> = outcome.settings.iter().map(f).collect();
-        let (lo, hi) = crate::linkage::leg::extent(&v);
+        let (lo, hi) = crate::linkage::human::extent(&v);
         [lo, hi]
     };
     let range = |r: (f64, f64)| [r.0, r.1];

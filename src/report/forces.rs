@@ -7,7 +7,7 @@ use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::dynamics::{BodyKind, DynamicsSpec, Forces, SpeedFigures, TorqueSummary};
 use crate::fit::Metrics;
-use crate::linkage::leg::Forward;
+use crate::linkage::human::Forward;
 use crate::linkage::{Aligned, CrankGrid, Linkage};
 use std::fmt::Write as _;
 

@@ -375,8 +375,8 @@ pub fn leg_result_files(
             .collect()
     };
     let walking = match a.design.forward {
-        crate::linkage::leg::Forward::PlusX => "walking towards +x",
-        crate::linkage::leg::Forward::MinusX => "walking towards -x",
+        crate::linkage::human::Forward::PlusX => "walking towards +x",
+        crate::linkage::human::Forward::MinusX => "walking towards -x",
     };
     let title = |what: &str| format!("{}: {what}", a.problem.name);
     let mut files = vec![ResultFile::new("curves.csv", curves_csv(a, provenance))];

@@ -221,7 +221,7 @@ pub fn mechanism_device_record(
             .iter()
             .map(|s| s.mechanism.values[i])
             .collect();
-        let (lo, hi) = crate::linkage::leg::extent(&v);
+        let (lo, hi) = crate::linkage::human::extent(&v);
         ModuleRange {
             used_mm: [lo, hi],
             range_mm: [range.0, range.1],
