@@ -1,14 +1,20 @@
-//! `exosynth analyse`: one leg design over a full crank turn, in each of its assembly modes.
+//! `exosynth analyse`: one design of any topology over a full crank turn, in every
+//! combination of its dyads' assembly modes; the chosen combination's curves, its fit to a
+//! patient (a leg's) or its target points (a plain mechanism's), and its forces.
 
 use crate::dynamics::{
     Drive, DynamicsSpec, Forces, NORMATIVE_CADENCE_STRIDES_PER_MIN, analyse_forces,
 };
-use crate::fit::{Fit, evaluate};
+use crate::fit::{Fit, evaluate_aligned};
 use crate::gait::{Target, ThighReference};
-use crate::linkage::leg::{LegCurves, LegDesign, ModeSummary, analyse_modes, joints};
-use crate::linkage::{CrankGrid, Cycle};
-use crate::problem::{GaitSource, LegProblem, PatientSpec, ProblemError};
-use std::path::{Path, PathBuf};
+use crate::linkage::human::{
+    WEARABLE_HIP_DEG, WEARABLE_KNEE_DEG, extent, flexion_curves, unwrap_deg,
+};
+use crate::linkage::{
+    AssemblyMode, CrankGrid, Cycle, Linkage, Mechanism, TurnCheck, turn_flexion_extremes,
+};
+use crate::problem::{DesignGoal, GaitSource, MechanismDesign, PatientSpec, ProblemError};
+use std::path::PathBuf;
 
 /// Patient settings from the command line; each given one overrides the file's `[patient]`.
 /// Any size flag replaces all of the file's sizes (a height given on the command line is not
@@ -116,7 +122,7 @@ impl PatientOverrides {
     }
 }
 
-/// The chosen mode's fit to a patient.
+/// The chosen modes' fit to a patient.
 #[derive(Debug, Clone)]
 pub struct PatientFit {
     /// The patient as resolved.
@@ -127,38 +133,186 @@ pub struct PatientFit {
     pub fit: Fit,
 }
 
-/// The analysis of one leg design file.
+/// One combination of a design's assembly modes, analysed over a full turn.
 ///
 /// ```
-/// use exosynth::analysis::analyse_leg;
-/// use exosynth::problem::parse_leg_problem;
-/// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let p = parse_leg_problem("problems/paper-leg.toml", &text).unwrap();
-/// let a = analyse_leg("problems/paper-leg.toml", p, 360, &Default::default()).unwrap();
+/// use exosynth::analysis::analyse_modes;
+/// let modes = analyse_modes(&exosynth::problem::paper_leg(), 360).unwrap();
+/// assert_eq!(modes.len(), 4);
+/// assert_eq!(modes.iter().filter(|m| m.wearable).count(), 1);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeSummary {
+    /// The modes, in the topology's order.
+    pub modes: Vec<AssemblyMode>,
+    /// Full-turn assembly margin and transmission angle, by the topology's dyad rules.
+    pub turn: TurnCheck,
+    /// A leg's hip flexion (min, max) over the turn, refined between samples, degrees.
+    pub hip_deg: Option<(f64, f64)>,
+    /// A leg's knee flexion (min, max), degrees.
+    pub knee_deg: Option<(f64, f64)>,
+    /// The traced point's x (min, max) in the design's frame, mm (a leg's ankle).
+    pub trace_x_mm: (f64, f64),
+    /// Its y (min, max), mm.
+    pub trace_y_mm: (f64, f64),
+    /// Assembles over the whole turn and, for a leg, keeps the hip and knee within the
+    /// wearable bands.
+    pub wearable: bool,
+}
+
+impl ModeSummary {
+    /// Analyses `mechanism` in its own modes on `samples` crank angles; `None` when its values
+    /// do not make a linkage.
+    ///
+    /// ```
+    /// let m = exosynth::analysis::ModeSummary::new(&exosynth::problem::paper_leg(), 360).unwrap();
+    /// assert!(m.wearable && m.turn.assembles());
+    /// ```
+    pub fn new(mechanism: &Mechanism, samples: usize) -> Option<Self> {
+        let linkage = mechanism.linkage().ok()?;
+        let grid = CrankGrid::uniform(samples);
+        let cycle = linkage.simulate(&grid);
+        let t = &mechanism.topology;
+        let turn = linkage.check_turn_counting(&grid, &cycle, t.knee_band_dyads());
+        let flexion = t
+            .aligned()
+            .map(|at| turn_flexion_extremes(&linkage, at, mechanism.forward, &grid, &cycle));
+        let xs: Vec<f64> = (0..cycle.len())
+            .map(|i| cycle.joint(i, t.trace).x)
+            .collect();
+        let ys: Vec<f64> = (0..cycle.len())
+            .map(|i| cycle.joint(i, t.trace).y)
+            .collect();
+        let within = |(lo, hi): (f64, f64), (blo, bhi): (f64, f64)| lo >= blo && hi <= bhi;
+        let wearable = turn.assembles()
+            && flexion
+                .is_none_or(|[h, k]| within(h, WEARABLE_HIP_DEG) && within(k, WEARABLE_KNEE_DEG));
+        Some(ModeSummary {
+            modes: mechanism.modes.clone(),
+            turn,
+            hip_deg: flexion.map(|f| f[0]),
+            knee_deg: flexion.map(|f| f[1]),
+            trace_x_mm: extent(&xs),
+            trace_y_mm: extent(&ys),
+            wearable,
+        })
+    }
+}
+
+/// Every combination of a design's assembly modes, the first mode varying slowest and +1
+/// before -1 (for the paper's leg: (+,+), (+,-), (-,+), (-,-)); a combination whose values do
+/// not make a linkage is refused with the linkage's reason.
+///
+/// ```
+/// use exosynth::{analysis::analyse_modes, linkage::AssemblyMode::Minus};
+/// let modes = analyse_modes(&exosynth::problem::paper_leg(), 360).unwrap();
+/// let wearable: Vec<_> = modes.iter().filter(|m| m.wearable).collect();
+/// assert_eq!(wearable[0].modes, [Minus, Minus]);
+/// ```
+pub fn analyse_modes(mechanism: &Mechanism, samples: usize) -> Result<Vec<ModeSummary>, String> {
+    let mut combos: Vec<Vec<AssemblyMode>> = vec![Vec::new()];
+    for _ in &mechanism.topology.modes {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                AssemblyMode::BOTH.iter().map(move |m| {
+                    let mut c = c.clone();
+                    c.push(*m);
+                    c
+                })
+            })
+            .collect();
+    }
+    combos
+        .into_iter()
+        .map(|modes| {
+            let m = Mechanism {
+                modes,
+                ..mechanism.clone()
+            };
+            ModeSummary::new(&m, samples).ok_or_else(|| match m.linkage() {
+                Err(e) => e.to_string(),
+                Ok(_) => "does not build".into(),
+            })
+        })
+        .collect()
+}
+
+/// One target point re-checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointCheck {
+    /// The target point.
+    pub target: nalgebra::Point2<f64>,
+    /// Its crank angle, rad.
+    pub crank_rad: f64,
+    /// Where the traced point is.
+    pub traced: nalgebra::Point2<f64>,
+    /// Whether every dyad assembles there.
+    pub assembles: bool,
+}
+
+/// The analysis of one design file.
+///
+/// ```
+/// use exosynth::analysis::analyse;
+/// let path = "problems/paper-leg.toml";
+/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let a = analyse(d, 360, &Default::default()).unwrap();
 /// assert!(a.modes[a.chosen].wearable);
+/// assert_eq!(a.angles.len(), 4); // the paper's phi2..phi5
 /// ```
 #[derive(Debug, Clone)]
-pub struct LegAnalysis {
-    /// The problem as parsed.
-    pub problem: LegProblem,
-    /// All four assembly modes, in the order (+,+), (+,-), (-,+), (-,-).
+pub struct Analysis {
+    /// The design in the chosen modes, a leg's modules set to the patient where one is given.
+    pub design: MechanismDesign,
+    /// Every combination of modes (see [`analyse_modes`]).
     pub modes: Vec<ModeSummary>,
-    /// Index in `modes` of the mode whose curves follow: the file's modes where it gives
-    /// them, else the wearable one.
+    /// Index in `modes` of the combination the curves follow: the file's modes where it
+    /// gives them, else the wearable one, else the first that assembles.
     pub chosen: usize,
-    /// The design in the chosen modes.
-    pub design: LegDesign,
     /// The crank angles of the curves.
     pub grid: CrankGrid,
-    /// The chosen mode simulated on `grid`.
+    /// The chosen modes simulated on `grid`.
     pub cycle: Cycle,
-    /// Link angles and flexion of the chosen mode.
-    pub curves: LegCurves,
-    /// The chosen mode's fit to the patient, where one is given.
+    /// The topology's named link directions over the turn, continuous, degrees.
+    pub angles: Vec<Vec<f64>>,
+    /// A leg's hip and knee flexion over the turn, degrees.
+    pub flexion: Option<(Vec<f64>, Vec<f64>)>,
+    /// The fit to the patient, where a leg's design has one.
     pub patient: Option<PatientFit>,
-    /// Crank torque and walking on `grid` (`None` for an odd number of samples: the other
-    /// leg is half a turn away).
+    /// A point design's target points, each re-checked.
+    pub points: Vec<PointCheck>,
+    /// Crank torque (and, for a leg, walking) on `grid` (`None` for an odd number of
+    /// samples: the other leg is half a turn away).
     pub forces: Option<Forces>,
+}
+
+impl Analysis {
+    /// The sum of squared distances to the target points (0 without points).
+    ///
+    /// ```
+    /// # use exosynth::analysis::*;
+    /// # let path = "results/fourbar-arc-5/design-1.toml";
+    /// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// let a = analyse(d, 360, &PatientOverrides::default()).unwrap();
+    /// assert!((a.sum_sq() - 7.4157513e-7).abs() < 1e-9);
+    /// ```
+    pub fn sum_sq(&self) -> f64 {
+        self.points
+            .iter()
+            .map(|p| (p.traced - p.target).norm_squared())
+            .sum()
+    }
+
+    /// The chosen modes' full-turn check.
+    pub fn turn(&self) -> &TurnCheck {
+        &self.modes[self.chosen].turn
+    }
+
+    /// The chosen design's linkage (it built when analysed).
+    pub fn linkage(&self) -> Result<Linkage, ProblemError> {
+        linkage_of(&self.design)
+    }
 }
 
 /// The cadence the forces are also given at: the file's, else the normative table's when that
@@ -194,47 +348,82 @@ pub fn cadence(spec: &DynamicsSpec, gait: Option<&GaitSource>) -> Option<f64> {
     spec.cadence_strides_per_min.or(of_gait)
 }
 
-fn lock_description(m: &ModeSummary) -> String {
-    let dyad = ["B", "G"].get(m.turn.margin.dyad).copied().unwrap_or("?");
+/// Where a mode combination locks, for a refusal.
+fn lock_description(names: &[String], apexes: &[String], m: &ModeSummary) -> String {
+    let modes: Vec<String> = names
+        .iter()
+        .zip(&m.modes)
+        .map(|(n, v)| format!("{n} {:+}", v.as_int()))
+        .collect();
+    let dyad = apexes.get(m.turn.margin.dyad).map_or("?", String::as_str);
     format!(
-        "mode_B {:+} mode_G {:+} locks (worst at crank {:.2} deg, where dyad {dyad} misses by {:.3} mm)",
-        m.mode_b.as_int(),
-        m.mode_g.as_int(),
+        "{} locks (worst at crank {:.2} deg, where dyad {dyad} misses by {:.3} mm)",
+        modes.join(" "),
         m.turn.margin.crank_rad.to_degrees(),
         -m.turn.margin.value,
     )
 }
 
-/// Analyses every assembly mode on `samples` crank angles and picks the mode to report.
+/// Analyses a design in every combination of its modes on `samples` crank angles, and the
+/// chosen one's curves, goal and forces. A leg's patient (the file's, or the command line's
+/// `overrides`) sets its modules to the patient's thigh and shank.
 ///
-/// Refuses (as bad input, naming `file`) a design that assembles in no mode over a full turn,
-/// and a file whose own modes lock; the message says where each mode locks.
+/// Refuses, naming the design: values that make no linkage, a design that assembles in no
+/// combination over a full turn, and a file whose own modes lock; the message says where each
+/// locks.
 ///
 /// ```
-/// use exosynth::analysis::analyse_leg;
-/// use exosynth::problem::parse_leg_problem;
-/// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let mut p = parse_leg_problem("problems/paper-leg.toml", &text).unwrap();
-/// p.design.de = 200.0; // a crank far too long for the dyads
-/// let err = analyse_leg("problems/paper-leg.toml", p, 360, &Default::default()).unwrap_err();
+/// use exosynth::analysis::analyse;
+/// let path = "problems/paper-leg.toml";
+/// let text = std::fs::read_to_string(path).unwrap().replace("DE = 12.5", "DE = 200.0");
+/// let d = exosynth::problem::parse_mechanism_design(path, &text).unwrap();
+/// let err = analyse(d, 360, &Default::default()).unwrap_err();
 /// assert!(err.to_string().contains("assembles in no mode"));
 /// ```
-pub fn analyse_leg(
-    file: impl AsRef<Path>,
-    problem: LegProblem,
+pub fn analyse(
+    design: MechanismDesign,
     samples: usize,
     overrides: &PatientOverrides,
-) -> Result<LegAnalysis, ProblemError> {
-    let file = file.as_ref();
+) -> Result<Analysis, ProblemError> {
+    let mut design = design;
+    let file = design.file.clone();
+    let topology = design.mechanism.topology.clone();
     // The patient first: bad patient input fails before any work.
-    let spec = overrides.apply(problem.patient.as_ref())?;
+    let file_patient = match &design.goal {
+        DesignGoal::Patient(p) => Some(p),
+        _ => None,
+    };
+    let spec = match &topology.roles {
+        Some(_) => overrides.apply(file_patient)?,
+        None => None,
+    };
     let target = spec.as_ref().map(PatientSpec::target).transpose()?;
-    let modes = analyse_modes(&problem.design, samples)
-        .map_err(|e| ProblemError::new(file, None, None, e.to_string()))?;
+    if let (Some(spec), Some(roles)) = (&spec, &topology.roles) {
+        let sizes = spec.patient()?;
+        design.mechanism.values[roles.femur] = sizes.thigh_mm;
+        design.mechanism.values[roles.tibia] = sizes.shank_mm;
+    }
+    linkage_of(&design)?;
+    let modes = analyse_modes(&design.mechanism, samples).map_err(|e| {
+        ProblemError::new(
+            &file,
+            None,
+            Some("values"),
+            format!("not a valid linkage: {e}"),
+        )
+    })?;
+    let apexes: Vec<String> = {
+        let l = linkage_of(&design)?;
+        l.dyad_apexes()
+            .iter()
+            .map(|&j| l.joint_names()[j].clone())
+            .collect()
+    };
+    let describe = |m: &ModeSummary| lock_description(&topology.modes, &apexes, m);
     if !modes.iter().any(|m| m.turn.assembles()) {
-        let locks: Vec<String> = modes.iter().map(lock_description).collect();
+        let locks: Vec<String> = modes.iter().map(describe).collect();
         return Err(ProblemError::new(
-            file,
+            &file,
             None,
             None,
             format!(
@@ -243,18 +432,20 @@ pub fn analyse_leg(
             ),
         ));
     }
-    let given =
-        |m: &ModeSummary| m.mode_b == problem.design.mode_b && m.mode_g == problem.design.mode_g;
-    let chosen = if problem.modes_given {
-        let i = modes.iter().position(given).unwrap_or(0);
+    let chosen = if design.modes_given {
+        let i = modes
+            .iter()
+            .position(|m| m.modes == design.mechanism.modes)
+            .unwrap_or(0);
         if !modes[i].turn.assembles() {
+            let key = topology.modes.first().map(|m| format!("modes.{m}"));
             return Err(ProblemError::new(
-                file,
+                &file,
                 None,
-                Some("mode_B"),
+                key.as_deref(),
                 format!(
                     "the file's assembly modes do not assemble over a full turn: {}",
-                    lock_description(&modes[i])
+                    describe(&modes[i])
                 ),
             ));
         }
@@ -266,174 +457,28 @@ pub fn analyse_leg(
             .or_else(|| modes.iter().position(|m| m.turn.assembles()))
             .unwrap_or(0)
     };
-    let design = problem
-        .design
-        .with_modes(modes[chosen].mode_b, modes[chosen].mode_g);
-    let linkage = design
-        .linkage()
-        .map_err(|e| ProblemError::new(file, None, None, e.to_string()))?;
-    debug_assert_eq!(linkage.joint_names(), joints::NAMES);
+    design.mechanism.modes = modes[chosen].modes.clone();
+    let linkage = linkage_of(&design)?;
     let grid = CrankGrid::uniform(samples);
     let cycle = linkage.simulate(&grid);
-    let curves = LegCurves::new(&design, &cycle);
-    let patient = match (spec, target) {
-        (Some(spec), Some(target)) => {
-            let fit = evaluate(&design, &target)
-                .map_err(|e| ProblemError::new(file, None, None, e.to_string()))?;
+    let heading = |i: usize, from: usize, to: usize| {
+        let v = cycle.joint(i, to) - cycle.joint(i, from);
+        v.y.atan2(v.x)
+    };
+    let angles = topology
+        .angles
+        .iter()
+        .map(|a| unwrap_deg((0..cycle.len()).map(|i| heading(i, a.from, a.to))))
+        .collect();
+    let at = topology.aligned();
+    let flexion = at.map(|at| flexion_curves(&cycle, at, design.mechanism.forward));
+    let patient = match (spec, target, at) {
+        (Some(spec), Some(target), Some(at)) => {
+            let fit = evaluate_aligned(&linkage, at, design.mechanism.forward, &target);
             Some(PatientFit { spec, target, fit })
         }
         _ => None,
     };
-    // the crank turns the way the fit's gait phase runs (forwards without a patient)
-    let forces = analyse_forces(
-        &linkage,
-        Some(crate::linkage::Aligned::LEG),
-        Drive {
-            forward: design.forward,
-            omega_rad_s: design.omega_rad_s,
-            direction: patient.as_ref().map_or(1, |p| p.fit.metrics.direction),
-        },
-        &problem.dynamics,
-        cadence(&problem.dynamics, patient.as_ref().map(|p| &p.spec.gait)),
-        samples,
-    );
-    Ok(LegAnalysis {
-        problem,
-        modes,
-        chosen,
-        design,
-        grid,
-        cycle,
-        curves,
-        patient,
-        forces,
-    })
-}
-
-/// A design of any topology analysed: its full-turn assembly and transmission check, and its
-/// goal re-checked -- the leg's full metrics against the patient, or each target point's
-/// distance.
-///
-/// ```
-/// # use exosynth::analysis::*;
-/// # let path = "results/fourbar-arc-5/design-1.toml";
-/// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-/// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
-/// assert_eq!(a.points.len(), 5);
-/// assert!(a.points.iter().all(|p| p.assembles) && a.fit.is_none());
-/// ```
-#[derive(Debug, Clone)]
-pub struct MechanismAnalysis {
-    /// The design, its modules set to the patient where one is given.
-    pub design: crate::problem::MechanismDesign,
-    /// Assembly margin and transmission over the whole turn (the topology's rules).
-    pub turn: crate::linkage::TurnCheck,
-    /// The leg's fit, where the design has a patient.
-    pub fit: Option<(PatientSpec, Fit)>,
-    /// Each target point: the traced point at its crank angle, and the distance.
-    pub points: Vec<PointCheck>,
-    /// Crank torque (and, for a leg, walking) over 360 crank angles.
-    pub forces: Forces,
-}
-
-/// One target point re-checked (see [`MechanismAnalysis`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PointCheck {
-    /// The target point.
-    pub target: nalgebra::Point2<f64>,
-    /// Its crank angle, rad.
-    pub crank_rad: f64,
-    /// Where the traced point is.
-    pub traced: nalgebra::Point2<f64>,
-    /// Whether every dyad assembles there.
-    pub assembles: bool,
-}
-
-impl MechanismAnalysis {
-    /// The sum of squared distances to the target points (0 without points).
-    ///
-    /// ```
-    /// # use exosynth::analysis::*;
-    /// # let path = "results/fourbar-arc-5/design-1.toml";
-    /// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-    /// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
-    /// assert!((a.sum_sq() - 7.4157513e-7).abs() < 1e-9);
-    /// ```
-    pub fn sum_sq(&self) -> f64 {
-        self.points
-            .iter()
-            .map(|p| (p.traced - p.target).norm_squared())
-            .sum()
-    }
-}
-
-/// Analyses a design file of a topology: the full turn by the topology's dyad rules, and its
-/// goal (a patient, overridable as for the leg, whose thigh and shank then set the modules;
-/// or the target points).
-///
-/// ```
-/// use exosynth::analysis::{analyse_mechanism, PatientOverrides};
-/// let path = "results/four-bar-leg-synthesis/design-1.toml";
-/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-/// let a = analyse_mechanism(d.clone(), &PatientOverrides::default()).unwrap();
-/// assert!(a.turn.assembles() && a.fit.is_some() && a.points.is_empty());
-/// // another patient: the modules follow the patient's thigh and shank
-/// let taller = PatientOverrides { height_mm: Some(1900.0), ..Default::default() };
-/// let b = analyse_mechanism(d, &taller).unwrap();
-/// assert!((b.design.mechanism.values[1] - 0.245 * 1900.0).abs() < 1e-9); // AF, the thigh
-/// ```
-pub fn analyse_mechanism(
-    mut design: crate::problem::MechanismDesign,
-    overrides: &PatientOverrides,
-) -> Result<MechanismAnalysis, ProblemError> {
-    use crate::problem::DesignGoal;
-    let file_patient = match &design.goal {
-        DesignGoal::Patient(p) => Some(p),
-        _ => None,
-    };
-    let patient = match &design.mechanism.topology.roles {
-        Some(_) => overrides.apply(file_patient)?,
-        None => None,
-    };
-    let mut fit = None;
-    if let (Some(spec), Some(roles)) = (patient, design.mechanism.topology.roles) {
-        let sizes = spec.patient()?;
-        design.mechanism.values[roles.femur] = sizes.thigh_mm;
-        design.mechanism.values[roles.tibia] = sizes.shank_mm;
-        let linkage = linkage_of(&design)?;
-        let at = design
-            .mechanism
-            .topology
-            .aligned()
-            .unwrap_or(crate::linkage::Aligned::LEG);
-        let target = spec.target()?;
-        fit = Some((
-            spec,
-            crate::fit::evaluate_aligned(&linkage, at, design.mechanism.forward, &target),
-        ));
-    }
-    let linkage = linkage_of(&design)?;
-    let grid = CrankGrid::uniform(360);
-    let gait = fit
-        .as_ref()
-        .map(|(spec, _): &(PatientSpec, Fit)| spec.gait.clone());
-    let forces = analyse_forces(
-        &linkage,
-        design.mechanism.topology.aligned(),
-        Drive {
-            forward: design.mechanism.forward,
-            omega_rad_s: design.mechanism.omega_rad_s,
-            direction: fit.as_ref().map_or(1, |(_, f)| f.metrics.direction),
-        },
-        &design.dynamics,
-        cadence(&design.dynamics, gait.as_ref()),
-        grid.len(),
-    )
-    .ok_or_else(|| {
-        ProblemError::new(design.name.as_str(), None, None, "no forces on an odd grid")
-    })?;
-    let knee_band = design.mechanism.topology.knee_band_dyads();
-    let turn = linkage.check_turn_counting(&grid, &linkage.simulate(&grid), knee_band);
     let points = match &design.goal {
         DesignGoal::Points { points, crank_rad } => points
             .iter()
@@ -444,29 +489,45 @@ pub fn analyse_mechanism(
                 PointCheck {
                     target: *p,
                     crank_rad: *a,
-                    traced: pose.joints[design.mechanism.topology.trace],
+                    traced: pose.joints[topology.trace],
                     assembles: pose.dyads[..n].iter().all(|d| d.margin >= 0.0),
                 }
             })
             .collect(),
         _ => Vec::new(),
     };
-    Ok(MechanismAnalysis {
+    // the crank turns the way the fit's gait phase runs (forwards without a patient)
+    let forces = analyse_forces(
+        &linkage,
+        at,
+        Drive {
+            forward: design.mechanism.forward,
+            omega_rad_s: design.mechanism.omega_rad_s,
+            direction: patient.as_ref().map_or(1, |p| p.fit.metrics.direction),
+        },
+        &design.dynamics,
+        cadence(&design.dynamics, patient.as_ref().map(|p| &p.spec.gait)),
+        samples,
+    );
+    Ok(Analysis {
         design,
-        turn,
-        fit,
+        modes,
+        chosen,
+        grid,
+        cycle,
+        angles,
+        flexion,
+        patient,
         points,
         forces,
     })
 }
 
 /// The design's linkage, or why its values do not make one.
-fn linkage_of(
-    design: &crate::problem::MechanismDesign,
-) -> Result<crate::linkage::Linkage, ProblemError> {
+fn linkage_of(design: &MechanismDesign) -> Result<Linkage, ProblemError> {
     design.mechanism.linkage().map_err(|e| {
         ProblemError::new(
-            design.name.as_str(),
+            &design.file,
             None,
             Some("values"),
             format!("not a valid linkage: {e}"),

@@ -1135,7 +1135,7 @@ fn leg_design_files_name_the_built_in_paper_second() {
     assert_eq!(table("plain"), table("named"));
     // the library refuses another topology in a file of the leg's own keys
     let other = text.replace(line, "topology = \"four-bar.toml\"");
-    let e = exosynth::problem::parse_leg_problem(d.join("with.toml"), &other).unwrap_err();
+    let e = exosynth::problem::parse_mechanism_design(d.join("with.toml"), &other).unwrap_err();
     assert_eq!(
         (e.key.as_deref(), e.line),
         (Some("topology"), Some(4)),

@@ -42,11 +42,10 @@ mod progress;
 use args::{Cli, Command, DEFAULT_SWEEP, GaitCommand, PatientArgs};
 use clap::Parser;
 use exosynth::Error;
-use exosynth::analysis::{PatientOverrides, analyse_leg};
+use exosynth::analysis::PatientOverrides;
 use exosynth::gait::ThighReference;
-use exosynth::optimise::optimise;
-use exosynth::problem::{parse_leg_problem, parse_synthesis_problem, read_text};
-use exosynth::report::{self, Provenance, ResultFile, tables};
+use exosynth::problem::read_text;
+use exosynth::report::{self, Provenance, tables};
 use exosynth::store::write_files;
 use exosynth::sweep::{SweepOptions, parse_sweep, run_sweep};
 use progress::{counted, progress_bar, shown};
@@ -294,24 +293,12 @@ fn analyse(
 ) -> Result<(), Error> {
     let overrides = patient.overrides();
     let text = read_text(file)?;
-    if exosynth::problem::names_topology(&text) {
-        let design = exosynth::problem::parse_mechanism_design(file, &text)?;
-        let name = design.name.clone();
-        let a = exosynth::analysis::analyse_mechanism(design, &overrides)?;
-        let provenance = Provenance::new(analyse_line(file, samples, &overrides), text.as_bytes());
-        let dir = out.join(&name);
-        write_files(&dir, &report::mechanism_analysis_files(&a, &provenance)?)?;
-        say_raw!("{}", report::mechanism_analysis_table(&a));
-        say!("results: {}", dir.display());
-        return Ok(());
-    }
-    let problem = parse_leg_problem(file, &text)?;
-    let name = problem.name.clone();
-    let analysis = analyse_leg(file, problem, samples, &overrides)?;
+    let design = exosynth::problem::parse_mechanism_design(file, &text)?;
+    let name = design.name.clone();
+    let analysis = exosynth::analysis::analyse(design, samples, &overrides)?;
     let provenance = Provenance::new(analyse_line(file, samples, &overrides), text.as_bytes());
-    let files = report::leg_result_files(&analysis, &provenance)?;
     let dir = out.join(&name);
-    write_files(&dir, &files)?;
+    write_files(&dir, &report::analysis_files(&analysis, &provenance)?)?;
     if json {
         say!("{}", report::analysis_json(&analysis));
     } else {
@@ -338,66 +325,7 @@ fn optimise_command(
     quiet: bool,
 ) -> Result<(), Error> {
     let text = read_text(file)?;
-    if exosynth::problem::names_topology(&text) {
-        return mechanism_command(file, &text, json, run, out, quiet);
-    }
-    let mut problem = parse_synthesis_problem(file, &text)?;
-    if let Some(s) = run.seed {
-        problem.budget.seed = s;
-    }
-    if run.no_seeds {
-        problem.seed_designs = None;
-    }
-    if let Some(e) = run.evaluations {
-        problem.budget.evaluations = e;
-    }
-    if let Some(spec) = run.patient.apply(Some(&problem.patient))?
-        && !run.patient.is_empty()
-    {
-        exosynth::problem::modules_hold(
-            &spec,
-            ("modules.AF", problem.femur_range_mm),
-            ("modules.FM", problem.tibia_range_mm),
-        )?;
-        problem.patient = spec;
-    }
-    let target = problem.patient.target()?;
-    let provenance = Provenance::new(optimise_line(file, run), text.as_bytes());
-    let started = Instant::now();
-    let outcome = counted(
-        problem.budget.evaluations,
-        "global search",
-        shown(quiet),
-        |counter| optimise(&problem, &target, counter),
-    )?;
-    let wall = started.elapsed().as_secs_f64();
-    let threads = rayon::current_num_threads();
-    let mut files = report::synthesis_files(&problem, &target, &outcome, &provenance)?;
-    files.push(ResultFile::new(
-        "manifest.json",
-        report::manifest_json(
-            &problem,
-            &file_name(file),
-            &provenance,
-            &outcome,
-            wall,
-            threads,
-        ),
-    ));
-    let dir = out.join(&problem.name);
-    write_files(&dir, &files)?;
-    if quiet {
-        return Ok(());
-    }
-    if json {
-        say!("{}", report::ranked_json(&outcome));
-    } else {
-        say_raw!(
-            "{}",
-            tables::ranked_table(&problem.name, &outcome, wall, threads, &dir)
-        );
-    }
-    Ok(())
+    mechanism_command(file, &text, json, run, out, quiet)
 }
 
 /// The command that reproduces an `optimise` run, for its result files.

@@ -24,7 +24,8 @@ use program::Op;
 pub use program::Program;
 pub use scalar::Scalar;
 pub use topology::{
-    DimensionKind, DyadLimit, Example, Expr, Mechanism, ModeRef, Roles, StepSpec, Topology,
+    DimensionKind, DyadLimit, Example, Expr, LinkAngle, Mechanism, ModeRef, Roles, StepSpec,
+    Topology,
 };
 pub use turn::{TurnCheck, TurnExtreme};
 pub(crate) use turn::{counted_cos, counted_margin};

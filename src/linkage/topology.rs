@@ -286,6 +286,31 @@ pub struct Topology {
     pub trace: JointId,
     /// A design to draw the mechanism with, if the file gives one.
     pub example: Option<Example>,
+    /// Link directions that `analyse` tabulates and plots (the paper's phi2..phi5, say).
+    pub angles: Vec<LinkAngle>,
+}
+
+/// A link's direction a topology names for its reports: the ray `from -> to`,
+/// counterclockwise from the problem frame's +x axis.
+///
+/// ```
+/// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
+/// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
+/// let phi2 = &t.angles[0];
+/// assert_eq!((phi2.name.as_str(), t.joints[phi2.from].as_str(), t.joints[phi2.to].as_str()), ("phi2", "A", "B"));
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkAngle {
+    /// Its name: a curves.csv column `<name>_deg`.
+    pub name: String,
+    /// The joint the ray starts at.
+    pub from: JointId,
+    /// The joint it points to.
+    pub to: JointId,
+    /// What it is, for legends.
+    pub about: String,
+    /// The panel of angles.svg it is drawn in (angles with the same panel share one).
+    pub panel: String,
 }
 
 /// A design of a topology: its values (in [`Topology::dimensions`] order, angles in degrees)

@@ -138,7 +138,8 @@ impl RankedMechanism {
 /// ```
 /// use exosynth::optimise::{MechanismStage, MechanismStart};
 /// let s = MechanismStage { start: MechanismStart { modes: vec![], direction: 1, seed: 0 },
-///     evaluations: 10, stopped: "1 restarts: 1 stagnated".into(), best: exosynth::fit::Rank::new(1.0, 0.0) };
+///     evaluations: 10, stopped: "1 restarts: 1 stagnated".into(), best: exosynth::fit::Rank::new(1.0, 0.0),
+///     history: vec![(10, 1.0)] };
 /// assert!(s.best.feasible());
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -151,12 +152,36 @@ pub struct MechanismStage {
     pub stopped: String,
     /// Its best rank by the stage's key.
     pub best: Rank,
+    /// (evaluations, best [`Rank::key`] so far) over its restarts in turn.
+    pub history: Vec<(u64, f64)>,
+}
+
+/// What the SQP did to one candidate of a leg search: its start, the design's rank by the full
+/// score before and after, and after each iteration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefinementReport {
+    /// The start, timed as the candidate's full metrics chose.
+    pub start: MechanismStart,
+    /// QPs solved.
+    pub iterations: usize,
+    /// Steps kept.
+    pub accepted: usize,
+    /// The KKT residual at the last QP.
+    pub kkt_residual: f64,
+    /// Why it stopped.
+    pub stopped: String,
+    /// The rank before.
+    pub key_before: Rank,
+    /// After.
+    pub key_after: Rank,
+    /// After each iteration.
+    pub history: Vec<Rank>,
 }
 
 /// Everything a mechanism search produced.
 ///
 /// ```
-/// let none = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0 };
+/// let none = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
 /// assert!(none.designs.first().is_none());
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -165,8 +190,10 @@ pub struct MechanismOutcome {
     pub designs: Vec<RankedMechanism>,
     /// One report per start.
     pub stages: Vec<MechanismStage>,
-    /// Evaluations of the global stage and the polish.
+    /// Evaluations of the global stage, the refinement and the polish.
     pub evaluations: u64,
+    /// The SQP refinements of a leg search's candidates, in the order they were chosen.
+    pub refinements: Vec<RefinementReport>,
 }
 
 /// The starts of a mechanism problem: every combination of its modes' candidates, and both
@@ -304,6 +331,7 @@ pub fn optimise_mechanism(
         designs,
         stages: found.stages,
         evaluations: found.evaluations,
+        refinements: found.refinements,
     })
 }
 
@@ -314,6 +342,7 @@ pub(super) struct Searched {
     pub stages: Vec<MechanismStage>,
     pub kept: Vec<(usize, Vec<f64>, Rank)>,
     pub evaluations: u64,
+    pub refinements: Vec<RefinementReport>,
 }
 
 /// The search of a prepared goal over `bounds` (the free dimensions, then the phase offsets
@@ -370,6 +399,7 @@ pub(super) fn search(
             evaluations: s.evaluations,
             stopped: s.stopped,
             best: Rank::from_key(s.best),
+            history: s.history,
         })
         .collect();
     // Full scores of the pool, in parallel, order kept.
@@ -407,14 +437,15 @@ pub(super) fn search(
             to_polish.push(cand);
         }
     }
-    let polished: Vec<(usize, Vec<f64>, Rank, u64)> = to_polish
+    type Polished = (usize, Vec<f64>, Rank, u64, Option<RefinementReport>);
+    let polished: Vec<Polished> = to_polish
         .par_iter()
         .map(|(si, x, _)| {
             let counter = AtomicU64::new(0);
             // A leg design is first refined by the SQP, in the timing its full metrics chose.
-            let (start, x) = match goal {
+            let (start, x, report) = match goal {
                 Prepared::Leg { .. } => refined(problem, goal, &starts[*si], x, bounds, &counter)?,
-                Prepared::Points { .. } => (starts[*si].clone(), x.clone()),
+                Prepared::Points { .. } => (starts[*si].clone(), x.clone(), None),
             };
             let cost = MechanismCost::new(problem, goal, start.clone(), bounds, true, &counter)?;
             // The full score times each patient itself, so a family's phase offsets are held
@@ -434,12 +465,14 @@ pub(super) fn search(
             )?;
             let cost = MechanismCost::new(problem, goal, start, bounds, true, &counter)?;
             let rank = cost.rank(&x);
-            Ok((*si, x, rank, counter.load(Ordering::Relaxed)))
+            Ok((*si, x, rank, counter.load(Ordering::Relaxed), report))
         })
         .collect::<Result<_, Error>>()?;
-    for (si, x, rank, spent) in polished {
+    let mut refinements = Vec::new();
+    for (si, x, rank, spent, report) in polished {
         evaluations += spent;
         ranked.push((si, x, rank));
+        refinements.extend(report);
     }
     ranked.sort_by_key(|a| a.2);
     let kept = pick(ranked, problem.budget.keep);
@@ -448,6 +481,7 @@ pub(super) fn search(
         stages,
         kept,
         evaluations,
+        refinements,
     })
 }
 
@@ -507,8 +541,9 @@ fn polish(cost: Held, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Erro
 const REFINE_ITERATIONS: usize = 40;
 
 /// A leg candidate refined by the SQP: timed first as its full metrics fit it (phase offsets
-/// and crank direction), then refined in that timing; a family's patients in one SQP. Returns the timed start and the refined
-/// vector; a design that does not build comes back as it was.
+/// and crank direction), then refined in that timing; a family's patients in one SQP. Returns
+/// the timed start, the refined vector and what the SQP did; a design that does not build
+/// comes back as it was.
 fn refined(
     problem: &MechanismProblem,
     goal: &Prepared,
@@ -516,17 +551,17 @@ fn refined(
     x: &[f64],
     bounds: &[(f64, f64)],
     counter: &AtomicU64,
-) -> Result<(MechanismStart, Vec<f64>), Error> {
+) -> Result<(MechanismStart, Vec<f64>, Option<RefinementReport>), Error> {
     let Prepared::Leg { cases, at, .. } = goal else {
-        return Ok((start.clone(), x.to_vec()));
+        return Ok((start.clone(), x.to_vec(), None));
     };
     let Goal::Leg { constraints, .. } = &problem.goal else {
-        return Ok((start.clone(), x.to_vec()));
+        return Ok((start.clone(), x.to_vec(), None));
     };
     let nfree = problem.free_bounds().len();
     // The chain's derivatives have room for NV variables: a larger family is only polished.
     if nfree + cases.len() > super::refine::NV {
-        return Ok((start.clone(), x.to_vec()));
+        return Ok((start.clone(), x.to_vec(), None));
     }
     // Each patient timed as its full metrics fit it; a family shares one crank direction,
     // its middle patient's, and a patient whose own fit turns the other way keeps its phase.
@@ -534,7 +569,7 @@ fn refined(
     for (k, case) in cases.iter().enumerate() {
         let mechanism = design_of(problem, goal, start, x, k);
         let Ok(linkage) = mechanism.linkage() else {
-            return Ok((start.clone(), x.to_vec()));
+            return Ok((start.clone(), x.to_vec(), None));
         };
         fitted.push(evaluate_aligned(&linkage, *at, mechanism.forward, case.target).metrics);
     }
@@ -557,7 +592,17 @@ fn refined(
         at: *at,
     };
     let out = refine_mechanism(&model, &x, REFINE_ITERATIONS);
-    Ok((timed, out.x))
+    let report = RefinementReport {
+        start: timed.clone(),
+        iterations: out.iterations,
+        accepted: out.accepted,
+        kkt_residual: out.kkt_residual,
+        stopped: out.stopped,
+        key_before: out.key_before,
+        key_after: out.key_after,
+        history: out.history,
+    };
+    Ok((timed, out.x, Some(report)))
 }
 
 /// The problem's seed designs for its patient, as searched vectors of the start whose modes

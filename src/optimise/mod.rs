@@ -49,7 +49,7 @@ pub use family::{FamilyOutcome, FamilyStages, Setting, optimise_family, optimise
 pub(crate) use inner::{polish_device, settle};
 pub use mechanism::{
     FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, MechanismOutcome, MechanismScore, MechanismStage,
-    MechanismStart, RankedMechanism, mechanism_starts, optimise_mechanism,
+    MechanismStart, RankedMechanism, RefinementReport, mechanism_starts, optimise_mechanism,
 };
 pub use mechanism_family::{
     MechanismFamilyOutcome, MechanismSetting, fit_mechanism_device, optimise_mechanism_family,

@@ -158,6 +158,49 @@ impl MechanismProblem {
             .collect()
     }
 
+    /// A leg goal's patient, to change.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_mechanism_problem;
+    /// # let path = "problems/leg-synthesis.toml";
+    /// let mut p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// p.patient_mut().unwrap().height_mm = Some(1600.0);
+    /// ```
+    pub fn patient_mut(&mut self) -> Option<&mut PatientSpec> {
+        match &mut self.goal {
+            Goal::Leg { patient, .. } => Some(patient),
+            Goal::Points { .. } => None,
+        }
+    }
+
+    /// A leg goal's constraints, to change.
+    pub fn constraints_mut(&mut self) -> Option<&mut Constraints> {
+        match &mut self.goal {
+            Goal::Leg { constraints, .. } => Some(constraints),
+            Goal::Points { .. } => None,
+        }
+    }
+
+    /// A leg goal's constraints (the defaults for a point goal, which has none).
+    pub fn constraints(&self) -> Constraints {
+        match &self.goal {
+            Goal::Leg { constraints, .. } => *constraints,
+            Goal::Points { .. } => Constraints::default(),
+        }
+    }
+
+    /// A leg goal's femur and tibia modules' ranges, mm.
+    pub fn module_ranges(&self) -> Option<((f64, f64), (f64, f64))> {
+        match self.goal {
+            Goal::Leg {
+                femur_range_mm,
+                tibia_range_mm,
+                ..
+            } => Some((femur_range_mm, tibia_range_mm)),
+            Goal::Points { .. } => None,
+        }
+    }
+
     /// A design's values from the searched ones (in [`MechanismProblem::free_bounds`] order)
     /// and, for a leg, the patient's thigh and shank in the modules.
     ///
@@ -194,7 +237,7 @@ struct RawMechanism {
     name: Option<Spanned<String>>,
     #[allow(dead_code)]
     description: Option<String>,
-    topology: Spanned<String>,
+    topology: Option<Spanned<String>>,
     seed_designs: Option<Spanned<String>>,
     forward: Option<Spanned<String>>,
     omega_rad_s: Option<Spanned<f64>>,
@@ -285,16 +328,8 @@ pub fn parse_mechanism_problem(
     let file = file.as_ref();
     let raw: RawMechanism = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let cx = Ctx { file, text };
-    let folder = file.parent().unwrap_or(Path::new(""));
-    let topology_path = folder.join(raw.topology.get_ref());
-    let topology_text = std::fs::read_to_string(&topology_path).map_err(|e| {
-        cx.err(
-            raw.topology.span(),
-            "topology",
-            format!("cannot read {}: {e}", topology_path.display()),
-        )
-    })?;
-    let topology = super::parse_topology(&topology_path, &topology_text)?;
+    let (topology, topology_text, _) =
+        super::topology_file::named_topology(&cx, raw.topology.as_ref())?;
     let names = topology.dimension_names().join(", ");
     // The modules, for a leg: set by the patient, never free or fixed.
     let module_names: Vec<&str> = topology

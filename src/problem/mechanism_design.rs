@@ -47,6 +47,8 @@ pub enum DesignGoal {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MechanismDesign {
+    /// The file it was read from, for messages.
+    pub file: std::path::PathBuf,
     /// Name; results go to results/<name>/.
     pub name: String,
     /// The design.
@@ -55,13 +57,16 @@ pub struct MechanismDesign {
     pub goal: DesignGoal,
     /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
     pub dynamics: crate::dynamics::DynamicsSpec,
+    /// Whether the file gives the modes; without them `analyse` picks the wearable ones.
+    pub modes_given: bool,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawDesign {
     name: Option<Spanned<String>>,
-    topology: Spanned<String>,
+    description: Option<String>,
+    topology: Option<Spanned<String>>,
     forward: Option<Spanned<String>>,
     omega_rad_s: Option<Spanned<f64>>,
     values: Spanned<BTreeMap<String, Spanned<f64>>>,
@@ -94,20 +99,19 @@ pub fn parse_mechanism_design(
     text: &str,
 ) -> Result<MechanismDesign, ProblemError> {
     let file = file.as_ref();
+    // a design of the paper's leg as earlier versions wrote it: its numbers at the top level
+    let table: Option<toml::Table> = text.parse().ok();
+    if table
+        .as_ref()
+        .is_some_and(|t| !t.contains_key("values") && t.contains_key("DE"))
+    {
+        return super::compat::leg_design(file, text);
+    }
     let raw: RawDesign = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    let _ = raw.description;
     let cx = Ctx { file, text };
-    let path = file
-        .parent()
-        .unwrap_or(Path::new(""))
-        .join(raw.topology.get_ref());
-    let topology_text = std::fs::read_to_string(&path).map_err(|e| {
-        cx.err(
-            raw.topology.span(),
-            "topology",
-            format!("cannot read {}: {e}", path.display()),
-        )
-    })?;
-    let topology = Arc::new(super::parse_topology(&path, &topology_text)?);
+    let (topology, _, _) = super::topology_file::named_topology(&cx, raw.topology.as_ref())?;
+    let topology = Arc::new(topology);
     let given = raw.values.get_ref();
     for (k, v) in given {
         if !topology.dimensions.iter().any(|(n, _)| n == k) {
@@ -137,7 +141,13 @@ pub fn parse_mechanism_design(
         }
         values.push(x);
     }
-    let modes = cx.built_modes(&topology.modes, &raw.modes)?;
+    // without modes the analysis picks the wearable ones
+    let modes_given = !raw.modes.is_empty();
+    let modes = if modes_given {
+        cx.built_modes(&topology.modes, &raw.modes)?
+    } else {
+        vec![crate::linkage::AssemblyMode::Minus; topology.modes.len()]
+    };
     let goal = match (&raw.patient, &raw.target) {
         (Some(_), Some(t)) => {
             return Err(cx.err(
@@ -192,6 +202,7 @@ pub fn parse_mechanism_design(
         )
     })?;
     Ok(MechanismDesign {
+        file: file.to_path_buf(),
         name: super::folder_name(file, text, raw.name, "design")?,
         mechanism,
         goal,
@@ -199,5 +210,6 @@ pub fn parse_mechanism_design(
             raw.dynamics.as_ref(),
             raw.patient.as_ref().and_then(|p| p.mass_kg()),
         )?,
+        modes_given,
     })
 }

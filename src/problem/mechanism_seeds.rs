@@ -141,10 +141,25 @@ impl MechanismSeeds {
                 ProblemError::new(path, Some(header_line), Some(name), "no such column")
             })
         };
+        // A module's column may be named for the patient it holds (the paper leg's seed files
+        // of earlier versions give thigh_mm and shank_mm, not AF and FM).
         let dims: Vec<usize> = topology
             .dimensions
             .iter()
-            .map(|(n, _)| column(n))
+            .enumerate()
+            .map(|(i, (n, _))| {
+                let alias = match i {
+                    i if i == roles.femur => "thigh_mm",
+                    i if i == roles.tibia => "shank_mm",
+                    _ => "",
+                };
+                column(n).or_else(|e| {
+                    headers
+                        .iter()
+                        .position(|h| !alias.is_empty() && h == alias)
+                        .ok_or(e)
+                })
+            })
             .collect::<Result<_, _>>()?;
         let modes: Vec<usize> = topology
             .modes

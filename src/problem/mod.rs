@@ -4,9 +4,9 @@
 mod adjustment;
 pub mod cohort;
 mod compare;
+mod compat;
 pub mod device;
 pub mod family;
-mod leg_file;
 mod mechanism;
 mod mechanism_design;
 mod mechanism_device;
@@ -22,7 +22,6 @@ pub use adjustment::{Adjustment, SLIDING};
 pub use cohort::SweepPatient;
 pub use compare::{Compare, parse_compare};
 pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
-pub use leg_file::{LegProblem, parse_leg_problem};
 pub use mechanism::{
     BUILT_IN_LEG, Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem,
 };
@@ -39,7 +38,9 @@ pub use synthesis::{
     Budget, Dimension, ModeChoice, PARAMETERS, ScaledSeed, SynthesisProblem,
     parse_synthesis_problem,
 };
-pub use topology_file::parse_topology;
+pub use topology_file::{
+    BUILT_IN_TOPOLOGIES, built_in_leg, built_in_topology, paper_leg, parse_topology,
+};
 
 pub use crate::input::{ProblemError, line_of, read_text};
 use std::path::Path;

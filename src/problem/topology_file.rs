@@ -3,11 +3,12 @@
 
 use super::{ProblemError, line_of, toml_error};
 use crate::linkage::{
-    AssemblyMode, DimensionKind, DyadLimit, Expr, JointId, ModeRef, Roles, StepSpec, Topology,
+    AssemblyMode, DimensionKind, DyadLimit, Expr, JointId, LinkAngle, ModeRef, Roles, StepSpec,
+    Topology,
 };
 use serde::Deserialize;
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 #[derive(Debug, Deserialize)]
@@ -24,6 +25,19 @@ struct RawTopology {
     joint: Vec<Spanned<RawJoint>>,
     /// A design to draw the mechanism with: every dimension (angles in degrees) and mode.
     example: Option<Spanned<toml::Table>>,
+    /// Link directions to plot and tabulate (`analyse`), such as the paper's phi2..phi5.
+    #[serde(default)]
+    angle: Vec<Spanned<RawAngle>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAngle {
+    name: Spanned<String>,
+    from: Spanned<String>,
+    to: Spanned<String>,
+    about: Option<String>,
+    panel: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -191,6 +205,128 @@ fn parse_expr(src: &str, dims: &HashMap<String, usize>, angles: &[bool]) -> Resu
         return Err(format!("unexpected `{}`", p.t[p.i]));
     }
     Ok(e)
+}
+
+/// The topologies built into the binary (copies of problems/topologies/), by name: a problem,
+/// design or family file may name one instead of giving a file, and a file that names none is
+/// the paper's leg, `paper-second`.
+///
+/// ```
+/// let names: Vec<&str> = exosynth::problem::BUILT_IN_TOPOLOGIES.iter().map(|(n, _)| *n).collect();
+/// assert_eq!(names[0], "paper-second");
+/// assert!(names.contains(&"stephenson-leg"));
+/// ```
+pub const BUILT_IN_TOPOLOGIES: [(&str, &str); 5] = [
+    (
+        "paper-second",
+        include_str!("../../problems/topologies/paper-second.toml"),
+    ),
+    (
+        "paper-first",
+        include_str!("../../problems/topologies/paper-first.toml"),
+    ),
+    (
+        "four-bar-leg",
+        include_str!("../../problems/topologies/four-bar-leg.toml"),
+    ),
+    (
+        "stephenson-leg",
+        include_str!("../../problems/topologies/stephenson-leg.toml"),
+    ),
+    (
+        "four-bar",
+        include_str!("../../problems/topologies/four-bar.toml"),
+    ),
+];
+
+/// The paper's leg, parsed once from its built-in topology (`paper-second`): what a file
+/// means that names no topology.
+///
+/// ```
+/// let t = exosynth::problem::built_in_leg();
+/// assert_eq!((t.name.as_str(), t.dimensions.len(), t.modes.len()), ("paper-second", 13, 2));
+/// ```
+pub fn built_in_leg() -> std::sync::Arc<Topology> {
+    static LEG: std::sync::OnceLock<std::sync::Arc<Topology>> = std::sync::OnceLock::new();
+    LEG.get_or_init(|| {
+        let text = BUILT_IN_TOPOLOGIES[0].1;
+        // the binary's own text, parsed by a test of every built-in topology
+        std::sync::Arc::new(
+            parse_topology("built-in topology paper-second", text)
+                .expect("the built-in paper-second topology parses"),
+        )
+    })
+    .clone()
+}
+
+/// The paper's own design, as it publishes it (problems/paper-leg.toml): the built-in leg's
+/// `[example]` in the wearable modes, in the paper's frame (forward is -x), at 3 rad/s.
+///
+/// ```
+/// let m = exosynth::problem::paper_leg();
+/// assert_eq!(m.named_values()[0], ("DE".to_string(), 12.5));
+/// assert_eq!(m.forward, exosynth::linkage::human::Forward::MinusX);
+/// ```
+pub fn paper_leg() -> crate::linkage::Mechanism {
+    let topology = built_in_leg();
+    let example = topology.example.clone();
+    let (values, modes) = example.map_or((Vec::new(), Vec::new()), |e| (e.values, e.modes));
+    crate::linkage::Mechanism {
+        topology,
+        values,
+        modes,
+        forward: crate::linkage::human::Forward::MinusX,
+        omega_rad_s: 3.0,
+    }
+}
+
+/// The text of a built-in topology.
+///
+/// ```
+/// assert!(exosynth::problem::built_in_topology("paper-second").unwrap().contains("[roles]"));
+/// assert!(exosynth::problem::built_in_topology("paper-third").is_none());
+/// ```
+pub fn built_in_topology(name: &str) -> Option<&'static str> {
+    BUILT_IN_TOPOLOGIES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+}
+
+/// A topology as a file names it: the name of a built-in one, or a `.toml` file found from the
+/// file's folder; `None` (no `topology` key) is the paper's leg. Returns the topology, its
+/// text (which result folders copy) and where it came from.
+pub(crate) fn named_topology(
+    cx: &super::sections::Ctx,
+    value: Option<&toml::Spanned<String>>,
+) -> Result<(Topology, String, PathBuf), ProblemError> {
+    let name = value.map_or(super::BUILT_IN_LEG, |v| v.get_ref().as_str());
+    if let Some(text) = built_in_topology(name) {
+        let source = PathBuf::from(format!("built-in topology {name}"));
+        let t = parse_topology(&source, text)?;
+        return Ok((t, text.to_string(), source));
+    }
+    let span = value.map_or(0..0, |v| v.span());
+    if !name.ends_with(".toml") {
+        let known: Vec<&str> = BUILT_IN_TOPOLOGIES.iter().map(|(n, _)| *n).collect();
+        return Err(cx.err(
+            span,
+            "topology",
+            format!(
+                "{name:?} is neither a built-in topology ({}) nor a .toml file",
+                known.join(", ")
+            ),
+        ));
+    }
+    let path = cx.file.parent().unwrap_or(Path::new("")).join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        cx.err(
+            span,
+            "topology",
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    Ok((parse_topology(&path, &text)?, text, path))
 }
 
 /// Parses and validates a topology file: every joint placed before it is used, exactly one
@@ -461,6 +597,7 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
         limits: limits.clone(),
         trace: 0,
         example: None,
+        angles: Vec::new(),
     };
     let mobility = probe.mobility();
     if mobility != Some(1) || cranks.len() != 1 {
@@ -626,6 +763,39 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
                 .map_err(|(k, r)| err(e.span(), format!("example.{k}"), r))?,
         ),
     };
+    let mut angles: Vec<LinkAngle> = Vec::new();
+    for a in &raw.angle {
+        let r = a.get_ref();
+        let name = r.name.get_ref();
+        if name.is_empty()
+            || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            || angles.iter().any(|x| &x.name == name)
+        {
+            return Err(err(
+                r.name.span(),
+                "angle.name".into(),
+                format!("{name:?}: a new name of letters, digits and '_'"),
+            ));
+        }
+        let (from, to) = (
+            joint_named(&r.from, "angle.from")?,
+            joint_named(&r.to, "angle.to")?,
+        );
+        if from == to {
+            return Err(err(
+                r.to.span(),
+                "angle.to".into(),
+                "a link direction runs between two joints".into(),
+            ));
+        }
+        angles.push(LinkAngle {
+            name: name.clone(),
+            from,
+            to,
+            about: r.about.clone().unwrap_or_default(),
+            panel: r.panel.clone().unwrap_or_default(),
+        });
+    }
     let topology = Topology {
         name: raw.name.get_ref().clone(),
         joints,
@@ -636,6 +806,7 @@ pub fn parse_topology(file: impl AsRef<Path>, text: &str) -> Result<Topology, Pr
         limits,
         trace,
         example,
+        angles,
     };
     Ok(topology)
 }

@@ -4,7 +4,7 @@
 //! fitted to, the fit plots and manifest.json.
 
 use super::family::{settings_header, settings_row, settled_design_file};
-use super::leg::fit_plots;
+use super::fit_plots::fit_plots;
 use super::records::{Tool, to_json};
 use super::{Provenance, ResultFile};
 use crate::Error;

@@ -8,7 +8,7 @@ use super::synthesis::{shortfall_comment, toml_float};
 use super::topology::mechanism_svg;
 use super::{Provenance, ResultFile, copy_gait};
 use crate::Error;
-use crate::fit::Metrics;
+use crate::fit::{Metrics, Rank};
 use crate::linkage::{CrankGrid, Mechanism};
 use crate::optimise::{MechanismOutcome, MechanismScore, RankedMechanism};
 use crate::problem::{Goal, MechanismProblem, Timing};
@@ -353,10 +353,23 @@ fn best_plots(
         provenance,
     )
     .map_err(plot_err("best-path.svg"))?;
-    Ok(vec![
+    let mut files = vec![
         ResultFile::new("best-mechanism.svg", mechanism),
         ResultFile::new("best-path.svg", path),
-    ])
+    ];
+    if let (Some(target), Some(at)) = (target, t.aligned()) {
+        let fit = crate::fit::evaluate_aligned(&linkage, at, m.forward, target);
+        let mut plots = super::fit_plots::fit_plots(
+            &format!("{} design 1", problem.name),
+            "design 1",
+            ["best-fit-path.svg", "best-angles.svg"],
+            target,
+            &fit,
+            provenance,
+        )?;
+        files.push(plots.remove(1));
+    }
+    Ok(files)
 }
 
 /// Every file of a mechanism search's result folder.
@@ -401,6 +414,94 @@ pub fn mechanism_files(
     if let Some(best) = outcome.designs.first() {
         files.extend(best_plots(problem, best, target, provenance)?);
     }
+    files.extend(convergence_plots(problem, outcome, provenance)?);
+    Ok(files)
+}
+
+/// The search's convergence: convergence.svg (each start's best objective among the designs
+/// that meet the stage's constraints, against its evaluations) and, for a leg,
+/// convergence-refinement.svg (each refined candidate's path RMS per SQP iteration, from its
+/// global-stage design).
+fn convergence_plots(
+    problem: &MechanismProblem,
+    outcome: &MechanismOutcome,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let modes = &problem.topology.modes;
+    let leg = matches!(problem.goal, Goal::Leg { .. });
+    let lines: Vec<(String, Vec<(f64, f64)>)> = outcome
+        .stages
+        .iter()
+        .map(|s| {
+            (
+                s.start.label(modes),
+                s.history
+                    .iter()
+                    .filter(|h| Rank::from_key(h.1).feasible())
+                    .map(|h| (h.0 as f64, h.1))
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .filter(|(_, l)| !l.is_empty())
+        .collect();
+    let mut files = Vec::new();
+    let chart =
+        |name: &str, caption: String, x: &str, y: &str, lines: &[(String, Vec<(f64, f64)>)]| {
+            let refs: Vec<(&str, Vec<(f64, f64)>)> =
+                lines.iter().map(|(l, v)| (l.as_str(), v.clone())).collect();
+            plots::line_chart(&caption, x, y, &refs, provenance)
+                .map(|svg| ResultFile::new(name, svg))
+                .map_err(|reason| Error::Plot {
+                    name: name.into(),
+                    reason,
+                })
+        };
+    if !lines.is_empty() {
+        files.push(chart(
+            "convergence.svg",
+            format!(
+                "{}: global stage, each start's best feasible {}",
+                problem.name,
+                if leg { "path RMS" } else { "sum of squares" }
+            ),
+            "objective evaluations of that start",
+            if leg {
+                "best path RMS (mm)"
+            } else {
+                "best sum of squares"
+            },
+            &lines,
+        )?);
+    }
+    let refined: Vec<(String, Vec<(f64, f64)>)> = outcome
+        .refinements
+        .iter()
+        .map(|r| {
+            let before = r.key_before.feasible_objective();
+            let pts: Vec<(f64, f64)> = std::iter::once(r.key_before)
+                .chain(r.history.iter().copied())
+                .enumerate()
+                .filter_map(|(i, k)| Some((i as f64, k.feasible_objective()? - before?)))
+                .collect();
+            (
+                format!("{} (KKT {:.1e})", r.start.label(modes), r.kkt_residual),
+                pts,
+            )
+        })
+        .filter(|(_, p)| !p.is_empty())
+        .collect();
+    if !refined.is_empty() {
+        files.push(chart(
+            "convergence-refinement.svg",
+            format!(
+                "{}: SQP refinement of the candidates the global stage found feasible",
+                problem.name
+            ),
+            "SQP iteration (0: the global stage's design)",
+            "change of path RMS from the global stage's design (mm)",
+            &refined,
+        )?);
+    }
     Ok(files)
 }
 
@@ -417,7 +518,7 @@ struct DesignRow {
 /// The ranked designs as JSON: rank, feasibility, shortfall, objective, values and modes.
 ///
 /// ```
-/// let empty = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0 };
+/// let empty = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
 /// assert_eq!(exosynth::report::mechanism_json(&empty).trim(), "[]");
 /// ```
 pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
@@ -440,155 +541,4 @@ pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
         })
         .collect();
     super::records::to_json(&rows)
-}
-
-/// The printed summary of `analyse` on a design of a topology.
-///
-/// ```
-/// # use exosynth::analysis::*;
-/// # let path = "results/fourbar-arc-5/design-1.toml";
-/// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-/// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
-/// assert!(exosynth::report::mechanism_analysis_table(&a).contains("sum of squares 7.4158e-7"));
-/// ```
-pub fn mechanism_analysis_table(a: &crate::analysis::MechanismAnalysis) -> String {
-    let m = &a.design.mechanism;
-    let mut s = String::new();
-    let _ = writeln!(s, "{} ({})", a.design.name, m.topology.name);
-    let _ = writeln!(
-        s,
-        "full turn: assembly margin {:.3} (dyad {}), transmission {:.2} deg (dyad {}){}",
-        a.turn.margin.value,
-        a.turn.margin.dyad,
-        a.turn.transmission.value,
-        a.turn.transmission.dyad,
-        if a.turn.assembles() {
-            ""
-        } else {
-            "  -- LOCKS within the turn"
-        }
-    );
-    if let Some((spec, fit)) = &a.fit {
-        let x = &fit.metrics;
-        let _ = writeln!(
-            s,
-            "patient {}: path RMS {:.3} mm (max {:.3}), hip range {:.2} deg (target {:.2}), knee range {:.2} deg (target {:.2}), transmission {:.2} deg",
-            spec.height_mm
-                .map_or("measured".to_string(), |h| format!("{h} mm")),
-            x.path_rms_mm,
-            x.path_max_mm,
-            x.hip_rom_deg,
-            x.target_hip_rom_deg,
-            x.knee_rom_deg,
-            x.target_knee_rom_deg,
-            x.min_transmission_deg
-        );
-    }
-    if !a.points.is_empty() {
-        for (i, p) in a.points.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "  point {:>2} at crank {:>8.3} deg: target ({:.4}, {:.4}), traced ({:.6}, {:.6}), off {:.3e}{}",
-                i + 1,
-                p.crank_rad.to_degrees(),
-                p.target.x,
-                p.target.y,
-                p.traced.x,
-                p.traced.y,
-                (p.traced - p.target).norm(),
-                if p.assembles {
-                    ""
-                } else {
-                    "  -- does not assemble"
-                }
-            );
-        }
-        let _ = writeln!(s, "sum of squares {:.4e}", a.sum_sq());
-    }
-    s.push_str(&super::forces::forces_table(
-        &a.forces,
-        &a.design.dynamics,
-        a.fit.as_ref().map(|(_, f)| &f.metrics),
-    ));
-    s
-}
-
-/// The torque per crank angle of a design of a topology (its analysis has no curves.csv).
-fn torque_csv(f: &crate::dynamics::Forces, provenance: &Provenance) -> String {
-    let mut csv = String::new();
-    let _ = writeln!(csv, "# {}", provenance.line());
-    let _ = writeln!(csv, "crank_deg,{}", super::forces::TORQUE_COLUMNS.join(","));
-    for (i, a) in f.crank.crank_rad.iter().enumerate() {
-        let row = super::forces::torque_row(f, i).map(|t| format!("{t:.6}"));
-        let _ = writeln!(csv, "{:.6},{}", a.to_degrees(), row.join(","));
-    }
-    csv
-}
-
-/// The files of `analyse` on a design of a topology: check.csv (the metrics, or each point)
-/// and mechanism.svg.
-///
-/// ```
-/// # use exosynth::analysis::*;
-/// # let path = "results/fourbar-arc-5/design-1.toml";
-/// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-/// let a = analyse_mechanism(d, &PatientOverrides::default()).unwrap();
-/// let files = exosynth::report::mechanism_analysis_files(&a, &exosynth::report::Provenance::new("c", b"")).unwrap();
-/// let csv = String::from_utf8_lossy(&files[0].bytes).into_owned();
-/// assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 1 + 5); // header, 5 points
-/// ```
-pub fn mechanism_analysis_files(
-    a: &crate::analysis::MechanismAnalysis,
-    provenance: &Provenance,
-) -> Result<Vec<ResultFile>, Error> {
-    let m = &a.design.mechanism;
-    let mut csv = String::new();
-    let _ = writeln!(csv, "# {}", provenance.line());
-    if let Some((_, fit)) = &a.fit {
-        let _ = writeln!(csv, "metric,value");
-        for (k, v) in fit.metrics.named() {
-            let _ = writeln!(csv, "{k},{v:?}");
-        }
-    } else {
-        let _ = writeln!(
-            csv,
-            "point,x,y,crank_deg,traced_x,traced_y,distance,assembles"
-        );
-        for (i, p) in a.points.iter().enumerate() {
-            let _ = writeln!(
-                csv,
-                "{},{:?},{:?},{:?},{:?},{:?},{:?},{}",
-                i + 1,
-                p.target.x,
-                p.target.y,
-                p.crank_rad.to_degrees(),
-                p.traced.x,
-                p.traced.y,
-                (p.traced - p.target).norm(),
-                p.assembles
-            );
-        }
-    }
-    let linkage = m
-        .linkage()
-        .map_err(|e| Error::Solver(format!("the design does not build: {e}")))?;
-    let caption = format!("{}: {} at 8 crank angles", a.design.name, m.topology.name);
-    let svg = mechanism_svg(&caption, &linkage, &m.topology, "mechanism.svg", provenance)?;
-    let mut files = vec![
-        ResultFile::new("check.csv", csv),
-        ResultFile::new("mechanism.svg", svg),
-        ResultFile::new("torque.csv", torque_csv(&a.forces, provenance)),
-    ];
-    let g = super::forces::Geometry {
-        linkage: &linkage,
-        aligned: m.topology.aligned(),
-        forward: m.forward,
-    };
-    files.extend(super::forces::forces_files(
-        &a.design.name,
-        &a.forces,
-        g,
-        provenance,
-    )?);
-    Ok(files)
 }

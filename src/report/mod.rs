@@ -2,12 +2,13 @@
 //! [`ResultFile`]s; [`crate::store`] commits them. The library never prints: the tables a
 //! command shows are rendered here too, as text.
 
+mod analysis;
 mod compare;
 mod device_fit;
 mod family;
+mod fit_plots;
 mod forces;
 mod gait;
-mod leg;
 mod mechanism;
 mod mechanism_family;
 mod mechanism_fit;
@@ -18,6 +19,7 @@ mod synthesis;
 pub mod tables;
 mod topology;
 
+pub use analysis::{analysis_files, analysis_json, analysis_table, curves_csv};
 pub use compare::{compare_csv, compare_files, compare_table};
 pub use device_fit::{FitManifest, FrameRecord, fit_files};
 pub use family::{device_record, family_files, family_manifest, frames_files, frames_manifest};
@@ -25,11 +27,7 @@ pub use forces::{
     HUMAN_HIP_EXCURSION_MM, HUMAN_STANCE_SHARE, NORMATIVE_FOOT_OFF_PCT, NORMATIVE_STEP_MM,
 };
 pub use gait::gait_average_files;
-pub use leg::{analysis_json, analysis_table, curves_csv, leg_result_files};
-pub use mechanism::{
-    TOPOLOGY_FILE, mechanism_analysis_files, mechanism_analysis_table, mechanism_designs_csv,
-    mechanism_files, mechanism_json,
-};
+pub use mechanism::{TOPOLOGY_FILE, mechanism_designs_csv, mechanism_files, mechanism_json};
 pub use mechanism_family::{mechanism_device_record, mechanism_family_files};
 pub use mechanism_fit::{mechanism_fit_files, mechanism_fit_table};
 pub use pareto::{pareto_files, pareto_table};

@@ -272,7 +272,7 @@ pub fn synthesis_files(
     if let Some(best) = outcome.designs.first() {
         let fit = evaluate(&best.design, target)
             .map_err(|e| Error::Solver(format!("re-evaluating the best design: {e}")))?;
-        files.extend(super::leg::fit_plots(
+        files.extend(super::fit_plots::fit_plots(
             &format!("{} design 1", problem.name),
             "design 1",
             ["best-path.svg", "best-angles.svg"],
@@ -294,7 +294,11 @@ pub fn synthesis_files(
                 best.design.forward.as_str()
             ),
             &cycle,
-            &super::leg::LEG_LINKS,
+            &linkage
+                .links()
+                .iter()
+                .map(Vec::as_slice)
+                .collect::<Vec<_>>(),
             &crate::linkage::leg::joints::NAMES,
             crate::linkage::leg::joints::M,
             8,

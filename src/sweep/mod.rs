@@ -30,6 +30,6 @@ mod verify;
 pub use crate::problem::SweepPatient;
 pub use crate::report::records::{JobRecord, JobStatus};
 pub use merge::merge;
-pub use parse::{Job, Sweep, Variant, VariantProblem, parse_sweep};
+pub use parse::{Job, Sweep, Variant, parse_sweep};
 pub use run::{SweepOptions, SweepReport, run_job, run_sweep, summary_csv};
 pub use verify::{Finding, verify};

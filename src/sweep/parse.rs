@@ -1,87 +1,15 @@
 //! Reading a sweep file: the problem, the patients, the variants and the seeds, every file it
 //! names checked before any job runs.
 
-use crate::fit::Constraints;
 use crate::problem::cohort::{RawPatients, patients_of};
 use crate::problem::{
-    Budget, Goal, MechanismProblem, PatientSpec, ProblemError, SweepPatient, SynthesisProblem,
-    line_of, names_topology, parse_mechanism_problem, parse_synthesis_problem, read_text,
-    toml_error,
+    Goal, MechanismProblem, ProblemError, SweepPatient, line_of, parse_mechanism_problem,
+    read_text, toml_error,
 };
 use serde::Deserialize;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
-
-/// A variant's problem: the paper's leg (a synthesis problem), or any leg topology (a
-/// mechanism problem that names its topology file).
-#[derive(Debug, Clone, PartialEq)]
-pub enum VariantProblem {
-    /// The paper's leg, searched by its own search (seeds, SQP).
-    Leg(Box<SynthesisProblem>),
-    /// A leg topology, searched by the mechanism search.
-    Mechanism(Box<MechanismProblem>),
-}
-
-impl VariantProblem {
-    /// Its patient.
-    pub fn patient_mut(&mut self) -> Option<&mut PatientSpec> {
-        match self {
-            VariantProblem::Leg(p) => Some(&mut p.patient),
-            VariantProblem::Mechanism(p) => match &mut p.goal {
-                Goal::Leg { patient, .. } => Some(patient),
-                Goal::Points { .. } => None,
-            },
-        }
-    }
-
-    /// Its constraints.
-    pub fn constraints_mut(&mut self) -> Option<&mut Constraints> {
-        match self {
-            VariantProblem::Leg(p) => Some(&mut p.constraints),
-            VariantProblem::Mechanism(p) => match &mut p.goal {
-                Goal::Leg { constraints, .. } => Some(constraints),
-                Goal::Points { .. } => None,
-            },
-        }
-    }
-
-    /// Its constraints, as the manifest records them.
-    pub fn constraints(&self) -> Constraints {
-        self.clone().constraints_mut().copied().unwrap_or_default()
-    }
-
-    /// Its budget.
-    pub fn budget_mut(&mut self) -> &mut Budget {
-        match self {
-            VariantProblem::Leg(p) => &mut p.budget,
-            VariantProblem::Mechanism(p) => &mut p.budget,
-        }
-    }
-
-    /// The femur and tibia modules' ranges, mm.
-    pub fn module_ranges(&self) -> Option<((f64, f64), (f64, f64))> {
-        match self {
-            VariantProblem::Leg(p) => Some((p.femur_range_mm, p.tibia_range_mm)),
-            VariantProblem::Mechanism(p) => match p.goal {
-                Goal::Leg {
-                    femur_range_mm,
-                    tibia_range_mm,
-                    ..
-                } => Some((femur_range_mm, tibia_range_mm)),
-                Goal::Points { .. } => None,
-            },
-        }
-    }
-
-    /// Renames it (the job's folder name).
-    pub fn set_name(&mut self, name: String) {
-        match self {
-            VariantProblem::Leg(p) => p.name = name,
-            VariantProblem::Mechanism(p) => p.name = name,
-        }
-    }
-}
 
 /// One variant: a problem, possibly with constraints changed.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,7 +17,7 @@ pub struct Variant {
     /// The variant's name (a folder name).
     pub name: String,
     /// Its problem as parsed (patient to be replaced per job).
-    pub problem: VariantProblem,
+    pub problem: MechanismProblem,
     /// The problem file, for the manifest.
     pub problem_file: PathBuf,
 }
@@ -161,7 +89,7 @@ impl Sweep {
     }
 
     /// The problem of a job: the variant's, for this patient and seed.
-    pub fn job_problem(&self, job: &Job) -> VariantProblem {
+    pub fn job_problem(&self, job: &Job) -> MechanismProblem {
         let mut p = self.variants[job.variant].problem.clone();
         if let Some(patient) = p.patient_mut() {
             patient.height_mm = job.patient.height_mm;
@@ -171,11 +99,8 @@ impl Sweep {
                 patient.gait = g.clone();
             }
         }
-        p.budget_mut().seed = job.seed;
-        p.set_name(format!(
-            "{}-{}",
-            job.patient.id, self.variants[job.variant].name
-        ));
+        p.budget.seed = job.seed;
+        p.name = format!("{}-{}", job.patient.id, self.variants[job.variant].name);
         p
     }
 }
@@ -214,50 +139,39 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     let mut inputs = vec![file.to_path_buf()];
     let load = |rel: &Spanned<String>,
                 inputs: &mut Vec<PathBuf>|
-     -> Result<(VariantProblem, PathBuf), ProblemError> {
+     -> Result<(MechanismProblem, PathBuf), ProblemError> {
         let path = dir.join(rel.get_ref());
         let t = read_text(&path).map_err(|e| ProblemError {
             line: at(rel.span()),
             ..e
         })?;
         inputs.push(path.clone());
-        if names_topology(&t) {
-            let problem = parse_mechanism_problem(&path, &t)?;
-            if !matches!(problem.goal, Goal::Leg { .. }) {
-                return Err(ProblemError::new(
-                    file,
-                    at(rel.span()),
-                    Some("problem"),
-                    format!(
-                        "{} has a point target: a sweep is over patients",
-                        rel.get_ref()
-                    ),
-                ));
-            }
-            // the topology file is an input too
-            let topology = path
-                .parent()
-                .unwrap_or(Path::new(""))
-                .join(toml_topology(&t).unwrap_or_default());
+        let problem = parse_mechanism_problem(&path, &t)?;
+        if !matches!(problem.goal, Goal::Leg { .. }) {
+            return Err(ProblemError::new(
+                file,
+                at(rel.span()),
+                Some("problem"),
+                format!(
+                    "{} has a point target: a sweep is over patients",
+                    rel.get_ref()
+                ),
+            ));
+        }
+        // the topology file (unless built in) and the seed designs are inputs too: a changed
+        // file changes the results
+        if let Some(topology) = toml_topology(&t).filter(|n| n.ends_with(".toml")) {
+            let topology = path.parent().unwrap_or(Path::new("")).join(topology);
             if !inputs.contains(&topology) {
                 inputs.push(topology);
             }
-            // and so are its seed designs
-            if let Some(s) = &problem.seed_designs
-                && !inputs.contains(&s.file)
-            {
-                inputs.push(s.file.clone());
-            }
-            return Ok((VariantProblem::Mechanism(Box::new(problem)), path));
         }
-        let problem = parse_synthesis_problem(&path, &t)?;
-        // The seed designs are an input too: a changed file changes the results.
         if let Some(s) = &problem.seed_designs
             && !inputs.contains(&s.file)
         {
             inputs.push(s.file.clone());
         }
-        Ok((VariantProblem::Leg(Box::new(problem)), path))
+        Ok((problem, path))
     };
     let (base, base_file) = load(&raw.problem, &mut inputs)?;
     let evaluations = match &raw.evaluations {
@@ -312,7 +226,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     }
     for v in &mut variants {
         if let Some(e) = evaluations {
-            v.problem.budget_mut().evaluations = e;
+            v.problem.budget.evaluations = e;
         }
     }
     let patients = patients_of(file, text, &raw.patients, &dir, &mut inputs)?;

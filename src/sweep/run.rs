@@ -2,10 +2,9 @@
 //! ([`crate::store::commit_dir`]). A killed run leaves no half-written job; `resume` skips the
 //! jobs whose folder is in place.
 
-use super::VariantProblem;
 use super::{Job, Sweep};
 use crate::Error;
-use crate::optimise::{optimise, optimise_mechanism};
+use crate::optimise::optimise_mechanism;
 use crate::problem::ProblemError;
 use crate::report::records::{
     BestDesign, InputFile, JobRecord, JobStatus, SweepManifest, Tool, VariantRecord, read_json,
@@ -184,10 +183,7 @@ pub fn run_sweep(
                 name: v.name.clone(),
                 problem: v.problem_file.display().to_string(),
                 constraints: v.problem.constraints(),
-                budget: match &v.problem {
-                    VariantProblem::Leg(p) => p.budget,
-                    VariantProblem::Mechanism(p) => p.budget,
-                },
+                budget: v.problem.budget,
             })
             .collect(),
         threads: rayon::current_num_threads(),
@@ -271,17 +267,9 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
     );
     // The job's search and its files; its best design as (record, feasible, shortfall).
     type Ran = (u64, Option<(BestDesign, f64)>, Vec<ResultFile>);
-    let ran: Result<Ran, Error> = match &problem {
-        VariantProblem::Leg(p) => p.patient.target().map_err(Error::from).and_then(|target| {
-            let outcome = optimise(p, &target, &Default::default())?;
-            let best = outcome
-                .designs
-                .first()
-                .map(|b| (BestDesign::of(b), b.violation));
-            let files = report::synthesis_files(p, &target, &outcome, &provenance)?;
-            Ok((outcome.evaluations, best, files))
-        }),
-        VariantProblem::Mechanism(p) => {
+    let ran: Result<Ran, Error> = {
+        let p = &problem;
+        {
             let target = match &p.goal {
                 crate::problem::Goal::Leg { patient, .. } => patient.target().map_err(Error::from),
                 crate::problem::Goal::Points { .. } => {

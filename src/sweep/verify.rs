@@ -46,7 +46,6 @@ pub fn verify(dir: &Path) -> Result<(usize, Vec<Finding>), Error> {
 /// One table of [`verify`]: a ranked designs.csv (every parameter and metric column required)
 /// or a family's settings.csv (the columns it has, and the device's shared dimensions).
 fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
-    use crate::fit::Metrics;
     let t = csv_path.parent().unwrap_or(Path::new("")).to_path_buf();
     let table = csv_path
         .file_name()
@@ -108,124 +107,68 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
                 .and_then(|c| rec.get(c))
                 .and_then(|v| v.parse::<f64>().ok())
         };
-        if crate::problem::names_topology(&design_text) {
-            // a design of a topology file: its own columns, re-checked by `analyse`'s code
-            match mechanism_columns(&file, &design_text) {
-                Ok(fresh) => {
-                    for (k, v) in fresh {
-                        // force and walking figures are in the tables that bound them
-                        if FORCE_COLUMNS.contains(&k.as_str()) && col(&k).is_none() {
-                            continue;
-                        }
-                        // a family's device holds what its patients share
-                        if let Some(d) = shared(&k)
-                            && (d - v).abs() > 1e-9 * (1.0 + v.abs())
-                        {
-                            findings.push(Finding {
-                                file: file.clone(),
-                                what: format!("{k} is {v} in the design file, {d} in device.toml"),
-                            });
-                        }
-                        if let Some(m) = mechanism_device.as_ref().and_then(|d| d.modules.get(&k))
-                            && !(m.range_mm[0] - 1e-9..=m.range_mm[1] + 1e-9).contains(&v)
-                        {
-                            findings.push(Finding {
-                                file: file.clone(),
-                                what: format!(
-                                    "{k} is {v}, outside device.toml's modules.{k}.range_mm {:?}",
-                                    m.range_mm
-                                ),
-                            });
-                        }
-                        // a pareto series lists its figures, not every value and metric; a
-                        // settings table the values set per patient and the metrics
-                        if (pareto || family) && col(&k).is_none() && k != "path_rms_mm" {
-                            continue;
-                        }
-                        match stored(&k) {
-                            Some(s) if (s - v).abs() <= 1e-9 * (1.0 + v.abs()) => {}
-                            s => findings.push(Finding {
-                                file: file.clone(),
-                                what: format!("{k}: recomputed {v}, {table} says {s:?}"),
-                            }),
-                        }
+        let mut named: Vec<(String, f64)> = Vec::new();
+        // every design file: its own columns, re-checked by `analyse`'s code
+        match mechanism_columns(&file, &design_text) {
+            Ok(fresh) => {
+                for (k, v) in fresh {
+                    named.push((k.clone(), v));
+                    // force and walking figures are in the tables that bound them
+                    if FORCE_COLUMNS.contains(&k.as_str()) && col(&k).is_none() {
+                        continue;
+                    }
+                    // a family's device holds what its patients share
+                    if let Some(d) = shared(&k)
+                        && (d - v).abs() > 1e-9 * (1.0 + v.abs())
+                    {
+                        findings.push(Finding {
+                            file: file.clone(),
+                            what: format!("{k} is {v} in the design file, {d} in device.toml"),
+                        });
+                    }
+                    if let Some(m) = mechanism_device.as_ref().and_then(|d| d.modules.get(&k))
+                        && !(m.range_mm[0] - 1e-9..=m.range_mm[1] + 1e-9).contains(&v)
+                    {
+                        findings.push(Finding {
+                            file: file.clone(),
+                            what: format!(
+                                "{k} is {v}, outside device.toml's modules.{k}.range_mm {:?}",
+                                m.range_mm
+                            ),
+                        });
+                    }
+                    // a pareto series lists its figures, not every value and metric; a
+                    // settings table the values set per patient and the metrics
+                    if (pareto || family) && col(&k).is_none() && k != "path_rms_mm" {
+                        continue;
+                    }
+                    match stored(&k) {
+                        Some(s) if (s - v).abs() <= 1e-9 * (1.0 + v.abs()) => {}
+                        s => findings.push(Finding {
+                            file: file.clone(),
+                            what: format!("{k}: recomputed {v}, {table} says {s:?}"),
+                        }),
                     }
                 }
-                Err(what) => findings.push(Finding {
-                    file: file.clone(),
-                    what,
-                }),
             }
-            let limit = col("limit_nm")
-                .and_then(|c| rec.get(c))
-                .and_then(|v| v.parse::<f64>().ok());
-            if let (Some(l), Some(peak)) = (limit, stored("shaft_peak_torque_nm"))
-                && peak > l
-            {
-                findings.push(Finding {
-                    file: file.clone(),
-                    what: format!("peak shaft torque {peak} N m over its limit {l}"),
-                });
-            }
-            continue;
-        }
-        let problem = match crate::problem::parse_leg_problem(&file, &design_text) {
-            Ok(p) => p,
-            Err(e) => {
-                findings.push(Finding {
-                    file,
-                    what: format!("not a valid design file: {e}"),
-                });
-                continue;
-            }
-        };
-        let Some(spec) = &problem.patient else {
-            findings.push(Finding {
-                file,
-                what: "has no [patient] to evaluate against".into(),
-            });
-            continue;
-        };
-        let metrics = spec.target().map_err(|e| e.to_string()).and_then(|target| {
-            crate::fit::evaluate(&problem.design, &target).map_err(|e| e.to_string())
-        });
-        let metrics = match metrics {
-            Ok(f) => f.metrics,
-            Err(e) => {
-                findings.push(Finding {
-                    file,
-                    what: format!("cannot be evaluated: {e}"),
-                });
-                continue;
-            }
-        };
-        // A ranked table has every column; a settings table only those set per patient.
-        let mut compare = |k: &str, fresh: f64, what: &str| match stored(k) {
-            Some(s) if (s - fresh).abs() <= 1e-9 => {}
-            None if family && col(k).is_none() => {}
-            s => findings.push(Finding {
+            Err(what) => findings.push(Finding {
                 file: file.clone(),
-                what: format!("{k}: {what} {fresh}, {table} says {s:?}"),
+                what,
             }),
-        };
-        for (k, v) in problem.design.named_parameters() {
-            compare(k, v, "the design file has");
         }
-        for k in Metrics::NAMES {
-            compare(k, metrics.get(k).unwrap_or(f64::NAN), "recomputed");
-        }
-        for (k, v) in problem.design.named_parameters() {
-            if let Some(d) = shared(k)
-                && (d - v).abs() > 1e-9
-            {
-                findings.push(Finding {
-                    file: file.clone(),
-                    what: format!("{k} is {v} in the design file, {d} in device.toml"),
-                });
-            }
+        let limit = col("limit_nm")
+            .and_then(|c| rec.get(c))
+            .and_then(|v| v.parse::<f64>().ok());
+        if let (Some(l), Some(peak)) = (limit, stored("shaft_peak_torque_nm"))
+            && peak > l
+        {
+            findings.push(Finding {
+                file: file.clone(),
+                what: format!("peak shaft torque {peak} N m over its limit {l}"),
+            });
         }
         if let Some(d) = &device {
-            findings.extend(outside_device(&file, &problem.design, d));
+            findings.extend(outside_device(&file, &named, d));
         }
     }
     if let Ok(entries) = std::fs::read_dir(&t) {
@@ -247,13 +190,15 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
 
 /// What a patient's design sets beyond the device's ranges: a module outside its physical
 /// range, a sliding pivot off its slot, the crank pivot off its slot's line or past its ends.
-fn outside_device(
-    file: &Path,
-    g: &crate::linkage::leg::LegDesign,
-    d: &DeviceRecord,
-) -> Vec<Finding> {
+fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec<Finding> {
     let a = &d.adjustment;
     let mut out = Vec::new();
+    let value = |k: &str| {
+        named
+            .iter()
+            .find(|(n, _)| n == k)
+            .map_or(f64::NAN, |(_, v)| *v)
+    };
     let mut within = |what: &str, v: f64, [lo, hi]: [f64; 2], range: &str| {
         if !(lo - 1e-9..=hi + 1e-9).contains(&v) {
             out.push(Finding {
@@ -262,13 +207,13 @@ fn outside_device(
             });
         }
     };
-    within("AF", g.af, a.AF.range_mm, "adjustment.AF.range_mm");
-    within("FM", g.fm, a.FM.range_mm, "adjustment.FM.range_mm");
+    within("AF", value("AF"), a.AF.range_mm, "adjustment.AF.range_mm");
+    within("FM", value("FM"), a.FM.range_mm, "adjustment.FM.range_mm");
     if let Some(slot) = &a.AB {
-        within("AB", g.ab, slot.slot_mm, "adjustment.AB.slot_mm");
+        within("AB", value("AB"), slot.slot_mm, "adjustment.AB.slot_mm");
     }
     if let Some(slot) = &a.FG {
-        within("FG", g.fg, slot.slot_mm, "adjustment.FG.slot_mm");
+        within("FG", value("FG"), slot.slot_mm, "adjustment.FG.slot_mm");
     }
     if let Some(slot) = &a.D {
         // D's offset along the slot from its centre, and its distance off the slot's line
@@ -277,7 +222,7 @@ fn outside_device(
             0.5 * (slot.from[0] + slot.to[0]),
             0.5 * (slot.from[1] + slot.to[1]),
         ];
-        let (dx, dy) = (g.d.x - centre[0], g.d.y - centre[1]);
+        let (dx, dy) = (value("D.x") - centre[0], value("D.y") - centre[1]);
         let h = 0.5 * slot.travel_mm;
         within(
             "D's offset on its slot",
@@ -298,19 +243,35 @@ fn outside_device(
 /// A design file of a topology, re-checked: every value under its name, and its path RMS and
 /// metrics (a patient) or its sum of squares (target points), as designs.csv names them.
 fn mechanism_columns(file: &Path, text: &str) -> Result<Vec<(String, f64)>, String> {
-    use crate::analysis::{PatientOverrides, analyse_mechanism};
+    use crate::analysis::{PatientOverrides, analyse};
     let design = crate::problem::parse_mechanism_design(file, text)
         .map_err(|e| format!("not a valid design file: {e}"))?;
-    let mut out = design.mechanism.named_values();
-    let a = analyse_mechanism(design, &PatientOverrides::default())
-        .map_err(|e| format!("cannot be evaluated: {e}"))?;
-    match &a.fit {
-        Some((_, fit)) => {
-            out.extend(fit.metrics.named().iter().map(|(k, v)| (k.to_string(), *v)));
+    if matches!(design.goal, crate::problem::DesignGoal::None) {
+        return Err("has no [patient] or [target] to evaluate against".into());
+    }
+    let a = analyse(
+        design,
+        crate::fit::TURN_SAMPLES,
+        &PatientOverrides::default(),
+    )
+    .map_err(|e| format!("cannot be evaluated: {e}"))?;
+    let mut out = a.design.mechanism.named_values();
+    match &a.patient {
+        Some(p) => {
+            out.extend(
+                p.fit
+                    .metrics
+                    .named()
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), *v)),
+            );
         }
         None => out.push(("sum_sq".into(), a.sum_sq())),
     }
-    let f = &a.forces.at_file_speed;
+    let Some(forces) = &a.forces else {
+        return Ok(out);
+    };
+    let f = &forces.at_file_speed;
     out.extend(
         [
             f.shaft.peak_crank_torque_nm,
@@ -322,7 +283,7 @@ fn mechanism_columns(file: &Path, text: &str) -> Result<Vec<(String, f64)>, Stri
         .zip(&FORCE_COLUMNS[..4])
         .map(|(v, k)| (k.to_string(), v)),
     );
-    if let Some(w) = &a.forces.walking {
+    if let Some(w) = &forces.walking {
         out.push((FORCE_COLUMNS[4].into(), w.hip_vertical_excursion_mm));
     }
     Ok(out)

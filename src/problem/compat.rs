@@ -1,4 +1,7 @@
-//! The leg design file: the paper's joint pairs as keys.
+//! Design files of the paper's leg as earlier versions wrote them, with the paper's joint pairs
+//! as top-level keys, read into the one design form (the built-in paper-second topology, its
+//! values and modes). A file without modes leaves them to `analyse`, which picks the wearable
+//! one.
 //!
 //! ```toml
 //! DE = 12.5
@@ -17,9 +20,8 @@
 //! offset_B_deg = 0.0  # optional, as are offset_C_deg and offset_G_deg
 //! ```
 
-use super::{PatientSpec, ProblemError, line_of, toml_error};
-use crate::linkage::AssemblyMode;
-use crate::linkage::{human::Forward, leg::LegDesign};
+use super::{DesignGoal, MechanismDesign, ProblemError, line_of, toml_error};
+use crate::linkage::{AssemblyMode, Mechanism, human::Forward};
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::path::Path;
@@ -52,40 +54,19 @@ struct RawLeg {
     dynamics: Option<super::sections::RawDynamics>,
 }
 
-/// A validated leg design file.
+/// Reads a leg design file of the earlier form into the one design form: the built-in
+/// paper-second topology with the file's numbers under its names. Every refusal names the
+/// file, the key and its line, as the earlier reader did.
 ///
 /// ```
-/// use exosynth::problem::parse_leg_problem;
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let p = parse_leg_problem("problems/paper-leg.toml", &text).unwrap();
-/// assert_eq!(p.name, "paper-leg");
-/// assert!(p.modes_given);
+/// let d = exosynth::problem::parse_mechanism_design("problems/paper-leg.toml", &text).unwrap();
+/// assert_eq!((d.name.as_str(), d.mechanism.topology.name.as_str()), ("paper-leg", "paper-second"));
+/// assert!(d.modes_given);
+/// let e = exosynth::problem::parse_mechanism_design("x.toml", "DE = 12.5\nAB = -100\n").unwrap_err();
+/// assert!(e.to_string().starts_with("x.toml"));
 /// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct LegProblem {
-    /// The problem's name: its `name` key, else the file's stem. Results go to
-    /// `results/<name>/`.
-    pub name: String,
-    /// The design.
-    pub design: LegDesign,
-    /// True when the file fixes both assembly modes; otherwise the wearable mode is chosen.
-    pub modes_given: bool,
-    /// The `[patient]` section, where the file has one.
-    pub patient: Option<PatientSpec>,
-    /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
-    pub dynamics: crate::dynamics::DynamicsSpec,
-}
-
-/// Parses and validates a leg design file. `file` is only used in messages and for the name.
-///
-/// ```
-/// use exosynth::problem::parse_leg_problem;
-/// let bad = "DE = 12.5\nAB = -100\n";
-/// let err = parse_leg_problem("x.toml", bad).unwrap_err();
-/// assert!(err.to_string().starts_with("x.toml"));
-/// ```
-pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProblem, ProblemError> {
-    let file = file.as_ref();
+pub(crate) fn leg_design(file: &Path, text: &str) -> Result<MechanismDesign, ProblemError> {
     let raw: RawLeg = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     super::mechanism::check_built_in(file, text, raw.topology.as_ref())?;
     let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
@@ -182,24 +163,46 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
             ));
         }
     };
-    let design = LegDesign {
-        de: length("DE", &raw.DE, false)?,
-        ab: length("AB", &raw.AB, false)?,
-        af: length("AF", &raw.AF, false)?,
-        be: length("BE", &raw.BE, false)?,
-        ce: length("CE", &raw.CE, true)?,
-        fg: length("FG", &raw.FG, false)?,
-        cg: length("CG", &raw.CG, false)?,
-        fm: length("FM", &raw.FM, false)?,
-        d,
-        offset_b_deg: angle("offset_B_deg", &raw.offset_B_deg)?,
-        offset_c_deg: angle("offset_C_deg", &raw.offset_C_deg)?,
-        offset_g_deg: angle("offset_G_deg", &raw.offset_G_deg)?,
-        mode_b: mode_b.unwrap_or(AssemblyMode::Minus),
-        mode_g: mode_g.unwrap_or(AssemblyMode::Minus),
+    let values_by_name = [
+        ("DE", length("DE", &raw.DE, false)?),
+        ("AB", length("AB", &raw.AB, false)?),
+        ("AF", length("AF", &raw.AF, false)?),
+        ("BE", length("BE", &raw.BE, false)?),
+        ("CE", length("CE", &raw.CE, true)?),
+        ("FG", length("FG", &raw.FG, false)?),
+        ("CG", length("CG", &raw.CG, false)?),
+        ("FM", length("FM", &raw.FM, false)?),
+        ("D.x", d.x),
+        ("D.y", d.y),
+        ("offset_B_deg", angle("offset_B_deg", &raw.offset_B_deg)?),
+        ("offset_C_deg", angle("offset_C_deg", &raw.offset_C_deg)?),
+        ("offset_G_deg", angle("offset_G_deg", &raw.offset_G_deg)?),
+    ];
+    let topology = super::built_in_leg();
+    let values = topology
+        .dimensions
+        .iter()
+        .map(|(n, _)| {
+            values_by_name
+                .iter()
+                .find(|(k, _)| k == n)
+                .map_or(0.0, |(_, v)| *v)
+        })
+        .collect();
+    let modes = [mode_b, mode_g]
+        .iter()
+        .map(|m| m.unwrap_or(AssemblyMode::Minus))
+        .collect();
+    let mechanism = Mechanism {
+        topology,
+        values,
+        modes,
         forward,
         omega_rad_s: omega,
     };
+    mechanism
+        .linkage()
+        .map_err(|e| ProblemError::new(file, None, None, format!("not a valid linkage: {e}")))?;
     let _ = raw.description;
     let name = super::folder_name(file, text, raw.name, "problem")?;
     let cx = super::sections::Ctx { file, text };
@@ -211,11 +214,12 @@ pub fn parse_leg_problem(file: impl AsRef<Path>, text: &str) -> Result<LegProble
         .patient
         .map(|p| super::sections::Ctx { file, text }.patient(&p))
         .transpose()?;
-    Ok(LegProblem {
+    Ok(MechanismDesign {
+        file: file.to_path_buf(),
         name,
-        design,
-        modes_given,
-        patient,
+        mechanism,
+        goal: patient.map_or(DesignGoal::None, DesignGoal::Patient),
         dynamics,
+        modes_given,
     })
 }
