@@ -4,12 +4,11 @@
 //! buffers) is outside the timed part; the timed part allocates nothing.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use exosynth::linkage::leg::LegDesign;
 use exosynth::linkage::{CrankGrid, Cycle};
 use std::hint::black_box;
 
 fn cycle(c: &mut Criterion) {
-    let leg = LegDesign::paper()
+    let leg = exosynth::problem::paper_leg()
         .linkage()
         .expect("the paper's leg is valid");
     for n in [50usize, 360] {

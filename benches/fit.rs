@@ -8,7 +8,6 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use exosynth::fit::{TURN_SAMPLES, best_phase, evaluate, shape_distance};
 use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
 use exosynth::linkage::CrankGrid;
-use exosynth::linkage::leg::{LegDesign, joints};
 use nalgebra::Point2;
 use std::hint::black_box;
 
@@ -16,7 +15,13 @@ fn fit(c: &mut Criterion) {
     let table = GaitTable::from_path("problems/gait/normative.csv").expect("shipped table");
     let patient = Patient::new("bench", None, Some(450.0), Some(440.0)).expect("plausible");
     let target = Target::new(patient, &table, ThighReference::Pelvis).expect("target");
-    let design = LegDesign::paper();
+    // the paper's leg: the built-in paper-second topology at its published values
+    let design = exosynth::problem::paper_leg();
+    let at = design
+        .topology
+        .aligned()
+        .expect("the paper's leg has a hip, knee and ankle");
+    let ankle = at.ankle;
     c.bench_function("full metric set (evaluate)", |b| {
         b.iter(|| black_box(evaluate(black_box(&design), &target).expect("valid design")))
     });
@@ -24,7 +29,7 @@ fn fit(c: &mut Criterion) {
     let grid = CrankGrid::uniform(TURN_SAMPLES);
     let cycle = linkage.simulate(&grid);
     let path: Vec<Point2<f64>> = (0..cycle.len())
-        .map(|i| design.forward.to_human(cycle.joint(i, joints::M)))
+        .map(|i| design.forward.to_human(cycle.joint(i, ankle)))
         .collect();
     c.bench_function(
         "phase search alone (coarse + Brent, both directions)",
@@ -37,11 +42,11 @@ fn fit(c: &mut Criterion) {
                     72,
                     |dirs, out| {
                         out.clear();
-                        out.extend(dirs.iter().map(|&d| {
-                            design
-                                .forward
-                                .to_human(linkage.pose_at(d).joints[joints::M])
-                        }));
+                        out.extend(
+                            dirs.iter().map(|&d| {
+                                design.forward.to_human(linkage.pose_at(d).joints[ankle])
+                            }),
+                        );
                     },
                 ))
             })
@@ -50,24 +55,22 @@ fn fit(c: &mut Criterion) {
     // The optimiser's inner loop: write a design into a reused linkage, score it at one timing.
     let quick = exosynth::fit::QuickFit::new(&target, exosynth::fit::Constraints::default());
     let mut reused = design.linkage().expect("valid");
-    let mut variant = design;
+    let mut variant = design.clone();
     c.bench_function(
         "global-stage objective: retune + quick score, 50 samples",
         |b| {
             b.iter(|| {
-                variant.de = black_box(12.5);
+                variant.values[0] = black_box(12.5); // DE, the crank
                 variant.retune(&mut reused);
-                black_box(quick.score(&reused, design.forward, black_box(1.0), 1))
+                black_box(quick.score_aligned(&reused, at, design.forward, black_box(1.0), 1))
             })
         },
     );
-    // The same objective for a design given as a topology file: the values written through
-    // the topology's expressions into the reused linkage, then the same quick score.
     // The objective's parts, to say where its time goes (the score loop is the rest): the
     // retune, and the 50 poses of the samples solved one at a time and LANES at a time.
     c.bench_function("objective part: retune alone", |b| {
         b.iter(|| {
-            variant.de = black_box(12.5);
+            variant.values[0] = black_box(12.5);
             variant.retune(&mut reused);
         })
     });
@@ -92,7 +95,7 @@ fn fit(c: &mut Criterion) {
         |b| {
             let mut out = Vec::new();
             b.iter(|| {
-                reused.trace(black_box(&dirs), joints::M, &mut out);
+                reused.trace(black_box(&dirs), ankle, &mut out);
                 black_box(&out);
             })
         },

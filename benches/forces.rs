@@ -9,8 +9,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use exosynth::dynamics::{Drive, DynamicsSpec, analyse_forces, bodies, crank_torque};
 use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-use exosynth::linkage::leg::LegDesign;
-use exosynth::linkage::{Aligned, CrankGrid};
+use exosynth::linkage::CrankGrid;
 use exosynth::optimise::{FORCE_SAMPLES, FORCE_SEARCH_SAMPLES};
 use std::hint::black_box;
 
@@ -18,11 +17,15 @@ fn forces(c: &mut Criterion) {
     let table = GaitTable::from_path("problems/gait/normative.csv").expect("shipped table");
     let patient = Patient::new("bench", None, Some(450.0), Some(440.0)).expect("plausible");
     let target = Target::new(patient, &table, ThighReference::Pelvis).expect("target");
-    let design = LegDesign::paper();
+    let design = exosynth::problem::paper_leg();
     let linkage = design.linkage().expect("valid");
+    let at = design
+        .topology
+        .aligned()
+        .expect("the paper's leg has a hip, knee and ankle");
     let quick = exosynth::fit::QuickFit::new(&target, exosynth::fit::Constraints::default());
     c.bench_function("quick score alone (50 samples), the baseline", |b| {
-        b.iter(|| black_box(quick.score(&linkage, design.forward, black_box(1.0), 1)))
+        b.iter(|| black_box(quick.score_aligned(&linkage, at, design.forward, black_box(1.0), 1)))
     });
     let spec = DynamicsSpec::default();
     let drive = Drive {
@@ -37,7 +40,7 @@ fn forces(c: &mut Criterion) {
                 b.iter(|| {
                     black_box(analyse_forces(
                         black_box(&linkage),
-                        Some(Aligned::LEG),
+                        Some(at),
                         drive,
                         &spec,
                         None,
@@ -57,7 +60,7 @@ fn forces(c: &mut Criterion) {
             b.iter(|| {
                 black_box(exosynth::dynamics::limit_violation(
                     black_box(&linkage),
-                    Aligned::LEG,
+                    at,
                     drive,
                     &spec,
                     &limit,
@@ -66,7 +69,7 @@ fn forces(c: &mut Criterion) {
             })
         },
     );
-    let b = bodies(&linkage, Some(Aligned::LEG), &spec);
+    let b = bodies(&linkage, Some(at), &spec);
     let grid = CrankGrid::uniform(FORCE_SEARCH_SAMPLES);
     c.bench_function(
         &format!("crank torque alone, {FORCE_SEARCH_SAMPLES} crank angles"),

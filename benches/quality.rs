@@ -7,7 +7,7 @@
 
 use exosynth::fit::Rank;
 use exosynth::optimise::{Stages, optimise_with, random_search};
-use exosynth::problem::parse_synthesis_problem;
+use exosynth::problem::parse_problem;
 use exosynth::report::{Provenance, plots::line_chart};
 use std::time::Instant;
 
@@ -28,11 +28,16 @@ fn main() {
         "problems/leg-synthesis-offsets.toml",
     ] {
         let text = std::fs::read_to_string(file).expect("shipped problem");
-        let problem = parse_synthesis_problem(file, &text).expect("valid problem");
-        let target = problem.patient.target().expect("valid patient");
+        let problem = parse_problem(file, &text).expect("valid problem");
+        let target = problem
+            .patient_spec()
+            .expect("a leg problem")
+            .target()
+            .expect("valid patient");
         let budget = problem.budget.evaluations;
         let t = Instant::now();
-        let random = random_search(&problem, &target, budget, problem.budget.seed).expect("runs");
+        let random =
+            random_search(&problem, Some(&target), budget, problem.budget.seed).expect("runs");
         let random_wall = t.elapsed().as_secs_f64();
         let random_best = random
             .last()
@@ -55,8 +60,13 @@ fn main() {
             ("global stage + refinement", true),
         ] {
             let t = Instant::now();
-            let o = optimise_with(&problem, &target, &Default::default(), Stages { refine })
-                .expect("runs");
+            let o = optimise_with(
+                &problem,
+                Some(&target),
+                &Default::default(),
+                Stages { refine },
+            )
+            .expect("runs");
             let wall = t.elapsed().as_secs_f64();
             let best = o.designs.first().map_or(Rank::UNEVALUATED, |d| d.rank());
             println!(
@@ -83,8 +93,13 @@ fn main() {
         let mut large = problem.clone();
         large.budget.evaluations = 5 * budget;
         let t = Instant::now();
-        let o =
-            optimise_with(&large, &target, &Default::default(), Stages::default()).expect("runs");
+        let o = optimise_with(
+            &large,
+            Some(&target),
+            &Default::default(),
+            Stages::default(),
+        )
+        .expect("runs");
         let best = o.designs.first().map_or(Rank::UNEVALUATED, |d| d.rank());
         println!(
             "| {} | global + refinement, 5x budget | {} | {} | {:.1} |",

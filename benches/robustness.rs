@@ -25,9 +25,9 @@
 
 use exosynth::fit::evaluate;
 use exosynth::gait::Target;
-use exosynth::linkage::AssemblyMode;
-use exosynth::optimise::{Start, optimise, refine};
-use exosynth::problem::{Dimension, PARAMETERS, SynthesisProblem, parse_synthesis_problem};
+use exosynth::linkage::{AssemblyMode, Mechanism};
+use exosynth::optimise::{RankedDesign, Score, optimise};
+use exosynth::problem::{Dimension, Problem, Seed, Seeds, parse_problem};
 use exosynth::report::{Provenance, plots::points_chart};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -36,6 +36,20 @@ use std::time::Instant;
 
 const PROBLEMS: [&str; 2] = ["leg-synthesis", "leg-synthesis-offsets"];
 const TABLE: &str = "benches/robustness/best-known.csv";
+/// The paper leg's dimensions besides its modules, as the best-known table's columns name them.
+const PARAMETERS: [&str; 11] = [
+    "DE",
+    "AB",
+    "BE",
+    "CE",
+    "FG",
+    "CG",
+    "D.x",
+    "D.y",
+    "offset_B_deg",
+    "offset_C_deg",
+    "offset_G_deg",
+];
 /// Lengths among [`PARAMETERS`]: they scale with the patient; the angle offsets do not.
 const LENGTHS: usize = 8;
 
@@ -99,82 +113,93 @@ fn options() -> Options {
     o
 }
 
-fn load(name: &str) -> (SynthesisProblem, String) {
+fn load(name: &str) -> (Problem, String) {
     let file = format!("problems/{name}.toml");
     let text = std::fs::read_to_string(&file).expect("a shipped problem");
-    (
-        parse_synthesis_problem(&file, &text).expect("a valid problem"),
-        text,
-    )
+    (parse_problem(&file, &text).expect("a valid problem"), text)
 }
 
-fn at_height(base: &SynthesisProblem, h: f64) -> (SynthesisProblem, Target) {
+fn at_height(base: &Problem, h: f64) -> (Problem, Target) {
     let mut p = base.clone();
-    p.patient.height_mm = Some(h);
-    p.patient.thigh_mm = None;
-    p.patient.shank_mm = None;
-    let t = p.patient.target().expect("a plausible height");
+    let patient = p.patient_mut().expect("a leg problem");
+    patient.height_mm = Some(h);
+    patient.thigh_mm = None;
+    patient.shank_mm = None;
+    let t = patient.target().expect("a plausible height");
     (p, t)
 }
 
-/// A leg's dimensions in [`PARAMETERS`] order.
-fn parameters_of(d: &exosynth::linkage::leg::LegDesign) -> [f64; 11] {
-    [
-        d.de,
-        d.ab,
-        d.be,
-        d.ce,
-        d.fg,
-        d.cg,
-        d.d.x,
-        d.d.y,
-        d.offset_b_deg,
-        d.offset_c_deg,
-        d.offset_g_deg,
-    ]
+/// Where each of [`PARAMETERS`] sits among the topology's dimensions.
+fn indices(p: &Problem) -> [usize; 11] {
+    PARAMETERS.map(|n| {
+        p.topology
+            .dimensions
+            .iter()
+            .position(|(k, _)| k == n)
+            .expect("a paper-leg dimension")
+    })
+}
+
+/// A design's dimensions in [`PARAMETERS`] order.
+fn parameters_of(p: &Problem, m: &Mechanism) -> [f64; 11] {
+    indices(p).map(|i| m.values[i])
 }
 
 fn mode(i: i8) -> AssemblyMode {
     AssemblyMode::from_sign(i64::from(i)).expect("+1 or -1")
 }
 
-/// The full metrics of a full parameter vector: (path RMS, violation, phase rad, direction).
-fn score(
-    p: &SynthesisProblem,
-    t: &Target,
-    all: &[f64; 11],
-    modes: (i8, i8),
-) -> Option<(f64, f64, f64, i8)> {
-    let s = p.patient.patient().ok()?;
-    let d = p.design(all, s.thigh_mm, s.shank_mm, mode(modes.0), mode(modes.1));
-    let m = evaluate(&d, t).ok()?.metrics;
-    let v = p.constraints.violation(&m.constraint_values());
-    Some((
-        m.path_rms_mm,
-        v,
-        m.phase_offset_deg.to_radians(),
-        m.direction,
-    ))
+/// The design of a parameter vector for the problem's patient (its modules set to the thigh
+/// and shank).
+fn mechanism(p: &Problem, all: &[f64; 11], modes: (i8, i8)) -> Mechanism {
+    let sizes = p.patient_spec().expect("a leg").patient().expect("valid");
+    let mut values = vec![0.0; p.topology.dimensions.len()];
+    for (i, v) in indices(p).into_iter().zip(all) {
+        values[i] = *v;
+    }
+    let roles = p.topology.roles.as_ref().expect("a leg");
+    values[roles.femur] = sizes.thigh_mm;
+    values[roles.tibia] = sizes.shank_mm;
+    Mechanism {
+        topology: p.topology.clone(),
+        values,
+        modes: vec![mode(modes.0), mode(modes.1)],
+        forward: p.forward,
+        omega_rad_s: p.omega_rad_s,
+    }
+}
+
+/// The full metrics of a full parameter vector: (path RMS, violation, phase deg, direction).
+fn score(p: &Problem, t: &Target, all: &[f64; 11], modes: (i8, i8)) -> Option<(f64, f64, f64, i8)> {
+    let m = evaluate(&mechanism(p, all, modes), t).ok()?.metrics;
+    let v = p.constraints().violation(&m.constraint_values());
+    Some((m.path_rms_mm, v, m.phase_offset_deg, m.direction))
 }
 
 /// A full vector's free dimensions clipped to the bounds, fixed ones set as the problem says.
-fn clip(p: &SynthesisProblem, all: &[f64; 11]) -> [f64; 11] {
+fn clip(p: &Problem, all: &[f64; 11]) -> [f64; 11] {
     let mut out = *all;
-    for (v, d) in out.iter_mut().zip(&p.dimensions) {
-        *v = match d {
-            Dimension::Free { lo, hi } => v.clamp(*lo, *hi),
-            Dimension::Fixed(f) => *f,
+    for (v, i) in out.iter_mut().zip(indices(p)) {
+        *v = match p.dimensions[i] {
+            Dimension::Free { lo, hi } => v.clamp(lo, hi),
+            Dimension::Fixed(f) => f,
         };
     }
     out
 }
 
-fn free_of(p: &SynthesisProblem, all: &[f64; 11]) -> Vec<f64> {
-    all.iter()
-        .zip(&p.dimensions)
-        .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
-        .map(|(v, _)| *v)
-        .collect()
+/// The path RMS of a kept design (infinite when infeasible), its parameters and modes.
+fn kept(p: &Problem, best: &RankedDesign) -> (f64, [f64; 11], (i8, i8)) {
+    let rms = match (&best.score, best.feasible()) {
+        (Score::Leg(m), true) => m.path_rms_mm,
+        _ => f64::INFINITY,
+    };
+    let m = &best.mechanism;
+    (
+        rms,
+        parameters_of(p, m),
+        (m.modes[0].as_int(), m.modes[1].as_int()),
+    )
 }
 
 fn read_table() -> BTreeMap<(String, u32), Known> {
@@ -242,7 +267,6 @@ fn scale_neighbours(table: &mut BTreeMap<(String, u32), Known>, o: &Options) {
             let mut improved = false;
             for &h in &o.heights {
                 let (p, t) = at_height(&base, h);
-                let sizes = p.patient.patient().expect("valid");
                 for &h0 in &o.heights {
                     let Some(src) = table.get(&(name.clone(), h0 as u32)).cloned() else {
                         continue;
@@ -271,16 +295,24 @@ fn scale_neighbours(table: &mut BTreeMap<(String, u32), Known>, o: &Options) {
                             },
                         );
                     }
-                    let mut x = free_of(&p, &all);
-                    x.push(phase);
-                    let start = Start {
-                        mode_b: mode(src.modes.0),
-                        mode_g: mode(src.modes.1),
-                        direction: dir,
-                        seed: 0,
-                    };
-                    let r = refine(&p, &t, start, &x, sizes.thigh_mm, sizes.shank_mm, 60);
-                    let all = clip(&p, &p.full_parameters(&r.x[..r.x.len() - 1]));
+                    // The scaled design as the only seed of a short search: every seed is
+                    // refined (SQP, then Nelder-Mead) whatever the budget.
+                    let m = mechanism(&p, &all, src.modes);
+                    let mut short = p.clone();
+                    short.seed_designs = Some(Seeds {
+                        file: "scaled".into(),
+                        sha256: String::new(),
+                        designs: vec![Seed {
+                            values: m.values.clone(),
+                            modes: m.modes.clone(),
+                            direction: dir,
+                            phase_offset_deg: phase,
+                        }],
+                    });
+                    short.budget.evaluations = 20_000;
+                    let out = optimise(&short, Some(&t), &Default::default()).expect("a run");
+                    let (_, all, _) = kept(&p, &out.designs[0]);
+                    let all = clip(&p, &all);
                     if let Some((rms, viol, _, _)) = score(&p, &t, &all, src.modes)
                         && viol <= 0.0
                     {
@@ -475,17 +507,10 @@ fn main() {
             for seed in 1..=o.seeds {
                 p.budget.seed = seed;
                 let clock = Instant::now();
-                let out = optimise(&p, &t, &Default::default()).expect("a run");
+                let out = optimise(&p, Some(&t), &Default::default()).expect("a run");
                 let wall = clock.elapsed().as_secs_f64();
                 let best = &out.designs[0];
-                let d = &best.design;
-                let all = parameters_of(d);
-                let rms = if best.feasible() {
-                    best.metrics.path_rms_mm
-                } else {
-                    f64::INFINITY
-                };
-                let modes = (d.mode_b.as_int(), d.mode_g.as_int());
+                let (rms, all, modes) = kept(&p, best);
                 let _ = write!(
                     runs_csv,
                     "{name},{h},{seed},{},{rms},{},{wall:.3}",
@@ -521,28 +546,24 @@ fn main() {
                 let mut long = p.clone();
                 long.budget.evaluations *= 10;
                 long.budget.seed = 1;
-                let out = optimise(&long, &t, &Default::default()).expect("a run");
-                let best = &out.designs[0];
-                let d = &best.design;
-                if best.feasible() {
+                let out = optimise(&long, Some(&t), &Default::default()).expect("a run");
+                let (rms, all, modes) = kept(&p, &out.designs[0]);
+                if rms.is_finite() {
                     found.push((
                         name.clone(),
                         h as u32,
                         Known {
-                            rms: best.metrics.path_rms_mm,
+                            rms,
                             found_by: format!(
                                 "seed 1 at {} evaluations (10x)",
                                 long.budget.evaluations
                             ),
-                            all: parameters_of(d),
-                            modes: (d.mode_b.as_int(), d.mode_g.as_int()),
+                            all,
+                            modes,
                         },
                     ));
                 }
-                eprintln!(
-                    "{name} {h} mm 10x budget: {:.3} mm",
-                    best.metrics.path_rms_mm
-                );
+                eprintln!("{name} {h} mm 10x budget: {rms:.3} mm");
             }
         }
     }

@@ -13,7 +13,7 @@ use crate::linkage::human::{
 use crate::linkage::{
     AssemblyMode, CrankGrid, Cycle, Linkage, Mechanism, TurnCheck, turn_flexion_extremes,
 };
-use crate::problem::{DesignGoal, GaitSource, MechanismDesign, PatientSpec, ProblemError};
+use crate::problem::{Design, DesignGoal, GaitSource, PatientSpec, ProblemError};
 use std::path::PathBuf;
 
 /// Patient settings from the command line; each given one overrides the file's `[patient]`.
@@ -256,7 +256,7 @@ pub struct PointCheck {
 /// ```
 /// use exosynth::analysis::analyse;
 /// let path = "problems/paper-leg.toml";
-/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let a = analyse(d, 360, &Default::default()).unwrap();
 /// assert!(a.modes[a.chosen].wearable);
 /// assert_eq!(a.angles.len(), 4); // the paper's phi2..phi5
@@ -264,7 +264,7 @@ pub struct PointCheck {
 #[derive(Debug, Clone)]
 pub struct Analysis {
     /// The design in the chosen modes, a leg's modules set to the patient where one is given.
-    pub design: MechanismDesign,
+    pub design: Design,
     /// Every combination of modes (see [`analyse_modes`]).
     pub modes: Vec<ModeSummary>,
     /// Index in `modes` of the combination the curves follow: the file's modes where it
@@ -293,7 +293,7 @@ impl Analysis {
     /// ```
     /// # use exosynth::analysis::*;
     /// # let path = "results/fourbar-arc-5/design-1.toml";
-    /// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// # let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
     /// let a = analyse(d, 360, &PatientOverrides::default()).unwrap();
     /// assert!((a.sum_sq() - 7.4157513e-7).abs() < 1e-9);
     /// ```
@@ -376,12 +376,12 @@ fn lock_description(names: &[String], apexes: &[String], m: &ModeSummary) -> Str
 /// use exosynth::analysis::analyse;
 /// let path = "problems/paper-leg.toml";
 /// let text = std::fs::read_to_string(path).unwrap().replace("DE = 12.5", "DE = 200.0");
-/// let d = exosynth::problem::parse_mechanism_design(path, &text).unwrap();
+/// let d = exosynth::problem::parse_design(path, &text).unwrap();
 /// let err = analyse(d, 360, &Default::default()).unwrap_err();
 /// assert!(err.to_string().contains("assembles in no mode"));
 /// ```
 pub fn analyse(
-    design: MechanismDesign,
+    design: Design,
     samples: usize,
     overrides: &PatientOverrides,
 ) -> Result<Analysis, ProblemError> {
@@ -524,7 +524,7 @@ pub fn analyse(
 }
 
 /// The design's linkage, or why its values do not make one.
-fn linkage_of(design: &MechanismDesign) -> Result<Linkage, ProblemError> {
+fn linkage_of(design: &Design) -> Result<Linkage, ProblemError> {
     design.mechanism.linkage().map_err(|e| {
         ProblemError::new(
             &design.file,

@@ -4,8 +4,8 @@
 //! linkage -> report. Each module knows only what it needs; the library never prints.
 //!
 //! ```
-//! use exosynth::linkage::leg::{LegDesign, analyse_modes};
-//! let modes = analyse_modes(&LegDesign::paper(), 360).unwrap();
+//! // the paper's leg, in each of its four assembly modes
+//! let modes = exosynth::analysis::analyse_modes(&exosynth::problem::paper_leg(), 360).unwrap();
 //! assert!(modes.iter().any(|m| m.wearable));
 //! ```
 #![warn(missing_docs)]

@@ -1486,16 +1486,16 @@ fn adjustments_stay_on_their_slots_and_runs_match_on_one_and_two_threads() {
     assert!(out.contains("adjustments: offset"), "{out}");
     let root = a.path().join("results/f");
     // the device read back through the record type verify and `fit` use
-    let device = exosynth::report::records::read_device(&root.join("device.toml")).unwrap();
+    let device = exosynth::problem::read_device_record(&root.join("device.toml")).unwrap();
     let f = |k: &str| device.dimensions[k];
-    let slot = |s: &Option<exosynth::report::records::LengthSlot>| {
-        let s = s.as_ref().unwrap().slot_mm;
+    let slot = |name: &str| -> (f64, f64) {
+        let s = device.adjustments[name].slot_mm.unwrap();
         (s[0], s[1])
     };
     // The device's slots: centred on its AB and FG, the travel wide, the centres within the
     // problem's bounds (AB [30, 300], FG [50, 400]).
-    let (ab, fg) = (slot(&device.adjustment.AB), slot(&device.adjustment.FG));
-    assert!(device.adjustment.D.is_some() && device.shared("AB").is_none());
+    let (ab, fg) = (slot("AB"), slot("FG"));
+    assert!(device.adjustments.contains_key("D") && device.shared("AB").is_none());
     assert!((ab.1 - ab.0 - 40.0).abs() < 1e-9 && (0.5 * (ab.0 + ab.1) - f("AB")).abs() < 1e-9);
     assert!((fg.1 - fg.0 - 30.0).abs() < 1e-9 && (0.5 * (fg.0 + fg.1) - f("FG")).abs() < 1e-9);
     assert!((30.0..=300.0).contains(&f("AB")) && (50.0..=400.0).contains(&f("FG")));

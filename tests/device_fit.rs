@@ -4,7 +4,7 @@
 //! fit folders, and on bad input.
 
 use exosynth::optimise::{FrameChoice, fit_frames};
-use exosynth::problem::device::read_devices;
+use exosynth::problem::read_devices;
 use exosynth::problem::{GaitSource, PatientSpec, SweepPatient};
 use std::path::Path;
 use std::process::{Command, Output};
@@ -43,6 +43,18 @@ fn patient(h: f64) -> (SweepPatient, PatientSpec) {
         reference: exosynth::gait::ThighReference::Pelvis,
     };
     (who, spec)
+}
+
+/// A setting's value of the dimension `name`.
+fn value(s: &exosynth::optimise::Setting, name: &str) -> f64 {
+    let m = &s.mechanism;
+    let i = m
+        .topology
+        .dimensions
+        .iter()
+        .position(|(n, _)| n == name)
+        .unwrap();
+    m.values[i]
 }
 
 fn fit(device: &str, h: f64) -> FrameChoice {
@@ -88,8 +100,8 @@ fn a_family_patient_fitted_to_its_device_gets_the_family_settings() {
             let s = &choice.best().setting;
             let m = &s.metrics;
             let mut fresh = vec![
-                ("AF", s.design.af),
-                ("FM", s.design.fm),
+                ("AF", value(s, "AF")),
+                ("FM", value(s, "FM")),
                 ("phase_offset_deg", m.phase_offset_deg),
                 ("path_rms_mm", m.path_rms_mm),
                 ("shape_mm", m.shape_mm),
@@ -99,10 +111,10 @@ fn a_family_patient_fitted_to_its_device_gets_the_family_settings() {
             ];
             if row.contains_key("AB") {
                 fresh.extend([
-                    ("AB", s.design.ab),
-                    ("FG", s.design.fg),
-                    ("D.x", s.design.d.x),
-                    ("D.y", s.design.d.y),
+                    ("AB", value(s, "AB")),
+                    ("FG", value(s, "FG")),
+                    ("D.x", value(s, "D.x")),
+                    ("D.y", value(s, "D.y")),
                 ]);
             }
             for (k, v) in fresh {
@@ -123,31 +135,34 @@ fn a_new_patient_is_set_within_the_device_ranges_and_never_worse_than_the_centre
         let choice = fit("results/family-1500-1900-adjustable", h);
         let f = choice.best();
         let s = &f.setting;
-        assert_eq!(s.design.af, 0.245 * h);
-        assert_eq!(s.design.fm, 0.246 * h);
+        assert_eq!(value(s, "AF"), 0.245 * h);
+        assert_eq!(value(s, "FM"), 0.246 * h);
         assert!(s.rank() <= f.centre.rank(), "h{h}: worse than the centre");
         assert_eq!(s.offsets_mm.len(), 3);
         for (a, off) in d.adjustments.iter().zip(&s.offsets_mm) {
             assert!(
-                off.abs() <= 0.5 * a.travel_mm() + 1e-12,
+                off.abs() <= 0.5 * a.travel_mm + 1e-12,
                 "h{h}: {a:?} at {off}"
             );
         }
         // AB and FG are the device's centres plus their offsets; D moves along its 90 deg slot
-        assert!((s.design.ab - (d.parameters[1] + s.offsets_mm[0])).abs() < 1e-12);
-        assert!((s.design.fg - (d.parameters[4] + s.offsets_mm[1])).abs() < 1e-12);
-        assert!((s.design.d.x - d.parameters[6]).abs() < 1e-9);
-        assert!((s.design.d.y - (d.parameters[7] + s.offsets_mm[2])).abs() < 1e-9);
+        let centre = |n: &str| {
+            let i = d
+                .topology
+                .dimensions
+                .iter()
+                .position(|(k, _)| k == n)
+                .unwrap();
+            d.values[i]
+        };
+        assert!((value(s, "AB") - (centre("AB") + s.offsets_mm[0])).abs() < 1e-12);
+        assert!((value(s, "FG") - (centre("FG") + s.offsets_mm[1])).abs() < 1e-12);
+        assert!((value(s, "D.x") - centre("D.x")).abs() < 1e-9);
+        assert!((value(s, "D.y") - (centre("D.y") + s.offsets_mm[2])).abs() < 1e-9);
         // the shared dimensions are the device's
-        assert_eq!(
-            (s.design.be, s.design.ce, s.design.cg, s.design.de),
-            (
-                d.parameters[2],
-                d.parameters[3],
-                d.parameters[5],
-                d.parameters[0]
-            )
-        );
+        for n in ["BE", "CE", "CG", "DE"] {
+            assert_eq!(value(s, n), centre(n), "h{h}: {n}");
+        }
     }
 }
 

@@ -10,6 +10,8 @@ use exosynth::problem::parse_topology;
 use nalgebra::Point2;
 use std::f64::consts::{PI, TAU};
 use std::path::PathBuf;
+#[path = "common/leg.rs"]
+mod leg;
 
 const G: f64 = 9.81;
 
@@ -467,8 +469,8 @@ struct LegDesignValues(Vec<(&'static str, f64)>);
 
 impl LegDesignValues {
     fn paper() -> Self {
-        let d = exosynth::linkage::leg::LegDesign::paper();
-        LegDesignValues(d.named_parameters().to_vec())
+        // the values the tests' own closed-form leg carries, not the interpreter's
+        LegDesignValues(leg::Leg::paper().named_parameters().to_vec())
     }
 }
 
@@ -622,13 +624,13 @@ fn a_stance_load_and_a_reducer_show_in_the_figures() {
 #[test]
 fn the_crank_turned_backwards_needs_the_opposite_torque() {
     use exosynth::dynamics::{Drive, DynamicsSpec, analyse_forces};
-    use exosynth::linkage::{Aligned, leg::LegDesign};
-    let d = LegDesign::paper();
+    let d = leg::Leg::paper();
     let l = d.linkage().unwrap();
+    let at = exosynth::problem::built_in_leg().aligned();
     let spec = DynamicsSpec::default();
     let ahead = analyse_forces(
         &l,
-        Some(Aligned::LEG),
+        at,
         Drive {
             forward: d.forward,
             omega_rad_s: 3.0,
@@ -641,7 +643,7 @@ fn the_crank_turned_backwards_needs_the_opposite_torque() {
     .unwrap();
     let back = analyse_forces(
         &l,
-        Some(Aligned::LEG),
+        at,
         Drive {
             forward: d.forward,
             omega_rad_s: 3.0,

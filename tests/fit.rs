@@ -7,8 +7,10 @@ use common::Rng;
 use exosynth::fit::{best_phase, evaluate, rms_difference, shape_distance};
 use exosynth::gait::recording::{Recording, average};
 use exosynth::gait::{GaitTable, Patient, PeriodicSpline, Target, ThighReference, ankle_position};
-use exosynth::linkage::leg::LegDesign;
+#[path = "common/leg.rs"]
+mod leg;
 use exosynth::numeric::minimise_on;
+use leg::Leg as LegDesign;
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 
@@ -80,7 +82,7 @@ fn shifting_the_targets_phase_leaves_the_best_error_unchanged() {
     let p = Patient::new("p", None, Some(450.0), Some(440.0)).unwrap();
     let base = Target::new(p, &table, ThighReference::Pelvis).unwrap();
     let design = LegDesign::paper();
-    let m0 = evaluate(&design, &base).unwrap().metrics;
+    let m0 = evaluate(&design.mechanism(), &base).unwrap().metrics;
     for shift in [7usize, 23, 41] {
         // The same cycle starting `shift` samples later.
         let n = table.len();
@@ -91,7 +93,7 @@ fn shifting_the_targets_phase_leaves_the_best_error_unchanged() {
             ..table.clone()
         };
         let t = Target::new(p, &shifted, ThighReference::Pelvis).unwrap();
-        let m = evaluate(&design, &t).unwrap().metrics;
+        let m = evaluate(&design.mechanism(), &t).unwrap().metrics;
         assert!(
             (m.path_rms_mm - m0.path_rms_mm).abs() < 1e-7,
             "{} vs {}",
@@ -194,7 +196,7 @@ fn metrics_of_the_paper_design_against_closed_forms_and_dense_sampling() {
     let p = Patient::new("p", None, Some(450.0), Some(440.0)).unwrap();
     let t = Target::new(p, &table, ThighReference::Pelvis).unwrap();
     let design = LegDesign::paper();
-    let fit = evaluate(&design, &t).unwrap();
+    let fit = evaluate(&design.mechanism(), &t).unwrap();
     let m = fit.metrics;
     // The smallest margin is the first dyad's, in closed form AB + BE - (|AD| + DE).
     let closed = 100.0 + 180.0 - (71f64.hypot(252.0) + 12.5);
@@ -207,10 +209,12 @@ fn metrics_of_the_paper_design_against_closed_forms_and_dense_sampling() {
     let linkage = design.linkage().unwrap();
     let grid = exosynth::linkage::CrankGrid::uniform(200_000);
     let cycle = linkage.simulate(&grid);
-    let curves = exosynth::linkage::leg::LegCurves::new(&design, &cycle);
-    let (lo, hi) = exosynth::linkage::human::extent(&curves.hip_flexion_deg);
+    let at = design.mechanism().topology.aligned().unwrap();
+    let (hip_curve, knee_curve) =
+        exosynth::linkage::human::flexion_curves(&cycle, at, design.forward);
+    let (lo, hi) = exosynth::linkage::human::extent(&hip_curve);
     assert!((m.hip_flexion_min_deg - lo).abs() < 1e-7 && (m.hip_flexion_max_deg - hi).abs() < 1e-7);
-    let (lo, hi) = exosynth::linkage::human::extent(&curves.knee_flexion_deg);
+    let (lo, hi) = exosynth::linkage::human::extent(&knee_curve);
     assert!(
         (m.knee_flexion_min_deg - lo).abs() < 1e-7 && (m.knee_flexion_max_deg - hi).abs() < 1e-7
     );
@@ -353,29 +357,25 @@ fn a_noisy_recording_averages_back_to_its_generating_cycle() {
 #[test]
 fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual() {
     use exosynth::optimise::optimise;
-    use exosynth::problem::parse_synthesis_problem;
+    use exosynth::problem::parse_problem;
     let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
-    let mut p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
+    let mut p = parse_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
     p.budget.evaluations = 60_000; // a rough global stage, so refinement has work to do
     p.seed_designs = None; // the shipped seed is this problem's optimum: nothing left to do
-    let target = p.patient.target().unwrap();
-    let out = optimise(&p, &target, &Default::default()).unwrap();
-    let best = out
-        .refinements
-        .iter()
-        .map(|(_, r)| r)
-        .min_by_key(|r| r.key_after)
-        .unwrap();
+    let target = p.patient_spec().unwrap().target().unwrap();
+    let out = optimise(&p, Some(&target), &Default::default()).unwrap();
+    let best = out.refinements.iter().min_by_key(|r| r.key_after).unwrap();
     assert!(best.accepted > 0, "{best:?}");
     let (before, after) = (best.key_before.key(), best.key_after.key());
     assert!(after < before - 0.1, "{before} -> {after}");
     assert!(best.kkt_residual.is_finite());
-    // the refined design is in the ranking: the winner is at least as good
+    // the refined design is in the ranking (polished after): the winner is at least as good
     assert!(out.designs[0].rank().key() <= after + 1e-9);
     // and every refinement's reported key is what the full metrics say of its design
-    for (_, r) in &out.refinements {
+    let constraints = p.constraints();
+    for r in &out.refinements {
         let m = evaluate(&r.design, &target).unwrap().metrics;
-        let v = p.constraints.violation(&m.constraint_values());
+        let v = constraints.violation(&m.constraint_values());
         // the rank's rule, written out independently: path RMS when feasible, else the miss
         assert_eq!(r.key_after.feasible(), v <= 0.0);
         if v <= 0.0 {
@@ -390,8 +390,7 @@ fn local_refinement_improves_a_rough_global_design_and_reports_its_kkt_residual(
 fn a_family_of_one_patient_equals_the_single_patient_optimiser() {
     use exosynth::optimise::{FamilyStages, optimise_family, optimise_family_with};
     use exosynth::optimise::{Stages, optimise_with};
-    use exosynth::problem::parse_family;
-    use exosynth::problem::parse_synthesis_problem;
+    use exosynth::problem::{parse_family, parse_problem};
     let dir = tempfile::tempdir().unwrap();
     for f in [
         "leg-synthesis.toml",
@@ -413,15 +412,21 @@ fn a_family_of_one_patient_equals_the_single_patient_optimiser() {
     let refined = optimise_family(&family, &Default::default()).unwrap();
     assert!(refined.key <= fam.key);
     let ptext = std::fs::read_to_string(dir.path().join("leg-synthesis.toml")).unwrap();
-    let mut p = parse_synthesis_problem(dir.path().join("leg-synthesis.toml"), &ptext).unwrap();
+    let mut p = parse_problem(dir.path().join("leg-synthesis.toml"), &ptext).unwrap();
     p.budget.evaluations = 40000;
-    let target = p.patient.target().unwrap();
-    let single = optimise_with(&p, &target, &Default::default(), Stages { refine: false }).unwrap();
+    let target = p.patient_spec().unwrap().target().unwrap();
+    let single = optimise_with(
+        &p,
+        Some(&target),
+        &Default::default(),
+        Stages { refine: false },
+    )
+    .unwrap();
     assert_eq!(fam.settings.len(), 1);
-    assert_eq!(fam.settings[0].design, single.designs[0].design);
+    assert_eq!(fam.settings[0].mechanism, single.designs[0].mechanism);
     assert_eq!(
         fam.settings[0].metrics.path_rms_mm.to_bits(),
-        single.designs[0].metrics.path_rms_mm.to_bits()
+        single.designs[0].objective().to_bits()
     );
     assert_eq!(fam.evaluations, single.evaluations);
 }
@@ -605,11 +610,9 @@ fn the_device_refinement_improves_a_rough_family_device() {
 #[test]
 fn the_quick_score_equals_atan2_at_every_sample() {
     use exosynth::fit::{ConstraintValues, Constraints, QuickFit, crank_dirs, phase_units};
+    use exosynth::linkage::human::{hip_flexion_deg, knee_flexion_deg};
     use exosynth::linkage::{DyadSolution, MAX_JOINTS};
-    use exosynth::linkage::{
-        human::{hip_flexion_deg, knee_flexion_deg},
-        leg::joints,
-    };
+    use leg::joints;
     let target = target_1750();
     let constraints = Constraints::default();
     let quick = QuickFit::new(&target, constraints);
@@ -637,7 +640,8 @@ fn the_quick_score_equals_atan2_at_every_sample() {
         }
         let linkage = d.linkage().unwrap();
         let (offset, direction) = (TAU * rnd(), if rnd() < 0.5 { 1i8 } else { -1 });
-        let got = quick.score(&linkage, d.forward, offset, direction);
+        let at = d.mechanism().topology.aligned().unwrap();
+        let got = quick.score_aligned(&linkage, at, d.forward, offset, direction);
         folded += usize::from(got.violation > 100.0);
         // the reference: atan2 at every sample
         let mut dirs = Vec::new();

@@ -1,8 +1,10 @@
 //! Kinematics checked against things other than itself: the paper's closed forms, the
 //! Freudenstein equation, rigid-body distances, a closed-form lock-up and dense sampling.
 
-use exosynth::linkage::leg::{LegCurves, LegDesign, analyse_modes, joints::*};
+#[path = "common/leg.rs"]
+mod leg;
 use exosynth::linkage::{AssemblyMode, CrankGrid, LinkageBuilder};
+use leg::{Leg as LegDesign, joints::*};
 use nalgebra::Point2;
 use proptest::prelude::*;
 use std::f64::consts::{PI, TAU};
@@ -463,15 +465,15 @@ fn first_dyad_full_turn_margin_matches_its_closed_form() {
 
 #[test]
 fn only_one_mode_of_the_paper_leg_is_wearable_and_it_is_minus_minus() {
-    let modes = analyse_modes(&LegDesign::paper(), 360).unwrap();
+    let modes = exosynth::analysis::analyse_modes(&LegDesign::paper().mechanism(), 360).unwrap();
     let wearable: Vec<_> = modes.iter().filter(|m| m.wearable).collect();
     assert_eq!(wearable.len(), 1);
     assert_eq!(
-        (wearable[0].mode_b, wearable[0].mode_g),
-        (AssemblyMode::Minus, AssemblyMode::Minus)
+        wearable[0].modes,
+        [AssemblyMode::Minus, AssemblyMode::Minus]
     );
     // The femur hangs near the vertical: the hip rests near 0 deg.
-    assert!(wearable[0].hip_deg.0.abs() < 2.0);
+    assert!(wearable[0].hip_deg.unwrap().0.abs() < 2.0);
 }
 
 #[test]
@@ -480,12 +482,13 @@ fn flexion_matches_a_hand_computed_pose() {
     // hip = atan2(-F.x, -F.y) with -x forward; knee = hip - atan2(-(M-F).x, -(M-F).y).
     let d = LegDesign::paper();
     let cycle = d.linkage().unwrap().simulate(&CrankGrid::uniform(4));
-    let curves = LegCurves::new(&d, &cycle);
+    let at = d.mechanism().topology.aligned().unwrap();
+    let (hip_curve, knee_curve) = exosynth::linkage::human::flexion_curves(&cycle, at, d.forward);
     let (f, m) = (cycle.joint(0, F), cycle.joint(0, M));
     let hip = (-f.x).atan2(-f.y).to_degrees();
     let knee = hip - (-(m.x - f.x)).atan2(-(m.y - f.y)).to_degrees();
-    assert!((curves.hip_flexion_deg[0] - hip).abs() < 1e-12);
-    assert!((curves.knee_flexion_deg[0] - knee).abs() < 1e-12);
+    assert!((hip_curve[0] - hip).abs() < 1e-12);
+    assert!((knee_curve[0] - knee).abs() < 1e-12);
     // With the femur along A->B: F = (450/100) * B.
     let b = cycle.joint(0, B);
     assert!(dist(f, Point2::from(b.coords * 4.5)) < 1e-9);
@@ -496,11 +499,9 @@ fn flexion_matches_a_hand_computed_pose() {
 // exactly the values the f64 search computes, and derivatives equal to finite differences.
 // ---------------------------------------------------------------------------------------
 
+use exosynth::linkage::human::flexion_deg;
 use exosynth::linkage::{DyadSolution, Program, Scalar};
-use exosynth::linkage::{
-    human::flexion_deg,
-    leg::{LegNumbers, leg_steps},
-};
+use leg::{LegNumbers, leg_steps};
 use num_dual::DualSVec64;
 
 /// The leg's pose in any number type: the one program, compiled over `S`.
@@ -720,8 +721,8 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// The file describes exactly the leg the code solves: the same steps, number for number,
-    /// for any design; its mobility is 1.
+    /// The file describes exactly the leg written out by hand in tests/common/leg.rs: the same
+    /// steps, number for number, for any design; its mobility is 1.
     #[test]
     fn the_paper_second_file_is_the_coded_leg(d in random_leg()) {
         let t = paper_second();

@@ -922,12 +922,11 @@ fn bad_compare_files_exit_2() {
 fn a_seed_design_is_where_a_small_search_starts() {
     use exosynth::fit::evaluate_aligned;
     use exosynth::linkage::Mechanism;
-    use exosynth::optimise::optimise_mechanism;
-    use exosynth::problem::{Goal, parse_mechanism_problem};
+    use exosynth::optimise::optimise;
+    use exosynth::problem::{Goal, parse_problem};
     for name in ["four-bar-leg", "stephenson-leg", "paper-first"] {
         let path = repo().join(format!("problems/{name}-synthesis.toml"));
-        let mut p =
-            parse_mechanism_problem(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+        let mut p = parse_problem(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
         p.budget.evaluations = 20_000;
         let Goal::Leg { patient, .. } = &p.goal else {
             panic!("{name} is a leg problem")
@@ -956,7 +955,7 @@ fn a_seed_design_is_where_a_small_search_starts() {
         let seed_rms = evaluate_aligned(&seed_design.linkage().unwrap(), at, p.forward, &target)
             .metrics
             .path_rms_mm;
-        let out = optimise_mechanism(&p, Some(&target), &Default::default()).unwrap();
+        let out = optimise(&p, Some(&target), &Default::default()).unwrap();
         let best = &out.designs[0];
         assert!(best.feasible(), "{name}");
         assert!(
@@ -966,7 +965,7 @@ fn a_seed_design_is_where_a_small_search_starts() {
         );
         if name == "stephenson-leg" {
             p.seed_designs = None;
-            let alone = optimise_mechanism(&p, Some(&target), &Default::default()).unwrap();
+            let alone = optimise(&p, Some(&target), &Default::default()).unwrap();
             assert!(alone.designs[0].objective() > 1.05 * best.objective());
         }
     }
@@ -1135,7 +1134,7 @@ fn leg_design_files_name_the_built_in_paper_second() {
     assert_eq!(table("plain"), table("named"));
     // the library refuses another topology in a file of the leg's own keys
     let other = text.replace(line, "topology = \"four-bar.toml\"");
-    let e = exosynth::problem::parse_mechanism_design(d.join("with.toml"), &other).unwrap_err();
+    let e = exosynth::problem::parse_design(d.join("with.toml"), &other).unwrap_err();
     assert_eq!(
         (e.key.as_deref(), e.line),
         (Some("topology"), Some(4)),

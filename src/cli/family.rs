@@ -1,5 +1,5 @@
-//! `exosynth family`: one frame for many patients, of the paper's leg (with `--frames`, the
-//! fewest frames) or of any topology file.
+//! `exosynth family`: one frame for many patients, of any topology (with `--frames`, the
+//! fewest frames).
 
 use super::progress::{counted, follow, progress_bar, shown};
 use super::{file_name, stdout_closed, tables};
@@ -30,18 +30,6 @@ pub(super) fn family_command(
     frames: bool,
 ) -> Result<(), Error> {
     let text = read_text(file)?;
-    if exosynth::problem::family_names_topology(file, &text) {
-        if frames {
-            return Err(exosynth::problem::ProblemError::new(
-                file,
-                None,
-                Some("problem"),
-                "--frames splits a family of the paper's leg (leg-synthesis.toml's kind); this family's problem names a topology file",
-            )
-            .into());
-        }
-        return mechanism_family_command(file, &text, evaluations, out, quiet);
-    }
     let mut family = parse_family(file, &text)?;
     if let Some(e) = evaluations {
         family.problem.budget.evaluations = e;
@@ -72,44 +60,6 @@ pub(super) fn family_command(
     write_files(&dir, &files)?;
     if !quiet {
         say_raw!("{}", tables::family_table(&family, &outcome, &dir));
-    }
-    Ok(())
-}
-
-/// `family` on a family whose problem names a topology file.
-fn mechanism_family_command(
-    file: &Path,
-    text: &str,
-    evaluations: Option<u64>,
-    out: &Path,
-    quiet: bool,
-) -> Result<(), Error> {
-    let mut family = exosynth::problem::parse_mechanism_family(file, text)?;
-    if let Some(e) = evaluations {
-        family.problem.budget.evaluations = e;
-    }
-    let started = Instant::now();
-    let outcome = counted(
-        family.problem.budget.evaluations,
-        "family search",
-        shown(quiet),
-        |counter| exosynth::optimise::optimise_mechanism_family(&family, counter),
-    )?;
-    let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
-    let files = report::mechanism_family_files(
-        &family,
-        &outcome,
-        &provenance,
-        started.elapsed().as_secs_f64(),
-        rayon::current_num_threads(),
-    )?;
-    let dir = out.join(&family.name);
-    write_files(&dir, &files)?;
-    if !quiet {
-        say_raw!(
-            "{}",
-            tables::mechanism_family_table(&family, &outcome, &dir)
-        );
     }
     Ok(())
 }

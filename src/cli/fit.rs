@@ -4,7 +4,7 @@
 use super::{patient_flags, stdout_closed};
 use exosynth::Error;
 use exosynth::analysis::PatientOverrides;
-use exosynth::problem::device::read_devices;
+use exosynth::problem::read_devices;
 use exosynth::problem::{ProblemError, SweepPatient};
 use exosynth::report::{self, Provenance, tables};
 use exosynth::store::write_files;
@@ -35,17 +35,6 @@ pub(super) fn fit_command(
     quiet: bool,
 ) -> Result<(), Error> {
     let started = Instant::now();
-    let lone = if device.is_dir() {
-        device.join("device.toml")
-    } else {
-        device.to_path_buf()
-    };
-    // a topology family's device, as read (the paper leg's devices are read by read_devices)
-    let topology_device = lone
-        .is_file()
-        .then(|| exosynth::store::read(&lone).ok())
-        .flatten()
-        .filter(|b| exosynth::problem::names_topology(&String::from_utf8_lossy(b)));
     let mut spec = overrides.apply(None)?.ok_or_else(|| {
         ProblemError::new(
             "command line",
@@ -76,15 +65,11 @@ pub(super) fn fit_command(
     };
     let mut command = format!("exosynth fit {}", device.display());
     command.push_str(&patient_flags(overrides));
-    if let Some(bytes) = topology_device {
-        if given {
-            command.push_str(&format!(" --id {id}"));
-        }
-        let device = (lone.as_path(), bytes.as_slice());
-        return fit_topology_device(device, overrides, spec, &who, command, out, quiet, started);
-    }
     let frames = read_devices(device)?;
-    // the device's rule unless the flag says otherwise
+    // the device's gait and thigh reference unless the flags say otherwise
+    if overrides.gait.is_empty() {
+        spec.gait = frames[0].device.gait.clone();
+    }
     if overrides.reference.is_none() {
         spec.reference = frames[0].device.reference;
     }
@@ -114,49 +99,6 @@ pub(super) fn fit_command(
     write_files(&dir, &files)?;
     if !quiet {
         say_raw!("{}", tables::fit_table(&frames, &choice, &dir));
-    }
-    Ok(())
-}
-
-/// `fit` on a topology family's device: the modules set to the patient, nothing searched (the
-/// seed has nothing to choose). The patient's own gait and thigh reference, where the flags
-/// give them, replace the family's.
-#[allow(clippy::too_many_arguments)]
-fn fit_topology_device(
-    (file, bytes): (&Path, &[u8]),
-    overrides: &PatientOverrides,
-    spec: exosynth::problem::PatientSpec,
-    who: &SweepPatient,
-    command: String,
-    out: &Path,
-    quiet: bool,
-    started: Instant,
-) -> Result<(), Error> {
-    let text = String::from_utf8_lossy(bytes);
-    let device = exosynth::problem::parse_mechanism_device(file, &text)?;
-    let mut patient = device.patient_spec(spec.height_mm, spec.thigh_mm, spec.shank_mm);
-    patient.source = spec.source;
-    if !overrides.gait.is_empty() {
-        patient.gait = spec.gait;
-    }
-    if let Some(r) = overrides.reference {
-        patient.reference = r;
-    }
-    let family = device.family(who, patient)?;
-    let setting = exosynth::optimise::fit_mechanism_device(&device, &family)?;
-    let provenance = Provenance::new(command, bytes);
-    let files = report::mechanism_fit_files(
-        &device,
-        &family,
-        &setting,
-        bytes,
-        &provenance,
-        started.elapsed().as_secs_f64(),
-    )?;
-    let dir = out.join(format!("{}-fit-{}", device.name, who.id));
-    write_files(&dir, &files)?;
-    if !quiet {
-        say_raw!("{}", report::mechanism_fit_table(&device, &setting, &dir));
     }
     Ok(())
 }

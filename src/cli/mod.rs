@@ -293,7 +293,7 @@ fn analyse(
 ) -> Result<(), Error> {
     let overrides = patient.overrides();
     let text = read_text(file)?;
-    let design = exosynth::problem::parse_mechanism_design(file, &text)?;
+    let design = exosynth::problem::parse_design(file, &text)?;
     let name = design.name.clone();
     let analysis = exosynth::analysis::analyse(design, samples, &overrides)?;
     let provenance = Provenance::new(analyse_line(file, samples, &overrides), text.as_bytes());
@@ -350,8 +350,8 @@ fn mechanism_problem(
     text: &str,
     seed: Option<u64>,
     evaluations: Option<u64>,
-) -> Result<exosynth::problem::MechanismProblem, Error> {
-    let mut problem = exosynth::problem::parse_mechanism_problem(file, text)?;
+) -> Result<exosynth::problem::Problem, Error> {
+    let mut problem = exosynth::problem::parse_problem(file, text)?;
     if let Some(s) = seed {
         problem.budget.seed = s;
     }
@@ -372,15 +372,6 @@ fn pareto_command(
 ) -> Result<(), Error> {
     let (seed, evaluations) = (run.seed, run.evaluations);
     let text = read_text(file)?;
-    if !exosynth::problem::names_topology(&text) {
-        return Err(exosynth::problem::ProblemError::new(
-            file,
-            None,
-            Some("topology"),
-            "pareto needs a problem that names a topology (the paper's leg is topologies/paper-second.toml; see problems/paper-second-synthesis.toml)",
-        )
-        .into());
-    }
     let problem = mechanism_problem(file, &text, seed, evaluations)?;
     let exosynth::problem::Goal::Leg { patient, .. } = &problem.goal else {
         return Err(exosynth::problem::ProblemError::new(
@@ -486,22 +477,19 @@ fn mechanism_command(
         problem.budget.evaluations,
         "global search",
         shown(quiet),
-        |counter| exosynth::optimise::optimise_mechanism(&problem, target.as_ref(), counter),
+        |counter| exosynth::optimise::optimise(&problem, target.as_ref(), counter),
     )?;
     let wall = started.elapsed().as_secs_f64();
-    let files = report::mechanism_files(&problem, &outcome, target.as_ref(), &provenance, wall)?;
+    let files = report::optimise_files(&problem, &outcome, target.as_ref(), &provenance, wall)?;
     let dir = out.join(&problem.name);
     write_files(&dir, &files)?;
     if quiet {
         return Ok(());
     }
     if json {
-        say!("{}", report::mechanism_json(&outcome));
+        say!("{}", report::ranked_json(&outcome));
     } else {
-        say_raw!(
-            "{}",
-            tables::mechanism_table(&problem, &outcome, wall, &dir)
-        );
+        say_raw!("{}", tables::ranked_table(&problem, &outcome, wall, &dir));
     }
     Ok(())
 }

@@ -64,9 +64,9 @@ pub struct SpeedFigures {
 ///
 /// ```
 /// use exosynth::dynamics::{analyse_forces, Drive, DynamicsSpec};
-/// use exosynth::linkage::{Aligned, {leg::LegDesign, human::Forward}};
-/// let d = LegDesign::paper();
-/// let f = analyse_forces(&d.linkage().unwrap(), Some(Aligned::LEG), Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 }, &DynamicsSpec::default(), Some(51.06), 360).unwrap();
+/// use exosynth::linkage::{Aligned, {human::Forward}};
+/// let d = exosynth::problem::paper_leg();
+/// let f = analyse_forces(&d.linkage().unwrap(), Some(exosynth::problem::paper_leg().topology.aligned().unwrap()), Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 }, &DynamicsSpec::default(), Some(51.06), 360).unwrap();
 /// assert!(f.at_cadence.is_some() && f.walking.is_some());
 /// // faster is harder: inertia grows with the square of the speed
 /// assert!(f.at_cadence.unwrap().1.crank.inertia_peak_crank_torque_nm > f.at_file_speed.crank.inertia_peak_crank_torque_nm);
@@ -97,9 +97,9 @@ impl Forces {
     ///
     /// ```
     /// # use exosynth::dynamics::{analyse_forces, Drive, DynamicsSpec};
-    /// # use exosynth::linkage::{Aligned, leg::LegDesign};
-    /// # let d = LegDesign::paper();
-    /// let back = analyse_forces(&d.linkage().unwrap(), Some(Aligned::LEG), Drive { forward: d.forward, omega_rad_s: 3.0, direction: -1 }, &DynamicsSpec::default(), None, 8).unwrap();
+    /// # use exosynth::linkage::{Aligned};
+    /// # let d = exosynth::problem::paper_leg();
+    /// let back = analyse_forces(&d.linkage().unwrap(), Some(exosynth::problem::paper_leg().topology.aligned().unwrap()), Drive { forward: d.forward, omega_rad_s: 3.0, direction: -1 }, &DynamicsSpec::default(), None, 8).unwrap();
     /// assert_eq!((0..8).map(|k| back.sample_of(k)).collect::<Vec<_>>(), [0, 7, 6, 5, 4, 3, 2, 1]);
     /// ```
     pub fn sample_of(&self, k: usize) -> usize {
@@ -210,14 +210,14 @@ pub fn analyse_forces(
 ///
 /// ```
 /// use exosynth::dynamics::{Drive, DynamicsSpec, Limits, limit_violation, analyse_forces};
-/// use exosynth::linkage::{Aligned, leg::LegDesign};
-/// let d = LegDesign::paper();
+/// use exosynth::linkage::{Aligned};
+/// let d = exosynth::problem::paper_leg();
 /// let l = d.linkage().unwrap();
 /// let drive = Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 };
 /// let spec = DynamicsSpec::default();
 /// let limits = Limits { max_peak_torque_nm: Some(0.5), max_hip_vertical_excursion_mm: Some(40.0) };
-/// let all = analyse_forces(&l, Some(Aligned::LEG), drive, &spec, None, 90).unwrap();
-/// assert_eq!(limit_violation(&l, Aligned::LEG, drive, &spec, &limits, 90), all.violation(&limits));
+/// let all = analyse_forces(&l, Some(exosynth::problem::paper_leg().topology.aligned().unwrap()), drive, &spec, None, 90).unwrap();
+/// assert_eq!(limit_violation(&l, exosynth::problem::paper_leg().topology.aligned().unwrap(), drive, &spec, &limits, 90), all.violation(&limits));
 /// ```
 pub fn limit_violation(
     linkage: &Linkage,

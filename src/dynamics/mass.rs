@@ -144,9 +144,9 @@ const FOOT_SHARE: f64 = 0.0145;
 ///
 /// ```
 /// use exosynth::dynamics::{bodies, BodyKind, DynamicsSpec};
-/// use exosynth::linkage::{Aligned, leg::LegDesign};
-/// let leg = LegDesign::paper().linkage().unwrap();
-/// let b = bodies(&leg, Some(Aligned::LEG), &DynamicsSpec::default());
+/// use exosynth::linkage::{Aligned};
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
+/// let b = bodies(&leg, Some(exosynth::problem::paper_leg().topology.aligned().unwrap()), &DynamicsSpec::default());
 /// // crank 1 bar; femur A-B-F and link B-E-C and tibia F-G-M two each; link C-G one
 /// assert_eq!(b.iter().filter(|b| matches!(b.kind, BodyKind::Bar { .. })).count(), 8);
 /// let thigh = b.iter().find(|b| b.kind == BodyKind::Thigh).unwrap();

@@ -4,9 +4,9 @@
 //!
 //! ```
 //! use exosynth::dynamics::{bodies, crank_torque, DynamicsSpec};
-//! use exosynth::linkage::{Aligned, CrankGrid, leg::LegDesign};
-//! let leg = LegDesign::paper().linkage().unwrap();
-//! let b = bodies(&leg, Some(Aligned::LEG), &DynamicsSpec::default());
+//! use exosynth::linkage::{Aligned, CrankGrid};
+//! let leg = exosynth::problem::paper_leg().linkage().unwrap();
+//! let b = bodies(&leg, Some(exosynth::problem::paper_leg().topology.aligned().unwrap()), &DynamicsSpec::default());
 //! let t = crank_torque(&leg, &b, &CrankGrid::uniform(360), 3.0, 9.81, None);
 //! assert!(t.summary().peak_crank_torque_nm > 1.0);
 //! ```

@@ -17,10 +17,10 @@ use num_dual::{Dual2_64, DualNum};
 ///
 /// ```
 /// use exosynth::dynamics::{bodies, crank_torque, DynamicsSpec};
-/// use exosynth::linkage::{Aligned, CrankGrid, leg::LegDesign};
-/// let leg = LegDesign::paper().linkage().unwrap();
+/// use exosynth::linkage::{Aligned, CrankGrid};
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
 /// let spec = DynamicsSpec::default();
-/// let t = crank_torque(&leg, &bodies(&leg, Some(Aligned::LEG), &spec), &CrankGrid::uniform(360), 3.0, 9.81, None);
+/// let t = crank_torque(&leg, &bodies(&leg, Some(exosynth::problem::paper_leg().topology.aligned().unwrap()), &spec), &CrankGrid::uniform(360), 3.0, 9.81, None);
 /// // gravity does no net work over a turn
 /// let work: f64 = t.gravity_nm.iter().sum::<f64>() * std::f64::consts::TAU / 360.0;
 /// assert!(work.abs() < 1e-6 * t.summary().peak_crank_torque_nm);

@@ -24,8 +24,8 @@ use crate::linkage::{
     Aligned, CrankGrid, Cycle, Linkage, LinkageError, MAX_JOINTS, TurnCheck, turn_flexion_extremes,
 };
 use crate::linkage::{
+    Mechanism,
     human::{Forward, hip_flexion_deg, knee_flexion_deg},
-    leg::LegDesign,
 };
 use nalgebra::Point2;
 use serde::Serialize;
@@ -149,10 +149,9 @@ impl Metrics {
     /// ```
     /// # use exosynth::fit::evaluate;
     /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-    /// # use exosynth::linkage::leg::LegDesign;
     /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
     /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-    /// let m = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// let m = evaluate(&exosynth::problem::paper_leg(), &target).unwrap().metrics;
     /// assert_eq!(m.constraint_values().assembly_margin_mm, m.assembly_margin_mm);
     /// ```
     pub fn constraint_values(&self) -> ConstraintValues {
@@ -172,11 +171,10 @@ impl Metrics {
 /// ```
 /// use exosynth::fit::{evaluate, Metrics};
 /// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-/// use exosynth::linkage::leg::LegDesign;
 /// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
 /// let patient = Patient::new("p", None, Some(450.0), Some(440.0)).unwrap();
 /// let target = Target::new(patient, &table, ThighReference::Pelvis).unwrap();
-/// let m: Metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// let m: Metrics = evaluate(&exosynth::problem::paper_leg(), &target).unwrap().metrics;
 /// assert!(m.path_rms_mm > 100.0); // the published design is far from a walking ankle
 /// assert!(m.path_max_mm >= m.path_rms_mm);
 /// ```
@@ -250,10 +248,10 @@ impl Metrics {
     /// Every metric with its name, in [`Metrics::NAMES`] order (the direction as +1.0 or -1.0).
     ///
     /// ```
-    /// # use exosynth::{fit::*, gait::*, linkage::leg::LegDesign};
+    /// # use exosynth::{fit::*, gait::*};
     /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
     /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-    /// let m = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+    /// let m = evaluate(&exosynth::problem::paper_leg(), &target).unwrap().metrics;
     /// assert_eq!(m.named()[0], ("path_rms_mm", m.path_rms_mm));
     /// assert_eq!(m.get("direction"), Some(f64::from(m.direction)));
     /// assert_eq!(m.get("no such metric"), None);
@@ -302,10 +300,9 @@ impl Metrics {
 /// ```
 /// # use exosynth::fit::evaluate;
 /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-/// # use exosynth::linkage::leg::LegDesign;
 /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
 /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-/// let fit = evaluate(&LegDesign::paper(), &target).unwrap();
+/// let fit = evaluate(&exosynth::problem::paper_leg(), &target).unwrap();
 /// assert_eq!(fit.ankle.len(), target.len());
 /// assert_eq!(fit.path.len(), exosynth::fit::TURN_SAMPLES);
 /// ```
@@ -343,16 +340,21 @@ pub fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
 /// ```
 /// use exosynth::fit::evaluate;
 /// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-/// use exosynth::linkage::leg::LegDesign;
 /// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
 /// let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-/// let m = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
+/// let m = evaluate(&exosynth::problem::paper_leg(), &target).unwrap().metrics;
 /// assert!(m.assembly_margin_mm > 0.0 && m.min_transmission_deg > 20.0);
 /// ```
-pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError> {
+pub fn evaluate(design: &Mechanism, target: &Target) -> Result<Fit, LinkageError> {
+    let at = design
+        .topology
+        .aligned()
+        .ok_or_else(|| LinkageError::NotALeg {
+            name: design.topology.name.clone(),
+        })?;
     Ok(evaluate_aligned(
         &design.linkage()?,
-        Aligned::LEG,
+        at,
         design.forward,
         target,
     ))
@@ -364,11 +366,11 @@ pub fn evaluate(design: &LegDesign, target: &Target) -> Result<Fit, LinkageError
 /// ```
 /// use exosynth::fit::{evaluate, evaluate_aligned};
 /// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-/// use exosynth::linkage::{leg::LegDesign, Aligned};
 /// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
 /// let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-/// let d = LegDesign::paper();
-/// let a = evaluate_aligned(&d.linkage().unwrap(), Aligned::LEG, d.forward, &target);
+/// let d = exosynth::problem::paper_leg();
+/// let at = d.topology.aligned().unwrap();
+/// let a = evaluate_aligned(&d.linkage().unwrap(), at, d.forward, &target);
 /// assert_eq!(a.metrics, evaluate(&d, &target).unwrap().metrics);
 /// ```
 pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target: &Target) -> Fit {

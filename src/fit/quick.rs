@@ -154,13 +154,13 @@ impl QuickScore {
 /// ```
 /// use exosynth::fit::{QuickFit, Constraints};
 /// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-/// use exosynth::linkage::leg::LegDesign;
 /// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
 /// let t = Target::new(Patient::new("p", None, Some(450.0), Some(440.0)).unwrap(), &table, ThighReference::Pelvis).unwrap();
 /// let q = QuickFit::new(&t, Constraints::default());
-/// let d = LegDesign::paper();
+/// let d = exosynth::problem::paper_leg();
 /// let m = exosynth::fit::evaluate(&d, &t).unwrap().metrics;
-/// let s = q.score(&d.linkage().unwrap(), d.forward, m.phase_offset_deg.to_radians(), m.direction);
+/// let at = d.topology.aligned().unwrap();
+/// let s = q.score_aligned(&d.linkage().unwrap(), at, d.forward, m.phase_offset_deg.to_radians(), m.direction);
 /// assert!((s.path_rms_mm - m.path_rms_mm).abs() < 1e-9); // same timing, same samples
 /// ```
 #[derive(Debug, Clone)]
@@ -206,42 +206,19 @@ impl QuickFit {
         self.units.len()
     }
 
-    /// Scores a leg linkage at one timing: gait sample k at crank angle
-    /// `offset_rad + direction * 2 pi * phase_k`.
+    /// The score of a leg mechanism at one timing: `at` names its hip, knee and ankle and the
+    /// dyads the knee band bounds; the crank runs `direction` against gait phase from
+    /// `offset_rad`.
     ///
     /// ```
     /// # use exosynth::fit::{QuickFit, Constraints};
     /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-    /// # use exosynth::linkage::leg::LegDesign;
     /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
     /// # let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
     /// let q = QuickFit::new(&t, Constraints::default());
-    /// let d = LegDesign::paper();
-    /// let s = q.score(&d.linkage().unwrap(), d.forward, 1.0, 1);
+    /// let d = exosynth::problem::paper_leg();
+    /// let s = q.score_aligned(&d.linkage().unwrap(), d.topology.aligned().unwrap(), d.forward, 1.0, 1);
     /// assert!(!s.feasible()); // the paper's design misses the ranges by far
-    /// ```
-    pub fn score(
-        &self,
-        linkage: &Linkage,
-        forward: Forward,
-        offset_rad: f64,
-        direction: i8,
-    ) -> QuickScore {
-        self.score_aligned(linkage, Aligned::LEG, forward, offset_rad, direction)
-    }
-
-    /// [`QuickFit::score`] for any leg mechanism: `at` names its hip, knee and ankle and the
-    /// dyads the knee band bounds.
-    ///
-    /// ```
-    /// # use exosynth::fit::{QuickFit, Constraints};
-    /// # use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
-    /// # use exosynth::linkage::{leg::LegDesign, Aligned};
-    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
-    /// # let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-    /// let q = QuickFit::new(&t, Constraints::default());
-    /// let (d, l) = (LegDesign::paper(), LegDesign::paper().linkage().unwrap());
-    /// assert_eq!(q.score_aligned(&l, Aligned::LEG, d.forward, 1.0, 1), q.score(&l, d.forward, 1.0, 1));
     /// ```
     #[inline]
     pub fn score_aligned(

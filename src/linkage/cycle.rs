@@ -90,8 +90,8 @@ impl CrankGrid {
 /// designs allocates once.
 ///
 /// ```
-/// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-/// let leg = LegDesign::paper().linkage().unwrap();
+/// use exosynth::linkage::{CrankGrid};
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
 /// let cycle = leg.simulate(&CrankGrid::uniform(360));
 /// assert_eq!(cycle.len(), 360);
 /// let m = leg.joint("M").unwrap();
@@ -128,8 +128,8 @@ impl Cycle {
     /// Joint `joint` at pose `sample`.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// let c = leg.simulate(&CrankGrid::uniform(8));
     /// assert_eq!(c.joint(3, 0), nalgebra::Point2::origin()); // A is the hip
     /// ```
@@ -141,8 +141,8 @@ impl Cycle {
     /// All joints of pose `sample`, in step order.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert_eq!(leg.simulate(&CrankGrid::uniform(8)).pose(0).len(), 8);
     /// ```
     pub fn pose(&self, sample: usize) -> &[Point2<f64>] {
@@ -152,8 +152,8 @@ impl Cycle {
     /// Dyad `k` (in solve order) at pose `sample`.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert!(leg.simulate(&CrankGrid::uniform(8)).dyad(0, 1).margin > 0.0);
     /// ```
     #[inline]
@@ -164,8 +164,8 @@ impl Cycle {
     /// Every dyad's solution at pose `sample`, in solve order.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert_eq!(leg.simulate(&CrankGrid::uniform(8)).dyads(0).len(), 2);
     /// ```
     pub fn dyads(&self, sample: usize) -> &[DyadSolution] {
@@ -175,8 +175,8 @@ impl Cycle {
     /// Number of dyads per pose.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert_eq!(leg.simulate(&CrankGrid::uniform(8)).dyad_count(), 2);
     /// ```
     pub fn dyad_count(&self) -> usize {
@@ -186,8 +186,8 @@ impl Cycle {
     /// The smallest margin of any dyad at pose `sample`, mm.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert!(leg.simulate(&CrankGrid::uniform(8)).margin(0) > 0.0);
     /// ```
     pub fn margin(&self, sample: usize) -> f64 {
@@ -201,8 +201,8 @@ impl Linkage {
     /// Simulates the linkage at every angle of `grid`.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert_eq!(leg.simulate(&CrankGrid::uniform(50)).len(), 50);
     /// ```
     pub fn simulate(&self, grid: &CrankGrid) -> Cycle {
@@ -215,8 +215,8 @@ impl Linkage {
     /// large enough).
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid, Cycle};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid, Cycle};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// let grid = CrankGrid::uniform(50);
     /// let mut cycle = Cycle::default();
     /// leg.simulate_into(&grid, &mut cycle);

@@ -10,12 +10,12 @@ use std::f64::consts::TAU;
 /// (`cycle` on `grid`), in degrees: [`flexion_extremes`] with no window, refined to 1e-7 rad.
 ///
 /// ```
-/// use exosynth::linkage::{leg::LegDesign, turn_flexion_extremes, Aligned, CrankGrid};
-/// let d = LegDesign::paper();
+/// use exosynth::linkage::{turn_flexion_extremes, Aligned, CrankGrid};
+/// let d = exosynth::problem::paper_leg();
 /// let linkage = d.linkage().unwrap();
 /// let (coarse, fine) = (CrankGrid::uniform(36), CrankGrid::uniform(3600));
-/// let a = turn_flexion_extremes(&linkage, Aligned::LEG, d.forward, &coarse, &linkage.simulate(&coarse));
-/// let b = turn_flexion_extremes(&linkage, Aligned::LEG, d.forward, &fine, &linkage.simulate(&fine));
+/// let a = turn_flexion_extremes(&linkage, exosynth::problem::paper_leg().topology.aligned().unwrap(), d.forward, &coarse, &linkage.simulate(&coarse));
+/// let b = turn_flexion_extremes(&linkage, exosynth::problem::paper_leg().topology.aligned().unwrap(), d.forward, &fine, &linkage.simulate(&fine));
 /// // 36 samples refined find what 3600 samples do
 /// for (x, y) in a.iter().zip(&b) {
 ///     assert!((x.0 - y.0).abs() < 1e-3 && (x.1 - y.1).abs() < 1e-3, "{a:?} {b:?}");

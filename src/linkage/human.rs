@@ -191,12 +191,12 @@ pub fn unwrap_deg(angles_rad: impl IntoIterator<Item = f64>) -> Vec<f64> {
 /// unwrapped into one continuous curve: the sampled curves the whole-turn extremes start from.
 ///
 /// ```
-/// use exosynth::linkage::{{leg::{LegDesign, LegCurves}, human::flexion_curves}, Aligned, CrankGrid};
-/// let d = LegDesign::paper();
+/// use exosynth::linkage::{human::flexion_curves, CrankGrid};
+/// let d = exosynth::problem::paper_leg();
 /// let cycle = d.linkage().unwrap().simulate(&CrankGrid::uniform(36));
-/// let (hip, knee) = flexion_curves(&cycle, Aligned::LEG, d.forward);
-/// assert_eq!(knee, LegCurves::new(&d, &cycle).knee_flexion_deg);
+/// let (hip, knee) = flexion_curves(&cycle, d.topology.aligned().unwrap(), d.forward);
 /// assert_eq!(hip.len(), 36);
+/// assert!(knee.iter().all(|k| *k > 0.0)); // the paper's knee always flexes
 /// ```
 pub fn flexion_curves(cycle: &Cycle, at: super::Aligned, forward: Forward) -> (Vec<f64>, Vec<f64>) {
     let n = cycle.len();

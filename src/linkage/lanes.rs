@@ -163,8 +163,8 @@ impl Program<f64> {
     /// allocation, no failure (a dyad that cannot assemble reports a negative margin).
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, JointLanes, PoseLanes, Program, LANES};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{JointLanes, PoseLanes, Program, LANES};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// let program = Program::compile(leg.steps());
     /// let mut dirs = JointLanes::ZERO;
     /// for l in 0..LANES {

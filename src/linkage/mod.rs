@@ -9,7 +9,6 @@ mod dyad;
 mod flexion;
 pub mod human;
 mod lanes;
-pub mod leg;
 mod program;
 mod scalar;
 mod topology;
@@ -45,9 +44,9 @@ pub const MAX_JOINTS: usize = 32;
 /// the fit needs to know of a topology.
 ///
 /// ```
-/// use exosynth::linkage::{Aligned, leg::joints};
-/// assert_eq!((Aligned::LEG.knee, Aligned::LEG.ankle), (joints::F, joints::M));
-/// assert!(!Aligned::LEG.is_knee_band(0) && !Aligned::LEG.is_knee_band(1));
+/// let at = exosynth::problem::paper_leg().topology.aligned().unwrap();
+/// assert_eq!((at.hip, at.knee, at.ankle), (0, 5, 7)); // A, F and M of the paper's leg
+/// assert!(!at.is_knee_band(0) && !at.is_knee_band(1));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Aligned {
@@ -62,19 +61,10 @@ pub struct Aligned {
 }
 
 impl Aligned {
-    /// The paper's leg ([`leg::LegDesign`]): hip A, knee F, ankle M; both dyads count their
-    /// transmission angles.
-    pub const LEG: Aligned = Aligned {
-        hip: leg::joints::A,
-        knee: leg::joints::F,
-        ankle: leg::joints::M,
-        knee_band: 0,
-    };
-
     /// Whether dyad `k` (in step order) is bounded by the knee band.
     ///
     /// ```
-    /// let a = exosynth::linkage::Aligned { knee_band: 0b10, ..exosynth::linkage::Aligned::LEG };
+    /// let a = exosynth::linkage::Aligned { knee_band: 0b10, ..exosynth::problem::paper_leg().topology.aligned().unwrap() };
     /// assert!(a.is_knee_band(1) && !a.is_knee_band(0));
     /// ```
     #[inline(always)]
@@ -192,6 +182,12 @@ pub enum LinkageError {
         origin: String,
         /// The direction joint.
         toward: String,
+    },
+    /// A leg's computation asked of a plain mechanism.
+    #[error("topology `{name}` has no [roles]: it is not a leg")]
+    NotALeg {
+        /// The topology's name.
+        name: String,
     },
     /// A step refers to the same joint twice.
     #[error("step placing `{name}` refers to joint `{joint}` twice")]
@@ -501,8 +497,8 @@ pub(crate) fn links_of<S: Scalar>(
 /// (the entries past the linkage's own are unused).
 ///
 /// ```
-/// use exosynth::linkage::{leg::LegDesign, Pose};
-/// let p: Pose = LegDesign::paper().linkage().unwrap().pose_at_angle(1.0);
+/// use exosynth::linkage::{Pose};
+/// let p: Pose = exosynth::problem::paper_leg().linkage().unwrap().pose_at_angle(1.0);
 /// assert_eq!(p.joints[0], nalgebra::Point2::origin());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -516,8 +512,7 @@ pub struct Pose {
 /// A validated planar linkage with one crank.
 ///
 /// ```
-/// use exosynth::linkage::leg::LegDesign;
-/// let leg = LegDesign::paper().linkage().unwrap();
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
 /// assert_eq!(leg.mobility(), 1);
 /// assert_eq!(leg.joint_names(), ["A", "D", "E", "B", "C", "F", "G", "M"]);
 /// ```
@@ -574,8 +569,7 @@ impl Linkage {
     /// Joint names in step order.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
-    /// assert_eq!(LegDesign::paper().linkage().unwrap().joint_names().len(), 8);
+    /// assert_eq!(exosynth::problem::paper_leg().linkage().unwrap().joint_names().len(), 8);
     /// ```
     pub fn joint_names(&self) -> &[String] {
         &self.names
@@ -584,8 +578,7 @@ impl Linkage {
     /// The joint of that name.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert_eq!(l.joint("M"), Some(7));
     /// assert_eq!(l.joint("Z"), None);
     /// ```
@@ -596,8 +589,8 @@ impl Linkage {
     /// The steps as described.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, Step};
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{Step};
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert!(matches!(l.steps()[0], Step::Fixed { .. }));
     /// ```
     pub fn steps(&self) -> &[Step] {
@@ -607,8 +600,7 @@ impl Linkage {
     /// Number of joints.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
-    /// assert_eq!(LegDesign::paper().linkage().unwrap().joint_count(), 8);
+    /// assert_eq!(exosynth::problem::paper_leg().linkage().unwrap().joint_count(), 8);
     /// ```
     pub fn joint_count(&self) -> usize {
         self.names.len()
@@ -617,8 +609,7 @@ impl Linkage {
     /// The apex joint of each dyad, in solve order.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// let apexes: Vec<&str> = l.dyad_apexes().iter().map(|&j| l.joint_names()[j].as_str()).collect();
     /// assert_eq!(apexes, ["B", "G"]);
     /// ```
@@ -629,9 +620,8 @@ impl Linkage {
     /// The links as sets of joints; the first is the frame.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
     /// // frame, crank, femur, link 3, link 4 and tibia
-    /// assert_eq!(LegDesign::paper().linkage().unwrap().links().len(), 6);
+    /// assert_eq!(exosynth::problem::paper_leg().linkage().unwrap().links().len(), 6);
     /// ```
     pub fn links(&self) -> &[Vec<JointId>] {
         &self.links
@@ -655,8 +645,7 @@ impl Linkage {
     /// moving links and c5 the revolute joints (a joint that pins k links together counts k-1).
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
-    /// assert_eq!(LegDesign::paper().linkage().unwrap().mobility(), 1);
+    /// assert_eq!(exosynth::problem::paper_leg().linkage().unwrap().mobility(), 1);
     /// ```
     pub fn mobility(&self) -> i64 {
         grubler(&self.links, self.names.len())
@@ -665,9 +654,8 @@ impl Linkage {
     /// One pose at `(cos, sin)` of a crank angle, in stack buffers.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
     /// use nalgebra::Vector2;
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// let p = l.pose_at(Vector2::new(1.0, 0.0));
     /// assert!((p.joints[2].x - 83.5).abs() < 1e-12 && p.dyads[0].margin > 0.0);
     /// ```
@@ -683,8 +671,7 @@ impl Linkage {
     /// One pose at a crank angle in radians.
     ///
     /// ```
-    /// use exosynth::linkage::leg::LegDesign;
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// assert_eq!(l.pose_at_angle(0.0).joints[7], l.pose_at(nalgebra::Vector2::new(1.0, 0.0)).joints[7]);
     /// ```
     pub fn pose_at_angle(&self, theta: f64) -> Pose {
@@ -698,9 +685,9 @@ impl Linkage {
     /// cannot assemble reports a negative margin.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, DyadSolution, MAX_JOINTS};
+    /// use exosynth::linkage::{DyadSolution, MAX_JOINTS};
     /// use nalgebra::{Point2, Vector2};
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// let mut joints = [Point2::origin(); MAX_JOINTS];
     /// let mut dyads = [DyadSolution::UNSOLVED; 2];
     /// l.pose(Vector2::new(1.0, 0.0), &mut joints, &mut dyads);
@@ -721,13 +708,12 @@ impl Linkage {
     /// first): [`LANES`] poses at a time, each the one [`Linkage::pose`] gives bit for bit.
     ///
     /// ```
-    /// use exosynth::linkage::leg::{LegDesign, joints};
     /// use nalgebra::Vector2;
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// let dirs: Vec<Vector2<f64>> = (0..11).map(|i| Vector2::new((i as f64).cos(), (i as f64).sin())).collect();
-    /// let mut m = Vec::new();
-    /// l.trace(&dirs, joints::M, &mut m);
-    /// assert_eq!(m[10], l.pose_at(dirs[10]).joints[joints::M]);
+    /// let (mut m, ankle) = (Vec::new(), 7);
+    /// l.trace(&dirs, ankle, &mut m);
+    /// assert_eq!(m[10], l.pose_at(dirs[10]).joints[ankle]);
     /// ```
     pub fn trace(&self, dirs: &[Vector2<f64>], joint: JointId, out: &mut Vec<Point2<f64>>) {
         out.clear();
@@ -742,8 +728,8 @@ impl Linkage {
     /// `(dirs.x[l], dirs.y[l])`, each lane equal to [`Linkage::pose`] there bit for bit.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, JointLanes, PoseLanes};
-    /// let l = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{JointLanes, PoseLanes};
+    /// let l = exosynth::problem::paper_leg().linkage().unwrap();
     /// let mut out = PoseLanes::new();
     /// l.pose_lanes(&JointLanes::splat(nalgebra::Point2::new(0.0, 1.0)), &mut out);
     /// assert_eq!(out.joints[6].at(2), l.pose_at(nalgebra::Vector2::new(0.0, 1.0)).joints[6]);

@@ -133,9 +133,9 @@ pub(super) fn on_unit_ray<S: Scalar>(o: Point2<S>, t: Point2<S>, arm: (S, S)) ->
 /// holds the `f64` one).
 ///
 /// ```
-/// use exosynth::linkage::{leg::LegDesign, Program, DyadSolution};
+/// use exosynth::linkage::{Program, DyadSolution};
 /// use nalgebra::{Point2, Vector2};
-/// let leg = LegDesign::paper().linkage().unwrap();
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
 /// let program = Program::compile(leg.steps());
 /// let mut joints = [Point2::origin(); 8];
 /// let mut dyads = [DyadSolution::UNSOLVED; 2];

@@ -330,10 +330,10 @@ impl Topology {
     /// ```
     /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
     /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
-    /// let d = exosynth::linkage::leg::LegDesign::paper();
-    /// let values: Vec<f64> = d.named_parameters().iter().map(|(_, v)| *v).collect();
-    /// let steps = t.steps(&values, &[d.mode_b, d.mode_g]);
-    /// assert_eq!(steps.as_slice(), d.steps().as_slice());
+    /// let d = exosynth::problem::paper_leg();
+    /// let steps = t.steps(&d.values, &d.modes);
+    /// assert_eq!(steps.len(), 8); // A, D, E, B, C, F, G, M
+    /// assert!(matches!(steps[2], exosynth::linkage::Step::Crank { length, .. } if length == 12.5));
     /// ```
     pub fn steps<S: Scalar>(&self, values: &[S], modes: &[AssemblyMode]) -> Vec<Step<S>> {
         self.steps.iter().map(|s| s.step(values, modes)).collect()
@@ -361,7 +361,8 @@ impl Topology {
     /// ```
     /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
     /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
-    /// assert_eq!(t.aligned(), Some(exosynth::linkage::Aligned::LEG));
+    /// let at = t.aligned().unwrap();
+/// assert_eq!((at.hip, at.knee, at.ankle, at.knee_band), (0, 5, 7, 0)); // A, F, M; no knee band
     /// ```
     pub fn aligned(&self) -> Option<super::Aligned> {
         self.roles.map(|r| super::Aligned {

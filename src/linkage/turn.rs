@@ -15,8 +15,8 @@ use std::f64::consts::TAU;
 /// The smallest value of a quantity over a turn, where it occurs and which dyad holds it.
 ///
 /// ```
-/// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-/// let leg = LegDesign::paper().linkage().unwrap();
+/// use exosynth::linkage::{CrankGrid};
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
 /// let grid = CrankGrid::uniform(360);
 /// let check = leg.check_turn(&grid, &leg.simulate(&grid));
 /// assert!(check.margin.value > 0.0);
@@ -35,8 +35,8 @@ pub struct TurnExtreme {
 /// The full-turn assembly and transmission check of one linkage.
 ///
 /// ```
-/// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-/// let leg = LegDesign::paper().linkage().unwrap();
+/// use exosynth::linkage::{CrankGrid};
+/// let leg = exosynth::problem::paper_leg().linkage().unwrap();
 /// let grid = CrankGrid::uniform(64);
 /// let check = leg.check_turn(&grid, &leg.simulate(&grid));
 /// assert!(check.assembles());
@@ -54,8 +54,8 @@ impl TurnCheck {
     /// True when every dyad assembles over the whole turn.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// let grid = CrankGrid::uniform(16);
     /// assert!(leg.check_turn(&grid, &leg.simulate(&grid)).assembles());
     /// ```
@@ -119,8 +119,8 @@ impl Linkage {
     /// notes), so a lock-up between two samples is still caught.
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// let coarse = CrankGrid::uniform(24);
     /// let fine = CrankGrid::uniform(20_000);
     /// let a = leg.check_turn(&coarse, &leg.simulate(&coarse)).margin.value;
@@ -136,8 +136,8 @@ impl Linkage {
     /// against the transmission minimum (see [`super::DyadLimit::KneeBand`]).
     ///
     /// ```
-    /// use exosynth::linkage::{leg::LegDesign, CrankGrid};
-    /// let leg = LegDesign::paper().linkage().unwrap();
+    /// use exosynth::linkage::{CrankGrid};
+    /// let leg = exosynth::problem::paper_leg().linkage().unwrap();
     /// let grid = CrankGrid::uniform(72);
     /// let cycle = leg.simulate(&grid);
     /// let all = leg.check_turn(&grid, &cycle);

@@ -1,7 +1,7 @@
 //! `exosynth compare`: every listed topology's problem for every patient height and seed, by
 //! the one mechanism search, so that the topologies meet the same rules.
 
-use super::{RankedMechanism, optimise_mechanism};
+use super::{RankedDesign, optimise};
 use crate::Error;
 use crate::problem::{Compare, Goal};
 use std::sync::atomic::AtomicU64;
@@ -27,7 +27,7 @@ pub struct CompareRun {
     /// The seed.
     pub seed: u64,
     /// The best design, if the search kept any.
-    pub best: Option<RankedMechanism>,
+    pub best: Option<RankedDesign>,
     /// Evaluations spent.
     pub evaluations: u64,
     /// Wall time, s (machine-dependent: only the manifest records it).
@@ -61,7 +61,7 @@ pub fn compare(
                     }
                 };
                 let started = Instant::now();
-                let out = optimise_mechanism(&p, Some(&target), progress)?;
+                let out = optimise(&p, Some(&target), progress)?;
                 let run = CompareRun {
                     problem: i,
                     topology: p.topology.name.clone(),

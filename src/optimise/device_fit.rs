@@ -1,16 +1,14 @@
-//! A new patient on a device that exists: every shared dimension held, the femur and tibia
-//! modules set to the patient's segments, and the device's adjustments (sliding pivots, the
-//! crank pivot's slot) set by the family's own inner optimisation, scored by the family's own
-//! rule ([`super::family`]). With several frames, each is fitted and the best kept.
+//! A new patient on a device that exists, of any topology: every shared dimension held, the
+//! femur and tibia modules set to the patient's segments, and the device's adjustments set by
+//! the family's own inner optimisation, scored by the family's own rule ([`super::family`]).
+//! With several frames, each is fitted and the best kept.
 
-use super::family::{Patient, Setting, setting_of};
+use super::SAMPLING_SLACK;
+use super::family::{Scoring, Setting, family_targets};
 use super::inner::settle;
-use super::{Case, Layout, SAMPLING_SLACK, Start};
+use super::search::Start;
 use crate::Error;
-use crate::fit::QuickFit;
-use crate::gait::Target;
-use crate::problem::device::{Device, DeviceFrame};
-use crate::problem::{PatientSpec, ProblemError, SweepPatient, modules_hold};
+use crate::problem::{Device, DeviceFrame, PatientSpec, ProblemError, SweepPatient};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 
@@ -28,7 +26,7 @@ pub struct DeviceFit {
     pub frame: Option<String>,
     /// The settings and the fit they give.
     pub setting: Setting,
-    /// The fit with every adjustment at its slot's centre (the same as `setting` for a device
+    /// The fit with every adjustment at its centre (the same as `setting` for a device
     /// without adjustments).
     pub centre: Setting,
     /// Evaluations of the inner optimisation.
@@ -60,10 +58,9 @@ impl FrameChoice {
     /// The chosen frame's fit.
     ///
     /// ```no_run
-    /// # use exosynth::problem::{device::read_devices, GaitSource, PatientSpec, SweepPatient};
+    /// # use exosynth::problem::{read_devices, SweepPatient};
     /// # let frames = read_devices(std::path::Path::new("results/family-1500-1900-frames")).unwrap();
-    /// # let spec = PatientSpec { source: "command line".into(), height_mm: Some(1760.0), thigh_mm: None,
-    /// #     shank_mm: None, gait: GaitSource::Normative, reference: frames[0].device.reference };
+    /// # let spec = frames[0].device.patient_spec(Some(1760.0), None, None);
     /// # let who = SweepPatient { id: "h1760".into(), height_mm: Some(1760.0), thigh_mm: None, shank_mm: None, gait: None };
     /// let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, 1).unwrap();
     /// assert_eq!(choice.best().frame.as_deref(), Some("M"));
@@ -74,21 +71,18 @@ impl FrameChoice {
 }
 
 /// Fits one patient to one device: the modules at the patient's thigh and shank (refused,
-/// naming the device's range, when a module cannot reach them), then the adjustments by
-/// one inner search per margin of [`FIT_MARGINS`] and crank direction; a setting is kept
-/// only when its full-metric rank beats the centre's, so the answer is never worse than
-/// leaving every slot at its centre.
-/// Deterministic for a seed, on any number of threads.
+/// naming the device's range, when a module cannot reach them), then the adjustments by one
+/// inner search per margin of [`FIT_MARGINS`] and crank direction; a setting is kept only when
+/// its full-metric rank beats the centre's, so the answer is never worse than leaving every
+/// adjustment at its centre. Deterministic for a seed, on any number of threads.
 ///
 /// ```
-/// use exosynth::problem::{device::parse_device, GaitSource, PatientSpec, SweepPatient};
-/// let file = std::path::Path::new("results/family-1500-1900/device.toml");
+/// use exosynth::problem::{parse_device, SweepPatient};
+/// let file = std::path::Path::new("results/family-stephenson-1700-1800/device.toml");
 /// let device = parse_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
-/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(1750.0), thigh_mm: None,
-///     shank_mm: None, gait: GaitSource::Normative, reference: device.reference };
 /// let who = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
-/// let fit = exosynth::optimise::fit_device(&device, &who, &spec, 1).unwrap();
-/// assert_eq!(fit.setting.design.af, 0.245 * 1750.0);
+/// let fit = exosynth::optimise::fit_device(&device, &who, &device.patient_spec(Some(1750.0), None, None), 1).unwrap();
+/// assert_eq!(fit.setting.mechanism.values[4], 0.245 * 1750.0); // AF, the thigh
 /// assert!(fit.setting.offsets_mm.is_empty() && fit.setting == fit.centre);
 /// ```
 pub fn fit_device(
@@ -97,39 +91,17 @@ pub fn fit_device(
     spec: &PatientSpec,
     seed: u64,
 ) -> Result<DeviceFit, Error> {
-    let key = |k: &str| format!("{} ({})", k, device.file.display());
-    modules_hold(
-        spec,
-        (&key("adjustment.AF.range_mm"), device.femur_range_mm),
-        (&key("adjustment.FM.range_mm"), device.tibia_range_mm),
-    )?;
-    let sizes = spec.patient()?;
-    let table = spec.gait.load()?;
-    let target = Target::new(sizes, &table, spec.reference)?;
-    let problem = device.problem(spec.clone(), seed);
-    let case = Case {
-        quick: QuickFit::new(&target, problem.constraints.tightened(SAMPLING_SLACK)),
-        thigh_mm: sizes.thigh_mm,
-        shank_mm: sizes.shank_mm,
-        weight: 1.0,
-    };
-    let layout = Layout {
-        nfree: 0,
-        adjustments: &device.adjustments,
-    };
+    let family = device.family(who, spec.clone(), seed)?;
+    let targets = family_targets(&family)?;
+    let s = Scoring::new(&family, &targets)?;
     let start = Start {
-        mode_b: device.mode_b,
-        mode_g: device.mode_g,
+        modes: device.modes.clone(),
         direction: device.direction,
         seed,
     };
-    let on = Patient {
-        case: &case,
-        target: &target,
-        who,
-    };
     let x = vec![0.0; 1 + device.adjustments.len()];
-    let found = fit_settings(&problem, layout, &start, &x, 0, on, seed).ok_or_else(|| {
+    let found = fit_settings(&s, &start, &x, 0, seed).ok_or_else(|| {
+        let sizes = &family.sizes[0];
         Error::from(ProblemError::new(
             &device.file,
             None,
@@ -154,36 +126,35 @@ pub(crate) struct Settled {
     pub best: Setting,
     /// Its block of the searched vector (phase offset, then the settings).
     pub block: Vec<f64>,
-    /// Every slot at its centre.
+    /// Every adjustment at its centre.
     pub centre: Setting,
     /// Evaluations spent.
     pub evaluations: u64,
 }
 
 /// Patient `k`'s best settings on the device of `x` (whose block `k` is ignored): the centre
-/// of every slot, then one inner search from it per margin of [`FIT_MARGINS`] and crank
+/// of every adjustment, then one inner search from it per margin of [`FIT_MARGINS`] and crank
 /// direction (the phase from the centre's full metrics), the best by full-metric rank.
 /// `exosynth fit` and the family's last step both use it, with the same seeds, so that fitting
 /// a family's patient to its device.toml gives the family's own settings unless the family
 /// found better.
 pub(crate) fn fit_settings(
-    problem: &crate::problem::SynthesisProblem,
-    layout: Layout<'_>,
+    s: &Scoring,
     start: &Start,
     x: &[f64],
     k: usize,
-    on: Patient<'_>,
     seed: u64,
 ) -> Option<Settled> {
-    let at = layout.block(k);
-    let width = 1 + layout.adjustments.len();
+    let at = s.block(k);
+    let m = s.family.adjustments.len();
+    let width = 1 + m;
     let mut x = x.to_vec();
     x[at..at + width].fill(0.0);
-    let centre = setting_of(problem, layout, start, &x, k, on)?;
+    let centre = s.setting(start, &x, k)?;
     x[at] = centre.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
     let mut best = (centre.clone(), x[at..at + width].to_vec());
     let mut evaluations = 0;
-    if layout.adjustments.is_empty() {
+    if m == 0 {
         return Some(Settled {
             best: best.0,
             block: best.1,
@@ -197,28 +168,23 @@ pub(crate) fn fit_settings(
     type Found = (u64, Option<(Setting, Vec<f64>)>);
     // The search scores one crank direction; the device's recorded one is the family
     // search's start, which need not be the direction this patient's full metrics choose
-    // (the shipped adjustable device: +1, against -1 for every patient; searching +1 alone
-    // left 1725 mm at the centre's 89.5 mm, -1 gives 84.5 mm). So both, the centre's first.
+    // (the shipped adjustable device of the paper's leg: +1, against -1 for every patient;
+    // searching +1 alone left 1725 mm at the centre's 89.5 mm, -1 gives 84.5 mm). So both,
+    // the centre's first.
     let d0 = centre.metrics.direction;
     let tries: Vec<Found> = (0..2 * FIT_MARGINS.len())
         .into_par_iter()
         .map(|t| {
             let margin = FIT_MARGINS[t % FIT_MARGINS.len()];
-            let start = &Start {
+            let start = Start {
                 direction: if t < FIT_MARGINS.len() { d0 } else { -d0 },
-                ..*start
+                ..start.clone()
             };
-            let case = Case {
-                quick: QuickFit::new(on.target, problem.constraints.tightened(margin)),
-                thigh_mm: on.case.thigh_mm,
-                shank_mm: on.case.shank_mm,
-                weight: on.case.weight,
-            };
-            match settle(problem, layout, &case, *start, &x, k, base ^ t as u64) {
+            match settle(s, &start, &x, k, margin, base ^ t as u64) {
                 Ok((y, used)) => (
                     used,
-                    setting_of(problem, layout, start, &y, k, on)
-                        .map(|s| (s, y[at..at + width].to_vec())),
+                    s.setting(&start, &y, k)
+                        .map(|st| (st, y[at..at + width].to_vec())),
                 ),
                 Err(_) => (0, None),
             }
@@ -226,10 +192,10 @@ pub(crate) fn fit_settings(
         .collect();
     for (used, found) in tries {
         evaluations += used;
-        if let Some((s, block)) = found
-            && s.rank() < best.0.rank()
+        if let Some((st, block)) = found
+            && st.rank() < best.0.rank()
         {
-            best = (s, block);
+            best = (st, block);
         }
     }
     Some(Settled {

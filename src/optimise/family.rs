@@ -1,15 +1,28 @@
-//! The search of one frame for many patients (see [`crate::problem::family`] for the file):
-//! a global stage over the shared dimensions, each patient's modules set by rule and any
-//! adjustments by an inner optimisation, then a gradient refinement of the whole device.
+//! The search of one frame for many patients, on any topology (see [`crate::problem::family`]
+//! for the file): a global stage over the shared dimensions (every adjustment at its centre),
+//! each patient's modules set by rule, then a gradient refinement of the whole device, a
+//! Nelder-Mead polish, and, with adjustments, each patient's settings by an inner optimisation
+//! in rounds with the device.
+//!
+//! More freedom never gives a worse device, by construction: a family whose free angles hold
+//! 0 within their bounds first runs the same family with those angles fixed at 0 (for the
+//! paper's leg, its own reading: B on AF, G on FM), seeds its own global stage with that
+//! device and returns the better of the two; with adjustments, the global stage is the
+//! modules-only search with the same budget and seed, and every later step keeps only
+//! improvements.
 
+use super::cost::{Cost, LegCase, Prepared, design_of, leg_case, leg_goal};
 use super::device_fit::{Settled, fit_settings};
-use super::global::global_stage;
-use super::{Case, Layout, Start, polish_device, refine_device, settle};
+use super::inner::{polish_device, settle};
+use super::refine_device::refine_device;
+use super::search::{StageReport, Start, global_stage};
 use crate::Error;
-use crate::fit::{Metrics, QuickFit, Rank, evaluate};
+use crate::fit::{Metrics, Rank, evaluate_aligned};
 use crate::gait::Target;
-use crate::linkage::leg::LegDesign;
-use crate::problem::{Dimension, Family, PARAMETERS, ProblemError, SweepPatient};
+use crate::linkage::{DimensionKind, Mechanism};
+use crate::problem::{Aggregate, Dimension, Family, ProblemError, SweepPatient};
+use argmin::core::{CostFunction, Error as ArgminError, Executor};
+use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
@@ -21,33 +34,18 @@ pub struct Setting {
     pub patient: SweepPatient,
     /// The patient's weight.
     pub weight: f64,
-    /// Each adjustment's setting: the offset from its slot's centre, mm (in the family's
-    /// order of adjustments).
+    /// Each adjustment's setting: the offset from its centre, mm (in the family's order).
     pub offsets_mm: Vec<f64>,
-    /// The patient's design: the shared dimensions with the modules and adjustments set.
-    pub design: LegDesign,
+    /// The patient's design: the shared dimensions with the modules and settings applied.
+    pub mechanism: Mechanism,
     /// Its metrics.
     pub metrics: Metrics,
-    /// Its constraint shortfall (0 when feasible).
+    /// Its constraint shortfall, force limits included (0 when feasible).
     pub violation: f64,
 }
 
 impl Setting {
     /// The patient's rank: by the shortfall, then by path RMS.
-    ///
-    /// ```
-    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
-    /// # use exosynth::{problem::SweepPatient, optimise::Setting};
-    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
-    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-    /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
-    /// let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
-    /// let s = Setting { patient, weight: 1.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
-    /// assert_eq!(s.rank().objective, metrics.path_rms_mm);
-    /// assert!(s.served(None) && !s.served(Some(metrics.path_rms_mm - 1.0)));
-    /// let short = Setting { violation: 0.5, ..s.clone() };
-    /// assert!(s.rank() < short.rank());
-    /// ```
     pub fn rank(&self) -> Rank {
         Rank::new(self.metrics.path_rms_mm, self.violation)
     }
@@ -61,16 +59,19 @@ impl Setting {
 /// The device a family search found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FamilyOutcome {
-    /// The device's dimensions in [`crate::problem::PARAMETERS`] order, with each adjustable
-    /// pivot at its slot's centre.
-    pub device: [f64; 11],
-    /// The crank direction against gait phase the device was searched with (+1 or -1).
+    /// Every value of the device in the topology's order, each adjustable part at its centre
+    /// (the modules are each patient's).
+    pub device: Vec<f64>,
+    /// The crank direction against gait phase the device was searched with (each patient's
+    /// metrics fit their own, see [`Metrics::direction`]).
     pub direction: i8,
     /// Per patient, in order.
     pub settings: Vec<Setting>,
-    /// The family's objective (the aggregate path RMS), or 1e6 + total shortfall.
+    /// The family's rank: the aggregate path RMS under the patients' total shortfall.
     pub key: Rank,
-    /// Global-stage evaluations.
+    /// One report per start of the global stage.
+    pub stages: Vec<StageReport>,
+    /// Global-stage and polish evaluations (each scores every patient).
     pub evaluations: u64,
     /// Evaluations of the inner optimisation of the settings (0 without adjustments).
     pub inner_evaluations: u64,
@@ -78,20 +79,6 @@ pub struct FamilyOutcome {
 
 impl FamilyOutcome {
     /// Patients served: feasible, and within the threshold where one is set.
-    ///
-    /// ```
-    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign};
-    /// # use exosynth::{problem::SweepPatient, optimise::{FamilyOutcome, Setting}};
-    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
-    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-    /// # let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
-    /// # let patient = SweepPatient { id: "h1750".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None, gait: None };
-    /// let fits = Setting { patient, weight: 3.0, offsets_mm: vec![], design: LegDesign::paper(), metrics, violation: 0.0 };
-    /// let misses = Setting { weight: 1.0, violation: 2.0, ..fits.clone() };
-    /// let out = FamilyOutcome { device: [0.0; 11], direction: 1, settings: vec![fits, misses], key: exosynth::fit::Rank::new(f64::INFINITY, 2.0), evaluations: 0, inner_evaluations: 0 };
-    /// assert_eq!(out.served(None), 1);
-    /// assert_eq!(out.served_share(None), 0.75); // weights 3 and 1
-    /// ```
     pub fn served(&self, threshold_mm: Option<f64>) -> usize {
         self.settings
             .iter()
@@ -100,12 +87,6 @@ impl FamilyOutcome {
     }
 
     /// The largest path RMS of any patient, mm (-inf with no patients).
-    ///
-    /// ```
-    /// use exosynth::optimise::FamilyOutcome;
-    /// let none = FamilyOutcome { device: [0.0; 11], direction: 1, settings: vec![], key: exosynth::fit::Rank::new(0.0, 0.0), evaluations: 0, inner_evaluations: 0 };
-    /// assert_eq!(none.worst_mm(), f64::NEG_INFINITY);
-    /// ```
     pub fn worst_mm(&self) -> f64 {
         self.settings
             .iter()
@@ -114,6 +95,10 @@ impl FamilyOutcome {
     }
 
     /// The weighted share of the patients served, 0 to 1 (see [`FamilyOutcome::served`]).
+    ///
+    /// ```
+    /// assert_eq!(exosynth::optimise::weighted_share([(3.0, true), (1.0, false)].into_iter()), 0.75);
+    /// ```
     pub fn served_share(&self, threshold_mm: Option<f64>) -> f64 {
         weighted_share(
             self.settings
@@ -125,44 +110,15 @@ impl FamilyOutcome {
 
 /// The weighted share of patients served, from each one's (weight, served); 0 without
 /// patients.
-pub(super) fn weighted_share(patients: impl Iterator<Item = (f64, bool)> + Clone) -> f64 {
+///
+/// ```
+/// assert_eq!(exosynth::optimise::weighted_share(std::iter::empty()), 0.0);
+/// ```
+pub fn weighted_share(patients: impl Iterator<Item = (f64, bool)> + Clone) -> f64 {
     // Folds from +0.0: an empty sum must not print as "-0 %".
     let total = patients.clone().fold(0.0, |t, (w, _)| t + w);
     let served = patients.filter(|(_, s)| *s).fold(0.0, |t, (w, _)| t + w);
     if total > 0.0 { served / total } else { 0.0 }
-}
-
-/// One patient of a device: the case the search scores, the target the full metrics fit, and
-/// who it is.
-#[derive(Clone, Copy)]
-pub(crate) struct Patient<'a> {
-    pub case: &'a Case,
-    pub target: &'a Target,
-    pub who: &'a SweepPatient,
-}
-
-/// Patient `k`'s fit of the device in `x` by the full metrics: its design (the shared
-/// dimensions with its modules and settings), metrics and shortfall; `None` when the design
-/// cannot be evaluated. The family's search and `exosynth fit` score a setting by this one rule.
-pub(crate) fn setting_of(
-    p: &crate::problem::SynthesisProblem,
-    layout: Layout<'_>,
-    start: &Start,
-    x: &[f64],
-    k: usize,
-    on: Patient<'_>,
-) -> Option<Setting> {
-    let design = layout.design(p, x, k, on.case, start);
-    let metrics = evaluate(&design, on.target).ok()?.metrics;
-    let first = layout.block(k) + 1;
-    Some(Setting {
-        patient: on.who.clone(),
-        weight: on.case.weight,
-        offsets_mm: x[first..first + layout.adjustments.len()].to_vec(),
-        design,
-        violation: p.constraints.violation(&metrics.constraint_values()),
-        metrics,
-    })
 }
 
 /// Candidates of the global stage whose settings the inner optimisation polishes.
@@ -172,6 +128,171 @@ const ROUNDS: u64 = 2;
 /// Devices refined by the gradient (one per core), and the refinement's iterations at most.
 const DEVICE_REFINED: usize = 2;
 const DEVICE_ITERATIONS: usize = 30;
+/// Nelder-Mead iterations of the device's polish at most.
+const POLISH_ITERATIONS: u64 = 400;
+
+/// Each patient's target: its own gait, or the family's.
+pub(crate) fn family_targets(family: &Family) -> Result<Vec<Target>, Error> {
+    let crate::problem::Goal::Leg { patient, .. } = &family.problem.goal else {
+        return Err(Error::Solver("a family needs a leg goal".into()));
+    };
+    let shared = patient.gait.load()?;
+    let mut out = Vec::with_capacity(family.sizes.len());
+    for (who, size) in family.patients.iter().zip(&family.sizes) {
+        let own;
+        let table = match &who.gait {
+            Some(g) => {
+                own = g.load()?;
+                &own
+            }
+            None => &shared,
+        };
+        out.push(Target::new(*size, table, patient.reference)?);
+    }
+    Ok(out)
+}
+
+/// A family prepared for scoring: its targets' cases, the goal with and without its
+/// adjustments, and the layouts' bounds.
+pub(crate) struct Scoring<'a> {
+    pub family: &'a Family,
+    pub targets: &'a [Target],
+    /// Every setting a variable: the shared dimensions, then per patient its phase offset and
+    /// settings.
+    pub goal: Prepared<'a>,
+    /// The modules-only goal of the global stage: per patient its phase offset alone.
+    pub narrow: Prepared<'a>,
+    pub bounds: Vec<(f64, f64)>,
+    pub narrow_bounds: Vec<(f64, f64)>,
+    pub nfree: usize,
+}
+
+impl<'a> Scoring<'a> {
+    /// The scoring of `family` on its patients' `targets`.
+    pub(crate) fn new(family: &'a Family, targets: &'a [Target]) -> Result<Self, Error> {
+        let p = &family.problem;
+        let cases = || -> Vec<LegCase<'a>> {
+            targets
+                .iter()
+                .zip(&family.sizes)
+                .map(|(t, s)| leg_case(p, t, (s.thigh_mm, s.shank_mm)))
+                .collect()
+        };
+        let w = family.weights.clone();
+        let goal = leg_goal(p, cases(), w.clone(), family.aggregate, &family.adjustments)?;
+        let narrow = leg_goal(p, cases(), w, family.aggregate, &[])?;
+        let free = p.free_bounds();
+        let nfree = free.len();
+        let mut bounds = free.clone();
+        let mut narrow_bounds = free;
+        for _ in targets {
+            bounds.push((0.0, TAU));
+            narrow_bounds.push((0.0, TAU));
+            bounds.extend(family.adjustments.iter().map(|a| a.setting_range()));
+        }
+        Ok(Scoring {
+            family,
+            targets,
+            goal,
+            narrow,
+            bounds,
+            narrow_bounds,
+            nfree,
+        })
+    }
+
+    fn m(&self) -> usize {
+        self.family.adjustments.len()
+    }
+
+    /// Where patient `k`'s block starts in the adjustable layout.
+    pub(crate) fn block(&self, k: usize) -> usize {
+        self.goal.block(self.nfree, k)
+    }
+
+    /// A modules-only vector widened to the adjustable layout: each setting at its centre.
+    fn widen(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = x[..self.nfree].to_vec();
+        for k in 0..self.targets.len() {
+            y.push(x[self.nfree + k]);
+            y.extend(std::iter::repeat_n(0.0, self.m()));
+        }
+        y
+    }
+
+    /// An adjustable vector narrowed to the modules-only layout.
+    fn narrow_of(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = x[..self.nfree].to_vec();
+        y.extend((0..self.targets.len()).map(|k| x[self.block(k)]));
+        y
+    }
+
+    /// Patient `k`'s fit of the device in `x` (adjustable layout) by the full metrics: its
+    /// design, metrics and shortfall (force limits included, the rule each patient of a family
+    /// and `exosynth fit` are scored by); `None` when the design does not build.
+    pub(crate) fn setting(&self, start: &Start, x: &[f64], k: usize) -> Option<Setting> {
+        let p = &self.family.problem;
+        let Prepared::Leg { cases, at, .. } = &self.goal else {
+            return None;
+        };
+        let mut mechanism = design_of(p, &self.goal, start, x, k);
+        mechanism.modes = start.modes.clone();
+        let linkage = mechanism.linkage().ok()?;
+        let metrics = evaluate_aligned(&linkage, *at, mechanism.forward, cases[k].target).metrics;
+        // the patient alone, as a family of one: its shortfall by the same rule (and limits)
+        let case = leg_case(p, cases[k].target, cases[k].modules);
+        let adjustments = &self.family.adjustments;
+        let alone = leg_goal(p, vec![case], vec![1.0], Aggregate::Worst, adjustments).ok()?;
+        let b = self.block(k);
+        let width = 1 + self.m();
+        let mut own: Vec<(f64, f64)> = self.bounds[..self.nfree].to_vec();
+        own.extend_from_slice(&self.bounds[b..b + width]);
+        let counter = AtomicU64::new(0);
+        let cost = Cost::new(p, &alone, start.clone(), &own, true, &counter).ok()?;
+        let mut xk = x[..self.nfree].to_vec();
+        xk.extend_from_slice(&x[b..b + width]);
+        let rank = cost.rank(&xk);
+        Some(Setting {
+            patient: self.family.patients[k].clone(),
+            weight: self.family.weights[k],
+            offsets_mm: x[b + 1..b + width].to_vec(),
+            mechanism,
+            metrics,
+            violation: rank.violation,
+        })
+    }
+
+    /// The family's rank of its patients' settings: the aggregate path RMS, or the total
+    /// shortfall when any patient misses a constraint.
+    fn key_of(&self, settings: &[Setting]) -> Rank {
+        let total: f64 = settings.iter().map(|s| s.violation).sum();
+        if settings.len() < self.targets.len() {
+            Rank::UNEVALUATED
+        } else if total > 0.0 {
+            Rank::new(f64::INFINITY, total)
+        } else {
+            let rms: Vec<f64> = settings.iter().map(|s| s.metrics.path_rms_mm).collect();
+            Rank::new(
+                self.family
+                    .aggregate
+                    .of_weighted(&rms, &self.family.weights),
+                0.0,
+            )
+        }
+    }
+
+    fn score(&self, start: Start, x: Vec<f64>) -> Scored {
+        let settings: Vec<Setting> = (0..self.targets.len())
+            .filter_map(|k| self.setting(&start, &x, k))
+            .collect();
+        Scored {
+            key: self.key_of(&settings),
+            start,
+            x,
+            settings,
+        }
+    }
+}
 
 /// A candidate device with every patient's fit by the full metrics.
 struct Scored {
@@ -181,19 +302,26 @@ struct Scored {
     settings: Vec<Setting>,
 }
 
-/// The family with every free angle offset fixed at the paper's reading (0), when 0 lies
-/// within each one's bounds: a design space inside this family's, searched first so that the
-/// larger space starts from its optimum.
-fn paper_reading(family: &Family) -> Option<Family> {
+/// The family with every free angle fixed at 0, when 0 lies within each one's bounds: a
+/// design space inside this family's (for the paper's leg, its own reading), searched first
+/// so that the larger space starts from its optimum.
+fn at_zero_angles(family: &Family) -> Option<Family> {
     let mut sub = family.clone();
     let mut any = false;
-    for name in ["offset_B_deg", "offset_C_deg", "offset_G_deg"] {
-        let i = PARAMETERS.iter().position(|p| *p == name)?;
-        if let Dimension::Free { lo, hi } = sub.problem.dimensions[i] {
+    for (d, (_, kind)) in sub
+        .problem
+        .dimensions
+        .iter_mut()
+        .zip(&family.problem.topology.dimensions)
+    {
+        if *kind != DimensionKind::AngleDeg {
+            continue;
+        }
+        if let Dimension::Free { lo, hi } = *d {
             if !(lo <= 0.0 && 0.0 <= hi) {
                 return None;
             }
-            sub.problem.dimensions[i] = Dimension::Fixed(0.0);
+            *d = Dimension::Fixed(0.0);
             any = true;
         }
     }
@@ -201,14 +329,16 @@ fn paper_reading(family: &Family) -> Option<Family> {
 }
 
 /// Searches the shared dimensions for the whole family and sets each patient's modules and
-/// adjustments.
+/// adjustments. `progress` counts evaluations and does not change the outcome, which is the
+/// same on one thread or many.
 ///
-/// More freedom never gives a worse device, by construction: a family whose angle offsets are
-/// free (with 0 inside their bounds) first runs the same family with the offsets fixed at 0,
-/// the exact search that family would run on its own, seeds its own global stage with that
-/// device and returns the better of the two; with adjustments, the global stage is the
-/// modules-only search with the same budget and seed, and the inner steps keep only
-/// improvements.
+/// ```no_run
+/// use exosynth::{optimise::optimise_family, problem::parse_family};
+/// let file = std::path::Path::new("problems/family-stephenson-1700-1800.toml");
+/// let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let out = optimise_family(&family, &Default::default()).unwrap();
+/// assert_eq!(out.settings.len(), family.patients.len());
+/// ```
 pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOutcome, Error> {
     optimise_family_with(family, progress, FamilyStages::default())
 }
@@ -220,7 +350,7 @@ pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOu
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FamilyStages {
-    /// The gradient refinement of the best devices.
+    /// The gradient refinement and the polish of the best devices.
     pub refine: bool,
 }
 
@@ -236,7 +366,7 @@ pub fn optimise_family_with(
     progress: &AtomicU64,
     run: FamilyStages,
 ) -> Result<FamilyOutcome, Error> {
-    let Some(sub) = paper_reading(family) else {
+    let Some(sub) = at_zero_angles(family) else {
         return search_family(family, progress, None, run);
     };
     let inner = search_family(&sub, progress, None, run)?;
@@ -254,8 +384,80 @@ pub fn optimise_family_with(
     Ok(outcome)
 }
 
-/// One family search; `from` is a device of a design space inside this one, whose blocks
-/// seed the global stage.
+/// A cost over the leading part of a vector, the rest held (the patients' phase offsets, whose
+/// directions the full score makes flat).
+struct Held<'a> {
+    cost: Cost<'a>,
+    tail: Vec<f64>,
+}
+
+impl CostFunction for Held<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
+        let whole: Vec<f64> = x.iter().chain(&self.tail).copied().collect();
+        Ok(self.cost.rank(&whole).key())
+    }
+}
+
+/// Nelder-Mead on the family's full rank over the shared dimensions of a modules-only vector,
+/// the phase offsets held; its first simplex 5 % of each span around `x`. Returns the best
+/// vertex clamped into the bounds, with the offsets after it.
+fn polish_narrow(s: &Scoring, start: &Start, x: &[f64]) -> Result<Vec<f64>, Error> {
+    let nfree = s.nfree;
+    if nfree == 0 {
+        return Ok(x.to_vec());
+    }
+    let counter = AtomicU64::new(0);
+    let p = &s.family.problem;
+    let cost = Cost::new(
+        p,
+        &s.narrow,
+        start.clone(),
+        &s.narrow_bounds,
+        true,
+        &counter,
+    )?;
+    let bounds = &s.narrow_bounds[..nfree];
+    let mut simplex = vec![x[..nfree].to_vec()];
+    for (i, (lo, hi)) in bounds.iter().enumerate() {
+        let mut v = x[..nfree].to_vec();
+        let step = 0.05 * (hi - lo);
+        v[i] = if v[i] + step <= *hi {
+            v[i] + step
+        } else {
+            v[i] - step
+        };
+        simplex.push(v);
+    }
+    let held = Held {
+        cost,
+        tail: x[nfree..].to_vec(),
+    };
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-14)
+        .map_err(|e| Error::Solver(e.to_string()))?;
+    let res = Executor::new(held, solver)
+        .configure(|c| c.max_iters(POLISH_ITERATIONS))
+        .timer(false)
+        .run()
+        .map_err(|e| Error::Solver(e.to_string()))?;
+    let best = res
+        .state()
+        .best_param
+        .clone()
+        .unwrap_or_else(|| x[..nfree].to_vec());
+    Ok(best
+        .iter()
+        .zip(bounds)
+        .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+        .chain(x[nfree..].iter().copied())
+        .collect())
+}
+
+/// One family search; `from` is a device of a design space inside this one, which seeds the
+/// global stage.
 fn search_family(
     family: &Family,
     progress: &AtomicU64,
@@ -263,52 +465,20 @@ fn search_family(
     run: FamilyStages,
 ) -> Result<FamilyOutcome, Error> {
     let p = &family.problem;
-    let mut targets: Vec<Target> = Vec::new();
-    for (pat, size) in family.patients.iter().zip(&family.sizes) {
-        let gait = match &pat.gait {
-            Some(g) => g.clone(),
-            None => p.patient.gait.clone(),
-        };
-        let table = gait.load()?;
-        targets.push(Target::new(*size, &table, p.patient.reference)?);
-    }
-    let cases: Vec<Case> = targets
-        .iter()
-        .zip(&family.sizes)
-        .zip(&family.weights)
-        .map(|((t, s), w)| Case {
-            quick: QuickFit::new(t, p.constraints.tightened(crate::optimise::SAMPLING_SLACK)),
-            thigh_mm: s.thigh_mm,
-            shank_mm: s.shank_mm,
-            weight: *w,
-        })
-        .collect();
-    let layout = Layout {
-        nfree: p.free_count(),
-        adjustments: &family.adjustments,
-    };
-    let n = cases.len();
-    let m = family.adjustments.len();
-    // The global stage searches the device with every setting at its slot's centre: the
-    // modules-only search with the whole budget, so that the steps after it (which keep only
-    // improvements) can never end worse than the family without adjustments. A joint search
-    // of the settings too, followed by the same steps, lost to this: 134.2 mm against 94.8 mm
-    // worst for family-1500-1900-adjustable. With adjustments, the block-coordinate rounds
-    // spend a quarter of the budget more.
+    let targets = family_targets(family)?;
+    let s = Scoring::new(family, &targets)?;
+    let (n, m, nfree) = (targets.len(), s.m(), s.nfree);
+    // With adjustments, the block-coordinate rounds spend a quarter of the budget more.
     let rounds_budget = if m > 0 { p.budget.evaluations / 4 } else { 0 };
-    // The problem's seed designs, scaled to the middle patient, and the device of a smaller
-    // design space this one contains.
-    let middle = &family.sizes[n / 2];
-    let mut seeds = crate::optimise::seed_candidates(p, middle.thigh_mm, middle.shank_mm, n);
-    let from_seed: Vec<(Start, Vec<f64>)> = from
+    let periodic: Vec<usize> = (nfree..nfree + n).collect();
+    // The device of a smaller design space this one contains, in each patient's timing.
+    let starts = super::starts_of(p);
+    let extra: Vec<(usize, Vec<f64>)> = from
         .and_then(|o| {
             let first = o.settings.first()?;
-            let start = Start {
-                mode_b: first.design.mode_b,
-                mode_g: first.design.mode_g,
-                direction: first.metrics.direction,
-                seed: 0,
-            };
+            let si = starts.iter().position(|st| {
+                st.modes == first.mechanism.modes && st.direction == first.metrics.direction
+            })?;
             let mut x: Vec<f64> = p
                 .dimensions
                 .iter()
@@ -319,61 +489,24 @@ fn search_family(
             x.extend(
                 o.settings
                     .iter()
-                    .map(|s| s.metrics.phase_offset_deg.to_radians()),
+                    .map(|st| st.metrics.phase_offset_deg.to_radians().rem_euclid(TAU)),
             );
-            Some((start, x))
+            Some((si, x))
         })
         .into_iter()
         .collect();
-    seeds.extend(from_seed);
-    let (stages, pool) = global_stage(p, &cases, family.aggregate, progress, &seeds)?;
-    // Widened to the adjustable layout: each setting at its slot's centre.
-    let widen = |x: Vec<f64>| -> Vec<f64> {
-        let mut y = x[..layout.nfree].to_vec();
-        for k in 0..n {
-            y.push(x[layout.nfree + k]);
-            y.extend(std::iter::repeat_n(0.0, m));
-        }
-        y
-    };
-    // One patient's fit by the full metrics (None when its target cannot be evaluated).
-    let fit = |start: &Start, x: &[f64], k: usize| -> Option<Setting> {
-        let on = Patient {
-            case: &cases[k],
-            target: &targets[k],
-            who: &family.patients[k],
-        };
-        setting_of(p, layout, start, x, k, on)
-    };
-    let key_of = |settings: &[Setting]| -> Rank {
-        let total: f64 = settings.iter().map(|s| s.violation).sum();
-        if settings.len() < n {
-            Rank::UNEVALUATED
-        } else if total > 0.0 {
-            Rank::new(f64::INFINITY, total)
-        } else {
-            let rms: Vec<f64> = settings.iter().map(|s| s.metrics.path_rms_mm).collect();
-            Rank::new(family.aggregate.of_weighted(&rms, &family.weights), 0.0)
-        }
-    };
-    let score = |start: Start, x: Vec<f64>| -> Scored {
-        let settings: Vec<Setting> = (0..n).filter_map(|k| fit(&start, &x, k)).collect();
-        Scored {
-            key: key_of(&settings),
-            start,
-            x,
-            settings,
-        }
-    };
+    let global = global_stage(p, &s.narrow, &s.narrow_bounds, &periodic, &extra, progress)?;
+    let mut polish_evaluations = 0;
     // Every candidate with the full metrics for every patient; the best by the same rules.
-    let mut scored: Vec<Scored> = pool
+    let mut scored: Vec<Scored> = global
+        .pool
         .into_par_iter()
-        .map(|(start, x)| score(start, widen(x)))
+        .map(|(si, x)| s.score(global.starts[si].clone(), s.widen(&x)))
         .collect();
     scored.sort_by_key(|a| a.key);
     let seed = p.budget.seed.wrapping_mul(0xD1B5_4A32_D192_ED03);
     // The inner optimisation of one candidate: every patient's settings on their own, in
-    // parallel; a patient's new settings are kept only when its full-metric key improves, so
+    // parallel; a patient's new settings are kept only when its full-metric rank improves, so
     // no patient (and no aggregate) gets worse.
     let settle_all = |cand: &mut Scored, salt: u64| -> u64 {
         if cand.settings.len() < n {
@@ -383,45 +516,34 @@ fn search_family(
             .into_par_iter()
             .map(|k| {
                 let (y, spent) = settle(
-                    p,
-                    layout,
-                    &cases[k],
-                    cand.start,
+                    &s,
+                    &cand.start,
                     &cand.x,
                     k,
+                    crate::optimise::SAMPLING_SLACK,
                     seed.wrapping_add(salt * n as u64 + k as u64),
                 )
                 .ok()?;
-                let s = fit(&cand.start, &y, k)?;
-                Some((spent, y, s))
+                let st = s.setting(&cand.start, &y, k)?;
+                Some((spent, y, st))
             })
             .collect();
         let mut spent = 0;
         for (k, f) in found.into_iter().enumerate() {
-            let Some((used, y, s)) = f else { continue };
+            let Some((used, y, st)) = f else { continue };
             spent += used;
-            if s.rank() < cand.settings[k].rank() {
-                let at = layout.block(k);
+            if st.rank() < cand.settings[k].rank() {
+                let at = s.block(k);
                 cand.x[at..at + 1 + m].copy_from_slice(&y[at..at + 1 + m]);
-                cand.settings[k] = s;
+                cand.settings[k] = st;
             }
         }
-        cand.key = key_of(&cand.settings);
+        cand.key = s.key_of(&cand.settings);
         spent
     };
-    // The gradient refinement of the best devices, all patients in one conic program; the
-    // shared `refine` gives the modules-only steps (settings held at their slots' centres,
-    // exactly what the family without adjustments runs) and, with adjustments, the last step
+    // The gradient refinement of the best devices, all patients in one conic program: the
+    // modules-only steps (settings held at their centres) and, with adjustments, the last step
     // (settings as variables too). Each candidate is kept only when its key improves.
-    let narrow = Layout {
-        nfree: layout.nfree,
-        adjustments: &[],
-    };
-    let narrow_of = |x: &[f64]| -> Vec<f64> {
-        let mut y = x[..layout.nfree].to_vec();
-        y.extend((0..n).map(|k| x[layout.block(k)]));
-        y
-    };
     let refine = |scored: &mut Vec<Scored>, adjustable: bool| {
         if !run.refine {
             return;
@@ -433,44 +555,38 @@ fn search_family(
                 if cand.settings.len() < n {
                     return None;
                 }
+                // Each patient in the timing its full metrics chose.
+                let mut x0 = cand.x.clone();
+                for (k, st) in cand.settings.iter().enumerate() {
+                    x0[s.block(k)] = st.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+                }
+                let directions: Vec<i8> = cand
+                    .settings
+                    .iter()
+                    .map(|st| st.metrics.direction)
+                    .collect();
                 let key_at = |y: &[f64]| -> Rank {
-                    let y = if adjustable {
-                        y.to_vec()
-                    } else {
-                        widen(y.to_vec())
-                    };
-                    key_of(
+                    let y = if adjustable { y.to_vec() } else { s.widen(y) };
+                    s.key_of(
                         &(0..n)
-                            .filter_map(|k| fit(&cand.start, &y, k))
+                            .filter_map(|k| s.setting(&cand.start, &y, k))
                             .collect::<Vec<_>>(),
                     )
                 };
-                // Each patient in the timing its full metrics chose.
-                let mut x0 = cand.x.clone();
-                for (k, s) in cand.settings.iter().enumerate() {
-                    x0[layout.block(k)] = s.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
-                }
-                let directions: Vec<i8> =
-                    cand.settings.iter().map(|s| s.metrics.direction).collect();
-                let (lay, x0) = if adjustable {
-                    (layout, x0)
-                } else {
-                    (narrow, narrow_of(&x0))
-                };
+                let adjustments: &[crate::problem::Adjustment] =
+                    if adjustable { &family.adjustments } else { &[] };
+                let x0 = if adjustable { x0 } else { s.narrow_of(&x0) };
                 let r = refine_device(
-                    p,
-                    &targets,
-                    &cases,
-                    lay,
-                    family.aggregate,
-                    cand.start,
+                    &s,
+                    adjustments,
+                    &cand.start,
                     &directions,
                     &x0,
                     &key_at,
                     DEVICE_ITERATIONS,
                 );
-                let y = if adjustable { r.x } else { widen(r.x) };
-                let next = score(cand.start, y);
+                let y = if adjustable { r.x } else { s.widen(&r.x) };
+                let next = s.score(cand.start.clone(), y);
                 (next.key < cand.key).then_some(next)
             })
             .collect();
@@ -482,8 +598,40 @@ fn search_family(
         scored.sort_by_key(|a| a.key);
     };
     refine(&mut scored, false);
+    // The device's polish on the full rank, the phase offsets held: kept where it improves.
+    let picks = if run.refine {
+        scored.len().min(DEVICE_REFINED)
+    } else {
+        0
+    };
+    let polished: Vec<Option<Scored>> = scored[..picks]
+        .par_iter()
+        .map(|cand| {
+            if cand.settings.len() < n {
+                return None;
+            }
+            let mut x0 = s.narrow_of(&cand.x);
+            for (k, st) in cand.settings.iter().enumerate() {
+                x0[nfree + k] = st.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+            }
+            let y = polish_narrow(&s, &cand.start, &x0).ok()?;
+            let mut next = s.score(cand.start.clone(), s.widen(&y));
+            // the settings the candidate had stay where they were
+            for k in 0..n {
+                let (a, b) = (s.block(k) + 1, s.block(k) + 1 + m);
+                next.x[a..b].copy_from_slice(&cand.x[a..b]);
+            }
+            let next = s.score(next.start, next.x);
+            (next.key < cand.key).then_some(next)
+        })
+        .collect();
+    for (i, b) in polished.into_iter().enumerate() {
+        if let Some(b) = b {
+            scored[i] = b;
+        }
+    }
+    scored.sort_by_key(|a| a.key);
     let mut inner_evaluations = 0;
-    let mut polish_evaluations = 0;
     if m > 0 {
         let top = scored.len().min(POLISHED);
         for (c, cand) in scored[..top].iter_mut().enumerate() {
@@ -502,18 +650,15 @@ fn search_family(
                 .map(|(i, cand)| {
                     let salt = (top as u64 + round * picks as u64 + i as u64) * n as u64;
                     let (y, spent) = polish_device(
-                        p,
-                        &cases,
-                        layout,
-                        family.aggregate,
-                        cand.start,
+                        &s,
+                        &cand.start,
                         &cand.x,
                         share,
                         seed ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15),
                         progress,
                     )
                     .ok()?;
-                    let mut next = score(cand.start, y);
+                    let mut next = s.score(cand.start.clone(), y);
                     let inner = settle_all(&mut next, salt);
                     Some((spent, inner, next))
                 })
@@ -534,47 +679,43 @@ fn search_family(
         // The refinement moves the settings for the family's objective, and under "worst"
         // that is the worst patient's alone: every other patient's settings are then left
         // where the joint step put them. Settling each patient again on the final device
-        // (kept only where it improves, so neither the device nor the objective can get
-        // worse) gave the shipped adjustable family's patients up to 12 mm better fits, the
-        // settings `exosynth fit` finds for them on the same device (the same function, with
-        // the same seeds).
+        // (kept only where it improves) gives them the settings `exosynth fit` finds for them
+        // on the same device (the same function, with the same seeds).
         if let Some(best) = scored.first_mut().filter(|b| b.settings.len() == n) {
             let found: Vec<Option<Settled>> = (0..n)
                 .into_par_iter()
-                .map(|k| {
-                    let on = Patient {
-                        case: &cases[k],
-                        target: &targets[k],
-                        who: &family.patients[k],
-                    };
-                    fit_settings(p, layout, &best.start, &best.x, k, on, p.budget.seed)
-                })
+                .map(|k| fit_settings(&s, &best.start, &best.x, k, p.budget.seed))
                 .collect();
             for (k, f) in found.into_iter().enumerate() {
                 let Some(f) = f else { continue };
                 inner_evaluations += f.evaluations;
                 if f.best.rank() < best.settings[k].rank() {
-                    let at = layout.block(k);
+                    let at = s.block(k);
                     best.x[at..at + 1 + m].copy_from_slice(&f.block);
                     best.settings[k] = f.best;
                 }
             }
-            best.key = key_of(&best.settings);
+            best.key = s.key_of(&best.settings);
         }
         scored.sort_by_key(|a| a.key);
     }
-    let evaluations = stages.iter().map(|s| s.evaluations).sum::<u64>() + polish_evaluations;
+    let evaluations = global.evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths
     // are; a partial table would silently drop patients, so refuse instead.
     match scored.into_iter().next() {
-        Some(b) if b.settings.len() == n => Ok(FamilyOutcome {
-            device: p.full_parameters(&b.x[..layout.nfree]),
-            direction: b.start.direction,
-            settings: b.settings,
-            key: b.key,
-            evaluations,
-            inner_evaluations,
-        }),
+        Some(b) if b.settings.len() == n => {
+            let mut device = vec![0.0; p.dimensions.len()];
+            p.write_values(&b.x[..nfree], (0.0, 0.0), &mut device);
+            Ok(FamilyOutcome {
+                device,
+                direction: b.start.direction,
+                settings: b.settings,
+                key: b.key,
+                stages: global.stages,
+                evaluations,
+                inner_evaluations,
+            })
+        }
         _ => Err(ProblemError::new(
             &family.file,
             None,

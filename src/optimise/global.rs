@@ -1,16 +1,17 @@
-//! The global stage: restarts of differential evolution per start, shared out by a
-//! [`Schedule`], each stopped when it stagnates.
+//! The pieces of the global stage: the plan of its restarts (population, schedule, deadline),
+//! one restart of differential evolution, stopped when it stagnates, and the summary of every
+//! start's restarts. [`super::search::global_stage`] puts them together.
+//!
+//! A restart with a small population (5 per dimension) settles in one basin within some
+//! 20,000 evaluations and stops there on stagnation; a long run would only polish it, which
+//! the local refinement does for a few hundred evaluations' cost. So the budget buys many
+//! restarts, and most of them go to the starts whose results are best so far.
 
 use super::DeError;
-use super::{
-    Aggregate, Candidate, Case, DifferentialEvolution, GlobalCost, Layout, MAX_CASES, RunResult,
-    Schedule, StageReport, starts,
-};
+use super::{DifferentialEvolution, RunResult, Schedule};
 use crate::Error;
-use crate::problem::SynthesisProblem;
+use crate::problem::Budget;
 use argmin::core::{CostFunction, Executor, TerminationReason, TerminationStatus};
-use std::f64::consts::TAU;
-use std::sync::atomic::AtomicU64;
 use std::time::{Duration, Instant};
 
 /// Members of each restart's final population re-evaluated with the full metrics.
@@ -25,79 +26,10 @@ pub(super) const STAGNATION_TOLERANCE: f64 = 0.01;
 /// A wave whose restarts would get fewer generations than this is not started.
 const MIN_GENERATIONS: u64 = 40;
 
-/// The global stage: independent differential-evolution restarts per start, over the shared
-/// dimensions and each patient's phase offset, shared out by a [`Schedule`].
-///
-/// A restart with a small population (5 per dimension) settles in one basin within some
-/// 20,000 evaluations and stops there on stagnation; a long run would only polish it, which
-/// the local refinement does for a few hundred evaluations' cost. So the budget buys many
-/// restarts, and most of them go to the starts whose results are best so far. `seeds` are
-/// known designs (a searched vector for a start): each goes into the first population of its
-/// own restart of its start, which then ends no worse. Returns each start's report and the
-/// best members of every restart, best first by the stage's own key.
-pub(super) fn global_stage(
-    problem: &SynthesisProblem,
-    cases: &[Case],
-    aggregate: Aggregate,
-    progress: &AtomicU64,
-    seeds: &[Candidate],
-) -> Result<(Vec<StageReport>, Vec<Candidate>), Error> {
-    if cases.is_empty() || cases.len() > MAX_CASES {
-        return Err(Error::Solver(format!(
-            "a search serves 1 to {MAX_CASES} patients, got {}",
-            cases.len()
-        )));
-    }
-    let starts = starts(problem);
-    let mut bounds = problem.free_bounds();
-    let layout = Layout {
-        nfree: bounds.len(),
-        adjustments: &[],
-    };
-    // one phase offset per patient
-    bounds.extend(std::iter::repeat_n((0.0, TAU), cases.len()));
-    let (population, schedule, deadline) = plan(bounds.len(), &problem.budget);
-    // One restart of a start: its index among the start's restarts gives its seed and its
-    // seed design, if the start has that many.
-    let run = |si: usize, index: usize, cap: u64| -> Result<RunResult<Restart>, Error> {
-        let start = starts[si];
-        let cost = GlobalCost::new(problem, cases, layout, aggregate, start, progress)?;
-        let seed = start
-            .seed
-            .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
-        let periodic: Vec<usize> = (0..cases.len()).map(|k| layout.block(k)).collect();
-        let mut mine = seeds.iter().filter(|(s, _)| {
-            (s.mode_b, s.mode_g, s.direction) == (start.mode_b, start.mode_g, start.direction)
-        });
-        let restart = Restart::spec(&bounds, &periodic, population, seed, deadline);
-        restart.run(cost, mine.nth(index).map(|(_, x)| x.clone()), cap)
-    };
-    let done = schedule.run(starts.len(), deadline, run)?;
-    let (summaries, pool) = summarise(&done, starts.len());
-    let stages = starts
-        .iter()
-        .zip(summaries)
-        .map(|(start, s)| StageReport {
-            start: *start,
-            evaluations: s.evaluations,
-            stopped: s.stopped,
-            best: crate::fit::Rank::from_key(s.best),
-            history: s.history,
-        })
-        .collect();
-    Ok((
-        stages,
-        pool.into_iter().map(|(_, si, x)| (starts[si], x)).collect(),
-    ))
-}
-
 /// The plan of a global stage over `dimensions` searched variables: each restart's population
 /// (5 per dimension, at least 20), the schedule that shares out the budget's evaluations, and
 /// the deadline its seconds set.
-pub(super) fn plan(
-    dimensions: usize,
-    budget: &crate::problem::Budget,
-) -> (usize, Schedule, Option<Instant>) {
+pub(super) fn plan(dimensions: usize, budget: &Budget) -> (usize, Schedule, Option<Instant>) {
     let population = (POPULATION_PER_DIMENSION * dimensions).max(20);
     let schedule = Schedule {
         min_run: MIN_GENERATIONS * population as u64,

@@ -1,21 +1,36 @@
 //! The local model the SQP refinements solve, for any one-crank leg: the path residuals of the
 //! ankle and their Jacobian, and every constraint linearised at its active crank angles. One
-//! implementation serves the paper's leg, a family's patients and any topology file's
-//! mechanism: each gives a [`Chain`], its `f64` linkage (to find the active angles) and the
-//! same chain compiled over dual numbers (for exact derivatives at them).
+//! implementation serves a single design and a family's patients: [`patient_linearisation`]
+//! builds a [`Chain`], its `f64` linkage (to find the active angles) and the same chain over
+//! dual numbers (for exact derivatives at them). The duals carry [`NV`] derivatives; a design
+//! space of more variables is linearised in passes of `NV` columns each, so that no refinement
+//! is capped by its variable count.
 
-use super::refine::{Dual, gradient};
 use crate::fit::Constraints;
 use crate::gait::Target;
+use crate::linkage::Mechanism;
 use crate::linkage::human::{Forward, flexion_deg, hip_flexion_deg, knee_flexion_deg};
 use crate::linkage::{Aligned, DyadSolution, Linkage, Program, flexion_extremes};
 use crate::numeric::periodic_minima;
+use crate::problem::{Adjustment, Dimension, Problem};
 use nalgebra::{Point2, Vector2};
 use num_dual::DualNum as _;
+use num_dual::DualSVec64;
 use std::f64::consts::TAU;
 
 /// Crank angles per turn when looking for constraints' active angles.
 const TURN: usize = 180;
+
+/// Derivatives one pass of the dual numbers carries (see the module notes).
+pub(super) const NV: usize = 14;
+/// The dual number of one pass.
+pub(super) type Dual = DualSVec64<NV>;
+
+/// The first `n` derivatives of a dual number.
+pub(super) fn gradient(d: &Dual, n: usize) -> Vec<f64> {
+    let eps = d.eps.unwrap_generic(nalgebra::Const::<NV>, nalgebra::U1);
+    (0..n.min(NV)).map(|i| eps[i]).collect()
+}
 
 /// A linearised constraint: c(x) + grad . dx <= 0.
 pub(super) struct Row {
@@ -198,23 +213,28 @@ pub(super) fn chain_rows(
             }
         }
     }
-    // A row that is not finite (a singular pose) would poison the QP.
-    rows.retain(|r| r.value.is_finite() && r.grad.iter().all(|g| g.is_finite()));
+    // A row that is not finite (a singular pose) would poison the QP: its value is dropped
+    // here, its gradient once every pass has given its columns.
+    rows.retain(|r| r.value.is_finite());
     rows
 }
 
 /// Residuals of the ankle against the target at the samples, and their Jacobian in `n`
 /// variables (rows: x then y of each sample). The crank runs `direction` (+1 or -1) against
-/// gait phase from the phase offset, variable `phase`, at `x_phase` rad.
+/// gait phase from the phase offset at `x_phase` rad, which is variable `phase` of this pass
+/// (none when the pass does not carry it).
 pub(super) fn chain_residuals(
     chain: &Chain,
     target: &Target,
-    phase: usize,
+    phase: Option<usize>,
     x_phase: f64,
     direction: f64,
     n: usize,
 ) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let psi = Dual::from_re(x_phase).derivative(phase);
+    let psi = match phase {
+        Some(p) => Dual::from_re(x_phase).derivative(p),
+        None => Dual::from_re(x_phase),
+    };
     let fwd = chain.forward.sign();
     let (mut r, mut jac) = (Vec::new(), Vec::new());
     for (p, a) in target.phase.iter().zip(&target.ankle) {
@@ -227,4 +247,89 @@ pub(super) fn chain_residuals(
         jac.push(gradient(&ey, n));
     }
     (r, jac)
+}
+
+/// One patient's local model: residuals, their Jacobian and the constraint rows, in its local
+/// variables `x` -- the problem's free dimensions (in order), its phase offset, then one setting
+/// per adjustment (offsets from the centres, mm), each moving its dimensions linearly.
+/// `mechanism` is the patient's design at `x` (modules and settings applied). The crank runs
+/// `direction` against gait phase. An empty model where the design does not build.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn patient_linearisation(
+    problem: &Problem,
+    mechanism: &Mechanism,
+    adjustments: &[Adjustment],
+    target: &Target,
+    constraints: &Constraints,
+    at: Aligned,
+    x: &[f64],
+    direction: f64,
+) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
+    let Ok(linkage) = mechanism.linkage() else {
+        return (Vec::new(), Vec::new(), Vec::new());
+    };
+    let n = x.len();
+    let nfree = problem.free_bounds().len();
+    let roms = (target.hip_rom_deg(), target.knee_rom_deg());
+    let (mut r, mut jac, mut rows) = (Vec::new(), Vec::<Vec<f64>>::new(), Vec::<Row>::new());
+    // one pass per NV variables: the same f64 chain, the duals seeded for that pass's columns
+    for first in (0..n.max(1)).step_by(NV) {
+        let width = NV.min(n - first);
+        let seed = |var: usize, v: Dual| -> Dual {
+            if (first..first + width).contains(&var) {
+                v + Dual::from_re(0.0).derivative(var - first)
+            } else {
+                v
+            }
+        };
+        let mut k = 0;
+        let mut values: Vec<Dual> = Vec::with_capacity(mechanism.values.len());
+        for (v, d) in mechanism.values.iter().zip(&problem.dimensions) {
+            let base = Dual::from_re(*v);
+            values.push(match d {
+                Dimension::Free { .. } => {
+                    k += 1;
+                    seed(k - 1, base)
+                }
+                Dimension::Fixed(_) => base,
+            });
+        }
+        for (j, a) in adjustments.iter().enumerate() {
+            let var = nfree + 1 + j;
+            if (first..first + width).contains(&var) {
+                let s = Dual::from_re(0.0).derivative(var - first);
+                for &(i, per) in &a.moves {
+                    values[i] += s * per;
+                }
+            }
+        }
+        let chain = Chain {
+            linkage: &linkage,
+            dual: Program::compile(&problem.topology.steps(&values, &mechanism.modes)),
+            at,
+            forward: mechanism.forward,
+        };
+        let phase = (first..first + width)
+            .contains(&nfree)
+            .then(|| nfree - first);
+        let (rp, jp) = chain_residuals(&chain, target, phase, x[nfree], direction, width);
+        let rows_p = chain_rows(&chain, constraints, roms, width);
+        if first == 0 {
+            r = rp;
+            jac = jp;
+            rows = rows_p;
+        } else if jp.len() == jac.len() && rows_p.len() == rows.len() {
+            for (row, more) in jac.iter_mut().zip(jp) {
+                row.extend(more);
+            }
+            for (row, more) in rows.iter_mut().zip(rows_p) {
+                row.grad.extend(more.grad);
+            }
+        } else {
+            // the passes saw different active angles: no model rather than a wrong one
+            return (Vec::new(), Vec::new(), Vec::new());
+        }
+    }
+    rows.retain(|row| row.grad.iter().all(|g| g.is_finite()));
+    (r, jac, rows)
 }

@@ -8,12 +8,12 @@
 //! designer asks ("what is the best path a 3 N m motor can give?") -- with the search's own
 //! reliability, and the front's points are reproducible one by one as plain `optimise` runs.
 
-use super::mechanism::FORCE_SAMPLES;
-use super::{MechanismScore, RankedMechanism, optimise_mechanism};
+use super::search::FORCE_SAMPLES;
+use super::{RankedDesign, Score, optimise};
 use crate::Error;
 use crate::dynamics::{Drive, Forces, analyse_forces};
 use crate::gait::Target;
-use crate::problem::MechanismProblem;
+use crate::problem::Problem;
 use std::sync::atomic::AtomicU64;
 
 /// The default limits, as shares of the unconstrained optimum's peak shaft torque.
@@ -30,7 +30,7 @@ pub struct ParetoPoint {
     /// The torque limit searched under (`None`: the unconstrained search).
     pub limit_nm: Option<f64>,
     /// Its best feasible design, if it found one.
-    pub best: Option<RankedMechanism>,
+    pub best: Option<RankedDesign>,
     /// That design's peak shaft torque at the file's crank speed, N m.
     pub peak_torque_nm: f64,
     /// Its path RMS, mm.
@@ -45,21 +45,21 @@ pub struct ParetoPoint {
 /// angles, the crank turning as its fit's gait phase runs.
 ///
 /// ```
-/// use exosynth::{optimise::{design_forces, optimise_mechanism}, problem::*};
+/// use exosynth::{optimise::{design_forces, optimise}, problem::*};
 /// let path = "problems/four-bar-leg-synthesis.toml";
-/// let mut problem = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let mut problem = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// problem.budget.evaluations = 3000;
 /// let Goal::Leg { patient, .. } = &problem.goal else { unreachable!() };
 /// let target = patient.target().unwrap();
-/// let out = optimise_mechanism(&problem, Some(&target), &Default::default()).unwrap();
+/// let out = optimise(&problem, Some(&target), &Default::default()).unwrap();
 /// let f = design_forces(&problem, &out.designs[0]).unwrap();
 /// assert!(f.at_file_speed.shaft.peak_crank_torque_nm > 0.0 && f.walking.is_some());
 /// ```
-pub fn design_forces(problem: &MechanismProblem, d: &RankedMechanism) -> Option<Forces> {
+pub fn design_forces(problem: &Problem, d: &RankedDesign) -> Option<Forces> {
     let linkage = d.mechanism.linkage().ok()?;
     let direction = match &d.score {
-        MechanismScore::Leg(m) => m.direction,
-        MechanismScore::Points { .. } => 1,
+        Score::Leg(m) => m.direction,
+        Score::Points { .. } => 1,
     };
     analyse_forces(
         &linkage,
@@ -111,14 +111,14 @@ fn mark_front(points: &mut [ParetoPoint]) {
 /// ```no_run
 /// use exosynth::{optimise::pareto, problem::*};
 /// let path = "problems/paper-second-synthesis.toml";
-/// let problem = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let problem = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let Goal::Leg { patient, .. } = &problem.goal else { unreachable!() };
 /// let target = patient.target().unwrap();
 /// let points = pareto(&problem, &target, None, &[1, 2, 3], &Default::default(), |_| {}).unwrap();
 /// assert!(points.iter().any(|p| p.on_front));
 /// ```
 pub fn pareto(
-    problem: &MechanismProblem,
+    problem: &Problem,
     target: &Target,
     levels_nm: Option<&[f64]>,
     seeds: &[u64],
@@ -134,10 +134,10 @@ pub fn pareto(
         let mut p = problem.clone();
         p.limits.max_peak_torque_nm = limit;
         // the best feasible design over the seeds (the earlier seed on a tie)
-        let mut best: Option<(u64, RankedMechanism)> = None;
+        let mut best: Option<(u64, RankedDesign)> = None;
         for &seed in &seeds {
             p.budget.seed = seed;
-            let outcome = optimise_mechanism(&p, Some(target), progress)?;
+            let outcome = optimise(&p, Some(target), progress)?;
             if let Some(d) = outcome.designs.into_iter().next().filter(|d| d.feasible())
                 && best.as_ref().is_none_or(|(_, b)| d.rank() < b.rank())
             {

@@ -16,12 +16,14 @@
 //! bounds the step, as in [`super::refine`]. A step is kept only when the family's key by the
 //! full metrics improves, so the refinement never ends worse than its start.
 
+use super::cost::{Prepared, design_of};
+use super::family::Scoring;
+use super::linearise::patient_linearisation;
 use super::qp::{self, Rows};
-use super::refine::{INSIDE, NV, box_rows, leg_linearisation, next_radius, spans_of};
-use super::{Aggregate, Case, Layout, Start};
+use super::search::Start;
+use super::sqp::{INSIDE, box_rows, next_radius, spans_of};
 use crate::fit::Rank;
-use crate::gait::Target;
-use crate::problem::SynthesisProblem;
+use crate::problem::{Adjustment, Aggregate};
 use clarabel::solver::{
     DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus, SupportedConeT,
 };
@@ -31,7 +33,7 @@ use std::f64::consts::TAU;
 /// What a device refinement did.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct DeviceRefinement {
-    /// The refined vector (as [`Layout`] lays it out).
+    /// The refined vector (the layout of the adjustments it was given).
     pub x: Vec<f64>,
     /// The family's rank before.
     pub key_before: Rank,
@@ -52,31 +54,49 @@ struct Local {
     index: Vec<usize>,
 }
 
-/// Refines the family vector `x0` of one start's modes; patient k runs its crank in
-/// `directions[k]` (each patient's timing is its own, as the full metrics choose it). `key_of`
-/// is the family's key by the full metrics (the same rules that rank the candidates).
+/// Refines the family vector `x0` of one start's modes, laid out for `adjustments` (none: the
+/// modules-only layout; else the family's): the shared dimensions, then per patient its phase
+/// offset and settings. Patient k runs its crank in `directions[k]` (each patient's timing is
+/// its own, as the full metrics choose it). `key_of` is the family's key by the full metrics
+/// (the same rules that rank the candidates).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn refine_device(
-    problem: &SynthesisProblem,
-    targets: &[Target],
-    cases: &[Case],
-    layout: Layout<'_>,
-    aggregate: Aggregate,
-    start: Start,
+    s: &Scoring,
+    adjustments: &[Adjustment],
+    start: &Start,
     directions: &[i8],
     x0: &[f64],
     key_of: &(dyn Fn(&[f64]) -> Rank + Sync),
     max_iterations: usize,
 ) -> DeviceRefinement {
-    let nf = layout.nfree;
-    let m = layout.adjustments.len();
+    let problem = &s.family.problem;
+    let nf = s.nfree;
+    let m = adjustments.len();
     let n = x0.len();
-    let c = problem.constraints;
-    // Spans (the variables' scale) and bounds, in the family's layout.
+    let c = problem.constraints();
+    let patients = s.targets.len();
+    let goal = if m == 0 { &s.narrow } else { &s.goal };
+    let Prepared::Leg {
+        at,
+        weights,
+        aggregate,
+        ..
+    } = goal
+    else {
+        return DeviceRefinement {
+            x: x0.to_vec(),
+            key_before: key_of(x0),
+            key_after: key_of(x0),
+            iterations: 0,
+            accepted: 0,
+        };
+    };
+    let block = |k: usize| goal.block(nf, k);
+    // Spans (the variables' scale) and bounds, in the layout.
     let mut bounds: Vec<(f64, f64)> = problem.free_bounds();
-    for _ in 0..cases.len() {
+    for _ in 0..patients {
         bounds.push((f64::NEG_INFINITY, f64::INFINITY));
-        bounds.extend(layout.adjustments.iter().map(|a| a.setting_range()));
+        bounds.extend(adjustments.iter().map(|a| a.setting_range()));
     }
     let spans = spans_of(&bounds);
     let mut x = x0.to_vec();
@@ -84,7 +104,7 @@ pub(crate) fn refine_device(
     let key_before = key;
     let mut radius = 0.05;
     let (mut iterations, mut accepted) = (0, 0);
-    if nf + 1 + m > NV || bounds.len() != n || directions.len() != cases.len() {
+    if bounds.len() != n || directions.len() != patients {
         return DeviceRefinement {
             x,
             key_before,
@@ -94,27 +114,27 @@ pub(crate) fn refine_device(
         };
     }
     let worst = !matches!(aggregate, Aggregate::Mean);
-    let total_weight: f64 = cases.iter().map(|k| k.weight).sum();
+    let total_weight: f64 = weights.iter().sum();
     let settings = qp::settings();
     while iterations < max_iterations {
         iterations += 1;
-        let locals: Vec<Local> = (0..cases.len())
+        let locals: Vec<Local> = (0..patients)
             .into_par_iter()
             .map(|k| {
-                let at = layout.block(k);
-                let index: Vec<usize> = (0..nf).chain(at..at + 1 + m).collect();
+                let at_k = block(k);
+                let index: Vec<usize> = (0..nf).chain(at_k..at_k + 1 + m).collect();
                 let local: Vec<f64> = index.iter().map(|&i| x[i]).collect();
-                let design = layout.design(problem, &x, k, &cases[k], &start);
-                let (r, jac, rows) = leg_linearisation(
+                let mut mechanism = design_of(problem, goal, start, &x, k);
+                mechanism.modes = start.modes.clone();
+                let (r, jac, rows) = patient_linearisation(
                     problem,
+                    &mechanism,
+                    adjustments,
+                    &s.targets[k],
                     &c,
-                    &targets[k],
-                    &design,
+                    *at,
                     &local,
-                    cases[k].thigh_mm,
-                    cases[k].shank_mm,
                     f64::from(directions[k]),
-                    layout.adjustments,
                 );
                 let rows = rows.into_iter().map(|row| (row.value, row.grad)).collect();
                 Local {
@@ -142,7 +162,7 @@ pub(crate) fn refine_device(
                 let rms = (l.r.iter().map(|v| v * v).sum::<f64>() / samples)
                     .sqrt()
                     .max(1e-6);
-                let coef = cases[k].weight / total_weight / (2.0 * rms * samples);
+                let coef = weights[k] / total_weight / (2.0 * rms * samples);
                 for (ri, row) in l.r.iter().zip(&l.jac) {
                     for (a, &ia) in l.index.iter().enumerate() {
                         let ga = row[a] * spans[ia];
@@ -225,9 +245,9 @@ pub(crate) fn refine_device(
             .zip(&spans)
             .map(|((xi, ui), s)| xi + ui * s)
             .collect();
-        for k in 0..cases.len() {
-            let at = layout.block(k);
-            trial[at] = trial[at].rem_euclid(TAU);
+        for k in 0..patients {
+            let b = block(k);
+            trial[b] = trial[b].rem_euclid(TAU);
         }
         let trial_key = key_of(&trial);
         let kept = trial_key < key;

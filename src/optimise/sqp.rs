@@ -1,12 +1,27 @@
-//! The SQP loop every single-design refinement runs: the paper's leg ([`super::refine`]) and
-//! any topology file's mechanism ([`super::mechanism`]). A [`Model`] gives the path residuals,
-//! their Jacobian and the linearised constraints at a point, and ranks a point by the full
-//! metrics; the loop solves the elastic, trust-region QP of [`super::refine`]'s notes with
-//! clarabel and keeps a step only when the rank improves.
+//! The SQP loop of every refinement: sequential quadratic programming on the path residuals
+//! (Gauss-Newton Hessian), each QP solved by clarabel.
+//!
+//! At each iterate the QP holds
+//! - the Gauss-Newton model of half the squared path residuals over the gait samples, with the
+//!   phase offset as a variable;
+//! - every constraint linearised at its active crank angles: each dyad's assembly margin at its
+//!   local minima and its apex cosine at its local extremes over the turn (refined between
+//!   samples), and the hip and knee extremes, which give the wearable bands and the ranges;
+//! - the bounds, and a box trust region in units of each bound's span.
+//!
+//! The linearised constraints are elastic (each may be missed at a steep price), so a QP always
+//! has a solution and an infeasible start is pulled towards feasibility. Derivatives come from
+//! forward-mode automatic differentiation of the topology's chain (num-dual). A step is kept when it
+//! improves the full metrics by the feasibility rules; the trust region grows after a step
+//! that reached it and shrinks after a refused one. The KKT residual reported is the
+//! stationarity of the Lagrangian of the original problem, with the QP's multipliers, scaled by
+//! the objective's gradient: `|S (grad f + sum_i lambda_i grad c_i)|_inf / (1 + |S grad f|_inf)`.
+//!
+//! A [`Model`] gives the path residuals, their Jacobian and the linearised constraints at a
+//! point, and ranks a point by the full metrics.
 
 use super::linearise::Row;
 use super::qp::{self, Rows};
-use super::refine::{INSIDE, NV, box_rows, next_radius, spans_of};
 use crate::fit::Rank;
 use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use std::f64::consts::TAU;
@@ -51,17 +66,13 @@ pub(super) fn sqp(
     let mut history = Vec::new();
     let mut stopped = format!("iteration limit ({max_iterations})");
     let settings = qp::settings();
-    if n > NV || settings.is_none() {
+    if settings.is_none() {
         return Sqp {
             x,
             iterations,
             accepted,
             kkt_residual: kkt,
-            stopped: if n > NV {
-                "too many variables".into()
-            } else {
-                "clarabel settings refused".into()
-            },
+            stopped: "clarabel settings refused".into(),
             key_before,
             key_after: key,
             history,
@@ -186,3 +197,58 @@ pub(super) fn sqp(
         history,
     }
 }
+
+/// The box trust region's next radius (in units of the spans): doubled, up to 0.2, after a kept
+/// step that reached it; a quarter after a refused step.
+pub(super) fn next_radius(radius: f64, kept: bool, step_max: f64) -> f64 {
+    if !kept {
+        radius * 0.25
+    } else if step_max >= 0.99 * radius {
+        (radius * 2.0).min(0.2)
+    } else {
+        radius
+    }
+}
+
+/// The scale of each variable: its bounds' span, or a turn for an unbounded phase offset.
+pub(super) fn spans_of(bounds: &[(f64, f64)]) -> Vec<f64> {
+    bounds
+        .iter()
+        .map(|(lo, hi)| {
+            if lo.is_finite() {
+                (hi - lo).max(1e-9)
+            } else {
+                TAU
+            }
+        })
+        .collect()
+}
+
+/// Appends the rows `A u <= b` of the bounds and of the box trust region of `radius`, for the
+/// first `bounds.len()` of `nx` variables, each scaled by its span (`u = dx / span`): per
+/// variable its bounds, then its two trust-region rows. Returns the indices of the bound rows
+/// (their multipliers belong to the original problem; the trust region's do not).
+pub(super) fn box_rows(
+    bounds: &[(f64, f64)],
+    x: &[f64],
+    spans: &[f64],
+    radius: f64,
+    a: &mut Rows,
+) -> Vec<usize> {
+    let mut bound_rows = Vec::new();
+    for (j, &(lo, hi)) in bounds.iter().enumerate() {
+        if hi.is_finite() {
+            bound_rows.push(a.push(&[(j, 1.0)], ((hi - x[j]) / spans[j]).max(0.0)));
+        }
+        if lo.is_finite() {
+            bound_rows.push(a.push(&[(j, -1.0)], ((x[j] - lo) / spans[j]).max(0.0)));
+        }
+        for sign in [1.0, -1.0] {
+            a.push(&[(j, sign)], radius);
+        }
+    }
+    bound_rows
+}
+
+/// How far inside its bound (deg, mm, or cosine) each linearised constraint is aimed.
+pub(super) const INSIDE: f64 = 1e-3;

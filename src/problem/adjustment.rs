@@ -1,141 +1,231 @@
-//! Per-patient adjustments of a shared device besides the femur and tibia modules: a pivot that
-//! slides along a module (AB on the femur, FG on the tibia) or the crank pivot D on a slotted
-//! bracket. The device fixes each slot's centre (a shared dimension, searched like any other)
-//! and its travel; each patient's setting is an offset within the travel, found by an inner
-//! optimisation.
+//! Per-patient adjustments of a shared device besides the femur and tibia modules, named by the
+//! topology's dimensions:
+//! - `slide`: a pivot that slides along its link, a length dimension (the paper leg's B on the
+//!   femur, AB, and G on the tibia, FG);
+//! - `telescope`: a link whose length telescopes, a length dimension;
+//! - `slot`: a fixed point on a straight slotted bracket at `slot_deg` (the paper leg's crank
+//!   pivot D), a point dimension.
 //!
-//! The problem's bounds (or fixed value) of an adjustable dimension hold the slot's centre; the
-//! slot reaches half its travel either side, and a sliding length must stay positive over it.
+//! The device fixes each one's centre (a shared dimension, searched like any other) and its
+//! travel; each patient's setting is an offset from the centre within the travel. The problem's
+//! bounds (or fixed value) of an adjusted dimension hold the centre.
 
-use super::synthesis::{Dimension, PARAMETERS};
+use super::Dimension;
+use crate::linkage::{DimensionKind, Topology};
 
-/// One adjustable pivot of a device.
+/// What an adjustment moves.
 ///
 /// ```
-/// use exosynth::problem::Adjustment;
-/// let ab = Adjustment::Length { parameter: "AB", travel_mm: 40.0 };
-/// assert_eq!(ab.setting_range(), (-20.0, 20.0));
-/// let mut all = [0.0; 11];
-/// all[1] = 100.0; // AB is the second of PARAMETERS
-/// ab.apply(&mut all, 5.0);
-/// assert_eq!(all[1], 105.0);
+/// use exosynth::problem::AdjustmentKind;
+/// assert_eq!(AdjustmentKind::Slot { slot_deg: 90.0 }.name(), "slot");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Adjustment {
-    /// A pivot sliding along a module: the length `parameter` ("AB" or "FG") is set per
-    /// patient within `travel_mm` centred on the device's value.
-    Length {
-        /// "AB" or "FG".
-        parameter: &'static str,
-        /// Total travel of the slot, mm.
-        travel_mm: f64,
-    },
-    /// The crank pivot D on a straight slot through the device's D, at `slot_deg`
-    /// (counterclockwise from the problem frame's +x), `travel_mm` long.
+pub enum AdjustmentKind {
+    /// A pivot sliding along its link: a length dimension.
+    Slide,
+    /// A telescoping link: a length dimension.
+    Telescope,
+    /// A fixed point on a straight slot, at this angle from the frame's +x axis (deg).
     Slot {
-        /// Direction of the slot, degrees.
+        /// The slot's direction, deg.
         slot_deg: f64,
-        /// Total travel of the slot, mm.
-        travel_mm: f64,
     },
 }
 
-/// The parameters a [`Adjustment::Length`] may slide.
-pub const SLIDING: [&str; 2] = ["AB", "FG"];
+impl AdjustmentKind {
+    /// The family file's and device.toml's word for it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            AdjustmentKind::Slide => "slide",
+            AdjustmentKind::Telescope => "telescope",
+            AdjustmentKind::Slot { .. } => "slot",
+        }
+    }
+}
 
-fn index(name: &str) -> usize {
-    PARAMETERS.iter().position(|p| *p == name).unwrap_or(0)
+/// One adjustable part of a device, by the topology's dimension names.
+///
+/// ```
+/// use exosynth::problem::{built_in_leg, Adjustment};
+/// let t = built_in_leg();
+/// let ab = Adjustment::of(&t, "AB", None, 40.0, None).unwrap();
+/// assert_eq!(ab.setting_range(), (-20.0, 20.0));
+/// let mut values = vec![0.0; t.dimensions.len()];
+/// values[1] = 100.0; // AB
+/// ab.apply(&mut values, 5.0);
+/// assert_eq!(values[1], 105.0);
+/// let d = Adjustment::of(&t, "D", None, 40.0, Some(90.0)).unwrap();
+/// let mut v = vec![0.0; t.dimensions.len()];
+/// d.apply(&mut v, -15.0);
+/// assert!((v[9] + 15.0).abs() < 1e-12 && v[8].abs() < 1e-12); // D.y down 15 mm
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adjustment {
+    /// The dimension's name (a point's without `.x`/`.y`): the settings table's column.
+    pub name: String,
+    /// What it moves.
+    pub kind: AdjustmentKind,
+    /// Its total travel, mm.
+    pub travel_mm: f64,
+    /// The dimensions it moves and by how much each per mm of setting, in value order.
+    pub moves: Vec<(usize, f64)>,
 }
 
 impl Adjustment {
-    /// The name the settings table and the device use: "AB", "FG" or "D".
+    /// The adjustment `name` of `topology`: a length (a `slide` unless `kind` says
+    /// `telescope`) or a point (a `slot`, which needs `slot_deg`). The reason of a refusal is
+    /// for the caller to place: an unknown dimension, a module, an angle, a kind that does not
+    /// fit the dimension, a travel that is not a number > 0, a slot without a direction.
     ///
     /// ```
-    /// use exosynth::problem::Adjustment;
-    /// assert_eq!(Adjustment::Slot { slot_deg: 90.0, travel_mm: 30.0 }.name(), "D");
+    /// use exosynth::problem::{built_in_leg, Adjustment};
+    /// let t = built_in_leg();
+    /// assert!(Adjustment::of(&t, "AF", None, 20.0, None).unwrap_err().contains("module"));
+    /// assert!(Adjustment::of(&t, "D", None, 20.0, None).unwrap_err().contains("slot_deg"));
+    /// assert!(Adjustment::of(&t, "XY", None, 20.0, None).unwrap_err().contains("no such dimension"));
+    /// assert!(Adjustment::of(&t, "CG", Some("telescope"), 0.0, None).unwrap_err().contains("travel_mm"));
     /// ```
-    pub fn name(&self) -> &'static str {
-        match self {
-            Adjustment::Length { parameter, .. } => parameter,
-            Adjustment::Slot { .. } => "D",
+    pub fn of(
+        topology: &Topology,
+        name: &str,
+        kind: Option<&str>,
+        travel_mm: f64,
+        slot_deg: Option<f64>,
+    ) -> Result<Self, String> {
+        if !(travel_mm.is_finite() && travel_mm > 0.0) {
+            return Err(format!("travel_mm must be a number > 0, got {travel_mm}"));
         }
+        let index = |n: &str| topology.dimensions.iter().position(|(d, _)| d == n);
+        let modules: Vec<usize> = topology
+            .roles
+            .iter()
+            .flat_map(|r| [r.femur, r.tibia])
+            .collect();
+        if let Some(i) = index(name) {
+            if modules.contains(&i) {
+                return Err(format!(
+                    "{name} is a module: the patient sets it (give its range in the problem's [modules])"
+                ));
+            }
+            if topology.dimensions[i].1 != DimensionKind::Length {
+                return Err(format!(
+                    "{name} is not a length: a slide or a telescope moves a length, a slot a point"
+                ));
+            }
+            let kind = match kind {
+                None | Some("slide") => AdjustmentKind::Slide,
+                Some("telescope") => AdjustmentKind::Telescope,
+                Some(other) => {
+                    return Err(format!(
+                        "{name} is a length: kind \"slide\" or \"telescope\", got {other:?}"
+                    ));
+                }
+            };
+            if slot_deg.is_some() {
+                return Err(format!("slot_deg is a slot's: {name} is a length"));
+            }
+            return Ok(Adjustment {
+                name: name.to_string(),
+                kind,
+                travel_mm,
+                moves: vec![(i, 1.0)],
+            });
+        }
+        if let (Some(x), Some(y)) = (index(&format!("{name}.x")), index(&format!("{name}.y"))) {
+            if kind.is_some_and(|k| k != "slot") {
+                return Err(format!("{name} is a point: its kind is \"slot\""));
+            }
+            let deg = slot_deg.filter(|d| d.is_finite()).ok_or_else(|| {
+                format!("{name} is a point on a slot: give slot_deg, its direction")
+            })?;
+            let (s, c) = deg.to_radians().sin_cos();
+            return Ok(Adjustment {
+                name: name.to_string(),
+                kind: AdjustmentKind::Slot { slot_deg: deg },
+                travel_mm,
+                moves: vec![(x, c), (y, s)],
+            });
+        }
+        let points: Vec<&str> = topology
+            .dimensions
+            .iter()
+            .filter(|(_, k)| *k == DimensionKind::PointX)
+            .filter_map(|(n, _)| n.strip_suffix(".x"))
+            .collect();
+        let lengths: Vec<&str> = topology
+            .dimensions
+            .iter()
+            .enumerate()
+            .filter(|(i, (_, k))| *k == DimensionKind::Length && !modules.contains(i))
+            .map(|(_, (n, _))| n.as_str())
+            .collect();
+        Err(format!(
+            "no such dimension of {}: its lengths are {} and its points {}",
+            topology.name,
+            lengths.join(", "),
+            points.join(", ")
+        ))
     }
 
-    /// The travel, mm.
+    /// The range of a patient's setting: an offset from the centre, mm.
     ///
     /// ```
-    /// use exosynth::problem::Adjustment;
-    /// assert_eq!(Adjustment::Slot { slot_deg: 0.0, travel_mm: 30.0 }.travel_mm(), 30.0);
-    /// ```
-    pub fn travel_mm(&self) -> f64 {
-        match self {
-            Adjustment::Length { travel_mm, .. } | Adjustment::Slot { travel_mm, .. } => *travel_mm,
-        }
-    }
-
-    /// The range of a patient's setting: an offset from the slot's centre, mm.
-    ///
-    /// ```
-    /// use exosynth::problem::Adjustment;
-    /// assert_eq!(Adjustment::Slot { slot_deg: 0.0, travel_mm: 30.0 }.setting_range(), (-15.0, 15.0));
+    /// let d = exosynth::problem::Adjustment::of(&exosynth::problem::built_in_leg(), "D", None, 30.0, Some(0.0)).unwrap();
+    /// assert_eq!(d.setting_range(), (-15.0, 15.0));
     /// ```
     pub fn setting_range(&self) -> (f64, f64) {
-        let h = 0.5 * self.travel_mm();
+        let h = 0.5 * self.travel_mm;
         (-h, h)
     }
 
-    /// Writes a patient's setting into a full parameter vector (in [`PARAMETERS`] order) that
-    /// holds the device's centres.
-    ///
-    /// ```
-    /// use exosynth::problem::Adjustment;
-    /// let d = Adjustment::Slot { slot_deg: 90.0, travel_mm: 40.0 };
-    /// let mut all = [0.0; 11];
-    /// all[6] = 10.0; // D.x
-    /// all[7] = -200.0; // D.y
-    /// d.apply(&mut all, -15.0);
-    /// assert!((all[6] - 10.0).abs() < 1e-12 && (all[7] + 215.0).abs() < 1e-12);
-    /// ```
-    pub fn apply(&self, all: &mut [f64; 11], setting: f64) {
-        match self {
-            Adjustment::Length { parameter, .. } => all[index(parameter)] += setting,
-            Adjustment::Slot { slot_deg, .. } => {
-                let (s, c) = slot_deg.to_radians().sin_cos();
-                all[index("D.x")] += setting * c;
-                all[index("D.y")] += setting * s;
+    /// Writes a patient's setting into a design's values (the topology's order), which hold
+    /// the device's centres.
+    pub fn apply(&self, values: &mut [f64], setting: f64) {
+        for &(i, per_mm) in &self.moves {
+            if let Some(v) = values.get_mut(i) {
+                *v += setting * per_mm;
             }
         }
     }
 
-    /// Checks that every setting leaves the pivot's length positive: the problem's bounds (or
-    /// fixed value) hold the slot's centre, and the slot reaches half its travel either side.
-    /// The reason of a refusal names the dimension.
+    /// Checks that every setting leaves an adjusted length positive: `dimensions` (the
+    /// problem's, in the topology's order) hold the centre, and the travel reaches half either
+    /// side. The reason names the dimension.
     ///
     /// ```
-    /// use exosynth::problem::{Adjustment, Dimension};
-    /// let mut dims = [Dimension::Fixed(1.0); 11];
+    /// use exosynth::problem::{built_in_leg, Adjustment, Dimension};
+    /// let t = built_in_leg();
+    /// let mut dims = vec![Dimension::Fixed(1.0); t.dimensions.len()];
     /// dims[1] = Dimension::Free { lo: 30.0, hi: 300.0 };
-    /// assert!(Adjustment::Length { parameter: "AB", travel_mm: 40.0 }.check(&dims).is_ok());
-    /// let wide = Adjustment::Length { parameter: "AB", travel_mm: 60.0 };
+    /// assert!(Adjustment::of(&t, "AB", None, 40.0, None).unwrap().check(&dims).is_ok());
+    /// let wide = Adjustment::of(&t, "AB", None, 60.0, None).unwrap();
     /// assert!(wide.check(&dims).unwrap_err().contains("AB"));
     /// ```
-    pub fn check(&self, dims: &[Dimension; 11]) -> Result<(), String> {
-        let Adjustment::Length {
-            parameter,
-            travel_mm,
-        } = self
-        else {
-            return Ok(()); // D may sit anywhere
-        };
-        let lowest = match dims[index(parameter)] {
-            Dimension::Free { lo, .. } => lo,
-            Dimension::Fixed(v) => v,
-        };
-        if lowest - 0.5 * travel_mm <= 0.0 {
-            return Err(format!(
-                "a travel of {travel_mm} mm would take {parameter} from its lowest centre {lowest} mm to zero or below"
-            ));
+    pub fn check(&self, dimensions: &[Dimension]) -> Result<(), String> {
+        if matches!(self.kind, AdjustmentKind::Slot { .. }) {
+            return Ok(()); // a point may sit anywhere
+        }
+        for &(i, _) in &self.moves {
+            let lowest = match dimensions.get(i) {
+                Some(Dimension::Free { lo, .. }) => *lo,
+                Some(Dimension::Fixed(v)) => *v,
+                None => continue,
+            };
+            if lowest - 0.5 * self.travel_mm <= 0.0 {
+                return Err(format!(
+                    "a travel of {} mm would take {} from its lowest centre {lowest} mm to zero or below",
+                    self.travel_mm, self.name
+                ));
+            }
         }
         Ok(())
+    }
+
+    /// The dimension names it moves (a point's `.x` and `.y`), for the columns it changes.
+    pub fn dimension_names<'a>(&self, topology: &'a Topology) -> Vec<&'a str> {
+        self.moves
+            .iter()
+            .map(|&(i, _)| topology.dimensions[i].0.as_str())
+            .collect()
     }
 }

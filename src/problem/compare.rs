@@ -9,9 +9,7 @@
 //! evaluations = 2000000   # optional: every run's budget, the same for every topology
 //! ```
 
-use super::{
-    Goal, MechanismProblem, ProblemError, line_of, parse_mechanism_problem, read_text, toml_error,
-};
+use super::{Goal, Problem, ProblemError, line_of, parse_problem, read_text, toml_error};
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
@@ -30,7 +28,7 @@ pub struct Compare {
     /// Name; results go to results/<name>/.
     pub name: String,
     /// One problem per topology, as read.
-    pub problems: Vec<MechanismProblem>,
+    pub problems: Vec<Problem>,
     /// The problem files' texts (for their hashes).
     pub texts: Vec<String>,
     /// The patients' heights, mm.
@@ -50,7 +48,7 @@ impl Compare {
     /// assert_eq!(p.budget.seed, 7);
     /// assert!(matches!(&p.goal, Goal::Leg { patient, .. } if patient.height_mm == Some(1600.0)));
     /// ```
-    pub fn problem(&self, i: usize, height_mm: f64, seed: u64) -> MechanismProblem {
+    pub fn problem(&self, i: usize, height_mm: f64, seed: u64) -> Problem {
         let mut p = self.problems[i].clone();
         p.budget.seed = seed;
         if let Goal::Leg { patient, .. } = &mut p.goal {
@@ -106,7 +104,7 @@ pub fn parse_compare(file: impl AsRef<Path>, text: &str) -> Result<Compare, Prob
     for p in raw.problems.get_ref() {
         let path = folder.join(p.get_ref());
         let t = read_text(&path)?;
-        let problem = parse_mechanism_problem(&path, &t)?;
+        let problem = parse_problem(&path, &t)?;
         if !matches!(problem.goal, Goal::Leg { .. }) {
             return Err(err(
                 p.span(),
@@ -117,10 +115,7 @@ pub fn parse_compare(file: impl AsRef<Path>, text: &str) -> Result<Compare, Prob
                 ),
             ));
         }
-        if problems
-            .iter()
-            .any(|q: &MechanismProblem| q.name == problem.name)
-        {
+        if problems.iter().any(|q: &Problem| q.name == problem.name) {
             return Err(err(
                 p.span(),
                 "problems",

@@ -20,7 +20,7 @@
 //! offset_B_deg = 0.0  # optional, as are offset_C_deg and offset_G_deg
 //! ```
 
-use super::{DesignGoal, MechanismDesign, ProblemError, line_of, toml_error};
+use super::{Design, DesignGoal, ProblemError, line_of, toml_error};
 use crate::linkage::{AssemblyMode, Mechanism, human::Forward};
 use nalgebra::Point2;
 use serde::Deserialize;
@@ -60,15 +60,15 @@ struct RawLeg {
 ///
 /// ```
 /// let text = std::fs::read_to_string("problems/paper-leg.toml").unwrap();
-/// let d = exosynth::problem::parse_mechanism_design("problems/paper-leg.toml", &text).unwrap();
+/// let d = exosynth::problem::parse_design("problems/paper-leg.toml", &text).unwrap();
 /// assert_eq!((d.name.as_str(), d.mechanism.topology.name.as_str()), ("paper-leg", "paper-second"));
 /// assert!(d.modes_given);
-/// let e = exosynth::problem::parse_mechanism_design("x.toml", "DE = 12.5\nAB = -100\n").unwrap_err();
+/// let e = exosynth::problem::parse_design("x.toml", "DE = 12.5\nAB = -100\n").unwrap_err();
 /// assert!(e.to_string().starts_with("x.toml"));
 /// ```
-pub(crate) fn leg_design(file: &Path, text: &str) -> Result<MechanismDesign, ProblemError> {
+pub(crate) fn leg_design(file: &Path, text: &str) -> Result<Design, ProblemError> {
     let raw: RawLeg = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
-    super::mechanism::check_built_in(file, text, raw.topology.as_ref())?;
+    super::synthesis::check_built_in(file, text, raw.topology.as_ref())?;
     let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
     let length = |key: &str, v: &Spanned<f64>, allow_zero: bool| {
         let x = *v.get_ref();
@@ -214,7 +214,7 @@ pub(crate) fn leg_design(file: &Path, text: &str) -> Result<MechanismDesign, Pro
         .patient
         .map(|p| super::sections::Ctx { file, text }.patient(&p))
         .transpose()?;
-    Ok(MechanismDesign {
+    Ok(Design {
         file: file.to_path_buf(),
         name,
         mechanism,

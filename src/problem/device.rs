@@ -1,30 +1,61 @@
-//! device.toml: the record of a built device, self-contained so that `exosynth fit` can set a
-//! new patient's adjustments without the family file that made it. It holds the shared
-//! dimensions (each adjustable pivot at its slot's centre), the assembly modes and the crank's
-//! direction, the walking frame and crank speed, the constraints and the path RMS threshold a
+//! device.toml: the record of a built device of any topology, self-contained so that
+//! `exosynth fit` can set a new patient without the family file that made it. It names its
+//! topology (a file beside it, or a built-in one), and holds every dimension the patients share
+//! (each adjustable part at its centre), the modes, the crank direction it was searched with,
+//! the walking frame and crank speed, the constraints and force limits, the path RMS threshold a
 //! patient is served under, and what each patient sets: the femur and tibia modules within
-//! their physical ranges, and any sliding pivot or slotted crank pivot with its travel.
+//! their physical ranges, and each adjustment with its travel.
+//!
+//! ```toml
+//! name = "family-1500-1900-adjustable"
+//! topology = "topology.toml"
+//! topology_name = "paper-second"
+//! direction = 1
+//! [modes]
+//! mode_B = 1
+//! mode_G = 1
+//! [dimensions]
+//! AB = 295.6          # a slide's centre
+//! "D.x" = -170.4      # a slot's centre
+//! [modules.AF]
+//! used_mm = [367.5, 465.5]
+//! range_mm = [350.0, 550.0]
+//! [adjustments.AB]
+//! kind = "slide"
+//! travel_mm = 40.0
+//! slot_mm = [275.6, 315.6]
+//! used_mm = [295.9, 315.6]
+//! [adjustments.D]
+//! kind = "slot"
+//! slot_deg = 90.0
+//! travel_mm = 40.0
+//! from = [-170.4, -361.4]
+//! to = [-170.4, -321.4]
+//! used_offsets_mm = [-20.0, 16.3]
+//! ```
 //!
 //! A family written with `--frames` has several devices, one per frame (S/device.toml, ...),
-//! listed in frames.csv; [`read_devices`] reads either.
+//! listed in frames.csv; [`read_devices`] reads either. A device.toml of the paper's leg as
+//! earlier versions wrote it (its modes and `[adjustment.*]` at the top) is read too.
 
 use super::sections::{Ctx, RawConstraints};
 use super::{
-    Adjustment, Budget, Dimension, ModeChoice, PARAMETERS, PatientSpec, ProblemError,
-    SynthesisProblem, line_of, toml_error,
+    Adjustment, AdjustmentKind, Aggregate, Budget, Dimension, Family, Goal, ModeChoice,
+    PatientSpec, Problem, ProblemError, SweepPatient, family::sizes_in_range, line_of, toml_error,
 };
 use crate::Error;
+use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
 use crate::gait::ThighReference;
-use crate::linkage::AssemblyMode;
-use crate::linkage::human::Forward;
+use crate::linkage::{AssemblyMode, DimensionKind, Topology};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use toml::Spanned;
+use std::sync::Arc;
 
-/// A length that is set per patient: the range the patients use, and the range it can take.
+/// A length set per patient: the range the patients use, and the range it can take.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ModuleRange {
     /// The lengths the family's patients use, mm.
     pub used_mm: [f64; 2],
@@ -32,142 +63,175 @@ pub struct ModuleRange {
     pub range_mm: [f64; 2],
 }
 
-/// A pivot that slides along its module (AB on the femur, FG on the tibia).
+/// The constraints every patient's fit must meet: the leg's, and the force and walking limits
+/// (a problem file's `[constraints]` keys).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DeviceConstraints {
+    /// The kinematic constraints.
+    #[serde(flatten)]
+    pub leg: Constraints,
+    /// The force and walking limits.
+    #[serde(flatten)]
+    pub limits: Limits,
+}
+
+/// One adjustment in device.toml: its kind and travel; a length's slot ends and the lengths its
+/// patients use; a point's slot direction, ends and the offsets its patients use.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LengthSlot {
-    /// The module it slides on: "femur" or "tibia".
-    pub module: String,
-    /// The slot's length, mm.
+#[serde(deny_unknown_fields)]
+pub struct AdjustmentRecord {
+    /// "slide", "telescope" or "slot".
+    pub kind: String,
+    /// Total travel, mm.
     pub travel_mm: f64,
-    /// The slot's ends, as the length, mm.
-    pub slot_mm: [f64; 2],
+    /// A slot's direction, deg from the frame's +x axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slot_deg: Option<f64>,
+    /// A length's ends: its centre +- half the travel, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slot_mm: Option<[f64; 2]>,
     /// The lengths the family's patients use, mm.
-    pub used_mm: [f64; 2],
-}
-
-/// The crank pivot D on a straight slotted bracket.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PivotSlot {
-    /// The slot's direction, deg from the frame's x axis.
-    pub slot_deg: f64,
-    /// Its length, mm.
-    pub travel_mm: f64,
-    /// One end (x, y), mm.
-    pub from: [f64; 2],
-    /// The other end, mm.
-    pub to: [f64; 2],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub used_mm: Option<[f64; 2]>,
+    /// A slot's one end (x, y), mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<[f64; 2]>,
+    /// Its other end, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to: Option<[f64; 2]>,
     /// The offsets from the slot's centre the family's patients use, mm.
-    pub used_offsets_mm: [f64; 2],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub used_offsets_mm: Option<[f64; 2]>,
 }
 
-/// What is set per patient on a family's device.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
-pub struct DeviceAdjustments {
-    /// The femur module.
-    pub AF: ModuleRange,
-    /// The tibia module.
-    pub FM: ModuleRange,
-    /// B's slot on the femur module, if adjustable.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub AB: Option<LengthSlot>,
-    /// G's slot on the tibia module, if adjustable.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub FG: Option<LengthSlot>,
-    /// D's slot, if adjustable.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub D: Option<PivotSlot>,
-}
-
-/// device.toml, as written and read back: one frame of a family.
+/// device.toml, as written and read back (see the module notes).
 ///
 /// ```
-/// use exosynth::problem::device::*;
-/// let d = DeviceRecord {
-///     name: "clinic".into(),
-///     patients: 2,
-///     forward: "+x".into(),
-///     omega_rad_s: 3.0,
-///     direction: 1,
-///     thigh_reference: "pelvis".into(),
-///     path_rms_threshold_mm: Some(70.0),
-///     mode_B: 1, mode_G: -1,
-///     dimensions: [("DE".to_string(), 100.0)].into(),
-///     constraints: Default::default(),
-///     adjustment: DeviceAdjustments {
-///         AF: ModuleRange { used_mm: [360.0, 400.0], range_mm: [350.0, 550.0] },
-///         FM: ModuleRange { used_mm: [370.0, 410.0], range_mm: [350.0, 550.0] },
-///         AB: None, FG: None, D: None,
-///     },
-/// };
-/// let back: DeviceRecord = toml::from_str(&toml::to_string(&d).unwrap()).unwrap();
-/// assert_eq!(back, d);
-/// assert_eq!(back.shared("DE"), Some(100.0));
-/// assert_eq!(back.shared("AF"), None);
+/// let d = exosynth::problem::read_device_record(std::path::Path::new("results/family-stephenson-1700-1800/device.toml")).unwrap();
+/// assert_eq!(d.topology_name, "stephenson-leg");
+/// assert!(d.shared("DE").is_some() && d.shared("AF").is_none());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
+#[serde(deny_unknown_fields)]
 pub struct DeviceRecord {
     /// The family's name.
     pub name: String,
-    /// Patients the device was designed for.
+    /// The topology: a file relative to device.toml, or a built-in topology's name.
+    pub topology: String,
+    /// The topology's name.
+    pub topology_name: String,
+    /// Patients it was searched for.
     pub patients: usize,
-    /// Walking direction in the device's frame: "+x" or "-x".
+    /// Walking direction in the device's frame.
     pub forward: String,
     /// Crank speed, rad/s.
     pub omega_rad_s: f64,
-    /// The crank's direction against gait phase the device was searched with (+1 or -1).
+    /// The crank direction against gait phase it was searched with.
     pub direction: i8,
-    /// What the gait table's hip flexion is measured against: "pelvis" or "vertical".
+    /// What the gait's hip flexion is relative to.
     pub thigh_reference: String,
+    /// The gait table the family was fitted to, relative to device.toml (none: the normative
+    /// one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<String>,
     /// A patient is served when feasible and at or under this path RMS, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub path_rms_threshold_mm: Option<f64>,
-    /// Assembly mode of dyad B.
-    pub mode_B: i8,
-    /// Assembly mode of dyad G.
-    pub mode_G: i8,
-    /// Every dimension the patients share (adjustable pivots at their slot's centre), by the
-    /// designs.csv names; the modules are not among them.
+    /// The assembly modes, by the topology's names.
+    pub modes: BTreeMap<String, i8>,
+    /// What every patient shares, by the topology's names (angles in degrees); each
+    /// adjustable part at its centre.
     pub dimensions: BTreeMap<String, f64>,
+    /// The femur and tibia modules, set per patient.
+    pub modules: BTreeMap<String, ModuleRange>,
+    /// The adjustments set per patient, by their dimension names.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub adjustments: BTreeMap<String, AdjustmentRecord>,
     /// The constraints every patient's fit must meet.
-    pub constraints: Constraints,
-    /// What each patient sets.
-    pub adjustment: DeviceAdjustments,
+    pub constraints: DeviceConstraints,
+    /// The mass model the force limits are computed with (only with force limits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<DynamicsSpec>,
 }
 
 impl DeviceRecord {
     /// The value every patient's design must have for dimension `k`: none for a module or an
-    /// adjustable pivot, which are set per patient.
+    /// adjusted dimension (a slot's point: both coordinates), which are set per patient.
+    ///
+    /// ```
+    /// # let d = exosynth::problem::read_device_record(std::path::Path::new("results/family-stephenson-1700-1800/device.toml")).unwrap();
+    /// assert_eq!(d.shared("FM"), None); // the tibia module, set per patient
+    /// ```
     pub fn shared(&self, k: &str) -> Option<f64> {
-        let a = &self.adjustment;
-        let adjusted = (k == "AB" && a.AB.is_some())
-            || (k == "FG" && a.FG.is_some())
-            || (k.starts_with("D.") && a.D.is_some());
-        if adjusted {
+        let base = k
+            .strip_suffix(".x")
+            .or_else(|| k.strip_suffix(".y"))
+            .unwrap_or(k);
+        if self.adjustments.contains_key(k) || self.adjustments.contains_key(base) {
             return None;
         }
         self.dimensions.get(k).copied()
     }
 }
 
-/// device.toml read with the positions of its keys, so that a refusal names the line.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(non_snake_case)]
-struct RawDevice {
-    name: Spanned<String>,
-    patients: usize,
-    forward: Spanned<String>,
-    omega_rad_s: Spanned<f64>,
-    direction: Spanned<i64>,
-    thigh_reference: Spanned<String>,
-    path_rms_threshold_mm: Option<Spanned<f64>>,
-    mode_B: Spanned<toml::Value>,
-    mode_G: Spanned<toml::Value>,
-    dimensions: BTreeMap<String, Spanned<f64>>,
-    constraints: RawConstraints,
-    adjustment: DeviceAdjustments,
+/// The text of a device.toml in the one form: itself, or the paper leg's record of earlier
+/// versions translated (its modes, modules and `[adjustment.*]` moved to the one form's keys,
+/// the built-in paper-second topology named).
+fn one_form(text: &str) -> Option<String> {
+    let mut t: toml::Table = text.parse().ok()?;
+    if t.contains_key("topology") || !t.contains_key("adjustment") {
+        return None;
+    }
+    let take = |t: &mut toml::Table, k: &str| t.remove(k);
+    let mut modes = toml::Table::new();
+    for m in ["mode_B", "mode_G"] {
+        if let Some(v) = take(&mut t, m) {
+            modes.insert(m.into(), v);
+        }
+    }
+    let mut modules = toml::Table::new();
+    let mut adjustments = toml::Table::new();
+    if let Some(toml::Value::Table(mut a)) = take(&mut t, "adjustment") {
+        for m in ["AF", "FM"] {
+            if let Some(v) = a.remove(m) {
+                modules.insert(m.into(), v);
+            }
+        }
+        for (name, v) in a {
+            let toml::Value::Table(mut entry) = v else {
+                continue;
+            };
+            let kind = if entry.contains_key("slot_deg") {
+                "slot"
+            } else {
+                "slide"
+            };
+            entry.remove("module");
+            entry.insert("kind".into(), kind.into());
+            adjustments.insert(name, toml::Value::Table(entry));
+        }
+    }
+    t.insert("topology".into(), super::BUILT_IN_LEG.into());
+    t.insert("topology_name".into(), super::BUILT_IN_LEG.into());
+    t.insert("modes".into(), toml::Value::Table(modes));
+    t.insert("modules".into(), toml::Value::Table(modules));
+    if !adjustments.is_empty() {
+        t.insert("adjustments".into(), toml::Value::Table(adjustments));
+    }
+    toml::to_string(&t).ok()
+}
+
+/// Reads device.toml as a plain record (what `verify` compares designs against); errors name
+/// the file, the key and the line.
+///
+/// ```
+/// let e = exosynth::problem::read_device_record(std::path::Path::new("/no/device.toml")).unwrap_err();
+/// assert_eq!(e.exit_code(), 2); // a file that is not there is bad input
+/// ```
+pub fn read_device_record(path: &Path) -> Result<DeviceRecord, Error> {
+    let text = super::read_text(path)?;
+    let text = one_form(&text).unwrap_or(text);
+    toml::from_str(&text).map_err(|e| toml_error(path, &text, &e).into())
 }
 
 /// A device, checked: what `exosynth fit` holds fixed and what it sets.
@@ -179,119 +243,211 @@ pub struct Device {
     pub file: PathBuf,
     /// The record as read.
     pub record: DeviceRecord,
-    /// Walking direction in the device's frame.
-    pub forward: Forward,
-    /// Crank speed, rad/s.
-    pub omega_rad_s: f64,
-    /// Crank direction against gait phase the device was searched with.
+    /// The topology.
+    pub topology: Arc<Topology>,
+    /// The topology file's text.
+    pub topology_text: String,
+    /// Every value in the topology's order (each adjustment at its centre; the modules 0, the
+    /// patient sets them).
+    pub values: Vec<f64>,
+    /// The modes, in the topology's order.
+    pub modes: Vec<AssemblyMode>,
+    /// The crank direction the device was searched with.
     pub direction: i8,
-    /// What the patients' gait tables are measured against.
-    pub reference: ThighReference,
-    /// The path RMS a patient is served under, mm.
-    pub threshold_mm: Option<f64>,
-    /// Assembly mode of dyad B.
-    pub mode_b: AssemblyMode,
-    /// Assembly mode of dyad G.
-    pub mode_g: AssemblyMode,
-    /// The shared dimensions in [`PARAMETERS`] order, each adjustable pivot at its slot's
-    /// centre.
-    pub parameters: [f64; 11],
-    /// The constraints.
-    pub constraints: Constraints,
-    /// The femur module's physical range, mm.
-    pub femur_range_mm: (f64, f64),
-    /// The tibia module's physical range, mm.
-    pub tibia_range_mm: (f64, f64),
-    /// What each patient sets besides the modules, in the order AB, FG, D.
+    /// The femur and tibia modules' ranges, mm.
+    pub ranges: [(f64, f64); 2],
+    /// What each patient sets besides the modules, in the topology's order.
     pub adjustments: Vec<Adjustment>,
+    /// The gait the family was fitted to.
+    pub gait: super::GaitSource,
+    /// What the gait's hip flexion is relative to.
+    pub reference: ThighReference,
+    /// The problem every patient's fit is scored by: each dimension fixed at the device's.
+    problem: Problem,
 }
 
 impl Device {
-    /// The synthesis problem of one patient on this device: every dimension fixed at the
-    /// device's, the modes fixed, the device's modules' ranges, constraints and frame.
+    /// The path RMS a patient is served under, mm.
+    pub fn threshold_mm(&self) -> Option<f64> {
+        self.record.path_rms_threshold_mm
+    }
+
+    /// The femur and tibia modules' names.
+    pub fn module_names(&self) -> [&str; 2] {
+        let r = self.topology.roles;
+        let name = |i: usize| self.topology.dimensions[i].0.as_str();
+        r.map_or(["", ""], |r| [name(r.femur), name(r.tibia)])
+    }
+
+    /// The family of one patient on this device: nothing searched, the patient's modules set
+    /// to its thigh and shank, which must lie in the device's ranges; its adjustments are the
+    /// device's.
     ///
     /// ```
-    /// # let file = std::path::Path::new("results/family-1500-1900/device.toml");
-    /// let device = exosynth::problem::device::parse_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
-    /// let p = device.problem(exosynth::problem::PatientSpec {
-    ///     source: "command line".into(), height_mm: Some(1750.0), thigh_mm: None, shank_mm: None,
-    ///     gait: exosynth::problem::GaitSource::Normative, reference: device.reference }, 1);
-    /// assert_eq!(p.free_count(), 0);
-    /// assert_eq!(p.full_parameters(&[]), device.parameters);
+    /// # use exosynth::problem::{parse_device, SweepPatient};
+    /// let file = std::path::Path::new("results/family-stephenson-1700-1800/device.toml");
+    /// let d = parse_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// let who = SweepPatient { id: "h1725".into(), height_mm: Some(1725.0), thigh_mm: None, shank_mm: None, gait: None };
+    /// let f = d.family(&who, d.patient_spec(Some(1725.0), None, None), 1).unwrap();
+    /// assert_eq!(f.problem.free_bounds().len(), 0);
+    /// let giant = SweepPatient { height_mm: Some(2400.0), ..who };
+    /// assert!(d.family(&giant, d.patient_spec(Some(2400.0), None, None), 1).is_err());
     /// ```
-    pub fn problem(&self, patient: PatientSpec, seed: u64) -> SynthesisProblem {
-        SynthesisProblem {
+    pub fn family(
+        &self,
+        who: &SweepPatient,
+        spec: PatientSpec,
+        seed: u64,
+    ) -> Result<Family, ProblemError> {
+        let mut problem = self.problem.clone();
+        problem.budget.seed = seed;
+        let [femur, tibia] = self.module_names();
+        let patient = SweepPatient {
+            height_mm: spec.height_mm,
+            thigh_mm: spec.thigh_mm,
+            shank_mm: spec.shank_mm,
+            ..who.clone()
+        };
+        let key = format!("modules.{femur}.range_mm");
+        let sizes = sizes_in_range(
+            &self.file,
+            &spec.source,
+            std::slice::from_ref(&patient),
+            (femur, tibia),
+            (self.ranges[0], self.ranges[1]),
+        )
+        .map_err(|e| ProblemError {
+            key: Some(key),
+            ..e
+        })?;
+        if let Goal::Leg { patient, .. } = &mut problem.goal {
+            *patient = spec;
+        }
+        Ok(Family {
             name: self.name.clone(),
-            forward: self.forward,
-            omega_rad_s: self.omega_rad_s,
-            dimensions: self.parameters.map(Dimension::Fixed),
-            femur_range_mm: self.femur_range_mm,
-            tibia_range_mm: self.tibia_range_mm,
-            mode_b: ModeChoice::Fixed(self.mode_b),
-            mode_g: ModeChoice::Fixed(self.mode_g),
-            patient,
-            constraints: self.constraints,
-            budget: Budget {
-                evaluations: 0,
-                seconds: None,
-                seed,
-                keep: 1,
-            },
-            seed_designs: None,
+            problem,
+            problem_file: self.file.clone(),
+            file: self.file.clone(),
+            patients: vec![patient],
+            sizes,
+            aggregate: Aggregate::Worst,
+            threshold_mm: self.threshold_mm(),
+            weights: vec![1.0],
+            adjustments: self.adjustments.clone(),
+        })
+    }
+
+    /// A patient of these sizes on the family's gait and thigh reference.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_device;
+    /// # let file = std::path::Path::new("results/family-stephenson-1700-1800/device.toml");
+    /// let d = parse_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// let p = d.patient_spec(Some(1750.0), None, None);
+    /// assert!((p.patient().unwrap().thigh_mm - 428.75).abs() < 1e-9);
+    /// ```
+    pub fn patient_spec(
+        &self,
+        height_mm: Option<f64>,
+        thigh_mm: Option<f64>,
+        shank_mm: Option<f64>,
+    ) -> PatientSpec {
+        PatientSpec {
+            source: self.file.clone(),
+            height_mm,
+            thigh_mm,
+            shank_mm,
+            gait: self.gait.clone(),
+            reference: self.reference,
         }
     }
 }
 
-/// Tells a device.toml from before `fit` (which lacks the keys that make it self-contained).
-const OLDER: &str = " (a device.toml written before `exosynth fit` existed: run its family again)";
+/// device.toml read with the positions of its keys, so that a refusal names the line.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDevice {
+    name: toml::Spanned<String>,
+    topology: toml::Spanned<String>,
+    topology_name: toml::Spanned<String>,
+    #[allow(dead_code)]
+    patients: usize,
+    forward: toml::Spanned<String>,
+    omega_rad_s: toml::Spanned<f64>,
+    direction: toml::Spanned<i64>,
+    thigh_reference: toml::Spanned<String>,
+    gait: Option<toml::Spanned<String>>,
+    path_rms_threshold_mm: Option<toml::Spanned<f64>>,
+    modes: BTreeMap<String, toml::Spanned<i64>>,
+    dimensions: BTreeMap<String, toml::Spanned<f64>>,
+    modules: BTreeMap<String, toml::Spanned<ModuleRange>>,
+    #[serde(default)]
+    adjustments: BTreeMap<String, toml::Spanned<AdjustmentRecord>>,
+    constraints: RawConstraints,
+    dynamics: Option<toml::Spanned<DynamicsSpec>>,
+}
 
-/// Parses and checks device.toml: every shared dimension present and finite, modes and
-/// direction +1 or -1, the modules' ranges ordered, each slot consistent with its centre.
+/// Parses and checks device.toml and the topology it names: every shared dimension of the
+/// topology present and finite (a length >= 0), no other; each mode and the direction +1 or
+/// -1; the modules the topology's femur and tibia, their ranges ordered; each adjustment one
+/// of the topology's, its travel > 0 and its slot's ends its centre +- half the travel; the
+/// constraints as a problem file's. Errors name the file, the key and the line.
 ///
 /// ```
-/// use exosynth::problem::device::parse_device;
-/// let file = std::path::Path::new("results/family-1500-1900-adjustable/device.toml");
+/// use exosynth::problem::parse_device;
+/// let file = std::path::Path::new("results/family-stephenson-1700-1800/device.toml");
 /// let text = std::fs::read_to_string(file).unwrap();
 /// let d = parse_device(file, &text).unwrap();
-/// assert_eq!(d.adjustments.len(), 3);
-/// let bad = text.replace("mode_B = 1", "mode_B = 2");
-/// assert!(parse_device(file, &bad).unwrap_err().to_string().contains("mode_B"));
+/// assert_eq!((d.topology.name.as_str(), d.direction), ("stephenson-leg", -1));
+/// let bad = text.replace("mode_B = -1", "mode_B = 2");
+/// let e = parse_device(file, &bad).unwrap_err();
+/// assert_eq!(e.key.as_deref(), Some("modes.mode_B"));
 /// ```
 pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
-    if super::names_topology(text) {
-        return Err(ProblemError::new(
-            file,
-            None,
-            Some("topology"),
-            "this is a topology family's device, which has no frames: give `exosynth fit` its device.toml or its folder",
+    let translated = one_form(text);
+    let text = translated.as_deref().unwrap_or(text);
+    let raw: RawDevice = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    let cx = Ctx { file, text };
+    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
+    let refuse = |span: std::ops::Range<usize>, key: &str, reason: String| {
+        ProblemError::new(file, at(span), Some(key), reason)
+    };
+    let (topology, topology_text, source) =
+        super::topology_file::named_topology(&cx, Some(&raw.topology))?;
+    if topology.name != *raw.topology_name.get_ref() {
+        return Err(refuse(
+            raw.topology_name.span(),
+            "topology_name",
+            format!(
+                "{:?}, but {} is {:?}",
+                raw.topology_name.get_ref(),
+                source.display(),
+                topology.name
+            ),
         ));
     }
-    let raw: RawDevice = toml::from_str(text).map_err(|e| {
-        let mut err = toml_error(file, text, &e);
-        if e.message().starts_with("missing field") {
-            err.reason.push_str(OLDER);
-        }
-        err
-    })?;
-    let ctx = Ctx { file, text };
-    let at = |s: &std::ops::Range<usize>| Some(line_of(text, s.start));
-    let refuse = |key: &str, reason: String| ProblemError::new(file, None, Some(key), reason);
-    let forward = ctx.forward(&Some(raw.forward.clone()))?;
-    let omega_rad_s = ctx.omega(&Some(raw.omega_rad_s.clone()))?;
+    let Some(roles) = topology.roles else {
+        return Err(refuse(
+            raw.topology.span(),
+            "topology",
+            format!("{} has no [roles]: a device is a leg", source.display()),
+        ));
+    };
+    let module_names = [roles.femur, roles.tibia].map(|i| topology.dimensions[i].0.clone());
+    let forward = cx.forward(&Some(raw.forward.clone()))?;
+    let omega_rad_s = cx.omega(&Some(raw.omega_rad_s.clone()))?;
     let direction = match *raw.direction.get_ref() {
-        1 => 1,
-        -1 => -1,
+        d @ (1 | -1) => d as i8,
         d => {
-            return Err(ProblemError::new(
-                file,
-                at(&raw.direction.span()),
-                Some("direction"),
+            return Err(refuse(
+                raw.direction.span(),
+                "direction",
                 format!("the crank's direction is +1 or -1, got {d}"),
             ));
         }
     };
     let reference = ThighReference::parse(raw.thigh_reference.get_ref()).ok_or_else(|| {
-        ctx.err(
+        refuse(
             raw.thigh_reference.span(),
             "thigh_reference",
             format!(
@@ -300,201 +456,230 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
             ),
         )
     })?;
-    let threshold_mm = match &raw.path_rms_threshold_mm {
-        None => None,
-        Some(t) if t.get_ref().is_finite() && *t.get_ref() > 0.0 => Some(*t.get_ref()),
-        Some(t) => {
-            return Err(ctx.err(
-                t.span(),
-                "path_rms_threshold_mm",
-                "must be a finite number > 0".into(),
-            ));
+    if let Some(t) = &raw.path_rms_threshold_mm
+        && !(t.get_ref().is_finite() && *t.get_ref() > 0.0)
+    {
+        return Err(refuse(
+            t.span(),
+            "path_rms_threshold_mm",
+            "must be a finite number > 0".into(),
+        ));
+    }
+    let modes = cx.built_modes(&topology.modes, &raw.modes)?;
+    let mut values = vec![0.0; topology.dimensions.len()];
+    for (slot, (name, kind)) in values.iter_mut().zip(&topology.dimensions) {
+        if module_names.contains(name) {
+            continue;
         }
-    };
-    let mode = |key: &str, v: &Spanned<toml::Value>| match ctx.mode(key, &Some(v.clone()))? {
-        ModeChoice::Fixed(m) => Ok(m),
-        ModeChoice::Search => Err(ctx.err(
-            v.span(),
-            key,
-            "a built device has one assembly mode: +1 or -1".into(),
-        )),
-    };
-    let (mode_b, mode_g) = (mode("mode_B", &raw.mode_B)?, mode("mode_G", &raw.mode_G)?);
-    let mut parameters = [0.0; 11];
-    for (slot, name) in parameters.iter_mut().zip(PARAMETERS) {
+        let key = format!("dimensions.{name}");
         let v = raw.dimensions.get(name).ok_or_else(|| {
-            refuse(
-                &format!("dimensions.{name}"),
-                format!(
-                    "missing: a device gives every shared dimension ({})",
-                    PARAMETERS.join(", ")
-                ),
+            ProblemError::new(
+                file,
+                None,
+                Some(&key),
+                "missing: a device gives every dimension its patients share",
             )
         })?;
-        // a length is >= 0 (CE may be zero), a position or an offset any finite number
-        let length = super::synthesis::is_length(name);
-        if !v.get_ref().is_finite() || (length && *v.get_ref() < 0.0) {
+        let x = *v.get_ref();
+        let length = matches!(kind, DimensionKind::Length);
+        if !x.is_finite() || (length && x < 0.0) {
             let what = if length {
                 "a finite number >= 0 mm"
             } else {
                 "a finite number"
             };
-            return Err(ctx.err(
-                v.span(),
-                &format!("dimensions.{name}"),
-                format!("must be {what}"),
+            return Err(refuse(v.span(), &key, format!("must be {what}")));
+        }
+        *slot = x;
+    }
+    if let Some((k, v)) = raw.dimensions.iter().find(|(k, _)| {
+        module_names.contains(k) || !topology.dimensions.iter().any(|(n, _)| n == *k)
+    }) {
+        let why = if module_names.contains(k) {
+            "a module is set per patient: give its range in [modules]".to_string()
+        } else {
+            format!(
+                "no such dimension; {}'s are {}",
+                topology.name,
+                topology.dimension_names().join(", ")
+            )
+        };
+        return Err(refuse(v.span(), &format!("dimensions.{k}"), why));
+    }
+    let mut ranges = [(0.0, 0.0); 2];
+    for (range, name) in ranges.iter_mut().zip(&module_names) {
+        let key = format!("modules.{name}.range_mm");
+        let m = raw.modules.get(name).ok_or_else(|| {
+            ProblemError::new(
+                file,
+                None,
+                Some(&key),
+                format!("missing: {name} is a module of {}", topology.name),
+            )
+        })?;
+        let [lo, hi] = m.get_ref().range_mm;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi) {
+            return Err(refuse(
+                m.span(),
+                &key,
+                format!("a module's range is 0 < lo <= hi mm, got [{lo}, {hi}]"),
             ));
         }
-        *slot = *v.get_ref();
+        *range = (lo, hi);
     }
-    if let Some((k, v)) = raw
-        .dimensions
-        .iter()
-        .find(|(k, _)| !PARAMETERS.contains(&k.as_str()))
-    {
-        return Err(ctx.err(
+    if let Some((k, v)) = raw.modules.iter().find(|(k, _)| !module_names.contains(k)) {
+        return Err(refuse(
             v.span(),
-            &format!("dimensions.{k}"),
-            format!("not a shared dimension of the paper's leg (those are {}; the modules AF and FM are set per patient)", PARAMETERS.join(", ")),
+            &format!("modules.{k}"),
+            format!(
+                "not a module of {}: its modules are {} and {}",
+                topology.name, module_names[0], module_names[1]
+            ),
         ));
     }
-    let constraints = ctx.constraints(Some(&raw.constraints))?;
-    let a = &raw.adjustment;
-    let range = |key: &str, r: &ModuleRange| {
-        let [lo, hi] = r.range_mm;
-        if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi {
-            Ok((lo, hi))
-        } else {
-            Err(refuse(
-                key,
-                format!("a module's range is 0 < lo <= hi mm, got [{lo}, {hi}]"),
-            ))
-        }
-    };
-    let femur_range_mm = range("adjustment.AF.range_mm", &a.AF)?;
-    let tibia_range_mm = range("adjustment.FM.range_mm", &a.FM)?;
-    let index = |n: &str| PARAMETERS.iter().position(|p| *p == n).unwrap_or(0);
-    let travel = |key: &str, t: f64| {
-        if t.is_finite() && t > 0.0 {
-            Ok(t)
-        } else {
-            Err(refuse(
-                key,
-                format!("a travel is a finite number > 0 mm, got {t}"),
-            ))
-        }
-    };
+    let fixed: Vec<Dimension> = values.iter().map(|v| Dimension::Fixed(*v)).collect();
+    let mut adjustments = Vec::new();
     // A slot's ends must be its centre (the shared dimension) +- half its travel: an edit of
     // one without the other would set patients against a slot that is not there.
     let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
-    let mut adjustments = Vec::new();
-    for (name, module, slot) in [("AB", "femur", &a.AB), ("FG", "tibia", &a.FG)] {
-        let Some(s) = slot else { continue };
-        let t = travel(&format!("adjustment.{name}.travel_mm"), s.travel_mm)?;
-        let c = parameters[index(name)];
-        if s.module != module {
-            return Err(refuse(
-                &format!("adjustment.{name}.module"),
-                format!("{name} slides on the {module} module, got {:?}", s.module),
-            ));
+    for (name, r) in &raw.adjustments {
+        let key = format!("adjustments.{name}");
+        let rec = r.get_ref();
+        let adj = Adjustment::of(
+            &topology,
+            name,
+            Some(rec.kind.as_str()),
+            rec.travel_mm,
+            rec.slot_deg,
+        )
+        .map_err(|reason| refuse(r.span(), &key, reason))?;
+        adj.check(&fixed)
+            .map_err(|reason| refuse(r.span(), &format!("{key}.travel_mm"), reason))?;
+        let (lo, hi) = adj.setting_range();
+        match adj.kind {
+            AdjustmentKind::Slot { .. } => {
+                let c = [values[adj.moves[0].0], values[adj.moves[1].0]];
+                let end = |o: f64| [c[0] + o * adj.moves[0].1, c[1] + o * adj.moves[1].1];
+                let same = |p: Option<[f64; 2]>, q: [f64; 2]| {
+                    p.is_some_and(|p| near(p[0], q[0]) && near(p[1], q[1]))
+                };
+                if !(same(rec.from, end(lo)) && same(rec.to, end(hi))) {
+                    return Err(refuse(
+                        r.span(),
+                        &key,
+                        format!(
+                            "the slot's ends must be {name} = ({}, {}) +- half the travel {} mm along its slot_deg, got from {:?} to {:?}",
+                            c[0], c[1], adj.travel_mm, rec.from, rec.to
+                        ),
+                    ));
+                }
+            }
+            _ => {
+                let c = values[adj.moves[0].0];
+                if !rec
+                    .slot_mm
+                    .is_some_and(|s| near(s[0], c + lo) && near(s[1], c + hi))
+                {
+                    return Err(refuse(
+                        r.span(),
+                        &format!("{key}.slot_mm"),
+                        format!(
+                            "the slot's ends must be dimensions.{name} = {c} mm +- half the travel {} mm, got {:?}",
+                            adj.travel_mm, rec.slot_mm
+                        ),
+                    ));
+                }
+            }
         }
-        if !(near(s.slot_mm[0], c - 0.5 * t) && near(s.slot_mm[1], c + 0.5 * t)) {
-            return Err(refuse(
-                &format!("adjustment.{name}.slot_mm"),
-                format!(
-                    "the slot's ends must be dimensions.{name} = {c} mm +- half the travel {t} mm, got {:?}",
-                    s.slot_mm
-                ),
-            ));
-        }
-        let adj = Adjustment::Length {
-            parameter: if name == "AB" { "AB" } else { "FG" },
-            travel_mm: t,
-        };
-        adj.check(&parameters.map(Dimension::Fixed))
-            .map_err(|r| refuse(&format!("adjustment.{name}.travel_mm"), r))?;
         adjustments.push(adj);
     }
-    if let Some(s) = &a.D {
-        let t = travel("adjustment.D.travel_mm", s.travel_mm)?;
-        if !s.slot_deg.is_finite() {
-            return Err(refuse(
-                "adjustment.D.slot_deg",
-                "must be a finite number".into(),
+    adjustments.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
+    let constraints = cx.constraints(Some(&raw.constraints))?;
+    let limits = cx.limits(Some(&raw.constraints))?;
+    let dynamics = match &raw.dynamics {
+        Some(d) => {
+            let s = d.get_ref();
+            let numbers = [
+                s.mass_kg,
+                s.link_kg_per_m,
+                s.gravity_m_s2,
+                s.stance_load_share,
+                s.reducer_efficiency,
+                s.contact_tol_mm,
+            ];
+            if numbers.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                return Err(refuse(
+                    d.span(),
+                    "dynamics",
+                    "every number must be finite and >= 0".into(),
+                ));
+            }
+            *s
+        }
+        None if !limits.is_empty() => {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("dynamics"),
+                "missing: force limits need the mass model they were computed with",
             ));
         }
-        let (sn, cs) = s.slot_deg.to_radians().sin_cos();
-        let (x, y) = (parameters[index("D.x")], parameters[index("D.y")]);
-        let end = |o: f64| [x + o * cs, y + o * sn];
-        let (from, to) = (end(-0.5 * t), end(0.5 * t));
-        let same = |p: [f64; 2], q: [f64; 2]| near(p[0], q[0]) && near(p[1], q[1]);
-        if !(same(s.from, from) && same(s.to, to)) {
-            return Err(refuse(
-                "adjustment.D",
-                format!(
-                    "the slot's ends must be D = ({x}, {y}) +- half the travel {t} mm along {} deg, got from {:?} to {:?}",
-                    s.slot_deg, s.from, s.to
-                ),
-            ));
-        }
-        adjustments.push(Adjustment::Slot {
-            slot_deg: s.slot_deg,
-            travel_mm: t,
-        });
-    }
-    let record = DeviceRecord {
-        name: raw.name.get_ref().clone(),
-        patients: raw.patients,
-        forward: forward.as_str().to_string(),
-        omega_rad_s,
-        direction,
-        thigh_reference: raw.thigh_reference.get_ref().clone(),
-        path_rms_threshold_mm: threshold_mm,
-        mode_B: mode_b.as_int(),
-        mode_G: mode_g.as_int(),
-        dimensions: raw
-            .dimensions
-            .iter()
-            .map(|(k, v)| (k.clone(), *v.get_ref()))
-            .collect(),
-        constraints,
-        adjustment: raw.adjustment.clone(),
+        None => DynamicsSpec::default(),
     };
+    let folder = file.parent().unwrap_or(Path::new(""));
+    let gait = match &raw.gait {
+        Some(g) => super::GaitSource::File(folder.join(g.get_ref())),
+        None => super::GaitSource::Normative,
+    };
+    let record: DeviceRecord = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let name = super::folder_name(file, text, Some(raw.name), "device")?;
+    let topology = Arc::new(topology);
+    let goal = Goal::Leg {
+        patient: PatientSpec {
+            source: file.to_path_buf(),
+            height_mm: None,
+            thigh_mm: None,
+            shank_mm: None,
+            gait: gait.clone(),
+            reference,
+        },
+        femur_range_mm: ranges[0],
+        tibia_range_mm: ranges[1],
+        constraints,
+    };
+    let problem = Problem {
+        name: name.clone(),
+        topology: topology.clone(),
+        topology_text: topology_text.clone(),
+        forward,
+        omega_rad_s,
+        dimensions: fixed,
+        modes: modes.iter().map(|m| ModeChoice::Fixed(*m)).collect(),
+        goal,
+        budget: Budget {
+            evaluations: 0,
+            seconds: None,
+            seed: 1,
+            keep: 1,
+        },
+        dynamics,
+        limits,
+        seed_designs: None,
+    };
     Ok(Device {
         name,
         file: file.to_path_buf(),
         record,
-        forward,
-        omega_rad_s,
+        topology,
+        topology_text,
+        values,
+        modes,
         direction,
-        reference,
-        threshold_mm,
-        mode_b,
-        mode_g,
-        parameters,
-        constraints,
-        femur_range_mm,
-        tibia_range_mm,
+        ranges,
         adjustments,
-    })
-}
-
-/// Reads device.toml as a plain record (what `verify` compares designs against).
-///
-/// ```
-/// let e = exosynth::problem::device::read_device(std::path::Path::new("/no/device.toml")).unwrap_err();
-/// assert_eq!(e.exit_code(), 1);
-/// ```
-pub fn read_device(path: &Path) -> Result<DeviceRecord, Error> {
-    let bytes = crate::store::read(path)?;
-    let text = String::from_utf8_lossy(&bytes);
-    toml::from_str(&text).map_err(|e| {
-        let mut err = toml_error(path, &text, &e);
-        if e.message().starts_with("missing field") {
-            err.reason.push_str(OLDER);
-        }
-        err.into()
+        gait,
+        reference,
+        problem,
     })
 }
 
@@ -511,7 +696,7 @@ pub struct DeviceFrame {
 /// `--frames` folder, whose frames.csv lists a folder per frame with its device.toml.
 ///
 /// ```
-/// use exosynth::problem::device::read_devices;
+/// use exosynth::problem::read_devices;
 /// let frames = read_devices(std::path::Path::new("results/family-1500-1900-frames")).unwrap();
 /// assert_eq!(frames.len(), 3);
 /// assert_eq!(frames[0].label.as_deref(), Some("S"));

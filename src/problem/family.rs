@@ -1,10 +1,10 @@
-//! One frame for many patients: the dimensions of the problem are shared by the whole device;
-//! for each patient the femur and tibia modules are set by rule to the patient's thigh and
-//! shank, and any adjustments the file declares (AB or FG sliding on their module, the crank
-//! pivot D on a slotted bracket) are set by an inner optimisation within their travel. The
-//! search's objective is the worst, the mean or a percentile of the patients' path RMS (mean
-//! and percentile weighted over the patients as the file says), under every patient's
-//! constraints.
+//! One frame for many patients, on any leg topology: every dimension the problem searches or
+//! fixes is shared by the whole device; for each patient the femur and tibia modules are set
+//! by rule to the patient's thigh and shank, and any adjustments the file declares (by the
+//! topology's dimension names: a pivot sliding on its link, a telescoping link, a point on a
+//! slot) are set by an inner optimisation within their travel. The search's objective is the
+//! worst, the mean or a percentile of the patients' path RMS (mean and percentile weighted over
+//! the patients as the file says), under every patient's constraints.
 //!
 //! ```toml
 //! name = "family-1500-1900"
@@ -19,18 +19,15 @@
 //! [weighting]                      # optional; without it every patient counts the same
 //! normal = { mean_mm = 1700.0, sd_mm = 100.0 }   # or weights = [...], one per patient
 //!
-//! [adjustments]                    # optional; each slot's centre is a shared dimension,
-//!                                  # within the problem's bounds
-//! AB = { travel_mm = 40.0 }        # B slides on the femur module, centre +- 20 mm
-//! FG = { travel_mm = 40.0 }        # G slides on the tibia module
-//! D = { slot_deg = 90.0, travel_mm = 40.0 }   # the crank pivot on a slotted bracket
+//! [adjustments]                    # optional; each centre is a shared dimension, within the
+//!                                  # problem's bounds
+//! AB = { travel_mm = 40.0 }        # a length: B slides on its link (kind = "slide")
+//! CG = { kind = "telescope", travel_mm = 20.0 }   # a link that telescopes
+//! D = { slot_deg = 90.0, travel_mm = 40.0 }       # a point on a slotted bracket
 //! ```
 
 use super::cohort::{RawPatients, SweepPatient, patients_of};
-use super::{
-    Adjustment, ProblemError, SynthesisProblem, line_of, parse_synthesis_problem, read_text,
-    toml_error,
-};
+use super::{Adjustment, Problem, ProblemError, line_of, parse_problem, read_text, toml_error};
 use crate::gait::Patient;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -41,8 +38,9 @@ use toml::Spanned;
 pub struct Family {
     /// Name; results go to results/<name>/.
     pub name: String,
-    /// The synthesis problem it shares (its own patient is not used).
-    pub problem: SynthesisProblem,
+    /// The problem it shares (its own patient is not used; its gait and thigh reference are,
+    /// for a patient without a gait of its own).
+    pub problem: Problem,
     /// The problem file.
     pub problem_file: PathBuf,
     /// The family file itself.
@@ -57,8 +55,8 @@ pub struct Family {
     pub threshold_mm: Option<f64>,
     /// Each patient's weight in a mean, a percentile and the share served (> 0).
     pub weights: Vec<f64>,
-    /// The per-patient adjustments besides the modules, in the order AB, FG, D; the problem's
-    /// bounds hold each slot's centre.
+    /// The per-patient adjustments besides the modules, in the topology's dimension order; the
+    /// problem's bounds hold each one's centre.
     pub adjustments: Vec<Adjustment>,
 }
 
@@ -93,25 +91,13 @@ struct RawNormal {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(non_snake_case)]
-struct RawAdjustments {
-    AB: Option<Spanned<RawTravel>>,
-    FG: Option<Spanned<RawTravel>>,
-    D: Option<Spanned<RawSlot>>,
+struct RawAdjustment {
+    kind: Option<String>,
+    travel_mm: f64,
+    slot_deg: Option<f64>,
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTravel {
-    travel_mm: f64,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawSlot {
-    slot_deg: f64,
-    travel_mm: f64,
-}
+type RawAdjustments = std::collections::BTreeMap<String, Spanned<RawAdjustment>>;
 
 /// What every family file gives, whichever problem it shares: the problem file and its text,
 /// the patients, the objective over them and their weights.
@@ -126,19 +112,6 @@ pub(crate) struct FamilyHead {
     pub weights: Vec<f64>,
     /// The `[adjustments]` table, where the file has one.
     adjustments: Option<Spanned<RawAdjustments>>,
-}
-
-impl FamilyHead {
-    /// Whether the file declares `[adjustments]`.
-    pub fn has_adjustments(&self) -> bool {
-        self.adjustments.is_some()
-    }
-
-    /// The line of `[adjustments]` in `text`, the family file's text.
-    pub fn adjustments_line(&self, text: &str) -> Option<usize> {
-        let a = self.adjustments.as_ref()?;
-        Some(line_of(text, a.span().start))
-    }
 }
 
 /// Reads a family file's own keys and the problem file's text (not yet parsed).
@@ -240,92 +213,83 @@ pub(crate) fn sizes_in_range(
     Ok(sizes)
 }
 
-/// Parses a family file of the paper's leg and everything it names; refuses a module range
-/// that cannot reach a patient's segment, naming the patient.
+/// Parses a family file and everything it names. Refuses a problem whose goal is target
+/// points, a module range that cannot reach a patient's segment (naming the patient), and an
+/// adjustment that names no adjustable dimension, has no travel, or would take a length to
+/// zero, naming `adjustments.<name>` and its line.
+///
+/// ```
+/// let file = std::path::Path::new("problems/family-1500-1900-adjustable.toml");
+/// let f = exosynth::problem::parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let names: Vec<&str> = f.adjustments.iter().map(|a| a.name.as_str()).collect();
+/// assert_eq!(names, ["AB", "FG", "D"]); // in the topology's order
+/// assert_eq!(f.problem.topology.name, "paper-second");
+/// ```
 pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
     let head = family_head(file, text)?;
-    let FamilyHead {
-        problem_file,
-        problem_text: ptext,
-        patients,
-        aggregate,
-        weights,
-        ..
-    } = &head;
     let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
-    let mut problem = parse_synthesis_problem(problem_file, ptext)?;
+    let mut problem = parse_problem(&head.problem_file, &head.problem_text)?;
     if let Some(e) = head.evaluations {
         problem.budget.evaluations = e;
     }
+    let Some((femur_range, tibia_range)) = problem.module_ranges() else {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("problem"),
+            format!(
+                "{} has target points, not a patient: a family needs a leg",
+                head.problem_file.display()
+            ),
+        ));
+    };
+    let names = problem
+        .topology
+        .roles
+        .map(|r| {
+            (
+                problem.topology.dimensions[r.femur].0.clone(),
+                problem.topology.dimensions[r.tibia].0.clone(),
+            )
+        })
+        .unwrap_or_default();
     let sizes = sizes_in_range(
-        problem_file,
+        &head.problem_file,
         file,
-        patients,
-        ("AF", "FM"),
-        (problem.femur_range_mm, problem.tibia_range_mm),
+        &head.patients,
+        (&names.0, &names.1),
+        (femur_range, tibia_range),
     )?;
     let mut adjustments = Vec::new();
-    if let Some(a) = head.adjustments.as_ref().map(|a| a.get_ref()) {
-        let declared = [
-            (
-                "AB",
-                a.AB.as_ref()
-                    .map(|t| (t.span(), None, t.get_ref().travel_mm)),
-            ),
-            (
-                "FG",
-                a.FG.as_ref()
-                    .map(|t| (t.span(), None, t.get_ref().travel_mm)),
-            ),
-            (
-                "D",
-                a.D.as_ref()
-                    .map(|d| (d.span(), Some(d.get_ref().slot_deg), d.get_ref().travel_mm)),
-            ),
-        ];
-        for (name, entry) in declared {
-            let Some((span, slot, travel)) = entry else {
-                continue;
-            };
-            let key = format!("adjustments.{name}");
-            let refuse =
-                |reason: String| ProblemError::new(file, at(span.clone()), Some(&key), reason);
-            if !(travel.is_finite() && travel > 0.0) {
-                return Err(refuse(format!(
-                    "travel_mm must be a number > 0, got {travel}"
-                )));
-            }
-            let adjustment = match (name, slot) {
-                ("D", Some(deg)) if deg.is_finite() => Adjustment::Slot {
-                    slot_deg: deg,
-                    travel_mm: travel,
-                },
-                ("D", _) => return Err(refuse("slot_deg must be a finite angle".into())),
-                ("AB", _) => Adjustment::Length {
-                    parameter: "AB",
-                    travel_mm: travel,
-                },
-                _ => Adjustment::Length {
-                    parameter: "FG",
-                    travel_mm: travel,
-                },
-            };
-            adjustment
-                .check(&problem.dimensions)
-                .map_err(|reason| refuse(format!("{reason} in {}", problem_file.display())))?;
-            adjustments.push(adjustment);
-        }
+    for (name, raw) in head.adjustments.iter().flat_map(|a| a.get_ref().iter()) {
+        let key = format!("adjustments.{name}");
+        let refuse = |reason: String| ProblemError::new(file, at(raw.span()), Some(&key), reason);
+        let r = raw.get_ref();
+        let adjustment = Adjustment::of(
+            &problem.topology,
+            name,
+            r.kind.as_deref(),
+            r.travel_mm,
+            r.slot_deg,
+        )
+        .map_err(refuse)?;
+        adjustment
+            .check(&problem.dimensions)
+            .map_err(|reason| refuse(format!("{reason} in {}", head.problem_file.display())))?;
+        adjustments.push(adjustment);
     }
+    // the layout's order: the topology's, whatever the file's
+    adjustments.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
     Ok(Family {
-        name: head.name.clone(),
+        name: head.name,
         problem,
-        problem_file: problem_file.clone(),
+        problem_file: head.problem_file,
         file: file.to_path_buf(),
-        patients: patients.clone(),
+        patients: head.patients,
         sizes,
-        aggregate: *aggregate,
+        aggregate: head.aggregate,
         threshold_mm: head.threshold_mm,
-        weights: weights.clone(),
+        weights: head.weights,
         adjustments,
     })
 }

@@ -5,38 +5,28 @@ mod adjustment;
 pub mod cohort;
 mod compare;
 mod compat;
-pub mod device;
+mod design;
+mod device;
 pub mod family;
-mod mechanism;
-mod mechanism_design;
-mod mechanism_device;
-pub mod mechanism_family;
-mod mechanism_seeds;
 mod patient;
 mod sections;
 mod seeds;
 mod synthesis;
 mod topology_file;
 
-pub use adjustment::{Adjustment, SLIDING};
+pub use adjustment::{Adjustment, AdjustmentKind};
 pub use cohort::SweepPatient;
 pub use compare::{Compare, parse_compare};
+pub use design::{Design, DesignGoal, parse_design};
+pub use device::{
+    AdjustmentRecord, Device, DeviceConstraints, DeviceFrame, DeviceRecord, ModuleRange,
+    parse_device, read_device_record, read_devices,
+};
 pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
-pub use mechanism::{
-    BUILT_IN_LEG, Goal, MechanismProblem, Timing, names_topology, parse_mechanism_problem,
-};
-pub use mechanism_design::{DesignGoal, MechanismDesign, parse_mechanism_design};
-pub use mechanism_device::{
-    DeviceConstraints, MechanismDevice, MechanismDeviceRecord, parse_mechanism_device,
-    read_mechanism_device,
-};
-pub use mechanism_family::{MechanismFamily, family_names_topology, parse_mechanism_family};
-pub use mechanism_seeds::{MechanismSeed, MechanismSeeds};
 pub use patient::{GaitSource, LAB_SAMPLES, PatientSpec, modules_hold};
-pub use seeds::{SeedDesign, SeedDesigns};
+pub use seeds::{Seed, Seeds};
 pub use synthesis::{
-    Budget, Dimension, ModeChoice, PARAMETERS, ScaledSeed, SynthesisProblem,
-    parse_synthesis_problem,
+    BUILT_IN_LEG, Budget, Dimension, Goal, ModeChoice, Problem, Timing, parse_problem,
 };
 pub use topology_file::{
     BUILT_IN_TOPOLOGIES, built_in_leg, built_in_topology, paper_leg, parse_topology,

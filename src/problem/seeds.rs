@@ -1,174 +1,172 @@
-//! Seed designs: known good legs that a synthesis problem's global search starts from, scaled
-//! to the patient.
+//! Seed designs of a topology file's leg: known good designs that a mechanism search starts
+//! from, scaled to the patient, as the paper's leg's seeds ([`super::SeedDesigns`]) are.
 //!
-//! The target scales with the patient: the normative ankle path of a patient whose thigh and
-//! shank are s times another's is that path scaled by s about the hip. So a leg designed for
-//! one patient, with its lengths and its crank pivot scaled by s, traces the scaled path with
-//! the same angles and the same timing: a strong first guess for the other patient. Each seed
-//! goes into the first population of its own restart (see
-//! [`crate::optimise::Schedule`]), which then ends no worse than the seed; the rest of the
-//! search is unchanged. The file is an input like the gait table: its sha256 is in every
-//! manifest, and a sweep's jobs all read the same file, so shards, resume and merge stay
-//! byte-identical.
+//! The file is CSV (lines starting with `#` are comments) whose columns are named by the
+//! topology: every dimension (the femur and tibia modules among them: they give the patient
+//! the seed was designed for), every mode, `direction` (+1 or -1) and `phase_offset_deg`. Other
+//! columns are ignored, and where a name repeats the first column counts, so a row of a
+//! mechanism search's `designs.csv` serves as it is.
 //!
-//! The file is CSV (lines starting with `#` are comments) with these columns, by name:
-//! `thigh_mm`, `shank_mm` (the patient the seed was designed for), `DE`, `AB`, `BE`, `CE`,
-//! `FG`, `CG`, `D.x`, `D.y`, `offset_B_deg`, `offset_C_deg`, `offset_G_deg`, `mode_B`,
-//! `mode_G`, `direction` (+1 or -1) and `phase_offset_deg`, the names `designs.csv` uses.
-//! Other columns are ignored, so a row of an optimiser's `designs.csv` with `AF` and `FM`
-//! renamed serves as it is.
+//! A seed scales to a patient whose thigh plus shank is s times the seed's femur plus tibia:
+//! lengths and points (the hip is the origin) by s, angles and ratios not at all.
 
 use super::ProblemError;
-use super::synthesis::{Dimension, PARAMETERS};
-use crate::linkage::AssemblyMode;
+use crate::linkage::{AssemblyMode, DimensionKind, Topology};
 use std::path::{Path, PathBuf};
 
-/// One seed design.
+/// One seed design of a topology.
 ///
 /// ```
-/// use exosynth::problem::SeedDesign;
-/// use exosynth::linkage::AssemblyMode::Plus;
-/// let s = SeedDesign { thigh_mm: 428.75, shank_mm: 430.5, parameters: [0.0; 11],
-///     mode_b: Plus, mode_g: Plus, direction: -1, phase_offset_deg: 40.0 };
-/// assert_eq!(s.direction, -1);
+/// use exosynth::problem::Seed;
+/// let s = Seed { values: vec![1.0], modes: vec![], direction: 1, phase_offset_deg: 0.0 };
+/// assert_eq!(s.direction, 1);
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct SeedDesign {
-    /// Thigh of the patient it was designed for, mm.
-    pub thigh_mm: f64,
-    /// Shank of that patient, mm.
-    pub shank_mm: f64,
-    /// Every one of [`PARAMETERS`], in that order.
-    pub parameters: [f64; 11],
-    /// Mode of the dyad that gives B.
-    pub mode_b: AssemblyMode,
-    /// Mode of the dyad that gives G.
-    pub mode_g: AssemblyMode,
+pub struct Seed {
+    /// Every dimension's value, in the topology's order (angles in degrees).
+    pub values: Vec<f64>,
+    /// Every mode, in the topology's order.
+    pub modes: Vec<AssemblyMode>,
     /// Crank direction against gait phase.
     pub direction: i8,
     /// Crank angle at gait phase 0, deg.
     pub phase_offset_deg: f64,
 }
 
-impl SeedDesign {
-    /// The seed for a patient of this thigh and shank: lengths and the crank pivot scaled by
-    /// the patient's leg over the seed's, each searched dimension clipped into its bounds and
-    /// each fixed one as the problem fixes it. Returns the searched dimensions in
-    /// [`PARAMETERS`] order.
+impl Seed {
+    /// Its values for a patient of this thigh and shank (the modules set to them), scaled as
+    /// the module notes say.
     ///
     /// ```
-    /// use exosynth::problem::{Dimension, SeedDesign};
-    /// use exosynth::linkage::AssemblyMode::Plus;
-    /// let mut p = [0.0; 11];
-    /// p[0] = 40.0; // DE
-    /// p[1] = 100.0; // AB
-    /// let s = SeedDesign { thigh_mm: 400.0, shank_mm: 400.0, parameters: p,
-    ///     mode_b: Plus, mode_g: Plus, direction: 1, phase_offset_deg: 0.0 };
-    /// let mut dims = [Dimension::Fixed(0.0); 11];
-    /// dims[0] = Dimension::Free { lo: 5.0, hi: 150.0 };
-    /// dims[1] = Dimension::Free { lo: 30.0, hi: 105.0 };
-    /// // a patient 10 % larger: DE 44, AB 110 clipped to 105
-    /// assert_eq!(s.scaled_to(440.0, 440.0, &dims), vec![44.0, 105.0]);
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// # let seeds = exosynth::problem::Seeds::from_path("problems/seeds/four-bar-leg.csv", &t).unwrap();
+    /// let s = &seeds.designs[0];
+    /// let r = t.roles.unwrap();
+    /// let (thigh, shank) = (2.0 * s.values[r.femur], 2.0 * s.values[r.tibia]);
+    /// let v = s.scaled_to(&t, thigh, shank);
+    /// assert_eq!((v[0], v[r.femur]), (2.0 * s.values[0], thigh)); // DE, a length, doubles
     /// ```
-    pub fn scaled_to(&self, thigh_mm: f64, shank_mm: f64, dims: &[Dimension; 11]) -> Vec<f64> {
-        let s = (thigh_mm + shank_mm) / (self.thigh_mm + self.shank_mm);
-        self.parameters
+    pub fn scaled_to(&self, topology: &Topology, thigh_mm: f64, shank_mm: f64) -> Vec<f64> {
+        let Some(roles) = &topology.roles else {
+            return self.values.clone();
+        };
+        let s = (thigh_mm + shank_mm) / (self.values[roles.femur] + self.values[roles.tibia]);
+        let mut out: Vec<f64> = self
+            .values
             .iter()
-            .zip(dims)
-            .enumerate()
-            .filter_map(|(i, (v, d))| match d {
-                Dimension::Free { lo, hi } => {
-                    let scaled = if i < LENGTHS { v * s } else { *v };
-                    Some(scaled.clamp(*lo, *hi))
-                }
-                Dimension::Fixed(_) => None,
+            .zip(&topology.dimensions)
+            .map(|(v, (_, kind))| match kind {
+                DimensionKind::AngleDeg | DimensionKind::Ratio => *v,
+                DimensionKind::Length
+                | DimensionKind::PointX
+                | DimensionKind::PointY
+                | DimensionKind::Coordinate => v * s,
             })
-            .collect()
+            .collect();
+        out[roles.femur] = thigh_mm;
+        out[roles.tibia] = shank_mm;
+        out
     }
 }
 
-/// The first this many of [`PARAMETERS`] are lengths (DE .. CG, D.x, D.y): they scale with
-/// the patient; the angle offsets after them do not.
-const LENGTHS: usize = 8;
-
-/// A file of seed designs, with its sha256 for the manifests.
+/// A file of a topology's seed designs, with its sha256 for the manifests.
 ///
 /// ```
-/// let s = exosynth::problem::SeedDesigns::from_path("problems/seeds/leg-designs.csv").unwrap();
+/// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+/// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+/// let s = exosynth::problem::Seeds::from_path("problems/seeds/four-bar-leg.csv", &t).unwrap();
 /// assert!(!s.designs.is_empty() && s.sha256.len() == 64);
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct SeedDesigns {
+pub struct Seeds {
     /// The file.
     pub file: PathBuf,
     /// sha256 of its bytes, hex.
     pub sha256: String,
     /// Its designs, in file order.
-    pub designs: Vec<SeedDesign>,
+    pub designs: Vec<Seed>,
 }
 
-#[derive(serde::Deserialize)]
-#[allow(non_snake_case)]
-struct RawSeed {
-    thigh_mm: f64,
-    shank_mm: f64,
-    DE: f64,
-    AB: f64,
-    BE: f64,
-    CE: f64,
-    FG: f64,
-    CG: f64,
-    #[serde(rename = "D.x")]
-    D_x: f64,
-    #[serde(rename = "D.y")]
-    D_y: f64,
-    offset_B_deg: f64,
-    offset_C_deg: f64,
-    offset_G_deg: f64,
-    mode_B: i64,
-    mode_G: i64,
-    direction: i64,
-    phase_offset_deg: f64,
-}
-
-impl SeedDesigns {
-    /// Reads and checks a seed file: every column present, every number finite, lengths
-    /// positive (CE may be zero), modes and direction +1 or -1. Errors name the file, the
-    /// line and the column.
+impl Seeds {
+    /// Reads and checks a seed file of `topology`.
     ///
     /// ```
-    /// use exosynth::problem::SeedDesigns;
-    /// let e = SeedDesigns::parse("s.csv", "thigh_mm,shank_mm\n400,400\n").unwrap_err();
-    /// assert!(e.to_string().contains("s.csv"));
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let e = exosynth::problem::Seeds::from_path("no/such.csv", &t).unwrap_err();
+    /// assert!(e.to_string().contains("no/such.csv"));
     /// ```
-    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
+    pub fn from_path(path: impl AsRef<Path>, topology: &Topology) -> Result<Self, ProblemError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path)
-            .map_err(|e| ProblemError::new(path, None, None, format!("cannot read: {e}")))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| ProblemError::new(path, None, None, "not UTF-8 text"))?;
-        Self::parse(path, &text)
+        Self::parse(path, &super::read_text(path)?, topology)
     }
 
-    /// [`SeedDesigns::from_path`] on text already read.
+    /// [`Seeds::from_path`] on text already read: every column present, every number
+    /// finite, lengths not negative and the modules positive, modes and direction +1 or -1.
+    /// Errors name the file, the line and the column.
     ///
     /// ```
-    /// use exosynth::problem::SeedDesigns;
-    /// let text = std::fs::read_to_string("problems/seeds/leg-designs.csv").unwrap();
-    /// let bad = text.replacen(",1,1,", ",1,2,", 1);
-    /// let e = SeedDesigns::parse("s.csv", &bad).unwrap_err().to_string();
-    /// assert!(e.contains("s.csv:6") && e.contains("`mode_G`"), "{e}"); // file, line, column
+    /// # let text = std::fs::read_to_string("problems/topologies/four-bar-leg.toml").unwrap();
+    /// # let t = exosynth::problem::parse_topology("four-bar-leg.toml", &text).unwrap();
+    /// let csv = std::fs::read_to_string("problems/seeds/four-bar-leg.csv").unwrap();
+    /// let bad = csv.replace(",direction", ",dir");
+    /// let e = exosynth::problem::Seeds::parse("s.csv", &bad, &t).unwrap_err().to_string();
+    /// assert!(e.contains("s.csv") && e.contains("`direction`"), "{e}");
     /// ```
-    pub fn parse(path: impl AsRef<Path>, text: &str) -> Result<Self, ProblemError> {
+    pub fn parse(
+        path: impl AsRef<Path>,
+        text: &str,
+        topology: &Topology,
+    ) -> Result<Self, ProblemError> {
         let path = path.as_ref();
-        let mut reader = csv::ReaderBuilder::new()
-            .comment(Some(b'#'))
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| ProblemError::new(path, Some(1), None, format!("no header row: {e}")))?
-            .clone();
+        let Some(roles) = &topology.roles else {
+            return Err(ProblemError::new(
+                path,
+                None,
+                None,
+                format!("{} has no [roles]: seed designs are a leg's", topology.name),
+            ));
+        };
+        let (mut reader, _) = crate::gait::csv_with_headers(path, text, false)?;
+        // the names as written: a topology's names are case-sensitive
+        let headers = reader.headers().cloned().unwrap_or_default();
+        // the header is the first line that is not a comment
+        let header_line = text
+            .lines()
+            .position(|l| !l.trim_start().starts_with('#'))
+            .map_or(1, |i| i + 1);
+        let column = |name: &str| {
+            headers.iter().position(|h| h == name).ok_or_else(|| {
+                ProblemError::new(path, Some(header_line), Some(name), "no such column")
+            })
+        };
+        // A module's column may be named for the patient it holds (the paper leg's seed files
+        // of earlier versions give thigh_mm and shank_mm, not AF and FM).
+        let dims: Vec<usize> = topology
+            .dimensions
+            .iter()
+            .enumerate()
+            .map(|(i, (n, _))| {
+                let alias = match i {
+                    i if i == roles.femur => "thigh_mm",
+                    i if i == roles.tibia => "shank_mm",
+                    _ => "",
+                };
+                column(n).or_else(|e| {
+                    headers
+                        .iter()
+                        .position(|h| !alias.is_empty() && h == alias)
+                        .ok_or(e)
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let modes: Vec<usize> = topology
+            .modes
+            .iter()
+            .map(|n| column(n))
+            .collect::<Result<_, _>>()?;
+        let (direction, phase) = (column("direction")?, column("phase_offset_deg")?);
         let mut designs = Vec::new();
         for record in reader.records() {
             let record = record.map_err(|e| {
@@ -176,67 +174,58 @@ impl SeedDesigns {
                 ProblemError::new(path, line, None, format!("not a CSV row: {e}"))
             })?;
             let line = record.position().map(|p| p.line() as usize);
-            let r: RawSeed = record.deserialize(Some(&headers)).map_err(|e| {
-                ProblemError::new(path, line, None, format!("not a seed design row: {e}"))
-            })?;
-            let bad = |column: &str, why: &str| {
-                ProblemError::new(path, line, Some(column), why.to_string())
+            let bad = |name: &str, why: &str| ProblemError::new(path, line, Some(name), why);
+            let number = |i: usize, name: &str| -> Result<f64, ProblemError> {
+                let v: f64 = record
+                    .get(i)
+                    .unwrap_or("")
+                    .parse()
+                    .map_err(|_| bad(name, "not a number"))?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(bad(name, "must be a finite number"))
+                }
             };
-            let parameters = [
-                r.DE,
-                r.AB,
-                r.BE,
-                r.CE,
-                r.FG,
-                r.CG,
-                r.D_x,
-                r.D_y,
-                r.offset_B_deg,
-                r.offset_C_deg,
-                r.offset_G_deg,
-            ];
-            let numbers = PARAMETERS.iter().copied().zip(parameters).chain([
-                ("thigh_mm", r.thigh_mm),
-                ("shank_mm", r.shank_mm),
-                ("phase_offset_deg", r.phase_offset_deg),
-            ]);
-            for (name, v) in numbers {
-                if !v.is_finite() {
-                    return Err(bad(name, "must be a finite number"));
+            let sign = |i: usize, name: &str| -> Result<AssemblyMode, ProblemError> {
+                // designs.csv writes the direction as a number (1.0)
+                record
+                    .get(i)
+                    .and_then(|s| s.parse::<f64>().ok())
+                    .filter(|v| v.abs() == 1.0)
+                    .and_then(|v| AssemblyMode::from_sign(v as i64))
+                    .ok_or_else(|| bad(name, "must be +1 or -1"))
+            };
+            let mut values = Vec::with_capacity(dims.len());
+            for (&i, (name, kind)) in dims.iter().zip(&topology.dimensions) {
+                let v = number(i, name)?;
+                if *kind == DimensionKind::Length && v < 0.0 {
+                    return Err(bad(name, "a length cannot be negative"));
+                }
+                values.push(v);
+            }
+            for m in [roles.femur, roles.tibia] {
+                if values[m] <= 0.0 {
+                    let name = &topology.dimensions[m].0;
+                    return Err(bad(name, "a module (the seed's patient) must be positive"));
                 }
             }
-            for (name, v) in PARAMETERS.iter().zip(&parameters).take(6) {
-                let least_ok = if *name == "CE" { *v >= 0.0 } else { *v > 0.0 };
-                if !least_ok {
-                    return Err(bad(name, "a length must be positive (CE may be zero)"));
-                }
-            }
-            if r.thigh_mm <= 0.0 || r.shank_mm <= 0.0 {
-                return Err(bad(
-                    "thigh_mm",
-                    "the seed's patient needs a positive thigh and shank",
-                ));
-            }
-            let mode = |name: &str, v: i64| {
-                AssemblyMode::from_sign(v).ok_or_else(|| bad(name, "must be +1 or -1"))
-            };
-            let mode_b = mode("mode_B", r.mode_B)?;
-            let mode_g = mode("mode_G", r.mode_G)?;
-            let direction = mode("direction", r.direction)?.as_int();
-            designs.push(SeedDesign {
-                thigh_mm: r.thigh_mm,
-                shank_mm: r.shank_mm,
-                parameters,
-                mode_b,
-                mode_g,
-                direction,
-                phase_offset_deg: r.phase_offset_deg,
+            let modes = modes
+                .iter()
+                .zip(&topology.modes)
+                .map(|(&i, name)| sign(i, name))
+                .collect::<Result<_, _>>()?;
+            designs.push(Seed {
+                values,
+                modes,
+                direction: sign(direction, "direction")?.as_int(),
+                phase_offset_deg: number(phase, "phase_offset_deg")?,
             });
         }
         if designs.is_empty() {
             return Err(ProblemError::new(path, None, None, "holds no seed design"));
         }
-        Ok(SeedDesigns {
+        Ok(Seeds {
             file: path.to_path_buf(),
             sha256: crate::store::sha256_hex(text.as_bytes()),
             designs,

@@ -1,75 +1,47 @@
-//! Synthesis problem files: the leg's topology, which of its dimensions are searched and within
-//! what bounds, the femur and tibia modules, the patient, the constraints and the
-//! budget.
+//! Synthesis problems for any topology file: which of its dimensions are searched and within
+//! what bounds, and the goal, which is either a leg's (the patient's ankle path under the
+//! leg's constraints, as for the paper's leg) or a list of target points (the path-synthesis
+//! literature's benchmark, under the constraints the problem names).
 //!
 //! ```toml
-//! name = "leg-synthesis"
-//! forward = "+x"
-//! omega_rad_s = 3.0
+//! name = "four-bar-leg-synthesis"
+//! topology = "topologies/four-bar-leg.toml"   # from this file's folder
 //!
-//! [patient]
+//! [patient]                   # a leg goal: the patient's ankle path
 //! height_mm = 1750.0
 //!
-//! [free]                      # searched, with bounds [lo, hi]
+//! [free]                      # searched, with bounds [lo, hi] (angles in degrees)
 //! DE = [5.0, 150.0]
-//! "D.x" = [-300.0, 300.0]
-//! # ...
 //!
-//! [fixed]                     # every leg parameter that is not free
-//! offset_B_deg = 0.0
+//! [fixed]                     # every other dimension but the modules
+//! offset_M_deg = 0.0
 //!
-//! [modules]                   # adjustment ranges; AF = thigh, FM = shank of the patient
+//! [modules]                   # the topology's femur and tibia: set to the patient's sizes
 //! AF = [350.0, 550.0]
 //! FM = [350.0, 550.0]
 //!
-//! [modes]                     # "search", +1 or -1
-//! mode_B = "search"
-//! mode_G = "search"
-//!
-//! [constraints]
-//! rom_tolerance_deg = 2.0
-//! min_transmission_deg = 30.0
-//! min_assembly_margin_mm = 1.0
-//! knee_flexion_deg = [-5.0, 110.0]
-//! hip_flexion_deg = [-30.0, 90.0]
-//!
 //! [budget]
-//! evaluations = 2000000
-//! seed = 1
-//! keep = 10
+//! evaluations = 300000
 //! ```
+//!
+//! A point goal replaces `[patient]`, `[modules]` and `[constraints]` by `[target]`:
+//! `points` (a CSV of x, y and, for prescribed timing, crank_deg), `timing` ("prescribed" or
+//! "uniform" with `step_deg`, the first point's crank angle then searched) and the
+//! constraints it has (`grashof = [four lengths]`).
 
-use super::sections::{Ctx, RawBudget, RawConstraints, RawPatientSection};
-use super::{PatientSpec, ProblemError, SeedDesigns, line_of, toml_error};
+use super::sections::{Ctx, RawBudget, RawConstraints, RawDynamics, RawPatientSection};
+use super::{PatientSpec, ProblemError, Seeds, line_of, toml_error};
+use crate::dynamics::{DynamicsSpec, Limits};
 use crate::fit::Constraints;
 use crate::linkage::AssemblyMode;
-use crate::linkage::{human::Forward, leg::LegDesign};
+use crate::linkage::human::Forward;
+use crate::linkage::{DimensionKind, Topology};
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use toml::Spanned;
-
-/// The leg's dimensions a synthesis problem may search or fix, in vector order. AF and FM are
-/// not among them: they are the femur and tibia modules, set to the patient's thigh and shank.
-pub const PARAMETERS: [&str; 11] = [
-    "DE",
-    "AB",
-    "BE",
-    "CE",
-    "FG",
-    "CG",
-    "D.x",
-    "D.y",
-    "offset_B_deg",
-    "offset_C_deg",
-    "offset_G_deg",
-];
-
-/// Whether a parameter is a length (must stay positive; CE may be zero).
-pub(super) fn is_length(name: &str) -> bool {
-    matches!(name, "DE" | "AB" | "BE" | "CE" | "FG" | "CG")
-}
 
 /// A dimension: searched within bounds, or fixed.
 ///
@@ -150,87 +122,108 @@ impl Budget {
     }
 }
 
-/// A seed design made ready for one patient of a problem (see
-/// [`SynthesisProblem::seeds_for`]).
+/// When the mechanism must reach each target point.
 ///
 /// ```
-/// use exosynth::problem::ScaledSeed;
-/// use exosynth::linkage::AssemblyMode::Minus;
-/// let s = ScaledSeed { mode_b: Minus, mode_g: Minus, direction: 1, free: vec![1.0], phase_rad: 0.5 };
-/// assert_eq!(s.free.len(), 1);
+/// use exosynth::problem::Timing;
+/// let t = Timing::Uniform { step_rad: 20f64.to_radians() };
+/// assert!(matches!(t, Timing::Uniform { .. }));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct ScaledSeed {
-    /// Mode of the dyad that gives B.
-    pub mode_b: AssemblyMode,
-    /// Mode of the dyad that gives G.
-    pub mode_g: AssemblyMode,
-    /// Crank direction against gait phase.
-    pub direction: i8,
-    /// The searched dimensions, in [`PARAMETERS`] order, within their bounds.
-    pub free: Vec<f64>,
-    /// Crank angle at gait phase 0, rad in [0, 2 pi).
-    pub phase_rad: f64,
+pub enum Timing {
+    /// At these crank angles, rad (one per point).
+    Prescribed(Vec<f64>),
+    /// At equal crank steps from a searched start angle.
+    Uniform {
+        /// The step, rad.
+        step_rad: f64,
+    },
 }
 
-/// A validated synthesis problem.
+/// What a mechanism problem asks of its designs.
 ///
 /// ```
-/// use exosynth::problem::parse_synthesis_problem;
-/// let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-/// let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
-/// assert_eq!(p.free_count(), 8);
+/// # use exosynth::problem::{parse_problem, Goal, Timing};
+/// let path = "problems/fourbar-closed-18.toml";
+/// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let Goal::Points { points, timing, grashof, .. } = &p.goal else { panic!() };
+/// assert_eq!((points.len(), grashof.is_some()), (18, true));
+/// assert!(matches!(timing, Timing::Uniform { step_rad } if (step_rad.to_degrees() - 20.0).abs() < 1e-12));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct SynthesisProblem {
+pub enum Goal {
+    /// A leg's: the ankle traces the patient's path, under the leg's constraints.
+    Leg {
+        /// The patient.
+        patient: PatientSpec,
+        /// The femur module's adjustment range, mm.
+        femur_range_mm: (f64, f64),
+        /// The tibia module's adjustment range, mm.
+        tibia_range_mm: (f64, f64),
+        /// The constraints.
+        constraints: Constraints,
+    },
+    /// A plain mechanism's: the traced point passes through target points; the objective is
+    /// the sum of squared distances.
+    Points {
+        /// The points, in the topology's frame.
+        points: Vec<Point2<f64>>,
+        /// When each is reached.
+        timing: Timing,
+        /// Grashof's condition on these four lengths (indices into the dimensions), if the
+        /// problem asks for it: shortest + longest <= the sum of the other two.
+        grashof: Option<[usize; 4]>,
+        /// The points' file, as the problem names it.
+        file: PathBuf,
+    },
+}
+
+/// A validated synthesis problem of a topology file.
+///
+/// ```
+/// use exosynth::problem::{parse_problem, Goal};
+/// let path = "problems/four-bar-leg-synthesis.toml";
+/// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// assert_eq!(p.topology.name, "four-bar-leg");
+/// assert!(matches!(p.goal, Goal::Leg { .. }));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
     /// Name; results go to results/<name>/.
     pub name: String,
+    /// The topology.
+    pub topology: Arc<Topology>,
+    /// The topology file's text, copied into the results so that they are self-contained.
+    pub topology_text: String,
     /// Walking direction in the problem's frame.
     pub forward: Forward,
     /// Crank speed, rad/s.
     pub omega_rad_s: f64,
-    /// Each of [`PARAMETERS`], free or fixed.
-    pub dimensions: [Dimension; 11],
-    /// Femur module (AF) adjustment range, mm.
-    pub femur_range_mm: (f64, f64),
-    /// Tibia module (FM) adjustment range, mm.
-    pub tibia_range_mm: (f64, f64),
-    /// Mode of the dyad that gives B.
-    pub mode_b: ModeChoice,
-    /// Mode of the dyad that gives G.
-    pub mode_g: ModeChoice,
-    /// The patient.
-    pub patient: PatientSpec,
-    /// The constraints.
-    pub constraints: Constraints,
+    /// One per topology dimension: searched or fixed (angles in degrees). A leg's modules
+    /// are `Fixed(0)` here: the patient sets them.
+    pub dimensions: Vec<Dimension>,
+    /// One per topology mode.
+    pub modes: Vec<ModeChoice>,
+    /// What the designs must do.
+    pub goal: Goal,
     /// The budget.
     pub budget: Budget,
-    /// Known designs the global search starts from, scaled to the patient (`seed_designs`).
-    pub seed_designs: Option<SeedDesigns>,
+    /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
+    pub dynamics: DynamicsSpec,
+    /// Force and walking limits of `[constraints]` (a leg's only).
+    pub limits: Limits,
+    /// Known designs the search starts from, scaled to the patient (`seed_designs`, a leg's
+    /// only).
+    pub seed_designs: Option<Seeds>,
 }
 
-impl SynthesisProblem {
-    /// Number of searched dimensions.
+impl Problem {
+    /// Bounds of the searched dimensions, in dimension order (angles in degrees).
     ///
     /// ```
-    /// # use exosynth::problem::parse_synthesis_problem;
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
-    /// let p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
-    /// assert_eq!(p.free_count(), 10);
-    /// ```
-    pub fn free_count(&self) -> usize {
-        self.dimensions
-            .iter()
-            .filter(|d| matches!(d, Dimension::Free { .. }))
-            .count()
-    }
-
-    /// Bounds of the searched dimensions, in [`PARAMETERS`] order.
-    ///
-    /// ```
-    /// # use exosynth::problem::parse_synthesis_problem;
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
+    /// # use exosynth::problem::parse_problem;
+    /// # let path = "problems/four-bar-leg-synthesis.toml";
+    /// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
     /// assert_eq!(p.free_bounds()[0], (5.0, 150.0)); // DE
     /// ```
     pub fn free_bounds(&self) -> Vec<(f64, f64)> {
@@ -243,267 +236,222 @@ impl SynthesisProblem {
             .collect()
     }
 
-    /// Names of the searched dimensions.
+    /// A leg goal's patient, to change.
     ///
     /// ```
-    /// # use exosynth::problem::parse_synthesis_problem;
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
-    /// assert_eq!(p.free_names()[6], "D.x");
+    /// # use exosynth::problem::parse_problem;
+    /// # let path = "problems/leg-synthesis.toml";
+    /// let mut p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// p.patient_mut().unwrap().height_mm = Some(1600.0);
     /// ```
-    pub fn free_names(&self) -> Vec<&'static str> {
-        PARAMETERS
-            .iter()
-            .zip(&self.dimensions)
-            .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
-            .map(|(n, _)| *n)
-            .collect()
+    pub fn patient_mut(&mut self) -> Option<&mut PatientSpec> {
+        match &mut self.goal {
+            Goal::Leg { patient, .. } => Some(patient),
+            Goal::Points { .. } => None,
+        }
     }
 
-    /// The full parameter vector (all of [`PARAMETERS`]) with `free` in the searched slots.
+    /// A leg goal's patient.
     ///
     /// ```
-    /// # use exosynth::problem::parse_synthesis_problem;
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
-    /// let all = p.full_parameters(&[10.0, 100.0, 200.0, 50.0, 150.0, 250.0, 20.0, -200.0]);
-    /// assert_eq!(all[8], 0.0); // offset_B_deg is fixed at 0
+    /// # use exosynth::problem::parse_problem;
+    /// # let path = "problems/leg-synthesis.toml";
+    /// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// assert_eq!(p.patient_spec().unwrap().height_mm, Some(1750.0));
     /// ```
-    pub fn full_parameters(&self, free: &[f64]) -> [f64; 11] {
-        let mut out = [0.0; 11];
+    pub fn patient_spec(&self) -> Option<&PatientSpec> {
+        match &self.goal {
+            Goal::Leg { patient, .. } => Some(patient),
+            Goal::Points { .. } => None,
+        }
+    }
+
+    /// A leg goal's constraints, to change.
+    pub fn constraints_mut(&mut self) -> Option<&mut Constraints> {
+        match &mut self.goal {
+            Goal::Leg { constraints, .. } => Some(constraints),
+            Goal::Points { .. } => None,
+        }
+    }
+
+    /// A leg goal's constraints (the defaults for a point goal, which has none).
+    pub fn constraints(&self) -> Constraints {
+        match &self.goal {
+            Goal::Leg { constraints, .. } => *constraints,
+            Goal::Points { .. } => Constraints::default(),
+        }
+    }
+
+    /// A leg goal's femur and tibia modules' ranges, mm.
+    pub fn module_ranges(&self) -> Option<((f64, f64), (f64, f64))> {
+        match self.goal {
+            Goal::Leg {
+                femur_range_mm,
+                tibia_range_mm,
+                ..
+            } => Some((femur_range_mm, tibia_range_mm)),
+            Goal::Points { .. } => None,
+        }
+    }
+
+    /// A design's values from the searched ones (in [`Problem::free_bounds`] order)
+    /// and, for a leg, the patient's thigh and shank in the modules.
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_problem;
+    /// # let path = "problems/four-bar-leg-synthesis.toml";
+    /// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// let free: Vec<f64> = p.free_bounds().iter().map(|b| b.0).collect();
+    /// let mut values = vec![0.0; p.dimensions.len()];
+    /// p.write_values(&free, (430.0, 440.0), &mut values);
+    /// assert_eq!((values[0], values[1], values[3]), (5.0, 430.0, 440.0)); // DE, AF, FM
+    /// ```
+    pub fn write_values(&self, free: &[f64], modules_mm: (f64, f64), out: &mut [f64]) {
         let mut k = 0;
         for (slot, d) in out.iter_mut().zip(&self.dimensions) {
             *slot = match d {
-                Dimension::Fixed(v) => *v,
                 Dimension::Free { .. } => {
-                    let v = free.get(k).copied().unwrap_or(0.0);
                     k += 1;
-                    v
+                    free.get(k - 1).copied().unwrap_or(0.0)
                 }
+                Dimension::Fixed(v) => *v,
             };
         }
-        out
-    }
-
-    /// The problem's seed designs for a patient of this thigh and shank, each scaled and
-    /// clipped into the bounds (see [`crate::problem::SeedDesign::scaled_to`]), with its
-    /// modes, crank direction and phase offset (rad). Seeds in a mode the problem does not
-    /// search are left out.
-    ///
-    /// ```
-    /// # use exosynth::problem::parse_synthesis_problem;
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis-offsets.toml").unwrap();
-    /// let p = parse_synthesis_problem("problems/leg-synthesis-offsets.toml", &text).unwrap();
-    /// let seeds = p.seeds_for(400.0, 400.0);
-    /// assert!(!seeds.is_empty() && seeds.iter().all(|s| s.free.len() == p.free_count()));
-    /// ```
-    pub fn seeds_for(&self, thigh_mm: f64, shank_mm: f64) -> Vec<ScaledSeed> {
-        let Some(seeds) = &self.seed_designs else {
-            return Vec::new();
-        };
-        seeds
-            .designs
-            .iter()
-            .filter(|s| {
-                self.mode_b.candidates().contains(&s.mode_b)
-                    && self.mode_g.candidates().contains(&s.mode_g)
-            })
-            .map(|s| ScaledSeed {
-                mode_b: s.mode_b,
-                mode_g: s.mode_g,
-                direction: s.direction,
-                free: s.scaled_to(thigh_mm, shank_mm, &self.dimensions),
-                phase_rad: s
-                    .phase_offset_deg
-                    .to_radians()
-                    .rem_euclid(std::f64::consts::TAU),
-            })
-            .collect()
-    }
-
-    /// The leg design of a full parameter vector for a patient's thigh and shank.
-    ///
-    /// ```
-    /// # use exosynth::problem::parse_synthesis_problem;
-    /// # use exosynth::linkage::AssemblyMode::Minus;
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-    /// # let p = parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
-    /// let all = p.full_parameters(&[10.0, 100.0, 200.0, 50.0, 150.0, 250.0, 20.0, -200.0]);
-    /// let d = p.design(&all, 428.75, 430.5, Minus, Minus);
-    /// assert_eq!((d.af, d.fm, d.d.x), (428.75, 430.5, 20.0));
-    /// ```
-    pub fn design(
-        &self,
-        all: &[f64; 11],
-        thigh_mm: f64,
-        shank_mm: f64,
-        mode_b: AssemblyMode,
-        mode_g: AssemblyMode,
-    ) -> LegDesign {
-        LegDesign {
-            de: all[0],
-            ab: all[1],
-            af: thigh_mm,
-            be: all[2],
-            ce: all[3],
-            fg: all[4],
-            cg: all[5],
-            fm: shank_mm,
-            d: Point2::new(all[6], all[7]),
-            offset_b_deg: all[8],
-            offset_c_deg: all[9],
-            offset_g_deg: all[10],
-            mode_b,
-            mode_g,
-            forward: self.forward,
-            omega_rad_s: self.omega_rad_s,
+        if let Some(r) = &self.topology.roles {
+            out[r.femur] = modules_mm.0;
+            out[r.tibia] = modules_mm.1;
         }
     }
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawSynthesis {
+struct RawMechanism {
     name: Option<Spanned<String>>,
+    #[allow(dead_code)]
     description: Option<String>,
     topology: Option<Spanned<String>>,
+    seed_designs: Option<Spanned<String>>,
     forward: Option<Spanned<String>>,
     omega_rad_s: Option<Spanned<f64>>,
-    patient: RawPatientSection,
+    patient: Option<RawPatientSection>,
+    target: Option<Spanned<RawTarget>>,
+    #[serde(default)]
     free: BTreeMap<String, Spanned<Vec<f64>>>,
     #[serde(default)]
     fixed: BTreeMap<String, Spanned<f64>>,
-    modules: RawModules,
-    modes: Option<RawModes>,
-    /// Refused with a message: the objective is always the path RMS.
-    objective: Option<Spanned<toml::Value>>,
-    constraints: Option<RawConstraints>,
+    modules: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
+    #[serde(default)]
+    modes: BTreeMap<String, Spanned<toml::Value>>,
+    constraints: Option<Spanned<RawConstraints>>,
+    dynamics: Option<RawDynamics>,
     budget: RawBudget,
-    seed_designs: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(non_snake_case)]
-struct RawModules {
-    AF: Spanned<Vec<f64>>,
-    FM: Spanned<Vec<f64>>,
+struct RawTarget {
+    points: Spanned<String>,
+    timing: Spanned<String>,
+    step_deg: Option<Spanned<f64>>,
+    grashof: Option<Spanned<Vec<String>>>,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(non_snake_case)]
-struct RawModes {
-    mode_B: Option<Spanned<toml::Value>>,
-    mode_G: Option<Spanned<toml::Value>>,
-}
-
-/// The paper's coded leg searches kinematics only: force and walking limits (and the mass
-/// they need) belong to a topology problem, whose `paper-second` topology is the same leg.
-fn refuse_forces(
-    cx: Ctx,
-    constraints: Option<&RawConstraints>,
-    patient: &RawPatientSection,
-) -> Result<(), ProblemError> {
-    let limits = cx.limits(constraints)?;
-    let why = "force and walking limits are searched on a topology: name `topology = \"topologies/paper-second.toml\"` (the same leg; see problems/paper-second-synthesis.toml)";
-    if !limits.is_empty() {
-        let key = if limits.max_peak_torque_nm.is_some() {
-            "constraints.max_peak_torque_nm"
-        } else {
-            "constraints.max_hip_vertical_excursion_mm"
-        };
-        return Err(ProblemError::new(cx.file, None, Some(key), why));
-    }
-    if let Some(m) = patient.mass_kg() {
-        return Err(cx.err(m.span(), "patient.mass_kg", why.into()));
-    }
-    Ok(())
-}
-
-/// Parses and validates a synthesis problem; `file` names it in messages, and relative gait
-/// paths are found from its folder. The patient's sizes are checked here, and that the module
-/// ranges can hold them.
+/// The name of the paper's leg among the built-in topologies: what a file means that names no
+/// topology (problems/topologies/paper-second.toml, built into the binary).
 ///
 /// ```
-/// use exosynth::problem::parse_synthesis_problem;
-/// let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-/// let bad = text.replace("DE = [5.0, 150.0]", "DE = [150.0, 5.0]");
-/// let e = parse_synthesis_problem("p.toml", &bad).unwrap_err();
-/// assert!(e.to_string().contains("`free.DE`"));
+/// assert_eq!(exosynth::problem::BUILT_IN_LEG, "paper-second");
 /// ```
-pub fn parse_synthesis_problem(
-    file: impl AsRef<Path>,
+pub const BUILT_IN_LEG: &str = "paper-second";
+
+/// A leg file's `topology` key, where it has one: the built-in leg's name, nothing else.
+pub(super) fn check_built_in(
+    file: &Path,
     text: &str,
-) -> Result<SynthesisProblem, ProblemError> {
-    let file = file.as_ref();
-    let raw: RawSynthesis = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
-    super::mechanism::check_built_in(file, text, raw.topology.as_ref())?;
-    let _ = &raw.description;
-    // The optimiser minimises the path RMS under the constraints, always; a section that
-    // claimed to choose would be a promise the search does not keep.
-    if let Some(o) = &raw.objective {
-        return Err(ProblemError::new(
+    topology: Option<&Spanned<String>>,
+) -> Result<(), ProblemError> {
+    match topology {
+        Some(t) if t.get_ref() != BUILT_IN_LEG => Err(ProblemError::new(
             file,
-            Some(line_of(text, o.span().start)),
-            Some("objective"),
-            "is not a setting: the search always minimises path_rms_mm under [constraints]; remove the section",
-        ));
+            Some(super::line_of(text, t.span().start)),
+            Some("topology"),
+            format!(
+                "a file with the leg's own keys names the built-in leg, {BUILT_IN_LEG:?}; a topology file's design gives its file here and its values under [values]"
+            ),
+        )),
+        _ => Ok(()),
     }
-    let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
-    let err = |span: std::ops::Range<usize>, key: &str, reason: String| {
-        ProblemError::new(file, at(span), Some(key), reason)
-    };
+}
+
+/// Parses and validates a mechanism problem; `file` names it in messages, and the topology,
+/// the gait and the points are found from its folder.
+///
+/// ```
+/// use exosynth::problem::parse_problem;
+/// let path = "problems/four-bar-leg-synthesis.toml";
+/// let text = std::fs::read_to_string(path).unwrap();
+/// let bad = text.replace("DE = [5.0, 150.0]", "DQ = [5.0, 150.0]");
+/// let e = parse_problem(path, &bad).unwrap_err();
+/// assert!(e.to_string().contains("`free.DQ`"));
+/// ```
+pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, ProblemError> {
+    let file = file.as_ref();
+    let raw: RawMechanism = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let cx = Ctx { file, text };
-    let pair = |key: &str, v: &Spanned<Vec<f64>>| cx.pair(key, v);
-    // Dimensions: each free or fixed, never both, never neither.
-    for (name, v) in &raw.free {
-        if !PARAMETERS.contains(&name.as_str()) {
-            return Err(err(
-                v.span(),
-                &format!("free.{name}"),
-                format!(
-                    "no such parameter; the leg's parameters are {} (AF and FM are [modules])",
-                    PARAMETERS.join(", ")
-                ),
+    let (topology, topology_text, _) =
+        super::topology_file::named_topology(&cx, raw.topology.as_ref())?;
+    let names = topology.dimension_names().join(", ");
+    // The modules, for a leg: set by the patient, never free or fixed.
+    let module_names: Vec<&str> = topology
+        .roles
+        .iter()
+        .flat_map(|r| [r.femur, r.tibia])
+        .map(|d| topology.dimensions[d].0.as_str())
+        .collect();
+    for (name, span, section) in raw
+        .free
+        .iter()
+        .map(|(n, v)| (n, v.span(), "free"))
+        .chain(raw.fixed.iter().map(|(n, v)| (n, v.span(), "fixed")))
+    {
+        let key = format!("{section}.{name}");
+        if module_names.contains(&name.as_str()) {
+            return Err(cx.err(
+                span,
+                &key,
+                "is a module: the patient sets it (give its range in [modules])".into(),
+            ));
+        }
+        if !topology.dimensions.iter().any(|(n, _)| n == name) {
+            return Err(cx.err(
+                span,
+                &key,
+                format!("no such dimension; {}'s are {names}", topology.name),
             ));
         }
     }
-    for (name, v) in &raw.fixed {
-        if !PARAMETERS.contains(&name.as_str()) {
-            return Err(err(
-                v.span(),
-                &format!("fixed.{name}"),
-                format!(
-                    "no such parameter; the leg's parameters are {}",
-                    PARAMETERS.join(", ")
-                ),
-            ));
-        }
-    }
-    let mut dimensions = [Dimension::Fixed(0.0); 11];
-    for (slot, name) in dimensions.iter_mut().zip(PARAMETERS) {
-        *slot = match (raw.free.get(name), raw.fixed.get(name)) {
+    let mut dimensions = Vec::with_capacity(topology.dimensions.len());
+    for (name, kind) in &topology.dimensions {
+        let length = matches!(kind, DimensionKind::Length);
+        let d = match (raw.free.get(name), raw.fixed.get(name)) {
+            _ if module_names.contains(&name.as_str()) => Dimension::Fixed(0.0),
             (Some(b), None) => {
                 let key = format!("free.{name}");
-                let (lo, hi) = pair(&key, b)?;
-                if is_length(name) && (lo < 0.0 || (lo == 0.0 && name != "CE") || hi <= 0.0) {
-                    return Err(err(
+                let (lo, hi) = cx.pair(&key, b)?;
+                if length && lo < 0.0 {
+                    return Err(cx.err(
                         b.span(),
                         &key,
-                        format!(
-                            "a length's bounds must be > 0 (CE may start at 0), got [{lo}, {hi}]"
-                        ),
+                        format!("a length's bounds must be >= 0, got [{lo}, {hi}]"),
                     ));
                 }
                 Dimension::Free { lo, hi }
             }
             (None, Some(v)) => {
                 let x = *v.get_ref();
-                let bad =
-                    !x.is_finite() || (is_length(name) && (x < 0.0 || (x == 0.0 && name != "CE")));
-                if bad {
-                    return Err(err(
+                if !x.is_finite() || (length && x < 0.0) {
+                    return Err(cx.err(
                         v.span(),
                         &format!("fixed.{name}"),
                         format!("not a valid value: {x}"),
@@ -512,7 +460,7 @@ pub fn parse_synthesis_problem(
                 Dimension::Fixed(x)
             }
             (Some(b), Some(_)) => {
-                return Err(err(
+                return Err(cx.err(
                     b.span(),
                     &format!("free.{name}"),
                     "is both free and fixed".into(),
@@ -523,80 +471,302 @@ pub fn parse_synthesis_problem(
                     file,
                     None,
                     Some(name),
-                    "is neither free (in [free]) nor fixed (in [fixed])".to_string(),
+                    format!(
+                        "is neither free (in [free]) nor fixed (in [fixed]); every dimension of {} but its modules must be one",
+                        topology.name
+                    ),
                 ));
             }
         };
+        dimensions.push(d);
     }
-    let femur = pair("modules.AF", &raw.modules.AF)?;
-    let tibia = pair("modules.FM", &raw.modules.FM)?;
-    let forward = cx.forward(&raw.forward)?;
-    let omega = cx.omega(&raw.omega_rad_s)?;
-    let (mode_b, mode_g) = match &raw.modes {
-        None => (ModeChoice::Search, ModeChoice::Search),
-        Some(m) => (
-            cx.mode("modes.mode_B", &m.mode_B)?,
-            cx.mode("modes.mode_G", &m.mode_G)?,
-        ),
-    };
-    let constraints = cx.constraints(raw.constraints.as_ref())?;
-    refuse_forces(cx, raw.constraints.as_ref(), &raw.patient)?;
-    let budget = cx.budget(&raw.budget)?;
-    let patient = cx.patient(&raw.patient)?;
-    let sizes = patient.patient()?;
-    for (key, span, (lo, hi), need, what) in [
-        (
-            "modules.AF",
-            raw.modules.AF.span(),
-            femur,
-            sizes.thigh_mm,
-            "thigh",
-        ),
-        (
-            "modules.FM",
-            raw.modules.FM.span(),
-            tibia,
-            sizes.shank_mm,
-            "shank",
-        ),
-    ] {
-        if !(lo..=hi).contains(&need) {
-            return Err(err(
-                span,
-                key,
+    for (name, v) in &raw.modes {
+        if !topology.modes.contains(name) {
+            return Err(cx.err(
+                v.span(),
+                &format!("modes.{name}"),
                 format!(
-                    "the module's range [{lo}, {hi}] mm cannot hold the patient's {what} of {need} mm"
+                    "no such mode; {}'s are {}",
+                    topology.name,
+                    topology.modes.join(", ")
                 ),
             ));
         }
     }
+    let modes = topology
+        .modes
+        .iter()
+        .map(|m| cx.mode(&format!("modes.{m}"), &raw.modes.get(m).cloned()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let goal = match (&raw.target, &topology.roles) {
+        (Some(t), _) => {
+            for (present, key) in [
+                (raw.patient.is_some(), "patient"),
+                (raw.modules.is_some(), "modules"),
+                (raw.constraints.is_some(), "constraints"),
+            ] {
+                if present {
+                    return Err(ProblemError::new(
+                        file,
+                        Some(line_of(text, t.span().start)),
+                        Some(key),
+                        "a point target has no patient, modules or leg constraints: name its constraints in [target]",
+                    ));
+                }
+            }
+            points_goal(cx, t, &topology)?
+        }
+        (None, None) => {
+            return Err(ProblemError::new(
+                file,
+                None,
+                Some("target"),
+                format!(
+                    "{} is a plain mechanism (no [roles]): give a point [target]",
+                    topology.name
+                ),
+            ));
+        }
+        (None, Some(roles)) => {
+            let patient = match &raw.patient {
+                Some(p) => cx.patient(p)?,
+                None => {
+                    return Err(ProblemError::new(
+                        file,
+                        None,
+                        Some("patient"),
+                        "missing: a leg's goal is a patient's ankle path (or give a point [target])",
+                    ));
+                }
+            };
+            let sizes = patient.patient()?;
+            let modules = raw.modules.as_ref().ok_or_else(|| {
+                ProblemError::new(
+                    file,
+                    None,
+                    Some("modules"),
+                    "missing: the femur and tibia modules' ranges",
+                )
+            })?;
+            let femur = &topology.dimensions[roles.femur].0;
+            let tibia = &topology.dimensions[roles.tibia].0;
+            for k in modules.get_ref().keys() {
+                if k != femur && k != tibia {
+                    return Err(cx.err(
+                        modules.span(),
+                        &format!("modules.{k}"),
+                        format!(
+                            "{}'s modules are {femur} (femur) and {tibia} (tibia)",
+                            topology.name
+                        ),
+                    ));
+                }
+            }
+            let range = |name: &str, need: f64, what: &str| -> Result<(f64, f64), ProblemError> {
+                let key = format!("modules.{name}");
+                let v = modules.get_ref().get(name).ok_or_else(|| {
+                    cx.err(
+                        modules.span(),
+                        &key,
+                        "missing: the module's range [lo, hi], mm".into(),
+                    )
+                })?;
+                let (lo, hi) = cx.pair(&key, v)?;
+                if !(lo..=hi).contains(&need) {
+                    return Err(cx.err(
+                        v.span(),
+                        &key,
+                        format!(
+                            "the module's range [{lo}, {hi}] mm cannot hold the patient's {what} of {need} mm"
+                        ),
+                    ));
+                }
+                Ok((lo, hi))
+            };
+            Goal::Leg {
+                femur_range_mm: range(femur, sizes.thigh_mm, "thigh")?,
+                tibia_range_mm: range(tibia, sizes.shank_mm, "shank")?,
+                patient,
+                constraints: cx.constraints(raw.constraints.as_ref().map(|c| c.get_ref()))?,
+            }
+        }
+    };
     let seed_designs = match &raw.seed_designs {
+        None => None,
+        Some(f) if !matches!(goal, Goal::Leg { .. }) => {
+            return Err(cx.err(
+                f.span(),
+                "seed_designs",
+                "seed designs are a leg's: a point goal has none".into(),
+            ));
+        }
         Some(f) => {
             let path = file.parent().unwrap_or(Path::new("")).join(f.get_ref());
             if !path.is_file() {
-                return Err(err(
+                return Err(cx.err(
                     f.span(),
                     "seed_designs",
                     format!("no file {}", path.display()),
                 ));
             }
-            Some(SeedDesigns::from_path(&path)?)
+            Some(Seeds::from_path(&path, &topology)?)
         }
-        None => None,
     };
-    let name = super::folder_name(file, text, raw.name, "synthesis")?;
-    Ok(SynthesisProblem {
+    let name = super::folder_name(file, text, raw.name, "mechanism")?;
+    Ok(Problem {
         name,
-        forward,
-        omega_rad_s: omega,
+        topology: Arc::new(topology),
+        topology_text,
+        forward: cx.forward(&raw.forward)?,
+        omega_rad_s: cx.omega(&raw.omega_rad_s)?,
         dimensions,
-        femur_range_mm: femur,
-        tibia_range_mm: tibia,
-        mode_b,
-        mode_g,
-        patient,
-        constraints,
-        budget,
+        modes,
+        goal,
+        budget: cx.budget(&raw.budget)?,
+        dynamics: cx.dynamics(
+            raw.dynamics.as_ref(),
+            raw.patient.as_ref().and_then(|p| p.mass_kg()),
+        )?,
+        limits: cx.limits(raw.constraints.as_ref().map(|c| c.get_ref()))?,
         seed_designs,
+    })
+}
+
+/// A point goal: its CSV (x, y and, for prescribed timing, crank_deg), its timing and its
+/// constraints.
+fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<Goal, ProblemError> {
+    let raw = t.get_ref();
+    let path = cx
+        .file
+        .parent()
+        .unwrap_or(Path::new(""))
+        .join(raw.points.get_ref());
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        cx.err(
+            raw.points.span(),
+            "target.points",
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let prescribed = match raw.timing.get_ref().as_str() {
+        "prescribed" => true,
+        "uniform" => false,
+        other => {
+            return Err(cx.err(
+                raw.timing.span(),
+                "target.timing",
+                format!("\"prescribed\" (a crank_deg column) or \"uniform\" (with step_deg), got {other:?}"),
+            ));
+        }
+    };
+    let bad = |line: usize, key: &str, reason: String| {
+        ProblemError::new(&path, Some(line), Some(key), reason)
+    };
+    let (mut reader, headers) = crate::gait::csv_with_headers(&path, &text, false)?;
+    let col = |name: &str| headers.iter().position(|h| h == name);
+    let (Some(xi), Some(yi)) = (col("x"), col("y")) else {
+        return Err(bad(1, "header", "needs columns x and y".into()));
+    };
+    let ci = col("crank_deg");
+    if prescribed && ci.is_none() {
+        return Err(bad(
+            1,
+            "header",
+            "prescribed timing needs a crank_deg column".into(),
+        ));
+    }
+    let (mut points, mut cranks) = (Vec::new(), Vec::new());
+    for row in reader.records() {
+        let row = row.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            bad(line, "row", e.to_string())
+        })?;
+        let line = row.position().map_or(0, |p| p.line() as usize);
+        let num = |i: usize, key: &str| -> Result<f64, ProblemError> {
+            let s = row.get(i).unwrap_or("");
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(line, key, format!("not a finite number: {s:?}")))
+        };
+        points.push(Point2::new(num(xi, "x")?, num(yi, "y")?));
+        if let (true, Some(c)) = (prescribed, ci) {
+            cranks.push(num(c, "crank_deg")?.to_radians());
+        }
+    }
+    if points.len() < 2 {
+        return Err(bad(
+            1,
+            "points",
+            format!("give at least 2 points, got {}", points.len()),
+        ));
+    }
+    let timing = if prescribed {
+        if raw.step_deg.is_some() {
+            return Err(cx.err(
+                t.span(),
+                "target.step_deg",
+                "prescribed timing takes its angles from crank_deg; remove step_deg".into(),
+            ));
+        }
+        Timing::Prescribed(cranks)
+    } else {
+        match &raw.step_deg {
+            Some(s) if s.get_ref().is_finite() && *s.get_ref() != 0.0 => Timing::Uniform {
+                step_rad: s.get_ref().to_radians(),
+            },
+            Some(s) => {
+                return Err(cx.err(
+                    s.span(),
+                    "target.step_deg",
+                    "must be a finite number other than 0".into(),
+                ));
+            }
+            None => {
+                return Err(cx.err(
+                    t.span(),
+                    "target.step_deg",
+                    "missing: uniform timing needs the crank step between points".into(),
+                ));
+            }
+        }
+    };
+    let grashof = match &raw.grashof {
+        None => None,
+        Some(g) => {
+            let idx = g
+                .get_ref()
+                .iter()
+                .map(|n| {
+                    topology
+                        .dimensions
+                        .iter()
+                        .position(|(d, k)| d == n && *k == DimensionKind::Length)
+                        .ok_or_else(|| {
+                            cx.err(
+                                g.span(),
+                                "target.grashof",
+                                format!("`{n}` is not a length of {}", topology.name),
+                            )
+                        })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            match idx.as_slice() {
+                [a, b, c, d] => Some([*a, *b, *c, *d]),
+                _ => {
+                    return Err(cx.err(
+                        g.span(),
+                        "target.grashof",
+                        "give the four links' lengths".into(),
+                    ));
+                }
+            }
+        }
+    };
+    Ok(Goal::Points {
+        points,
+        timing,
+        grashof,
+        file: PathBuf::from(raw.points.get_ref()),
     })
 }

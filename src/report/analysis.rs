@@ -81,7 +81,7 @@ fn mode_json(a: &Analysis, names: &[String], m: &ModeSummary) -> serde_json::Val
 /// ```
 /// use exosynth::{analysis::analyse, report::analysis_json};
 /// let path = "problems/paper-leg.toml";
-/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let v: serde_json::Value = serde_json::from_str(&analysis_json(&analyse(d, 90, &Default::default()).unwrap())).unwrap();
 /// assert_eq!(v["modes"].as_array().unwrap().len(), 4);
 /// assert_eq!(v["chosen"]["mode_B"], -1);
@@ -142,7 +142,7 @@ pub fn analysis_json(a: &Analysis) -> String {
 /// ```
 /// use exosynth::{analysis::analyse, report::analysis_table};
 /// let path = "problems/paper-leg.toml";
-/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let t = analysis_table(&analyse(d, 90, &Default::default()).unwrap());
 /// assert!(t.contains("wearable") && t.contains("mode_B"));
 /// ```
@@ -336,7 +336,7 @@ fn fit_table(p: &PatientFit) -> String {
 /// ```
 /// use exosynth::{analysis::analyse, report::{curves_csv, Provenance}};
 /// let path = "problems/paper-leg.toml";
-/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let csv = curves_csv(&analyse(d, 36, &Default::default()).unwrap(), &Provenance::new("cmd", b""));
 /// assert_eq!(csv.lines().count(), 1 + 1 + 36);
 /// assert!(csv.lines().nth(1).unwrap().starts_with("t_s,crank_deg,A_x_mm,A_y_mm"));
@@ -427,7 +427,7 @@ fn check_csv(a: &Analysis, provenance: &Provenance) -> String {
 /// ```
 /// use exosynth::{analysis::analyse, report::{analysis_files, Provenance}};
 /// let path = "problems/paper-leg.toml";
-/// let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let files = analysis_files(&analyse(d, 72, &Default::default()).unwrap(), &Provenance::new("cmd", b"")).unwrap();
 /// for name in ["curves.csv", "mechanism.svg", "trace-xy.svg", "angles.svg", "fit-path.svg"] {
 ///     assert!(files.iter().any(|f| f.name == name), "{name}");

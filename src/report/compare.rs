@@ -4,7 +4,7 @@
 
 use super::{Provenance, ResultFile, plots};
 use crate::Error;
-use crate::optimise::{CompareRun, MechanismScore};
+use crate::optimise::{CompareRun, Score};
 use crate::problem::Compare;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -29,8 +29,8 @@ pub fn compare_csv(runs: &[CompareRun], provenance: &Provenance) -> String {
     for r in runs {
         let (feasible, m) = match &r.best {
             Some(b) => match &b.score {
-                MechanismScore::Leg(m) => (b.feasible(), Some(m)),
-                MechanismScore::Points { .. } => (false, None),
+                Score::Leg(m) => (b.feasible(), Some(m)),
+                Score::Points { .. } => (false, None),
             },
             None => (false, None),
         };
@@ -118,7 +118,7 @@ pub fn compare_table(c: &Compare, runs: &[CompareRun]) -> String {
                 })
             });
             let (ranges, transmission) = match med.and_then(|r| r.best.as_ref()).map(|b| &b.score) {
-                Some(MechanismScore::Leg(m)) => (
+                Some(Score::Leg(m)) => (
                     format!(
                         "{:.1}, {:.1} ({:.1}, {:.1})",
                         m.hip_rom_deg, m.knee_rom_deg, m.target_hip_rom_deg, m.target_knee_rom_deg

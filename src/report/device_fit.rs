@@ -1,18 +1,17 @@
-//! The report of `exosynth fit`: one new patient on a device that exists. The folder holds the
-//! chosen frame's device.toml (a byte copy), settings.csv in the family's columns (so that
-//! `verify` re-checks it as it does a family), the patient's design file, the gait it was
-//! fitted to, the fit plots and manifest.json.
+//! The report of `exosynth fit`: one new patient on a device that exists, of any topology. The
+//! folder holds the chosen frame's device.toml (a byte copy) and its topology, settings.csv in
+//! the family's columns (so that `verify` re-checks it as it does a family), the patient's
+//! design file, the gait it was fitted to, the fit plots and manifest.json.
 
-use super::family::{settings_header, settings_row, settled_design_file};
+use super::family::{settings_csv, settled_design_file};
 use super::fit_plots::fit_plots;
+use super::optimise::TOPOLOGY_FILE;
 use super::records::{Tool, to_json};
 use super::{Provenance, ResultFile};
 use crate::Error;
 use crate::optimise::FrameChoice;
-use crate::problem::PatientSpec;
-use crate::problem::device::{Device, DeviceFrame};
+use crate::problem::{Device, DeviceFrame, PatientSpec, SweepPatient};
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 
 /// One frame's outcome in manifest.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,8 +43,8 @@ pub struct FitManifest {
     pub frame: Option<String>,
     /// The patient's id.
     pub patient: String,
-    /// Thigh and shank the modules are set to, mm.
-    pub segments_mm: [f64; 2],
+    /// The modules, by the topology's names, mm.
+    pub modules_mm: Vec<(String, f64)>,
     /// The gait the fit is against.
     pub gait: String,
     /// The seed of the inner searches.
@@ -71,11 +70,10 @@ pub struct FitManifest {
 /// chosen frame's device.toml as read.
 ///
 /// ```no_run
-/// # use exosynth::problem::{device::read_devices, GaitSource, PatientSpec, SweepPatient};
+/// # use exosynth::problem::{read_devices, SweepPatient};
 /// # use exosynth::report::{Provenance, fit_files};
 /// let frames = read_devices(std::path::Path::new("results/family-1500-1900")).unwrap();
-/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(1725.0), thigh_mm: None,
-///     shank_mm: None, gait: GaitSource::Normative, reference: frames[0].device.reference };
+/// let spec = frames[0].device.patient_spec(Some(1725.0), None, None);
 /// let who = SweepPatient { id: "h1725".into(), height_mm: Some(1725.0), thigh_mm: None, shank_mm: None, gait: None };
 /// let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, 1).unwrap();
 /// let bytes = std::fs::read("results/family-1500-1900/device.toml").unwrap();
@@ -95,29 +93,43 @@ pub fn fit_files(
     let best = choice.best();
     let s = &best.setting;
     let device = chosen_device(frames, choice);
-    let problem = device.problem(spec.clone(), seed);
-    let mut files = vec![ResultFile::new("device.toml", device_bytes.to_vec())];
+    let who = SweepPatient {
+        gait: None,
+        ..s.patient.clone()
+    };
+    let family = device.family(&who, spec.clone(), seed)?;
+    let mut files = vec![
+        ResultFile::new("device.toml", device_bytes.to_vec()),
+        ResultFile::new(TOPOLOGY_FILE, device.topology_text.clone()),
+    ];
     let gait_file = super::copy_gait(&spec.gait, &mut files)?;
-    let mut csv = String::new();
-    let _ = writeln!(csv, "# {}", provenance.line());
-    let _ = writeln!(csv, "{}", settings_header(&device.adjustments));
-    let _ = writeln!(
-        csv,
-        "{}",
-        settings_row(&device.adjustments, s, device.threshold_mm)
-    );
-    files.push(ResultFile::new("settings.csv", csv));
+    files.push(ResultFile::new(
+        "settings.csv",
+        settings_csv(
+            &family,
+            std::slice::from_ref(s),
+            device.threshold_mm(),
+            provenance,
+        ),
+    ));
     let name = format!("{}-{}", device.name, s.patient.id);
     files.push(settled_design_file(
-        &problem,
+        &family.problem,
         &device.name,
         s,
         gait_file,
         provenance,
     ));
     let target = spec.target()?;
-    let fit = crate::fit::evaluate(&s.design, &target)
+    let linkage = s
+        .mechanism
+        .linkage()
         .map_err(|e| Error::Solver(format!("the fitted design does not build: {e}")))?;
+    let at = device
+        .topology
+        .aligned()
+        .ok_or_else(|| Error::Solver(format!("{} has no [roles]", device.topology.name)))?;
+    let fit = crate::fit::evaluate_aligned(&linkage, at, s.mechanism.forward, &target);
     files.extend(device_fit_plots(&name, &target, &fit, provenance)?);
     let mut tried: Vec<FrameRecord> = choice
         .fits
@@ -147,11 +159,16 @@ pub fn fit_files(
             device_sha256: provenance.problem_sha256.clone(),
             frame: best.frame.clone(),
             patient: s.patient.id.clone(),
-            segments_mm: [s.design.af, s.design.fm],
+            modules_mm: s
+                .mechanism
+                .named_values()
+                .into_iter()
+                .filter(|(k, _)| device.module_names().contains(&k.as_str()))
+                .collect(),
             gait: spec.gait.describe(),
             seed,
-            served: s.served(device.threshold_mm),
-            path_rms_threshold_mm: device.threshold_mm,
+            served: s.served(device.threshold_mm()),
+            path_rms_threshold_mm: device.threshold_mm(),
             centre_path_rms_mm: best.centre.metrics.path_rms_mm,
             frames: tried,
             inner_evaluations: choice.fits.iter().map(|f| f.inner_evaluations).sum(),

@@ -1,19 +1,23 @@
-//! The report of `exosynth family`: the device, the settings table, per-patient metrics, one
-//! design file per patient and a coverage plot.
+//! The report of `exosynth family` on any topology: device.toml (the shared dimensions by the
+//! topology's names, the modules and each adjustment with its slot), settings.csv (each
+//! patient's modules, settings and metrics), one design-<patient>.toml per patient that
+//! `analyse` and `verify` re-check on their own, the topology and the gait copied beside them,
+//! coverage.svg and manifest.json; and of `family --frames`, a folder of these per frame with
+//! frames.csv, tries.csv and frames.svg.
 
+use super::optimise::{TOPOLOGY_FILE, design_toml};
 use super::plots;
-use super::records::{
-    DeviceAdjustments, DeviceRecord, FamilyManifest, FramesManifest, InputFile, LengthSlot,
-    ModuleRange, PivotSlot, Tool, to_json,
-};
-use super::synthesis::design_toml;
+use super::records::{FamilyManifest, FramesManifest, InputFile, StartRecord, Tool, to_json};
 use super::{Provenance, ResultFile};
 use crate::Error;
-use crate::optimise::RankedDesign;
+use crate::fit::Metrics;
 use crate::optimise::frames::{Frame, Try};
-use crate::optimise::{FamilyOutcome, Setting};
-use crate::problem::Adjustment;
-use crate::problem::Family;
+use crate::optimise::{FamilyOutcome, RankedDesign, Score, Setting};
+use crate::problem::{
+    Adjustment, AdjustmentKind, AdjustmentRecord, DeviceConstraints, DeviceRecord, Family, Goal,
+    ModuleRange, Problem,
+};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 /// Every result file of a family run except the manifest.
@@ -34,30 +38,33 @@ pub fn family_files(
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
     let p = &family.problem;
-    let mut files = Vec::new();
-    let gait_file = super::copy_gait(&p.patient.gait, &mut files)?;
-    if let Some(record) = device_record(family, outcome) {
-        let set: Vec<&str> = ["AF", "FM"]
-            .into_iter()
-            .chain(family.adjustments.iter().map(|a| a.name()))
+    let Goal::Leg { patient, .. } = &p.goal else {
+        return Err(Error::Solver("a family needs a leg goal".into()));
+    };
+    let mut files = vec![ResultFile::new(TOPOLOGY_FILE, p.topology_text.clone())];
+    let gait_file = super::copy_gait(&patient.gait, &mut files)?;
+    if let Some(record) = device_record(family, outcome, gait_file) {
+        let set: Vec<String> = record
+            .modules
+            .keys()
+            .cloned()
+            .chain(family.adjustments.iter().map(|a| a.name.clone()))
             .collect();
         let about = format!(
-            "One frame for {} patients; set {} per patient (settings.csv). [dimensions] holds\n\
-             what they share, each adjustable pivot at its slot's centre; [adjustment] what each sets.",
+            "One {} frame for {} patients; set {} per patient (settings.csv). [dimensions] holds\n\
+             what they share by the topology's names (angles in degrees), each adjustable part at\n\
+             its centre; [modules] and [adjustments] what each patient sets.",
+            p.topology.name,
             outcome.settings.len(),
             set.join(", ")
         );
         files.push(device_toml(&record, &about, provenance)?);
     }
-    let mut csv = String::new();
-    let _ = writeln!(csv, "# {}", provenance.line());
-    let _ = writeln!(csv, "{}", settings_header(&family.adjustments));
+    files.push(ResultFile::new(
+        "settings.csv",
+        settings_csv(family, &outcome.settings, family.threshold_mm, provenance),
+    ));
     for s in &outcome.settings {
-        let _ = writeln!(
-            csv,
-            "{}",
-            settings_row(&family.adjustments, s, family.threshold_mm)
-        );
         // a patient with a gait of its own was fitted to it: its design file names its copy
         let own = match &s.patient.gait {
             Some(g) => {
@@ -74,14 +81,13 @@ pub fn family_files(
             provenance,
         ));
     }
-    files.push(ResultFile::new("settings.csv", csv));
     // Coverage: path RMS and range errors against height, with the thresholds.
     let heights: Vec<f64> = outcome
         .settings
         .iter()
         .map(|s| s.patient.height_mm.unwrap_or(0.0))
         .collect();
-    let metrics: Vec<&crate::fit::Metrics> = outcome.settings.iter().map(|s| &s.metrics).collect();
+    let metrics: Vec<&Metrics> = outcome.settings.iter().map(|s| &s.metrics).collect();
     let served = format!(
         "{} of {} patients served, {:.0} % of the weighted range",
         outcome.served(family.threshold_mm),
@@ -93,17 +99,17 @@ pub fn family_files(
         &metrics,
         &served,
         family.threshold_mm,
-        p.constraints.rom_tolerance_deg,
+        p.constraints().rom_tolerance_deg,
     );
     // The settings a fitter makes, when there are adjustments: each offset within its travel.
     if !family.adjustments.is_empty() {
         let half = family
             .adjustments
             .iter()
-            .map(|a| 0.5 * a.travel_mm())
+            .map(|a| 0.5 * a.travel_mm)
             .fold(0.0, f64::max);
         panels.push(plots::Panel {
-            title: "adjustments set per patient (offset from each slot's centre)".into(),
+            title: "adjustments set per patient (offset from each one's centre)".into(),
             y_desc: "offset (mm)".into(),
             band: Some((
                 format!("largest travel +-{half} mm"),
@@ -116,7 +122,7 @@ pub fn family_files(
                 .enumerate()
                 .map(|(j, a)| {
                     (
-                        a.name().to_string(),
+                        a.name.clone(),
                         heights
                             .iter()
                             .copied()
@@ -127,14 +133,14 @@ pub fn family_files(
                 .collect(),
         });
     }
-    let title = format!("{}: one frame", family.name);
+    let title = format!("{}: one {} frame", family.name, p.topology.name);
     files.push(coverage_svg(&title, &panels, provenance)?);
     Ok(files)
 }
 
 /// coverage.svg: a family's panels against patient height, titled `<title> across patient
 /// heights`.
-pub(crate) fn coverage_svg(
+fn coverage_svg(
     title: &str,
     panels: &[plots::Panel],
     provenance: &Provenance,
@@ -153,16 +159,15 @@ pub(crate) fn coverage_svg(
 }
 
 /// coverage.svg's panels of a family: each patient's path RMS (with the threshold) and its
-/// hip and knee range errors (with the allowed band) against height. `family` on the paper's
-/// leg and on a topology file draw them by this one rule.
-pub(crate) fn coverage_panels(
+/// hip and knee range errors (with the allowed band) against height.
+fn coverage_panels(
     heights: &[f64],
-    metrics: &[&crate::fit::Metrics],
+    metrics: &[&Metrics],
     served: &str,
     threshold_mm: Option<f64>,
     tol: f64,
 ) -> Vec<plots::Panel> {
-    let line = |f: &dyn Fn(&crate::fit::Metrics) -> f64| -> Vec<(f64, f64)> {
+    let line = |f: &dyn Fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
         heights
             .iter()
             .copied()
@@ -202,10 +207,9 @@ pub(crate) fn coverage_panels(
     ]
 }
 
-/// device.toml: the provenance line, `about` as comment lines, then the record (the paper
-/// leg's or a topology family's).
-pub(super) fn device_toml(
-    record: &impl serde::Serialize,
+/// device.toml: the provenance line, `about` as comment lines, then the record.
+fn device_toml(
+    record: &DeviceRecord,
     about: &str,
     provenance: &Provenance,
 ) -> Result<ResultFile, Error> {
@@ -222,89 +226,244 @@ pub(super) fn device_toml(
     Ok(ResultFile::new("device.toml", device))
 }
 
-/// A patient's settled design as `design-<id>.toml`, named `<device>-<id>`: a file `analyse`
-/// accepts. `family` and `fit` write it by this one rule.
+/// A patient's settled design as `design-<id>.toml`, named `<device>-<id>`: a design file
+/// `analyse` accepts, with the patient's own sizes. `family` and `fit` write it by this one
+/// rule.
 pub(crate) fn settled_design_file(
-    problem: &crate::problem::SynthesisProblem,
+    problem: &Problem,
     device: &str,
     s: &Setting,
     gait_file: Option<&str>,
     provenance: &Provenance,
 ) -> ResultFile {
+    let mut problem = problem.clone();
+    if let Some(patient) = problem.patient_mut() {
+        patient.height_mm = s.patient.height_mm;
+    }
     let ranked = RankedDesign {
-        design: s.design,
-        metrics: s.metrics,
+        mechanism: s.mechanism.clone(),
+        score: Score::Leg(s.metrics),
         violation: s.violation,
     };
+    let name = format!("{device}-{}", s.patient.id);
     ResultFile::new(
         format!("design-{}.toml", s.patient.id),
-        design_toml(
-            problem,
-            &ranked,
-            &format!("{device}-{}", s.patient.id),
-            s.patient.height_mm,
-            gait_file,
-            provenance,
-        ),
+        design_toml(&problem, &ranked, &name, gait_file, provenance),
     )
 }
 
-/// settings.csv's header: the patient, its weight, the modules and each adjustment's setting
-/// (a sliding pivot's length; the crank pivot's offset on its slot and where that puts D),
-/// then the metrics. `family` and `fit` write the same table, which `verify` re-checks.
-pub(crate) fn settings_header(adjustments: &[Adjustment]) -> String {
-    format!(
-        "patient,height_mm,weight,AF,FM,{}phase_offset_deg,direction,path_rms_mm,shape_mm,hip_rom_error_deg,knee_rom_error_deg,min_transmission_deg,assembly_margin_mm,violation,feasible,served",
-        adjustments
-            .iter()
-            .map(|a| match a {
-                Adjustment::Length { parameter, .. } => format!("{parameter},"),
-                Adjustment::Slot { .. } => "D_slot_offset_mm,D.x,D.y,".to_string(),
-            })
-            .collect::<String>()
-    )
-}
-
-/// One patient's row of settings.csv (see [`settings_header`]).
-pub(crate) fn settings_row(
-    adjustments: &[Adjustment],
-    s: &Setting,
+/// settings.csv: per patient its id, height and weight, the modules and each adjustment (a
+/// length's value; a slot's offset from its centre and where that puts the point) by the
+/// topology's names, every metric, then whether it is feasible and served. `family` and `fit`
+/// write the same table, which `verify` re-checks.
+pub(crate) fn settings_csv(
+    family: &Family,
+    settings: &[Setting],
     threshold_mm: Option<f64>,
+    provenance: &Provenance,
 ) -> String {
-    let m = &s.metrics;
-    let adjusted: String = adjustments
-        .iter()
-        .zip(&s.offsets_mm)
-        .map(|(a, off)| match a {
-            Adjustment::Length { parameter, .. } if *parameter == "AB" => {
-                format!("{},", s.design.ab)
+    let t = &family.problem.topology;
+    let modules: Vec<usize> = t.roles.iter().flat_map(|r| [r.femur, r.tibia]).collect();
+    let mut header: Vec<String> = ["patient", "height_mm", "weight"]
+        .map(String::from)
+        .to_vec();
+    header.extend(modules.iter().map(|&i| t.dimensions[i].0.clone()));
+    for a in &family.adjustments {
+        match a.kind {
+            AdjustmentKind::Slot { .. } => {
+                header.push(format!("{}_slot_offset_mm", a.name));
+                header.extend(a.dimension_names(t).into_iter().map(String::from));
             }
-            Adjustment::Length { .. } => format!("{},", s.design.fg),
-            Adjustment::Slot { .. } => format!("{off},{},{},", s.design.d.x, s.design.d.y),
-        })
+            _ => header.push(a.name.clone()),
+        }
+    }
+    header.extend(Metrics::NAMES.map(String::from));
+    header.extend(["violation", "feasible", "served"].map(String::from));
+    let mut csv = String::new();
+    let _ = writeln!(csv, "# {}", provenance.line());
+    let _ = writeln!(csv, "{}", header.join(","));
+    for s in settings {
+        let v = &s.mechanism.values;
+        let mut row = vec![
+            s.patient.id.clone(),
+            s.patient
+                .height_mm
+                .map(|h| format!("{h}"))
+                .unwrap_or_default(),
+            format!("{}", s.weight),
+        ];
+        row.extend(modules.iter().map(|&i| format!("{:?}", v[i])));
+        for (a, off) in family.adjustments.iter().zip(&s.offsets_mm) {
+            if matches!(a.kind, AdjustmentKind::Slot { .. }) {
+                row.push(format!("{off:?}"));
+            }
+            row.extend(a.moves.iter().map(|&(i, _)| format!("{:?}", v[i])));
+        }
+        row.extend(s.metrics.named().iter().map(|(_, x)| format!("{x:?}")));
+        row.push(format!("{:?}", s.violation));
+        row.push((s.violation <= 0.0).to_string());
+        row.push(s.served(threshold_mm).to_string());
+        let _ = writeln!(csv, "{}", row.join(","));
+    }
+    csv
+}
+
+/// The record of a family's device: every dimension but the modules (each adjustable part at
+/// its centre), the modes, each module's range and the lengths its patients use, each
+/// adjustment with its slot and the part of it the patients use, and the constraints;
+/// `gait_file` is the family's gait as copied beside it (none for the built-in table). `None`
+/// without patients.
+///
+/// ```no_run
+/// # use exosynth::{optimise::optimise_family, problem::parse_family};
+/// # let file = std::path::Path::new("problems/family-stephenson-1700-1800.toml");
+/// # let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// # let out = optimise_family(&family, &Default::default()).unwrap();
+/// let d = exosynth::report::device_record(&family, &out, Some("gait.csv")).unwrap();
+/// assert!(d.shared("AF").is_none() && d.shared("DE").is_some());
+/// ```
+pub fn device_record(
+    family: &Family,
+    outcome: &FamilyOutcome,
+    gait_file: Option<&str>,
+) -> Option<DeviceRecord> {
+    let p = &family.problem;
+    let t = &p.topology;
+    let first = outcome.settings.first()?;
+    let roles = t.roles?;
+    let Goal::Leg {
+        patient,
+        femur_range_mm,
+        tibia_range_mm,
+        constraints,
+    } = &p.goal
+    else {
+        return None;
+    };
+    let used = |f: &dyn Fn(&Setting) -> f64| {
+        let v: Vec<f64> = outcome.settings.iter().map(f).collect();
+        let (lo, hi) = crate::linkage::human::extent(&v);
+        [lo, hi]
+    };
+    let mut modules = BTreeMap::new();
+    for (i, range) in [(roles.femur, femur_range_mm), (roles.tibia, tibia_range_mm)] {
+        modules.insert(
+            t.dimensions[i].0.clone(),
+            ModuleRange {
+                used_mm: used(&|s| s.mechanism.values[i]),
+                range_mm: [range.0, range.1],
+            },
+        );
+    }
+    let mut adjustments = BTreeMap::new();
+    for (j, a) in family.adjustments.iter().enumerate() {
+        adjustments.insert(
+            a.name.clone(),
+            adjustment_record(a, &outcome.device, used(&|s| s.offsets_mm[j])),
+        );
+    }
+    let dimensions = t
+        .dimensions
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != roles.femur && *i != roles.tibia)
+        .map(|(i, (n, _))| (n.clone(), outcome.device[i]))
         .collect();
-    format!(
-        "{},{},{},{},{},{adjusted}{},{},{},{},{},{},{},{},{},{},{}",
-        s.patient.id,
-        s.patient
-            .height_mm
-            .map(|h| format!("{h}"))
-            .unwrap_or_default(),
-        s.weight,
-        s.design.af,
-        s.design.fm,
-        m.phase_offset_deg,
-        m.direction,
-        m.path_rms_mm,
-        m.shape_mm,
-        m.hip_rom_error_deg,
-        m.knee_rom_error_deg,
-        m.min_transmission_deg,
-        m.assembly_margin_mm,
-        s.violation,
-        s.violation <= 0.0,
-        s.served(threshold_mm)
-    )
+    Some(DeviceRecord {
+        name: family.name.clone(),
+        topology: TOPOLOGY_FILE.into(),
+        topology_name: t.name.clone(),
+        patients: outcome.settings.len(),
+        forward: p.forward.as_str().to_string(),
+        omega_rad_s: p.omega_rad_s,
+        direction: outcome.direction,
+        thigh_reference: patient.reference.as_str().to_string(),
+        gait: gait_file.map(str::to_string),
+        path_rms_threshold_mm: family.threshold_mm,
+        modes: first.mechanism.named_modes().into_iter().collect(),
+        dimensions,
+        modules,
+        adjustments,
+        constraints: DeviceConstraints {
+            leg: *constraints,
+            limits: p.limits,
+        },
+        // force limits are computed with the mass model: a device with limits carries it
+        dynamics: (!p.limits.is_empty()).then_some(p.dynamics),
+    })
+}
+
+/// One adjustment's record: its slot around the device's centre and the part its patients
+/// use (`off`: the lowest and highest setting among them, mm).
+fn adjustment_record(a: &Adjustment, device: &[f64], off: [f64; 2]) -> AdjustmentRecord {
+    let (lo, hi) = a.setting_range();
+    let mut r = AdjustmentRecord {
+        kind: a.kind.name().into(),
+        travel_mm: a.travel_mm,
+        slot_deg: None,
+        slot_mm: None,
+        used_mm: None,
+        from: None,
+        to: None,
+        used_offsets_mm: None,
+    };
+    match a.kind {
+        AdjustmentKind::Slot { slot_deg } => {
+            let c = [device[a.moves[0].0], device[a.moves[1].0]];
+            let end = |o: f64| [c[0] + o * a.moves[0].1, c[1] + o * a.moves[1].1];
+            r.slot_deg = Some(slot_deg);
+            r.from = Some(end(lo));
+            r.to = Some(end(hi));
+            r.used_offsets_mm = Some(off);
+        }
+        _ => {
+            let c = device[a.moves[0].0];
+            r.slot_mm = Some([c + lo, c + hi]);
+            r.used_mm = Some([c + off[0], c + off[1]]);
+        }
+    }
+    r
+}
+
+/// manifest.json of a `family` run.
+pub fn family_manifest(
+    family: &Family,
+    outcome: &FamilyOutcome,
+    provenance: &Provenance,
+    wall_s: f64,
+    threads: usize,
+) -> String {
+    let p = &family.problem;
+    to_json(&FamilyManifest {
+        tool: Tool::this(),
+        command: provenance.command.clone(),
+        family_sha256: provenance.problem_sha256.clone(),
+        problem: family.problem_file.display().to_string(),
+        topology: p.topology.name.clone(),
+        topology_sha256: crate::store::sha256_hex(p.topology_text.as_bytes()),
+        seed_designs: InputFile::seeds(&p.seed_designs),
+        aggregate: format!("{:?}", family.aggregate),
+        adjustments: family
+            .adjustments
+            .iter()
+            .map(|a| format!("{} {} {} mm", a.name, a.kind.name(), a.travel_mm))
+            .collect(),
+        seed: p.budget.seed,
+        evaluations_budget: p.budget.evaluations,
+        patients: outcome.settings.len(),
+        served: outcome.served(family.threshold_mm),
+        served_share: outcome.served_share(family.threshold_mm),
+        evaluations: outcome.evaluations,
+        inner_evaluations: outcome.inner_evaluations,
+        wall_time_s: wall_s,
+        threads,
+        reproducible: p.budget.reproducible(),
+        starts: outcome
+            .stages
+            .iter()
+            .map(|s| StartRecord::of(s, &p.topology.modes))
+            .collect(),
+    })
 }
 
 /// Every result file of a frame-size search except the manifest: frames.csv (one row per
@@ -434,36 +593,6 @@ pub fn frames_files(
     Ok(files)
 }
 
-/// manifest.json of a `family` run.
-pub fn family_manifest(
-    family: &Family,
-    outcome: &FamilyOutcome,
-    provenance: &Provenance,
-    wall_s: f64,
-    threads: usize,
-) -> String {
-    to_json(&FamilyManifest {
-        tool: Tool::this(),
-        family_sha256: provenance.problem_sha256.clone(),
-        problem: family.problem_file.display().to_string(),
-        seed_designs: InputFile::seeds(&family.problem.seed_designs),
-        aggregate: format!("{:?}", family.aggregate),
-        adjustments: family
-            .adjustments
-            .iter()
-            .map(|a| format!("{a:?}"))
-            .collect(),
-        patients: outcome.settings.len(),
-        served: outcome.served(family.threshold_mm),
-        served_share: outcome.served_share(family.threshold_mm),
-        evaluations: outcome.evaluations,
-        inner_evaluations: outcome.inner_evaluations,
-        wall_time_s: wall_s,
-        threads,
-        reproducible: family.problem.budget.reproducible(),
-    })
-}
-
 /// manifest.json of a `family --frames` run.
 pub fn frames_manifest(
     family: &Family,
@@ -484,108 +613,5 @@ pub fn frames_manifest(
         wall_time_s: wall_s,
         threads,
         reproducible: family.problem.budget.reproducible(),
-    })
-}
-
-/// The record of a family's device: the shared dimensions, the modes, and each adjustment's
-/// slot and the part of it the patients use (none without patients).
-///
-/// ```no_run
-/// # use exosynth::{optimise::optimise_family, problem::parse_family};
-/// # let file = std::path::Path::new("problems/family-1500-1900.toml");
-/// # let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
-/// # let outcome = optimise_family(&family, &Default::default()).unwrap();
-/// let d = exosynth::report::device_record(&family, &outcome).unwrap();
-/// assert_eq!(d.patients, outcome.settings.len());
-/// assert!(d.shared("AF").is_none() && d.shared("DE").is_some());
-/// ```
-pub fn device_record(family: &Family, outcome: &FamilyOutcome) -> Option<DeviceRecord> {
-    let p = &family.problem;
-    let first = outcome.settings.first()?;
-    let shared = p.design(
-        &outcome.device,
-        first.design.af,
-        first.design.fm,
-        first.design.mode_b,
-        first.design.mode_g,
-    );
-    let used = |f: &dyn Fn(&Setting) -> f64| {
-        let v: Vec<f64> = outcome.settings.iter().map(f).collect();
-        let (lo, hi) = crate::linkage::human::extent(&v);
-        [lo, hi]
-    };
-    let range = |r: (f64, f64)| [r.0, r.1];
-    let mut adjustment = DeviceAdjustments {
-        AF: ModuleRange {
-            used_mm: used(&|s| s.design.af),
-            range_mm: range(p.femur_range_mm),
-        },
-        FM: ModuleRange {
-            used_mm: used(&|s| s.design.fm),
-            range_mm: range(p.tibia_range_mm),
-        },
-        AB: None,
-        FG: None,
-        D: None,
-    };
-    for (j, adj) in family.adjustments.iter().enumerate() {
-        let (lo, hi) = adj.setting_range();
-        let off = used(&|s| s.offsets_mm[j]);
-        match *adj {
-            Adjustment::Length {
-                parameter,
-                travel_mm,
-            } => {
-                let (c, module) = if parameter == "AB" {
-                    (shared.ab, "femur")
-                } else {
-                    (shared.fg, "tibia")
-                };
-                let slot = LengthSlot {
-                    module: module.into(),
-                    travel_mm,
-                    slot_mm: [c + lo, c + hi],
-                    used_mm: [c + off[0], c + off[1]],
-                };
-                if parameter == "AB" {
-                    adjustment.AB = Some(slot);
-                } else {
-                    adjustment.FG = Some(slot);
-                }
-            }
-            Adjustment::Slot {
-                slot_deg,
-                travel_mm,
-            } => {
-                let (sn, cs) = slot_deg.to_radians().sin_cos();
-                let end = |t: f64| [shared.d.x + t * cs, shared.d.y + t * sn];
-                adjustment.D = Some(PivotSlot {
-                    slot_deg,
-                    travel_mm,
-                    from: end(lo),
-                    to: end(hi),
-                    used_offsets_mm: off,
-                });
-            }
-        }
-    }
-    Some(DeviceRecord {
-        name: family.name.clone(),
-        patients: outcome.settings.len(),
-        forward: p.forward.as_str().to_string(),
-        omega_rad_s: p.omega_rad_s,
-        direction: outcome.direction,
-        thigh_reference: p.patient.reference.as_str().to_string(),
-        path_rms_threshold_mm: family.threshold_mm,
-        constraints: p.constraints,
-        mode_B: shared.mode_b.as_int(),
-        mode_G: shared.mode_g.as_int(),
-        dimensions: shared
-            .named_parameters()
-            .into_iter()
-            .filter(|(k, _)| *k != "AF" && *k != "FM")
-            .map(|(k, v)| (k.to_string(), v))
-            .collect(),
-        adjustment,
     })
 }

@@ -384,7 +384,7 @@ mod tests {
     #[test]
     fn a_crank_angle_becomes_the_gait_phase_of_the_fit() {
         let mut m = crate::fit::evaluate(
-            &crate::linkage::leg::LegDesign::paper(),
+            &crate::problem::paper_leg(),
             &crate::problem::GaitSource::Normative
                 .load()
                 .map(|t| {

@@ -9,13 +9,10 @@ mod family;
 mod fit_plots;
 mod forces;
 mod gait;
-mod mechanism;
-mod mechanism_family;
-mod mechanism_fit;
+mod optimise;
 mod pareto;
 pub mod plots;
 pub mod records;
-mod synthesis;
 pub mod tables;
 mod topology;
 
@@ -27,11 +24,8 @@ pub use forces::{
     HUMAN_HIP_EXCURSION_MM, HUMAN_STANCE_SHARE, NORMATIVE_FOOT_OFF_PCT, NORMATIVE_STEP_MM,
 };
 pub use gait::gait_average_files;
-pub use mechanism::{TOPOLOGY_FILE, mechanism_designs_csv, mechanism_files, mechanism_json};
-pub use mechanism_family::{mechanism_device_record, mechanism_family_files};
-pub use mechanism_fit::{mechanism_fit_files, mechanism_fit_table};
+pub use optimise::{TOPOLOGY_FILE, designs_csv, optimise_files, ranked_json};
 pub use pareto::{pareto_files, pareto_table};
-pub use synthesis::{METRIC_COLUMNS, designs_csv, manifest_json, ranked_json, synthesis_files};
 pub use topology::topology_files;
 
 pub use crate::store::{ResultFile, sha256_hex};

@@ -1,11 +1,11 @@
 //! The files of `exosynth pareto`: the series as CSV and a table, the front as design files
 //! `analyse` accepts, and a plot of path RMS against the motor's peak torque.
 
-use super::mechanism::{TOPOLOGY_FILE, design_toml};
+use super::optimise::{TOPOLOGY_FILE, design_toml};
 use super::{Provenance, ResultFile, copy_gait, plots};
 use crate::Error;
 use crate::optimise::{ParetoPoint, design_forces};
-use crate::problem::{Goal, MechanismProblem};
+use crate::problem::{Goal, Problem};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -71,7 +71,7 @@ struct ParetoManifest<'a> {
 /// Every file of a pareto run: pareto.csv, summary.md, pareto.svg, manifest.json, and for
 /// each point on the front a design file (with topology.toml and the gait beside them).
 pub fn pareto_files(
-    problem: &MechanismProblem,
+    problem: &Problem,
     points: &[ParetoPoint],
     provenance: &Provenance,
     threads: usize,

@@ -303,11 +303,12 @@ pub fn points_chart(
 /// `links` lists each link as a chain of joints to draw.
 ///
 /// ```
-/// use exosynth::linkage::{leg::{LegDesign, joints}, CrankGrid};
+/// use exosynth::linkage::{CrankGrid};
 /// use exosynth::report::{plots::linkage_poses, Provenance};
-/// let cycle = LegDesign::paper().linkage().unwrap().simulate(&CrankGrid::uniform(72));
-/// let links: [&[usize]; 1] = [&[joints::A, joints::F, joints::M]];
-/// let svg = linkage_poses("leg", &cycle, &links, &joints::NAMES, joints::M, 8,
+/// let cycle = exosynth::problem::paper_leg().linkage().unwrap().simulate(&CrankGrid::uniform(72));
+/// let links: [&[usize]; 1] = [&[0, 5, 7]]; // A, F, M
+/// let names = ["A", "D", "E", "B", "C", "F", "G", "M"];
+/// let svg = linkage_poses("leg", &cycle, &links, &names, 7, 8,
 ///     &Provenance::new("cmd", b"")).unwrap();
 /// assert!(svg.contains("<desc>"));
 /// ```

@@ -56,29 +56,15 @@ pub struct InputFile {
 }
 
 impl InputFile {
-    /// The record of the problem's seed designs, if it has any.
-    ///
-    /// ```
-    /// # let text = std::fs::read_to_string("problems/leg-synthesis.toml").unwrap();
-    /// # let p = exosynth::problem::parse_synthesis_problem("problems/leg-synthesis.toml", &text).unwrap();
-    /// let f = exosynth::report::records::InputFile::seeds(&p.seed_designs).unwrap();
-    /// assert_eq!(f.sha256.len(), 64);
-    /// ```
-    pub fn seeds(seeds: &Option<crate::problem::SeedDesigns>) -> Option<Self> {
-        seeds
-            .as_ref()
-            .map(|s| Self::of_seeds(&s.file, &s.sha256, s.designs.len()))
-    }
-
     /// The record of a mechanism problem's seed designs, if it has any.
     ///
     /// ```
     /// # let path = "problems/stephenson-leg-synthesis.toml";
-    /// # let p = exosynth::problem::parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-    /// let f = exosynth::report::records::InputFile::mechanism_seeds(&p.seed_designs).unwrap();
+    /// # let p = exosynth::problem::parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// let f = exosynth::report::records::InputFile::seeds(&p.seed_designs).unwrap();
     /// assert_eq!(f.designs, Some(p.seed_designs.unwrap().designs.len()));
     /// ```
-    pub fn mechanism_seeds(seeds: &Option<crate::problem::MechanismSeeds>) -> Option<Self> {
+    pub fn seeds(seeds: &Option<crate::problem::Seeds>) -> Option<Self> {
         seeds
             .as_ref()
             .map(|s| Self::of_seeds(&s.file, &s.sha256, s.designs.len()))
@@ -91,36 +77,6 @@ impl InputFile {
             designs: Some(designs),
         }
     }
-}
-
-/// How the search of an `optimise` run was set.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SearchSettings {
-    /// The budget as used (after the command line's overrides).
-    pub budget: Budget,
-    /// The constraints.
-    pub constraints: Constraints,
-    /// The global stage, in words.
-    pub global_stage: String,
-    /// Starts (assembly modes and crank directions).
-    pub starts: usize,
-    /// The local refinement, in words.
-    pub local_refinement: String,
-}
-
-/// One start of the global stage, as the manifest gives it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StageRecord {
-    /// The start's label (modes and direction).
-    pub start: String,
-    /// Its seed.
-    pub seed: u64,
-    /// Evaluations it spent.
-    pub evaluations: u64,
-    /// Why it stopped.
-    pub stopped: String,
-    /// Its best rank: shortfall, then path RMS.
-    pub best: Rank,
 }
 
 /// One local refinement, as the manifest gives it.
@@ -142,61 +98,39 @@ pub struct RefinementRecord {
     pub after: Rank,
 }
 
-/// manifest.json of an `optimise` run: how it was made. The only file with times in it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SynthesisManifest {
-    /// Tool and version.
-    #[serde(flatten)]
-    pub tool: Tool,
-    /// The command that reproduces the run.
-    pub command: String,
-    /// The problem file's name.
-    pub problem_file: String,
-    /// Its sha256.
-    pub problem_sha256: String,
-    /// The seed.
-    pub seed: u64,
-    /// The seed designs file, if any.
-    pub seed_designs: Option<InputFile>,
-    /// False when a time limit made the outcome depend on the machine.
-    pub reproducible: bool,
-    /// The search's settings.
-    pub settings: SearchSettings,
-    /// Global-stage evaluations.
-    pub evaluations: u64,
-    /// Wall time, s.
-    pub wall_time_s: f64,
-    /// Threads used.
-    pub threads: usize,
-    /// The local refinements, in the order run.
-    pub refinements: Vec<RefinementRecord>,
-    /// The global stage's starts.
-    pub stages: Vec<StageRecord>,
-}
-
 /// manifest.json of a `family` run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FamilyManifest {
     /// Tool and version.
     #[serde(flatten)]
     pub tool: Tool,
+    /// The command that reproduces the run.
+    pub command: String,
     /// sha256 of the family file.
     pub family_sha256: String,
-    /// The synthesis problem it shares.
+    /// The problem it shares.
     pub problem: String,
+    /// Its topology's name.
+    pub topology: String,
+    /// sha256 of the topology's text.
+    pub topology_sha256: String,
     /// The seed designs file, if any.
     pub seed_designs: Option<InputFile>,
     /// The aggregate over patients.
     pub aggregate: String,
-    /// The adjustments, in the file's order.
+    /// The adjustments, in the layout's order: name, kind and travel.
     pub adjustments: Vec<String>,
+    /// The seed.
+    pub seed: u64,
+    /// The global stage's budget.
+    pub evaluations_budget: u64,
     /// Patients.
     pub patients: usize,
     /// Patients served.
     pub served: usize,
     /// Weighted share served, 0 to 1.
     pub served_share: f64,
-    /// Global-stage evaluations.
+    /// Global-stage and polish evaluations.
     pub evaluations: u64,
     /// Evaluations of the settings' inner optimisation.
     pub inner_evaluations: u64,
@@ -206,6 +140,44 @@ pub struct FamilyManifest {
     pub threads: usize,
     /// False when a time limit made the outcome depend on the machine.
     pub reproducible: bool,
+    /// The global stage's starts.
+    pub starts: Vec<StartRecord>,
+}
+
+/// One start of a search in its manifest: its modes and direction, evaluations, why it
+/// stopped and its best rank.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartRecord {
+    /// Its modes and crank direction.
+    pub start: String,
+    /// Evaluations it spent.
+    pub evaluations: u64,
+    /// Why its restarts stopped.
+    pub stopped: String,
+    /// Whether its best meets the stage's constraints.
+    pub best_feasible: bool,
+    /// Its best objective (the largest float where none is finite).
+    pub best_objective: f64,
+    /// Its best shortfall.
+    pub best_violation: f64,
+}
+
+impl StartRecord {
+    /// The record of one start, named by the topology's modes.
+    pub fn of(s: &crate::optimise::StageReport, modes: &[String]) -> Self {
+        StartRecord {
+            start: s.start.label(modes),
+            evaluations: s.evaluations,
+            stopped: s.stopped.clone(),
+            best_feasible: s.best.feasible(),
+            best_objective: if s.best.objective.is_finite() {
+                s.best.objective
+            } else {
+                f64::MAX
+            },
+            best_violation: s.best.violation,
+        }
+    }
 }
 
 /// manifest.json of a `family --frames` run.
@@ -216,7 +188,7 @@ pub struct FramesManifest {
     pub tool: Tool,
     /// sha256 of the family file.
     pub family_sha256: String,
-    /// The synthesis problem it shares.
+    /// The problem it shares.
     pub problem: String,
     /// Frame sizes found.
     pub frames: usize,
@@ -340,47 +312,20 @@ pub struct BestDesign {
 }
 
 impl BestDesign {
-    /// The record of a ranked design.
-    ///
-    /// ```
-    /// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::RankedDesign};
-    /// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
-    /// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-    /// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
-    /// let d = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
-    /// let b = exosynth::report::records::BestDesign::of(&d);
-    /// assert_eq!(b.parameters["AB"], 100.0);
-    /// assert!(b.feasible());
-    /// ```
-    pub fn of(d: &crate::optimise::RankedDesign) -> Self {
-        BestDesign {
-            parameters: super::synthesis::parameter_columns(&d.design)
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect(),
-            modes: BTreeMap::from([
-                ("mode_B".to_string(), d.design.mode_b.as_int()),
-                ("mode_G".to_string(), d.design.mode_g.as_int()),
-            ]),
-            metrics: d.metrics,
-            violation: d.violation,
-        }
-    }
-
     /// The record of a leg design of any topology (`None` for a point target's).
     ///
     /// ```
-    /// # use exosynth::optimise::{RankedMechanism, MechanismScore};
+    /// # use exosynth::optimise::{RankedDesign, Score};
     /// # let path = "results/four-bar-leg-synthesis/design-1.toml";
-    /// # let d = exosynth::problem::parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-    /// # let a = exosynth::analysis::analyse_mechanism(d.clone(), &Default::default()).unwrap();
-    /// let metrics = a.fit.unwrap().1.metrics;
-    /// let r = RankedMechanism { mechanism: d.mechanism, score: MechanismScore::Leg(metrics), violation: 0.0 };
-    /// let b = exosynth::report::records::BestDesign::of_mechanism(&r).unwrap();
+    /// # let d = exosynth::problem::parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// # let a = exosynth::analysis::analyse(d.clone(), 360, &Default::default()).unwrap();
+    /// let metrics = a.patient.unwrap().fit.metrics;
+    /// let r = RankedDesign { mechanism: d.mechanism, score: Score::Leg(metrics), violation: 0.0 };
+    /// let b = exosynth::report::records::BestDesign::of(&r).unwrap();
     /// assert!(b.parameters.contains_key("FE") && b.modes.contains_key("mode_F"));
     /// ```
-    pub fn of_mechanism(d: &crate::optimise::RankedMechanism) -> Option<Self> {
-        let crate::optimise::MechanismScore::Leg(metrics) = &d.score else {
+    pub fn of(d: &crate::optimise::RankedDesign) -> Option<Self> {
+        let crate::optimise::Score::Leg(metrics) = &d.score else {
             return None;
         };
         Some(BestDesign {
@@ -441,9 +386,7 @@ impl JobRecord {
     }
 }
 
-pub use crate::problem::device::{
-    DeviceAdjustments, DeviceRecord, LengthSlot, ModuleRange, PivotSlot, read_device,
-};
+pub use crate::problem::{AdjustmentRecord, DeviceRecord, ModuleRange, read_device_record};
 
 /// A record as pretty JSON.
 ///

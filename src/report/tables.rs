@@ -1,95 +1,13 @@
 //! The text a command shows on the terminal, rendered as strings: the library never prints,
 //! and the binary prints these as they are.
 
+use crate::optimise::FamilyOutcome;
 use crate::optimise::frames::{Frame, Try};
-use crate::optimise::{FamilyOutcome, Outcome};
 use crate::problem::{Family, SweepPatient};
 use crate::report::records::JobRecord;
 
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// The summary of an `optimise` run: each start's global stage, each refinement, and the
-/// ranked designs.
-///
-/// ```
-/// # use exosynth::{fit::evaluate, gait::*, linkage::leg::LegDesign, optimise::*};
-/// # let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
-/// # let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
-/// let metrics = evaluate(&LegDesign::paper(), &target).unwrap().metrics;
-/// let design = RankedDesign { design: LegDesign::paper(), metrics, violation: 0.0 };
-/// let o = Outcome { designs: vec![design], stages: vec![], evaluations: 7, refinements: vec![] };
-/// let t = exosynth::report::tables::ranked_table("p", &o, 1.0, 2, std::path::Path::new("r/p"));
-/// assert!(t.starts_with("p: 7 evaluations in 1.0 s on 2 threads"));
-/// assert!(t.lines().nth(2).unwrap().trim_start().starts_with("1 "));
-/// ```
-pub fn ranked_table(
-    name: &str,
-    outcome: &Outcome,
-    wall_s: f64,
-    threads: usize,
-    dir: &Path,
-) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{name}: {} evaluations in {wall_s:.1} s on {threads} threads",
-        outcome.evaluations
-    );
-    for st in &outcome.stages {
-        let best = match st.best.feasible_objective() {
-            Some(rms) => format!("best path RMS {rms:.2} mm"),
-            None => format!("no feasible design (misses by {:.3})", st.best.violation),
-        };
-        let _ = writeln!(
-            s,
-            "  start {:<38} {:>8} evaluations  {best}  ({})",
-            st.start.label(),
-            st.evaluations,
-            st.stopped
-        );
-    }
-    for (start, r) in &outcome.refinements {
-        let _ = writeln!(
-            s,
-            "  refine {:<37} {:>3} QPs, {:>2} steps kept  {} -> {}  KKT {:.1e}  ({})",
-            start.label(),
-            r.iterations,
-            r.accepted,
-            r.key_before.text(),
-            r.key_after.text(),
-            r.kkt_residual,
-            r.stopped
-        );
-    }
-    let _ = writeln!(
-        s,
-        "{:>4} {:>10} {:>8} {:>8} {:>9} {:>9} {:>8}  feasible",
-        "rank", "path_rms", "shape", "min_tr", "hip_rom", "knee_rom", "modes"
-    );
-    for (i, d) in outcome.designs.iter().enumerate() {
-        let m = &d.metrics;
-        let _ = writeln!(
-            s,
-            "{:>4} {:>10.2} {:>8.2} {:>8.2} {:>+9.2} {:>+9.2} {:>+4}{:>+4}  {}",
-            i + 1,
-            m.path_rms_mm,
-            m.shape_mm,
-            m.min_transmission_deg,
-            m.hip_rom_error_deg,
-            m.knee_rom_error_deg,
-            d.design.mode_b.as_int(),
-            d.design.mode_g.as_int(),
-            if d.feasible() {
-                "yes".to_string()
-            } else {
-                format!("NO, misses by {:.1e}", d.violation)
-            }
-        );
-    }
-    let _ = writeln!(s, "results: {}", dir.display());
-    s
-}
 
 /// What became of one job of a sweep, in a few words.
 ///
@@ -158,44 +76,45 @@ pub fn sweep_table(name: &str, records: &[JobRecord], skipped: usize, root: &Pat
     s
 }
 
-/// The table of a family run: every patient's settings and fit, and the share served.
+/// The table of a family run: every patient's modules, settings and fit, and the share served.
 pub fn family_table(family: &Family, outcome: &FamilyOutcome, dir: &Path) -> String {
+    let t = &family.problem.topology;
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{}: one frame for {} patients, {} evaluations ({} of them setting adjustments)",
+        "{}: one {} frame for {} patients, {} evaluations ({} of them setting adjustments)",
         family.name,
+        t.name,
         outcome.settings.len(),
         outcome.evaluations + outcome.inner_evaluations,
         outcome.inner_evaluations
     );
-    let names: String = family
-        .adjustments
+    let modules: Vec<usize> = t.roles.iter().flat_map(|r| [r.femur, r.tibia]).collect();
+    let names: String = modules
         .iter()
-        .map(|a| format!(" {:>8}", a.name()))
+        .map(|&i| format!(" {:>8}", t.dimensions[i].0))
+        .chain(family.adjustments.iter().map(|a| format!(" {:>8}", a.name)))
         .collect();
     let _ = writeln!(
         s,
-        "{:<8} {:>7} {:>8} {:>8}{names} {:>9} {:>8} {:>8}  served",
-        "patient", "height", "AF", "FM", "path_rms", "hip_rom", "knee_rom"
+        "{:<8} {:>7}{names} {:>9} {:>8} {:>8}  served",
+        "patient", "height", "path_rms", "hip_rom", "knee_rom"
     );
     for st in &outcome.settings {
         let m = &st.metrics;
-        let offsets: String = st
-            .offsets_mm
+        let set: String = modules
             .iter()
-            .map(|o| format!(" {o:>+8.2}"))
+            .map(|&i| format!(" {:>8.2}", st.mechanism.values[i]))
+            .chain(st.offsets_mm.iter().map(|o| format!(" {o:>+8.2}")))
             .collect();
         let _ = writeln!(
             s,
-            "{:<8} {:>7} {:>8.2} {:>8.2}{offsets} {:>9.2} {:>+8.2} {:>+8.2}  {}",
+            "{:<8} {:>7}{set} {:>9.2} {:>+8.2} {:>+8.2}  {}",
             st.patient.id,
             st.patient
                 .height_mm
                 .map(|h| format!("{h}"))
                 .unwrap_or_default(),
-            st.design.af,
-            st.design.fm,
             m.path_rms_mm,
             m.hip_rom_error_deg,
             m.knee_rom_error_deg,
@@ -205,7 +124,7 @@ pub fn family_table(family: &Family, outcome: &FamilyOutcome, dir: &Path) -> Str
     if !family.adjustments.is_empty() {
         let _ = writeln!(
             s,
-            "(adjustments: offset from each slot's centre, mm; device.toml gives the slots)"
+            "(adjustments: offset from each one's centre, mm; device.toml gives the slots)"
         );
     }
     let _ = writeln!(
@@ -228,73 +147,6 @@ fn served_word(served: bool, violation: f64) -> &'static str {
     } else {
         "no (over the threshold)"
     }
-}
-
-/// The terminal summary of a topology family: each patient's modules, path RMS and range
-/// errors, and how many are served.
-///
-/// ```no_run
-/// # use exosynth::{optimise::optimise_mechanism_family, problem::parse_mechanism_family};
-/// # let file = std::path::Path::new("problems/family-stephenson-1700-1800.toml");
-/// # let family = parse_mechanism_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
-/// # let out = optimise_mechanism_family(&family, &Default::default()).unwrap();
-/// let t = exosynth::report::tables::mechanism_family_table(&family, &out, std::path::Path::new("results/x"));
-/// assert!(t.contains("patients served"));
-/// ```
-pub fn mechanism_family_table(
-    family: &crate::problem::MechanismFamily,
-    outcome: &crate::optimise::MechanismFamilyOutcome,
-    dir: &Path,
-) -> String {
-    let t = &family.problem.topology;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{}: one {} frame for {} patients, {} evaluations",
-        family.name,
-        t.name,
-        outcome.settings.len(),
-        outcome.evaluations
-    );
-    let modules: Vec<usize> = t.roles.iter().flat_map(|r| [r.femur, r.tibia]).collect();
-    let names: String = modules
-        .iter()
-        .map(|&i| format!(" {:>8}", t.dimensions[i].0))
-        .collect();
-    let _ = writeln!(
-        s,
-        "{:<8} {:>7}{names} {:>9} {:>8} {:>8}  served",
-        "patient", "height", "path_rms", "hip_rom", "knee_rom"
-    );
-    for st in &outcome.settings {
-        let m = &st.metrics;
-        let lengths: String = modules
-            .iter()
-            .map(|&i| format!(" {:>8.2}", st.mechanism.values[i]))
-            .collect();
-        let _ = writeln!(
-            s,
-            "{:<8} {:>7}{lengths} {:>9.2} {:>+8.2} {:>+8.2}  {}",
-            st.patient.id,
-            st.patient
-                .height_mm
-                .map(|h| format!("{h}"))
-                .unwrap_or_default(),
-            m.path_rms_mm,
-            m.hip_rom_error_deg,
-            m.knee_rom_error_deg,
-            served_word(st.served(family.threshold_mm), st.violation)
-        );
-    }
-    let _ = writeln!(
-        s,
-        "{} of {} patients served ({:.0} % of the weighted range); results: {}",
-        outcome.served(family.threshold_mm),
-        outcome.settings.len(),
-        100.0 * outcome.served_share(family.threshold_mm),
-        dir.display()
-    );
-    s
 }
 
 /// One line per try of a frame search, as it ends (`count` from 1).
@@ -441,13 +293,13 @@ pub fn topology_table(t: &crate::linkage::Topology) -> String {
 
 /// The summary of a mechanism search: its best designs' objectives and, for a leg, ranges and
 /// transmission; then where the files are.
-pub fn mechanism_table(
-    problem: &crate::problem::MechanismProblem,
-    outcome: &crate::optimise::MechanismOutcome,
+pub fn ranked_table(
+    problem: &crate::problem::Problem,
+    outcome: &crate::optimise::Outcome,
     wall_s: f64,
     dir: &Path,
 ) -> String {
-    use crate::optimise::MechanismScore;
+    use crate::optimise::Score;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -467,7 +319,7 @@ pub fn mechanism_table(
             .map(|m| format!("{:+}", m.as_int()))
             .collect();
         match &d.score {
-            MechanismScore::Leg(m) => {
+            Score::Leg(m) => {
                 let _ = writeln!(
                     s,
                     "  {:>2}. path RMS {:>7.2} mm  hip {:>5.1} deg  knee {:>5.1} deg  transmission {:>5.1} deg  modes {}  {state}",
@@ -479,7 +331,7 @@ pub fn mechanism_table(
                     modes.join(" ")
                 );
             }
-            MechanismScore::Points { sum_sq, start_rad } => {
+            Score::Points { sum_sq, start_rad } => {
                 let _ = writeln!(
                     s,
                     "  {:>2}. sum of squares {:.6e}  first crank angle {:>6.2} deg  modes {}  {state}",
@@ -499,30 +351,34 @@ pub fn mechanism_table(
 /// make with their ranges, the predicted metrics, and whether the patient is served.
 ///
 /// ```no_run
-/// # use exosynth::problem::{device::read_devices, GaitSource, PatientSpec, SweepPatient};
+/// # use exosynth::problem::{read_devices, SweepPatient};
 /// let frames = read_devices(std::path::Path::new("results/family-1500-1900-adjustable")).unwrap();
-/// let spec = PatientSpec { source: "command line".into(), height_mm: Some(1725.0), thigh_mm: None,
-///     shank_mm: None, gait: GaitSource::Normative, reference: frames[0].device.reference };
+/// let spec = frames[0].device.patient_spec(Some(1725.0), None, None);
 /// let who = SweepPatient { id: "h1725".into(), height_mm: Some(1725.0), thigh_mm: None, shank_mm: None, gait: None };
 /// let choice = exosynth::optimise::fit_frames(&frames, &who, &spec, 1).unwrap();
 /// let text = exosynth::report::tables::fit_table(&frames, &choice, std::path::Path::new("out"));
 /// assert!(text.contains("settings to make"));
 /// ```
 pub fn fit_table(
-    frames: &[crate::problem::device::DeviceFrame],
+    frames: &[crate::problem::DeviceFrame],
     choice: &crate::optimise::FrameChoice,
     dir: &Path,
 ) -> String {
-    use crate::problem::Adjustment;
+    use crate::problem::AdjustmentKind;
     let best = choice.best();
     let st = &best.setting;
     let d = super::device_fit::chosen_device(frames, choice);
-    let r = &d.record.adjustment;
+    let t = &d.topology;
+    let v = &st.mechanism.values;
+    let [femur, tibia] = d.module_names();
+    let index = |n: &str| t.dimensions.iter().position(|(k, _)| k == n).unwrap_or(0);
     let mut s = String::new();
     let _ = writeln!(
         s,
         "patient {}: thigh {:.1} mm, shank {:.1} mm",
-        st.patient.id, st.design.af, st.design.fm
+        st.patient.id,
+        v[index(femur)],
+        v[index(tibia)]
     );
     if frames.len() > 1 {
         let each: Vec<String> = choice
@@ -554,45 +410,54 @@ pub fn fit_table(
             each.join(", ")
         );
     }
-    let _ = writeln!(s, "settings to make on {}:", d.name);
-    let _ = writeln!(
-        s,
-        "  AF  femur module        {:>8.2} mm   range [{}, {}] mm",
-        st.design.af, r.AF.range_mm[0], r.AF.range_mm[1]
-    );
-    let _ = writeln!(
-        s,
-        "  FM  tibia module        {:>8.2} mm   range [{}, {}] mm",
-        st.design.fm, r.FM.range_mm[0], r.FM.range_mm[1]
-    );
+    let _ = writeln!(s, "settings to make on {} ({}):", d.name, t.name);
+    for ((name, what), range) in [(femur, "femur module"), (tibia, "tibia module")]
+        .into_iter()
+        .zip(d.ranges)
+    {
+        let _ = writeln!(
+            s,
+            "  {name:<4} {what:<19} {:>8.2} mm   range [{}, {}] mm",
+            v[index(name)],
+            range.0,
+            range.1
+        );
+    }
     for (a, off) in d.adjustments.iter().zip(&st.offsets_mm) {
-        let h = 0.5 * a.travel_mm();
-        let _ = match a {
-            Adjustment::Length { parameter, .. } => {
-                let (v, module) = if *parameter == "AB" {
-                    (st.design.ab, "femur")
-                } else {
-                    (st.design.fg, "tibia")
-                };
-                writeln!(
-                    s,
-                    "  {parameter}  on the {module} module {v:>8.2} mm   slot centre {:+.2} mm of +-{h} mm",
-                    off
-                )
-            }
-            Adjustment::Slot { slot_deg, .. } => writeln!(
+        let h = 0.5 * a.travel_mm;
+        let _ = match a.kind {
+            AdjustmentKind::Slot { slot_deg } => writeln!(
                 s,
-                "  D   crank pivot         {off:>+8.2} mm   on its {slot_deg} deg slot of +-{h} mm: D = ({:.2}, {:.2})",
-                st.design.d.x, st.design.d.y
+                "  {:<4} {:<19} {off:>+8.2} mm   on its {slot_deg} deg slot of +-{h} mm: ({:.2}, {:.2})",
+                a.name, "point on a slot", v[a.moves[0].0], v[a.moves[1].0]
+            ),
+            kind => writeln!(
+                s,
+                "  {:<4} {:<19} {:>8.2} mm   centre {off:+.2} mm of +-{h} mm",
+                a.name,
+                if kind == AdjustmentKind::Telescope {
+                    "telescoping link"
+                } else {
+                    "sliding pivot"
+                },
+                v[a.moves[0].0]
             ),
         };
     }
+    let _ = writeln!(s, "  every other dimension as device.toml gives it");
     let m = &st.metrics;
+    let centre = if d.adjustments.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " (every adjustment at its centre: {:.2} mm)",
+            best.centre.metrics.path_rms_mm
+        )
+    };
     let _ = writeln!(
         s,
-        "predicted: path RMS {:.2} mm (every slot at its centre: {:.2} mm), shape {:.2} mm, hip range {:+.2} deg, knee range {:+.2} deg, transmission >= {:.1} deg, assembly margin {:.1} mm",
+        "predicted: path RMS {:.2} mm{centre}, shape {:.2} mm, hip range {:+.2} deg, knee range {:+.2} deg, transmission >= {:.1} deg, assembly margin {:.1} mm",
         m.path_rms_mm,
-        best.centre.metrics.path_rms_mm,
         m.shape_mm,
         m.hip_rom_error_deg,
         m.knee_rom_error_deg,
@@ -603,10 +468,10 @@ pub fn fit_table(
         s,
         "{}",
         fit_verdict(
-            st.served(d.threshold_mm),
+            st.served(d.threshold_mm()),
             st.violation,
             m.path_rms_mm,
-            d.threshold_mm
+            d.threshold_mm()
         )
     );
     let _ = writeln!(s, "results: {}", dir.display());

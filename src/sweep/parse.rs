@@ -3,8 +3,7 @@
 
 use crate::problem::cohort::{RawPatients, patients_of};
 use crate::problem::{
-    Goal, MechanismProblem, ProblemError, SweepPatient, line_of, parse_mechanism_problem,
-    read_text, toml_error,
+    Goal, Problem, ProblemError, SweepPatient, line_of, parse_problem, read_text, toml_error,
 };
 use serde::Deserialize;
 use std::collections::BTreeSet;
@@ -17,7 +16,7 @@ pub struct Variant {
     /// The variant's name (a folder name).
     pub name: String,
     /// Its problem as parsed (patient to be replaced per job).
-    pub problem: MechanismProblem,
+    pub problem: Problem,
     /// The problem file, for the manifest.
     pub problem_file: PathBuf,
 }
@@ -89,7 +88,7 @@ impl Sweep {
     }
 
     /// The problem of a job: the variant's, for this patient and seed.
-    pub fn job_problem(&self, job: &Job) -> MechanismProblem {
+    pub fn job_problem(&self, job: &Job) -> Problem {
         let mut p = self.variants[job.variant].problem.clone();
         if let Some(patient) = p.patient_mut() {
             patient.height_mm = job.patient.height_mm;
@@ -139,14 +138,14 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     let mut inputs = vec![file.to_path_buf()];
     let load = |rel: &Spanned<String>,
                 inputs: &mut Vec<PathBuf>|
-     -> Result<(MechanismProblem, PathBuf), ProblemError> {
+     -> Result<(Problem, PathBuf), ProblemError> {
         let path = dir.join(rel.get_ref());
         let t = read_text(&path).map_err(|e| ProblemError {
             line: at(rel.span()),
             ..e
         })?;
         inputs.push(path.clone());
-        let problem = parse_mechanism_problem(&path, &t)?;
+        let problem = parse_problem(&path, &t)?;
         if !matches!(problem.goal, Goal::Leg { .. }) {
             return Err(ProblemError::new(
                 file,

@@ -4,7 +4,7 @@
 
 use super::{Job, Sweep};
 use crate::Error;
-use crate::optimise::optimise_mechanism;
+use crate::optimise::optimise;
 use crate::problem::ProblemError;
 use crate::report::records::{
     BestDesign, InputFile, JobRecord, JobStatus, SweepManifest, Tool, VariantRecord, read_json,
@@ -278,12 +278,12 @@ pub fn run_job(sweep: &Sweep, job: &Job) -> Result<(JobRecord, Vec<ResultFile>),
             };
             target.and_then(|target| {
                 let started = std::time::Instant::now();
-                let outcome = optimise_mechanism(p, Some(&target), &Default::default())?;
+                let outcome = optimise(p, Some(&target), &Default::default())?;
                 let best = outcome
                     .designs
                     .first()
-                    .and_then(|b| BestDesign::of_mechanism(b).map(|r| (r, b.violation)));
-                let mut files = report::mechanism_files(
+                    .and_then(|b| BestDesign::of(b).map(|r| (r, b.violation)));
+                let mut files = report::optimise_files(
                     p,
                     &outcome,
                     Some(&target),

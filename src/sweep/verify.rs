@@ -1,8 +1,7 @@
 //! `exosynth verify`: every design below a folder re-evaluated from its own files.
 
 use crate::Error;
-use crate::problem::{MechanismDeviceRecord, ProblemError, read_mechanism_device, read_text};
-use crate::report::records::{DeviceRecord, read_device};
+use crate::problem::{DeviceRecord, ProblemError, read_device_record, read_text};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -58,27 +57,14 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
     let text = read_text(csv_path)?;
     let (mut reader, headers) = crate::gait::csv_with_headers(csv_path, &text, false)?;
     let col = |n: &str| headers.iter().position(|h| h == &n.to_ascii_lowercase());
-    // The family's device: its shared dimensions, less those set per patient (the paper
-    // leg's record, or a topology family's, which names its topology).
+    // The family's device: its shared dimensions, less those set per patient.
     let device_file = t.join("device.toml");
-    let topology_device =
-        family && read_text(&device_file).is_ok_and(|d| crate::problem::names_topology(&d));
-    let device: Option<DeviceRecord> = if family && !topology_device {
-        Some(read_device(&device_file)?)
+    let device: Option<DeviceRecord> = if family {
+        Some(read_device_record(&device_file)?)
     } else {
         None
     };
-    let mechanism_device: Option<MechanismDeviceRecord> = if topology_device {
-        Some(read_mechanism_device(&device_file)?)
-    } else {
-        None
-    };
-    let shared = |k: &str| {
-        device
-            .as_ref()
-            .and_then(|d| d.shared(k))
-            .or_else(|| mechanism_device.as_ref().and_then(|d| d.shared(k)))
-    };
+    let shared = |k: &str| device.as_ref().and_then(|d| d.shared(k));
     let mut checked = 0;
     let mut findings = Vec::new();
     let mut listed = BTreeSet::new();
@@ -126,7 +112,7 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
                             what: format!("{k} is {v} in the design file, {d} in device.toml"),
                         });
                     }
-                    if let Some(m) = mechanism_device.as_ref().and_then(|d| d.modules.get(&k))
+                    if let Some(m) = device.as_ref().and_then(|d| d.modules.get(&k))
                         && !(m.range_mm[0] - 1e-9..=m.range_mm[1] + 1e-9).contains(&v)
                     {
                         findings.push(Finding {
@@ -188,10 +174,9 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
     Ok((checked, findings))
 }
 
-/// What a patient's design sets beyond the device's ranges: a module outside its physical
-/// range, a sliding pivot off its slot, the crank pivot off its slot's line or past its ends.
+/// What a patient's design sets beyond the device's adjustments: a length off its slot, a
+/// point off its slot's line or past its ends.
 fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec<Finding> {
-    let a = &d.adjustment;
     let mut out = Vec::new();
     let value = |k: &str| {
         named
@@ -207,35 +192,38 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
             });
         }
     };
-    within("AF", value("AF"), a.AF.range_mm, "adjustment.AF.range_mm");
-    within("FM", value("FM"), a.FM.range_mm, "adjustment.FM.range_mm");
-    if let Some(slot) = &a.AB {
-        within("AB", value("AB"), slot.slot_mm, "adjustment.AB.slot_mm");
-    }
-    if let Some(slot) = &a.FG {
-        within("FG", value("FG"), slot.slot_mm, "adjustment.FG.slot_mm");
-    }
-    if let Some(slot) = &a.D {
-        // D's offset along the slot from its centre, and its distance off the slot's line
-        let (sn, cs) = slot.slot_deg.to_radians().sin_cos();
-        let centre = [
-            0.5 * (slot.from[0] + slot.to[0]),
-            0.5 * (slot.from[1] + slot.to[1]),
-        ];
-        let (dx, dy) = (value("D.x") - centre[0], value("D.y") - centre[1]);
-        let h = 0.5 * slot.travel_mm;
-        within(
-            "D's offset on its slot",
-            dx * cs + dy * sn,
-            [-h, h],
-            "adjustment.D travel",
-        );
-        within(
-            "D's distance off its slot",
-            -dx * sn + dy * cs,
-            [0.0, 0.0],
-            "adjustment.D line",
-        );
+    for (name, a) in &d.adjustments {
+        if let Some(slot) = a.slot_mm {
+            within(
+                name,
+                value(name),
+                slot,
+                &format!("adjustments.{name}.slot_mm"),
+            );
+        }
+        if let (Some(deg), Some(from), Some(to)) = (a.slot_deg, a.from, a.to) {
+            // the point's offset along the slot from its centre, and its distance off the
+            // slot's line
+            let (sn, cs) = deg.to_radians().sin_cos();
+            let centre = [0.5 * (from[0] + to[0]), 0.5 * (from[1] + to[1])];
+            let (dx, dy) = (
+                value(&format!("{name}.x")) - centre[0],
+                value(&format!("{name}.y")) - centre[1],
+            );
+            let h = 0.5 * a.travel_mm;
+            within(
+                &format!("{name}'s offset on its slot"),
+                dx * cs + dy * sn,
+                [-h, h],
+                &format!("adjustments.{name} travel"),
+            );
+            within(
+                &format!("{name}'s distance off its slot"),
+                -dx * sn + dy * cs,
+                [0.0, 0.0],
+                &format!("adjustments.{name} line"),
+            );
+        }
     }
     out
 }
@@ -244,7 +232,7 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
 /// metrics (a patient) or its sum of squares (target points), as designs.csv names them.
 fn mechanism_columns(file: &Path, text: &str) -> Result<Vec<(String, f64)>, String> {
     use crate::analysis::{PatientOverrides, analyse};
-    let design = crate::problem::parse_mechanism_design(file, text)
+    let design = crate::problem::parse_design(file, text)
         .map_err(|e| format!("not a valid design file: {e}"))?;
     if matches!(design.goal, crate::problem::DesignGoal::None) {
         return Err("has no [patient] or [target] to evaluate against".into());

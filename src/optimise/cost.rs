@@ -4,13 +4,13 @@
 //! by the global stage's quick score or by the full one, force limits included.
 
 use super::SAMPLING_SLACK;
-use super::mechanism::{FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, MechanismStart};
+use super::search::{FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, Start};
 use crate::Error;
 use crate::dynamics::{Drive, limit_violation};
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{Aligned, Linkage, Mechanism};
-use crate::problem::{Aggregate, Goal, MAX_PATIENTS, MechanismProblem};
+use crate::problem::{Adjustment, Aggregate, Goal, MAX_PATIENTS, Problem};
 use argmin::core::{CostFunction, Error as ArgminError};
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -29,11 +29,14 @@ pub(super) enum Prepared<'a> {
     /// The searched vector is the free dimensions, then one phase offset per patient; a
     /// design's rank is the aggregate of its patients' path RMS under the sum of their
     /// shortfalls (one patient's rank itself).
+    /// With `adjustments`, each patient's block is its phase offset, then one setting per
+    /// adjustment (offsets from the centres, mm): block k starts at `nfree + k (1 + m)`.
     Leg {
         cases: Vec<LegCase<'a>>,
         weights: Vec<f64>,
         aggregate: Aggregate,
         at: Aligned,
+        adjustments: Vec<Adjustment>,
     },
     Points {
         target: PointTarget,
@@ -49,25 +52,39 @@ impl Prepared<'_> {
             Prepared::Points { .. } => (0.0, 0.0),
         }
     }
+
+    /// The adjustments each patient sets (none for a point goal).
+    pub(super) fn adjustments(&self) -> &[Adjustment] {
+        match self {
+            Prepared::Leg { adjustments, .. } => adjustments,
+            Prepared::Points { .. } => &[],
+        }
+    }
+
+    /// Where patient `k`'s block (its phase offset, then its settings) starts in a searched
+    /// vector of `nfree` shared dimensions.
+    pub(super) fn block(&self, nfree: usize, k: usize) -> usize {
+        nfree + k * (1 + self.adjustments().len())
+    }
 }
 
 /// The objective of one start: a searched vector in, a rank key out, by the stage's score
 /// (`full` false) or by the full one.
-pub(super) struct MechanismCost<'a> {
-    problem: &'a MechanismProblem,
+pub(super) struct Cost<'a> {
+    problem: &'a Problem,
     goal: &'a Prepared<'a>,
-    start: MechanismStart,
+    start: Start,
     bounds: &'a [(f64, f64)],
     linkage: RefCell<(Linkage, Mechanism)>,
     full: bool,
     counter: &'a AtomicU64,
 }
 
-impl<'a> MechanismCost<'a> {
+impl<'a> Cost<'a> {
     pub(super) fn new(
-        problem: &'a MechanismProblem,
+        problem: &'a Problem,
         goal: &'a Prepared<'a>,
-        start: MechanismStart,
+        start: Start,
         bounds: &'a [(f64, f64)],
         full: bool,
         counter: &'a AtomicU64,
@@ -82,7 +99,7 @@ impl<'a> MechanismCost<'a> {
                 problem.topology.name
             ))
         })?;
-        Ok(MechanismCost {
+        Ok(Cost {
             problem,
             goal,
             start,
@@ -100,7 +117,7 @@ impl<'a> MechanismCost<'a> {
     }
 
     /// The problem it scores.
-    pub(super) fn problem(&self) -> &MechanismProblem {
+    pub(super) fn problem(&self) -> &Problem {
         self.problem
     }
 
@@ -127,15 +144,21 @@ impl<'a> MechanismCost<'a> {
                 weights,
                 aggregate,
                 at,
+                adjustments,
             } => {
-                // One patient's rank: its modules written into the shared design, then
-                // the stage's score at its phase offset, or the full one.
+                // One patient's rank: its modules and settings written into the shared
+                // design, then the stage's score at its phase offset, or the full one.
                 let mut patient = |k: usize, case: &LegCase| -> Rank {
                     self.problem.write_values(
                         &clamped[..nfree],
                         case.modules,
                         &mut mechanism.values,
                     );
+                    let b = self.goal.block(nfree, k);
+                    for (j, a) in adjustments.iter().enumerate() {
+                        let setting = clamped.get(b + 1 + j).copied().unwrap_or(0.0);
+                        a.apply(&mut mechanism.values, setting);
+                    }
                     mechanism.retune(linkage);
                     let rank = if self.full {
                         let fit = evaluate_aligned(linkage, *at, mechanism.forward, case.target);
@@ -144,7 +167,7 @@ impl<'a> MechanismCost<'a> {
                             leg_violation(self.problem, &fit.metrics),
                         )
                     } else {
-                        let phase = clamped.get(nfree + k).copied().unwrap_or(0.0);
+                        let phase = clamped.get(b).copied().unwrap_or(0.0);
                         let (forward, direction) = (mechanism.forward, self.start.direction);
                         case.quick
                             .score_aligned(linkage, *at, forward, phase, direction)
@@ -184,7 +207,7 @@ impl<'a> MechanismCost<'a> {
     }
 }
 
-impl MechanismCost<'_> {
+impl Cost<'_> {
     /// A rank with the force and walking limits' shortfall added: computed only where limits
     /// are declared and the kinematics already meet every constraint (a design that locks
     /// has no meaningful torque), on [`FORCE_SEARCH_SAMPLES`] crank angles in the search and
@@ -210,7 +233,7 @@ impl MechanismCost<'_> {
     }
 }
 
-impl CostFunction for MechanismCost<'_> {
+impl CostFunction for Cost<'_> {
     type Param = Vec<f64>;
     type Output = f64;
 
@@ -220,7 +243,7 @@ impl CostFunction for MechanismCost<'_> {
 }
 
 /// A leg design's shortfall by its full metrics and the problem's constraints.
-fn leg_violation(problem: &MechanismProblem, m: &Metrics) -> f64 {
+fn leg_violation(problem: &Problem, m: &Metrics) -> f64 {
     match &problem.goal {
         Goal::Leg { constraints, .. } => constraints.violation(&m.constraint_values()),
         Goal::Points { .. } => 0.0,
@@ -229,15 +252,19 @@ fn leg_violation(problem: &MechanismProblem, m: &Metrics) -> f64 {
 
 /// The design of a searched vector in a start, for patient `k` of a leg goal.
 pub(super) fn design_of(
-    problem: &MechanismProblem,
+    problem: &Problem,
     goal: &Prepared,
-    start: &MechanismStart,
+    start: &Start,
     x: &[f64],
     k: usize,
 ) -> Mechanism {
     let nfree = problem.free_bounds().len();
     let mut values = vec![0.0; problem.dimensions.len()];
     problem.write_values(&x[..nfree.min(x.len())], goal.modules(k), &mut values);
+    let b = goal.block(nfree, k);
+    for (j, a) in goal.adjustments().iter().enumerate() {
+        a.apply(&mut values, x.get(b + 1 + j).copied().unwrap_or(0.0));
+    }
     Mechanism {
         topology: problem.topology.clone(),
         values,
@@ -250,7 +277,7 @@ pub(super) fn design_of(
 /// A patient of a leg goal: the stage's quick fit under the problem's constraints tightened
 /// by the sampling slack.
 pub(super) fn leg_case<'a>(
-    problem: &MechanismProblem,
+    problem: &Problem,
     target: &'a Target,
     modules: (f64, f64),
 ) -> LegCase<'a> {
@@ -268,10 +295,11 @@ pub(super) fn leg_case<'a>(
 /// A leg goal of some patients; the topology must say which joints are the hip, knee and
 /// ankle.
 pub(super) fn leg_goal<'a>(
-    problem: &MechanismProblem,
+    problem: &Problem,
     cases: Vec<LegCase<'a>>,
     weights: Vec<f64>,
     aggregate: Aggregate,
+    adjustments: &[Adjustment],
 ) -> Result<Prepared<'a>, Error> {
     let at = problem
         .topology
@@ -282,5 +310,6 @@ pub(super) fn leg_goal<'a>(
         weights,
         aggregate,
         at,
+        adjustments: adjustments.to_vec(),
     })
 }

@@ -16,9 +16,9 @@ use toml::Spanned;
 /// What a design file says its design must do.
 ///
 /// ```
-/// # use exosynth::problem::{parse_mechanism_design, DesignGoal};
+/// # use exosynth::problem::{parse_design, DesignGoal};
 /// let path = "results/four-bar-leg-synthesis/design-1.toml";
-/// let d = parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// assert!(matches!(d.goal, DesignGoal::Patient(p) if p.height_mm == Some(1750.0)));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -39,14 +39,14 @@ pub enum DesignGoal {
 /// A design file of a topology, read.
 ///
 /// ```
-/// use exosynth::problem::{parse_mechanism_design, DesignGoal};
+/// use exosynth::problem::{parse_design, DesignGoal};
 /// let path = "results/fourbar-arc-5/design-1.toml";
-/// let d = parse_mechanism_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let d = parse_design(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// assert_eq!(d.mechanism.topology.name, "four-bar");
 /// assert!(matches!(d.goal, DesignGoal::Points { .. }));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct MechanismDesign {
+pub struct Design {
     /// The file it was read from, for messages.
     pub file: std::path::PathBuf,
     /// Name; results go to results/<name>/.
@@ -88,16 +88,13 @@ struct RawTargetPoints {
 /// folder. Every value and mode of the topology must be given, and nothing else.
 ///
 /// ```
-/// use exosynth::problem::parse_mechanism_design;
+/// use exosynth::problem::parse_design;
 /// let path = "results/fourbar-arc-5/design-1.toml";
 /// let text = std::fs::read_to_string(path).unwrap();
-/// let e = parse_mechanism_design(path, &text.replace("\"r1\" =", "\"r9\" =")).unwrap_err();
+/// let e = parse_design(path, &text.replace("\"r1\" =", "\"r9\" =")).unwrap_err();
 /// assert!(e.to_string().contains("values.r9"));
 /// ```
-pub fn parse_mechanism_design(
-    file: impl AsRef<Path>,
-    text: &str,
-) -> Result<MechanismDesign, ProblemError> {
+pub fn parse_design(file: impl AsRef<Path>, text: &str) -> Result<Design, ProblemError> {
     let file = file.as_ref();
     // a design of the paper's leg as earlier versions wrote it: its numbers at the top level
     let table: Option<toml::Table> = text.parse().ok();
@@ -201,7 +198,7 @@ pub fn parse_mechanism_design(
             format!("not a valid linkage: {e}"),
         )
     })?;
-    Ok(MechanismDesign {
+    Ok(Design {
         file: file.to_path_buf(),
         name: super::folder_name(file, text, raw.name, "design")?,
         mechanism,

@@ -15,15 +15,15 @@
 //! [`super::mechanism_cost`]; a family of patients is searched by the same [`search`], see
 //! [`super::mechanism_family`].
 
+use super::cost::{Cost, Prepared, design_of, leg_case, leg_goal};
 use super::global::{Restart, summarise};
-use super::mechanism_cost::{MechanismCost, Prepared, design_of, leg_case, leg_goal};
-use super::mechanism_refine::{MechanismModel, refine_mechanism};
+use super::refine::{DesignModel, refine_design};
 use super::{RunResult, near, pick_distinct};
 use crate::Error;
 use crate::fit::{Metrics, PointTarget, Rank, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{AssemblyMode, Mechanism};
-use crate::problem::{Aggregate, Dimension, Goal, MechanismProblem, Timing};
+use crate::problem::{Aggregate, Dimension, Goal, Problem, Timing};
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
 use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
@@ -45,13 +45,13 @@ const POLISH_ITERATIONS: u64 = 400;
 /// direction against gait phase.
 ///
 /// ```
-/// use exosynth::optimise::MechanismStart;
+/// use exosynth::optimise::Start;
 /// use exosynth::linkage::AssemblyMode::*;
-/// let s = MechanismStart { modes: vec![Minus], direction: 1, seed: 0 };
+/// let s = Start { modes: vec![Minus], direction: 1, seed: 0 };
 /// assert_eq!(s.label(&["mode_F".to_string()]), "mode_F -1, direction +1");
 /// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct MechanismStart {
+pub struct Start {
     /// The modes, in the topology's order.
     pub modes: Vec<AssemblyMode>,
     /// Crank direction against gait phase (+1 for a point goal).
@@ -60,7 +60,7 @@ pub struct MechanismStart {
     pub seed: u64,
 }
 
-impl MechanismStart {
+impl Start {
     /// A readable name, given the topology's mode names.
     pub fn label(&self, names: &[String]) -> String {
         let mut parts: Vec<String> = names
@@ -76,11 +76,11 @@ impl MechanismStart {
 /// How a mechanism design scores.
 ///
 /// ```
-/// let s = exosynth::optimise::MechanismScore::Points { sum_sq: 1e-3, start_rad: 0.5 };
-/// assert!(matches!(s, exosynth::optimise::MechanismScore::Points { .. }));
+/// let s = exosynth::optimise::Score::Points { sum_sq: 1e-3, start_rad: 0.5 };
+/// assert!(matches!(s, exosynth::optimise::Score::Points { .. }));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub enum MechanismScore {
+pub enum Score {
     /// A leg's full metrics.
     Leg(Metrics),
     /// A point target's score, and the crank angle of the first point (rad).
@@ -92,33 +92,33 @@ pub enum MechanismScore {
     },
 }
 
-/// A design of a mechanism search, with its score (see [`RankedMechanism::objective`]).
+/// A design of a mechanism search, with its score (see [`RankedDesign::objective`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct RankedMechanism {
+pub struct RankedDesign {
     /// The design.
     pub mechanism: Mechanism,
     /// Its score.
-    pub score: MechanismScore,
+    pub score: Score,
     /// Total constraint shortfall (0 when feasible).
     pub violation: f64,
 }
 
-impl RankedMechanism {
+impl RankedDesign {
     /// The objective: path RMS (mm) for a leg, the sum of squares for points.
     ///
     /// ```
-    /// # use exosynth::optimise::{RankedMechanism, MechanismScore};
+    /// # use exosynth::optimise::{RankedDesign, Score};
     /// # let text = std::fs::read_to_string("problems/topologies/four-bar.toml").unwrap();
     /// # let t = exosynth::problem::parse_topology("four-bar.toml", &text).unwrap();
     /// let mechanism = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
-    /// let d = RankedMechanism { mechanism, score: MechanismScore::Points { sum_sq: 1e-6, start_rad: 0.0 }, violation: 0.0 };
+    /// let d = RankedDesign { mechanism, score: Score::Points { sum_sq: 1e-6, start_rad: 0.0 }, violation: 0.0 };
     /// assert_eq!(d.objective(), 1e-6);
     /// assert!(d.feasible() && d.rank().feasible());
     /// ```
     pub fn objective(&self) -> f64 {
         match &self.score {
-            MechanismScore::Leg(m) => m.path_rms_mm,
-            MechanismScore::Points { sum_sq, .. } => *sum_sq,
+            Score::Leg(m) => m.path_rms_mm,
+            Score::Points { sum_sq, .. } => *sum_sq,
         }
     }
 
@@ -136,16 +136,16 @@ impl RankedMechanism {
 /// What one start of a mechanism search did.
 ///
 /// ```
-/// use exosynth::optimise::{MechanismStage, MechanismStart};
-/// let s = MechanismStage { start: MechanismStart { modes: vec![], direction: 1, seed: 0 },
+/// use exosynth::optimise::{StageReport, Start};
+/// let s = StageReport { start: Start { modes: vec![], direction: 1, seed: 0 },
 ///     evaluations: 10, stopped: "1 restarts: 1 stagnated".into(), best: exosynth::fit::Rank::new(1.0, 0.0),
 ///     history: vec![(10, 1.0)] };
 /// assert!(s.best.feasible());
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct MechanismStage {
+pub struct StageReport {
     /// The start.
-    pub start: MechanismStart,
+    pub start: Start,
     /// Objective evaluations it spent.
     pub evaluations: u64,
     /// Why its restarts stopped.
@@ -161,7 +161,7 @@ pub struct MechanismStage {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RefinementReport {
     /// The start, timed as the candidate's full metrics chose.
-    pub start: MechanismStart,
+    pub start: Start,
     /// QPs solved.
     pub iterations: usize,
     /// Steps kept.
@@ -176,20 +176,22 @@ pub struct RefinementReport {
     pub key_after: Rank,
     /// After each iteration.
     pub history: Vec<Rank>,
+    /// The refined design (its first patient's, for a family).
+    pub design: Mechanism,
 }
 
 /// Everything a mechanism search produced.
 ///
 /// ```
-/// let none = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
+/// let none = exosynth::optimise::Outcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
 /// assert!(none.designs.first().is_none());
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct MechanismOutcome {
+pub struct Outcome {
     /// The distinct designs, best first, at most `budget.keep`.
-    pub designs: Vec<RankedMechanism>,
+    pub designs: Vec<RankedDesign>,
     /// One report per start.
-    pub stages: Vec<MechanismStage>,
+    pub stages: Vec<StageReport>,
     /// Evaluations of the global stage, the refinement and the polish.
     pub evaluations: u64,
     /// The SQP refinements of a leg search's candidates, in the order they were chosen.
@@ -200,12 +202,12 @@ pub struct MechanismOutcome {
 /// crank directions for a leg.
 ///
 /// ```
-/// use exosynth::optimise::mechanism_starts;
+/// use exosynth::optimise::starts_of;
 /// # let path = "problems/four-bar-leg-synthesis.toml";
-/// let p = exosynth::problem::parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-/// assert_eq!(mechanism_starts(&p).len(), 4); // mode_F searched, two directions
+/// let p = exosynth::problem::parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// assert_eq!(starts_of(&p).len(), 4); // mode_F searched, two directions
 /// ```
-pub fn mechanism_starts(problem: &MechanismProblem) -> Vec<MechanismStart> {
+pub fn starts_of(problem: &Problem) -> Vec<Start> {
     let mut combos: Vec<Vec<AssemblyMode>> = vec![Vec::new()];
     for choice in &problem.modes {
         combos = combos
@@ -227,7 +229,7 @@ pub fn mechanism_starts(problem: &MechanismProblem) -> Vec<MechanismStart> {
     for modes in combos {
         for &direction in directions {
             let seed = super::start_seed(problem.budget.seed, out.len());
-            out.push(MechanismStart {
+            out.push(Start {
                 modes: modes.clone(),
                 direction,
                 seed,
@@ -242,18 +244,102 @@ pub fn mechanism_starts(problem: &MechanismProblem) -> Vec<MechanismStart> {
 /// outcome, which is the same on one thread or many.
 ///
 /// ```no_run
-/// use exosynth::optimise::optimise_mechanism;
+/// use exosynth::optimise::optimise;
 /// let path = "problems/four-bar-leg-synthesis.toml";
-/// let p = exosynth::problem::parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let p = exosynth::problem::parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// let target = match &p.goal { exosynth::problem::Goal::Leg { patient, .. } => patient.target().unwrap(), _ => unreachable!() };
-/// let out = optimise_mechanism(&p, Some(&target), &Default::default()).unwrap();
+/// let out = optimise(&p, Some(&target), &Default::default()).unwrap();
 /// assert!(out.designs[0].feasible());
 /// ```
-pub fn optimise_mechanism(
-    problem: &MechanismProblem,
+pub fn optimise(
+    problem: &Problem,
     target: Option<&Target>,
     progress: &AtomicU64,
-) -> Result<MechanismOutcome, Error> {
+) -> Result<Outcome, Error> {
+    optimise_with(problem, target, progress, Stages::default())
+}
+
+/// Which steps of a search run (all by default); the quality benchmark compares them.
+///
+/// ```
+/// assert!(exosynth::optimise::Stages::default().refine);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stages {
+    /// Refine (SQP) and polish (Nelder-Mead) the global stage's best designs.
+    pub refine: bool,
+}
+
+impl Default for Stages {
+    fn default() -> Self {
+        Stages { refine: true }
+    }
+}
+
+/// [`optimise`] with a choice of steps: without `refine`, the global stage's designs ranked
+/// by their full scores.
+///
+/// ```no_run
+/// use exosynth::optimise::{optimise_with, Stages};
+/// let path = "problems/leg-synthesis.toml";
+/// let p = exosynth::problem::parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let target = p.patient_spec().unwrap().target().unwrap();
+/// let out = optimise_with(&p, Some(&target), &Default::default(), Stages { refine: false }).unwrap();
+/// assert!(out.refinements.is_empty());
+/// ```
+pub fn optimise_with(
+    problem: &Problem,
+    target: Option<&Target>,
+    progress: &AtomicU64,
+    run: Stages,
+) -> Result<Outcome, Error> {
+    let nfree = problem.free_bounds().len();
+    let (goal, bounds, periodic) = prepare(problem, target)?;
+    let found = search(problem, &goal, &bounds, &periodic, progress, run)?;
+    let designs = found
+        .kept
+        .into_iter()
+        .map(|(si, x, rank)| {
+            let start = &found.starts[si];
+            let mut mechanism = design_of(problem, &goal, start, &x, 0);
+            let last = x.get(nfree).copied().unwrap_or(0.0);
+            let score = match &goal {
+                Prepared::Leg { cases, at, .. } => {
+                    let linkage = mechanism
+                        .linkage()
+                        .map_err(|e| Error::Solver(format!("a kept design does not build: {e}")))?;
+                    Score::Leg(
+                        evaluate_aligned(&linkage, *at, mechanism.forward, cases[0].target).metrics,
+                    )
+                }
+                Prepared::Points { uniform, .. } => Score::Points {
+                    sum_sq: rank.objective,
+                    start_rad: if *uniform { last } else { 0.0 },
+                },
+            };
+            mechanism.modes = start.modes.clone();
+            Ok(RankedDesign {
+                mechanism,
+                score,
+                violation: rank.violation,
+            })
+        })
+        .collect::<Result<Vec<_>, Error>>()?;
+    Ok(Outcome {
+        designs,
+        stages: found.stages,
+        evaluations: found.evaluations,
+        refinements: found.refinements,
+    })
+}
+
+/// A goal prepared for scoring, the searched vector's bounds and which of them are angles.
+type PreparedGoal<'a> = (Prepared<'a>, Vec<(f64, f64)>, Vec<usize>);
+
+/// A single-patient or point goal prepared for scoring, with the searched vector's bounds (the
+/// free dimensions, then the phase offset or the first point's crank angle) and which of them
+/// are angles.
+fn prepare<'a>(problem: &Problem, target: Option<&'a Target>) -> Result<PreparedGoal<'a>, Error> {
     let mut bounds = problem.free_bounds();
     let nfree = bounds.len();
     let (goal, periodic) = match (&problem.goal, target) {
@@ -262,7 +348,7 @@ pub fn optimise_mechanism(
             bounds.push((0.0, TAU));
             let case = leg_case(problem, target, (sizes.thigh_mm, sizes.shank_mm));
             (
-                leg_goal(problem, vec![case], vec![1.0], Aggregate::Worst)?,
+                leg_goal(problem, vec![case], vec![1.0], Aggregate::Worst, &[])?,
                 vec![nfree],
             )
         }
@@ -297,80 +383,105 @@ pub fn optimise_mechanism(
             (Prepared::Points { target: t, uniform }, periodic)
         }
     };
-    let found = search(problem, &goal, &bounds, &periodic, progress)?;
-    let designs = found
-        .kept
-        .into_iter()
-        .map(|(si, x, rank)| {
-            let start = &found.starts[si];
-            let mut mechanism = design_of(problem, &goal, start, &x, 0);
-            let last = x.get(nfree).copied().unwrap_or(0.0);
-            let score = match &goal {
-                Prepared::Leg { cases, at, .. } => {
-                    let linkage = mechanism
-                        .linkage()
-                        .map_err(|e| Error::Solver(format!("a kept design does not build: {e}")))?;
-                    MechanismScore::Leg(
-                        evaluate_aligned(&linkage, *at, mechanism.forward, cases[0].target).metrics,
-                    )
-                }
-                Prepared::Points { uniform, .. } => MechanismScore::Points {
-                    sum_sq: rank.objective,
-                    start_rad: if *uniform { last } else { 0.0 },
-                },
-            };
-            mechanism.modes = start.modes.clone();
-            Ok(RankedMechanism {
-                mechanism,
-                score,
-                violation: rank.violation,
-            })
-        })
-        .collect::<Result<Vec<_>, Error>>()?;
-    Ok(MechanismOutcome {
-        designs,
-        stages: found.stages,
-        evaluations: found.evaluations,
-        refinements: found.refinements,
-    })
+    Ok((goal, bounds, periodic))
+}
+
+/// Plain random search with the global stage's objective and feasibility rules, as a baseline
+/// for the quality benchmark: `evaluations` vectors drawn uniformly within the bounds, every
+/// start's modes and direction in turn. Returns (evaluations, best rank key) at every
+/// improvement.
+///
+/// ```no_run
+/// use exosynth::optimise::random_search;
+/// let path = "problems/leg-synthesis.toml";
+/// let p = exosynth::problem::parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let target = p.patient_spec().unwrap().target().unwrap();
+/// let h = random_search(&p, Some(&target), 2000, 1).unwrap();
+/// assert!(h.windows(2).all(|w| w[1].1 < w[0].1));
+/// ```
+pub fn random_search(
+    problem: &Problem,
+    target: Option<&Target>,
+    evaluations: u64,
+    seed: u64,
+) -> Result<Vec<(u64, f64)>, Error> {
+    use rand_chacha::ChaCha8Rng;
+    use rand_core::{Rng, SeedableRng};
+    let (goal, bounds, _) = prepare(problem, target)?;
+    let starts = starts_of(problem);
+    let counter = AtomicU64::new(0);
+    let costs: Vec<Cost> = starts
+        .iter()
+        .map(|s| Cost::new(problem, &goal, s.clone(), &bounds, false, &counter))
+        .collect::<Result<_, _>>()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut uniform = move || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    let mut best = f64::INFINITY;
+    let mut history = Vec::new();
+    let mut x = vec![0.0; bounds.len()];
+    for i in 0..evaluations {
+        for (v, (lo, hi)) in x.iter_mut().zip(&bounds) {
+            *v = lo + (hi - lo) * uniform();
+        }
+        let key = costs[(i % costs.len() as u64) as usize].rank(&x).key();
+        if key < best {
+            best = key;
+            history.push((i + 1, key));
+        }
+    }
+    Ok(history)
 }
 
 /// What [`search`] found: the starts, each one's report, and the distinct best designs as
 /// (start, searched vector, full-score rank), best first.
 pub(super) struct Searched {
-    pub starts: Vec<MechanismStart>,
-    pub stages: Vec<MechanismStage>,
+    pub starts: Vec<Start>,
+    pub stages: Vec<StageReport>,
     pub kept: Vec<(usize, Vec<f64>, Rank)>,
     pub evaluations: u64,
     pub refinements: Vec<RefinementReport>,
 }
 
-/// The search of a prepared goal over `bounds` (the free dimensions, then the phase offsets
-/// or the first point's crank angle; `periodic` lists the angles): the global stage, full
-/// scores, refinement and polish, and the `budget.keep` distinct best designs.
-pub(super) fn search(
-    problem: &MechanismProblem,
+/// What the global stage of [`search`] found: the starts, each one's report, every restart's
+/// best members (start index, searched vector), best first by the stage's key, the problem's
+/// seed designs as candidates, and the evaluations spent.
+pub(super) struct Global {
+    pub starts: Vec<Start>,
+    pub stages: Vec<StageReport>,
+    pub pool: Vec<(usize, Vec<f64>)>,
+    pub seeds: Vec<(usize, Vec<f64>)>,
+    pub evaluations: u64,
+}
+
+/// The global stage of a prepared goal over `bounds` (the free dimensions, then the phase
+/// offsets or the first point's crank angle; `periodic` lists the angles): restarts of
+/// differential evolution per start, shared out by a [`super::Schedule`]. The problem's seed
+/// designs and `extra` (candidates of a start, such as a smaller family's device) each anchor a
+/// restart of their own where they meet the stage's constraints.
+pub(super) fn global_stage(
+    problem: &Problem,
     goal: &Prepared,
     bounds: &[(f64, f64)],
     periodic: &[usize],
+    extra: &[(usize, Vec<f64>)],
     progress: &AtomicU64,
-) -> Result<Searched, Error> {
-    let nfree = problem.free_bounds().len();
-    let starts = mechanism_starts(problem);
+) -> Result<Global, Error> {
+    let starts = starts_of(problem);
     let (population, schedule, deadline) = super::global::plan(bounds.len(), &problem.budget);
     // A point goal's sums of squares are tiny: its restarts stop on a far smaller change.
     let tolerance = match goal {
         Prepared::Leg { .. } => super::global::STAGNATION_TOLERANCE,
         Prepared::Points { .. } => 1e-12,
     };
-    let seeds = seed_candidates(problem, goal, &starts, bounds);
+    let mut seeds = seed_candidates(problem, goal, &starts, bounds);
+    seeds.extend(extra.iter().cloned());
     // Only a seed that meets the stage's constraints joins a population: an infeasible one
     // (a force limit the unlimited seed exceeds, say) anchors its restart, which stagnates at
     // once, and the schedule then starves the seed's start. Every seed is refined below.
     let counter = AtomicU64::new(0);
     let mut joining = Vec::new();
     for (si, x) in &seeds {
-        let cost = MechanismCost::new(problem, goal, starts[*si].clone(), bounds, false, &counter)?;
+        let cost = Cost::new(problem, goal, starts[*si].clone(), bounds, false, &counter)?;
         if cost.rank(x).feasible() {
             joining.push((*si, x.clone()));
         }
@@ -382,7 +493,7 @@ pub(super) fn search(
         let seed = start
             .seed
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
-        let cost = MechanismCost::new(problem, goal, start, bounds, false, progress)?;
+        let cost = Cost::new(problem, goal, start, bounds, false, progress)?;
         let mut mine = joining.iter().filter(|(s, _)| *s == si);
         Restart::spec(bounds, periodic, population, seed, deadline)
             .with_tolerance(tolerance)
@@ -390,11 +501,11 @@ pub(super) fn search(
     };
     let done = schedule.run(starts.len(), deadline, run)?;
     let (summaries, pool) = summarise(&done, starts.len());
-    let mut evaluations: u64 = summaries.iter().map(|s| s.evaluations).sum();
-    let stages: Vec<MechanismStage> = starts
+    let evaluations: u64 = summaries.iter().map(|s| s.evaluations).sum();
+    let stages: Vec<StageReport> = starts
         .iter()
         .zip(summaries)
-        .map(|(start, s)| MechanismStage {
+        .map(|(start, s)| StageReport {
             start: start.clone(),
             evaluations: s.evaluations,
             stopped: s.stopped,
@@ -402,16 +513,43 @@ pub(super) fn search(
             history: s.history,
         })
         .collect();
+    Ok(Global {
+        starts,
+        stages,
+        pool: pool.into_iter().map(|(_, si, x)| (si, x)).collect(),
+        seeds,
+        evaluations,
+    })
+}
+
+/// The search of a prepared goal over `bounds` (the free dimensions, then the phase offsets
+/// or the first point's crank angle; `periodic` lists the angles): the global stage, full
+/// scores, refinement and polish, and the `budget.keep` distinct best designs.
+pub(super) fn search(
+    problem: &Problem,
+    goal: &Prepared,
+    bounds: &[(f64, f64)],
+    periodic: &[usize],
+    progress: &AtomicU64,
+    run: Stages,
+) -> Result<Searched, Error> {
+    let nfree = problem.free_bounds().len();
+    let Global {
+        starts,
+        stages,
+        pool,
+        seeds,
+        evaluations,
+    } = global_stage(problem, goal, bounds, periodic, &[], progress)?;
+    let mut evaluations = evaluations;
     // Full scores of the pool, in parallel, order kept.
     let full = |(si, x): (usize, Vec<f64>)| -> Result<(usize, Vec<f64>, Rank), Error> {
-        let cost = MechanismCost::new(problem, goal, starts[si].clone(), bounds, true, progress)?;
+        let cost = Cost::new(problem, goal, starts[si].clone(), bounds, true, progress)?;
         let rank = cost.rank(&x);
         Ok((si, x, rank))
     };
-    let by_stage: Vec<(usize, Vec<f64>, Rank)> = pool
-        .into_par_iter()
-        .map(|(_, si, x)| full((si, x)))
-        .collect::<Result<_, _>>()?;
+    let by_stage: Vec<(usize, Vec<f64>, Rank)> =
+        pool.into_par_iter().map(full).collect::<Result<_, _>>()?;
     // The seeds themselves are refined too (clipped into the bounds, a seed may miss a
     // constraint that the refinement mends).
     let seeded: Vec<(usize, Vec<f64>, Rank)> =
@@ -428,13 +566,15 @@ pub(super) fn search(
     let pick = |list: Vec<(usize, Vec<f64>, Rank)>, count: usize| pick_distinct(list, count, same);
     // Nelder-Mead on the full score from the best distinct designs by either score.
     let mut to_polish = Vec::new();
-    for cand in pick(ranked.clone(), POLISHED)
-        .into_iter()
-        .chain(pick(by_stage, POLISHED))
-        .chain(seeded)
-    {
-        if distinct(&to_polish, &cand) {
-            to_polish.push(cand);
+    if run.refine {
+        for cand in pick(ranked.clone(), POLISHED)
+            .into_iter()
+            .chain(pick(by_stage, POLISHED))
+            .chain(seeded)
+        {
+            if distinct(&to_polish, &cand) {
+                to_polish.push(cand);
+            }
         }
     }
     type Polished = (usize, Vec<f64>, Rank, u64, Option<RefinementReport>);
@@ -447,7 +587,7 @@ pub(super) fn search(
                 Prepared::Leg { .. } => refined(problem, goal, &starts[*si], x, bounds, &counter)?,
                 Prepared::Points { .. } => (starts[*si].clone(), x.clone(), None),
             };
-            let cost = MechanismCost::new(problem, goal, start.clone(), bounds, true, &counter)?;
+            let cost = Cost::new(problem, goal, start.clone(), bounds, true, &counter)?;
             // The full score times each patient itself, so a family's phase offsets are held
             // (they would be flat directions of the simplex); one patient's is polished with
             // the rest, as it always was.
@@ -463,7 +603,7 @@ pub(super) fn search(
                 &x[..held],
                 &bounds[..held],
             )?;
-            let cost = MechanismCost::new(problem, goal, start, bounds, true, &counter)?;
+            let cost = Cost::new(problem, goal, start, bounds, true, &counter)?;
             let rank = cost.rank(&x);
             Ok((*si, x, rank, counter.load(Ordering::Relaxed), report))
         })
@@ -487,7 +627,7 @@ pub(super) fn search(
 
 /// A cost over the leading part of a searched vector, the rest held.
 struct Held<'a> {
-    cost: MechanismCost<'a>,
+    cost: Cost<'a>,
     tail: Vec<f64>,
 }
 
@@ -545,13 +685,13 @@ const REFINE_ITERATIONS: usize = 40;
 /// the timed start, the refined vector and what the SQP did; a design that does not build
 /// comes back as it was.
 fn refined(
-    problem: &MechanismProblem,
+    problem: &Problem,
     goal: &Prepared,
-    start: &MechanismStart,
+    start: &Start,
     x: &[f64],
     bounds: &[(f64, f64)],
     counter: &AtomicU64,
-) -> Result<(MechanismStart, Vec<f64>, Option<RefinementReport>), Error> {
+) -> Result<(Start, Vec<f64>, Option<RefinementReport>), Error> {
     let Prepared::Leg { cases, at, .. } = goal else {
         return Ok((start.clone(), x.to_vec(), None));
     };
@@ -559,10 +699,6 @@ fn refined(
         return Ok((start.clone(), x.to_vec(), None));
     };
     let nfree = problem.free_bounds().len();
-    // The chain's derivatives have room for NV variables: a larger family is only polished.
-    if nfree + cases.len() > super::refine::NV {
-        return Ok((start.clone(), x.to_vec(), None));
-    }
     // Each patient timed as its full metrics fit it; a family shares one crank direction,
     // its middle patient's, and a patient whose own fit turns the other way keeps its phase.
     let mut fitted = Vec::new();
@@ -574,7 +710,7 @@ fn refined(
         fitted.push(evaluate_aligned(&linkage, *at, mechanism.forward, case.target).metrics);
     }
     let direction = fitted[cases.len() / 2].direction;
-    let timed = MechanismStart {
+    let timed = Start {
         direction,
         ..start.clone()
     };
@@ -584,15 +720,18 @@ fn refined(
             x[nfree + k] = m.phase_offset_deg.to_radians().rem_euclid(TAU);
         }
     }
-    let cost = MechanismCost::new(problem, goal, timed.clone(), bounds, true, counter)?;
-    let model = MechanismModel {
+    let cost = Cost::new(problem, goal, timed.clone(), bounds, true, counter)?;
+    let model = DesignModel {
         cost: &cost,
         targets: cases.iter().map(|c| c.target).collect(),
         constraints: *constraints,
         at: *at,
     };
-    let out = refine_mechanism(&model, &x, REFINE_ITERATIONS);
+    let out = refine_design(&model, &x, REFINE_ITERATIONS);
+    let mut design = cost.design_for(&out.x, 0);
+    design.modes = timed.modes.clone();
     let report = RefinementReport {
+        design,
         start: timed.clone(),
         iterations: out.iterations,
         accepted: out.accepted,
@@ -609,9 +748,9 @@ fn refined(
 /// and direction they have (free dimensions clipped into their bounds, then the phase offset);
 /// a seed whose modes no start searches is left out.
 fn seed_candidates(
-    problem: &MechanismProblem,
+    problem: &Problem,
     goal: &Prepared,
-    starts: &[MechanismStart],
+    starts: &[Start],
     bounds: &[(f64, f64)],
 ) -> Vec<(usize, Vec<f64>)> {
     let (Some(seeds), Prepared::Leg { cases, .. }) = (&problem.seed_designs, goal) else {

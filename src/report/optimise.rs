@@ -4,14 +4,14 @@
 //! is written into each), manifest.json, and figures of the best design.
 
 use super::plots::{self, PathSeries};
-use super::synthesis::{shortfall_comment, toml_float};
+use super::records::{RefinementRecord, StartRecord};
 use super::topology::mechanism_svg;
 use super::{Provenance, ResultFile, copy_gait};
 use crate::Error;
 use crate::fit::{Metrics, Rank};
 use crate::linkage::{CrankGrid, Mechanism};
-use crate::optimise::{MechanismOutcome, MechanismScore, RankedMechanism};
-use crate::problem::{Goal, MechanismProblem, Timing};
+use crate::optimise::{Outcome, RankedDesign, Score};
+use crate::problem::{Goal, Problem, Timing};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -28,25 +28,21 @@ pub const TOPOLOGY_FILE: &str = "topology.toml";
 /// ```no_run
 /// # use exosynth::{optimise::*, problem::*, report::*};
 /// # let path = "problems/four-bar-leg-synthesis.toml";
-/// # let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// # let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
 /// # let t = match &p.goal { Goal::Leg { patient, .. } => patient.target().unwrap(), _ => unreachable!() };
-/// let out = optimise_mechanism(&p, Some(&t), &Default::default()).unwrap();
-/// let csv = mechanism_designs_csv(&p, &out, &Provenance::new("cmd", b""));
-/// assert!(csv.lines().nth(1).unwrap().starts_with("rank,feasible,violation,path_rms_mm,DE,"));
+/// let out = optimise(&p, Some(&t), &Default::default()).unwrap();
+/// let csv = designs_csv(&p, &out, &Provenance::new("cmd", b""));
+/// assert!(csv.lines().nth(1).unwrap().starts_with("rank,feasible,violation,DE,"));
 /// ```
-pub fn mechanism_designs_csv(
-    problem: &MechanismProblem,
-    outcome: &MechanismOutcome,
-    provenance: &Provenance,
-) -> String {
+pub fn designs_csv(problem: &Problem, outcome: &Outcome, provenance: &Provenance) -> String {
     let t = &problem.topology;
     let mut s = String::new();
     let _ = writeln!(s, "# {}", provenance.line());
     let leg = matches!(problem.goal, Goal::Leg { .. });
+    // a leg's objective is its path RMS, among the metrics after the modes
     let mut header = vec!["rank", "feasible", "violation"];
-    header.push(if leg { "path_rms_mm" } else { "sum_sq" });
     if !leg {
-        header.push("start_deg");
+        header.extend(["sum_sq", "start_deg"]);
     }
     header.extend(t.dimension_names());
     header.extend(t.modes.iter().map(String::as_str));
@@ -64,9 +60,9 @@ pub fn mechanism_designs_csv(
             (i + 1).to_string(),
             d.feasible().to_string(),
             format!("{:?}", d.violation),
-            format!("{:?}", d.objective()),
         ];
-        if let MechanismScore::Points { start_rad, .. } = d.score {
+        if let Score::Points { start_rad, .. } = d.score {
+            row.push(format!("{:?}", d.objective()));
             row.push(format!("{:?}", start_rad.to_degrees()));
         }
         row.extend(
@@ -76,7 +72,7 @@ pub fn mechanism_designs_csv(
                 .map(|(_, v)| format!("{v:?}")),
         );
         row.extend(d.mechanism.modes.iter().map(|m| m.as_int().to_string()));
-        if let MechanismScore::Leg(m) = &d.score {
+        if let Score::Leg(m) = &d.score {
             row.extend(m.named().iter().map(|(_, v)| format!("{v:?}")));
         }
         if limited {
@@ -101,8 +97,8 @@ pub fn mechanism_designs_csv(
 /// topology.toml), values, modes, and its goal (the patient, or the points and their crank
 /// angles).
 pub(crate) fn design_toml(
-    problem: &MechanismProblem,
-    d: &RankedMechanism,
+    problem: &Problem,
+    d: &RankedDesign,
     name: &str,
     gait_file: Option<&str>,
     provenance: &Provenance,
@@ -111,8 +107,8 @@ pub(crate) fn design_toml(
     let mut s = String::new();
     let _ = writeln!(s, "# {name}: {}", provenance.line());
     let what = match &d.score {
-        MechanismScore::Leg(x) => format!("path_rms_mm {:.3}", x.path_rms_mm),
-        MechanismScore::Points { sum_sq, .. } => format!("sum of squares {sum_sq:.6e}"),
+        Score::Leg(x) => format!("path_rms_mm {:.3}", x.path_rms_mm),
+        Score::Points { sum_sq, .. } => format!("sum of squares {sum_sq:.6e}"),
     };
     let _ = writeln!(s, "{}", shortfall_comment(&what, d.violation));
     let _ = writeln!(s, "name = \"{name}\"");
@@ -146,7 +142,7 @@ pub(crate) fn design_toml(
                 let _ = writeln!(s, "mass_kg = {}", toml_float(problem.dynamics.mass_kg));
             }
         }
-        (Goal::Points { points, timing, .. }, MechanismScore::Points { start_rad, .. }) => {
+        (Goal::Points { points, timing, .. }, Score::Points { start_rad, .. }) => {
             let _ = writeln!(s, "\n[target]   # the points and the crank angle of each");
             let pts: Vec<String> = points
                 .iter()
@@ -159,7 +155,7 @@ pub(crate) fn design_toml(
                 .collect();
             let _ = writeln!(s, "crank_deg = [{}]", angles.join(", "));
         }
-        (Goal::Points { .. }, MechanismScore::Leg(_)) => {}
+        (Goal::Points { .. }, Score::Leg(_)) => {}
     }
     s.push_str(&dynamics_toml(&problem.dynamics));
     s
@@ -215,43 +211,15 @@ struct MechanismManifest<'a> {
     reproducible: bool,
     evaluations: u64,
     wall_time_s: f64,
+    threads: usize,
     starts: Vec<StartRecord>,
-}
-
-/// One start of a mechanism search in its manifest: its modes and direction, evaluations, why
-/// it stopped and its best rank.
-#[derive(Serialize)]
-pub(super) struct StartRecord {
-    start: String,
-    evaluations: u64,
-    stopped: String,
-    best_feasible: bool,
-    best_objective: f64,
-    best_violation: f64,
-}
-
-impl StartRecord {
-    /// The record of one start, named by the topology's modes.
-    pub(super) fn of(s: &crate::optimise::MechanismStage, modes: &[String]) -> Self {
-        StartRecord {
-            start: s.start.label(modes),
-            evaluations: s.evaluations,
-            stopped: s.stopped.clone(),
-            best_feasible: s.best.feasible(),
-            best_objective: if s.best.objective.is_finite() {
-                s.best.objective
-            } else {
-                f64::MAX
-            },
-            best_violation: s.best.violation,
-        }
-    }
+    refinements: Vec<RefinementRecord>,
 }
 
 /// manifest.json: how the run was made; the only file with a time in it.
 fn manifest_json(
-    problem: &MechanismProblem,
-    outcome: &MechanismOutcome,
+    problem: &Problem,
+    outcome: &Outcome,
     provenance: &Provenance,
     wall_time_s: f64,
 ) -> String {
@@ -261,17 +229,31 @@ fn manifest_json(
         problem_sha256: &provenance.problem_sha256,
         topology: &problem.topology.name,
         topology_sha256: crate::store::sha256_hex(problem.topology_text.as_bytes()),
-        seed_designs: super::records::InputFile::mechanism_seeds(&problem.seed_designs),
+        seed_designs: super::records::InputFile::seeds(&problem.seed_designs),
         seed: problem.budget.seed,
         evaluations_budget: problem.budget.evaluations,
         seconds_budget: problem.budget.seconds,
         reproducible: problem.budget.reproducible(),
         evaluations: outcome.evaluations,
         wall_time_s,
+        threads: rayon::current_num_threads(),
         starts: outcome
             .stages
             .iter()
             .map(|s| StartRecord::of(s, &problem.topology.modes))
+            .collect(),
+        refinements: outcome
+            .refinements
+            .iter()
+            .map(|r| RefinementRecord {
+                start: r.start.label(&problem.topology.modes),
+                iterations: r.iterations,
+                steps_kept: r.accepted,
+                kkt_residual: r.kkt_residual,
+                stopped: r.stopped.clone(),
+                before: r.key_before,
+                after: r.key_after,
+            })
             .collect(),
     };
     super::records::to_json(&record)
@@ -280,8 +262,8 @@ fn manifest_json(
 /// The best design drawn: the mechanism at 8 crank angles over its traced path, and the
 /// path against the target (the ankle's, or the points).
 fn best_plots(
-    problem: &MechanismProblem,
-    best: &RankedMechanism,
+    problem: &Problem,
+    best: &RankedDesign,
     target: Option<&crate::gait::Target>,
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
@@ -309,7 +291,7 @@ fn best_plots(
         })
         .collect();
     let (target_series, caption) = match (&problem.goal, target, &best.score) {
-        (Goal::Leg { .. }, Some(target), MechanismScore::Leg(metrics)) => (
+        (Goal::Leg { .. }, Some(target), Score::Leg(metrics)) => (
             PathSeries {
                 label: "patient's ankle".into(),
                 points: target.ankle.iter().map(|p| (p.x, p.y)).collect(),
@@ -377,23 +359,20 @@ fn best_plots(
 /// ```no_run
 /// # use exosynth::{optimise::*, problem::*, report::*};
 /// let path = "problems/fourbar-arc-5.toml";
-/// let p = parse_mechanism_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
-/// let out = optimise_mechanism(&p, None, &Default::default()).unwrap();
-/// let files = mechanism_files(&p, &out, None, &Provenance::new("cmd", b""), 1.0).unwrap();
+/// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+/// let out = optimise(&p, None, &Default::default()).unwrap();
+/// let files = optimise_files(&p, &out, None, &Provenance::new("cmd", b""), 1.0).unwrap();
 /// assert!(files.iter().any(|f| f.name == "design-1.toml"));
 /// ```
-pub fn mechanism_files(
-    problem: &MechanismProblem,
-    outcome: &MechanismOutcome,
+pub fn optimise_files(
+    problem: &Problem,
+    outcome: &Outcome,
     target: Option<&crate::gait::Target>,
     provenance: &Provenance,
     wall_time_s: f64,
 ) -> Result<Vec<ResultFile>, Error> {
     let mut files = vec![
-        ResultFile::new(
-            "designs.csv",
-            mechanism_designs_csv(problem, outcome, provenance),
-        ),
+        ResultFile::new("designs.csv", designs_csv(problem, outcome, provenance)),
         ResultFile::new(TOPOLOGY_FILE, problem.topology_text.clone()),
         ResultFile::new(
             "manifest.json",
@@ -423,8 +402,8 @@ pub fn mechanism_files(
 /// convergence-refinement.svg (each refined candidate's path RMS per SQP iteration, from its
 /// global-stage design).
 fn convergence_plots(
-    problem: &MechanismProblem,
-    outcome: &MechanismOutcome,
+    problem: &Problem,
+    outcome: &Outcome,
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
     let modes = &problem.topology.modes;
@@ -518,10 +497,10 @@ struct DesignRow {
 /// The ranked designs as JSON: rank, feasibility, shortfall, objective, values and modes.
 ///
 /// ```
-/// let empty = exosynth::optimise::MechanismOutcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
-/// assert_eq!(exosynth::report::mechanism_json(&empty).trim(), "[]");
+/// let empty = exosynth::optimise::Outcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
+/// assert_eq!(exosynth::report::ranked_json(&empty).trim(), "[]");
 /// ```
-pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
+pub fn ranked_json(outcome: &Outcome) -> String {
     let rows: Vec<DesignRow> = outcome
         .designs
         .iter()
@@ -541,4 +520,42 @@ pub fn mechanism_json(outcome: &MechanismOutcome) -> String {
         })
         .collect();
     super::records::to_json(&rows)
+}
+
+/// A design file's second line: its objective, and whether it meets the constraints (unit
+/// test below).
+pub(crate) fn shortfall_comment(what: &str, violation: f64) -> String {
+    format!(
+        "# {what}, {} (constraint shortfall {violation:.6})",
+        if violation <= 0.0 {
+            "meets every constraint"
+        } else {
+            "MISSES the constraints"
+        }
+    )
+}
+
+/// A float as TOML: always with a decimal point or exponent, shortest round-trip digits.
+pub(crate) fn toml_float(v: f64) -> String {
+    let s = format!("{v:?}");
+    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
+        s
+    } else {
+        format!("{s}.0")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_shortfall_comment_says_whether_the_design_meets_the_constraints() {
+        assert_eq!(
+            super::shortfall_comment("x 1", 0.0),
+            "# x 1, meets every constraint (constraint shortfall 0.000000)"
+        );
+        assert!(
+            super::shortfall_comment("x 1", 0.25)
+                .contains("MISSES the constraints (constraint shortfall 0.250000)")
+        );
+    }
 }
