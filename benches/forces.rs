@@ -1,8 +1,8 @@
 //! What the force and walking limits cost the search. The global stage's objective (retune +
 //! quick score, 50 samples) runs unchanged when a problem declares no `max_peak_torque_nm` or
 //! `max_hip_vertical_excursion_mm`; when it declares one, every design that already meets the
-//! kinematic constraints also gets its forces at `FORCE_SEARCH_SAMPLES` crank angles (torque
-//! in second-order duals, walking in f64), and the full score at `FORCE_SAMPLES`.
+//! kinematic constraints also gets its forces at `[search] force_search_samples` crank angles (torque
+//! in second-order duals, walking in f64), and the full score at `force_samples` (their defaults here).
 //!
 //! Run: `cargo bench --bench forces`.
 
@@ -10,10 +10,12 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use exosynth::dynamics::{Drive, DynamicsSpec, analyse_forces, bodies, crank_torque};
 use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
 use exosynth::linkage::CrankGrid;
-use exosynth::optimise::{FORCE_SAMPLES, FORCE_SEARCH_SAMPLES};
+use exosynth::problem::SearchSettings;
 use std::hint::black_box;
 
 fn forces(c: &mut Criterion) {
+    let settings = SearchSettings::default();
+    let (search_samples, full_samples) = (settings.force_search_samples, settings.force_samples);
     let table = GaitTable::from_path("problems/gait/normative.csv").expect("shipped table");
     let patient = Patient::new("bench", None, Some(450.0), Some(440.0)).expect("plausible");
     let target = Target::new(patient, &table, ThighReference::Pelvis).expect("target");
@@ -33,7 +35,7 @@ fn forces(c: &mut Criterion) {
         omega_rad_s: design.omega_rad_s,
         direction: 1,
     };
-    for samples in [FORCE_SEARCH_SAMPLES, FORCE_SAMPLES] {
+    for samples in [search_samples, full_samples] {
         c.bench_function(
             &format!("forces and walking, {samples} crank angles (a limit declared)"),
             |b| {
@@ -55,7 +57,7 @@ fn forces(c: &mut Criterion) {
         max_hip_vertical_excursion_mm: None,
     };
     c.bench_function(
-        &format!("torque limit check as the search does it, {FORCE_SEARCH_SAMPLES} crank angles"),
+        &format!("torque limit check as the search does it, {search_samples} crank angles"),
         |b| {
             b.iter(|| {
                 black_box(exosynth::dynamics::limit_violation(
@@ -64,15 +66,15 @@ fn forces(c: &mut Criterion) {
                     drive,
                     &spec,
                     &limit,
-                    FORCE_SEARCH_SAMPLES,
+                    search_samples,
                 ))
             })
         },
     );
     let b = bodies(&linkage, Some(at), &spec);
-    let grid = CrankGrid::uniform(FORCE_SEARCH_SAMPLES);
+    let grid = CrankGrid::uniform(search_samples);
     c.bench_function(
-        &format!("crank torque alone, {FORCE_SEARCH_SAMPLES} crank angles"),
+        &format!("crank torque alone, {search_samples} crank angles"),
         |bench| {
             bench.iter(|| {
                 black_box(crank_torque(

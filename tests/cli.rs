@@ -69,10 +69,10 @@ fn analyse_writes_curves_and_four_figures() {
     let out = dir.path().join("results/problem");
     for f in [
         "curves.csv",
-        "fig3-phi2-phi3.svg",
-        "fig4-phi4-phi5.svg",
-        "fig5-m-xy.svg",
-        "fig8-m-path.svg",
+        "angles.svg",   // the paper's Figs. 3 and 4: link angles against time
+        "trace-xy.svg", // Fig. 5: M's x and y against time
+        "mechanism.svg",
+        "torque.svg",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
@@ -135,8 +135,8 @@ fn analyse_json_has_the_documented_keys() {
             "wearable",
             "hip_rom_deg",
             "knee_rom_deg",
-            "m_extent_x_mm",
-            "m_extent_y_mm",
+            "trace_extent_x_mm",
+            "trace_extent_y_mm",
             "min_transmission_deg",
             "assembles",
         ] {
@@ -158,7 +158,7 @@ fn analyse_json_has_the_documented_keys() {
         .collect();
     let ext = mx.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
         - mx.iter().cloned().fold(f64::INFINITY, f64::min);
-    assert!((ext - w[0]["m_extent_x_mm"].as_f64().unwrap()).abs() < 1e-5);
+    assert!((ext - w[0]["trace_extent_x_mm"].as_f64().unwrap()).abs() < 1e-5);
 }
 
 #[test]
@@ -166,7 +166,14 @@ fn no_arguments_runs_the_default_sweep_and_reproduces_its_shipped_results() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     repo_like(dir.path());
-    for f in ["leg-synthesis.toml", "default-sweep.toml"] {
+    std::fs::create_dir_all(dir.path().join("problems/topologies")).unwrap();
+    for f in [
+        "leg-synthesis.toml",
+        "stephenson-leg-synthesis.toml",
+        "default-sweep.toml",
+        "seeds/stephenson-leg.csv",
+        "topologies/stephenson-leg.toml",
+    ] {
         std::fs::copy(
             repo.join("problems").join(f),
             dir.path().join("problems").join(f),
@@ -177,12 +184,13 @@ fn no_arguments_runs_the_default_sweep_and_reproduces_its_shipped_results() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("results: results/default-sweep"), "{out}");
-    assert_eq!(
-        out.lines()
-            .filter(|l| l.contains("paper-topology") && l.contains("path_rms"))
-            .count(),
-        9
-    );
+    for variant in ["paper-leg", "stephenson-leg"] {
+        let rows = out
+            .lines()
+            .filter(|l| l.contains(variant) && l.contains("path_rms"))
+            .count();
+        assert_eq!(rows, 5, "{variant}: {out}");
+    }
     let made = sweep_files(&dir.path().join("results/default-sweep"));
     let shipped = sweep_files(&repo.join("results/default-sweep"));
     assert_eq!(
@@ -693,13 +701,17 @@ fn optimise_is_byte_identical_on_one_and_two_threads() {
     assert_eq!(m["threads"], 2);
     assert_eq!(m["reproducible"], true);
     assert_eq!(m["problem_sha256"].as_str().unwrap().len(), 64);
-    assert!(
-        m["stages"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|s| s["stopped"].is_string())
-    );
+    assert_eq!(m["termination"], "budget");
+    // each start says how its restarts stopped, as counts that add up to its restarts
+    for s in m["starts"].as_array().unwrap() {
+        let stop = &s["stopped"];
+        let n = |k: &str| stop[k].as_u64().unwrap();
+        assert_eq!(
+            n("restarts"),
+            n("stagnated") + n("at_cap") + n("at_deadline"),
+            "{s}"
+        );
+    }
 }
 
 #[test]
@@ -766,7 +778,7 @@ fn bad_synthesis_problems_are_refused() {
     );
     optimise_refuses(
         &SYNTHESIS.replace("AB = [30.0, 300.0]", "AX = [30.0, 300.0]"),
-        &["`free.AX`", "no such parameter"],
+        &["`free.AX`", "no such dimension"],
     );
     optimise_refuses(
         &SYNTHESIS.replace("AF = [350.0, 550.0]", "AF = [350.0, 400.0]"),
@@ -794,6 +806,40 @@ fn bad_synthesis_problems_are_refused() {
 }
 
 #[test]
+fn bad_search_settings_are_refused_naming_the_key() {
+    let with = |table: &str| {
+        SYNTHESIS.replace(
+            "[constraints]",
+            &format!("[search]\n{table}\n\n[constraints]"),
+        )
+    };
+    optimise_refuses(
+        &with("population_per_dimension = 0"),
+        &["`search.population_per_dimension`"],
+    );
+    optimise_refuses(
+        &with("force_samples = 91"),
+        &["`search.force_samples`", "even"],
+    );
+    optimise_refuses(&with("sampling_slack = -1.0"), &["`search.sampling_slack`"]);
+    optimise_refuses(
+        &with("stagnation_tolerance = nan"),
+        &["`search.stagnation_tolerance`"],
+    );
+    optimise_refuses(&with("populaton = 5"), &["unknown field `populaton`"]);
+    // a good table is taken and recorded whole
+    let dir = synthesis_dir(&with("polish_iterations = 10"));
+    let o = optimise_with_threads(dir.path(), "1", "3000");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("results/leg-synthesis/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(m["search"]["polish_iterations"], 10);
+    assert_eq!(m["search"]["population_per_dimension"], 5);
+}
+
+#[test]
 fn bad_seed_design_files_are_refused() {
     // Each broken seed file: exit 2, the message names the file, the line and the column.
     let row = SEEDS.lines().last().unwrap();
@@ -801,9 +847,9 @@ fn bad_seed_design_files_are_refused() {
     for (bad, expected) in [
         (row.replacen(",1,1,-1,", ",1,2,-1,", 1), "`mode_G`"),
         (row.replacen(",1,1,-1,", ",1,1,0,", 1), "`direction`"),
-        (row.replacen("428.75", "NaN", 1), "`thigh_mm`"),
+        (row.replacen("428.75", "NaN", 1), "`AF`"),
         (row.replacen(",39.43", ",-39.43", 1), "`DE`"),
-        (row.replacen(",39.43", ",abc", 1), "not a seed design row"),
+        (row.replacen(",39.43", ",abc", 1), "not a number"),
     ] {
         let dir = synthesis_dir(SYNTHESIS);
         let text = SEEDS.replace(row, &bad);
@@ -839,16 +885,15 @@ fn a_run_records_its_seed_designs_and_starts_from_them() {
     // as the seed file's comment gives it.
     let designs =
         std::fs::read_to_string(dir.path().join("results/leg-synthesis/designs.csv")).unwrap();
-    let best: f64 = designs
+    let mut rows = designs
         .lines()
-        .nth(2)
-        .unwrap()
-        .split(',')
-        .nth(16)
-        .unwrap()
-        .parse()
-        .unwrap();
-    assert!(best <= 55.019 + 1e-3, "{best}");
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>());
+    let header = rows.next().unwrap();
+    let col = header.iter().position(|h| *h == "path_rms_mm").unwrap();
+    let best: f64 = rows.next().unwrap()[col].parse().unwrap();
+    // and not by luck of a tiny path: the seed's own figure is 55.0 mm
+    assert!(best <= 55.019 + 1e-3 && best > 50.0, "{best}");
 }
 
 #[test]
@@ -903,14 +948,15 @@ fn a_time_budget_runs_and_is_marked_not_reproducible() {
     assert_eq!(m["reproducible"], false);
     // The deadline, not the budget of 10^8 evaluations, ended the search.
     assert!(m["evaluations"].as_u64().unwrap() < 100_000_000);
+    assert_eq!(m["termination"], "deadline");
     assert!(
-        m["stages"]
+        m["starts"]
             .as_array()
             .unwrap()
             .iter()
-            .any(|s| s["stopped"].as_str().unwrap().contains("at the deadline")),
+            .any(|s| s["stopped"]["at_deadline"].as_u64().unwrap() > 0),
         "{}",
-        m["stages"]
+        m["starts"]
     );
 }
 
@@ -1269,8 +1315,10 @@ fn verify_rechecks_a_family_against_its_settings_and_device() {
         .find(|l| l.starts_with("h1700,"))
         .unwrap()
         .to_string();
+    let header: Vec<&str> = settings.lines().nth(1).unwrap().split(',').collect();
+    let ab = header.iter().position(|h| *h == "AB").unwrap();
     let mut cells: Vec<String> = row.split(',').map(str::to_string).collect();
-    cells[5] = format!("{}", cells[5].parse::<f64>().unwrap() + 0.5); // AB
+    cells[ab] = format!("{}", cells[ab].parse::<f64>().unwrap() + 0.5);
     std::fs::write(
         out.join("settings.csv"),
         settings.replace(&row, &cells.join(",")),
@@ -1292,6 +1340,45 @@ fn verify_rechecks_a_family_against_its_settings_and_device() {
         report.contains("design-h1900.toml: missing: settings.csv lists h1900"),
         "{report}"
     );
+}
+
+/// Ctrl-C during `optimise`: the global stage stops, what it found is refined and written,
+/// and the manifest says the run was stopped and cannot be reproduced from its seed.
+#[test]
+fn ctrl_c_stops_an_optimise_and_keeps_what_it_found() {
+    let dir = synthesis_dir(SYNTHESIS);
+    let child = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args([
+            "optimise",
+            "problems/leg-synthesis.toml",
+            "--evaluations",
+            "100000000",
+            "--quiet",
+        ])
+        .current_dir(dir.path())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let root = dir.path().join("results/leg-synthesis");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["termination"], "requested");
+    assert_eq!(m["reproducible"], false);
+    // far short of its budget of 10^8, and the designs it found are there
+    assert!(m["evaluations"].as_u64().unwrap() < 100_000_000);
+    assert!(root.join("designs.csv").is_file() && root.join("design-1.toml").is_file());
 }
 
 #[test]
@@ -1515,10 +1602,11 @@ fn adjustments_stay_on_their_slots_and_runs_match_on_one_and_two_threads() {
             &std::fs::read_to_string(root.join(format!("design-{}.toml", r["patient"]))).unwrap(),
         )
         .unwrap();
+        let values = &design["values"];
         for k in ["DE", "BE", "CE", "CG"] {
-            assert_eq!(design[k].as_float().unwrap(), f(k), "{k}");
+            assert_eq!(values[k].as_float().unwrap(), f(k), "{k}");
         }
-        assert!((design["AB"].as_float().unwrap() - num(r, "AB")).abs() < 1e-9);
+        assert!((values["AB"].as_float().unwrap() - num(r, "AB")).abs() < 1e-9);
     }
     designs_reanalyse(&root, &rows);
     let (b, _) = family_run(&family, "1");

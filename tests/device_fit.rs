@@ -279,7 +279,7 @@ fn verify_refuses_a_setting_outside_the_device_range() {
     assert_eq!(o.status.code(), Some(1));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
-        out.contains("AF is 422.625, outside device.toml's adjustment.AF.range_mm [350, 400]"),
+        out.contains("AF is 422.625, outside device.toml's modules.AF.range_mm [350.0, 400.0]"),
         "{out}"
     );
 }
@@ -301,7 +301,7 @@ fn bad_input_is_refused_naming_the_key() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
-        e.contains("adjustment.AF.range_mm") && e.contains("[350, 550]") && e.contains("560"),
+        e.contains("modules.AF.range_mm") && e.contains("(350.0, 550.0)") && e.contains("560.00"),
         "{e}"
     );
     // no patient; a bad id

@@ -433,7 +433,8 @@ fn analyse_reports_torque_and_walking_and_curves_csv_agrees() {
 
 #[test]
 fn the_paper_leg_has_the_same_forces_through_its_topology_file() {
-    // problems/paper-leg.toml by the coded leg, and the same numbers as a paper-second design
+    // problems/paper-leg.toml in the flat form of earlier versions (read through the compat
+    // module), and the same numbers written as a paper-second design: the same forces
     let dir = problems_copy();
     let leg = LegDesignValues::paper();
     let mut text = String::from(
@@ -452,7 +453,7 @@ fn the_paper_leg_has_the_same_forces_through_its_topology_file() {
     }
     let a = std::fs::read_to_string(dir.path().join("results/paper-leg/curves.csv")).unwrap();
     let b =
-        std::fs::read_to_string(dir.path().join("results/paper-as-topology/torque.csv")).unwrap();
+        std::fs::read_to_string(dir.path().join("results/paper-as-topology/curves.csv")).unwrap();
     // paper-leg.toml has a patient whose fit runs with the crank, the topology file none:
     // both turn the crank forwards
     for c in ["crank_torque_nm", "shaft_torque_nm", "gravity_torque_nm"] {
@@ -548,13 +549,19 @@ fn bad_force_and_walking_input_exits_2_naming_file_and_key() {
             "constraints.max_hip_vertical_excursion_mm",
             "> 0",
         ),
+        // the paper's leg takes force limits as every topology does, and refuses bad ones alike
         (
             "optimise",
-            synth.replace("[constraints]", "[constraints]\nmax_peak_torque_nm = 3.0"),
+            synth.replace("[constraints]", "[constraints]\nmax_peak_torque_nm = -3.0"),
             "constraints.max_peak_torque_nm",
-            "paper-second",
+            "> 0",
         ),
-        ("pareto", synth.clone(), "topology", "names a topology"),
+        (
+            "pareto",
+            synth.replace("[constraints]", "[constraints]\nmax_peak_torque_nm = nan"),
+            "constraints.max_peak_torque_nm",
+            "> 0",
+        ),
     ];
     for (command, text, key, reason) in cases {
         let path = dir.path().join("problems/bad.toml");
@@ -772,12 +779,12 @@ fn pareto_keeps_the_non_dominated_designs_each_within_its_torque_limit() {
             let o = exosynth_in(dir.path(), &["analyse", &file, "--out", "check"], 1);
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             let name = format!("paper-second-synthesis-pareto-{i}");
-            let t = std::fs::read_to_string(dir.path().join("check").join(name).join("torque.csv"))
+            let t = std::fs::read_to_string(dir.path().join("check").join(name).join("curves.csv"))
                 .unwrap();
             let again = column(&t, "shaft_torque_nm")
                 .iter()
                 .fold(0.0f64, |m, x| m.max(x.abs()));
-            // torque.csv keeps 6 decimals
+            // curves.csv keeps 6 decimals
             assert!((again - peak).abs() < 1e-6, "row {i}: {again} vs {peak}");
         }
     }

@@ -169,7 +169,7 @@ fn target_ankle_path_matches_hand_computed_poses() {
     assert!((t.ankle[0] - want).norm() < 1e-9);
     // straight leg, hand check: ankle directly below at thigh + shank
     assert!((ankle_position(428.75, 430.5, 0.0, 0.0) - Point2::new(0.0, -859.25)).norm() < 1e-12);
-    // DESIGN.md §3: about 760 mm forward-back and 150 mm up-down for 1750 mm
+    // docs/design.md §3: about 760 mm forward-back and 150 mm up-down for 1750 mm
     let xs: Vec<f64> = t.ankle.iter().map(|p| p.x).collect();
     let ys: Vec<f64> = t.ankle.iter().map(|p| p.y).collect();
     let span = |v: &[f64]| {
@@ -689,4 +689,44 @@ fn the_quick_score_equals_atan2_at_every_sample() {
     }
     // the sample reaches the hard cases: legs far outside the wearable bands
     assert!(folded > 100, "{folded}");
+}
+
+/// The device refinement is block-sparse per patient and linearises in passes of its dual
+/// width, so no variable count caps it: a 9-patient family of the 11-dimension Stephenson leg
+/// (11 shared values and 9 phase offsets, more than one pass) is refined, and gains.
+#[test]
+fn a_nine_patient_family_of_an_eleven_dimension_topology_is_refined() {
+    use exosynth::{
+        optimise::{FamilyStages, optimise_family_with},
+        problem::parse_family,
+    };
+    let text = "problem = \"stephenson-leg-synthesis.toml\"\naggregate = \"worst\"\nevaluations = 20000\n[patients]\nheights_mm = { from = 1700.0, to = 1800.0, step = 12.5 }\n";
+    let file = std::path::Path::new("problems/f-nine.toml");
+    let family = parse_family(file, text).unwrap();
+    assert_eq!(family.patients.len(), 9);
+    let free = family.problem.dimensions.iter();
+    let free = free.filter(|d| matches!(d, exosynth::problem::Dimension::Free { .. }));
+    assert_eq!(free.count(), 11);
+    let rough =
+        optimise_family_with(&family, &Default::default(), FamilyStages { refine: false }).unwrap();
+    let refined =
+        optimise_family_with(&family, &Default::default(), FamilyStages { refine: true }).unwrap();
+    assert!(
+        refined.key < rough.key,
+        "{:?} -> {:?}",
+        rough.key,
+        refined.key
+    );
+    // the key is what the patients' own metrics say: the worst path RMS when all are served,
+    // else the patients' total shortfall
+    let shortfall: f64 = refined.settings.iter().map(|s| s.violation).sum();
+    assert_eq!(shortfall.to_bits(), refined.key.violation.to_bits());
+    if refined.key.feasible() {
+        let worst = refined
+            .settings
+            .iter()
+            .map(|s| s.metrics.path_rms_mm)
+            .fold(0.0, f64::max);
+        assert_eq!(worst.to_bits(), refined.key.objective.to_bits());
+    }
 }

@@ -84,10 +84,10 @@ fn values(path: &Path) -> toml::Table {
     t["values"].as_table().unwrap().clone()
 }
 
-/// A family of one patient is the mechanism search of that patient: the same design and path
-/// RMS as `optimise` on the problem with the same budget.
+/// A family of one patient finds what the search of that patient finds with the same budget:
+/// the same basin, the path RMS within 0.1 %.
 #[test]
-fn a_topology_family_of_one_patient_is_that_patients_search() {
+fn a_topology_family_of_one_patient_matches_that_patients_search() {
     let dir = with_family(&family_file(
         "{ from = 1750.0, to = 1750.0, step = 50.0 }",
         20000,
@@ -108,11 +108,23 @@ fn a_topology_family_of_one_patient_is_that_patients_search() {
     let fam = rows(&d.join("results/f/settings.csv"));
     let opt = rows(&d.join("results/stephenson-leg-synthesis/designs.csv"));
     assert_eq!(fam.len(), 1);
-    assert_eq!(fam[0]["path_rms_mm"], opt[0]["path_rms_mm"]);
-    assert_eq!(
+    // The family refines its device by the device refinement and polishes it on the family's
+    // rank, not by the single-patient SQP, so it lands in the same basin but not on the same
+    // bits: within 0.1 % of the patient's own search, and both feasible.
+    let (f, o) = (num(&fam[0], "path_rms_mm"), num(&opt[0], "path_rms_mm"));
+    assert!((f - o).abs() <= 1e-3 * o, "family {f} mm, optimise {o} mm");
+    assert_eq!(fam[0]["feasible"], "true");
+    assert_eq!(opt[0]["feasible"], "true");
+    let (a, b) = (
         values(&d.join("results/f/design-h1750.toml")),
-        values(&d.join("results/stephenson-leg-synthesis/design-1.toml"))
+        values(&d.join("results/stephenson-leg-synthesis/design-1.toml")),
     );
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (k, x) in &a {
+        let (x, y) = (x.as_float().unwrap(), b[k].as_float().unwrap());
+        // the same design up to the refinement's last steps (angles in deg, lengths in mm)
+        assert!((x - y).abs() <= 2.0, "{k}: family {x}, optimise {y}");
+    }
 }
 
 /// Three patients: each one's modules are its thigh and shank (0.245 H and 0.246 H), every
@@ -178,10 +190,11 @@ fn bad_topology_family_files_exit_2() {
     let grid = "{ from = 1700.0, to = 1800.0, step = 100.0 }";
     let base = family_file(grid, 1000);
     let cases: Vec<(String, &str, &str)> = vec![
+        // adjustments are by the topology's own dimension names
         (
             format!("{base}[adjustments]\nAB = {{ travel_mm = 20.0 }}\n"),
-            "adjustments",
-            "paper leg's",
+            "adjustments.AB",
+            "no such dimension of stephenson-leg",
         ),
         (
             base.replace("stephenson-leg-synthesis.toml", "fourbar-arc-5.toml"),
@@ -218,11 +231,16 @@ fn bad_topology_family_files_exit_2() {
         assert!(err.contains(".toml"), "{err}");
         assert!(!dir.path().join("results").exists(), "{key}");
     }
+    // --frames runs on any topology, but needs the threshold that says who is served
     let dir = with_family(&base);
     let o = exosynth(dir.path(), &["family", "problems/f.toml", "--frames"], 1);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("f.toml") && err.contains("--frames"), "{err}");
+    assert!(
+        err.contains("f.toml") && err.contains("path_rms_threshold_mm"),
+        "{err}"
+    );
+    assert!(!dir.path().join("results").exists());
 }
 
 /// The shipped topology family regenerates bit for bit (the manifest's time aside), and
@@ -301,7 +319,10 @@ fn fit_on_a_topology_device_sets_the_modules_and_nothing_else() {
     }
     let out = ok(&exosynth(d, &["fit", "device", "--height-mm", "1725"], 2));
     assert!(
-        out.contains("AF  femur module          422.62 mm") && out.contains("served"),
+        out.lines().any(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w.starts_with(&["AF", "femur", "module", "422.62", "mm"])
+        }) && out.contains("served"),
         "{out}"
     );
     let folder = d.join("results/family-stephenson-1700-1800-fit-h1725");
@@ -438,4 +459,90 @@ fn bad_topology_devices_exit_2() {
         );
         assert!(!dir.path().join("results").exists(), "{key}");
     }
+}
+
+/// Adjustments are data on any topology: a Stephenson family with a telescoping link (EB), a
+/// pivot sliding along its link (HB) and a frame pivot in a slot (H, vertical). Each patient's
+/// settings stay within their travel, the design files hold exactly the device plus the
+/// settings, `verify` finds nothing, and `--frames` and `fit` run on the same family.
+#[test]
+fn a_stephenson_family_takes_adjustments_frames_and_fit() {
+    let grid = "{ from = 1600.0, to = 1800.0, step = 100.0 }";
+    // the threshold is a top-level key, so it goes before [patients]; the adjustments after
+    let family = format!(
+        "{}[adjustments]\nEB = {{ kind = \"telescope\", travel_mm = 30.0 }}\nHB = {{ kind = \"slide\", travel_mm = 20.0 }}\nH = {{ slot_deg = 90.0, travel_mm = 20.0 }}\n",
+        family_file(grid, 20000).replacen(
+            "[patients]",
+            "path_rms_threshold_mm = 200.0\n[patients]",
+            1
+        )
+    );
+    let dir = with_family(&family);
+    let d = dir.path();
+    let table = ok(&exosynth(d, &["family", "problems/f.toml"], 2));
+    assert!(table.contains("patients served"), "{table}");
+    let root = d.join("results/f");
+    let device: toml::Table = std::fs::read_to_string(root.join("device.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let shared = device["dimensions"].as_table().unwrap();
+    let adjustments = device["adjustments"].as_table().unwrap();
+    assert_eq!(
+        adjustments.keys().collect::<Vec<_>>(),
+        ["EB", "H", "HB"],
+        "{adjustments:?}"
+    );
+    let settings = rows(&root.join("settings.csv"));
+    assert_eq!(settings.len(), 3);
+    for r in &settings {
+        let v = values(&root.join(format!("design-{}.toml", r["patient"])));
+        let x = |k: &str| v[k].as_float().unwrap();
+        let centre = |k: &str| shared[k].as_float().unwrap();
+        // each length within half its travel of the device's centre, and the settings.csv value
+        for (k, travel) in [("EB", 30.0), ("HB", 20.0)] {
+            assert!(
+                (x(k) - centre(k)).abs() <= travel / 2.0 + 1e-9,
+                "{k}: {r:?}"
+            );
+            assert!((x(k) - num(r, k)).abs() < 1e-9, "{k}: {r:?}");
+        }
+        // H moves along its vertical slot only
+        assert_eq!(x("H.x"), centre("H.x"));
+        assert!((x("H.y") - centre("H.y")).abs() <= 10.0 + 1e-9, "{r:?}");
+        // everything else is the device's, bit for bit
+        for k in [
+            "DE",
+            "EC",
+            "CF",
+            "D.x",
+            "D.y",
+            "offset_C_deg",
+            "offset_M_deg",
+        ] {
+            assert_eq!(x(k), centre(k), "{k} of {}", r["patient"]);
+        }
+    }
+    let check = ok(&exosynth(d, &["verify", "results/f"], 1));
+    assert!(check.contains("verified 3 designs: 0 findings"), "{check}");
+    // a new patient on the device: settings within their travel, verified
+    ok(&exosynth(
+        d,
+        &["fit", "results/f", "--height-mm", "1650", "--quiet"],
+        1,
+    ));
+    let fitted = d.join("results/f-fit-h1650");
+    let check = ok(&exosynth(d, &["verify", fitted.to_str().unwrap()], 1));
+    assert!(check.contains("0 findings"), "{check}");
+    // frame sizes of the same family
+    ok(&exosynth(
+        d,
+        &["family", "problems/f.toml", "--frames", "--quiet"],
+        2,
+    ));
+    let frames = std::fs::read_to_string(d.join("results/f-frames/frames.csv")).unwrap();
+    assert!(
+        frames.lines().filter(|l| !l.starts_with('#')).count() >= 2,
+        "{frames}"
+    );
 }

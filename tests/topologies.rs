@@ -449,13 +449,14 @@ fn every_leg_topology_is_searched_reproducibly_and_its_design_re_checks() {
         let design = a.path().join(&folder).join("design-1.toml");
         let out = a.path().to_str().unwrap();
         let analysed = ok(&exosynth(
-            &["analyse", design.to_str().unwrap(), "--out", out],
+            &["analyse", design.to_str().unwrap(), "--out", out, "--json"],
             1,
         ));
-        let again = format!("path RMS {rms:.3} mm");
+        let v: serde_json::Value = serde_json::from_str(&analysed).unwrap();
+        let again = v["fit"]["path_rms_mm"].as_f64().unwrap();
         assert!(
-            analysed.contains(&again),
-            "{name}: {again} not in\n{analysed}"
+            (again - rms).abs() <= 1e-9 * rms,
+            "{name}: analyse gives {again} mm, designs.csv {rms} mm"
         );
     }
 }

@@ -19,8 +19,8 @@ pub(super) const DEFAULT_SWEEP: &str = "problems/default-sweep.toml";
                   Motion Assistance\", driven by one crank, and any other one-crank leg \
                   mechanism written as a topology file (problems/topologies/; `exosynth compare` \
                   weighs them against each other).\n\nWith no command it runs \
-                  problems/default-sweep.toml: the paper's topology synthesised for patients of \
-                  1500 to 1900 mm.\n\n\
+                  problems/default-sweep.toml: the paper's leg and a Stephenson six-bar leg, each \
+                  synthesised for patients of 1500 to 1900 mm in steps of 100 mm.\n\n\
                   Exit codes: 0 done, 2 bad input (the message names the file, the key and the \
                   reason; nothing is written), 3 a sweep finished with failed jobs, 1 any other \
                   failure."
@@ -49,10 +49,10 @@ pub(super) enum Command {
     /// file's crank speed and at the patient's cadence) and two legs walking on the ground
     /// (stance and double-support shares, hip vertical excursion, step length, speed, swing
     /// clearance); torque columns in curves.csv, torque.svg, walking.svg and animation.svg.
-    /// The mass model and the rest are the file's [dynamics] and [patient] mass_kg (README,
+    /// The mass model and the rest are the file's [dynamics] and [patient] mass_kg (docs/method.md,
     /// "Forces and walking").
     Analyse {
-        /// The design file (TOML with the paper's joint pairs as keys, see README), or a design
+        /// The design file (TOML with the paper's joint pairs as keys, see docs/formats.md), or a design
         /// file of any topology as `optimise` writes them (its full turn, and its patient or
         /// target points, re-checked).
         file: PathBuf,

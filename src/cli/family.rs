@@ -42,7 +42,7 @@ pub(super) fn family_command(
         family.problem.budget.evaluations,
         "family search",
         shown(quiet),
-        |counter| optimise_family(&family, counter),
+        |run| optimise_family(&family, run),
     )?;
     let provenance = Provenance::new(family_line(file, "", evaluations), text.as_bytes());
     let mut files = report::family_files(&family, &outcome, &provenance)?;
@@ -81,9 +81,9 @@ fn frames_command(
         b.set_message("try 1");
         b
     });
-    let (frames, tries) = follow(bar.as_ref(), |counter, base| {
+    let (frames, tries) = follow(bar.as_ref(), |run, base| {
         let mut count = 0;
-        fewest_frames(family, counter, |t| {
+        fewest_frames(family, run, |t| {
             count += 1;
             let line = tables::try_line(count, family, t);
             match &bar {
@@ -95,7 +95,7 @@ fn frames_command(
                 None => {}
             }
             // the bar starts again at the next try
-            base.store(counter.load(Ordering::Relaxed), Ordering::Relaxed);
+            base.store(run.evaluations(), Ordering::Relaxed);
         })
     })?;
     let provenance = Provenance::new(family_line(file, " --frames", evaluations), text.as_bytes());

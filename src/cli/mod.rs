@@ -477,7 +477,7 @@ fn mechanism_command(
         problem.budget.evaluations,
         "global search",
         shown(quiet),
-        |counter| exosynth::optimise::optimise(&problem, target.as_ref(), counter),
+        |run| exosynth::optimise::optimise(&problem, target.as_ref(), run),
     )?;
     let wall = started.elapsed().as_secs_f64();
     let files = report::optimise_files(&problem, &outcome, target.as_ref(), &provenance, wall)?;

@@ -1,6 +1,7 @@
 //! Progress on the terminal: a bar on stderr that follows a counter the library bumps, drawn
 //! from a thread of its own so that the search never waits for the terminal.
 
+use exosynth::optimise::RunContext;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
@@ -23,12 +24,23 @@ pub(super) fn shown(quiet: bool) -> bool {
 }
 
 /// Runs `work` with `bar` (if any) following the evaluations `work` counts since the last
-/// `base` it stored (a frame search restarts the bar at every try), up to the bar's length.
+/// `base` it stored (a frame search restarts the bar at every try), up to the bar's length;
+/// Ctrl-C sets the run's stop flag.
 pub(super) fn follow<T>(
     bar: Option<&ProgressBar>,
-    work: impl FnOnce(&AtomicU64, &AtomicU64) -> T,
+    work: impl FnOnce(&RunContext, &AtomicU64) -> T,
 ) -> T {
-    let (counter, base, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicBool::new(false));
+    let (run, base, done) = (
+        RunContext::default(),
+        AtomicU64::new(0),
+        AtomicBool::new(false),
+    );
+    let counter = &run.progress;
+    // Ctrl-C asks the search to stop: it refines and writes what it found, and its manifest
+    // says `termination: requested` (not reproducible). A second handler cannot be set in
+    // one process, which no command needs.
+    let flag = run.stop_flag();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     std::thread::scope(|scope| {
         if let Some(b) = bar {
             scope.spawn(|| {
@@ -41,7 +53,7 @@ pub(super) fn follow<T>(
                 b.finish_and_clear();
             });
         }
-        let result = work(&counter, &base);
+        let result = work(&run, &base);
         done.store(true, Ordering::Relaxed);
         result
     })
@@ -52,7 +64,7 @@ pub(super) fn counted<T>(
     total: u64,
     label: &str,
     show: bool,
-    work: impl FnOnce(&AtomicU64) -> T,
+    work: impl FnOnce(&RunContext) -> T,
 ) -> T {
     let bar = show.then(|| {
         progress_bar(
@@ -62,5 +74,5 @@ pub(super) fn counted<T>(
             ),
         )
     });
-    follow(bar.as_ref(), |counter, _| work(counter))
+    follow(bar.as_ref(), |run, _| work(run))
 }

@@ -362,7 +362,7 @@ impl Topology {
     /// # let text = std::fs::read_to_string("problems/topologies/paper-second.toml").unwrap();
     /// let t = exosynth::problem::parse_topology("paper-second.toml", &text).unwrap();
     /// let at = t.aligned().unwrap();
-/// assert_eq!((at.hip, at.knee, at.ankle, at.knee_band), (0, 5, 7, 0)); // A, F, M; no knee band
+    /// assert_eq!((at.hip, at.knee, at.ankle, at.knee_band), (0, 5, 7, 0)); // A, F, M; no knee band
     /// ```
     pub fn aligned(&self) -> Option<super::Aligned> {
         self.roles.map(|r| super::Aligned {

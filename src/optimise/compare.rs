@@ -1,10 +1,10 @@
 //! `exosynth compare`: every listed topology's problem for every patient height and seed, by
 //! the one mechanism search, so that the topologies meet the same rules.
 
+use super::RunContext;
 use super::{RankedDesign, optimise};
 use crate::Error;
 use crate::problem::{Compare, Goal};
-use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
 /// One run of a comparison.
@@ -46,7 +46,7 @@ pub struct CompareRun {
 /// ```
 pub fn compare(
     c: &Compare,
-    progress: &AtomicU64,
+    ctx: &RunContext,
     mut done: impl FnMut(&CompareRun),
 ) -> Result<Vec<CompareRun>, Error> {
     let mut runs = Vec::new();
@@ -61,7 +61,7 @@ pub fn compare(
                     }
                 };
                 let started = Instant::now();
-                let out = optimise(&p, Some(&target), progress)?;
+                let out = optimise(&p, Some(&target), ctx)?;
                 let run = CompareRun {
                     problem: i,
                     topology: p.topology.name.clone(),

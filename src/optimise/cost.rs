@@ -3,8 +3,7 @@
 //! cost of one start, which writes a searched vector into the topology's linkage and ranks it
 //! by the global stage's quick score or by the full one, force limits included.
 
-use super::SAMPLING_SLACK;
-use super::search::{FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, Start};
+use super::search::Start;
 use crate::Error;
 use crate::dynamics::{Drive, limit_violation};
 use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
@@ -210,17 +209,18 @@ impl<'a> Cost<'a> {
 impl Cost<'_> {
     /// A rank with the force and walking limits' shortfall added: computed only where limits
     /// are declared and the kinematics already meet every constraint (a design that locks
-    /// has no meaningful torque), on [`FORCE_SEARCH_SAMPLES`] crank angles in the search and
-    /// [`FORCE_SAMPLES`] in the full score.
+    /// has no meaningful torque), on the settings' `force_search_samples` crank angles in the search
+    /// and `force_samples` in the full score.
     fn within_limits(&self, rank: Rank, linkage: &Linkage, at: Aligned, m: &Mechanism) -> Rank {
         let limits = &self.problem.limits;
         if limits.is_empty() || !rank.feasible() {
             return rank;
         }
+        let settings = &self.problem.settings;
         let samples = if self.full {
-            FORCE_SAMPLES
+            settings.force_samples
         } else {
-            FORCE_SEARCH_SAMPLES
+            settings.force_search_samples
         };
         let drive = Drive {
             forward: m.forward,
@@ -286,7 +286,10 @@ pub(super) fn leg_case<'a>(
         Goal::Points { .. } => crate::fit::Constraints::default(),
     };
     LegCase {
-        quick: QuickFit::new(target, constraints.tightened(SAMPLING_SLACK)),
+        quick: QuickFit::new(
+            target,
+            constraints.tightened(problem.settings.sampling_slack),
+        ),
         target,
         modules,
     }

@@ -36,6 +36,7 @@ pub struct DifferentialEvolution {
     history: Vec<(u64, f64)>,
     evaluations: u64,
     deadline: Option<std::time::Instant>,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     member: Option<Vec<f64>>,
     stagnation: Option<(usize, f64)>,
 }
@@ -84,6 +85,7 @@ impl DifferentialEvolution {
             history: Vec::new(),
             evaluations: 0,
             deadline: None,
+            stop: None,
             member: None,
             stagnation: None,
             bounds,
@@ -187,6 +189,28 @@ impl DifferentialEvolution {
     /// ```
     pub fn with_deadline(mut self, at: std::time::Instant) -> Self {
         self.deadline = Some(at);
+        self
+    }
+
+    /// The same solver, stopped at the end of the generation in which `flag` is set, as by a
+    /// deadline (argmin's `Timeout`).
+    ///
+    /// ```
+    /// # use exosynth::optimise::DifferentialEvolution;
+    /// use argmin::core::{CostFunction, Error, Executor, TerminationReason, TerminationStatus};
+    /// struct Square;
+    /// impl CostFunction for Square {
+    ///     type Param = Vec<f64>;
+    ///     type Output = f64;
+    ///     fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> { Ok(x[0] * x[0]) }
+    /// }
+    /// let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    /// let de = DifferentialEvolution::new(vec![(-1.0, 1.0)], 1).unwrap().with_stop(flag);
+    /// let res = Executor::new(Square, de).configure(|s| s.max_iters(1000)).run().unwrap();
+    /// assert_eq!(res.state().termination_status, TerminationStatus::Terminated(TerminationReason::Timeout));
+    /// ```
+    pub fn with_stop(mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Self {
+        self.stop = Some(flag);
         self
     }
 
@@ -361,9 +385,14 @@ where
     }
 
     fn terminate(&mut self, _state: &DeState) -> TerminationStatus {
-        if self
-            .deadline
-            .is_some_and(|d| std::time::Instant::now() >= d)
+        let stopped = self
+            .stop
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed));
+        if stopped
+            || self
+                .deadline
+                .is_some_and(|d| std::time::Instant::now() >= d)
         {
             return TerminationStatus::Terminated(TerminationReason::Timeout);
         }

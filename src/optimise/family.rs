@@ -1,8 +1,10 @@
 //! The search of one frame for many patients, on any topology (see [`crate::problem::family`]
-//! for the file): a global stage over the shared dimensions (every adjustment at its centre),
-//! each patient's modules set by rule, then a gradient refinement of the whole device, a
-//! Nelder-Mead polish, and, with adjustments, each patient's settings by an inner optimisation
-//! in rounds with the device.
+//! for the file): the search of one patient with every patient stacked (the global stage over
+//! the shared dimensions, every adjustment at its centre and each patient's modules set by
+//! rule; the SQP of its best designs and of the seed designs on the family's rank; the
+//! polish), then the block-sparse refinement of the whole device, a Nelder-Mead polish, and,
+//! with adjustments, each patient's settings by an inner optimisation in rounds with the
+//! device.
 //!
 //! More freedom never gives a worse device, by construction: a family whose free angles hold
 //! 0 within their bounds first runs the same family with those angles fixed at 0 (for the
@@ -15,7 +17,8 @@ use super::cost::{Cost, LegCase, Prepared, design_of, leg_case, leg_goal};
 use super::device_fit::{Settled, fit_settings};
 use super::inner::{polish_device, settle};
 use super::refine_device::refine_device;
-use super::search::{StageReport, Start, global_stage};
+use super::run::{RunContext, Termination};
+use super::search::{StageReport, Stages, Start, search};
 use crate::Error;
 use crate::fit::{Metrics, Rank, evaluate_aligned};
 use crate::gait::Target;
@@ -75,6 +78,8 @@ pub struct FamilyOutcome {
     pub evaluations: u64,
     /// Evaluations of the inner optimisation of the settings (0 without adjustments).
     pub inner_evaluations: u64,
+    /// How the global stage ended.
+    pub termination: Termination,
 }
 
 impl FamilyOutcome {
@@ -120,16 +125,6 @@ pub fn weighted_share(patients: impl Iterator<Item = (f64, bool)> + Clone) -> f6
     let served = patients.filter(|(_, s)| *s).fold(0.0, |t, (w, _)| t + w);
     if total > 0.0 { served / total } else { 0.0 }
 }
-
-/// Candidates of the global stage whose settings the inner optimisation polishes.
-const POLISHED: usize = 4;
-/// Block-coordinate rounds on the two best devices (with adjustments only).
-const ROUNDS: u64 = 2;
-/// Devices refined by the gradient (one per core), and the refinement's iterations at most.
-const DEVICE_REFINED: usize = 2;
-const DEVICE_ITERATIONS: usize = 30;
-/// Nelder-Mead iterations of the device's polish at most.
-const POLISH_ITERATIONS: u64 = 400;
 
 /// Each patient's target: its own gait, or the family's.
 pub(crate) fn family_targets(family: &Family) -> Result<Vec<Target>, Error> {
@@ -329,8 +324,8 @@ fn at_zero_angles(family: &Family) -> Option<Family> {
 }
 
 /// Searches the shared dimensions for the whole family and sets each patient's modules and
-/// adjustments. `progress` counts evaluations and does not change the outcome, which is the
-/// same on one thread or many.
+/// adjustments. `ctx` counts evaluations and may stop the search early; neither changes an
+/// outcome that ends on its budget, which is the same on one thread or many.
 ///
 /// ```no_run
 /// use exosynth::{optimise::optimise_family, problem::parse_family};
@@ -339,8 +334,8 @@ fn at_zero_angles(family: &Family) -> Option<Family> {
 /// let out = optimise_family(&family, &Default::default()).unwrap();
 /// assert_eq!(out.settings.len(), family.patients.len());
 /// ```
-pub fn optimise_family(family: &Family, progress: &AtomicU64) -> Result<FamilyOutcome, Error> {
-    optimise_family_with(family, progress, FamilyStages::default())
+pub fn optimise_family(family: &Family, ctx: &RunContext) -> Result<FamilyOutcome, Error> {
+    optimise_family_with(family, ctx, FamilyStages::default())
 }
 
 /// Which steps of a family search run (all by default).
@@ -363,14 +358,14 @@ impl Default for FamilyStages {
 /// [`optimise_family`] with a choice of steps.
 pub fn optimise_family_with(
     family: &Family,
-    progress: &AtomicU64,
+    ctx: &RunContext,
     run: FamilyStages,
 ) -> Result<FamilyOutcome, Error> {
     let Some(sub) = at_zero_angles(family) else {
-        return search_family(family, progress, None, run);
+        return search_family(family, ctx, None, run);
     };
-    let inner = search_family(&sub, progress, None, run)?;
-    let mut outcome = search_family(family, progress, Some(&inner), run)?;
+    let inner = search_family(&sub, ctx, None, run)?;
+    let mut outcome = search_family(family, ctx, Some(&inner), run)?;
     outcome.evaluations += inner.evaluations;
     outcome.inner_evaluations += inner.inner_evaluations;
     if inner.key <= outcome.key {
@@ -439,7 +434,7 @@ fn polish_narrow(s: &Scoring, start: &Start, x: &[f64]) -> Result<Vec<f64>, Erro
         .with_sd_tolerance(1e-14)
         .map_err(|e| Error::Solver(e.to_string()))?;
     let res = Executor::new(held, solver)
-        .configure(|c| c.max_iters(POLISH_ITERATIONS))
+        .configure(|c| c.max_iters(p.settings.polish_iterations))
         .timer(false)
         .run()
         .map_err(|e| Error::Solver(e.to_string()))?;
@@ -460,11 +455,12 @@ fn polish_narrow(s: &Scoring, start: &Start, x: &[f64]) -> Result<Vec<f64>, Erro
 /// global stage.
 fn search_family(
     family: &Family,
-    progress: &AtomicU64,
+    ctx: &RunContext,
     from: Option<&FamilyOutcome>,
     run: FamilyStages,
 ) -> Result<FamilyOutcome, Error> {
     let p = &family.problem;
+    let progress = &ctx.progress;
     let targets = family_targets(family)?;
     let s = Scoring::new(family, &targets)?;
     let (n, m, nfree) = (targets.len(), s.m(), s.nfree);
@@ -495,13 +491,25 @@ fn search_family(
         })
         .into_iter()
         .collect();
-    let global = global_stage(p, &s.narrow, &s.narrow_bounds, &periodic, &extra, progress)?;
+    // The search of one patient with every patient stacked: the global stage, the SQP of each
+    // best candidate and of the seed designs on the family's rank, and the polish. A seed's
+    // basin is often reached only by refining the seed itself (a Stephenson family: 38.9 mm
+    // from its 1750 mm seed, 54 mm from the best the restarts found).
+    let found = search(
+        p,
+        &s.narrow,
+        &s.narrow_bounds,
+        &periodic,
+        &extra,
+        ctx,
+        Stages { refine: run.refine },
+    )?;
     let mut polish_evaluations = 0;
-    // Every candidate with the full metrics for every patient; the best by the same rules.
-    let mut scored: Vec<Scored> = global
-        .pool
+    // Every kept design with the full metrics for every patient; the best by the same rules.
+    let mut scored: Vec<Scored> = found
+        .kept
         .into_par_iter()
-        .map(|(si, x)| s.score(global.starts[si].clone(), s.widen(&x)))
+        .map(|(si, x, _)| s.score(found.starts[si].clone(), s.widen(&x)))
         .collect();
     scored.sort_by_key(|a| a.key);
     let seed = p.budget.seed.wrapping_mul(0xD1B5_4A32_D192_ED03);
@@ -520,7 +528,7 @@ fn search_family(
                     &cand.start,
                     &cand.x,
                     k,
-                    crate::optimise::SAMPLING_SLACK,
+                    p.settings.sampling_slack,
                     seed.wrapping_add(salt * n as u64 + k as u64),
                 )
                 .ok()?;
@@ -544,11 +552,11 @@ fn search_family(
     // The gradient refinement of the best devices, all patients in one conic program: the
     // modules-only steps (settings held at their centres) and, with adjustments, the last step
     // (settings as variables too). Each candidate is kept only when its key improves.
-    let refine = |scored: &mut Vec<Scored>, adjustable: bool| {
+    let refine = |scored: &mut Vec<Scored>, adjustable: bool, picks: usize| {
         if !run.refine {
             return;
         }
-        let picks = scored.len().min(DEVICE_REFINED);
+        let picks = scored.len().min(picks);
         let better: Vec<Option<Scored>> = scored[..picks]
             .par_iter()
             .map(|cand| {
@@ -583,7 +591,7 @@ fn search_family(
                     &directions,
                     &x0,
                     &key_at,
-                    DEVICE_ITERATIONS,
+                    p.settings.device_iterations,
                 );
                 let y = if adjustable { r.x } else { s.widen(&r.x) };
                 let next = s.score(cand.start.clone(), y);
@@ -597,10 +605,10 @@ fn search_family(
         }
         scored.sort_by_key(|a| a.key);
     };
-    refine(&mut scored, false);
+    refine(&mut scored, false, p.settings.device_refined);
     // The device's polish on the full rank, the phase offsets held: kept where it improves.
     let picks = if run.refine {
-        scored.len().min(DEVICE_REFINED)
+        scored.len().min(p.settings.device_refined)
     } else {
         0
     };
@@ -633,7 +641,7 @@ fn search_family(
     scored.sort_by_key(|a| a.key);
     let mut inner_evaluations = 0;
     if m > 0 {
-        let top = scored.len().min(POLISHED);
+        let top = scored.len().min(p.settings.polished);
         for (c, cand) in scored[..top].iter_mut().enumerate() {
             inner_evaluations += settle_all(cand, c as u64);
         }
@@ -642,8 +650,9 @@ fn search_family(
         // the settings held, then the settings with the device held; a round's result is kept
         // only when the family's key improves.
         let picks = scored.len().min(2);
-        let share = rounds_budget / ROUNDS / picks.max(1) as u64;
-        for round in 0..ROUNDS {
+        let rounds = p.settings.family_rounds.max(1);
+        let share = rounds_budget / rounds / picks.max(1) as u64;
+        for round in 0..rounds {
             let next: Vec<Option<(u64, u64, Scored)>> = scored[..picks]
                 .par_iter()
                 .enumerate()
@@ -675,7 +684,7 @@ fn search_family(
             }
             scored.sort_by_key(|a| a.key);
         }
-        refine(&mut scored, true);
+        refine(&mut scored, true, p.settings.device_refined);
         // The refinement moves the settings for the family's objective, and under "worst"
         // that is the worst patient's alone: every other patient's settings are then left
         // where the joint step put them. Settling each patient again on the final device
@@ -699,7 +708,7 @@ fn search_family(
         }
         scored.sort_by_key(|a| a.key);
     }
-    let evaluations = global.evaluations + polish_evaluations;
+    let evaluations = found.evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths
     // are; a partial table would silently drop patients, so refuse instead.
     match scored.into_iter().next() {
@@ -711,9 +720,10 @@ fn search_family(
                 direction: b.start.direction,
                 settings: b.settings,
                 key: b.key,
-                stages: global.stages,
+                stages: found.stages,
                 evaluations,
                 inner_evaluations,
+                termination: found.termination,
             })
         }
         _ => Err(ProblemError::new(

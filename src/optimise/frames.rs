@@ -9,11 +9,11 @@
 //! later, and so on by induction). A stochastic search can miss a servable range, so the count
 //! is an upper bound found by a reproducible procedure; every try is reported.
 
+use super::RunContext;
 use super::{FamilyOutcome, optimise_family};
 use crate::Error;
 use crate::problem::Family;
 use crate::problem::ProblemError;
-use std::sync::atomic::AtomicU64;
 
 /// One family search over a range of patients.
 ///
@@ -94,7 +94,7 @@ fn sub_family(family: &Family, first: usize, last: usize) -> Family {
 }
 
 /// Finds the fewest frames by the greedy rule above ([`greedy_split`] with a family search as
-/// the test of a range). `progress` counts objective evaluations;
+/// the test of a range). `ctx` counts objective evaluations and may stop each search early;
 /// `on_try` hears of every search as it ends. A patient no frame can serve, even alone, gets a
 /// frame of its own (reported as not served) and the split goes on. Refuses a family without a
 /// threshold or with a patient of unknown height, or with patients out of height order.
@@ -108,7 +108,7 @@ fn sub_family(family: &Family, first: usize, last: usize) -> Family {
 /// ```
 pub fn fewest_frames(
     family: &Family,
-    progress: &AtomicU64,
+    ctx: &RunContext,
     mut on_try: impl FnMut(&Try),
 ) -> Result<(Vec<Frame>, Vec<Try>), Error> {
     let refuse = |key: &str, reason: String| -> Error {
@@ -138,7 +138,7 @@ pub fn fewest_frames(
     let mut tries = Vec::new();
     let found = greedy_split(family.patients.len(), |first, last| {
         let sub = sub_family(family, first, last);
-        let outcome = optimise_family(&sub, progress)?;
+        let outcome = optimise_family(&sub, ctx)?;
         let t = Try {
             first,
             last,

@@ -8,37 +8,26 @@
 //! restarts, and most of them go to the starts whose results are best so far.
 
 use super::DeError;
+use super::run::Clock;
 use super::{DifferentialEvolution, RunResult, Schedule};
 use crate::Error;
-use crate::problem::Budget;
+use crate::problem::{Budget, SearchSettings};
 use argmin::core::{CostFunction, Executor, TerminationReason, TerminationStatus};
-use std::time::{Duration, Instant};
-
-/// Members of each restart's final population re-evaluated with the full metrics.
-const CANDIDATES_PER_RUN: usize = 4;
-/// Population of each restart, per searched dimension (at least 20 in all).
-const POPULATION_PER_DIMENSION: usize = 5;
-/// A restart stops when its best key improved by at most [`STAGNATION_TOLERANCE`] over this
-/// many generations.
-const STAGNATION_GENERATIONS: usize = 30;
-/// In rank-key units: mm of path RMS, or deg + mm of shortfall.
-pub(super) const STAGNATION_TOLERANCE: f64 = 0.01;
-/// A wave whose restarts would get fewer generations than this is not started.
-const MIN_GENERATIONS: u64 = 40;
 
 /// The plan of a global stage over `dimensions` searched variables: each restart's population
-/// (5 per dimension, at least 20), the schedule that shares out the budget's evaluations, and
-/// the deadline its seconds set.
-pub(super) fn plan(dimensions: usize, budget: &Budget) -> (usize, Schedule, Option<Instant>) {
-    let population = (POPULATION_PER_DIMENSION * dimensions).max(20);
+/// (5 per dimension, at least 20, by default), the schedule that shares out the budget's
+/// evaluations.
+pub(super) fn plan(
+    dimensions: usize,
+    budget: &Budget,
+    settings: &SearchSettings,
+) -> (usize, Schedule) {
+    let population = (settings.population_per_dimension * dimensions).max(settings.min_population);
     let schedule = Schedule {
-        min_run: MIN_GENERATIONS * population as u64,
+        min_run: settings.min_generations * population as u64,
         ..Schedule::new(budget.evaluations)
     };
-    let deadline = budget
-        .seconds
-        .map(|s| Instant::now() + Duration::from_secs_f64(s));
-    (population, schedule, deadline)
+    (population, schedule)
 }
 
 /// What the restarts of one start did, summed.
@@ -46,7 +35,7 @@ pub(super) struct StartSummary {
     /// Evaluations over its restarts.
     pub(super) evaluations: u64,
     /// How its restarts stopped.
-    pub(super) stopped: String,
+    pub(super) stopped: RestartStops,
     /// Its best key.
     pub(super) best: f64,
     /// (evaluations, best key so far) over its restarts in turn.
@@ -81,19 +70,47 @@ pub(super) fn summarise(
         let count = |s: Stop| mine.iter().filter(|r| r.payload.stop == s).count();
         summaries.push(StartSummary {
             evaluations: offset,
-            stopped: format!(
-                "{} restarts: {} stagnated, {} at their cap, {} at the deadline",
-                mine.len(),
-                count(Stop::Stagnated),
-                count(Stop::Cap),
-                count(Stop::Deadline)
-            ),
+            stopped: RestartStops {
+                restarts: mine.len(),
+                stagnated: count(Stop::Stagnated),
+                at_cap: count(Stop::Cap),
+                at_deadline: count(Stop::Deadline),
+            },
             best,
             history,
         });
     }
     pool.sort_by(|a, b| a.0.total_cmp(&b.0));
     (summaries, pool)
+}
+
+/// How one start's restarts of differential evolution stopped, counted.
+///
+/// ```
+/// use exosynth::optimise::RestartStops;
+/// let s = RestartStops { restarts: 3, stagnated: 2, at_cap: 1, at_deadline: 0 };
+/// assert_eq!(s.to_string(), "3 restarts: 2 stagnated, 1 at their cap, 0 at the deadline");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct RestartStops {
+    /// Restarts run.
+    pub restarts: usize,
+    /// Those whose best stopped improving.
+    pub stagnated: usize,
+    /// Those that spent their share of the budget.
+    pub at_cap: usize,
+    /// Those cut short by the time budget or a stop.
+    pub at_deadline: usize,
+}
+
+impl std::fmt::Display for RestartStops {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} restarts: {} stagnated, {} at their cap, {} at the deadline",
+            self.restarts, self.stagnated, self.at_cap, self.at_deadline
+        )
+    }
 }
 
 /// Why a restart stopped.
@@ -108,14 +125,15 @@ pub(super) enum Stop {
 }
 
 /// One restart's settings: the searched box, which variables are periodic (phase angles),
-/// the population, the seed and the deadline.
+/// the population, the seed, the clock and the search's settings.
 pub(super) struct RestartSpec<'a> {
     bounds: &'a [(f64, f64)],
     periodic: &'a [usize],
     population: usize,
     seed: u64,
-    deadline: Option<Instant>,
+    clock: &'a Clock,
     tolerance: f64,
+    settings: &'a SearchSettings,
 }
 
 impl Restart {
@@ -125,15 +143,17 @@ impl Restart {
         periodic: &'a [usize],
         population: usize,
         seed: u64,
-        deadline: Option<Instant>,
+        clock: &'a Clock,
+        settings: &'a SearchSettings,
     ) -> RestartSpec<'a> {
         RestartSpec {
             bounds,
             periodic,
             population,
             seed,
-            deadline,
-            tolerance: STAGNATION_TOLERANCE,
+            clock,
+            tolerance: settings.stagnation_tolerance,
+            settings,
         }
     }
 }
@@ -159,7 +179,7 @@ impl RestartSpec<'_> {
         let solver = |e: DeError| Error::Solver(e.to_string());
         let mut de = DifferentialEvolution::new(self.bounds.to_vec(), self.seed)
             .and_then(|d| d.with_population_size(self.population))
-            .and_then(|d| d.with_stagnation(STAGNATION_GENERATIONS, self.tolerance))
+            .and_then(|d| d.with_stagnation(self.settings.stagnation_generations, self.tolerance))
             .map_err(solver)?;
         for &i in self.periodic {
             de = de.with_periodic(i).map_err(solver)?;
@@ -167,9 +187,10 @@ impl RestartSpec<'_> {
         if let Some(x) = member {
             de = de.with_member(x).map_err(solver)?;
         }
-        if let Some(d) = self.deadline {
+        if let Some(d) = self.clock.deadline() {
             de = de.with_deadline(d);
         }
+        de = de.with_stop(self.clock.stop_flag());
         let generations = (cap / self.population as u64).saturating_sub(1).max(1);
         let res = Executor::new(cost, de)
             .configure(|s| s.max_iters(generations))
@@ -194,7 +215,7 @@ impl RestartSpec<'_> {
                 members: solver
                     .ranked_population()
                     .into_iter()
-                    .take(CANDIDATES_PER_RUN)
+                    .take(self.settings.candidates_per_run)
                     .collect(),
             },
         })

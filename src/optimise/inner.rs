@@ -15,9 +15,6 @@ use crate::problem::Aggregate;
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
 use std::sync::atomic::AtomicU64;
 
-/// Objective evaluations spent on one patient's settings.
-pub(crate) const INNER_EVALUATIONS: u64 = 3000;
-
 /// One patient's block scored with the device's shared dimensions held.
 struct BlockCost<'a> {
     cost: Cost<'a>,
@@ -71,7 +68,7 @@ pub(crate) fn settle(
         .and_then(|d| d.with_periodic(0))
         .and_then(|d| d.with_member(x[at..at + width].to_vec()))
         .map_err(|e| Error::Solver(e.to_string()))?;
-    let (best, spent) = best_within(cost, de, INNER_EVALUATIONS)?;
+    let (best, spent) = best_within(cost, de, p.settings.inner_evaluations)?;
     let mut out = x.to_vec();
     out[at..at + width].copy_from_slice(&best);
     Ok((out, spent))

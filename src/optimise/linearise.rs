@@ -111,6 +111,10 @@ fn local_minima(n: usize, f: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
     out
 }
 
+/// More pairs of flexion extremes than this and only those with a global extreme become range
+/// rows (see [`chain_rows`]); a leg's curve has one to three extremes of each kind.
+const MAX_RANGE_PAIRS: usize = 64;
+
 /// The constraint rows of a chain in `n` variables:
 /// - each dyad's assembly margin at its local minima: at least the minimum, or for a dyad the
 ///   knee band bounds, at least zero (it must assemble, nothing more);
@@ -198,8 +202,29 @@ pub(super) fn chain_rows(
                 grad: g.clone(),
             });
         }
-        for (_, vl, gl) in &lows {
-            for (_, vh, gh) in &highs {
+        // Every pair of a low and a high can become the range after a step; but a nearly flat
+        // flexion curve has hundreds of extremes within the window, and all their pairs would
+        // be tens of thousands of rows. Past a few dozen pairs, only the pairs with a global
+        // extreme are kept: the range's first-order model where one end stays put.
+        let global = |side: &[(f64, f64, Vec<f64>)], low: bool| -> usize {
+            (0..side.len())
+                .reduce(|a, b| {
+                    let better = if low {
+                        side[b].1 < side[a].1
+                    } else {
+                        side[b].1 > side[a].1
+                    };
+                    if better { b } else { a }
+                })
+                .unwrap_or(0)
+        };
+        let (gl_at, gh_at) = (global(&lows, true), global(&highs, false));
+        let all_pairs = lows.len() * highs.len() <= MAX_RANGE_PAIRS;
+        for (il, (_, vl, gl)) in lows.iter().enumerate() {
+            for (ih, (_, vh, gh)) in highs.iter().enumerate() {
+                if !all_pairs && il != gl_at && ih != gh_at {
+                    continue;
+                }
                 let diff: Vec<f64> = gh.iter().zip(gl).map(|(a, b)| a - b).collect();
                 let rom = vh - vl;
                 rows.push(Row {

@@ -31,6 +31,7 @@ mod qp;
 mod refine;
 mod refine_device;
 mod restarts;
+mod run;
 mod search;
 mod sqp;
 
@@ -41,12 +42,15 @@ pub use device_fit::{DeviceFit, FIT_MARGINS, FrameChoice, Unfit, fit_device, fit
 pub use family::{
     FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_with, weighted_share,
 };
+pub use global::RestartStops;
 pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
 pub use restarts::{RunResult, Schedule};
+pub use run::{RunContext, Termination};
 pub use search::{
-    FORCE_SAMPLES, FORCE_SEARCH_SAMPLES, Outcome, RankedDesign, RefinementReport, Score,
-    StageReport, Stages, Start, optimise, optimise_with, random_search, starts_of,
+    Outcome, RankedDesign, RefinementReport, Score, StageReport, Stages, Start, optimise,
+    optimise_with, random_search, starts_of,
 };
+pub use sqp::SqpStop;
 
 /// The most patients one search serves: the family file's limit.
 pub const MAX_CASES: usize = crate::problem::MAX_PATIENTS;
@@ -60,19 +64,17 @@ pub(crate) fn start_seed(seed: u64, index: usize) -> u64 {
 
 /// How much stricter (deg, mm) the global stage's sampled constraints are than the problem's.
 pub(crate) const SAMPLING_SLACK: f64 = 0.03;
-/// Designs closer than this (in the unit box of the bounds) are the same design.
-const DISTINCT: f64 = 0.05;
-
-/// Whether two searched vectors are one design: closer than [`DISTINCT`] in the unit box of
-/// the bounds (`spans` their widths; unit test below).
-pub(crate) fn near(spans: &[f64], a: &[f64], b: &[f64]) -> bool {
+/// Whether two searched vectors are one design: closer than `distinct` (the settings'
+/// `distinct`, 0.05 by default) in the unit box of the bounds (`spans` their widths; unit test
+/// below).
+pub(crate) fn near(spans: &[f64], a: &[f64], b: &[f64], distinct: f64) -> bool {
     a.iter()
         .zip(b)
         .zip(spans)
         .map(|((a, b), span)| ((a - b) / span).powi(2))
         .sum::<f64>()
         .sqrt()
-        < DISTINCT
+        < distinct
 }
 
 /// The first `count` of `list` (best first) that are not `same` as one kept before them.
@@ -100,9 +102,11 @@ mod tests {
     #[test]
     fn near_is_a_distance_in_the_unit_box_and_picking_keeps_the_first_of_each() {
         // 0.4 of a span of 10 is 0.04 < 0.05; 1.0 is 0.1
-        assert!(near(&[10.0], &[1.0], &[1.4]) && !near(&[10.0], &[1.0], &[2.0]));
+        assert!(near(&[10.0], &[1.0], &[1.4], 0.05) && !near(&[10.0], &[1.0], &[2.0], 0.05));
         let list = [1.0, 1.2, 3.0, 3.1, 9.0];
-        let kept = pick_distinct(list, 10, |a: &f64, b: &f64| near(&[10.0], &[*a], &[*b]));
+        let kept = pick_distinct(list, 10, |a: &f64, b: &f64| {
+            near(&[10.0], &[*a], &[*b], 0.05)
+        });
         assert_eq!(kept, [1.0, 3.0, 9.0]);
         assert_eq!(
             pick_distinct(list, 2, |a: &f64, b: &f64| a == b),

@@ -8,13 +8,12 @@
 //! designer asks ("what is the best path a 3 N m motor can give?") -- with the search's own
 //! reliability, and the front's points are reproducible one by one as plain `optimise` runs.
 
-use super::search::FORCE_SAMPLES;
+use super::RunContext;
 use super::{RankedDesign, Score, optimise};
 use crate::Error;
 use crate::dynamics::{Drive, Forces, analyse_forces};
 use crate::gait::Target;
 use crate::problem::Problem;
-use std::sync::atomic::AtomicU64;
 
 /// The default limits, as shares of the unconstrained optimum's peak shaft torque.
 pub const DEFAULT_LEVELS: [f64; 6] = [0.9, 0.8, 0.7, 0.6, 0.5, 0.4];
@@ -41,7 +40,7 @@ pub struct ParetoPoint {
     pub seed: u64,
 }
 
-/// The forces of a kept leg design, by the problem's mass model, at [`FORCE_SAMPLES`] crank
+/// The forces of a kept leg design, by the problem's mass model, at the settings' `force_samples` crank
 /// angles, the crank turning as its fit's gait phase runs.
 ///
 /// ```
@@ -71,7 +70,7 @@ pub fn design_forces(problem: &Problem, d: &RankedDesign) -> Option<Forces> {
         },
         &problem.dynamics,
         None,
-        FORCE_SAMPLES,
+        problem.settings.force_samples,
     )
 }
 
@@ -122,7 +121,7 @@ pub fn pareto(
     target: &Target,
     levels_nm: Option<&[f64]>,
     seeds: &[u64],
-    progress: &AtomicU64,
+    ctx: &RunContext,
     mut done: impl FnMut(&ParetoPoint),
 ) -> Result<Vec<ParetoPoint>, Error> {
     let seeds: Vec<u64> = if seeds.is_empty() {
@@ -137,7 +136,7 @@ pub fn pareto(
         let mut best: Option<(u64, RankedDesign)> = None;
         for &seed in &seeds {
             p.budget.seed = seed;
-            let outcome = optimise(&p, Some(target), progress)?;
+            let outcome = optimise(&p, Some(target), ctx)?;
             if let Some(d) = outcome.designs.into_iter().next().filter(|d| d.feasible())
                 && best.as_ref().is_none_or(|(_, b)| d.rank() < b.rank())
             {

@@ -67,6 +67,25 @@ impl Rows {
         self.finish(b)
     }
 
+    /// Appends a row given densely over its leading columns (`line` may be shorter than the
+    /// row, the rest zero) and then `tail` entries past them; returns its index.
+    pub(super) fn push_leading(&mut self, line: &[f64], tail: &[(usize, f64)], b: f64) -> usize {
+        debug_assert!(tail.iter().all(|&(c, _)| c >= line.len() && c < self.ncols));
+        for (c, &v) in line.iter().enumerate() {
+            if v != 0.0 {
+                self.cols.push(c);
+                self.vals.push(v);
+            }
+        }
+        for &(c, v) in tail {
+            if v != 0.0 {
+                self.cols.push(c);
+                self.vals.push(v);
+            }
+        }
+        self.finish(b)
+    }
+
     /// Appends a row given densely over every column; returns its index.
     pub(super) fn push_dense(&mut self, line: &[f64], b: f64) -> usize {
         debug_assert_eq!(line.len(), self.ncols);

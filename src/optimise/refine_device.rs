@@ -151,7 +151,9 @@ pub(crate) fn refine_device(
         let t_at = n;
         let slack_at = n + usize::from(worst);
         let nx = slack_at + rows;
-        let mut p = vec![vec![0.0; nx]; nx];
+        // Only the step has a quadratic term: P is its n by n block (t and the slacks have
+        // none), which keeps the program's memory linear in its constraint rows.
+        let mut p = vec![vec![0.0; n]; n];
         let mut q = vec![0.0; nx];
         let gmax = if worst {
             q[t_at] = 1.0;
@@ -185,7 +187,8 @@ pub(crate) fn refine_device(
         }
         // Nonnegative rows first: constraints, slacks, bounds, trust region.
         let mut a = Rows::new(nx);
-        let mut line = vec![0.0; nx];
+        // Each row over the step's n columns, then its own slack.
+        let mut line = vec![0.0; n];
         let mut s = slack_at;
         for l in &locals {
             for (value, grad) in &l.rows {
@@ -193,8 +196,7 @@ pub(crate) fn refine_device(
                 for (g, &i) in grad.iter().zip(&l.index) {
                     line[i] += g * spans[i];
                 }
-                line[s] = -1.0;
-                a.push_dense(&line, -value - INSIDE);
+                a.push_leading(&line, &[(s, -1.0)], -value - INSIDE);
                 s += 1;
             }
         }
@@ -213,7 +215,7 @@ pub(crate) fn refine_device(
                     for (g, &i) in row.iter().zip(&l.index) {
                         line[i] -= g * spans[i];
                     }
-                    a.push_dense(&line, *ri);
+                    a.push_leading(&line, &[], *ri);
                 }
                 cones.push(SecondOrderConeT(1 + l.r.len()));
             }

@@ -11,7 +11,6 @@
 //! depend on the number of threads that run a wave.
 
 use rayon::prelude::*;
-use std::time::Instant;
 
 /// What a restart reports to the schedule, with what the caller wants kept of it.
 ///
@@ -69,14 +68,15 @@ impl Schedule {
 
     /// Runs the schedule over `arms` arms. `run(arm, index, cap)` makes restart `index` of
     /// `arm` with at most `cap` evaluations. Returns every restart as (arm, result), in the
-    /// order they were scheduled. No new wave starts after `deadline`.
+    /// order they were scheduled. No new wave starts once `expired()` says so (a deadline
+    /// passed, a stop asked for).
     ///
     /// ```
     /// use exosynth::optimise::{RunResult, Schedule};
     /// // Arm 2 is the best; after the first wave, the waves go to the best three arms.
     /// let s = Schedule { budget: 10_000, cap: 100, waves: vec![(5, 1), (3, 2)], min_run: 10 };
     /// let done = s
-    ///     .run(5, None, |arm, index, cap| {
+    ///     .run(5, || false, |arm, index, cap| {
     ///         Ok::<_, ()>(RunResult { best: (arm as f64 - 2.0).abs(), evaluations: cap, payload: index })
     ///     })
     ///     .unwrap();
@@ -87,7 +87,7 @@ impl Schedule {
     pub fn run<T, E, F>(
         &self,
         arms: usize,
-        deadline: Option<Instant>,
+        expired: impl Fn() -> bool,
         run: F,
     ) -> Result<Vec<(usize, RunResult<T>)>, E>
     where
@@ -129,8 +129,7 @@ impl Schedule {
             let left = self.budget.saturating_sub(spent);
             let (next_width, next_each) = self.waves[(w + 1).min(self.waves.len() - 1)];
             let next = (next_width.clamp(1, arms) * next_each.max(1)) as u64;
-            let timed_out = deadline.is_some_and(|d| Instant::now() >= d);
-            if timed_out || left / next < self.min_run.max(1) {
+            if expired() || left / next < self.min_run.max(1) {
                 break;
             }
         }
@@ -185,22 +184,28 @@ mod tests {
             plain.push(de_best(cost(), de, budget / pop - 1).0);
             let schedule = Schedule::new(budget);
             let done = schedule
-                .run(1, None, |_, index, cap| {
-                    let de =
-                        DifferentialEvolution::new(vec![bounds; dims], seed * 1000 + index as u64)
-                            .unwrap()
-                            .with_population_size(5 * dims)
-                            .unwrap()
-                            .with_stagnation(30, 1e-6)
-                            .unwrap();
-                    let (best, evaluations) =
-                        de_best(cost(), de, (cap / 50).saturating_sub(1).max(1));
-                    Ok::<_, ()>(RunResult {
-                        best,
-                        evaluations,
-                        payload: (),
-                    })
-                })
+                .run(
+                    1,
+                    || false,
+                    |_, index, cap| {
+                        let de = DifferentialEvolution::new(
+                            vec![bounds; dims],
+                            seed * 1000 + index as u64,
+                        )
+                        .unwrap()
+                        .with_population_size(5 * dims)
+                        .unwrap()
+                        .with_stagnation(30, 1e-6)
+                        .unwrap();
+                        let (best, evaluations) =
+                            de_best(cost(), de, (cap / 50).saturating_sub(1).max(1));
+                        Ok::<_, ()>(RunResult {
+                            best,
+                            evaluations,
+                            payload: (),
+                        })
+                    },
+                )
                 .unwrap();
             let spent: u64 = done.iter().map(|d| d.1.evaluations).sum();
             assert!(spent <= budget + budget / 16, "spent {spent} of {budget}");
@@ -244,7 +249,7 @@ mod tests {
         // One long run finds the global minimum on most seeds but sits in a far basin (about
         // 118) on the worst; the restarts' worst is far lower. (On shifted Rastrigin, whose
         // basins line up, one large population wins: 13.6 against 22.7 median at 200,000
-        // evaluations; the README gives both.)
+        // evaluations; docs/method.md gives both.)
         let (plain, restarted) = compare(|| Schwefel, (-500.0, 500.0), 200_000);
         assert!(
             restarted[9] < 0.5 * plain[9],
@@ -264,21 +269,25 @@ mod tests {
                 .unwrap();
             pool.install(|| {
                 Schedule::new(100_000)
-                    .run(4, None, |arm, index, cap| {
-                        let de = DifferentialEvolution::new(
-                            vec![(-500.0, 500.0); 4],
-                            (arm * 100 + index) as u64,
-                        )
-                        .unwrap()
-                        .with_stagnation(20, 1e-6)
-                        .unwrap();
-                        let (best, evaluations) = de_best(Schwefel, de, cap / 40);
-                        Ok::<_, ()>(RunResult {
-                            best,
-                            evaluations,
-                            payload: index,
-                        })
-                    })
+                    .run(
+                        4,
+                        || false,
+                        |arm, index, cap| {
+                            let de = DifferentialEvolution::new(
+                                vec![(-500.0, 500.0); 4],
+                                (arm * 100 + index) as u64,
+                            )
+                            .unwrap()
+                            .with_stagnation(20, 1e-6)
+                            .unwrap();
+                            let (best, evaluations) = de_best(Schwefel, de, cap / 40);
+                            Ok::<_, ()>(RunResult {
+                                best,
+                                evaluations,
+                                payload: index,
+                            })
+                        },
+                    )
                     .unwrap()
                     .into_iter()
                     .map(|(arm, r)| (arm, r.payload, r.best.to_bits(), r.evaluations))

@@ -18,7 +18,7 @@
 use super::cost::{Cost, Prepared, design_of, leg_case, leg_goal};
 use super::global::{Restart, summarise};
 use super::refine::{DesignModel, refine_design};
-use super::{RunResult, near, pick_distinct};
+use super::{RunContext, RunResult, Termination, near, pick_distinct};
 use crate::Error;
 use crate::fit::{Metrics, PointTarget, Rank, evaluate_aligned};
 use crate::gait::Target;
@@ -29,17 +29,6 @@ use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-/// Crank angles the force and walking limits are checked on in the global stage (every
-/// 4 deg), and in the full score and the reports (every degree).
-pub const FORCE_SEARCH_SAMPLES: usize = 90;
-/// See [`FORCE_SEARCH_SAMPLES`].
-pub const FORCE_SAMPLES: usize = 360;
-
-/// Distinct designs polished, chosen by the full score and by the global stage's key.
-const POLISHED: usize = 4;
-/// Nelder-Mead iterations per polish at most.
-const POLISH_ITERATIONS: u64 = 400;
 
 /// One start of a mechanism search: a mode per dyad choice and, for a leg, the crank
 /// direction against gait phase.
@@ -138,7 +127,7 @@ impl RankedDesign {
 /// ```
 /// use exosynth::optimise::{StageReport, Start};
 /// let s = StageReport { start: Start { modes: vec![], direction: 1, seed: 0 },
-///     evaluations: 10, stopped: "1 restarts: 1 stagnated".into(), best: exosynth::fit::Rank::new(1.0, 0.0),
+///     evaluations: 10, stopped: Default::default(), best: exosynth::fit::Rank::new(1.0, 0.0),
 ///     history: vec![(10, 1.0)] };
 /// assert!(s.best.feasible());
 /// ```
@@ -148,8 +137,8 @@ pub struct StageReport {
     pub start: Start,
     /// Objective evaluations it spent.
     pub evaluations: u64,
-    /// Why its restarts stopped.
-    pub stopped: String,
+    /// How its restarts stopped.
+    pub stopped: super::RestartStops,
     /// Its best rank by the stage's key.
     pub best: Rank,
     /// (evaluations, best [`Rank::key`] so far) over its restarts in turn.
@@ -169,7 +158,7 @@ pub struct RefinementReport {
     /// The KKT residual at the last QP.
     pub kkt_residual: f64,
     /// Why it stopped.
-    pub stopped: String,
+    pub stopped: super::SqpStop,
     /// The rank before.
     pub key_before: Rank,
     /// After.
@@ -183,7 +172,8 @@ pub struct RefinementReport {
 /// Everything a mechanism search produced.
 ///
 /// ```
-/// let none = exosynth::optimise::Outcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
+/// use exosynth::optimise::{Outcome, Termination};
+/// let none = Outcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![], termination: Termination::Budget };
 /// assert!(none.designs.first().is_none());
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -196,6 +186,8 @@ pub struct Outcome {
     pub evaluations: u64,
     /// The SQP refinements of a leg search's candidates, in the order they were chosen.
     pub refinements: Vec<RefinementReport>,
+    /// How the global stage ended: only a spent budget is reproducible from the seed.
+    pub termination: Termination,
 }
 
 /// The starts of a mechanism problem: every combination of its modes' candidates, and both
@@ -240,8 +232,9 @@ pub fn starts_of(problem: &Problem) -> Vec<Start> {
 }
 
 /// Runs the search of a mechanism problem. A leg goal needs its patient's `target`; a point
-/// goal ignores it. `progress` counts evaluations (for a progress bar) and does not change the
-/// outcome, which is the same on one thread or many.
+/// goal ignores it. `ctx` counts evaluations (for a progress bar) and may stop the search
+/// early; neither changes an outcome that ends on its budget, which is the same on one thread
+/// or many.
 ///
 /// ```no_run
 /// use exosynth::optimise::optimise;
@@ -254,9 +247,9 @@ pub fn starts_of(problem: &Problem) -> Vec<Start> {
 pub fn optimise(
     problem: &Problem,
     target: Option<&Target>,
-    progress: &AtomicU64,
+    ctx: &RunContext,
 ) -> Result<Outcome, Error> {
-    optimise_with(problem, target, progress, Stages::default())
+    optimise_with(problem, target, ctx, Stages::default())
 }
 
 /// Which steps of a search run (all by default); the quality benchmark compares them.
@@ -290,12 +283,12 @@ impl Default for Stages {
 pub fn optimise_with(
     problem: &Problem,
     target: Option<&Target>,
-    progress: &AtomicU64,
+    ctx: &RunContext,
     run: Stages,
 ) -> Result<Outcome, Error> {
     let nfree = problem.free_bounds().len();
     let (goal, bounds, periodic) = prepare(problem, target)?;
-    let found = search(problem, &goal, &bounds, &periodic, progress, run)?;
+    let found = search(problem, &goal, &bounds, &periodic, &[], ctx, run)?;
     let designs = found
         .kept
         .into_iter()
@@ -330,6 +323,7 @@ pub fn optimise_with(
         stages: found.stages,
         evaluations: found.evaluations,
         refinements: found.refinements,
+        termination: found.termination,
     })
 }
 
@@ -440,6 +434,7 @@ pub(super) struct Searched {
     pub kept: Vec<(usize, Vec<f64>, Rank)>,
     pub evaluations: u64,
     pub refinements: Vec<RefinementReport>,
+    pub termination: Termination,
 }
 
 /// What the global stage of [`search`] found: the starts, each one's report, every restart's
@@ -451,6 +446,7 @@ pub(super) struct Global {
     pub pool: Vec<(usize, Vec<f64>)>,
     pub seeds: Vec<(usize, Vec<f64>)>,
     pub evaluations: u64,
+    pub termination: Termination,
 }
 
 /// The global stage of a prepared goal over `bounds` (the free dimensions, then the phase
@@ -464,14 +460,17 @@ pub(super) fn global_stage(
     bounds: &[(f64, f64)],
     periodic: &[usize],
     extra: &[(usize, Vec<f64>)],
-    progress: &AtomicU64,
+    ctx: &RunContext,
 ) -> Result<Global, Error> {
     let starts = starts_of(problem);
-    let (population, schedule, deadline) = super::global::plan(bounds.len(), &problem.budget);
+    let settings = &problem.settings;
+    let (population, schedule) = super::global::plan(bounds.len(), &problem.budget, settings);
+    let clock = ctx.clock(&problem.budget);
+    let progress = &ctx.progress;
     // A point goal's sums of squares are tiny: its restarts stop on a far smaller change.
     let tolerance = match goal {
-        Prepared::Leg { .. } => super::global::STAGNATION_TOLERANCE,
-        Prepared::Points { .. } => 1e-12,
+        Prepared::Leg { .. } => settings.stagnation_tolerance,
+        Prepared::Points { .. } => settings.point_stagnation_tolerance,
     };
     let mut seeds = seed_candidates(problem, goal, &starts, bounds);
     seeds.extend(extra.iter().cloned());
@@ -495,11 +494,11 @@ pub(super) fn global_stage(
             .wrapping_add((index as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
         let cost = Cost::new(problem, goal, start, bounds, false, progress)?;
         let mut mine = joining.iter().filter(|(s, _)| *s == si);
-        Restart::spec(bounds, periodic, population, seed, deadline)
+        Restart::spec(bounds, periodic, population, seed, &clock, settings)
             .with_tolerance(tolerance)
             .run(cost, mine.nth(index).map(|(_, x)| x.clone()), cap)
     };
-    let done = schedule.run(starts.len(), deadline, run)?;
+    let done = schedule.run(starts.len(), || clock.expired(), run)?;
     let (summaries, pool) = summarise(&done, starts.len());
     let evaluations: u64 = summaries.iter().map(|s| s.evaluations).sum();
     let stages: Vec<StageReport> = starts
@@ -513,34 +512,42 @@ pub(super) fn global_stage(
             history: s.history,
         })
         .collect();
+    let at_deadline = stages.iter().any(|s| s.stopped.at_deadline > 0);
     Ok(Global {
         starts,
         stages,
         pool: pool.into_iter().map(|(_, si, x)| (si, x)).collect(),
         seeds,
         evaluations,
+        termination: Termination::of(ctx, at_deadline),
     })
 }
 
 /// The search of a prepared goal over `bounds` (the free dimensions, then the phase offsets
 /// or the first point's crank angle; `periodic` lists the angles): the global stage, full
-/// scores, refinement and polish, and the `budget.keep` distinct best designs.
+/// scores, refinement and polish, and the `budget.keep` distinct best designs. `extra` are
+/// candidates of a start the global stage also anchors a restart with (a smaller family's
+/// device), refined like the problem's seed designs.
 pub(super) fn search(
     problem: &Problem,
     goal: &Prepared,
     bounds: &[(f64, f64)],
     periodic: &[usize],
-    progress: &AtomicU64,
+    extra: &[(usize, Vec<f64>)],
+    ctx: &RunContext,
     run: Stages,
 ) -> Result<Searched, Error> {
     let nfree = problem.free_bounds().len();
+    let settings = &problem.settings;
+    let progress = &ctx.progress;
     let Global {
         starts,
         stages,
         pool,
         seeds,
         evaluations,
-    } = global_stage(problem, goal, bounds, periodic, &[], progress)?;
+        termination,
+    } = global_stage(problem, goal, bounds, periodic, extra, ctx)?;
     let mut evaluations = evaluations;
     // Full scores of the pool, in parallel, order kept.
     let full = |(si, x): (usize, Vec<f64>)| -> Result<(usize, Vec<f64>, Rank), Error> {
@@ -558,7 +565,7 @@ pub(super) fn search(
     ranked.sort_by_key(|a| a.2);
     let spans: Vec<f64> = bounds.iter().map(|(lo, hi)| (hi - lo).max(1e-12)).collect();
     let same = |a: &(usize, Vec<f64>, Rank), b: &(usize, Vec<f64>, Rank)| {
-        starts[a.0].modes == starts[b.0].modes && near(&spans, &a.1, &b.1)
+        starts[a.0].modes == starts[b.0].modes && near(&spans, &a.1, &b.1, settings.distinct)
     };
     let distinct = |kept: &[(usize, Vec<f64>, Rank)], cand: &(usize, Vec<f64>, Rank)| {
         !kept.iter().any(|k| same(k, cand))
@@ -567,9 +574,9 @@ pub(super) fn search(
     // Nelder-Mead on the full score from the best distinct designs by either score.
     let mut to_polish = Vec::new();
     if run.refine {
-        for cand in pick(ranked.clone(), POLISHED)
+        for cand in pick(ranked.clone(), settings.polished)
             .into_iter()
-            .chain(pick(by_stage, POLISHED))
+            .chain(pick(by_stage, settings.polished))
             .chain(seeded)
         {
             if distinct(&to_polish, &cand) {
@@ -602,6 +609,7 @@ pub(super) fn search(
                 },
                 &x[..held],
                 &bounds[..held],
+                settings.polish_iterations,
             )?;
             let cost = Cost::new(problem, goal, start, bounds, true, &counter)?;
             let rank = cost.rank(&x);
@@ -622,6 +630,7 @@ pub(super) fn search(
         kept,
         evaluations,
         refinements,
+        termination,
     })
 }
 
@@ -646,7 +655,12 @@ impl CostFunction for Held<'_> {
 
 /// Nelder-Mead from `x` on `cost`, its first simplex 5 % of each span around `x`; returns the
 /// best vertex, clamped into the bounds, with the held part after it.
-fn polish(cost: Held, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Error> {
+fn polish(
+    cost: Held,
+    x: &[f64],
+    bounds: &[(f64, f64)],
+    iterations: u64,
+) -> Result<Vec<f64>, Error> {
     let tail = cost.tail.clone();
     let mut simplex = vec![x.to_vec()];
     for (i, (lo, hi)) in bounds.iter().enumerate() {
@@ -664,7 +678,7 @@ fn polish(cost: Held, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Erro
         .with_sd_tolerance(1e-14)
         .map_err(|e| Error::Solver(e.to_string()))?;
     let res = Executor::new(cost, solver)
-        .configure(|s| s.max_iters(POLISH_ITERATIONS))
+        .configure(|s| s.max_iters(iterations))
         .timer(false)
         .run()
         .map_err(|e| Error::Solver(e.to_string()))?;
@@ -676,9 +690,6 @@ fn polish(cost: Held, x: &[f64], bounds: &[(f64, f64)]) -> Result<Vec<f64>, Erro
         .chain(tail)
         .collect())
 }
-
-/// SQP iterations per refinement of a leg design at most (as the paper's leg's).
-const REFINE_ITERATIONS: usize = 40;
 
 /// A leg candidate refined by the SQP: timed first as its full metrics fit it (phase offsets
 /// and crank direction), then refined in that timing; a family's patients in one SQP. Returns
@@ -727,7 +738,7 @@ fn refined(
         constraints: *constraints,
         at: *at,
     };
-    let out = refine_design(&model, &x, REFINE_ITERATIONS);
+    let out = refine_design(&model, &x, problem.settings.refine_iterations);
     let mut design = cost.design_for(&out.x, 0);
     design.modes = timed.modes.clone();
     let report = RefinementReport {

@@ -36,13 +36,50 @@ pub(super) trait Model {
     fn rank(&self, x: &[f64]) -> Rank;
 }
 
+/// Why an SQP refinement stopped.
+///
+/// ```
+/// use exosynth::optimise::SqpStop;
+/// assert_eq!(SqpStop::IterationLimit(40).to_string(), "iteration limit (40)");
+/// assert_eq!(SqpStop::Converged { kkt: 3e-7 }.to_string(), "KKT residual 3.0e-7 below 1e-6");
+/// ```
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SqpStop {
+    /// It ran its iterations.
+    IterationLimit(usize),
+    /// Feasible with a KKT residual below 1e-6.
+    Converged {
+        /// The residual.
+        kkt: f64,
+    },
+    /// The trust region shrank below 1e-7 of the bounds' span.
+    TrustRegion,
+    /// clarabel refused the QP (or its settings).
+    QpRefused,
+    /// The last QP was not solved: clarabel's status.
+    QpNotSolved(String),
+}
+
+impl std::fmt::Display for SqpStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SqpStop::IterationLimit(n) => write!(f, "iteration limit ({n})"),
+            SqpStop::Converged { kkt } => write!(f, "KKT residual {kkt:.1e} below 1e-6"),
+            SqpStop::TrustRegion => write!(f, "trust region below 1e-7 of the bounds' span"),
+            SqpStop::QpRefused => write!(f, "QP refused by clarabel"),
+            SqpStop::QpNotSolved(status) => write!(f, "QP not solved ({status})"),
+        }
+    }
+}
+
 /// What one SQP run did.
 pub(super) struct Sqp {
     pub x: Vec<f64>,
     pub iterations: usize,
     pub accepted: usize,
     pub kkt_residual: f64,
-    pub stopped: String,
+    pub stopped: SqpStop,
     pub key_before: Rank,
     pub key_after: Rank,
     pub history: Vec<Rank>,
@@ -64,7 +101,7 @@ pub(super) fn sqp(
     let mut radius = 0.05;
     let (mut iterations, mut accepted, mut kkt) = (0, 0, f64::INFINITY);
     let mut history = Vec::new();
-    let mut stopped = format!("iteration limit ({max_iterations})");
+    let mut stopped = SqpStop::IterationLimit(max_iterations);
     let settings = qp::settings();
     if settings.is_none() {
         return Sqp {
@@ -72,7 +109,7 @@ pub(super) fn sqp(
             iterations,
             accepted,
             kkt_residual: kkt,
-            stopped: "clarabel settings refused".into(),
+            stopped: SqpStop::QpRefused,
             key_before,
             key_after: key,
             history,
@@ -125,13 +162,13 @@ pub(super) fn sqp(
             break;
         };
         let Ok(mut solver) = DefaultSolver::new(&p_csc, &q, &a_csc, &a.b, &cones, settings) else {
-            stopped = "QP refused by clarabel".into();
+            stopped = SqpStop::QpRefused;
             break;
         };
         solver.solve();
         let status = solver.solution.status;
         if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            stopped = format!("QP not solved ({status:?})");
+            stopped = SqpStop::QpNotSolved(format!("{status:?}"));
             radius *= 0.25;
             if radius < 1e-7 {
                 break;
@@ -178,11 +215,11 @@ pub(super) fn sqp(
         }
         history.push(key);
         if key.feasible() && kkt < 1e-6 {
-            stopped = format!("KKT residual {kkt:.1e} below 1e-6");
+            stopped = SqpStop::Converged { kkt };
             break;
         }
         if radius < 1e-7 {
-            stopped = "trust region below 1e-7 of the bounds' span".into();
+            stopped = SqpStop::TrustRegion;
             break;
         }
     }

@@ -135,9 +135,12 @@ impl Adjustment {
             if kind.is_some_and(|k| k != "slot") {
                 return Err(format!("{name} is a point: its kind is \"slot\""));
             }
-            let deg = slot_deg.filter(|d| d.is_finite()).ok_or_else(|| {
+            let deg = slot_deg.ok_or_else(|| {
                 format!("{name} is a point on a slot: give slot_deg, its direction")
             })?;
+            if !deg.is_finite() {
+                return Err(format!("slot_deg must be a finite angle, got {deg}"));
+            }
             let (s, c) = deg.to_radians().sin_cos();
             return Ok(Adjustment {
                 name: name.to_string(),

@@ -152,6 +152,10 @@ pub struct DeviceRecord {
     /// The mass model the force limits are computed with (only with force limits).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<DynamicsSpec>,
+    /// The search settings of the family, which each new patient's fit uses too (only where
+    /// they differ from the defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<super::SearchSettings>,
 }
 
 impl DeviceRecord {
@@ -632,6 +636,12 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         None => super::GaitSource::Normative,
     };
     let record: DeviceRecord = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    if let Some(search) = &record.search {
+        search.validate().map_err(|(field, why)| {
+            let line = text.find("[search]").map(|at| super::line_of(text, at));
+            ProblemError::new(file, line, Some(&format!("search.{field}")), why)
+        })?;
+    }
     let name = super::folder_name(file, text, Some(raw.name), "device")?;
     let topology = Arc::new(topology);
     let goal = Goal::Leg {
@@ -665,6 +675,7 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         dynamics,
         limits,
         seed_designs: None,
+        settings: record.search.unwrap_or_default(),
     };
     Ok(Device {
         name,

@@ -11,6 +11,7 @@ pub mod family;
 mod patient;
 mod sections;
 mod seeds;
+mod settings;
 mod synthesis;
 mod topology_file;
 
@@ -25,6 +26,7 @@ pub use device::{
 pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
 pub use patient::{GaitSource, LAB_SAMPLES, PatientSpec, modules_hold};
 pub use seeds::{Seed, Seeds};
+pub use settings::SearchSettings;
 pub use synthesis::{
     BUILT_IN_LEG, Budget, Dimension, Goal, ModeChoice, Problem, Timing, parse_problem,
 };

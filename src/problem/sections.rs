@@ -364,6 +364,20 @@ impl Ctx<'_> {
         })
     }
 
+    /// `[search]`: the search's settings, each field defaulted and every one checked.
+    pub(super) fn settings(
+        &self,
+        raw: Option<&Spanned<super::SearchSettings>>,
+    ) -> Result<super::SearchSettings, ProblemError> {
+        let Some(s) = raw else {
+            return Ok(super::SearchSettings::default());
+        };
+        s.get_ref()
+            .validate()
+            .map_err(|(field, why)| self.err(s.span(), &format!("search.{field}"), why))?;
+        Ok(*s.get_ref())
+    }
+
     /// `[budget]`: evaluations and/or seconds, the seed (1) and how many designs to keep (10).
     pub(super) fn budget(&self, raw: &RawBudget) -> Result<Budget, ProblemError> {
         let positive =

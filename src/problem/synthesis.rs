@@ -208,6 +208,8 @@ pub struct Problem {
     pub goal: Goal,
     /// The budget.
     pub budget: Budget,
+    /// How the search spends it (the file's `[search]`, defaults elsewhere).
+    pub settings: super::SearchSettings,
     /// The mass model, reducer, cadence and ground contact (`[dynamics]`, `[patient] mass_kg`).
     pub dynamics: DynamicsSpec,
     /// Force and walking limits of `[constraints]` (a leg's only).
@@ -346,6 +348,9 @@ struct RawMechanism {
     constraints: Option<Spanned<RawConstraints>>,
     dynamics: Option<RawDynamics>,
     budget: RawBudget,
+    search: Option<Spanned<super::SearchSettings>>,
+    /// Read only to be refused: earlier files had one, and it chose nothing.
+    objective: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -399,6 +404,16 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
     let file = file.as_ref();
     let raw: RawMechanism = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let cx = Ctx { file, text };
+    if raw.objective.is_some() {
+        // the section's header, which is what the user wrote
+        let at = text.find("[objective]").unwrap_or(0);
+        return Err(cx.err(
+            at..at,
+            "objective",
+            "the search always minimises path_rms_mm (under the constraints): remove the section"
+                .into(),
+        ));
+    }
     let (topology, topology_text, _) =
         super::topology_file::named_topology(&cx, raw.topology.as_ref())?;
     let names = topology.dimension_names().join(", ");
@@ -629,6 +644,7 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
         )?,
         limits: cx.limits(raw.constraints.as_ref().map(|c| c.get_ref()))?,
         seed_designs,
+        settings: cx.settings(raw.search.as_ref())?,
     })
 }
 

@@ -15,7 +15,7 @@ use crate::optimise::frames::{Frame, Try};
 use crate::optimise::{FamilyOutcome, RankedDesign, Score, Setting};
 use crate::problem::{
     Adjustment, AdjustmentKind, AdjustmentRecord, DeviceConstraints, DeviceRecord, Family, Goal,
-    ModuleRange, Problem,
+    ModuleRange, Problem, SearchSettings,
 };
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -390,6 +390,7 @@ pub fn device_record(
         },
         // force limits are computed with the mass model: a device with limits carries it
         dynamics: (!p.limits.is_empty()).then_some(p.dynamics),
+        search: (p.settings != SearchSettings::default()).then_some(p.settings),
     })
 }
 
@@ -457,7 +458,9 @@ pub fn family_manifest(
         inner_evaluations: outcome.inner_evaluations,
         wall_time_s: wall_s,
         threads,
-        reproducible: p.budget.reproducible(),
+        search: p.settings,
+        termination: format!("{:?}", outcome.termination).to_lowercase(),
+        reproducible: p.budget.reproducible() && outcome.termination.reproducible(),
         starts: outcome
             .stages
             .iter()

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 
 /// The human references the walking figures are shown next to, with their sources.
 pub const HUMAN_STANCE_SHARE: f64 = 0.60;
-/// The hip's vertical excursion in level walking, mm (Perry; Whittle 1997; DESIGN.md §8).
+/// The hip's vertical excursion in level walking, mm (Perry; Whittle 1997; docs/design.md §6).
 pub const HUMAN_HIP_EXCURSION_MM: f64 = 46.0;
 /// Foot off in the normative table's source (gaitutils `normal.gcd`), % of the cycle.
 pub const NORMATIVE_FOOT_OFF_PCT: f64 = 65.481;

@@ -208,6 +208,8 @@ struct MechanismManifest<'a> {
     seed: u64,
     evaluations_budget: u64,
     seconds_budget: Option<f64>,
+    search: crate::problem::SearchSettings,
+    termination: crate::optimise::Termination,
     reproducible: bool,
     evaluations: u64,
     wall_time_s: f64,
@@ -233,7 +235,9 @@ fn manifest_json(
         seed: problem.budget.seed,
         evaluations_budget: problem.budget.evaluations,
         seconds_budget: problem.budget.seconds,
-        reproducible: problem.budget.reproducible(),
+        search: problem.settings,
+        termination: outcome.termination,
+        reproducible: problem.budget.reproducible() && outcome.termination.reproducible(),
         evaluations: outcome.evaluations,
         wall_time_s,
         threads: rayon::current_num_threads(),
@@ -497,7 +501,8 @@ struct DesignRow {
 /// The ranked designs as JSON: rank, feasibility, shortfall, objective, values and modes.
 ///
 /// ```
-/// let empty = exosynth::optimise::Outcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![] };
+/// use exosynth::optimise::{Outcome, Termination};
+/// let empty = Outcome { designs: vec![], stages: vec![], evaluations: 0, refinements: vec![], termination: Termination::Budget };
 /// assert_eq!(exosynth::report::ranked_json(&empty).trim(), "[]");
 /// ```
 pub fn ranked_json(outcome: &Outcome) -> String {

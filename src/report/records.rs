@@ -91,7 +91,7 @@ pub struct RefinementRecord {
     /// KKT residual at the last QP.
     pub kkt_residual: f64,
     /// Why it stopped.
-    pub stopped: String,
+    pub stopped: crate::optimise::SqpStop,
     /// The design's rank before.
     pub before: Rank,
     /// After.
@@ -138,7 +138,12 @@ pub struct FamilyManifest {
     pub wall_time_s: f64,
     /// Threads used.
     pub threads: usize,
-    /// False when a time limit made the outcome depend on the machine.
+    /// Every tunable number of the search (the problem's `[search]` table over its defaults).
+    #[serde(default)]
+    pub search: crate::problem::SearchSettings,
+    /// How the global stage ended: its budget spent, its deadline, or stopped.
+    pub termination: String,
+    /// False when a time limit or a stop made the outcome depend on the machine.
     pub reproducible: bool,
     /// The global stage's starts.
     pub starts: Vec<StartRecord>,
@@ -152,8 +157,8 @@ pub struct StartRecord {
     pub start: String,
     /// Evaluations it spent.
     pub evaluations: u64,
-    /// Why its restarts stopped.
-    pub stopped: String,
+    /// How its restarts stopped.
+    pub stopped: crate::optimise::RestartStops,
     /// Whether its best meets the stage's constraints.
     pub best_feasible: bool,
     /// Its best objective (the largest float where none is finite).
@@ -168,7 +173,7 @@ impl StartRecord {
         StartRecord {
             start: s.start.label(modes),
             evaluations: s.evaluations,
-            stopped: s.stopped.clone(),
+            stopped: s.stopped,
             best_feasible: s.best.feasible(),
             best_objective: if s.best.objective.is_finite() {
                 s.best.objective
