@@ -1,10 +1,10 @@
-//! The mass model (DESIGN.md §8): the patient's segments after Winter (from Dempster), and
+//! The mass model (docs/design.md §6): the patient's segments after Winter (from Dempster), and
 //! the exoskeleton's links as uniform slender bars.
 
 use crate::linkage::{Aligned, JointId, Linkage};
 use std::fmt;
 
-/// Every number of the force and walking analysis, each with its default (DESIGN.md §8 and
+/// Every number of the force and walking analysis, each with its default (docs/design.md §6 and
 /// the forces issue).
 ///
 /// ```

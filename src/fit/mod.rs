@@ -1,4 +1,4 @@
-//! Metrics and constraints of a leg design against a patient's target (DESIGN.md §4),
+//! Metrics and constraints of a leg design against a patient's target (docs/design.md §4),
 //! computed the same way everywhere. The fit knows linkages and targets, nothing of
 //! optimisers.
 //!
@@ -35,7 +35,7 @@ pub const TURN_SAMPLES: usize = 360;
 /// Offsets scored in the coarse pass of the phase search (every 5 deg).
 pub const COARSE_OFFSETS: usize = 72;
 
-/// The constraints every design must meet (DESIGN.md §4 and the optimiser issue's defaults).
+/// The constraints every design must meet (docs/design.md §4; their defaults are docs/method.md's, "The optimiser").
 ///
 /// ```
 /// use exosynth::fit::Constraints;
@@ -332,7 +332,7 @@ pub fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / n as f64).sqrt()
 }
 
-/// Evaluates a design against a target: every metric of DESIGN.md §4.
+/// Evaluates a design against a target: every metric of docs/design.md §4.
 ///
 /// Fails only if the design's dimensions are not a valid linkage; a design that locks is a
 /// value (negative `assembly_margin_mm`), never an error.

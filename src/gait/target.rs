@@ -76,7 +76,7 @@ pub fn ankle_position(thigh_mm: f64, shank_mm: f64, hip_deg: f64, knee_deg: f64)
 /// let patient = Patient::from_height("p.toml", 1750.0).unwrap();
 /// let t = Target::new(patient, &table, ThighReference::Pelvis).unwrap();
 /// let (lo, hi) = t.ankle_extent_x_mm();
-/// assert!(hi - lo > 700.0 && hi - lo < 820.0); // about 760 mm forward-back (DESIGN.md §3)
+/// assert!(hi - lo > 700.0 && hi - lo < 820.0); // about 760 mm forward-back (docs/design.md §3)
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {

@@ -1,5 +1,5 @@
 //! The human frame and the wearer's angles: which way the wearer walks in a problem's frame,
-//! hip and knee flexion of a pose (DESIGN.md §2), and the wearable bands. Every leg mechanism
+//! hip and knee flexion of a pose (docs/design.md §2), and the wearable bands. Every leg mechanism
 //! is measured against the wearer by these functions alone, in any number type, so that the
 //! search, the metrics and the refinement's derivatives share one definition.
 
@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 
 /// Which way of the problem's x axis the wearer walks.
 ///
-/// The human target and the flexion angles live in a frame with x forward (DESIGN.md §2); a
+/// The human target and the flexion angles live in a frame with x forward (docs/design.md §2); a
 /// problem written in another frame says so, and only these conversions know about it.
 ///
 /// ```
@@ -63,13 +63,13 @@ impl Forward {
     }
 }
 
-/// The wearable band of hip flexion over a whole turn, degrees (DESIGN.md §4).
+/// The wearable band of hip flexion over a whole turn, degrees (docs/design.md §4).
 pub const WEARABLE_HIP_DEG: (f64, f64) = (-30.0, 90.0);
-/// The wearable band of knee flexion over a whole turn, degrees (DESIGN.md §4).
+/// The wearable band of knee flexion over a whole turn, degrees (docs/design.md §4).
 pub const WEARABLE_KNEE_DEG: (f64, f64) = (-5.0, 110.0);
 
 /// Hip flexion of one pose, degrees: the femur A->F from the downward vertical, positive
-/// forward (DESIGN.md §2).
+/// forward (docs/design.md §2).
 ///
 /// ```
 /// use exosynth::linkage::human::{hip_flexion_deg, Forward};
@@ -146,7 +146,7 @@ pub fn flexion_deg<S: Scalar>(
 }
 
 /// Knee flexion of one pose, degrees: the tibia F->M relative to the femur A->F, positive
-/// when the shank swings back (DESIGN.md §2), wrapped to (-180, 180].
+/// when the shank swings back (docs/design.md §2), wrapped to (-180, 180].
 ///
 /// ```
 /// use exosynth::linkage::human::{knee_flexion_deg, Forward};
