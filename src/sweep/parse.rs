@@ -56,8 +56,9 @@ impl Sweep {
     /// ```
     /// let f = std::path::Path::new("problems/default-sweep.toml");
     /// let s = exosynth::sweep::parse_sweep(f, &std::fs::read_to_string(f).unwrap()).unwrap();
-    /// assert_eq!(s.jobs().len(), 9 * 1 * 1);
-    /// assert_eq!(s.jobs()[8].patient.id, "h1900");
+    /// assert_eq!(s.jobs().len(), 5 * 2 * 1); // patients x variants x seeds
+    /// assert_eq!(s.jobs()[9].patient.id, "h1900");
+    /// assert_eq!(s.jobs()[9].variant, 1);
     /// ```
     pub fn jobs(&self) -> Vec<Job> {
         let mut out = Vec::new();
