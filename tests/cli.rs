@@ -1301,12 +1301,12 @@ fn verify_rechecks_a_family_against_its_settings_and_device() {
     let design = std::fs::read_to_string(out.join("design-h1600.toml")).unwrap();
     let de = design
         .lines()
-        .find(|l| l.starts_with("DE = "))
+        .find(|l| l.starts_with("\"DE\" = "))
         .unwrap()
         .to_string();
     std::fs::write(
         out.join("design-h1600.toml"),
-        design.replace(&de, "DE = 50.0"),
+        design.replace(&de, "\"DE\" = 50.0"),
     )
     .unwrap();
     let settings = std::fs::read_to_string(out.join("settings.csv")).unwrap();

@@ -341,6 +341,14 @@ fn bad_input_is_refused_naming_the_key() {
             .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("device.toml");
+    // the device's own topology and gait files beside it, as a device folder has them
+    for f in ["topology.toml", "gait.csv"] {
+        std::fs::copy(
+            root().join("results/family-1500-1900-adjustable").join(f),
+            dir.path().join(f),
+        )
+        .unwrap();
+    }
     let cases: Vec<(String, &str)> = vec![
         (good.replace("mode_B = 1", "mode_B = 2"), "mode_B"),
         (good.replace("mode_G = 1", "mode_G = \"search\""), "mode_G"),
@@ -367,7 +375,7 @@ fn bad_input_is_refused_naming_the_key() {
         ),
         (
             good.replacen("travel_mm = 40.0", "travel_mm = 30.0", 1),
-            "adjustment.AB.slot_mm",
+            "adjustments.AB.slot_mm",
         ),
         (
             good.replacen(

@@ -201,11 +201,7 @@ fn bad_topology_family_files_exit_2() {
             "problem",
             "target points",
         ),
-        (
-            base.replace(&format!("heights_mm = {grid}"), "csv = \"p.csv\""),
-            "patients",
-            "gait of its own",
-        ),
+        // (a patient with a gait of its own is served as on the paper's leg: one family code)
         (
             base.replace("stephenson-leg-synthesis.toml", "narrow.toml"),
             "modules",
@@ -346,11 +342,19 @@ fn fit_on_a_topology_device_sets_the_modules_and_nothing_else() {
             folder.join("design-h1725.toml").to_str().unwrap(),
             "--out",
             "analysed",
+            "--json",
         ],
         1,
     ));
-    let rms = format!("path RMS {:.3} mm", num(row, "path_rms_mm"));
-    assert!(a.contains(&rms), "analyse does not give {rms} mm: {a}");
+    let v: serde_json::Value = serde_json::from_str(&a).unwrap();
+    let (got, want) = (
+        v["fit"]["path_rms_mm"].as_f64().unwrap(),
+        num(row, "path_rms_mm"),
+    );
+    assert!(
+        (got - want).abs() <= 1e-9 * want,
+        "analyse gives {got} mm, settings.csv {want}"
+    );
     let two = std::fs::read_dir(&folder).unwrap();
     std::fs::rename(&folder, d.join("first")).unwrap();
     ok(&exosynth(
@@ -392,11 +396,19 @@ fn bad_topology_devices_exit_2() {
         std::fs::read_to_string(repo().join("results/family-stephenson-1700-1800/device.toml"))
             .unwrap();
     let de = text.lines().find(|l| l.starts_with("DE = ")).unwrap();
+    // the line of the mode, counted here: the refusal must name it
+    let mode_line = format!(
+        "device.toml:{}:",
+        1 + text
+            .lines()
+            .position(|l| l.starts_with("mode_B = "))
+            .unwrap()
+    );
     let cases: Vec<(String, &str, &str)> = vec![
         (
-            text.replace("mode_B = -1", "mode_B = 2"),
+            text.replacen("mode_B = ", "mode_B = 2 # ", 1),
             "modes.mode_B",
-            "device.toml:16:",
+            mode_line.as_str(),
         ),
         (
             text.replace("direction = -1", "direction = 0"),

@@ -1007,9 +1007,9 @@ fn no_seeds_searches_without_the_seed_designs() {
     assert!(alone > 1.05 * seeded, "{alone} against {seeded}");
 }
 
-/// A leg design file names the built-in leg, `paper-second`, and that is the same leg as the
-/// topology file of that name: the design written both ways analyses to the same fit. A file
-/// without the key is still the leg, and a leg file naming anything else is refused by its key.
+/// A leg design file of the paper's leg names its topology file, copied beside it byte for
+/// byte from the built-in `paper-second`; the same design naming the built-in leg by name (no
+/// file) analyses to the same fit, and so does the paper-second file of problems/.
 #[test]
 fn leg_design_files_name_the_built_in_paper_second() {
     let shipped = repo().join("results/leg-synthesis");
@@ -1018,47 +1018,31 @@ fn leg_design_files_name_the_built_in_paper_second() {
         .lines()
         .find(|l| l.starts_with("topology = "))
         .expect("a leg design file names its topology");
-    assert!(line.starts_with("topology = \"paper-second\""), "{line}");
+    assert!(line.starts_with("topology = \"topology.toml\""), "{line}");
+    assert!(line.ends_with("# paper-second"), "{line}");
+    let copied = std::fs::read(shipped.join("topology.toml")).unwrap();
+    let built_in = std::fs::read(repo().join("problems/topologies/paper-second.toml")).unwrap();
+    assert!(copied == built_in, "topology.toml is not paper-second.toml");
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::copy(shipped.join("gait.csv"), d.join("gait.csv")).unwrap();
+    std::fs::copy(shipped.join("topology.toml"), d.join("topology.toml")).unwrap();
     std::fs::copy(
         repo().join("problems/topologies/paper-second.toml"),
         d.join("paper-second.toml"),
     )
     .unwrap();
-    let leg: toml::Table = text.parse().unwrap();
-    let num = |k: &str| {
-        leg[k]
-            .as_float()
-            .unwrap_or_else(|| leg[k].as_integer().unwrap() as f64)
-    };
-    let point = leg["D"].as_array().unwrap();
-    let mut values = String::from("[values]\n");
-    for k in ["DE", "AB", "AF", "BE", "CE", "FG", "CG", "FM"] {
-        values.push_str(&format!("\"{k}\" = {:?}\n", num(k)));
-    }
-    for (k, v) in [("D.x", &point[0]), ("D.y", &point[1])] {
-        values.push_str(&format!("\"{k}\" = {:?}\n", v.as_float().unwrap()));
-    }
-    for k in ["offset_B_deg", "offset_C_deg", "offset_G_deg"] {
-        values.push_str(&format!("\"{k}\" = {:?}\n", num(k)));
-    }
-    let patient = &text[text.find("[patient]").unwrap()..];
-    let as_topology = format!(
-        "name = \"t\"\ntopology = \"paper-second.toml\"\nforward = \"{}\"\nomega_rad_s = {}\n{values}\n[modes]\nmode_B = {}\nmode_G = {}\n\n{patient}",
-        leg["forward"].as_str().unwrap(),
-        num("omega_rad_s"),
-        leg["mode_B"].as_integer().unwrap(),
-        leg["mode_G"].as_integer().unwrap(),
-    );
     std::fs::write(d.join("with.toml"), &text).unwrap();
     std::fs::write(
-        d.join("without.toml"),
-        text.replace(&format!("{line}\n"), ""),
+        d.join("by-name.toml"),
+        text.replace(line, "topology = \"paper-second\""),
     )
     .unwrap();
-    std::fs::write(d.join("as-topology.toml"), as_topology).unwrap();
+    std::fs::write(
+        d.join("problems-file.toml"),
+        text.replace(line, "topology = \"paper-second.toml\""),
+    )
+    .unwrap();
     let out = d.join("out");
     let leg_rms = |file: &str| -> f64 {
         let o = ok(&exosynth(
@@ -1074,29 +1058,20 @@ fn leg_design_files_name_the_built_in_paper_second() {
         let j: serde_json::Value = serde_json::from_str(&o).unwrap();
         j["fit"]["path_rms_mm"].as_f64().unwrap()
     };
-    ok(&exosynth(
-        &[
-            "analyse",
-            d.join("as-topology.toml").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        1,
-    ));
-    let check = std::fs::read_to_string(out.join("t/check.csv")).unwrap();
-    let topology_rms: f64 = check
-        .lines()
-        .find_map(|l| l.strip_prefix("path_rms_mm,"))
-        .unwrap()
-        .parse()
-        .unwrap();
-    let (with, without) = (leg_rms("with.toml"), leg_rms("without.toml"));
-    assert_eq!(with, without);
+    let with = leg_rms("with.toml");
+    assert_eq!(with, leg_rms("by-name.toml"));
+    assert_eq!(with, leg_rms("problems-file.toml"));
+    // designs.csv's figure, independently of the design file
+    let csv = std::fs::read_to_string(shipped.join("designs.csv")).unwrap();
+    let mut rows = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let first: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "path_rms_mm").unwrap();
+    let listed: f64 = first[col].parse().unwrap();
     assert!(
-        (with - topology_rms).abs() < 1e-9,
-        "{with} against {topology_rms}"
+        (with - listed).abs() <= 1e-9 * listed,
+        "{with} against {listed}"
     );
-    assert!((with - 55.019).abs() < 1e-3, "{with}");
     // a synthesis problem of the leg may name it too, and is the same problem
     let problem = std::fs::read_to_string(repo().join("problems/leg-synthesis.toml"))
         .unwrap()

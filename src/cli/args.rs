@@ -32,13 +32,14 @@ pub(super) struct Cli {
 
 #[derive(Subcommand)]
 pub(super) enum Command {
-    /// Simulate a leg design over a full crank turn in all four assembly modes, and fit it to a
-    /// patient.
+    /// Simulate a design over a full crank turn in every assembly-mode combination of its
+    /// dyads (four for the paper's leg), and fit it to a patient.
     ///
     /// Prints a table per mode (hip and knee ranges, M's extent, the smallest transmission
     /// angle, full-turn assembly; the wearable mode is marked) and writes results/<name>/ for
     /// the chosen mode (the file's own modes, else the wearable one): curves.csv and SVG
-    /// figures that redo the paper's Figs. 3, 4, 5 and 8. With a patient (the file's [patient]
+    /// figures that redo the paper's Figs. 3 and 4 (angles.svg), 5 (trace-xy.svg) and 8
+    /// (mechanism.svg). With a patient (the file's [patient]
     /// section or the flags below) it adds the fit: path_rms_mm, path_max_mm, shape_mm, the
     /// ranges against the target's, hip_rms_deg, knee_rms_deg, min_transmission_deg,
     /// assembly_margin_mm, phase_offset_deg and direction, and draws fit-path.svg and
@@ -52,9 +53,9 @@ pub(super) enum Command {
     /// The mass model and the rest are the file's [dynamics] and [patient] mass_kg (docs/method.md,
     /// "Forces and walking").
     Analyse {
-        /// The design file (TOML with the paper's joint pairs as keys, see docs/formats.md), or a design
-        /// file of any topology as `optimise` writes them (its full turn, and its patient or
-        /// target points, re-checked).
+        /// The design file (TOML, see docs/formats.md): a design of any topology as `optimise`
+        /// writes them (its patient or target points re-checked), or the paper leg's flat form
+        /// of earlier versions (problems/paper-leg.toml).
         file: PathBuf,
         /// Print the table as JSON instead.
         #[arg(long)]
@@ -79,11 +80,12 @@ pub(super) enum Command {
     /// (version, problem sha256, seed, settings, evaluations, wall time, why each start
     /// stopped) and SVG plots of the best design and of convergence.
     ///
-    /// A problem that names a topology file (`topology = "topologies/four-bar-leg.toml"`) is
-    /// searched by the mechanism search, the same for every topology: with a [patient] (a leg)
-    /// or a point [target] (the path-synthesis benchmarks, problems/fourbar-*.toml). Its
-    /// folder holds designs.csv with the topology's own columns, self-contained design files
-    /// (topology.toml and gait.csv copied beside them), best-mechanism.svg and best-path.svg.
+    /// Every topology is searched the same way (a problem without `topology` is the paper's
+    /// leg, built in; `topology = "topologies/four-bar-leg.toml"` names another): with a
+    /// [patient] (a leg) or a point [target] (the path-synthesis benchmarks,
+    /// problems/fourbar-*.toml). designs.csv has the topology's own columns; the design files
+    /// are self-contained (topology.toml and gait.csv copied beside them). A [search] table
+    /// tunes the search (docs/formats.md); Ctrl-C stops it early and keeps what it found.
     Optimise {
         /// The synthesis problem (TOML, see problems/leg-synthesis.toml).
         file: PathBuf,
@@ -141,9 +143,10 @@ pub(super) enum Command {
         #[arg(long, value_name = "I/N", value_parser = parse_shard)]
         shard: Option<(usize, usize)>,
     },
-    /// Design one frame for many patients: shared links; per patient the femur and tibia
-    /// modules are set to the thigh and shank, and any adjustments the file declares (AB or FG
-    /// sliding on their module, the crank pivot D on a slot) by an inner optimisation.
+    /// Design one frame of any topology for many patients: shared links; per patient the femur
+    /// and tibia modules are set to the thigh and shank, and any adjustments the file declares
+    /// by the topology's dimension names (a pivot sliding along its link, a telescoping link,
+    /// a frame pivot in a slot) by an inner optimisation.
     ///
     /// Writes results/<name>/: device.toml (the shared dimensions and each adjustment's
     /// range), settings.csv (one row per patient: its weight, the module lengths and
@@ -269,8 +272,8 @@ pub(super) enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// The trade-off between path RMS and motor size: search a leg problem (one that names a
-    /// topology) without a torque limit, then under ever lower limits on the peak torque of
+    /// The trade-off between path RMS and motor size: search a leg problem (any topology)
+    /// without a torque limit, then under ever lower limits on the peak torque of
     /// the shaft that drives both legs (`max_peak_torque_nm`, at the file's crank speed), and
     /// keep the non-dominated designs.
     ///

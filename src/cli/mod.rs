@@ -325,7 +325,7 @@ fn optimise_command(
     quiet: bool,
 ) -> Result<(), Error> {
     let text = read_text(file)?;
-    mechanism_command(file, &text, json, run, out, quiet)
+    search_command(file, &text, json, run, out, quiet)
 }
 
 /// The command that reproduces an `optimise` run, for its result files.
@@ -435,8 +435,8 @@ fn pareto_command(
     Ok(())
 }
 
-/// `optimise` on a problem that names a topology file: the mechanism search.
-fn mechanism_command(
+/// `optimise`: the one search, for a problem of any topology.
+fn search_command(
     file: &Path,
     text: &str,
     json: bool,

@@ -686,10 +686,12 @@ fn search_family(
         }
         refine(&mut scored, true, p.settings.device_refined);
         // The refinement moves the settings for the family's objective, and under "worst"
-        // that is the worst patient's alone: every other patient's settings are then left
-        // where the joint step put them. Settling each patient again on the final device
-        // (kept only where it improves) gives them the settings `exosynth fit` finds for them
-        // on the same device (the same function, with the same seeds).
+        // that is the worst patient's alone. The settings a clinic makes are what `exosynth
+        // fit` finds on the device it was given (the same function, with the same seeds), so
+        // every patient gets those, even where the joint step had found a slightly better
+        // setting (0.2 mm of 85.6 for the adjustable family's tallest patient): settings.csv is
+        // then what a fitter will be told. The best device stays the one returned (no re-sort:
+        // a rival that was not settled so would break that).
         if let Some(best) = scored.first_mut().filter(|b| b.settings.len() == n) {
             let found: Vec<Option<Settled>> = (0..n)
                 .into_par_iter()
@@ -698,15 +700,12 @@ fn search_family(
             for (k, f) in found.into_iter().enumerate() {
                 let Some(f) = f else { continue };
                 inner_evaluations += f.evaluations;
-                if f.best.rank() < best.settings[k].rank() {
-                    let at = s.block(k);
-                    best.x[at..at + 1 + m].copy_from_slice(&f.block);
-                    best.settings[k] = f.best;
-                }
+                let at = s.block(k);
+                best.x[at..at + 1 + m].copy_from_slice(&f.block);
+                best.settings[k] = f.best;
             }
             best.key = s.key_of(&best.settings);
         }
-        scored.sort_by_key(|a| a.key);
     }
     let evaluations = found.evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths

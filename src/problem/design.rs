@@ -71,7 +71,7 @@ struct RawDesign {
     omega_rad_s: Option<Spanned<f64>>,
     values: Spanned<BTreeMap<String, Spanned<f64>>>,
     #[serde(default)]
-    modes: BTreeMap<String, Spanned<i64>>,
+    modes: BTreeMap<String, Spanned<toml::Value>>,
     patient: Option<RawPatientSection>,
     target: Option<Spanned<RawTargetPoints>>,
     dynamics: Option<RawDynamics>,

@@ -382,7 +382,7 @@ struct RawDevice {
     thigh_reference: toml::Spanned<String>,
     gait: Option<toml::Spanned<String>>,
     path_rms_threshold_mm: Option<toml::Spanned<f64>>,
-    modes: BTreeMap<String, toml::Spanned<i64>>,
+    modes: BTreeMap<String, toml::Spanned<toml::Value>>,
     dimensions: BTreeMap<String, toml::Spanned<f64>>,
     modules: BTreeMap<String, toml::Spanned<ModuleRange>>,
     #[serde(default)]
@@ -410,6 +410,20 @@ struct RawDevice {
 pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
     let translated = one_form(text);
     let text = translated.as_deref().unwrap_or(text);
+    // A device written before `exosynth fit` existed lacks what a fit needs (its name and
+    // crank direction): say so, rather than name the first missing key.
+    if let Ok(t) = text.parse::<toml::Table>()
+        && !t.contains_key("name")
+        && !t.contains_key("direction")
+    {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("direction"),
+            "written before `exosynth fit` existed, it lacks the family's name and crank \
+             direction: run its family again to write a device.toml a fit can use",
+        ));
+    }
     let raw: RawDevice = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let cx = Ctx { file, text };
     let at = |s: std::ops::Range<usize>| Some(line_of(text, s.start));

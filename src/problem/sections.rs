@@ -114,7 +114,7 @@ impl Ctx<'_> {
     pub(super) fn built_modes(
         &self,
         names: &[String],
-        raw: &std::collections::BTreeMap<String, Spanned<i64>>,
+        raw: &std::collections::BTreeMap<String, Spanned<toml::Value>>,
     ) -> Result<Vec<AssemblyMode>, ProblemError> {
         let mut modes = Vec::with_capacity(names.len());
         for m in names {
@@ -126,11 +126,16 @@ impl Ctx<'_> {
                     "missing: +1 or -1",
                 )
             })?;
-            modes.push(AssemblyMode::from_sign(*v.get_ref()).ok_or_else(|| {
+            // any value reads, so that "search" or 1.5 is refused by its key, not by serde
+            let sign = v.get_ref().as_integer();
+            modes.push(sign.and_then(AssemblyMode::from_sign).ok_or_else(|| {
                 self.err(
                     v.span(),
                     &format!("modes.{m}"),
-                    "a built design has one assembly mode: +1 or -1".into(),
+                    format!(
+                        "a built design has one assembly mode: +1 or -1, got {}",
+                        v.get_ref()
+                    ),
                 )
             })?);
         }
