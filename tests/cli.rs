@@ -1333,7 +1333,7 @@ fn verify_rechecks_a_family_against_its_settings_and_device() {
         "{report}"
     );
     assert!(
-        report.contains("design-h1700.toml: AB: the design file has"),
+        report.contains("design-h1700.toml: AB: recomputed"),
         "{report}"
     );
     assert!(

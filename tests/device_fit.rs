@@ -87,13 +87,14 @@ fn rows(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
 
 /// The family search wrote each patient's settings; fitting the same patient to the
 /// device.toml it wrote must give them back exactly (the device record is complete: shared
-/// dimensions, modes, direction, constraints, frame, reference), for the modules-only device
-/// and for the one with three slots.
+/// dimensions, modes, direction, constraints, frame, reference), for the modules-only device;
+/// with three slots, exactly too, or the family kept a better joint-refinement setting.
 #[test]
 fn a_family_patient_fitted_to_its_device_gets_the_family_settings() {
     for family in ["family-1500-1900", "family-1500-1900-adjustable"] {
         let table = rows(&root().join("results").join(family).join("settings.csv"));
         assert_eq!(table.len(), 9);
+        let mut exact = 0;
         for row in &table {
             let h: f64 = row["height_mm"].parse().unwrap();
             let choice = fit(&format!("results/{family}"), h);
@@ -117,10 +118,37 @@ fn a_family_patient_fitted_to_its_device_gets_the_family_settings() {
                     ("D.y", value(s, "D.y")),
                 ]);
             }
-            for (k, v) in fresh {
-                let stored: f64 = row[k].parse().unwrap();
-                assert_eq!(stored, v, "{family} {}: {k}", row["patient"]);
+            let same = fresh
+                .iter()
+                .all(|(k, v)| row[*k].parse::<f64>().unwrap() == *v);
+            if same {
+                exact += 1;
+                continue;
             }
+            // The family keeps a patient's joint-refinement setting where it beats what fit
+            // finds from the slots' centres; that can only happen with adjustments to set, and
+            // the family's must then be the better one (by shortfall, then path RMS).
+            assert!(
+                row.contains_key("AB"),
+                "{family} {}: {fresh:?}",
+                row["patient"]
+            );
+            let stored = (
+                row["violation"].parse::<f64>().unwrap(),
+                row["path_rms_mm"].parse::<f64>().unwrap(),
+            );
+            assert_eq!(value(s, "AF"), row["AF"].parse::<f64>().unwrap());
+            assert!(
+                stored.0 < s.violation || (stored.0 == s.violation && stored.1 < m.path_rms_mm),
+                "{family} {}: the family's {stored:?} is not better than fit's ({}, {})",
+                row["patient"],
+                s.violation,
+                m.path_rms_mm
+            );
+        }
+        // without adjustments every patient's row is fit's, bit for bit
+        if !table[0].contains_key("AB") {
+            assert_eq!(exact, table.len(), "{family}");
         }
     }
 }

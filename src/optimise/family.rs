@@ -686,12 +686,12 @@ fn search_family(
         }
         refine(&mut scored, true, p.settings.device_refined);
         // The refinement moves the settings for the family's objective, and under "worst"
-        // that is the worst patient's alone. The settings a clinic makes are what `exosynth
-        // fit` finds on the device it was given (the same function, with the same seeds), so
-        // every patient gets those, even where the joint step had found a slightly better
-        // setting (0.2 mm of 85.6 for the adjustable family's tallest patient): settings.csv is
-        // then what a fitter will be told. The best device stays the one returned (no re-sort:
-        // a rival that was not settled so would break that).
+        // that is the worst patient's alone: every other patient's settings are then left
+        // where the joint step put them. Settling each patient again on the final device by
+        // the function `exosynth fit` uses (the same seeds), kept only where it improves,
+        // gives most patients fit's own settings; a patient whose joint-step setting is
+        // better keeps it (always giving fit's lost feasibility: a 3-patient adjustable family
+        // ended infeasible, 0.048 of shortfall, where the joint step had met every constraint).
         if let Some(best) = scored.first_mut().filter(|b| b.settings.len() == n) {
             let found: Vec<Option<Settled>> = (0..n)
                 .into_par_iter()
@@ -700,12 +700,15 @@ fn search_family(
             for (k, f) in found.into_iter().enumerate() {
                 let Some(f) = f else { continue };
                 inner_evaluations += f.evaluations;
-                let at = s.block(k);
-                best.x[at..at + 1 + m].copy_from_slice(&f.block);
-                best.settings[k] = f.best;
+                if f.best.rank() < best.settings[k].rank() {
+                    let at = s.block(k);
+                    best.x[at..at + 1 + m].copy_from_slice(&f.block);
+                    best.settings[k] = f.best;
+                }
             }
             best.key = s.key_of(&best.settings);
         }
+        scored.sort_by_key(|a| a.key);
     }
     let evaluations = found.evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths
