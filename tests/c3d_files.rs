@@ -831,3 +831,40 @@ fn files_with_and_without_events_are_not_pooled() {
     );
     assert!(!dir.path().join("x.csv").exists());
 }
+
+/// The thigh and shank the importer measures from the joint centres are those an independent
+/// reader finds (the `c3d` Python package, 0.6: the median over frames with both centres
+/// reconstructed, residual >= 0), and each is an adult's: they make a patient file.
+/// PlugInC3D's sides differ by 70 mm; the file's own joint centres say so (checked with that
+/// reader), and each side is still within an adult's limits.
+#[test]
+fn joint_centre_lengths_match_an_independent_reader_and_are_an_adults() {
+    use exosynth::gait::Patient;
+    use exosynth::gait::lab::{LabOptions, import_lab};
+    use exosynth::gait::opensim::Side;
+    for (file, side, thigh, shank) in [
+        ("PiG_Motion-FlatFoot-Full.c3d", Side::Left, 394.277, 388.843),
+        (
+            "PiG_Motion-FlatFoot-Full.c3d",
+            Side::Right,
+            399.302,
+            375.244,
+        ),
+        ("PlugInC3D.c3d", Side::Left, 425.454, 452.555),
+        ("PlugInC3D.c3d", Side::Right, 496.160, 524.388),
+    ] {
+        let lab = import_lab(&[data(file)], &LabOptions::new(side)).unwrap();
+        let (t, s) = lab.segments_mm.expect("joint centres");
+        assert!(
+            (t - thigh).abs() < 0.01 && (s - shank).abs() < 0.01,
+            "{file}: {t} {s}"
+        );
+        assert!(Patient::new(file, None, Some(t), Some(s)).is_ok(), "{file}");
+        if let Some(h) = lab.height_mm {
+            assert!((1200.0..=2200.0).contains(&h), "{file}: height {h}");
+        }
+        if let Some(m) = lab.mass_kg {
+            assert!((30.0..=200.0).contains(&m), "{file}: mass {m}");
+        }
+    }
+}

@@ -312,11 +312,73 @@ pub fn import_lab(files: &[PathBuf], options: &LabOptions) -> Result<LabImport, 
     let origin = origins.first().map_or(CycleOrigin::FootStrike, |(o, _)| *o);
     let averaged = pool(&source, all, dropped, samples, 1, origin)?;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let measured = (!thighs.is_empty()).then(|| (mean(&thighs), mean(&shanks)));
+    let (segments_mm, height_mm, mass_kg) =
+        plausible_body(&source, measured, height_mm, mass_kg, &mut notes);
     Ok(LabImport {
         averaged,
         notes,
-        segments_mm: (!thighs.is_empty()).then(|| (mean(&thighs), mean(&shanks))),
+        segments_mm,
         mass_kg,
         height_mm,
     })
+}
+
+/// What a file measures of the body is kept only where an adult can have it: the segments by
+/// the patient's own limits (lengths and their ratio), the height and mass by theirs. A
+/// marker glitch or a file in other units must not become a patient file; the gait cycle is
+/// still imported, and a note says what was left out and why.
+///
+/// ```
+/// # use std::path::Path;
+/// let mut notes = Vec::new();
+/// let (seg, h, m) = exosynth::gait::lab::plausible_body(
+///     Path::new("t.c3d"), Some((42.5, 45.3)), Some(1505.0), Some(475.0), &mut notes);
+/// assert_eq!((seg, h, m), (None, Some(1505.0), None)); // cm read as mm; grams
+/// assert_eq!(notes.len(), 2);
+/// ```
+pub fn plausible_body(
+    source: &Path,
+    segments_mm: Option<(f64, f64)>,
+    height_mm: Option<f64>,
+    mass_kg: Option<f64>,
+    notes: &mut Vec<String>,
+) -> (Option<(f64, f64)>, Option<f64>, Option<f64>) {
+    use super::limits;
+    let segments = segments_mm.filter(|&(thigh, shank)| {
+        match super::Patient::new(source, None, Some(thigh), Some(shank)) {
+            Ok(_) => true,
+            Err(e) => {
+                notes.push(format!(
+                    "joint-centre lengths thigh {thigh:.1} mm, shank {shank:.1} mm left out, no patient file: {}",
+                    e.reason
+                ));
+                false
+            }
+        }
+    });
+    let within = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && (lo..=hi).contains(&v);
+    let height = height_mm.filter(|&h| {
+        let ok = within(h, limits::HEIGHT_MM);
+        if !ok {
+            notes.push(format!(
+                "PROCESSING:Height {h} mm left out: an adult is {} to {} mm",
+                limits::HEIGHT_MM.0,
+                limits::HEIGHT_MM.1
+            ));
+        }
+        ok
+    });
+    let mass = mass_kg.filter(|&m| {
+        let ok = within(m, limits::MASS_KG);
+        if !ok {
+            notes.push(format!(
+                "PROCESSING:Bodymass {m} kg left out: a body mass is {} to {} kg",
+                limits::MASS_KG.0,
+                limits::MASS_KG.1
+            ));
+        }
+        ok
+    });
+    (segments, height, mass)
 }

@@ -22,6 +22,8 @@ pub mod limits {
     /// Thigh-to-shank ratio: Winter's proportions give 0.996; measured adults stay well
     /// inside this band.
     pub const THIGH_TO_SHANK: (f64, f64) = (0.8, 1.25);
+    /// Body mass, kg.
+    pub const MASS_KG: (f64, f64) = (30.0, 200.0);
 }
 
 /// A patient's segment lengths.

@@ -273,7 +273,11 @@ impl Ctx<'_> {
             "patient.mass_kg",
             mass_kg,
             d.mass_kg,
-            (30.0, true, 200.0),
+            (
+                crate::gait::limits::MASS_KG.0,
+                true,
+                crate::gait::limits::MASS_KG.1,
+            ),
             "a body mass is 30 to 200 kg",
         )?;
         let Some(r) = raw else {
