@@ -1342,29 +1342,40 @@ fn verify_rechecks_a_family_against_its_settings_and_device() {
     );
 }
 
-/// Ctrl-C during `optimise`: the global stage stops, what it found is refined and written,
-/// and the manifest says the run was stopped and cannot be reproduced from its seed.
-#[test]
-fn ctrl_c_stops_an_optimise_and_keeps_what_it_found() {
-    let dir = synthesis_dir(SYNTHESIS);
+/// `exosynth args` in `dir`, sent SIGINT (Ctrl-C) after `after_ms`, run to its end.
+fn interrupted(dir: &Path, args: &[&str], after_ms: u64) -> Output {
     let child = Command::new(env!("CARGO_BIN_EXE_exosynth"))
-        .args([
-            "optimise",
-            "problems/leg-synthesis.toml",
-            "--evaluations",
-            "100000000",
-            "--quiet",
-        ])
-        .current_dir(dir.path())
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    std::thread::sleep(std::time::Duration::from_millis(after_ms));
     let sent = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(sent.success());
-    let out = child.wait_with_output().unwrap();
+    child.wait_with_output().unwrap()
+}
+
+/// Ctrl-C during `optimise`: the global stage stops, what it found is refined and written,
+/// and the manifest says the run was stopped and cannot be reproduced from its seed.
+#[test]
+fn ctrl_c_stops_an_optimise_and_keeps_what_it_found() {
+    let dir = synthesis_dir(SYNTHESIS);
+    let out = interrupted(
+        dir.path(),
+        &[
+            "optimise",
+            "problems/leg-synthesis.toml",
+            "--evaluations",
+            "100000000",
+            "--quiet",
+        ],
+        1500,
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -1385,18 +1396,7 @@ fn ctrl_c_stops_an_optimise_and_keeps_what_it_found() {
 fn ctrl_c_stops_a_sweep_cleanly_and_resume_finishes_it() {
     let sweep = SMALL_SWEEP.replace("evaluations = 20000", "evaluations = 300000");
     let dir = sweep_dir(&sweep);
-    let child = Command::new(env!("CARGO_BIN_EXE_exosynth"))
-        .args(["sweep", "problems/s.toml", "--quiet"])
-        .current_dir(dir.path())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(400));
-    let sent = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let out = child.wait_with_output().unwrap();
+    let out = interrupted(dir.path(), &["sweep", "problems/s.toml", "--quiet"], 400);
     assert_eq!(
         out.status.code(),
         Some(130),

@@ -547,11 +547,7 @@ fn more_freedom_never_gives_a_worse_family() {
         adjustable.key
     );
     // The key is what the patients' own metrics say.
-    let worst = offsets
-        .settings
-        .iter()
-        .map(|s| s.metrics.path_rms_mm)
-        .fold(0.0, f64::max);
+    let worst = offsets.worst_mm(); // the largest of the patients' own path RMS
     assert_eq!(worst.to_bits(), offsets.key.objective.to_bits());
 }
 
@@ -595,11 +591,7 @@ fn the_device_refinement_improves_a_rough_family_device() {
         rough.key,
         refined.key
     );
-    let worst = refined
-        .settings
-        .iter()
-        .map(|s| s.metrics.path_rms_mm)
-        .fold(0.0, f64::max);
+    let worst = refined.worst_mm(); // the largest of the patients' own path RMS
     assert_eq!(worst.to_bits(), refined.key.objective.to_bits());
     assert!(refined.settings.iter().all(|s| s.violation <= 0.0));
 }
@@ -722,11 +714,7 @@ fn a_nine_patient_family_of_an_eleven_dimension_topology_is_refined() {
     let shortfall: f64 = refined.settings.iter().map(|s| s.violation).sum();
     assert_eq!(shortfall.to_bits(), refined.key.violation.to_bits());
     if refined.key.feasible() {
-        let worst = refined
-            .settings
-            .iter()
-            .map(|s| s.metrics.path_rms_mm)
-            .fold(0.0, f64::max);
+        let worst = refined.worst_mm(); // the largest of the patients' own path RMS
         assert_eq!(worst.to_bits(), refined.key.objective.to_bits());
     }
 }

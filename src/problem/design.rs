@@ -107,7 +107,7 @@ pub fn parse_design(file: impl AsRef<Path>, text: &str) -> Result<Design, Proble
     let raw: RawDesign = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let _ = raw.description;
     let cx = Ctx { file, text };
-    let (topology, _, _) = super::topology_file::named_topology(&cx, raw.topology.as_ref())?;
+    let (topology, _, _) = super::built_in::named_topology(&cx, raw.topology.as_ref())?;
     let topology = Arc::new(topology);
     let given = raw.values.get_ref();
     for (k, v) in given {

@@ -431,7 +431,7 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         ProblemError::new(file, at(span), Some(key), reason)
     };
     let (topology, topology_text, source) =
-        super::topology_file::named_topology(&cx, Some(&raw.topology))?;
+        super::built_in::named_topology(&cx, Some(&raw.topology))?;
     if topology.name != *raw.topology_name.get_ref() {
         return Err(refuse(
             raw.topology_name.span(),

@@ -2,6 +2,7 @@
 //! line where it can, and the reason.
 
 mod adjustment;
+mod built_in;
 pub mod cohort;
 mod compare;
 mod compat;
@@ -13,9 +14,11 @@ mod sections;
 mod seeds;
 mod settings;
 mod synthesis;
+mod topology_expr;
 mod topology_file;
 
 pub use adjustment::{Adjustment, AdjustmentKind};
+pub use built_in::{BUILT_IN_TOPOLOGIES, built_in_leg, built_in_topology, paper_leg};
 pub use cohort::SweepPatient;
 pub use compare::{Compare, parse_compare};
 pub use design::{Design, DesignGoal, parse_design};
@@ -30,9 +33,7 @@ pub use settings::SearchSettings;
 pub use synthesis::{
     BUILT_IN_LEG, Budget, Dimension, Goal, ModeChoice, Problem, Timing, parse_problem,
 };
-pub use topology_file::{
-    BUILT_IN_TOPOLOGIES, built_in_leg, built_in_topology, paper_leg, parse_topology,
-};
+pub use topology_file::parse_topology;
 
 pub use crate::input::{ProblemError, line_of, read_text};
 use std::path::Path;

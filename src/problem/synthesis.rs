@@ -414,8 +414,7 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
                 .into(),
         ));
     }
-    let (topology, topology_text, _) =
-        super::topology_file::named_topology(&cx, raw.topology.as_ref())?;
+    let (topology, topology_text, _) = super::built_in::named_topology(&cx, raw.topology.as_ref())?;
     let names = topology.dimension_names().join(", ");
     // The modules, for a leg: set by the patient, never free or fixed.
     let module_names: Vec<&str> = topology
