@@ -552,11 +552,11 @@ fn search_family(
     // The gradient refinement of the best devices, all patients in one conic program: the
     // modules-only steps (settings held at their centres) and, with adjustments, the last step
     // (settings as variables too). Each candidate is kept only when its key improves.
-    let refine = |scored: &mut Vec<Scored>, adjustable: bool, picks: usize| {
+    let refine = |scored: &mut Vec<Scored>, adjustable: bool| {
         if !run.refine {
             return;
         }
-        let picks = scored.len().min(picks);
+        let picks = scored.len().min(p.settings.device_refined);
         let better: Vec<Option<Scored>> = scored[..picks]
             .par_iter()
             .map(|cand| {
@@ -605,7 +605,7 @@ fn search_family(
         }
         scored.sort_by_key(|a| a.key);
     };
-    refine(&mut scored, false, p.settings.device_refined);
+    refine(&mut scored, false);
     // The device's polish on the full rank, the phase offsets held: kept where it improves.
     let picks = if run.refine {
         scored.len().min(p.settings.device_refined)
@@ -684,7 +684,7 @@ fn search_family(
             }
             scored.sort_by_key(|a| a.key);
         }
-        refine(&mut scored, true, p.settings.device_refined);
+        refine(&mut scored, true);
         // The refinement moves the settings for the family's objective, and under "worst"
         // that is the worst patient's alone: every other patient's settings are then left
         // where the joint step put them. Settling each patient again on the final device by
