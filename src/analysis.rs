@@ -54,18 +54,27 @@ impl PatientOverrides {
         *self == PatientOverrides::default()
     }
 
+    /// Whether the command line gives the patient's sizes (which then set the modules).
+    ///
+    /// ```
+    /// assert!(!exosynth::analysis::PatientOverrides::default().sizes_given());
+    /// ```
+    pub fn sizes_given(&self) -> bool {
+        self.height_mm.is_some() || self.thigh_mm.is_some() || self.shank_mm.is_some()
+    }
+
     /// The patient to fit: the file's, with these flags applied; `None` when neither the file
     /// nor the flags describe one.
     ///
     /// ```
     /// use exosynth::analysis::PatientOverrides;
     /// let o = PatientOverrides { height_mm: Some(1700.0), ..Default::default() };
+    /// assert!(o.sizes_given());
     /// let spec = o.apply(None).unwrap().unwrap();
     /// assert_eq!(spec.height_mm, Some(1700.0));
     /// ```
     pub fn apply(&self, file: Option<&PatientSpec>) -> Result<Option<PatientSpec>, ProblemError> {
-        let sizes_given =
-            self.height_mm.is_some() || self.thigh_mm.is_some() || self.shank_mm.is_some();
+        let sizes_given = self.sizes_given();
         let mut spec = match (file, sizes_given) {
             (None, false) if self.is_empty() => return Ok(None),
             (None, false) => {
@@ -398,7 +407,10 @@ pub fn analyse(
         None => None,
     };
     let target = spec.as_ref().map(PatientSpec::target).transpose()?;
-    if let (Some(spec), Some(roles)) = (&spec, &topology.roles) {
+    // a patient of the command line always sets the modules; the file's own keeps them where
+    // the file says they are set
+    let keep = design.modules_set && !overrides.sizes_given();
+    if let (Some(spec), Some(roles), false) = (&spec, &topology.roles, keep) {
         let sizes = spec.patient()?;
         design.mechanism.values[roles.femur] = sizes.thigh_mm;
         design.mechanism.values[roles.tibia] = sizes.shank_mm;

@@ -6,6 +6,7 @@
 use super::SAMPLING_SLACK;
 use super::family::{Scoring, Setting, family_targets};
 use super::inner::settle;
+use super::positions::on_positions;
 use super::search::Start;
 use crate::Error;
 use crate::problem::{Device, DeviceFrame, PatientSpec, ProblemError, SweepPatient};
@@ -112,11 +113,30 @@ pub fn fit_device(
             ),
         ))
     })?;
+    if !family.discrete() {
+        return Ok(DeviceFit {
+            frame: None,
+            setting: found.best,
+            centre: found.centre,
+            inner_evaluations: found.evaluations,
+        });
+    }
+    // A device with positions: the search over them, around the continuous settings.
+    let mut y = x.clone();
+    y.copy_from_slice(&found.block);
+    let on = on_positions(&s, &start, &y, 0).ok_or_else(|| {
+        Error::from(ProblemError::new(
+            &device.file,
+            None,
+            None,
+            "no setting on the device's positions assembles for this patient",
+        ))
+    })?;
     Ok(DeviceFit {
         frame: None,
-        setting: found.best,
+        setting: on.setting,
         centre: found.centre,
-        inner_evaluations: found.evaluations,
+        inner_evaluations: found.evaluations + on.evaluations,
     })
 }
 

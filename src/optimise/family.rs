@@ -16,6 +16,7 @@
 use super::cost::{Cost, LegCase, Prepared, design_of, leg_case, leg_goal};
 use super::device_fit::{Settled, fit_settings};
 use super::inner::{polish_device, settle};
+use super::positions::{OnPositions, on_positions};
 use super::refine_device::refine_device;
 use super::run::{RunContext, Termination};
 use super::search::{StageReport, Stages, Start, search};
@@ -709,6 +710,30 @@ fn search_family(
             best.key = s.key_of(&best.settings);
         }
         scored.sort_by_key(|a| a.key);
+    }
+    // A device built with positions: each patient's settings by the search over them,
+    // around the continuous ones (which may be better, but cannot be made).
+    if family.discrete()
+        && let Some(best) = scored.first_mut().filter(|b| b.settings.len() == n)
+    {
+        let found: Vec<Option<OnPositions>> = (0..n)
+            .into_par_iter()
+            .map(|k| on_positions(&s, &best.start, &best.x, k))
+            .collect();
+        let mut all = Vec::with_capacity(n);
+        for (k, f) in found.into_iter().enumerate() {
+            let Some(f) = f else { break };
+            inner_evaluations += f.evaluations;
+            let at = s.block(k);
+            best.x[at..at + 1 + m].copy_from_slice(&f.block);
+            all.push(f.setting);
+        }
+        if all.len() == n {
+            best.settings = all;
+            best.key = s.key_of(&best.settings);
+        } else {
+            best.settings.truncate(0); // no setting on positions builds: refused below
+        }
     }
     let evaluations = found.evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths

@@ -27,6 +27,7 @@ mod global;
 mod inner;
 mod linearise;
 mod pareto;
+mod positions;
 mod qp;
 mod refine;
 mod refine_device;

@@ -69,6 +69,9 @@ pub struct Adjustment {
     pub travel_mm: f64,
     /// The dimensions it moves and by how much each per mm of setting, in value order.
     pub moves: Vec<(usize, f64)>,
+    /// The settings a workshop can make, offsets from the centre in ascending order (position
+    /// 0 is the range's low end); `None` where any setting within the travel is allowed.
+    pub positions: Option<Vec<f64>>,
 }
 
 impl Adjustment {
@@ -93,7 +96,9 @@ impl Adjustment {
         slot_deg: Option<f64>,
     ) -> Result<Self, String> {
         if !(travel_mm.is_finite() && travel_mm > 0.0) {
-            return Err(format!("travel_mm must be a number > 0, got {travel_mm}"));
+            return Err(format!(
+                "travel_mm must be a number > 0 (a slot of zero length moves nothing), got {travel_mm}"
+            ));
         }
         let index = |n: &str| topology.dimensions.iter().position(|(d, _)| d == n);
         let modules: Vec<usize> = topology
@@ -129,6 +134,7 @@ impl Adjustment {
                 kind,
                 travel_mm,
                 moves: vec![(i, 1.0)],
+                positions: None,
             });
         }
         if let (Some(x), Some(y)) = (index(&format!("{name}.x")), index(&format!("{name}.y"))) {
@@ -147,6 +153,7 @@ impl Adjustment {
                 kind: AdjustmentKind::Slot { slot_deg: deg },
                 travel_mm,
                 moves: vec![(x, c), (y, s)],
+                positions: None,
             });
         }
         let points: Vec<&str> = topology
@@ -168,6 +175,37 @@ impl Adjustment {
             lengths.join(", "),
             points.join(", ")
         ))
+    }
+
+    /// The adjustment with discrete positions: every `pitch_mm` from the range's low end, or
+    /// the listed `positions_mm` (each from the low end, within the travel). The reason of a
+    /// refusal names the key.
+    ///
+    /// ```
+    /// use exosynth::problem::{built_in_leg, Adjustment};
+    /// let ab = Adjustment::of(&built_in_leg(), "AB", None, 20.0, None).unwrap();
+    /// let p = ab.clone().with_positions(Some(5.0), None).unwrap();
+    /// assert_eq!(p.positions.as_deref(), Some(&[-10.0, -5.0, 0.0, 5.0, 10.0][..]));
+    /// assert_eq!(p.position_of(5.0), Some(3));
+    /// assert!(ab.clone().with_positions(Some(0.0), None).unwrap_err().contains("pitch_mm"));
+    /// assert!(ab.with_positions(None, Some(&[0.0, 25.0])).unwrap_err().contains("outside"));
+    /// ```
+    pub fn with_positions(
+        self,
+        pitch_mm: Option<f64>,
+        list: Option<&[f64]>,
+    ) -> Result<Self, String> {
+        let low = self.setting_range().0;
+        let positions = positions_from(self.travel_mm, pitch_mm, list)?;
+        Ok(Adjustment {
+            positions: positions.map(|p| p.iter().map(|v| low + v).collect()),
+            ..self
+        })
+    }
+
+    /// The index of a setting among the positions (`None` without positions or off them).
+    pub fn position_of(&self, setting: f64) -> Option<usize> {
+        position_index(self.positions.as_deref()?, setting)
     }
 
     /// The range of a patient's setting: an offset from the centre, mm.
@@ -230,5 +268,92 @@ impl Adjustment {
             .iter()
             .map(|&(i, _)| topology.dimensions[i].0.as_str())
             .collect()
+    }
+}
+
+/// The positions of a travel, each from the range's low end (0 to `travel`), ascending: every
+/// `pitch` from 0, or a `list`; none when neither is given. Refuses both at once, a pitch
+/// that is not a number > 0, an empty list, a position outside the travel and a list out of
+/// order, naming the key.
+///
+/// ```
+/// use exosynth::problem::positions_from;
+/// assert_eq!(positions_from(10.0, Some(4.0), None).unwrap(), Some(vec![0.0, 4.0, 8.0]));
+/// assert_eq!(positions_from(10.0, None, Some(&[0.0, 10.0])).unwrap(), Some(vec![0.0, 10.0]));
+/// assert_eq!(positions_from(10.0, None, None).unwrap(), None);
+/// assert!(positions_from(10.0, Some(-1.0), None).is_err());
+/// assert!(positions_from(10.0, None, Some(&[5.0, 2.0])).unwrap_err().contains("ascending"));
+/// ```
+pub fn positions_from(
+    travel: f64,
+    pitch: Option<f64>,
+    list: Option<&[f64]>,
+) -> Result<Option<Vec<f64>>, String> {
+    match (pitch, list) {
+        (None, None) => Ok(None),
+        (Some(_), Some(_)) => Err("give pitch_mm or positions_mm, not both".into()),
+        (Some(p), None) => {
+            if !(p.is_finite() && p > 0.0) {
+                return Err(format!("pitch_mm must be a number > 0, got {p}"));
+            }
+            // the count first, so that no sum of pitches drifts past the range's end
+            let n = ((travel / p) + 1e-9).floor() as usize;
+            if n > 10_000 {
+                return Err(format!(
+                    "pitch_mm {p} gives {} positions over {travel} mm: at most 10000",
+                    n + 1
+                ));
+            }
+            Ok(Some((0..=n).map(|i| i as f64 * p).collect()))
+        }
+        (None, Some(v)) => {
+            if v.is_empty() {
+                return Err("positions_mm needs at least one position".into());
+            }
+            if let Some(x) = v
+                .iter()
+                .find(|x| !(x.is_finite() && (0.0..=travel).contains(*x)))
+            {
+                return Err(format!(
+                    "position {x} mm is outside its range: 0 (the low end) to {travel} mm"
+                ));
+            }
+            if v.windows(2).any(|w| w[1] <= w[0]) {
+                return Err("positions_mm must be in ascending order, each once".into());
+            }
+            Ok(Some(v.to_vec()))
+        }
+    }
+}
+
+/// The index of `value` among ascending `positions` (within 1e-9 mm), or `None`.
+///
+/// ```
+/// assert_eq!(exosynth::problem::position_index(&[350.0, 355.0], 355.0), Some(1));
+/// assert_eq!(exosynth::problem::position_index(&[350.0, 355.0], 352.0), None);
+/// ```
+pub fn position_index(positions: &[f64], value: f64) -> Option<usize> {
+    positions
+        .iter()
+        .position(|p| (p - value).abs() <= 1e-9 * (1.0 + value.abs()))
+}
+
+/// The indices of the positions either side of `value` (one where it sits on a position or
+/// beyond an end): the candidates a search over positions starts from.
+///
+/// ```
+/// assert_eq!(exosynth::problem::bracket(&[0.0, 5.0, 10.0], 6.0), vec![1, 2]);
+/// assert_eq!(exosynth::problem::bracket(&[0.0, 5.0, 10.0], 5.0), vec![1]);
+/// assert_eq!(exosynth::problem::bracket(&[0.0, 5.0, 10.0], 12.0), vec![2]);
+/// ```
+pub fn bracket(positions: &[f64], value: f64) -> Vec<usize> {
+    if let Some(i) = position_index(positions, value) {
+        return vec![i];
+    }
+    let above = positions.partition_point(|p| *p < value);
+    match above {
+        0 => vec![0],
+        n if n == positions.len() => vec![n - 1],
+        n => vec![n - 1, n],
     }
 }

@@ -221,5 +221,6 @@ pub(crate) fn leg_design(file: &Path, text: &str) -> Result<Design, ProblemError
         goal: patient.map_or(DesignGoal::None, DesignGoal::Patient),
         dynamics,
         modes_given,
+        modules_set: false,
     })
 }

@@ -59,6 +59,9 @@ pub struct Design {
     pub dynamics: crate::dynamics::DynamicsSpec,
     /// Whether the file gives the modes; without them `analyse` picks the wearable ones.
     pub modes_given: bool,
+    /// Whether the femur and tibia modules keep the lengths of `[values]` (`[patient] modules
+    /// = "set"`, a device's positions) instead of the patient's thigh and shank.
+    pub modules_set: bool,
 }
 
 #[derive(Debug, Deserialize)]
@@ -145,6 +148,7 @@ pub fn parse_design(file: impl AsRef<Path>, text: &str) -> Result<Design, Proble
     } else {
         vec![crate::linkage::AssemblyMode::Minus; topology.modes.len()]
     };
+    let mut modules_set = false;
     let goal = match (&raw.patient, &raw.target) {
         (Some(_), Some(t)) => {
             return Err(cx.err(
@@ -153,7 +157,10 @@ pub fn parse_design(file: impl AsRef<Path>, text: &str) -> Result<Design, Proble
                 "give a [patient] or a [target], not both".into(),
             ));
         }
-        (Some(p), None) => DesignGoal::Patient(cx.patient(p)?),
+        (Some(p), None) => {
+            modules_set = p.modules_set(&cx, true)?;
+            DesignGoal::Patient(cx.patient(p)?)
+        }
         (None, Some(t)) => {
             let t2 = t.get_ref();
             if t2.points.len() != t2.crank_deg.len() || t2.points.is_empty() {
@@ -208,5 +215,6 @@ pub fn parse_design(file: impl AsRef<Path>, text: &str) -> Result<Design, Proble
             raw.patient.as_ref().and_then(|p| p.mass_kg()),
         )?,
         modes_given,
+        modules_set,
     })
 }

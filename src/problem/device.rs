@@ -41,7 +41,8 @@
 use super::sections::{Ctx, RawConstraints};
 use super::{
     Adjustment, AdjustmentKind, Aggregate, Budget, Dimension, Family, Goal, ModeChoice,
-    PatientSpec, Problem, ProblemError, SweepPatient, family::sizes_in_range, line_of, toml_error,
+    PatientSpec, Problem, ProblemError, SweepPatient, family::sizes_in_range, line_of,
+    positions_from, toml_error,
 };
 use crate::Error;
 use crate::dynamics::{DynamicsSpec, Limits};
@@ -54,13 +55,16 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// A length set per patient: the range the patients use, and the range it can take.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModuleRange {
     /// The lengths the family's patients use, mm.
     pub used_mm: [f64; 2],
     /// What the module can be set to (the problem's range), mm.
     pub range_mm: [f64; 2],
+    /// The lengths it can be set to, mm ascending, each within the range (none: any length).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub positions_mm: Option<Vec<f64>>,
 }
 
 /// The constraints every patient's fit must meet: the leg's, and the force and walking limits
@@ -102,6 +106,10 @@ pub struct AdjustmentRecord {
     /// The offsets from the slot's centre the family's patients use, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub used_offsets_mm: Option<[f64; 2]>,
+    /// The settings a workshop can make, mm from the travel's low end (position 0), ascending
+    /// (none: any setting within the travel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub positions_mm: Option<Vec<f64>>,
 }
 
 /// device.toml, as written and read back (see the module notes).
@@ -262,6 +270,8 @@ pub struct Device {
     pub ranges: [(f64, f64); 2],
     /// What each patient sets besides the modules, in the topology's order.
     pub adjustments: Vec<Adjustment>,
+    /// The femur and tibia modules' positions, mm (none: any length within the range).
+    pub module_positions: [Option<Vec<f64>>; 2],
     /// The gait the family was fitted to.
     pub gait: super::GaitSource,
     /// What the gait's hip flexion is relative to.
@@ -338,6 +348,7 @@ impl Device {
             threshold_mm: self.threshold_mm(),
             weights: vec![1.0],
             adjustments: self.adjustments.clone(),
+            module_positions: self.module_positions.clone(),
         })
     }
 
@@ -525,7 +536,12 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         return Err(refuse(v.span(), &format!("dimensions.{k}"), why));
     }
     let mut ranges = [(0.0, 0.0); 2];
-    for (range, name) in ranges.iter_mut().zip(&module_names) {
+    let mut module_positions = [None, None];
+    for ((range, name), positions) in ranges
+        .iter_mut()
+        .zip(&module_names)
+        .zip(&mut module_positions)
+    {
         let key = format!("modules.{name}.range_mm");
         let m = raw.modules.get(name).ok_or_else(|| {
             ProblemError::new(
@@ -544,6 +560,17 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
             ));
         }
         *range = (lo, hi);
+        if let Some(list) = &m.get_ref().positions_mm {
+            let from_low: Vec<f64> = list.iter().map(|x| x - lo).collect();
+            positions_from(hi - lo, None, Some(&from_low)).map_err(|reason| {
+                refuse(
+                    m.span(),
+                    &format!("modules.{name}.positions_mm"),
+                    format!("{reason} (the module's range is {lo} to {hi} mm)"),
+                )
+            })?;
+            *positions = Some(list.clone());
+        }
     }
     if let Some((k, v)) = raw.modules.iter().find(|(k, _)| !module_names.contains(k)) {
         return Err(refuse(
@@ -570,6 +597,7 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
             rec.travel_mm,
             rec.slot_deg,
         )
+        .and_then(|a| a.with_positions(None, rec.positions_mm.as_deref()))
         .map_err(|reason| refuse(r.span(), &key, reason))?;
         adj.check(&fixed)
             .map_err(|reason| refuse(r.span(), &format!("{key}.travel_mm"), reason))?;
@@ -701,6 +729,7 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         modes,
         direction,
         ranges,
+        module_positions,
         adjustments,
         gait,
         reference,

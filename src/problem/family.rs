@@ -27,7 +27,10 @@
 //! ```
 
 use super::cohort::{RawPatients, SweepPatient, patients_of};
-use super::{Adjustment, Problem, ProblemError, line_of, parse_problem, read_text, toml_error};
+use super::{
+    Adjustment, Problem, ProblemError, line_of, parse_problem, positions_from, read_text,
+    toml_error,
+};
 use crate::gait::Patient;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -58,6 +61,24 @@ pub struct Family {
     /// The per-patient adjustments besides the modules, in the topology's dimension order; the
     /// problem's bounds hold each one's centre.
     pub adjustments: Vec<Adjustment>,
+    /// The femur and tibia modules' positions, lengths in mm ascending (`None`: any length
+    /// within the module's range).
+    pub module_positions: [Option<Vec<f64>>; 2],
+}
+
+impl Family {
+    /// Whether any setting is made in discrete positions, so that each patient's settings are
+    /// found by a search over them.
+    ///
+    /// ```
+    /// let file = std::path::Path::new("problems/family-1500-1900-adjustable.toml");
+    /// let f = exosynth::problem::parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// assert!(!f.discrete());
+    /// ```
+    pub fn discrete(&self) -> bool {
+        self.module_positions.iter().any(Option::is_some)
+            || self.adjustments.iter().any(|a| a.positions.is_some())
+    }
 }
 
 #[derive(Deserialize)]
@@ -73,6 +94,16 @@ struct RawFamily {
     patients: RawPatients,
     weighting: Option<RawWeighting>,
     adjustments: Option<Spanned<RawAdjustments>>,
+    modules: Option<std::collections::BTreeMap<String, Spanned<RawPositions>>>,
+}
+
+/// A module's positions in a family file: every `pitch_mm` from its range's low end, or a
+/// list of lengths.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPositions {
+    pitch_mm: Option<f64>,
+    positions_mm: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -95,6 +126,8 @@ struct RawAdjustment {
     kind: Option<String>,
     travel_mm: f64,
     slot_deg: Option<f64>,
+    pitch_mm: Option<f64>,
+    positions_mm: Option<Vec<f64>>,
 }
 
 type RawAdjustments = std::collections::BTreeMap<String, Spanned<RawAdjustment>>;
@@ -112,6 +145,8 @@ pub(crate) struct FamilyHead {
     pub weights: Vec<f64>,
     /// The `[adjustments]` table, where the file has one.
     adjustments: Option<Spanned<RawAdjustments>>,
+    /// The `[modules]` table of positions, where the file has one.
+    modules: Option<std::collections::BTreeMap<String, Spanned<RawPositions>>>,
 }
 
 /// Reads a family file's own keys and the problem file's text (not yet parsed).
@@ -182,6 +217,7 @@ pub(crate) fn family_head(file: &Path, text: &str) -> Result<FamilyHead, Problem
         patients,
         weights,
         adjustments: raw.adjustments,
+        modules: raw.modules,
     })
 }
 
@@ -272,11 +308,40 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             r.travel_mm,
             r.slot_deg,
         )
+        .and_then(|a| a.with_positions(r.pitch_mm, r.positions_mm.as_deref()))
         .map_err(refuse)?;
         adjustment
             .check(&problem.dimensions)
             .map_err(|reason| refuse(format!("{reason} in {}", head.problem_file.display())))?;
         adjustments.push(adjustment);
+    }
+    let mut module_positions = [None, None];
+    for (name, raw) in head.modules.iter().flatten() {
+        let key = format!("modules.{name}");
+        let refuse = |reason: String| ProblemError::new(file, at(raw.span()), Some(&key), reason);
+        let (slot, (lo, hi)) = if *name == names.0 {
+            (0, femur_range)
+        } else if *name == names.1 {
+            (1, tibia_range)
+        } else {
+            return Err(refuse(format!(
+                "not a module of {}: its modules are {} and {}",
+                problem.topology.name, names.0, names.1
+            )));
+        };
+        let r = raw.get_ref();
+        // a module's list is of lengths; its positions are counted from the range's low end
+        let list: Option<Vec<f64>> = r
+            .positions_mm
+            .as_ref()
+            .map(|v| v.iter().map(|x| x - lo).collect());
+        let from_low = positions_from(hi - lo, r.pitch_mm, list.as_deref()).map_err(|e| {
+            refuse(e.replace(
+                "0 (the low end) to",
+                &format!("the module's range {lo} to {hi} mm; as an offset 0 to"),
+            ))
+        })?;
+        module_positions[slot] = from_low.map(|v| v.iter().map(|x| lo + x).collect());
     }
     // the layout's order: the topology's, whatever the file's
     adjustments.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
@@ -291,6 +356,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         threshold_mm: head.threshold_mm,
         weights: head.weights,
         adjustments,
+        module_positions,
     })
 }
 

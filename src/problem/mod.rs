@@ -17,7 +17,7 @@ mod synthesis;
 mod topology_expr;
 mod topology_file;
 
-pub use adjustment::{Adjustment, AdjustmentKind};
+pub use adjustment::{Adjustment, AdjustmentKind, bracket, position_index, positions_from};
 pub use built_in::{BUILT_IN_TOPOLOGIES, built_in_leg, built_in_topology, paper_leg};
 pub use cohort::SweepPatient;
 pub use compare::{Compare, parse_compare};

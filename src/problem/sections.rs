@@ -26,9 +26,35 @@ pub(super) struct RawPatientSection {
     angle_labels: Option<Spanned<String>>,
     thigh_reference: Option<Spanned<String>>,
     mass_kg: Option<Spanned<f64>>,
+    modules: Option<Spanned<String>>,
 }
 
 impl RawPatientSection {
+    /// A design file's `modules`: "segments" (the default: the femur and tibia modules are set
+    /// to the patient's thigh and shank) or "set" (they keep the lengths of `[values]`, as a
+    /// device built with positions sets them). A problem file's patient has no such key.
+    pub(super) fn modules_set(&self, cx: &Ctx, design: bool) -> Result<bool, ProblemError> {
+        let Some(m) = &self.modules else {
+            return Ok(false);
+        };
+        if !design {
+            return Err(cx.err(
+                m.span(),
+                "patient.modules",
+                "only a design file says how its modules are set: a search sets them to the patient".into(),
+            ));
+        }
+        match m.get_ref().as_str() {
+            "segments" => Ok(false),
+            "set" => Ok(true),
+            other => Err(cx.err(
+                m.span(),
+                "patient.modules",
+                format!("\"segments\" or \"set\", got {other:?}"),
+            )),
+        }
+    }
+
     /// `mass_kg`, which belongs to the mass model rather than the fit.
     pub(super) fn mass_kg(&self) -> Option<&Spanned<f64>> {
         self.mass_kg.as_ref()

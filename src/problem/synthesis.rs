@@ -543,7 +543,10 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
         }
         (None, Some(roles)) => {
             let patient = match &raw.patient {
-                Some(p) => cx.patient(p)?,
+                Some(p) => {
+                    p.modules_set(&cx, false)?;
+                    cx.patient(p)?
+                }
                 None => {
                     return Err(ProblemError::new(
                         file,

@@ -239,6 +239,16 @@ pub(crate) fn settled_design_file(
     let mut problem = problem.clone();
     if let Some(patient) = problem.patient_mut() {
         patient.height_mm = s.patient.height_mm;
+        // the patient's own segments, which a module on positions need not equal
+        if let Ok(size) = crate::gait::Patient::new(
+            &patient.source,
+            s.patient.height_mm,
+            s.patient.thigh_mm,
+            s.patient.shank_mm,
+        ) {
+            patient.thigh_mm = Some(size.thigh_mm);
+            patient.shank_mm = Some(size.shank_mm);
+        }
     }
     let ranked = RankedDesign {
         mechanism: s.mechanism.clone(),
@@ -277,6 +287,15 @@ pub(crate) fn settings_csv(
             _ => header.push(a.name.clone()),
         }
     }
+    // a device built with positions: each setting's position too (0 at the range's low end)
+    for (i, p) in modules.iter().zip(&family.module_positions) {
+        if p.is_some() {
+            header.push(format!("{}_position", t.dimensions[*i].0));
+        }
+    }
+    for a in family.adjustments.iter().filter(|a| a.positions.is_some()) {
+        header.push(format!("{}_position", a.name));
+    }
     header.extend(Metrics::NAMES.map(String::from));
     header.extend(["violation", "feasible", "served"].map(String::from));
     let mut csv = String::new();
@@ -298,6 +317,17 @@ pub(crate) fn settings_csv(
                 row.push(format!("{off:?}"));
             }
             row.extend(a.moves.iter().map(|&(i, _)| format!("{:?}", v[i])));
+        }
+        let position = |p: Option<usize>| p.map_or_else(|| "off".to_string(), |i| i.to_string());
+        for (i, p) in modules.iter().zip(&family.module_positions) {
+            if let Some(p) = p {
+                row.push(position(crate::problem::position_index(p, v[*i])));
+            }
+        }
+        for (a, off) in family.adjustments.iter().zip(&s.offsets_mm) {
+            if a.positions.is_some() {
+                row.push(position(a.position_of(*off)));
+            }
         }
         row.extend(s.metrics.named().iter().map(|(_, x)| format!("{x:?}")));
         row.push(format!("{:?}", s.violation));
@@ -346,12 +376,16 @@ pub fn device_record(
         [lo, hi]
     };
     let mut modules = BTreeMap::new();
-    for (i, range) in [(roles.femur, femur_range_mm), (roles.tibia, tibia_range_mm)] {
+    for ((i, range), positions) in [(roles.femur, femur_range_mm), (roles.tibia, tibia_range_mm)]
+        .into_iter()
+        .zip(&family.module_positions)
+    {
         modules.insert(
             t.dimensions[i].0.clone(),
             ModuleRange {
                 used_mm: used(&|s| s.mechanism.values[i]),
                 range_mm: [range.0, range.1],
+                positions_mm: positions.clone(),
             },
         );
     }
@@ -407,6 +441,10 @@ fn adjustment_record(a: &Adjustment, device: &[f64], off: [f64; 2]) -> Adjustmen
         from: None,
         to: None,
         used_offsets_mm: None,
+        positions_mm: a
+            .positions
+            .as_ref()
+            .map(|p| p.iter().map(|o| o - lo).collect()),
     };
     match a.kind {
         AdjustmentKind::Slot { slot_deg } => {

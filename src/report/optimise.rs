@@ -130,8 +130,19 @@ pub(crate) fn design_toml(
                 let _ = writeln!(s, "height_mm = {}", toml_float(h));
             }
             if let Some(r) = &m.topology.roles {
-                let _ = writeln!(s, "thigh_mm = {}", toml_float(m.values[r.femur]));
-                let _ = writeln!(s, "shank_mm = {}", toml_float(m.values[r.tibia]));
+                // the patient's own segments where given (a device's modules on positions
+                // differ from them), else the modules, which a search set to them
+                let thigh = patient.thigh_mm.unwrap_or(m.values[r.femur]);
+                let shank = patient.shank_mm.unwrap_or(m.values[r.tibia]);
+                let _ = writeln!(s, "thigh_mm = {}", toml_float(thigh));
+                let _ = writeln!(s, "shank_mm = {}", toml_float(shank));
+                if thigh != m.values[r.femur] || shank != m.values[r.tibia] {
+                    let _ = writeln!(
+                        s,
+                        "modules = \"set\"   # {} and {} as [values] gives them, on the device's positions",
+                        m.topology.dimensions[r.femur].0, m.topology.dimensions[r.tibia].0
+                    );
+                }
             }
             if let Some(f) = gait_file {
                 let _ = writeln!(s, "gait = \"{f}\"");

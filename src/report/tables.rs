@@ -373,13 +373,30 @@ pub fn fit_table(
     let [femur, tibia] = d.module_names();
     let index = |n: &str| t.dimensions.iter().position(|(k, _)| k == n).unwrap_or(0);
     let mut s = String::new();
+    // the patient's own segments (a module on positions is set near them, not to them)
+    let size = crate::gait::Patient::new(
+        &d.file,
+        st.patient.height_mm,
+        st.patient.thigh_mm,
+        st.patient.shank_mm,
+    )
+    .map_or((v[index(femur)], v[index(tibia)]), |p| {
+        (p.thigh_mm, p.shank_mm)
+    });
     let _ = writeln!(
         s,
         "patient {}: thigh {:.1} mm, shank {:.1} mm",
-        st.patient.id,
-        v[index(femur)],
-        v[index(tibia)]
+        st.patient.id, size.0, size.1
     );
+    // where a part has positions, the one to set: "position i (0 to n-1)"
+    let position = |p: Option<&[f64]>, value: f64| -> String {
+        p.map_or(String::new(), |p| {
+            crate::problem::position_index(p, value).map_or_else(
+                || "   off its positions".to_string(),
+                |i| format!("   position {i} (0 to {})", p.len() - 1),
+            )
+        })
+    };
     if frames.len() > 1 {
         let each: Vec<String> = choice
             .fits
@@ -411,29 +428,32 @@ pub fn fit_table(
         );
     }
     let _ = writeln!(s, "settings to make on {} ({}):", d.name, t.name);
-    for ((name, what), range) in [(femur, "femur module"), (tibia, "tibia module")]
+    for (((name, what), range), positions) in [(femur, "femur module"), (tibia, "tibia module")]
         .into_iter()
         .zip(d.ranges)
+        .zip(&d.module_positions)
     {
+        let value = v[index(name)];
         let _ = writeln!(
             s,
-            "  {name:<4} {what:<19} {:>8.2} mm   range [{}, {}] mm",
-            v[index(name)],
+            "  {name:<4} {what:<19} {value:>8.2} mm   range [{}, {}] mm{}",
             range.0,
-            range.1
+            range.1,
+            position(positions.as_deref(), value)
         );
     }
     for (a, off) in d.adjustments.iter().zip(&st.offsets_mm) {
         let h = 0.5 * a.travel_mm;
+        let at = position(a.positions.as_deref(), *off);
         let _ = match a.kind {
             AdjustmentKind::Slot { slot_deg } => writeln!(
                 s,
-                "  {:<4} {:<19} {off:>+8.2} mm   on its {slot_deg} deg slot of +-{h} mm: ({:.2}, {:.2})",
+                "  {:<4} {:<19} {off:>+8.2} mm   on its {slot_deg} deg slot of +-{h} mm: ({:.2}, {:.2}){at}",
                 a.name, "point on a slot", v[a.moves[0].0], v[a.moves[1].0]
             ),
             kind => writeln!(
                 s,
-                "  {:<4} {:<19} {:>8.2} mm   centre {off:+.2} mm of +-{h} mm",
+                "  {:<4} {:<19} {:>8.2} mm   centre {off:+.2} mm of +-{h} mm{at}",
                 a.name,
                 if kind == AdjustmentKind::Telescope {
                     "telescoping link"

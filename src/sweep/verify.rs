@@ -192,6 +192,53 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
             });
         }
     };
+    // a setting of a device built with positions must be one of them
+    let mut off_positions = Vec::new();
+    let mut on_position = |what: &str, v: f64, positions: &[f64], key: &str| {
+        if crate::problem::position_index(positions, v).is_none() {
+            off_positions.push(Finding {
+                file: file.to_path_buf(),
+                what: format!("{what} is {v}, not one of device.toml's {key}"),
+            });
+        }
+    };
+    for (name, m) in &d.modules {
+        if let Some(p) = &m.positions_mm {
+            on_position(
+                name,
+                value(name),
+                p,
+                &format!("modules.{name}.positions_mm"),
+            );
+        }
+    }
+    for (name, a) in &d.adjustments {
+        let key = format!("adjustments.{name}.positions_mm");
+        match (&a.positions_mm, a.slot_mm, a.from, a.to, a.slot_deg) {
+            (Some(p), Some(slot), ..) => {
+                on_position(
+                    &format!("{name} from its low end"),
+                    value(name) - slot[0],
+                    p,
+                    &key,
+                );
+            }
+            (Some(p), None, Some(from), Some(_), Some(deg)) => {
+                let (sn, cs) = deg.to_radians().sin_cos();
+                let (dx, dy) = (
+                    value(&format!("{name}.x")) - from[0],
+                    value(&format!("{name}.y")) - from[1],
+                );
+                on_position(
+                    &format!("{name} from its slot's low end"),
+                    dx * cs + dy * sn,
+                    p,
+                    &key,
+                );
+            }
+            _ => {}
+        }
+    }
     for (name, a) in &d.adjustments {
         if let Some(slot) = a.slot_mm {
             within(
@@ -225,6 +272,7 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
             );
         }
     }
+    out.extend(off_positions);
     out
 }
 
