@@ -68,6 +68,22 @@ pub(super) enum Command {
         out: PathBuf,
         #[command(flatten)]
         patient: PatientArgs,
+        /// Manufacturing tolerance: build the design this many times with uniform errors of
+        /// +- this many mm on every length and pivot coordinate (the modules and settings
+        /// as set), fit each to the patient, and report the path RMS distribution and the
+        /// share that still assembles and meets the default constraints. Writes
+        /// tolerance.csv and tolerance.svg.
+        #[arg(long, value_name = "T")]
+        tolerance_mm: Option<f64>,
+        /// The angle error bound of the tolerance study, +- deg on every angle (default 0).
+        #[arg(long, value_name = "A", requires = "tolerance_mm")]
+        tolerance_deg: Option<f64>,
+        /// Samples of the tolerance study.
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u32).range(1..=1_000_000), requires = "tolerance_mm")]
+        tolerance_samples: u32,
+        /// Seed of the tolerance study.
+        #[arg(long, default_value_t = 1, requires = "tolerance_mm")]
+        tolerance_seed: u64,
     },
     /// Search a synthesis problem's link lengths for the patient: a ranked list of designs.
     ///
@@ -169,8 +185,15 @@ pub(super) enum Command {
         /// Find the fewest frame sizes (S/M/L...) that keep every patient within
         /// path_rms_threshold_mm: frames grow from the shortest patient while one device
         /// still serves them all, each try a full family search. Writes <out>/<name>-frames/.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "plan")]
         frames: bool,
+        /// Choose up to K adjustments besides the modules from the file's [plan] candidates,
+        /// by forward selection: each step runs one family search per candidate left and
+        /// keeps the best. Writes <out>/<name>-plan/: frontier.csv and frontier.svg (worst
+        /// and mean path RMS and patients served against the number chosen), tries.csv (every
+        /// search) and k0/, k1/, ... (each point's family, which `fit` takes).
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        plan: Option<u64>,
     },
     /// Fit a new patient to a device that exists: a family's device.toml, the family's results
     /// folder, or a `family --frames` folder (each frame is tried and the best is chosen).

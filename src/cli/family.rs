@@ -121,3 +121,81 @@ fn frames_command(
     }
     Ok(())
 }
+
+/// `family FILE --plan K`: the forward selection of adjustments, its frontier and each
+/// point's family.
+pub(super) fn plan_command(
+    file: &Path,
+    evaluations: Option<u64>,
+    out: &Path,
+    quiet: bool,
+    k: usize,
+) -> Result<(), Error> {
+    let text = read_text(file)?;
+    let mut family = parse_family(file, &text)?;
+    if let Some(e) = evaluations {
+        family.problem.budget.evaluations = e;
+    }
+    if family.plan_candidates.is_empty() {
+        return Err(exosynth::problem::ProblemError::new(
+            file,
+            None,
+            Some("plan"),
+            "--plan chooses from the file's [plan] candidates: add [plan.candidates] or [plan] every = { travel_mm = ... }",
+        )
+        .into());
+    }
+    let started = Instant::now();
+    // one family search per candidate left at each step, and the starting family
+    let n = family.plan_candidates.len();
+    let searches: usize = 1 + (0..k.min(n)).map(|i| n - i).sum::<usize>();
+    let bar = shown(quiet).then(|| {
+        let b = progress_bar(
+            family.problem.budget.evaluations,
+            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} evaluations, ETA {eta}",
+        );
+        b.set_message(format!("search 1 of {searches}"));
+        b
+    });
+    let plan = follow(bar.as_ref(), |run, base| {
+        let mut count = 0;
+        exosynth::optimise::plan(&family, k, run, |t| {
+            count += 1;
+            let line = format!("step {}: {}", t.step, report::plan_try_line(&family, t));
+            match &bar {
+                Some(b) => {
+                    b.println(line);
+                    b.set_message(format!("search {} of {searches}", count + 1));
+                }
+                None if !quiet => eprintln!("{line}"),
+                None => {}
+            }
+            base.store(run.evaluations(), Ordering::Relaxed);
+        })
+    })?;
+    let provenance = Provenance::new(
+        family_line(file, &format!(" --plan {k}"), evaluations),
+        text.as_bytes(),
+    );
+    let mut files = report::plan_files(&family, &plan, &provenance)?;
+    files.push(ResultFile::new(
+        "manifest.json",
+        report::plan_manifest(
+            &family,
+            &plan,
+            &provenance,
+            started.elapsed().as_secs_f64(),
+            rayon::current_num_threads(),
+        ),
+    ));
+    let dir = out.join(format!("{}-plan", family.name));
+    write_files(&dir, &files)?;
+    if !quiet {
+        say!("{}: adjustments chosen by forward selection", family.name);
+        for step in &plan.frontier {
+            say!("  {}", report::plan_try_line(&family, plan.kept(step)));
+        }
+        say!("results: {}", dir.display());
+    }
+    Ok(())
+}

@@ -44,7 +44,7 @@ use clap::Parser;
 use exosynth::Error;
 use exosynth::analysis::PatientOverrides;
 use exosynth::gait::ThighReference;
-use exosynth::problem::read_text;
+use exosynth::problem::{ProblemError, read_text};
 use exosynth::report::{self, Provenance, tables};
 use exosynth::store::write_files;
 use exosynth::sweep::{SweepOptions, parse_sweep, run_sweep};
@@ -89,7 +89,19 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             samples,
             out,
             patient,
-        }) => analyse(&file, json, samples as usize, &out, &patient).map(|()| Done::All),
+            tolerance_mm,
+            tolerance_deg,
+            tolerance_samples,
+            tolerance_seed,
+        }) => {
+            let tolerance = tolerance_mm.map(|mm| Tolerance {
+                mm,
+                deg: tolerance_deg.unwrap_or(0.0),
+                samples: tolerance_samples as usize,
+                seed: tolerance_seed,
+            });
+            analyse(&file, json, samples as usize, &out, &patient, tolerance).map(|()| Done::All)
+        }
         Some(Command::Optimise {
             file,
             json,
@@ -149,7 +161,12 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             out,
             quiet,
             frames,
-        }) => family::family_command(&file, evaluations, &out, quiet, frames).map(|()| Done::All),
+            plan,
+        }) => match plan {
+            Some(k) => family::plan_command(&file, evaluations, &out, quiet, k as usize),
+            None => family::family_command(&file, evaluations, &out, quiet, frames),
+        }
+        .map(|()| Done::All),
         Some(Command::Topology { file, out }) => topology_command(&file, &out).map(|()| Done::All),
         Some(Command::Pareto {
             file,
@@ -284,25 +301,86 @@ pub(super) fn patient_flags(overrides: &PatientOverrides) -> String {
     command
 }
 
+/// `analyse --tolerance-mm`: the bounds, samples and seed of a tolerance study.
+struct Tolerance {
+    mm: f64,
+    deg: f64,
+    samples: usize,
+    seed: u64,
+}
+
 fn analyse(
     file: &Path,
     json: bool,
     samples: usize,
     out: &Path,
     patient: &PatientArgs,
+    tolerance: Option<Tolerance>,
 ) -> Result<(), Error> {
     let overrides = patient.overrides();
+    if let Some(t) = &tolerance {
+        for (flag, v) in [("--tolerance-mm", t.mm), ("--tolerance-deg", t.deg)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ProblemError::new(
+                    "command line",
+                    None,
+                    Some(flag),
+                    format!("a tolerance is a number >= 0, got {v}"),
+                )
+                .into());
+            }
+        }
+    }
     let text = read_text(file)?;
     let design = exosynth::problem::parse_design(file, &text)?;
     let name = design.name.clone();
     let analysis = exosynth::analysis::analyse(design, samples, &overrides)?;
-    let provenance = Provenance::new(analyse_line(file, samples, &overrides), text.as_bytes());
+    let mut line = analyse_line(file, samples, &overrides);
+    let study = match &tolerance {
+        None => None,
+        Some(t) => {
+            line.push_str(&format!(
+                " --tolerance-mm {} --tolerance-deg {} --tolerance-samples {} --tolerance-seed {}",
+                t.mm, t.deg, t.samples, t.seed
+            ));
+            let (Some(p), Some(at)) = (
+                &analysis.patient,
+                analysis.design.mechanism.topology.aligned(),
+            ) else {
+                return Err(ProblemError::new(
+                    file,
+                    None,
+                    Some("patient"),
+                    "a tolerance study fits each built sample to a patient: the design has none (give --height-mm)",
+                )
+                .into());
+            };
+            exosynth::fit::tolerance_study(
+                &analysis.design.mechanism,
+                &p.target,
+                at,
+                &exosynth::fit::Constraints::default(),
+                t.mm,
+                t.deg,
+                t.samples,
+                t.seed,
+            )
+        }
+    };
+    let provenance = Provenance::new(line, text.as_bytes());
     let dir = out.join(&name);
-    write_files(&dir, &report::analysis_files(&analysis, &provenance)?)?;
+    let mut files = report::analysis_files(&analysis, &provenance)?;
+    if let Some(st) = &study {
+        files.extend(report::tolerance_files(st, &provenance)?);
+    }
+    write_files(&dir, &files)?;
     if json {
         say!("{}", report::analysis_json(&analysis));
     } else {
         say_raw!("{}", report::analysis_table(&analysis));
+        if let Some(st) = &study {
+            say_raw!("{}", report::tolerance_table(st));
+        }
         say!("results: {}", dir.display());
     }
     Ok(())

@@ -12,12 +12,14 @@ mod points;
 mod quick;
 mod rank;
 mod shape;
+mod tolerance;
 
 pub use phase::{PhaseFit, best_phase, crank_dirs, phase_units};
 pub use points::{PointScore, PointTarget};
 pub use quick::{QuickFit, QuickScore};
 pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};
+pub use tolerance::{BuiltSample, ToleranceStudy, tolerance_study};
 
 use crate::gait::Target;
 use crate::linkage::{

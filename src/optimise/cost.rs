@@ -36,6 +36,12 @@ pub(super) enum Prepared<'a> {
         aggregate: Aggregate,
         at: Aligned,
         adjustments: Vec<Adjustment>,
+        /// Settings by rule instead of per patient: patient k's setting of adjustment j is
+        /// `slope_j * rule[k]` (clamped into its travel), the slopes after the phase offsets
+        /// (`nfree + n + j`), each block the phase offset alone. `rule[k]` is the patient's
+        /// size against the family's mean, less 1: a device scales its settings with the
+        /// wearer, as the modules do.
+        rule: Option<Vec<f64>>,
     },
     Points {
         target: PointTarget,
@@ -63,7 +69,28 @@ impl Prepared<'_> {
     /// Where patient `k`'s block (its phase offset, then its settings) starts in a searched
     /// vector of `nfree` shared dimensions.
     pub(super) fn block(&self, nfree: usize, k: usize) -> usize {
-        nfree + k * (1 + self.adjustments().len())
+        match self {
+            Prepared::Leg { rule: Some(_), .. } => nfree + k,
+            _ => nfree + k * (1 + self.adjustments().len()),
+        }
+    }
+
+    /// Patient `k`'s setting of adjustment `j` in a searched vector of `nfree` shared
+    /// dimensions: its own (in its block), or by the rule from the slope.
+    pub(super) fn setting(&self, x: &[f64], nfree: usize, k: usize, j: usize) -> f64 {
+        match self {
+            Prepared::Leg {
+                rule: Some(rule),
+                adjustments,
+                cases,
+                ..
+            } => {
+                let slope = x.get(nfree + cases.len() + j).copied().unwrap_or(0.0);
+                let (lo, hi) = adjustments[j].setting_range();
+                (slope * rule[k]).clamp(lo, hi)
+            }
+            _ => x.get(self.block(nfree, k) + 1 + j).copied().unwrap_or(0.0),
+        }
     }
 }
 
@@ -144,6 +171,7 @@ impl<'a> Cost<'a> {
                 aggregate,
                 at,
                 adjustments,
+                ..
             } => {
                 // One patient's rank: its modules and settings written into the shared
                 // design, then the stage's score at its phase offset, or the full one.
@@ -155,8 +183,10 @@ impl<'a> Cost<'a> {
                     );
                     let b = self.goal.block(nfree, k);
                     for (j, a) in adjustments.iter().enumerate() {
-                        let setting = clamped.get(b + 1 + j).copied().unwrap_or(0.0);
-                        a.apply(&mut mechanism.values, setting);
+                        a.apply(
+                            &mut mechanism.values,
+                            self.goal.setting(&clamped, nfree, k, j),
+                        );
                     }
                     mechanism.retune(linkage);
                     let rank = if self.full {
@@ -261,9 +291,8 @@ pub(super) fn design_of(
     let nfree = problem.free_bounds().len();
     let mut values = vec![0.0; problem.dimensions.len()];
     problem.write_values(&x[..nfree.min(x.len())], goal.modules(k), &mut values);
-    let b = goal.block(nfree, k);
     for (j, a) in goal.adjustments().iter().enumerate() {
-        a.apply(&mut values, x.get(b + 1 + j).copied().unwrap_or(0.0));
+        a.apply(&mut values, goal.setting(x, nfree, k, j));
     }
     Mechanism {
         topology: problem.topology.clone(),
@@ -314,5 +343,6 @@ pub(super) fn leg_goal<'a>(
         aggregate,
         at,
         adjustments: adjustments.to_vec(),
+        rule: None,
     })
 }

@@ -7,6 +7,7 @@ use super::SAMPLING_SLACK;
 use super::family::{Scoring, Setting, family_targets};
 use super::inner::settle;
 use super::positions::on_positions;
+use super::refine_device::refine_device;
 use super::search::Start;
 use crate::Error;
 use crate::problem::{Device, DeviceFrame, PatientSpec, ProblemError, SweepPatient};
@@ -113,17 +114,69 @@ pub fn fit_device(
             ),
         ))
     })?;
+    // The gradient refinement of the settings from the best the inner searches found (the
+    // device held: its shared dimensions are fixed), kept only where it improves: the
+    // searches sample a landscape whose good settings lie on a narrow ridge (a Stephenson
+    // leg's coupler length and frame pivots move together with the wearer's size).
+    let (mut best, mut block) = (found.best, found.block);
+    let mut evaluations = found.evaluations;
+    if !device.adjustments.is_empty() {
+        let key_at = |y: &[f64]| -> crate::fit::Rank {
+            s.key_of(&s.setting(&start, y, 0).into_iter().collect::<Vec<_>>())
+        };
+        let refined = |from: &[f64], direction: i8| -> Option<(Setting, Vec<f64>)> {
+            let r = refine_device(
+                &s,
+                &device.adjustments,
+                &start,
+                &[direction],
+                from,
+                &key_at,
+                family.problem.settings.device_iterations,
+            );
+            s.setting(&start, &r.x, 0).map(|st| (st, r.x))
+        };
+        // from the best of the inner searches, and from the family's trend: the settings of
+        // its smallest and largest patient, in proportion to this patient's size
+        let mut froms = vec![(best.clone(), block.clone())];
+        if let Some(from) = trend_block(device, &family.sizes[0]) {
+            let mut y = from;
+            if let Some(st) = s.setting(&start, &y, 0) {
+                y[0] = st.metrics.phase_offset_deg.to_radians().rem_euclid(TAU);
+                if let Ok((z, used)) = settle(&s, &start, &y, 0, SAMPLING_SLACK, seed ^ 0x7E4D) {
+                    evaluations += used;
+                    if let Some(sz) = s.setting(&start, &z, 0) {
+                        froms.push((sz.clone(), z));
+                    }
+                }
+                froms.push((st, y));
+            }
+        }
+        for (st, from) in froms {
+            for candidate in [
+                Some((st.clone(), from.clone())),
+                refined(&from, st.metrics.direction),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                if candidate.0.rank() < best.rank() {
+                    (best, block) = candidate;
+                }
+            }
+        }
+    }
     if !family.discrete() {
         return Ok(DeviceFit {
             frame: None,
-            setting: found.best,
+            setting: best,
             centre: found.centre,
-            inner_evaluations: found.evaluations,
+            inner_evaluations: evaluations,
         });
     }
     // A device with positions: the search over them, around the continuous settings.
     let mut y = x.clone();
-    y.copy_from_slice(&found.block);
+    y.copy_from_slice(&block);
     let on = on_positions(&s, &start, &y, 0).ok_or_else(|| {
         Error::from(ProblemError::new(
             &device.file,
@@ -136,7 +189,7 @@ pub fn fit_device(
         frame: None,
         setting: on.setting,
         centre: found.centre,
-        inner_evaluations: found.evaluations + on.evaluations,
+        inner_evaluations: evaluations + on.evaluations,
     })
 }
 
@@ -265,4 +318,23 @@ pub fn fit_frames(
         unfit,
         chosen,
     })
+}
+
+/// A patient's block (phase 0, then each setting) from the family's trend: each adjustment's
+/// settings at the family's smallest and largest patient, in proportion to this patient's
+/// thigh and shank together (clamped into the travel); `None` for a device without one.
+fn trend_block(device: &Device, size: &crate::gait::Patient) -> Option<Vec<f64>> {
+    let [s0, s1] = device.record.trend_size_mm?;
+    let z = if s1 > s0 {
+        (size.thigh_mm + size.shank_mm - s0) / (s1 - s0)
+    } else {
+        0.5
+    };
+    let mut block = vec![0.0];
+    for a in &device.adjustments {
+        let [lo, hi] = device.record.adjustments.get(&a.name)?.trend_mm?;
+        let (min, max) = a.setting_range();
+        block.push((lo + z * (hi - lo)).clamp(min, max));
+    }
+    Some(block)
 }

@@ -13,6 +13,7 @@
 //! modules-only search with the same budget and seed, and every later step keeps only
 //! improvements.
 
+use super::continuation::continued_blocks;
 use super::cost::{Cost, LegCase, Prepared, design_of, leg_case, leg_goal};
 use super::device_fit::{Settled, fit_settings};
 use super::inner::{polish_device, settle};
@@ -160,6 +161,9 @@ pub(crate) struct Scoring<'a> {
     pub narrow: Prepared<'a>,
     pub bounds: Vec<(f64, f64)>,
     pub narrow_bounds: Vec<(f64, f64)>,
+    /// With adjustments, the goal whose settings follow the patients' sizes by one slope per
+    /// adjustment (after the phase offsets), and its bounds.
+    pub ruled: Option<(Prepared<'a>, Vec<(f64, f64)>)>,
     pub nfree: usize,
 }
 
@@ -176,7 +180,16 @@ impl<'a> Scoring<'a> {
         };
         let w = family.weights.clone();
         let goal = leg_goal(p, cases(), w.clone(), family.aggregate, &family.adjustments)?;
-        let narrow = leg_goal(p, cases(), w, family.aggregate, &[])?;
+        let narrow = leg_goal(p, cases(), w.clone(), family.aggregate, &[])?;
+        // each patient's size against the family's mean (thigh and shank together), less 1
+        let size: Vec<f64> = family
+            .sizes
+            .iter()
+            .map(|s| s.thigh_mm + s.shank_mm)
+            .collect();
+        let mean = size.iter().sum::<f64>() / size.len().max(1) as f64;
+        let rule: Vec<f64> = size.iter().map(|s| s / mean - 1.0).collect();
+        let reach = rule.iter().fold(0.0f64, |r, z| r.max(z.abs()));
         let free = p.free_bounds();
         let nfree = free.len();
         let mut bounds = free.clone();
@@ -186,6 +199,21 @@ impl<'a> Scoring<'a> {
             narrow_bounds.push((0.0, TAU));
             bounds.extend(family.adjustments.iter().map(|a| a.setting_range()));
         }
+        // a slope that takes the patient furthest from the mean to either end of the travel
+        let ruled = if family.adjustments.is_empty() || reach <= 0.0 {
+            None
+        } else {
+            let mut g = leg_goal(p, cases(), w, family.aggregate, &family.adjustments)?;
+            if let Prepared::Leg { rule: r, .. } = &mut g {
+                *r = Some(rule);
+            }
+            let mut b = narrow_bounds.clone();
+            b.extend(family.adjustments.iter().map(|a| {
+                let (lo, hi) = a.setting_range();
+                (lo / reach, hi / reach)
+            }));
+            Some((g, b))
+        };
         Ok(Scoring {
             family,
             targets,
@@ -193,6 +221,7 @@ impl<'a> Scoring<'a> {
             narrow,
             bounds,
             narrow_bounds,
+            ruled,
             nfree,
         })
     }
@@ -216,6 +245,17 @@ impl<'a> Scoring<'a> {
         y
     }
 
+    /// A vector of the ruled goal (shared dimensions, phase offsets, slopes) in the adjustable
+    /// layout: each patient's settings from the rule.
+    fn widen_ruled(&self, goal: &Prepared, x: &[f64]) -> Vec<f64> {
+        let mut y = x[..self.nfree].to_vec();
+        for k in 0..self.targets.len() {
+            y.push(x[self.nfree + k]);
+            y.extend((0..self.m()).map(|j| goal.setting(x, self.nfree, k, j)));
+        }
+        y
+    }
+
     /// An adjustable vector narrowed to the modules-only layout.
     fn narrow_of(&self, x: &[f64]) -> Vec<f64> {
         let mut y = x[..self.nfree].to_vec();
@@ -235,12 +275,24 @@ impl<'a> Scoring<'a> {
         mechanism.modes = start.modes.clone();
         let linkage = mechanism.linkage().ok()?;
         let metrics = evaluate_aligned(&linkage, *at, mechanism.forward, cases[k].target).metrics;
+        let b = self.block(k);
+        let width = 1 + self.m();
+        // Without force limits the shortfall is the constraints' on these metrics, the rule
+        // the full score applies; the full score itself would fit the patient a second time.
+        if p.limits.is_empty() {
+            return Some(Setting {
+                patient: self.family.patients[k].clone(),
+                weight: self.family.weights[k],
+                offsets_mm: x[b + 1..b + width].to_vec(),
+                violation: p.constraints().violation(&metrics.constraint_values()),
+                mechanism,
+                metrics,
+            });
+        }
         // the patient alone, as a family of one: its shortfall by the same rule (and limits)
         let case = leg_case(p, cases[k].target, cases[k].modules);
         let adjustments = &self.family.adjustments;
         let alone = leg_goal(p, vec![case], vec![1.0], Aggregate::Worst, adjustments).ok()?;
-        let b = self.block(k);
-        let width = 1 + self.m();
         let mut own: Vec<(f64, f64)> = self.bounds[..self.nfree].to_vec();
         own.extend_from_slice(&self.bounds[b..b + width]);
         let counter = AtomicU64::new(0);
@@ -260,7 +312,7 @@ impl<'a> Scoring<'a> {
 
     /// The family's rank of its patients' settings: the aggregate path RMS, or the total
     /// shortfall when any patient misses a constraint.
-    fn key_of(&self, settings: &[Setting]) -> Rank {
+    pub(crate) fn key_of(&self, settings: &[Setting]) -> Rank {
         let total: f64 = settings.iter().map(|s| s.violation).sum();
         if settings.len() < self.targets.len() {
             Rank::UNEVALUATED
@@ -512,6 +564,74 @@ fn search_family(
         .into_par_iter()
         .map(|(si, x, _)| s.score(found.starts[si].clone(), s.widen(&x)))
         .collect();
+    // With adjustments, a second global stage with each setting following the patients' sizes
+    // (one slope per adjustment): the modules-only stage cannot see a device that is good only
+    // once set, and a family over a wide range of heights needs its settings to scale with the
+    // wearer (a Stephenson leg over 1500-1900 mm: 110 mm worst from the modules-only stage
+    // alone), on a quarter of the budget. Its designs join the others, each patient's
+    // settings from the rule.
+    let mut ruled_evaluations = 0;
+    if let Some((goal, bounds)) = &s.ruled {
+        let extra: Vec<(usize, Vec<f64>)> = extra
+            .iter()
+            .map(|(si, x)| {
+                let mut y = x.clone();
+                y.resize(bounds.len(), 0.0);
+                (*si, y)
+            })
+            .collect();
+        // a quarter of the budget: the stage adds candidates, it does not replace the other
+        let mut quarter = p.clone();
+        quarter.budget.evaluations = (p.budget.evaluations / 4).max(1);
+        let ruled = search(
+            &quarter,
+            goal,
+            bounds,
+            &periodic,
+            &extra,
+            ctx,
+            Stages { refine: false },
+        )?;
+        ruled_evaluations = ruled.evaluations;
+        let more: Vec<Scored> = ruled
+            .kept
+            .into_par_iter()
+            .map(|(si, x, _)| s.score(ruled.starts[si].clone(), s.widen_ruled(goal, &x)))
+            .collect();
+        scored.extend(more);
+    }
+    // Each seed design as the device, every patient set by continuation from the middle one.
+    if m > 0
+        && let Some(seeds) = &p.seed_designs
+    {
+        let mid = family.sizes[n / 2];
+        for (i, design) in seeds.designs.iter().enumerate() {
+            let Some(si) = found
+                .starts
+                .iter()
+                .position(|st| st.modes == design.modes && st.direction == design.direction)
+            else {
+                continue;
+            };
+            let scaled = design.scaled_to(&p.topology, mid.thigh_mm, mid.shank_mm);
+            let mut x: Vec<f64> = scaled
+                .iter()
+                .zip(&p.dimensions)
+                .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
+                .zip(&s.bounds[..nfree])
+                .map(|((v, _), (lo, hi))| v.clamp(*lo, *hi))
+                .collect();
+            let mut values = vec![0.0; p.dimensions.len()];
+            p.write_values(&x, (mid.thigh_mm, mid.shank_mm), &mut values);
+            let start = &found.starts[si];
+            let salt = p.budget.seed.wrapping_mul(0xA24B_AED4_963E_E407) ^ i as u64;
+            let Some(blocks) = continued_blocks(&s, start, &values, salt) else {
+                continue;
+            };
+            x.extend(blocks.into_iter().flatten());
+            scored.push(s.score(start.clone(), x));
+        }
+    }
     scored.sort_by_key(|a| a.key);
     let seed = p.budget.seed.wrapping_mul(0xD1B5_4A32_D192_ED03);
     // The inner optimisation of one candidate: every patient's settings on their own, in
@@ -735,7 +855,7 @@ fn search_family(
             best.settings.truncate(0); // no setting on positions builds: refused below
         }
     }
-    let evaluations = found.evaluations + polish_evaluations;
+    let evaluations = found.evaluations + ruled_evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths
     // are; a partial table would silently drop patients, so refuse instead.
     match scored.into_iter().next() {

@@ -18,6 +18,7 @@
 //! and polished by Nelder-Mead ([`mechanism`]).
 
 pub mod compare;
+mod continuation;
 mod cost;
 mod de;
 mod device_fit;
@@ -27,6 +28,7 @@ mod global;
 mod inner;
 mod linearise;
 mod pareto;
+mod plan;
 mod positions;
 mod qp;
 mod refine;
@@ -45,6 +47,7 @@ pub use family::{
 };
 pub use global::RestartStops;
 pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
+pub use plan::{Plan, PlanStep, PlanTry, plan, with_adjustments};
 pub use restarts::{RunResult, Schedule};
 pub use run::{RunContext, Termination};
 pub use search::{

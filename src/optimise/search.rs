@@ -787,6 +787,8 @@ fn seed_candidates(
                 .collect();
             let phase = seed.phase_offset_deg.to_radians().rem_euclid(TAU);
             x.extend(std::iter::repeat_n(phase, cases.len()));
+            // settings by rule (their slopes after the phases): the seed at the centres
+            x.resize(x.len().max(bounds.len()), 0.0);
             Some((si, x))
         })
         .collect()

@@ -110,6 +110,11 @@ pub struct AdjustmentRecord {
     /// (none: any setting within the travel).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub positions_mm: Option<Vec<f64>>,
+    /// The setting (offset from the centre, mm) of the family's smallest and of its largest
+    /// patient (by thigh and shank together, `DeviceRecord::trend_size_mm`): where a new
+    /// patient's fit starts, in proportion to its size.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trend_mm: Option<[f64; 2]>,
 }
 
 /// device.toml, as written and read back (see the module notes).
@@ -160,6 +165,10 @@ pub struct DeviceRecord {
     /// The mass model the force limits are computed with (only with force limits).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<DynamicsSpec>,
+    /// The thigh and shank together of the family's smallest and largest patient, mm (with
+    /// adjustments): the sizes each adjustment's `trend_mm` belongs to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trend_size_mm: Option<[f64; 2]>,
     /// The search settings of the family, which each new patient's fit uses too (only where
     /// they differ from the defaults).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -349,6 +358,7 @@ impl Device {
             weights: vec![1.0],
             adjustments: self.adjustments.clone(),
             module_positions: self.module_positions.clone(),
+            plan_candidates: Vec::new(),
         })
     }
 
@@ -400,6 +410,9 @@ struct RawDevice {
     adjustments: BTreeMap<String, toml::Spanned<AdjustmentRecord>>,
     constraints: RawConstraints,
     dynamics: Option<toml::Spanned<DynamicsSpec>>,
+    /// Read through the record: where a fit starts, never a check.
+    #[allow(dead_code)]
+    trend_size_mm: Option<[f64; 2]>,
 }
 
 /// Parses and checks device.toml and the topology it names: every shared dimension of the

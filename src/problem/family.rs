@@ -9,7 +9,8 @@
 //! ```toml
 //! name = "family-1500-1900"
 //! problem = "leg-synthesis.toml"   # the topology, bounds, modules' ranges and constraints
-//! aggregate = "worst"              # or "mean", or "percentile" with percentile = 90
+//! aggregate = "worst"              # or "mean", "percentile" with percentile = 90, or
+//!                                  # "served" (the share within the threshold, then the worst)
 //! path_rms_threshold_mm = 70.0     # a patient is served when feasible and under this
 //! evaluations = 2000000
 //!
@@ -32,6 +33,7 @@ use super::{
     toml_error,
 };
 use crate::gait::Patient;
+use crate::linkage::DimensionKind;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -64,6 +66,9 @@ pub struct Family {
     /// The femur and tibia modules' positions, lengths in mm ascending (`None`: any length
     /// within the module's range).
     pub module_positions: [Option<Vec<f64>>; 2],
+    /// The adjustments `family --plan` may add (`[plan]`), in the topology's order: none
+    /// without a `[plan]`.
+    pub plan_candidates: Vec<Adjustment>,
 }
 
 impl Family {
@@ -95,6 +100,18 @@ struct RawFamily {
     weighting: Option<RawWeighting>,
     adjustments: Option<Spanned<RawAdjustments>>,
     modules: Option<std::collections::BTreeMap<String, Spanned<RawPositions>>>,
+    plan: Option<Spanned<RawPlan>>,
+}
+
+/// `[plan]`: the adjustments `family --plan K` chooses from: those listed under
+/// `[plan.candidates]`, and with `every`, each length and point of the topology besides the
+/// modules and the file's own adjustments, with that travel (a length whose bounds cannot
+/// take it left out).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlan {
+    every: Option<Spanned<RawAdjustment>>,
+    candidates: Option<RawAdjustments>,
 }
 
 /// A module's positions in a family file: every `pitch_mm` from its range's low end, or a
@@ -147,6 +164,8 @@ pub(crate) struct FamilyHead {
     adjustments: Option<Spanned<RawAdjustments>>,
     /// The `[modules]` table of positions, where the file has one.
     modules: Option<std::collections::BTreeMap<String, Spanned<RawPositions>>>,
+    /// The `[plan]` table, where the file has one.
+    plan: Option<Spanned<RawPlan>>,
 }
 
 /// Reads a family file's own keys and the problem file's text (not yet parsed).
@@ -186,12 +205,23 @@ pub(crate) fn family_head(file: &Path, text: &str) -> Result<FamilyHead, Problem
                 ));
             }
         },
+        Some(("served", span)) => match raw.path_rms_threshold_mm {
+            Some(t) if t.is_finite() && t > 0.0 => Aggregate::Served { threshold_mm: t },
+            _ => {
+                return Err(ProblemError::new(
+                    file,
+                    at(span),
+                    Some("path_rms_threshold_mm"),
+                    "aggregate = \"served\" counts the patients within path_rms_threshold_mm: give it, a number > 0",
+                ));
+            }
+        },
         Some((other, span)) => {
             return Err(ProblemError::new(
                 file,
                 at(span),
                 Some("aggregate"),
-                format!("\"worst\", \"mean\" or \"percentile\", got {other:?}"),
+                format!("\"worst\", \"mean\", \"percentile\" or \"served\", got {other:?}"),
             ));
         }
     };
@@ -218,6 +248,7 @@ pub(crate) fn family_head(file: &Path, text: &str) -> Result<FamilyHead, Problem
         weights,
         adjustments: raw.adjustments,
         modules: raw.modules,
+        plan: raw.plan,
     })
 }
 
@@ -315,6 +346,89 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             .map_err(|reason| refuse(format!("{reason} in {}", head.problem_file.display())))?;
         adjustments.push(adjustment);
     }
+    let mut plan_candidates = Vec::new();
+    if let Some(plan) = &head.plan {
+        let taken = |n: &str| adjustments.iter().any(|a: &Adjustment| a.name == n);
+        for (name, raw) in plan.get_ref().candidates.iter().flatten() {
+            let key = format!("plan.candidates.{name}");
+            let refuse =
+                |reason: String| ProblemError::new(file, at(raw.span()), Some(&key), reason);
+            let r = raw.get_ref();
+            if taken(name) {
+                return Err(refuse(format!(
+                    "{name} is already one of the file's [adjustments]: the plan adds to them"
+                )));
+            }
+            let a = Adjustment::of(
+                &problem.topology,
+                name,
+                r.kind.as_deref(),
+                r.travel_mm,
+                r.slot_deg,
+            )
+            .and_then(|a| a.with_positions(r.pitch_mm, r.positions_mm.as_deref()))
+            .map_err(refuse)?;
+            a.check(&problem.dimensions)
+                .map_err(|reason| refuse(format!("{reason} in {}", head.problem_file.display())))?;
+            plan_candidates.push(a);
+        }
+        if let Some(every) = &plan.get_ref().every {
+            let r = every.get_ref();
+            let refuse = |reason: String| {
+                ProblemError::new(file, at(every.span()), Some("plan.every"), reason)
+            };
+            if r.kind.is_some() {
+                return Err(refuse(
+                    "every length is a slide and every point a slot: give kind per candidate under [plan.candidates]".into(),
+                ));
+            }
+            let slot_deg = r.slot_deg.unwrap_or(90.0);
+            let t = &problem.topology;
+            let roles: Vec<usize> = t.roles.iter().flat_map(|r| [r.femur, r.tibia]).collect();
+            for (i, (name, kind)) in t.dimensions.iter().enumerate() {
+                let base = match kind {
+                    DimensionKind::Length if !roles.contains(&i) => name.as_str(),
+                    DimensionKind::PointX => name.trim_end_matches(".x"),
+                    _ => continue,
+                };
+                // a dimension the problem fixes is a part the device does not search
+                let fixed = |n: &str| {
+                    t.dimensions
+                        .iter()
+                        .position(|(d, _)| d == n)
+                        .is_some_and(|j| {
+                            matches!(problem.dimensions[j], super::Dimension::Fixed(_))
+                        })
+                };
+                let fixed_point = *kind == DimensionKind::PointX
+                    && fixed(&format!("{base}.x"))
+                    && fixed(&format!("{base}.y"));
+                if taken(base)
+                    || plan_candidates.iter().any(|a| a.name == base)
+                    || (*kind == DimensionKind::Length && fixed(base))
+                    || fixed_point
+                {
+                    continue;
+                }
+                let slot = (*kind == DimensionKind::PointX).then_some(slot_deg);
+                let a = Adjustment::of(t, base, None, r.travel_mm, slot)
+                    .and_then(|a| a.with_positions(r.pitch_mm, r.positions_mm.as_deref()))
+                    .map_err(&refuse)?;
+                if a.check(&problem.dimensions).is_ok() {
+                    plan_candidates.push(a);
+                }
+            }
+        }
+        if plan_candidates.is_empty() {
+            return Err(ProblemError::new(
+                file,
+                at(plan.span()),
+                Some("plan"),
+                "names no candidate: list [plan.candidates] or give every = { travel_mm = ... }",
+            ));
+        }
+        plan_candidates.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
+    }
     let mut module_positions = [None, None];
     for (name, raw) in head.modules.iter().flatten() {
         let key = format!("modules.{name}");
@@ -357,6 +471,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         weights: head.weights,
         adjustments,
         module_positions,
+        plan_candidates,
     })
 }
 
@@ -458,9 +573,20 @@ pub enum Aggregate {
     Mean,
     /// The nearest-rank percentile (0 to 100).
     Percentile(f64),
+    /// The weighted share of patients within the threshold, ties broken by the worst: the
+    /// share over it times [`Aggregate::SERVED_SCALE`], plus the worst path RMS (feasibility
+    /// comes first, as for every aggregate).
+    Served {
+        /// A patient within this path RMS is served, mm.
+        threshold_mm: f64,
+    },
 }
 
 impl Aggregate {
+    /// What one unserved share (all the weight) costs in the served aggregate, mm: more than
+    /// any worst path RMS, so that one more patient served always wins.
+    pub const SERVED_SCALE: f64 = 1e4;
+
     /// The aggregate of some values (at least one), each counting the same.
     pub fn of(self, v: &[f64]) -> f64 {
         self.of_weighted(v, &vec![1.0; v.len()])
@@ -478,6 +604,10 @@ impl Aggregate {
     /// assert_eq!(Aggregate::Percentile(50.0).of_weighted(&v, &[2.0, 1.0, 1.0]), 40.0);
     /// assert_eq!(Aggregate::Percentile(51.0).of_weighted(&v, &[2.0, 1.0, 1.0]), 50.0);
     /// assert_eq!(Aggregate::Worst.of_weighted(&v, &[5.0, 5.0, 0.1]), 70.0);
+    /// // a quarter of the weight (70 mm) over 60 mm, then the worst:
+    /// let served = Aggregate::Served { threshold_mm: 60.0 };
+    /// assert_eq!(served.of_weighted(&v, &[2.0, 1.0, 1.0]), 0.25 * Aggregate::SERVED_SCALE + 70.0);
+    /// assert!(served.of(&[40.0, 59.0, 61.0]) < served.of(&[40.0, 61.0, 61.0]));
     /// ```
     pub fn of_weighted(self, v: &[f64], w: &[f64]) -> f64 {
         let worst = || v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -490,6 +620,16 @@ impl Aggregate {
                     total += wx;
                 }
                 sum / total
+            }
+            Aggregate::Served { threshold_mm } => {
+                let (mut over, mut total) = (0.0, 0.0);
+                for (x, wx) in v.iter().zip(w) {
+                    if *x > threshold_mm {
+                        over += wx;
+                    }
+                    total += wx;
+                }
+                Self::SERVED_SCALE * over / total + worst().min(Self::SERVED_SCALE)
             }
             Aggregate::Percentile(p) => {
                 // O(n^2) for no allocation; n is at most MAX_CASES in a search.

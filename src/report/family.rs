@@ -389,13 +389,31 @@ pub fn device_record(
             },
         );
     }
+    // the family's smallest and largest patient, by thigh and shank together
+    let size = |s: &Setting| {
+        crate::gait::Patient::new(
+            &family.file,
+            s.patient.height_mm,
+            s.patient.thigh_mm,
+            s.patient.shank_mm,
+        )
+        .map_or(0.0, |p| p.thigh_mm + p.shank_mm)
+    };
+    let ends = {
+        let by_size = |a: &&Setting, b: &&Setting| size(a).total_cmp(&size(b));
+        let small = outcome.settings.iter().min_by(by_size);
+        let large = outcome.settings.iter().max_by(by_size);
+        small.zip(large)
+    };
     let mut adjustments = BTreeMap::new();
     for (j, a) in family.adjustments.iter().enumerate() {
-        adjustments.insert(
-            a.name.clone(),
-            adjustment_record(a, &outcome.device, used(&|s| s.offsets_mm[j])),
-        );
+        let mut r = adjustment_record(a, &outcome.device, used(&|s| s.offsets_mm[j]));
+        r.trend_mm = ends.map(|(lo, hi)| [lo.offsets_mm[j], hi.offsets_mm[j]]);
+        adjustments.insert(a.name.clone(), r);
     }
+    let trend_size_mm = ends
+        .filter(|_| !family.adjustments.is_empty())
+        .map(|(lo, hi)| [size(lo), size(hi)]);
     let dimensions = t
         .dimensions
         .iter()
@@ -424,6 +442,7 @@ pub fn device_record(
         },
         // force limits are computed with the mass model: a device with limits carries it
         dynamics: (!p.limits.is_empty()).then_some(p.dynamics),
+        trend_size_mm,
         search: (p.settings != SearchSettings::default()).then_some(p.settings),
     })
 }
@@ -445,6 +464,7 @@ fn adjustment_record(a: &Adjustment, device: &[f64], off: [f64; 2]) -> Adjustmen
             .positions
             .as_ref()
             .map(|p| p.iter().map(|o| o - lo).collect()),
+        trend_mm: None,
     };
     match a.kind {
         AdjustmentKind::Slot { slot_deg } => {
@@ -654,5 +674,178 @@ pub fn frames_manifest(
         wall_time_s: wall_s,
         threads,
         reproducible: family.problem.budget.reproducible(),
+    })
+}
+
+/// The line of one try of `family --plan`: its adjustments and what the device gives.
+///
+/// ```no_run
+/// # let (family, t): (exosynth::problem::Family, exosynth::optimise::PlanTry) = unimplemented!();
+/// let line = exosynth::report::plan_try_line(&family, &t);
+/// assert!(line.contains("worst"));
+/// ```
+pub fn plan_try_line(family: &Family, t: &crate::optimise::PlanTry) -> String {
+    let o = &t.outcome;
+    let set = if t.adjustments.is_empty() {
+        "modules only".to_string()
+    } else {
+        t.adjustments.join(" + ")
+    };
+    format!(
+        "{} adjustment{} ({set}): worst {:.2} mm, mean {:.2} mm, {} of {} served{}",
+        t.adjustments.len(),
+        if t.adjustments.len() == 1 { "" } else { "s" },
+        o.worst_mm(),
+        mean_mm(o),
+        o.served(family.threshold_mm),
+        o.settings.len(),
+        if o.key.feasible() {
+            ""
+        } else {
+            " (misses the constraints)"
+        }
+    )
+}
+
+/// The weighted mean path RMS of a family's patients, mm.
+fn mean_mm(o: &FamilyOutcome) -> f64 {
+    let (mut sum, mut total) = (0.0, 0.0);
+    for s in &o.settings {
+        sum += s.weight * s.metrics.path_rms_mm;
+        total += s.weight;
+    }
+    if total > 0.0 { sum / total } else { f64::NAN }
+}
+
+/// The files of `family --plan`: frontier.csv (per number of adjustments chosen: the set, the
+/// worst and mean path RMS, the patients served), tries.csv (every family search of the
+/// plan), frontier.svg, and each frontier point's family in k<i>/ (the files `family`
+/// writes, so that `fit` and `verify` take it).
+pub fn plan_files(
+    family: &Family,
+    plan: &crate::optimise::Plan,
+    provenance: &Provenance,
+) -> Result<Vec<ResultFile>, Error> {
+    let row = |t: &crate::optimise::PlanTry| {
+        let o = &t.outcome;
+        format!(
+            "{},{:?},{:?},{},{:?},{}",
+            t.adjustments.join("+"),
+            o.worst_mm(),
+            mean_mm(o),
+            o.served(family.threshold_mm),
+            o.served_share(family.threshold_mm),
+            o.key.feasible()
+        )
+    };
+    let mut frontier = String::new();
+    let _ = writeln!(frontier, "# {}", provenance.line());
+    let _ = writeln!(
+        frontier,
+        "chosen,added,adjustments,worst_path_rms_mm,mean_path_rms_mm,served,served_share,feasible"
+    );
+    for step in &plan.frontier {
+        let t = plan.kept(step);
+        let added = t.candidate.clone().unwrap_or_default();
+        let _ = writeln!(frontier, "{},{added},{}", step.chosen, row(t));
+    }
+    let mut tries = String::new();
+    let _ = writeln!(tries, "# {}", provenance.line());
+    let _ = writeln!(
+        tries,
+        "step,candidate,adjustments,worst_path_rms_mm,mean_path_rms_mm,served,served_share,feasible,evaluations"
+    );
+    for t in &plan.tries {
+        let _ = writeln!(
+            tries,
+            "{},{},{},{}",
+            t.step,
+            t.candidate.clone().unwrap_or_default(),
+            row(t),
+            t.outcome.evaluations + t.outcome.inner_evaluations
+        );
+    }
+    let mut files = vec![
+        ResultFile::new("frontier.csv", frontier),
+        ResultFile::new("tries.csv", tries),
+    ];
+    let line = |f: &dyn Fn(&FamilyOutcome) -> f64| -> Vec<(f64, f64)> {
+        plan.frontier
+            .iter()
+            .map(|s| (s.chosen as f64, f(&plan.kept(s).outcome)))
+            .collect()
+    };
+    let mut lines = vec![
+        ("worst patient", line(&|o| o.worst_mm())),
+        ("weighted mean", line(&mean_mm)),
+    ];
+    if let Some(t) = family.threshold_mm {
+        let n = plan.frontier.len().max(1) as f64;
+        lines.push(("served threshold", vec![(0.0, t), (n - 1.0, t)]));
+    }
+    let svg = plots::line_chart(
+        &format!("{}: path RMS against adjustments chosen", family.name),
+        "adjustments besides the modules",
+        "path RMS (mm)",
+        &lines,
+        provenance,
+    )
+    .map_err(|e| Error::Solver(e.to_string()))?;
+    files.push(ResultFile::new("frontier.svg", svg));
+    for step in &plan.frontier {
+        let t = plan.kept(step);
+        let f = crate::optimise::with_adjustments(
+            family,
+            &family
+                .plan_candidates
+                .iter()
+                .filter(|c| t.adjustments.contains(&c.name))
+                .cloned()
+                .collect::<Vec<_>>(),
+        );
+        for file in family_files(&f, &t.outcome, provenance)? {
+            files.push(ResultFile {
+                name: format!("k{}/{}", step.chosen, file.name),
+                bytes: file.bytes,
+            });
+        }
+    }
+    Ok(files)
+}
+
+/// manifest.json of `family --plan`.
+pub fn plan_manifest(
+    family: &Family,
+    plan: &crate::optimise::Plan,
+    provenance: &Provenance,
+    wall_s: f64,
+    threads: usize,
+) -> String {
+    let chosen = plan
+        .frontier
+        .iter()
+        .filter_map(|s| plan.kept(s).candidate.clone())
+        .collect();
+    to_json(&super::records::PlanManifest {
+        tool: Tool::this(),
+        command: provenance.command.clone(),
+        family_sha256: provenance.problem_sha256.clone(),
+        problem: family.problem_file.display().to_string(),
+        candidates: family
+            .plan_candidates
+            .iter()
+            .map(|a| a.name.clone())
+            .collect(),
+        chosen,
+        searches: plan.tries.len(),
+        evaluations_per_search: family.problem.budget.evaluations,
+        path_rms_threshold_mm: family.threshold_mm,
+        wall_time_s: wall_s,
+        threads,
+        reproducible: family.problem.budget.reproducible()
+            && plan
+                .tries
+                .iter()
+                .all(|t| t.outcome.termination.reproducible()),
     })
 }

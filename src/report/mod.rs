@@ -14,18 +14,23 @@ mod pareto;
 pub mod plots;
 pub mod records;
 pub mod tables;
+mod tolerance;
 mod topology;
 
 pub use analysis::{analysis_files, analysis_json, analysis_table, curves_csv};
 pub use compare::{compare_csv, compare_files, compare_table};
 pub use device_fit::{FitManifest, FrameRecord, fit_files};
-pub use family::{device_record, family_files, family_manifest, frames_files, frames_manifest};
+pub use family::{
+    device_record, family_files, family_manifest, frames_files, frames_manifest, plan_files,
+    plan_manifest, plan_try_line,
+};
 pub use forces::{
     HUMAN_HIP_EXCURSION_MM, HUMAN_STANCE_SHARE, NORMATIVE_FOOT_OFF_PCT, NORMATIVE_STEP_MM,
 };
 pub use gait::gait_average_files;
 pub use optimise::{TOPOLOGY_FILE, designs_csv, optimise_files, ranked_json};
 pub use pareto::{pareto_files, pareto_table};
+pub use tolerance::{tolerance_files, tolerance_table};
 pub use topology::topology_files;
 
 pub use crate::store::{ResultFile, sha256_hex};

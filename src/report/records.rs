@@ -211,6 +211,36 @@ pub struct FramesManifest {
     pub reproducible: bool,
 }
 
+/// manifest.json of `family --plan`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanManifest {
+    /// Tool and version.
+    #[serde(flatten)]
+    pub tool: Tool,
+    /// The command that reproduces it.
+    pub command: String,
+    /// sha256 of the family file.
+    pub family_sha256: String,
+    /// The problem it shares.
+    pub problem: String,
+    /// The candidates, in the topology's order.
+    pub candidates: Vec<String>,
+    /// The adjustments chosen, in the order chosen.
+    pub chosen: Vec<String>,
+    /// Family searches run.
+    pub searches: usize,
+    /// Global-stage evaluations per search.
+    pub evaluations_per_search: u64,
+    /// A patient is served under this path RMS, mm.
+    pub path_rms_threshold_mm: Option<f64>,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// False when a time limit or a stop made the outcome depend on the machine.
+    pub reproducible: bool,
+}
+
 /// A sweep's variant, as its manifest gives it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VariantRecord {
