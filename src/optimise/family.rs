@@ -82,6 +82,9 @@ pub struct FamilyOutcome {
     pub inner_evaluations: u64,
     /// How the global stage ended.
     pub termination: Termination,
+    /// Each patient's design built with the family's workshop tolerance (`[tolerance]`), in
+    /// the patients' order; empty without one.
+    pub tolerance: Vec<crate::fit::ToleranceStudy>,
 }
 
 impl FamilyOutcome {
@@ -388,7 +391,46 @@ fn at_zero_angles(family: &Family) -> Option<Family> {
 /// assert_eq!(out.settings.len(), family.patients.len());
 /// ```
 pub fn optimise_family(family: &Family, ctx: &RunContext) -> Result<FamilyOutcome, Error> {
-    optimise_family_with(family, ctx, FamilyStages::default())
+    let mut outcome = optimise_family_with(family, ctx, FamilyStages::default())?;
+    if let Some(t) = family.tolerance {
+        outcome.tolerance = tolerance_of(family, &outcome, &t)?;
+    }
+    Ok(outcome)
+}
+
+/// Each patient's design of `outcome` built with the workshop tolerance `t`, seeded by the
+/// family's seed and the patient's place.
+fn tolerance_of(
+    family: &Family,
+    outcome: &FamilyOutcome,
+    t: &crate::problem::WorkshopTolerance,
+) -> Result<Vec<crate::fit::ToleranceStudy>, Error> {
+    let targets = family_targets(family)?;
+    let at = family
+        .problem
+        .topology
+        .aligned()
+        .ok_or_else(|| Error::Solver("a family needs a leg".into()))?;
+    let constraints = family.problem.constraints();
+    Ok(outcome
+        .settings
+        .iter()
+        .zip(&targets)
+        .enumerate()
+        .filter_map(|(k, (s, target))| {
+            let seed = family.problem.budget.seed.wrapping_add(k as u64);
+            crate::fit::tolerance_study(
+                &s.mechanism,
+                target,
+                at,
+                &constraints,
+                t.mm,
+                t.deg,
+                t.samples,
+                seed,
+            )
+        })
+        .collect())
 }
 
 /// Which steps of a family search run (all by default).
@@ -871,6 +913,7 @@ fn search_family(
                 evaluations,
                 inner_evaluations,
                 termination: found.termination,
+                tolerance: Vec::new(),
             })
         }
         _ => Err(ProblemError::new(

@@ -359,6 +359,7 @@ impl Device {
             adjustments: self.adjustments.clone(),
             module_positions: self.module_positions.clone(),
             plan_candidates: Vec::new(),
+            tolerance: None,
         })
     }
 

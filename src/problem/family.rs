@@ -69,6 +69,35 @@ pub struct Family {
     /// The adjustments `family --plan` may add (`[plan]`), in the topology's order: none
     /// without a `[plan]`.
     pub plan_candidates: Vec<Adjustment>,
+    /// The workshop tolerance every patient's design is built with in a Monte Carlo study
+    /// after the search (`[tolerance]`), if any.
+    pub tolerance: Option<WorkshopTolerance>,
+}
+
+/// `[tolerance]` of a family file: each patient's design built `samples` times with uniform
+/// errors of +-`mm` on every length and coordinate and +-`deg` on every angle.
+///
+/// ```toml
+/// [tolerance]
+/// mm = 0.5
+/// deg = 0.2
+/// samples = 200
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkshopTolerance {
+    /// The error bound on lengths and coordinates, mm.
+    pub mm: f64,
+    /// On angles, deg.
+    #[serde(default)]
+    pub deg: f64,
+    /// Samples per patient.
+    #[serde(default = "default_tolerance_samples")]
+    pub samples: usize,
+}
+
+fn default_tolerance_samples() -> usize {
+    200
 }
 
 impl Family {
@@ -101,6 +130,7 @@ struct RawFamily {
     adjustments: Option<Spanned<RawAdjustments>>,
     modules: Option<std::collections::BTreeMap<String, Spanned<RawPositions>>>,
     plan: Option<Spanned<RawPlan>>,
+    tolerance: Option<Spanned<WorkshopTolerance>>,
 }
 
 /// `[plan]`: the adjustments `family --plan K` chooses from: those listed under
@@ -166,6 +196,8 @@ pub(crate) struct FamilyHead {
     modules: Option<std::collections::BTreeMap<String, Spanned<RawPositions>>>,
     /// The `[plan]` table, where the file has one.
     plan: Option<Spanned<RawPlan>>,
+    /// The `[tolerance]` table, where the file has one.
+    tolerance: Option<Spanned<WorkshopTolerance>>,
 }
 
 /// Reads a family file's own keys and the problem file's text (not yet parsed).
@@ -249,6 +281,7 @@ pub(crate) fn family_head(file: &Path, text: &str) -> Result<FamilyHead, Problem
         adjustments: raw.adjustments,
         modules: raw.modules,
         plan: raw.plan,
+        tolerance: raw.tolerance,
     })
 }
 
@@ -429,6 +462,25 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         }
         plan_candidates.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
     }
+    let tolerance = match &head.tolerance {
+        None => None,
+        Some(t) => {
+            let w = *t.get_ref();
+            let bad = |key: &str, reason: &str| {
+                ProblemError::new(file, at(t.span()), Some(key), reason.to_string())
+            };
+            if !(w.mm.is_finite() && w.mm >= 0.0) {
+                return Err(bad("tolerance.mm", "a tolerance is a number >= 0"));
+            }
+            if !(w.deg.is_finite() && w.deg >= 0.0) {
+                return Err(bad("tolerance.deg", "a tolerance is a number >= 0"));
+            }
+            if !(1..=100_000).contains(&w.samples) {
+                return Err(bad("tolerance.samples", "from 1 to 100000 samples"));
+            }
+            Some(w)
+        }
+    };
     let mut module_positions = [None, None];
     for (name, raw) in head.modules.iter().flatten() {
         let key = format!("modules.{name}");
@@ -472,6 +524,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         adjustments,
         module_positions,
         plan_candidates,
+        tolerance,
     })
 }
 

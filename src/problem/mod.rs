@@ -26,7 +26,7 @@ pub use device::{
     AdjustmentRecord, Device, DeviceConstraints, DeviceFrame, DeviceRecord, ModuleRange,
     parse_device, read_device_record, read_devices,
 };
-pub use family::{Aggregate, Family, MAX_PATIENTS, parse_family};
+pub use family::{Aggregate, Family, MAX_PATIENTS, WorkshopTolerance, parse_family};
 pub use patient::{GaitSource, LAB_SAMPLES, PatientSpec, modules_hold};
 pub use seeds::{Seed, Seeds};
 pub use settings::SearchSettings;

@@ -64,6 +64,37 @@ pub fn family_files(
         "settings.csv",
         settings_csv(family, &outcome.settings, family.threshold_mm, provenance),
     ));
+    if let (Some(t), false) = (&family.tolerance, outcome.tolerance.is_empty()) {
+        let mut csv = String::new();
+        let _ = writeln!(csv, "# {}", provenance.line());
+        let _ = writeln!(
+            csv,
+            "# each patient's design built {} times with +-{} mm and +-{} deg",
+            t.samples, t.mm, t.deg
+        );
+        let _ = writeln!(
+            csv,
+            "patient,nominal_path_rms_mm,median_path_rms_mm,p90_path_rms_mm,worst_path_rms_mm,assembled_share,feasible_share"
+        );
+        let q = |st: &crate::fit::ToleranceStudy, p: f64| {
+            st.quantile_mm(p)
+                .map_or(String::new(), |v| format!("{v:?}"))
+        };
+        for (s, st) in outcome.settings.iter().zip(&outcome.tolerance) {
+            let _ = writeln!(
+                csv,
+                "{},{:?},{},{},{},{:?},{:?}",
+                s.patient.id,
+                st.nominal.path_rms_mm,
+                q(st, 0.5),
+                q(st, 0.9),
+                q(st, 1.0),
+                st.assembled_share(),
+                st.feasible_share()
+            );
+        }
+        files.push(ResultFile::new("tolerance.csv", csv));
+    }
     for s in &outcome.settings {
         // a patient with a gait of its own was fitted to it: its design file names its copy
         let own = match &s.patient.gait {

@@ -127,6 +127,28 @@ pub fn family_table(family: &Family, outcome: &FamilyOutcome, dir: &Path) -> Str
             "(adjustments: offset from each one's centre, mm; device.toml gives the slots)"
         );
     }
+    if let (Some(t), Some(_)) = (&family.tolerance, outcome.tolerance.first()) {
+        // the patient whose built devices do worst, by median
+        let median = |st: &crate::fit::ToleranceStudy| st.quantile_mm(0.5).unwrap_or(f64::INFINITY);
+        let worst = outcome
+            .tolerance
+            .iter()
+            .map(median)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let feasible = outcome
+            .tolerance
+            .iter()
+            .map(|st| st.feasible_share())
+            .fold(f64::INFINITY, f64::min);
+        let _ = writeln!(
+            s,
+            "built with +-{} mm and +-{} deg ({} samples per patient): median path RMS up to {worst:.2} mm, at least {:.0} % of each patient's devices meet the constraints (tolerance.csv)",
+            t.mm,
+            t.deg,
+            t.samples,
+            100.0 * feasible
+        );
+    }
     let _ = writeln!(
         s,
         "{} of {} patients served ({:.0} % of the weighted range); results: {}",
