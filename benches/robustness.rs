@@ -7,7 +7,8 @@
 //! cargo bench --bench robustness                      # the problem's budget (2,000,000)
 //! cargo bench --bench robustness -- --budget 300000   # the default sweep's per-job budget
 //! cargo bench --bench robustness -- --reference       # recompute the best-known table
-//! cargo bench --bench robustness -- --families        # nested families, each no worse
+//! cargo bench --bench robustness -- --families        # the families over 5 seeds, each no worse
+//! cargo bench --bench robustness -- --families --family clinic-1500-1900 --family-seeds 5
 //! cargo bench --bench robustness -- --harvest RUNS.csv # a pass's runs into the table
 //! ```
 //! Options: `--seeds N` (10), `--heights 1500,1600`, `--problems leg-synthesis`, `--out DIR`
@@ -76,6 +77,8 @@ struct Options {
     reference: bool,
     update: bool,
     families: bool,
+    family_seeds: u64,
+    family: Option<String>,
     no_seeds: bool,
     harvest: Option<PathBuf>,
 }
@@ -90,6 +93,8 @@ fn options() -> Options {
         reference: false,
         update: false,
         families: false,
+        family_seeds: 5,
+        family: None,
         no_seeds: false,
         harvest: None,
     };
@@ -105,6 +110,8 @@ fn options() -> Options {
             "--reference" => o.reference = true,
             "--update" => o.update = true,
             "--families" => o.families = true,
+            "--family-seeds" => o.family_seeds = value(i).parse().unwrap_or(5),
+            "--family" => o.family = Some(value(i)),
             "--no-seeds" => o.no_seeds = true,
             "--harvest" => o.harvest = Some(value(i).into()),
             _ => {}
@@ -402,43 +409,72 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-/// The shipped families, each design space inside the next: modules only; with adjustments;
-/// with adjustments and free angle offsets. Each must end at or below the one before.
+/// The shipped families over `--family-seeds` seeds (5 by default): the distribution of the
+/// worst patient's path RMS, its spread (worst over best) and the wall time. The paper leg's
+/// three, each design space inside the next, must each end at or below the one before on every
+/// seed; the clinic's device is the Stephenson leg with a telescoping coupler and two slots.
+/// `--family NAME` runs one of them.
 fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
     use exosynth::{optimise::optimise_family, problem::parse_family};
     let mut md = String::from(
-        "| family | design space | worst path RMS (mm) | mean (mm) | evaluations (global + inner) | wall s |\n| --- | --- | --- | --- | --- | --- |\n",
+        "| family | design space | seeds | worst path RMS, best seed (mm) | median (mm) | worst seed (mm) | worst / best | all feasible | median wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
-    let mut previous = exosynth::fit::Rank::UNEVALUATED;
-    for (name, space) in [
+    let nested = [
         ("family-1500-1900", "modules"),
         ("family-1500-1900-adjustable", "modules + AB, FG, D slots"),
         (
             "family-1500-1900-adjustable-offsets",
             "modules + slots + offsets of B and G",
         ),
-    ] {
+        (
+            "clinic-1500-1900",
+            "Stephenson: modules + EC telescope, D and H slots",
+        ),
+    ];
+    let mut previous: Vec<exosynth::fit::Rank> =
+        vec![exosynth::fit::Rank::UNEVALUATED; o.family_seeds as usize];
+    for (name, space) in nested {
+        if o.family.as_ref().is_some_and(|f| f != name) {
+            continue;
+        }
         let file = PathBuf::from(format!("problems/{name}.toml"));
         let text = std::fs::read_to_string(&file).expect("a shipped family");
-        let family = parse_family(&file, &text).expect("a valid family");
-        let clock = Instant::now();
-        let out = optimise_family(&family, &Default::default()).expect("a family");
-        let wall = clock.elapsed().as_secs_f64();
-        let rms: Vec<f64> = out.settings.iter().map(|s| s.metrics.path_rms_mm).collect();
-        let mean = rms.iter().sum::<f64>() / rms.len() as f64;
+        let base = parse_family(&file, &text).expect("a valid family");
+        let (mut worst, mut walls, mut feasible) = (Vec::new(), Vec::new(), true);
+        for seed in 1..=o.family_seeds {
+            let mut family = base.clone();
+            family.problem.budget.seed = seed;
+            let clock = Instant::now();
+            let out = optimise_family(&family, &Default::default()).expect("a family");
+            walls.push(clock.elapsed().as_secs_f64());
+            worst.push(out.worst_mm());
+            feasible &= out.key.feasible();
+            let i = (seed - 1) as usize;
+            if name.starts_with("family-") {
+                assert!(
+                    out.key <= previous[i],
+                    "{name}, seed {seed}: a larger design space ended worse ({:?} > {:?})",
+                    out.key,
+                    previous[i]
+                );
+                previous[i] = out.key;
+            }
+            eprintln!(
+                "{name} seed {seed}: worst {:.2} mm in {:.0} s",
+                worst[i], walls[i]
+            );
+        }
+        let best = worst.iter().copied().fold(f64::INFINITY, f64::min);
+        let bad = worst.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let _ = writeln!(
             md,
-            "| {name} | {space} | {:.2} | {mean:.2} | {} + {} | {wall:.0} |",
-            out.key.key(),
-            out.evaluations,
-            out.inner_evaluations
+            "| {name} | {space} | {} | {best:.2} | {:.2} | {bad:.2} | {:.3} | {} | {:.0} |",
+            worst.len(),
+            median(&mut worst.clone()),
+            bad / best,
+            if feasible { "yes" } else { "no" },
+            median(&mut walls)
         );
-        assert!(
-            out.key <= previous,
-            "{name}: a larger design space ended worse ({:?} > {previous:?})",
-            out.key
-        );
-        previous = out.key;
     }
     for p in PROBLEMS {
         let per_size: Vec<f64> = o
@@ -448,9 +484,8 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
             .collect();
         let _ = writeln!(
             md,
-            "| one design per size, {p} | best known | {:.2} | {:.2} | | |",
+            "| one design per size, {p} | best known | | {:.2} | | | | | |",
             per_size.iter().copied().fold(0.0, f64::max),
-            per_size.iter().sum::<f64>() / per_size.len().max(1) as f64
         );
     }
     std::fs::write(o.out.join("families.md"), &md).expect("writable");

@@ -152,6 +152,20 @@ fn a_family_on_positions_sets_every_patient_on_them() {
     let (h, rows) = table(&out.join("positions-fit-h1650/settings.csv"));
     assert!(on_pitch(col(&h, &rows[0], "AF"), 350.0, 5.0).is_some());
     assert!(on_pitch(col(&h, &rows[0], "AB"), ab_low, 5.0).is_some());
+    // the settings sheet draws the device with every part labelled by its value and position
+    let svg = std::fs::read_to_string(out.join("positions-fit-h1650/settings.svg")).unwrap();
+    for (part, value) in [
+        ("AF", col(&h, &rows[0], "AF")),
+        ("AB", col(&h, &rows[0], "AB")),
+    ] {
+        let label = format!("{part} {value:.2} mm");
+        assert!(svg.contains(&label), "{label} not in settings.svg");
+    }
+    let ab = col(&h, &rows[0], "AB_position");
+    assert!(
+        svg.contains(&format!("position {ab}")),
+        "AB's position not drawn"
+    );
 }
 
 /// The settings a patient gets are not beaten by moving any one of them a position up or

@@ -131,6 +131,13 @@ pub fn fit_files(
         .ok_or_else(|| Error::Solver(format!("{} has no [roles]", device.topology.name)))?;
     let fit = crate::fit::evaluate_aligned(&linkage, at, s.mechanism.forward, &target);
     files.extend(device_fit_plots(&name, &target, &fit, provenance)?);
+    files.push(ResultFile::new(
+        "settings.svg",
+        settings_svg(device, s, &linkage, provenance).map_err(|reason| Error::Plot {
+            name: "settings.svg".into(),
+            reason,
+        })?,
+    ));
     let mut tried: Vec<FrameRecord> = choice
         .fits
         .iter()
@@ -202,6 +209,91 @@ pub(super) fn device_fit_plots(
         ["fit-path.svg", "fit-angles.svg"],
         target,
         fit,
+        provenance,
+    )
+}
+
+/// settings.svg: the device at this patient's settings (crank at 0), each module and
+/// adjustment labelled beside its part with the value to set (and its position, on a device
+/// built with them), each slot drawn with its travel.
+fn settings_svg(
+    device: &Device,
+    s: &crate::optimise::Setting,
+    linkage: &crate::linkage::Linkage,
+    provenance: &Provenance,
+) -> Result<String, crate::report::plots::PlotError> {
+    use crate::problem::{AdjustmentKind, position_index};
+    let cycle = linkage.simulate(&crate::linkage::CrankGrid::uniform(4));
+    let pose: Vec<(f64, f64)> = cycle.pose(0).iter().map(|p| (p.x, p.y)).collect();
+    let names: Vec<&str> = linkage.joint_names().iter().map(String::as_str).collect();
+    let joint = |n: &str| names.iter().position(|j| *j == n).map(|i| pose[i]);
+    // a length named by its two joints ("EC": E and C) is labelled at their midpoint
+    let at = |dim: &str| -> (f64, f64) {
+        for i in 1..dim.len() {
+            let (a, b) = dim.split_at(i);
+            if let (Some(p), Some(q)) = (joint(a), joint(b)) {
+                return (0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
+            }
+        }
+        joint(dim).unwrap_or((0.0, 0.0))
+    };
+    let v = &s.mechanism.values;
+    let t = &device.topology;
+    let index = |n: &str| t.dimensions.iter().position(|(k, _)| k == n).unwrap_or(0);
+    let position = |p: Option<&[f64]>, value: f64| -> String {
+        p.and_then(|p| position_index(p, value))
+            .map_or(String::new(), |i| format!(", position {i}"))
+    };
+    let mut labels = Vec::new();
+    for (name, positions) in device
+        .module_names()
+        .into_iter()
+        .zip(&device.module_positions)
+    {
+        let value = v[index(name)];
+        labels.push((
+            format!(
+                "{name} {value:.2} mm{}",
+                position(positions.as_deref(), value)
+            ),
+            at(name),
+        ));
+    }
+    let mut slots = Vec::new();
+    for (a, off) in device.adjustments.iter().zip(&s.offsets_mm) {
+        let h = 0.5 * a.travel_mm;
+        let here = position(a.positions.as_deref(), *off);
+        match a.kind {
+            AdjustmentKind::Slot { .. } => {
+                let p = (v[a.moves[0].0], v[a.moves[1].0]);
+                let (dx, dy) = (a.moves[0].1, a.moves[1].1);
+                let c = (p.0 - off * dx, p.1 - off * dy);
+                slots.push(((c.0 - h * dx, c.1 - h * dy), (c.0 + h * dx, c.1 + h * dy)));
+                labels.push((
+                    format!("{} {off:+.2} mm on its slot (+-{h}){here}", a.name),
+                    (p.0 + 8.0, p.1),
+                ));
+            }
+            _ => labels.push((
+                format!(
+                    "{} {:.2} mm ({off:+.2} of +-{h}){here}",
+                    a.name, v[a.moves[0].0]
+                ),
+                at(&a.name),
+            )),
+        }
+    }
+    let links: Vec<&[usize]> = linkage.links().iter().map(Vec::as_slice).collect();
+    crate::report::plots::labelled_pose(
+        &format!(
+            "{} set for {}: path RMS {:.1} mm",
+            device.name, s.patient.id, s.metrics.path_rms_mm
+        ),
+        &pose,
+        &links,
+        &names,
+        &labels,
+        &slots,
         provenance,
     )
 }

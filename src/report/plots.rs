@@ -662,3 +662,86 @@ pub fn walking_sequence(
     }
     Ok(with_provenance(svg, provenance))
 }
+
+/// The linkage in one pose, on axes of equal scale, with text labels at given points (each
+/// setting a fitter makes, beside its part) and straight segments drawn thick (the slots).
+///
+/// ```
+/// use exosynth::report::{plots::labelled_pose, Provenance};
+/// let pose = [(0.0, 0.0), (0.0, -400.0), (50.0, -800.0)];
+/// let links: [&[usize]; 1] = [&[0, 1, 2]];
+/// let svg = labelled_pose("set", &pose, &links, &["A", "F", "M"],
+///     &[("AF 400 mm".into(), (0.0, -200.0))], &[((10.0, -10.0), (10.0, 10.0))],
+///     &Provenance::new("cmd", b"")).unwrap();
+/// assert!(svg.contains("AF 400 mm"));
+/// ```
+pub fn labelled_pose(
+    caption: &str,
+    pose: &[(f64, f64)],
+    links: &[&[usize]],
+    names: &[&str],
+    labels: &[(String, (f64, f64))],
+    slots: &[((f64, f64), (f64, f64))],
+    provenance: &Provenance,
+) -> Result<String, PlotError> {
+    // room for each label's text to the right of its point (about 6 mm a character at the
+    // scale a leg is drawn)
+    let ends: Vec<(f64, f64)> = labels
+        .iter()
+        .map(|(t, (x, y))| (x + 6.0 * t.len() as f64, *y))
+        .collect();
+    let points = pose
+        .iter()
+        .chain(slots.iter().flat_map(|(a, b)| [a, b]))
+        .chain(&ends)
+        .map(|&(x, y)| nalgebra::Point2::new(x, y));
+    let (xs, ys, (width, height)) = equal_scale(points, 720.0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let mut chart = plane_axes(
+            &root,
+            caption,
+            xs,
+            ys,
+            ("x, problem frame (mm)", "y, up (mm)"),
+        )?;
+        for (a, b) in slots {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![*a, *b],
+                    PALETTE[2].mix(0.6).stroke_width(9),
+                )))
+                .map_err(plot_err)?;
+        }
+        let style = PALETTE[0].stroke_width(3);
+        for link in links {
+            let pts: Vec<(f64, f64)> = link.iter().filter_map(|&j| pose.get(j).copied()).collect();
+            chart
+                .draw_series(std::iter::once(PathElement::new(pts, style)))
+                .map_err(plot_err)?;
+        }
+        chart
+            .draw_series(pose.iter().map(|&p| Circle::new(p, 4, style.filled())))
+            .map_err(plot_err)?;
+        let font = || ("sans-serif", 15).into_font().color(&BLACK);
+        chart
+            .draw_series(
+                pose.iter()
+                    .zip(names)
+                    .map(|(&p, n)| Text::new(n.to_string(), p, font())),
+            )
+            .map_err(plot_err)?;
+        let red = ("sans-serif", 15).into_font().color(&PALETTE[1]);
+        chart
+            .draw_series(
+                labels
+                    .iter()
+                    .map(|(text, p)| Text::new(text.clone(), *p, red.clone())),
+            )
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(with_provenance(svg, provenance))
+}
