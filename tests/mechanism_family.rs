@@ -278,6 +278,79 @@ fn the_shipped_topology_family_is_regenerated_bit_for_bit() {
     assert!(check.contains("0 findings"), "{check}");
 }
 
+/// The clinic's device regenerates bit for bit (the manifest's time aside), with its four new
+/// patients' fit folders; `verify`
+/// finds them consistent; and it is what the study says: every patient within 20 mm and every
+/// constraint, measured here by `analyse` of each design file, not by the family's table.
+#[test]
+fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let name = "clinic-1500-1900";
+    ok(&exosynth(
+        &repo(),
+        &[
+            "family",
+            &format!("problems/{name}.toml"),
+            "--out",
+            out,
+            "--quiet",
+        ],
+        1,
+    ));
+    let same = |folder: &str| {
+        let shipped = repo().join("results").join(folder);
+        let mut names: Vec<String> = std::fs::read_dir(&shipped)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "manifest.json")
+            .collect();
+        names.sort();
+        assert!(names.len() >= 5, "{names:?}");
+        for n in &names {
+            let a = std::fs::read(shipped.join(n)).unwrap();
+            let b = std::fs::read(dir.path().join(folder).join(n)).unwrap();
+            assert!(a == b, "{folder}/{n} is not what its file gives");
+        }
+        let check = ok(&exosynth(
+            &repo(),
+            &["verify", shipped.to_str().unwrap()],
+            1,
+        ));
+        assert!(check.contains("0 findings"), "{check}");
+    };
+    same(name);
+    for h in ["1525", "1625", "1725", "1825"] {
+        ok(&exosynth(
+            &repo(),
+            &[
+                "fit",
+                &format!("results/{name}"),
+                "--height-mm",
+                h,
+                "--out",
+                out,
+                "--quiet",
+            ],
+            2,
+        ));
+        same(&format!("{name}-fit-h{h}"));
+    }
+    for h in (0..9).map(|i| 1500 + 50 * i) {
+        let file = repo().join(format!("results/{name}/design-h{h}.toml"));
+        let d = exosynth::problem::parse_design(&file, &std::fs::read_to_string(&file).unwrap())
+            .unwrap();
+        let a = exosynth::analysis::analyse(d, 360, &Default::default()).unwrap();
+        let m = a.patient.unwrap().fit.metrics;
+        let v = exosynth::fit::Constraints::default().violation(&m.constraint_values());
+        assert!(
+            m.path_rms_mm < 20.0 && v <= 0.0,
+            "h{h}: {} mm, shortfall {v}",
+            m.path_rms_mm
+        );
+    }
+}
+
 /// A scratch copy of the shipped topology family's folder.
 fn shipped_device() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();

@@ -109,6 +109,13 @@ fn forward_selection_keeps_each_steps_best_and_writes_devices_fit_takes() {
         assert_eq!(listed, want);
     }
     assert!(checked >= 1, "no step had a feasible try to check");
+    // each step carries the last one's device in: the frontier never rises
+    for w in frontier.windows(2) {
+        let (a, b): (f64, f64) = (w[0][3].parse().unwrap(), w[1][3].parse().unwrap());
+        if w[0][7] == "true" {
+            assert!(w[1][7] == "true" && b <= a, "{} then {}", w[0][2], w[1][2]);
+        }
+    }
     let k2 = folder.join("k2");
     let o = exosynth(&["verify", k2.to_str().unwrap()]);
     assert_eq!(

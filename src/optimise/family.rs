@@ -456,11 +456,56 @@ pub fn optimise_family_with(
     ctx: &RunContext,
     run: FamilyStages,
 ) -> Result<FamilyOutcome, Error> {
+    search_nested(family, ctx, run, None)
+}
+
+/// [`optimise_family`] that also takes `carried`, the device of a family whose adjustments
+/// (`adjustments`) are among this one's, with every patient's settings (a new adjustment at
+/// its centre): the search ends no worse than it, as scored by this family. `family --plan`
+/// carries each step's device into the next.
+///
+/// ```no_run
+/// # use exosynth::{optimise::{optimise_family, optimise_family_from}, problem::parse_family};
+/// # let file = std::path::Path::new("problems/clinic-1500-1900.toml");
+/// # let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let first = optimise_family(&family, &Default::default()).unwrap();
+/// let again = optimise_family_from(&family, &Default::default(), &first, &family.adjustments).unwrap();
+/// assert!(again.key <= first.key);
+/// ```
+pub fn optimise_family_from(
+    family: &Family,
+    ctx: &RunContext,
+    carried: &FamilyOutcome,
+    adjustments: &[crate::problem::Adjustment],
+) -> Result<FamilyOutcome, Error> {
+    let mut outcome = search_nested(
+        family,
+        ctx,
+        FamilyStages::default(),
+        Some((carried, adjustments)),
+    )?;
+    if let Some(t) = family.tolerance {
+        outcome.tolerance = tolerance_of(family, &outcome, &t)?;
+    }
+    Ok(outcome)
+}
+
+/// A device and the adjustments its settings are for.
+type Carried<'a> = Option<(&'a FamilyOutcome, &'a [crate::problem::Adjustment])>;
+
+/// The family, after the same family with its free angles at 0 where that is a design space
+/// inside it; `carried` joins the family's own candidates.
+fn search_nested(
+    family: &Family,
+    ctx: &RunContext,
+    run: FamilyStages,
+    carried: Carried,
+) -> Result<FamilyOutcome, Error> {
     let Some(sub) = at_zero_angles(family) else {
-        return search_family(family, ctx, None, run);
+        return search_family(family, ctx, None, carried, run);
     };
-    let inner = search_family(&sub, ctx, None, run)?;
-    let mut outcome = search_family(family, ctx, Some(&inner), run)?;
+    let inner = search_family(&sub, ctx, None, None, run)?;
+    let mut outcome = search_family(family, ctx, Some(&inner), carried, run)?;
     outcome.evaluations += inner.evaluations;
     outcome.inner_evaluations += inner.inner_evaluations;
     if inner.key <= outcome.key {
@@ -552,6 +597,7 @@ fn search_family(
     family: &Family,
     ctx: &RunContext,
     from: Option<&FamilyOutcome>,
+    carried: Carried,
     run: FamilyStages,
 ) -> Result<FamilyOutcome, Error> {
     let p = &family.problem;
@@ -642,37 +688,66 @@ fn search_family(
             .collect();
         scored.extend(more);
     }
+    // A carried device as it is: its shared dimensions, and every patient's timing and
+    // settings (an adjustment it lacks at its centre).
+    if let Some((o, theirs)) = carried
+        && o.settings.len() == n
+        && let Some(first) = o.settings.first()
+        && let Some(si) = found.starts.iter().position(|st| {
+            st.modes == first.mechanism.modes && st.direction == first.metrics.direction
+        })
+    {
+        let mut x: Vec<f64> = p
+            .dimensions
+            .iter()
+            .zip(&o.device)
+            .filter(|(d, _)| matches!(d, Dimension::Free { .. }))
+            .map(|(_, v)| *v)
+            .collect();
+        for st in &o.settings {
+            x.push(st.metrics.phase_offset_deg.to_radians().rem_euclid(TAU));
+            for a in &family.adjustments {
+                let j = theirs.iter().position(|b| b.name == a.name);
+                x.push(j.and_then(|j| st.offsets_mm.get(j).copied()).unwrap_or(0.0));
+            }
+        }
+        if x.len() == s.bounds.len() {
+            scored.push(s.score(found.starts[si].clone(), x));
+        }
+    }
     // Each seed design as the device, every patient set by continuation from the middle one.
     if m > 0
         && let Some(seeds) = &p.seed_designs
     {
         let mid = family.sizes[n / 2];
-        for (i, design) in seeds.designs.iter().enumerate() {
-            let Some(si) = found
-                .starts
-                .iter()
-                .position(|st| st.modes == design.modes && st.direction == design.direction)
-            else {
-                continue;
-            };
-            let scaled = design.scaled_to(&p.topology, mid.thigh_mm, mid.shank_mm);
-            let mut x: Vec<f64> = scaled
-                .iter()
-                .zip(&p.dimensions)
-                .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
-                .zip(&s.bounds[..nfree])
-                .map(|((v, _), (lo, hi))| v.clamp(*lo, *hi))
-                .collect();
-            let mut values = vec![0.0; p.dimensions.len()];
-            p.write_values(&x, (mid.thigh_mm, mid.shank_mm), &mut values);
-            let start = &found.starts[si];
-            let salt = p.budget.seed.wrapping_mul(0xA24B_AED4_963E_E407) ^ i as u64;
-            let Some(blocks) = continued_blocks(&s, start, &values, salt) else {
-                continue;
-            };
-            x.extend(blocks.into_iter().flatten());
-            scored.push(s.score(start.clone(), x));
-        }
+        // one seed per task: each continuation is sequential over the patients
+        let continued: Vec<Option<Scored>> = seeds
+            .designs
+            .par_iter()
+            .enumerate()
+            .map(|(i, design)| {
+                let si = found
+                    .starts
+                    .iter()
+                    .position(|st| st.modes == design.modes && st.direction == design.direction)?;
+                let scaled = design.scaled_to(&p.topology, mid.thigh_mm, mid.shank_mm);
+                let mut x: Vec<f64> = scaled
+                    .iter()
+                    .zip(&p.dimensions)
+                    .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
+                    .zip(&s.bounds[..nfree])
+                    .map(|((v, _), (lo, hi))| v.clamp(*lo, *hi))
+                    .collect();
+                let mut values = vec![0.0; p.dimensions.len()];
+                p.write_values(&x, (mid.thigh_mm, mid.shank_mm), &mut values);
+                let start = &found.starts[si];
+                let salt = p.budget.seed.wrapping_mul(0xA24B_AED4_963E_E407) ^ i as u64;
+                let blocks = continued_blocks(&s, start, &values, salt)?;
+                x.extend(blocks.into_iter().flatten());
+                Some(s.score(start.clone(), x))
+            })
+            .collect();
+        scored.extend(continued.into_iter().flatten());
     }
     scored.sort_by_key(|a| a.key);
     let seed = p.budget.seed.wrapping_mul(0xD1B5_4A32_D192_ED03);

@@ -43,7 +43,8 @@ pub use compare::{CompareRun, compare};
 pub use de::{DeError, DifferentialEvolution};
 pub use device_fit::{DeviceFit, FIT_MARGINS, FrameChoice, Unfit, fit_device, fit_frames};
 pub use family::{
-    FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_with, weighted_share,
+    FamilyOutcome, FamilyStages, Setting, optimise_family, optimise_family_from,
+    optimise_family_with, weighted_share,
 };
 pub use global::RestartStops;
 pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};

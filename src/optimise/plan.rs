@@ -4,10 +4,12 @@
 //! patient feasible first, then the family's aggregate). The frontier it leaves is the
 //! number of adjustments against what the device then gives.
 //!
-//! Forward selection is greedy: a pair that helps only together is found only if one of the
-//! two helps alone. Each step costs one family search per remaining candidate.
+//! Each search starts also from the last step's device as it is, the new adjustment at its
+//! centre, so the frontier never rises. Forward selection is greedy: a pair that helps only
+//! together is found only if one of the two helps alone. Each step costs one family search
+//! per remaining candidate.
 
-use super::family::{FamilyOutcome, optimise_family};
+use super::family::{FamilyOutcome, optimise_family, optimise_family_from};
 use super::run::RunContext;
 use crate::Error;
 use crate::fit::Rank;
@@ -114,7 +116,11 @@ pub fn plan(
             let mut extra = chosen.clone();
             extra.push(c.clone());
             let f = with_adjustments(family, &extra);
-            let outcome = optimise_family(&f, ctx)?;
+            // the last step's device carried in, the new part at its centre: a step never
+            // ends worse than the one before
+            let last = &tries[frontier.last().map_or(0, |s| s.best)];
+            let before = with_adjustments(family, &chosen);
+            let outcome = optimise_family_from(&f, ctx, &last.outcome, &before.adjustments)?;
             let key = outcome.key;
             tries.push(PlanTry {
                 step,
