@@ -681,7 +681,7 @@ pub fn labelled_pose(
     links: &[&[usize]],
     names: &[&str],
     labels: &[(String, (f64, f64))],
-    slots: &[((f64, f64), (f64, f64))],
+    slots: &[Segment],
     provenance: &Provenance,
 ) -> Result<String, PlotError> {
     // room for each label's text to the right of its point (about 6 mm a character at the
