@@ -98,8 +98,9 @@ fn a_leg_family_file_reads_its_adjustments_by_dimension_name() {
 }
 
 /// A device.toml of that commit, fitted to each of its family's patients, gives that family's
-/// settings.csv row back to 1e-9: the paper leg's modules-only device, its device with three
-/// adjustments, and a Stephenson device of the topology form.
+/// settings.csv row back to 1e-9 (a device with adjustments: or settings fit's refinement
+/// found better): the paper leg's modules-only device, its device with three adjustments, and
+/// a Stephenson device of the topology form.
 #[test]
 fn an_old_device_fitted_to_its_own_patients_gives_their_settings_back() {
     for family in [
@@ -126,6 +127,18 @@ fn an_old_device_fitted_to_its_own_patients_gives_their_settings_back() {
             fresh.insert("violation".into(), s.violation);
             for (j, a) in device.adjustments.iter().enumerate() {
                 fresh.insert(format!("{}_slot_offset_mm", a.name), s.offsets_mm[j]);
+            }
+            // fit runs the family's own last step, then refines the settings further and
+            // keeps only improvements: with adjustments it may end better than the row, never
+            // worse (by shortfall, then path RMS); without, it is the row
+            let stored = (
+                row["violation"].parse::<f64>().unwrap(),
+                row["path_rms_mm"].parse::<f64>().unwrap(),
+            );
+            let better = s.violation < stored.0
+                || (s.violation == stored.0 && s.metrics.path_rms_mm < stored.1);
+            if !device.adjustments.is_empty() && better {
+                continue;
             }
             let mut compared = 0;
             for (k, stored) in &row {

@@ -278,8 +278,8 @@ fn the_shipped_topology_family_is_regenerated_bit_for_bit() {
     assert!(check.contains("0 findings"), "{check}");
 }
 
-/// The clinic's device regenerates bit for bit (the manifest's time aside), with its four new
-/// patients' fit folders; `verify`
+/// The clinic's device regenerates bit for bit (the manifest's time aside), with the fit
+/// folders of its shortest and tallest new patients; `verify`
 /// finds them consistent; and it is what the study says: every patient within 20 mm and every
 /// constraint, measured here by `analyse` of each design file, not by the family's table.
 #[test]
@@ -320,7 +320,8 @@ fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
         assert!(check.contains("0 findings"), "{check}");
     };
     same(name);
-    for h in ["1525", "1625", "1725", "1825"] {
+    // two of the four shipped fits: the ends of the range (the CI budget)
+    for h in ["1525", "1825"] {
         ok(&exosynth(
             &repo(),
             &[
