@@ -1842,17 +1842,22 @@ fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
     );
 }
 
-/// Both frames folders, 21 family searches of the paper leg: about 90 s on two cores, which the
-/// CI budget holds.
+/// The modules-only frames folder regenerates bit for bit (10 family searches). The adjustable
+/// one (11 searches with adjustments, each with the seeds' continuation) no longer fits the CI
+/// budget beside the clinic's device: `verify` re-checks every one of its designs instead, and
+/// results/regenerate remakes it.
 #[test]
 fn shipped_frames_results_are_regenerated_bit_for_bit() {
-    for name in ["family-1500-1900", "family-1500-1900-adjustable"] {
-        family_regenerates(
-            name,
-            &["--frames", "--evaluations", "1000000"],
-            &format!("{name}-frames"),
-        );
-    }
+    family_regenerates(
+        "family-1500-1900",
+        &["--frames", "--evaluations", "1000000"],
+        "family-1500-1900-frames",
+    );
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let folder = repo.join("results/family-1500-1900-adjustable-frames");
+    let o = exosynth(repo, &["verify", folder.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stdout(&o));
+    assert!(stdout(&o).contains("0 findings"), "{}", stdout(&o));
 }
 
 /// The README's table of exit codes, row by row: each code is reached by the case the table

@@ -32,6 +32,10 @@ use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
 
+/// How many seed designs a family with adjustments sets by continuation: those nearest the
+/// middle patient's size.
+const CONTINUED_SEEDS: usize = 2;
+
 /// One patient's fit of the shared device.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setting {
@@ -720,12 +724,30 @@ fn search_family(
         && let Some(seeds) = &p.seed_designs
     {
         let mid = family.sizes[n / 2];
-        // one seed per task: each continuation is sequential over the patients
-        let continued: Vec<Option<Scored>> = seeds
-            .designs
+        // The two seeds nearest the middle patient's size (thigh and shank together): a seed
+        // is scaled to that patient, and the nearer its own size, the less the scaling moves
+        // it off its basin. One seed per task: each continuation is sequential over the
+        // patients.
+        let nearest: Vec<usize> = {
+            let size = |d: &crate::problem::Seed| {
+                p.topology
+                    .roles
+                    .map_or(0.0, |r| d.values[r.femur] + d.values[r.tibia])
+            };
+            let goal = mid.thigh_mm + mid.shank_mm;
+            let mut by: Vec<usize> = (0..seeds.designs.len()).collect();
+            by.sort_by(|&a, &b| {
+                let off = |i: usize| (size(&seeds.designs[i]) / goal - 1.0).abs();
+                off(a).total_cmp(&off(b)).then(a.cmp(&b))
+            });
+            by.truncate(CONTINUED_SEEDS);
+            by.sort_unstable();
+            by
+        };
+        let continued: Vec<Option<Scored>> = nearest
             .par_iter()
-            .enumerate()
-            .map(|(i, design)| {
+            .map(|&i| {
+                let design = &seeds.designs[i];
                 let si = found
                     .starts
                     .iter()
