@@ -84,7 +84,7 @@ fn a_leg_family_file_reads_its_adjustments_by_dimension_name() {
     let kinds: Vec<(&str, &str, f64)> = f
         .adjustments
         .iter()
-        .map(|a| (a.name.as_str(), a.kind.name(), a.travel_mm))
+        .map(|a| (a.name.as_str(), a.kind.name(), a.travel))
         .collect();
     assert_eq!(
         kinds,

@@ -175,10 +175,7 @@ fn a_new_patient_is_set_within_the_device_ranges_and_never_worse_than_the_centre
         assert!(s.rank() <= f.centre.rank(), "h{h}: worse than the centre");
         assert_eq!(s.offsets_mm.len(), 3);
         for (a, off) in d.adjustments.iter().zip(&s.offsets_mm) {
-            assert!(
-                off.abs() <= 0.5 * a.travel_mm + 1e-12,
-                "h{h}: {a:?} at {off}"
-            );
+            assert!(off.abs() <= 0.5 * a.travel + 1e-12, "h{h}: {a:?} at {off}");
         }
         // AB and FG are the device's centres plus their offsets; D moves along its 90 deg slot
         let centre = |n: &str| {

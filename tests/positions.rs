@@ -325,3 +325,195 @@ fn bad_positions_are_refused_naming_the_key_and_line() {
         assert!(!out.exists(), "{bad}: wrote {}", out.display());
     }
 }
+
+/// A turn: an angle of the Stephenson leg (the ankle's offset on the tibia, offset_M_deg)
+/// clamped in holes every 2 deg of a 10 deg travel. Every patient's angle is on a hole
+/// (computed here from device.toml's range and the pitch), device.toml keeps it in degrees,
+/// `verify` passes and catches an angle moved 1 deg off its holes. The family also keeps a
+/// workshop margin of 1 (deg or mm): every patient meets the problem's constraints made 1
+/// stricter (checked here from settings.csv against the problem file's numbers), and
+/// device.toml records those.
+#[test]
+fn a_turn_sets_an_angle_on_its_holes() {
+    let dir = tempfile::tempdir().unwrap();
+    let problem =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/stephenson-leg-synthesis.toml");
+    let file = dir.path().join("turn.toml");
+    std::fs::write(
+        &file,
+        format!(
+            r#"name = "turn"
+problem = "{}"
+evaluations = 40000
+[patients]
+heights_mm = {{ from = 1650.0, to = 1850.0, step = 200.0 }}
+[adjustments]
+offset_M_deg = {{ travel_deg = 10.0, pitch_deg = 2.0 }}
+[tolerance]
+mm = 0.1
+deg = 0.1
+samples = 20
+margin = 1.0
+"#,
+            problem.display()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = exosynth(&[
+        "family",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let folder = out.join("turn");
+    let device = read_device_record(&folder.join("device.toml")).unwrap();
+    let turn = &device.adjustments["offset_M_deg"];
+    assert_eq!(
+        (turn.kind.as_str(), turn.travel_deg, turn.travel_mm),
+        ("turn", Some(10.0), None)
+    );
+    assert_eq!(
+        turn.positions_deg.as_deref(),
+        Some(&[0.0, 2.0, 4.0, 6.0, 8.0, 10.0][..])
+    );
+    let [low, high] = turn.range_deg.unwrap();
+    assert!((high - low - 10.0).abs() < 1e-9);
+    let centre = device.dimensions["offset_M_deg"];
+    assert!((0.5 * (low + high) - centre).abs() < 1e-9);
+    // stephenson-leg-synthesis.toml: ROM within 2 deg, transmission 30 deg, margin 1 mm,
+    // knee -5..110 and hip -30..90 deg; each made 1 stricter
+    let c = &device.constraints.leg;
+    assert_eq!(
+        (
+            c.rom_tolerance_deg,
+            c.min_transmission_deg,
+            c.min_assembly_margin_mm
+        ),
+        (1.0, 31.0, 2.0)
+    );
+    assert_eq!(
+        (c.knee_flexion_deg, c.hip_flexion_deg),
+        ((-4.0, 109.0), (-29.0, 89.0))
+    );
+    let (h, rows) = table(&folder.join("settings.csv"));
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert_eq!(r[h.iter().position(|c| c == "feasible").unwrap()], "true");
+        assert!(col(&h, r, "hip_rom_error_deg").abs() <= 1.0 + 1e-9);
+        assert!(col(&h, r, "knee_rom_error_deg").abs() <= 1.0 + 1e-9);
+        assert!(col(&h, r, "min_transmission_deg") >= 31.0 - 1e-9);
+        assert!(col(&h, r, "assembly_margin_mm") >= 2.0 - 1e-9);
+        assert!(col(&h, r, "knee_flexion_min_deg") >= -4.0 - 1e-9);
+        assert!(col(&h, r, "hip_flexion_max_deg") <= 89.0 + 1e-9);
+        let v = col(&h, r, "offset_M_deg");
+        let i = on_pitch(v, low, 2.0).unwrap_or_else(|| panic!("offset_M_deg {v} off its holes"));
+        assert_eq!(i as f64, col(&h, r, "offset_M_deg_position"));
+    }
+    let o = exosynth(&["verify", folder.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let design = folder.join("design-h1650.toml");
+    let text = std::fs::read_to_string(&design).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("\"offset_M_deg\" = "))
+        .unwrap();
+    let v: f64 = line
+        .trim_start_matches("\"offset_M_deg\" = ")
+        .parse()
+        .unwrap();
+    std::fs::write(
+        &design,
+        text.replace(line, &format!("\"offset_M_deg\" = {}", v + 1.0)),
+    )
+    .unwrap();
+    let o = exosynth(&["verify", folder.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        report.contains("adjustments.offset_M_deg.positions_deg"),
+        "{report}"
+    );
+}
+
+/// An angle's keys are in degrees and a length's in millimetres: either mixed up, or a
+/// pitch of 0 deg, exits 2 naming the key and its line.
+#[test]
+fn bad_turns_are_refused_naming_the_key_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let problem =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/stephenson-leg-synthesis.toml");
+    for (bad, reason) in [
+        (
+            "offset_M_deg = { travel_deg = 10.0, pitch_deg = 0.0 }",
+            "pitch_deg must be a number > 0",
+        ),
+        (
+            "offset_M_deg = { travel_mm = 10.0 }",
+            "is an angle: give travel_deg",
+        ),
+        (
+            "EC = { travel_deg = 10.0 }",
+            "is not an angle: give travel_mm",
+        ),
+        (
+            "offset_M_deg = { travel_deg = 0.0 }",
+            "travel_deg must be a number > 0",
+        ),
+        (
+            "offset_M_deg = { kind = \"slide\", travel_deg = 10.0 }",
+            "its kind is \"turn\"",
+        ),
+    ] {
+        let text = format!(
+            "name = \"bad\"\nproblem = \"{}\"\n[patients]\nheights_mm = {{ from = 1700.0, to = 1700.0, step = 50.0 }}\n[adjustments]\n{bad}\n",
+            problem.display()
+        );
+        let file = dir.path().join("bad.toml");
+        std::fs::write(&file, &text).unwrap();
+        let o = exosynth(&[
+            "family",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {e}");
+        let key = format!("adjustments.{}", bad.split(' ').next().unwrap());
+        assert!(
+            e.contains(&key) && e.contains(reason) && e.contains(":6"),
+            "{bad}: {e}"
+        );
+        assert!(!out.exists(), "{bad}: wrote {}", out.display());
+    }
+    // a margin that would leave no room: the problem's ROM tolerance is 2 deg
+    let text = format!(
+        "name = \"bad\"\nproblem = \"{}\"\n[patients]\nheights_mm = {{ from = 1700.0, to = 1700.0, step = 50.0 }}\n[tolerance]\nmm = 0.1\nmargin = 2.0\n",
+        problem.display()
+    );
+    let file = dir.path().join("bad.toml");
+    std::fs::write(&file, &text).unwrap();
+    let o = exosynth(&[
+        "family",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("tolerance.margin")
+            && e.contains("below the problem's rom_tolerance_deg")
+            && e.contains(":5"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}

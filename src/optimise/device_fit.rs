@@ -332,7 +332,7 @@ fn trend_block(device: &Device, size: &crate::gait::Patient) -> Option<Vec<f64>>
     };
     let mut block = vec![0.0];
     for a in &device.adjustments {
-        let [lo, hi] = device.record.adjustments.get(&a.name)?.trend_mm?;
+        let [lo, hi] = device.record.adjustments.get(&a.name)?.trend()?;
         let (min, max) = a.setting_range();
         block.push((lo + z * (hi - lo)).clamp(min, max));
     }

@@ -415,7 +415,7 @@ fn tolerance_of(
         .topology
         .aligned()
         .ok_or_else(|| Error::Solver("a family needs a leg".into()))?;
-    let constraints = family.problem.constraints();
+    let constraints = family.built_constraints;
     Ok(outcome
         .settings
         .iter()

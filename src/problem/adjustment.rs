@@ -4,7 +4,9 @@
 //!   femur, AB, and G on the tibia, FG);
 //! - `telescope`: a link whose length telescopes, a length dimension;
 //! - `slot`: a fixed point on a straight slotted bracket at `slot_deg` (the paper leg's crank
-//!   pivot D), a point dimension.
+//!   pivot D), a point dimension;
+//! - `turn`: an angle of a part clamped to its link in indexed holes, an angle dimension (set
+//!   in degrees: `travel_deg`, `pitch_deg`).
 //!
 //! The device fixes each one's centre (a shared dimension, searched like any other) and its
 //! travel; each patient's setting is an offset from the centre within the travel. The problem's
@@ -30,6 +32,8 @@ pub enum AdjustmentKind {
         /// The slot's direction, deg.
         slot_deg: f64,
     },
+    /// An angle of a part clamped to its link: an angle dimension, set in degrees.
+    Turn,
 }
 
 impl AdjustmentKind {
@@ -39,6 +43,20 @@ impl AdjustmentKind {
             AdjustmentKind::Slide => "slide",
             AdjustmentKind::Telescope => "telescope",
             AdjustmentKind::Slot { .. } => "slot",
+            AdjustmentKind::Turn => "turn",
+        }
+    }
+
+    /// The unit of its travel and settings: "deg" for a turn, "mm" for the rest.
+    ///
+    /// ```
+    /// use exosynth::problem::AdjustmentKind;
+    /// assert_eq!((AdjustmentKind::Turn.unit(), AdjustmentKind::Slide.unit()), ("deg", "mm"));
+    /// ```
+    pub fn unit(&self) -> &'static str {
+        match self {
+            AdjustmentKind::Turn => "deg",
+            _ => "mm",
         }
     }
 }
@@ -65,20 +83,22 @@ pub struct Adjustment {
     pub name: String,
     /// What it moves.
     pub kind: AdjustmentKind,
-    /// Its total travel, mm.
-    pub travel_mm: f64,
-    /// The dimensions it moves and by how much each per mm of setting, in value order.
+    /// Its total travel, in its unit ([`AdjustmentKind::unit`]: mm, or deg for a turn).
+    pub travel: f64,
+    /// The dimensions it moves and by how much each per unit of setting, in value order.
     pub moves: Vec<(usize, f64)>,
     /// The settings a workshop can make, offsets from the centre in ascending order (position
-    /// 0 is the range's low end); `None` where any setting within the travel is allowed.
+    /// 0 is the range's low end), in its unit; `None` where any setting within the travel is
+    /// allowed.
     pub positions: Option<Vec<f64>>,
 }
 
 impl Adjustment {
     /// The adjustment `name` of `topology`: a length (a `slide` unless `kind` says
-    /// `telescope`) or a point (a `slot`, which needs `slot_deg`). The reason of a refusal is
-    /// for the caller to place: an unknown dimension, a module, an angle, a kind that does not
-    /// fit the dimension, a travel that is not a number > 0, a slot without a direction.
+    /// `telescope`), a point (a `slot`, which needs `slot_deg`) or an angle (a `turn`), with
+    /// its `travel` in the dimension's unit (mm, or deg for an angle). The reason of a refusal
+    /// is for the caller to place: an unknown dimension, a module, a ratio, a kind that does
+    /// not fit the dimension, a travel that is not a number > 0, a slot without a direction.
     ///
     /// ```
     /// use exosynth::problem::{built_in_leg, Adjustment};
@@ -87,20 +107,33 @@ impl Adjustment {
     /// assert!(Adjustment::of(&t, "D", None, 20.0, None).unwrap_err().contains("slot_deg"));
     /// assert!(Adjustment::of(&t, "XY", None, 20.0, None).unwrap_err().contains("no such dimension"));
     /// assert!(Adjustment::of(&t, "CG", Some("telescope"), 0.0, None).unwrap_err().contains("travel_mm"));
+    /// let file = "problems/topologies/stephenson-leg.toml";
+    /// let s = exosynth::problem::parse_topology(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// let turn = Adjustment::of(&s, "offset_M_deg", None, 10.0, None).unwrap();
+    /// assert_eq!((turn.kind.name(), turn.setting_range()), ("turn", (-5.0, 5.0)));
+    /// assert!(Adjustment::of(&s, "offset_M_deg", None, 0.0, None).unwrap_err().contains("travel_deg"));
     /// ```
     pub fn of(
         topology: &Topology,
         name: &str,
         kind: Option<&str>,
-        travel_mm: f64,
+        travel: f64,
         slot_deg: Option<f64>,
     ) -> Result<Self, String> {
-        if !(travel_mm.is_finite() && travel_mm > 0.0) {
-            return Err(format!(
-                "travel_mm must be a number > 0 (a slot of zero length moves nothing), got {travel_mm}"
-            ));
-        }
         let index = |n: &str| topology.dimensions.iter().position(|(d, _)| d == n);
+        let angle =
+            index(name).is_some_and(|i| topology.dimensions[i].1 == DimensionKind::AngleDeg);
+        if !(travel.is_finite() && travel > 0.0) {
+            return Err(if angle {
+                format!(
+                    "travel_deg must be a number > 0 (a clamp that cannot turn moves nothing), got {travel}"
+                )
+            } else {
+                format!(
+                    "travel_mm must be a number > 0 (a slot of zero length moves nothing), got {travel}"
+                )
+            });
+        }
         let modules: Vec<usize> = topology
             .roles
             .iter()
@@ -112,9 +145,24 @@ impl Adjustment {
                     "{name} is a module: the patient sets it (give its range in the problem's [modules])"
                 ));
             }
+            if angle {
+                if kind.is_some_and(|k| k != "turn") {
+                    return Err(format!("{name} is an angle: its kind is \"turn\""));
+                }
+                if slot_deg.is_some() {
+                    return Err(format!("slot_deg is a slot's: {name} is an angle"));
+                }
+                return Ok(Adjustment {
+                    name: name.to_string(),
+                    kind: AdjustmentKind::Turn,
+                    travel,
+                    moves: vec![(i, 1.0)],
+                    positions: None,
+                });
+            }
             if topology.dimensions[i].1 != DimensionKind::Length {
                 return Err(format!(
-                    "{name} is not a length: a slide or a telescope moves a length, a slot a point"
+                    "{name} is not a length, a point or an angle: a slide or a telescope moves a length, a slot a point, a turn an angle"
                 ));
             }
             let kind = match kind {
@@ -132,7 +180,7 @@ impl Adjustment {
             return Ok(Adjustment {
                 name: name.to_string(),
                 kind,
-                travel_mm,
+                travel,
                 moves: vec![(i, 1.0)],
                 positions: None,
             });
@@ -151,7 +199,7 @@ impl Adjustment {
             return Ok(Adjustment {
                 name: name.to_string(),
                 kind: AdjustmentKind::Slot { slot_deg: deg },
-                travel_mm,
+                travel,
                 moves: vec![(x, c), (y, s)],
                 positions: None,
             });
@@ -169,17 +217,28 @@ impl Adjustment {
             .filter(|(i, (_, k))| *k == DimensionKind::Length && !modules.contains(i))
             .map(|(_, (n, _))| n.as_str())
             .collect();
+        let angles: Vec<&str> = topology
+            .dimensions
+            .iter()
+            .filter(|(_, k)| *k == DimensionKind::AngleDeg)
+            .map(|(n, _)| n.as_str())
+            .collect();
         Err(format!(
-            "no such dimension of {}: its lengths are {} and its points {}",
+            "no such dimension of {}: its lengths are {}, its points {} and its angles {}",
             topology.name,
             lengths.join(", "),
-            points.join(", ")
+            points.join(", "),
+            if angles.is_empty() {
+                "none".to_string()
+            } else {
+                angles.join(", ")
+            }
         ))
     }
 
-    /// The adjustment with discrete positions: every `pitch_mm` from the range's low end, or
-    /// the listed `positions_mm` (each from the low end, within the travel). The reason of a
-    /// refusal names the key.
+    /// The adjustment with discrete positions: every `pitch` from the range's low end, or
+    /// the listed `positions` (each from the low end, within the travel), in its unit
+    /// (`pitch_mm`, or `pitch_deg` for a turn). The reason of a refusal names the key.
     ///
     /// ```
     /// use exosynth::problem::{built_in_leg, Adjustment};
@@ -190,13 +249,9 @@ impl Adjustment {
     /// assert!(ab.clone().with_positions(Some(0.0), None).unwrap_err().contains("pitch_mm"));
     /// assert!(ab.with_positions(None, Some(&[0.0, 25.0])).unwrap_err().contains("outside"));
     /// ```
-    pub fn with_positions(
-        self,
-        pitch_mm: Option<f64>,
-        list: Option<&[f64]>,
-    ) -> Result<Self, String> {
+    pub fn with_positions(self, pitch: Option<f64>, list: Option<&[f64]>) -> Result<Self, String> {
         let low = self.setting_range().0;
-        let positions = positions_from(self.travel_mm, pitch_mm, list)?;
+        let positions = positions_from(self.travel, pitch, list, self.kind.unit())?;
         Ok(Adjustment {
             positions: positions.map(|p| p.iter().map(|v| low + v).collect()),
             ..self
@@ -208,14 +263,14 @@ impl Adjustment {
         position_index(self.positions.as_deref()?, setting)
     }
 
-    /// The range of a patient's setting: an offset from the centre, mm.
+    /// The range of a patient's setting: an offset from the centre, in its unit.
     ///
     /// ```
     /// let d = exosynth::problem::Adjustment::of(&exosynth::problem::built_in_leg(), "D", None, 30.0, Some(0.0)).unwrap();
     /// assert_eq!(d.setting_range(), (-15.0, 15.0));
     /// ```
     pub fn setting_range(&self) -> (f64, f64) {
-        let h = 0.5 * self.travel_mm;
+        let h = 0.5 * self.travel;
         (-h, h)
     }
 
@@ -243,8 +298,11 @@ impl Adjustment {
     /// assert!(wide.check(&dims).unwrap_err().contains("AB"));
     /// ```
     pub fn check(&self, dimensions: &[Dimension]) -> Result<(), String> {
-        if matches!(self.kind, AdjustmentKind::Slot { .. }) {
-            return Ok(()); // a point may sit anywhere
+        if matches!(
+            self.kind,
+            AdjustmentKind::Slot { .. } | AdjustmentKind::Turn
+        ) {
+            return Ok(()); // a point may sit anywhere, an angle take any value
         }
         for &(i, _) in &self.moves {
             let lowest = match dimensions.get(i) {
@@ -252,10 +310,10 @@ impl Adjustment {
                 Some(Dimension::Fixed(v)) => *v,
                 None => continue,
             };
-            if lowest - 0.5 * self.travel_mm <= 0.0 {
+            if lowest - 0.5 * self.travel <= 0.0 {
                 return Err(format!(
                     "a travel of {} mm would take {} from its lowest centre {lowest} mm to zero or below",
-                    self.travel_mm, self.name
+                    self.travel, self.name
                 ));
             }
         }
@@ -272,35 +330,36 @@ impl Adjustment {
 }
 
 /// The positions of a travel, each from the range's low end (0 to `travel`), ascending: every
-/// `pitch` from 0, or a `list`; none when neither is given. Refuses both at once, a pitch
-/// that is not a number > 0, an empty list, a position outside the travel and a list out of
-/// order, naming the key.
+/// `pitch` from 0, or a `list`; none when neither is given. `unit` ("mm" or "deg") names the
+/// keys (`pitch_mm`, `positions_deg`, ...). Refuses both at once, a pitch that is not a number
+/// > 0, an empty list, a position outside the travel and a list out of order, naming the key.
 ///
 /// ```
 /// use exosynth::problem::positions_from;
-/// assert_eq!(positions_from(10.0, Some(4.0), None).unwrap(), Some(vec![0.0, 4.0, 8.0]));
-/// assert_eq!(positions_from(10.0, None, Some(&[0.0, 10.0])).unwrap(), Some(vec![0.0, 10.0]));
-/// assert_eq!(positions_from(10.0, None, None).unwrap(), None);
-/// assert!(positions_from(10.0, Some(-1.0), None).is_err());
-/// assert!(positions_from(10.0, None, Some(&[5.0, 2.0])).unwrap_err().contains("ascending"));
+/// assert_eq!(positions_from(10.0, Some(4.0), None, "mm").unwrap(), Some(vec![0.0, 4.0, 8.0]));
+/// assert_eq!(positions_from(10.0, None, Some(&[0.0, 10.0]), "mm").unwrap(), Some(vec![0.0, 10.0]));
+/// assert_eq!(positions_from(10.0, None, None, "mm").unwrap(), None);
+/// assert!(positions_from(10.0, Some(-1.0), None, "deg").unwrap_err().contains("pitch_deg"));
+/// assert!(positions_from(10.0, None, Some(&[5.0, 2.0]), "mm").unwrap_err().contains("ascending"));
 /// ```
 pub fn positions_from(
     travel: f64,
     pitch: Option<f64>,
     list: Option<&[f64]>,
+    unit: &str,
 ) -> Result<Option<Vec<f64>>, String> {
     match (pitch, list) {
         (None, None) => Ok(None),
-        (Some(_), Some(_)) => Err("give pitch_mm or positions_mm, not both".into()),
+        (Some(_), Some(_)) => Err(format!("give pitch_{unit} or positions_{unit}, not both")),
         (Some(p), None) => {
             if !(p.is_finite() && p > 0.0) {
-                return Err(format!("pitch_mm must be a number > 0, got {p}"));
+                return Err(format!("pitch_{unit} must be a number > 0, got {p}"));
             }
             // the count first, so that no sum of pitches drifts past the range's end
             let n = ((travel / p) + 1e-9).floor() as usize;
             if n > 10_000 {
                 return Err(format!(
-                    "pitch_mm {p} gives {} positions over {travel} mm: at most 10000",
+                    "pitch_{unit} {p} gives {} positions over {travel} {unit}: at most 10000",
                     n + 1
                 ));
             }
@@ -308,18 +367,20 @@ pub fn positions_from(
         }
         (None, Some(v)) => {
             if v.is_empty() {
-                return Err("positions_mm needs at least one position".into());
+                return Err(format!("positions_{unit} needs at least one position"));
             }
             if let Some(x) = v
                 .iter()
                 .find(|x| !(x.is_finite() && (0.0..=travel).contains(*x)))
             {
                 return Err(format!(
-                    "position {x} mm is outside its range: 0 (the low end) to {travel} mm"
+                    "position {x} {unit} is outside its range: 0 (the low end) to {travel} {unit}"
                 ));
             }
             if v.windows(2).any(|w| w[1] <= w[0]) {
-                return Err("positions_mm must be in ascending order, each once".into());
+                return Err(format!(
+                    "positions_{unit} must be in ascending order, each once"
+                ));
             }
             Ok(Some(v.to_vec()))
         }

@@ -80,23 +80,34 @@ pub struct DeviceConstraints {
 }
 
 /// One adjustment in device.toml: its kind and travel; a length's slot ends and the lengths its
-/// patients use; a point's slot direction, ends and the offsets its patients use.
+/// patients use; a point's slot direction, ends and the offsets its patients use; a turn's
+/// range and the angles its patients use (its keys end in `_deg`, every other's in `_mm`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AdjustmentRecord {
-    /// "slide", "telescope" or "slot".
+    /// "slide", "telescope", "slot" or "turn".
     pub kind: String,
-    /// Total travel, mm.
-    pub travel_mm: f64,
+    /// Total travel, mm (every kind but a turn).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travel_mm: Option<f64>,
+    /// A turn's total travel, deg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travel_deg: Option<f64>,
     /// A slot's direction, deg from the frame's +x axis.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slot_deg: Option<f64>,
     /// A length's ends: its centre +- half the travel, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slot_mm: Option<[f64; 2]>,
+    /// A turn's ends: its centre +- half the travel, deg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_deg: Option<[f64; 2]>,
     /// The lengths the family's patients use, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub used_mm: Option<[f64; 2]>,
+    /// The angles a turn's patients use, deg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub used_deg: Option<[f64; 2]>,
     /// A slot's one end (x, y), mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub from: Option<[f64; 2]>,
@@ -110,11 +121,107 @@ pub struct AdjustmentRecord {
     /// (none: any setting within the travel).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub positions_mm: Option<Vec<f64>>,
+    /// A turn's, deg from its low end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub positions_deg: Option<Vec<f64>>,
     /// The setting (offset from the centre, mm) of the family's smallest and of its largest
     /// patient (by thigh and shank together, `DeviceRecord::trend_size_mm`): where a new
     /// patient's fit starts, in proportion to its size.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trend_mm: Option<[f64; 2]>,
+    /// A turn's, deg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trend_deg: Option<[f64; 2]>,
+}
+
+impl AdjustmentRecord {
+    /// An empty record of this kind and travel (in the kind's unit: deg for a turn).
+    ///
+    /// ```
+    /// let r = exosynth::problem::AdjustmentRecord::new("turn", 10.0);
+    /// assert_eq!((r.travel_deg, r.travel_mm, r.travel()), (Some(10.0), None, Some(10.0)));
+    /// ```
+    pub fn new(kind: &str, travel: f64) -> Self {
+        let turn = kind == "turn";
+        AdjustmentRecord {
+            kind: kind.to_string(),
+            travel_mm: (!turn).then_some(travel),
+            travel_deg: turn.then_some(travel),
+            slot_deg: None,
+            slot_mm: None,
+            range_deg: None,
+            used_mm: None,
+            used_deg: None,
+            from: None,
+            to: None,
+            used_offsets_mm: None,
+            positions_mm: None,
+            positions_deg: None,
+            trend_mm: None,
+            trend_deg: None,
+        }
+    }
+
+    fn turn(&self) -> bool {
+        self.kind == "turn"
+    }
+
+    /// Its travel, in its unit (`None` where the key of its unit is missing).
+    pub fn travel(&self) -> Option<f64> {
+        if self.turn() {
+            self.travel_deg
+        } else {
+            self.travel_mm
+        }
+    }
+
+    /// Its positions from the low end, in its unit.
+    pub fn positions(&self) -> Option<&[f64]> {
+        if self.turn() {
+            self.positions_deg.as_deref()
+        } else {
+            self.positions_mm.as_deref()
+        }
+    }
+
+    /// A length's or a turn's ends, in its unit.
+    pub fn ends(&self) -> Option<[f64; 2]> {
+        if self.turn() {
+            self.range_deg
+        } else {
+            self.slot_mm
+        }
+    }
+
+    /// The setting of the smallest and the largest patient, in its unit.
+    pub fn trend(&self) -> Option<[f64; 2]> {
+        if self.turn() {
+            self.trend_deg
+        } else {
+            self.trend_mm
+        }
+    }
+
+    /// Sets the positions, the used values or ends and the trend in its unit's keys.
+    pub fn set(
+        &mut self,
+        positions: Option<Vec<f64>>,
+        ends: Option<[f64; 2]>,
+        used: Option<[f64; 2]>,
+        trend: Option<[f64; 2]>,
+    ) {
+        if self.turn() {
+            (
+                self.positions_deg,
+                self.range_deg,
+                self.used_deg,
+                self.trend_deg,
+            ) = (positions, ends, used, trend);
+        } else {
+            (self.positions_mm, self.slot_mm, self.used_mm, self.trend_mm) =
+                (positions, ends, used, trend);
+        }
+    }
 }
 
 /// device.toml, as written and read back (see the module notes).
@@ -360,6 +467,7 @@ impl Device {
             module_positions: self.module_positions.clone(),
             plan_candidates: Vec::new(),
             tolerance: None,
+            built_constraints: self.problem.constraints(),
         })
     }
 
@@ -576,7 +684,7 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         *range = (lo, hi);
         if let Some(list) = &m.get_ref().positions_mm {
             let from_low: Vec<f64> = list.iter().map(|x| x - lo).collect();
-            positions_from(hi - lo, None, Some(&from_low)).map_err(|reason| {
+            positions_from(hi - lo, None, Some(&from_low), "mm").map_err(|reason| {
                 refuse(
                     m.span(),
                     &format!("modules.{name}.positions_mm"),
@@ -604,17 +712,21 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
     for (name, r) in &raw.adjustments {
         let key = format!("adjustments.{name}");
         let rec = r.get_ref();
+        let unit = if rec.turn() { "deg" } else { "mm" };
+        let travel = rec
+            .travel()
+            .ok_or_else(|| refuse(r.span(), &format!("{key}.travel_{unit}"), "missing".into()))?;
         let adj = Adjustment::of(
             &topology,
             name,
             Some(rec.kind.as_str()),
-            rec.travel_mm,
+            travel,
             rec.slot_deg,
         )
-        .and_then(|a| a.with_positions(None, rec.positions_mm.as_deref()))
+        .and_then(|a| a.with_positions(None, rec.positions()))
         .map_err(|reason| refuse(r.span(), &key, reason))?;
         adj.check(&fixed)
-            .map_err(|reason| refuse(r.span(), &format!("{key}.travel_mm"), reason))?;
+            .map_err(|reason| refuse(r.span(), &format!("{key}.travel_{unit}"), reason))?;
         let (lo, hi) = adj.setting_range();
         match adj.kind {
             AdjustmentKind::Slot { .. } => {
@@ -629,23 +741,29 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
                         &key,
                         format!(
                             "the slot's ends must be {name} = ({}, {}) +- half the travel {} mm along its slot_deg, got from {:?} to {:?}",
-                            c[0], c[1], adj.travel_mm, rec.from, rec.to
+                            c[0], c[1], adj.travel, rec.from, rec.to
                         ),
                     ));
                 }
             }
             _ => {
                 let c = values[adj.moves[0].0];
+                let (ends, u) = if rec.turn() {
+                    ("range_deg", "deg")
+                } else {
+                    ("slot_mm", "mm")
+                };
                 if !rec
-                    .slot_mm
+                    .ends()
                     .is_some_and(|s| near(s[0], c + lo) && near(s[1], c + hi))
                 {
                     return Err(refuse(
                         r.span(),
-                        &format!("{key}.slot_mm"),
+                        &format!("{key}.{ends}"),
                         format!(
-                            "the slot's ends must be dimensions.{name} = {c} mm +- half the travel {} mm, got {:?}",
-                            adj.travel_mm, rec.slot_mm
+                            "the ends must be dimensions.{name} = {c} {u} +- half the travel {} {u}, got {:?}",
+                            adj.travel,
+                            rec.ends()
                         ),
                     ));
                 }

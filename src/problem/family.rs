@@ -25,6 +25,7 @@
 //! AB = { travel_mm = 40.0 }        # a length: B slides on its link (kind = "slide")
 //! CG = { kind = "telescope", travel_mm = 20.0 }   # a link that telescopes
 //! D = { slot_deg = 90.0, travel_mm = 40.0 }       # a point on a slotted bracket
+//! # an angle (a "turn", on a topology with one): offset_C_deg = { travel_deg = 10.0 }
 //! ```
 
 use super::cohort::{RawPatients, SweepPatient, patients_of};
@@ -32,8 +33,9 @@ use super::{
     Adjustment, Problem, ProblemError, line_of, parse_problem, positions_from, read_text,
     toml_error,
 };
+use crate::fit::Constraints;
 use crate::gait::Patient;
-use crate::linkage::DimensionKind;
+use crate::linkage::{DimensionKind, Topology};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -72,16 +74,24 @@ pub struct Family {
     /// The workshop tolerance every patient's design is built with in a Monte Carlo study
     /// after the search (`[tolerance]`), if any.
     pub tolerance: Option<WorkshopTolerance>,
+    /// The constraints a built device is judged by: the problem's own. The search's
+    /// (`problem`'s) are these made stricter by the tolerance's margin, if it has one.
+    pub built_constraints: Constraints,
 }
 
 /// `[tolerance]` of a family file: each patient's design built `samples` times with uniform
-/// errors of +-`mm` on every length and coordinate and +-`deg` on every angle.
+/// errors of +-`mm` on every length and coordinate and +-`deg` on every angle. With a
+/// `margin`, the search meets every constraint that much more strictly (deg or mm, as
+/// [`Constraints::tightened`](crate::fit::Constraints::tightened)), while the built samples
+/// are judged by the problem's own constraints: an optimum sits on its constraints, and a
+/// device designed on them leaves the workshop's errors no room.
 ///
 /// ```toml
 /// [tolerance]
 /// mm = 0.5
 /// deg = 0.2
 /// samples = 200
+/// margin = 0.5
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,6 +104,9 @@ pub struct WorkshopTolerance {
     /// Samples per patient.
     #[serde(default = "default_tolerance_samples")]
     pub samples: usize,
+    /// How much stricter the search makes every constraint, deg or mm (0: none).
+    #[serde(default)]
+    pub margin: f64,
 }
 
 fn default_tolerance_samples() -> usize {
@@ -171,10 +184,59 @@ struct RawNormal {
 #[serde(deny_unknown_fields)]
 struct RawAdjustment {
     kind: Option<String>,
-    travel_mm: f64,
+    travel_mm: Option<f64>,
+    travel_deg: Option<f64>,
     slot_deg: Option<f64>,
     pitch_mm: Option<f64>,
     positions_mm: Option<Vec<f64>>,
+    pitch_deg: Option<f64>,
+    positions_deg: Option<Vec<f64>>,
+}
+
+impl RawAdjustment {
+    /// Whether it gives an angle's keys (`travel_deg`, `pitch_deg`, `positions_deg`) and
+    /// whether a length's or a point's (`*_mm`).
+    fn units(&self) -> (bool, bool) {
+        let deg =
+            self.travel_deg.is_some() || self.pitch_deg.is_some() || self.positions_deg.is_some();
+        let mm = self.travel_mm.is_some() || self.pitch_mm.is_some() || self.positions_mm.is_some();
+        (deg, mm)
+    }
+
+    /// The adjustment `name` of `topology` these keys describe: an angle's in degrees, any
+    /// other's in millimetres (the reason of a refusal names the key to give).
+    fn adjustment(&self, topology: &Topology, name: &str) -> Result<Adjustment, String> {
+        let angle = topology
+            .dimensions
+            .iter()
+            .any(|(n, k)| n == name && *k == DimensionKind::AngleDeg);
+        let (travel, pitch, list) = match (angle, self.units()) {
+            (true, (_, true)) => {
+                return Err(format!(
+                    "{name} is an angle: give travel_deg (and pitch_deg or positions_deg), not *_mm"
+                ));
+            }
+            (false, (true, _)) => {
+                return Err(format!(
+                    "{name} is not an angle: give travel_mm (and pitch_mm or positions_mm), not *_deg"
+                ));
+            }
+            (true, _) => (
+                self.travel_deg,
+                self.pitch_deg,
+                self.positions_deg.as_deref(),
+            ),
+            (false, _) => (self.travel_mm, self.pitch_mm, self.positions_mm.as_deref()),
+        };
+        let Some(travel) = travel else {
+            return Err(format!(
+                "give its travel: travel_{}",
+                if angle { "deg" } else { "mm" }
+            ));
+        };
+        Adjustment::of(topology, name, self.kind.as_deref(), travel, self.slot_deg)
+            .and_then(|a| a.with_positions(pitch, list))
+    }
 }
 
 type RawAdjustments = std::collections::BTreeMap<String, Spanned<RawAdjustment>>;
@@ -364,16 +426,10 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
     for (name, raw) in head.adjustments.iter().flat_map(|a| a.get_ref().iter()) {
         let key = format!("adjustments.{name}");
         let refuse = |reason: String| ProblemError::new(file, at(raw.span()), Some(&key), reason);
-        let r = raw.get_ref();
-        let adjustment = Adjustment::of(
-            &problem.topology,
-            name,
-            r.kind.as_deref(),
-            r.travel_mm,
-            r.slot_deg,
-        )
-        .and_then(|a| a.with_positions(r.pitch_mm, r.positions_mm.as_deref()))
-        .map_err(refuse)?;
+        let adjustment = raw
+            .get_ref()
+            .adjustment(&problem.topology, name)
+            .map_err(refuse)?;
         adjustment
             .check(&problem.dimensions)
             .map_err(|reason| refuse(format!("{reason} in {}", head.problem_file.display())))?;
@@ -386,21 +442,15 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             let key = format!("plan.candidates.{name}");
             let refuse =
                 |reason: String| ProblemError::new(file, at(raw.span()), Some(&key), reason);
-            let r = raw.get_ref();
             if taken(name) {
                 return Err(refuse(format!(
                     "{name} is already one of the file's [adjustments]: the plan adds to them"
                 )));
             }
-            let a = Adjustment::of(
-                &problem.topology,
-                name,
-                r.kind.as_deref(),
-                r.travel_mm,
-                r.slot_deg,
-            )
-            .and_then(|a| a.with_positions(r.pitch_mm, r.positions_mm.as_deref()))
-            .map_err(refuse)?;
+            let a = raw
+                .get_ref()
+                .adjustment(&problem.topology, name)
+                .map_err(refuse)?;
             a.check(&problem.dimensions)
                 .map_err(|reason| refuse(format!("{reason} in {}", head.problem_file.display())))?;
             plan_candidates.push(a);
@@ -415,13 +465,23 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
                     "every length is a slide and every point a slot: give kind per candidate under [plan.candidates]".into(),
                 ));
             }
+            if r.travel_mm.is_none() && r.travel_deg.is_none() {
+                return Err(refuse(
+                    "give travel_mm (every length and point) or travel_deg (every angle), or both"
+                        .into(),
+                ));
+            }
             let slot_deg = r.slot_deg.unwrap_or(90.0);
             let t = &problem.topology;
             let roles: Vec<usize> = t.roles.iter().flat_map(|r| [r.femur, r.tibia]).collect();
             for (i, (name, kind)) in t.dimensions.iter().enumerate() {
+                // lengths and points where the file gives a travel in mm, angles in deg
                 let base = match kind {
-                    DimensionKind::Length if !roles.contains(&i) => name.as_str(),
-                    DimensionKind::PointX => name.trim_end_matches(".x"),
+                    DimensionKind::Length if !roles.contains(&i) && r.travel_mm.is_some() => {
+                        name.as_str()
+                    }
+                    DimensionKind::PointX if r.travel_mm.is_some() => name.trim_end_matches(".x"),
+                    DimensionKind::AngleDeg if r.travel_deg.is_some() => name.as_str(),
                     _ => continue,
                 };
                 // a dimension the problem fixes is a part the device does not search
@@ -438,15 +498,35 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
                     && fixed(&format!("{base}.y"));
                 if taken(base)
                     || plan_candidates.iter().any(|a| a.name == base)
-                    || (*kind == DimensionKind::Length && fixed(base))
+                    || (*kind != DimensionKind::PointX && fixed(base))
                     || fixed_point
                 {
                     continue;
                 }
-                let slot = (*kind == DimensionKind::PointX).then_some(slot_deg);
-                let a = Adjustment::of(t, base, None, r.travel_mm, slot)
-                    .and_then(|a| a.with_positions(r.pitch_mm, r.positions_mm.as_deref()))
-                    .map_err(&refuse)?;
+                let a = match kind {
+                    DimensionKind::AngleDeg => RawAdjustment {
+                        travel_mm: None,
+                        pitch_mm: None,
+                        positions_mm: None,
+                        slot_deg: None,
+                        kind: None,
+                        travel_deg: r.travel_deg,
+                        pitch_deg: r.pitch_deg,
+                        positions_deg: r.positions_deg.clone(),
+                    },
+                    _ => RawAdjustment {
+                        travel_deg: None,
+                        pitch_deg: None,
+                        positions_deg: None,
+                        slot_deg: (*kind == DimensionKind::PointX).then_some(slot_deg),
+                        kind: None,
+                        travel_mm: r.travel_mm,
+                        pitch_mm: r.pitch_mm,
+                        positions_mm: r.positions_mm.clone(),
+                    },
+                }
+                .adjustment(t, base)
+                .map_err(&refuse)?;
                 if a.check(&problem.dimensions).is_ok() {
                     plan_candidates.push(a);
                 }
@@ -457,7 +537,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
                 file,
                 at(plan.span()),
                 Some("plan"),
-                "names no candidate: list [plan.candidates] or give every = { travel_mm = ... }",
+                "names no candidate: list [plan.candidates] or give every = { travel_mm = ... } (or travel_deg)",
             ));
         }
         plan_candidates.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
@@ -477,6 +557,21 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             }
             if !(1..=100_000).contains(&w.samples) {
                 return Err(bad("tolerance.samples", "from 1 to 100000 samples"));
+            }
+            let c = problem.constraints();
+            // the narrowest room a margin takes from: the ROM tolerance and half of each band
+            let room = c
+                .rom_tolerance_deg
+                .min(0.5 * (c.knee_flexion_deg.1 - c.knee_flexion_deg.0))
+                .min(0.5 * (c.hip_flexion_deg.1 - c.hip_flexion_deg.0));
+            if !(w.margin.is_finite() && w.margin >= 0.0 && w.margin < room) {
+                return Err(bad(
+                    "tolerance.margin",
+                    &format!(
+                        "a margin is a number >= 0 and below the problem's rom_tolerance_deg and half its flexion bands ({room}), got {}",
+                        w.margin
+                    ),
+                ));
             }
             Some(w)
         }
@@ -501,7 +596,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
             .positions_mm
             .as_ref()
             .map(|v| v.iter().map(|x| x - lo).collect());
-        let from_low = positions_from(hi - lo, r.pitch_mm, list.as_deref()).map_err(|e| {
+        let from_low = positions_from(hi - lo, r.pitch_mm, list.as_deref(), "mm").map_err(|e| {
             refuse(e.replace(
                 "0 (the low end) to",
                 &format!("the module's range {lo} to {hi} mm; as an offset 0 to"),
@@ -511,6 +606,13 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
     }
     // the layout's order: the topology's, whatever the file's
     adjustments.sort_by_key(|a| a.moves.first().map_or(usize::MAX, |m| m.0));
+    let built_constraints = problem.constraints();
+    if let (Some(t), Some(c)) = (
+        tolerance.filter(|t| t.margin > 0.0),
+        problem.constraints_mut(),
+    ) {
+        *c = c.tightened(t.margin);
+    }
     Ok(Family {
         name: head.name,
         problem,
@@ -525,6 +627,7 @@ pub fn parse_family(file: &Path, text: &str) -> Result<Family, ProblemError> {
         module_positions,
         plan_candidates,
         tolerance,
+        built_constraints,
     })
 }
 

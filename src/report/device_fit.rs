@@ -261,7 +261,7 @@ fn settings_svg(
     }
     let mut slots = Vec::new();
     for (a, off) in device.adjustments.iter().zip(&s.offsets_mm) {
-        let h = 0.5 * a.travel_mm;
+        let h = 0.5 * a.travel;
         let here = position(a.positions.as_deref(), *off);
         match a.kind {
             AdjustmentKind::Slot { .. } => {
@@ -274,10 +274,12 @@ fn settings_svg(
                     (p.0 + 8.0, p.1),
                 ));
             }
-            _ => labels.push((
+            kind => labels.push((
                 format!(
-                    "{} {:.2} mm ({off:+.2} of +-{h}){here}",
-                    a.name, v[a.moves[0].0]
+                    "{} {:.2} {u} ({off:+.2} of +-{h}){here}",
+                    a.name,
+                    v[a.moves[0].0],
+                    u = kind.unit()
                 ),
                 at(&a.name),
             )),

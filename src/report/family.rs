@@ -50,7 +50,7 @@ pub fn family_files(
             .cloned()
             .chain(family.adjustments.iter().map(|a| a.name.clone()))
             .collect();
-        let about = format!(
+        let mut about = format!(
             "One {} frame for {} patients; set {} per patient (settings.csv). [dimensions] holds\n\
              what they share by the topology's names (angles in degrees), each adjustable part at\n\
              its centre; [modules] and [adjustments] what each patient sets.",
@@ -58,6 +58,12 @@ pub fn family_files(
             outcome.settings.len(),
             set.join(", ")
         );
+        if let Some(m) = family.tolerance.map(|t| t.margin).filter(|m| *m > 0.0) {
+            about.push_str(&format!(
+                "\n[constraints] are the problem's made {m} (deg or mm) stricter, the workshop's\n\
+                 margin: a new patient's settings meet them too."
+            ));
+        }
         files.push(device_toml(&record, &about, provenance)?);
     }
     files.push(ResultFile::new(
@@ -137,7 +143,7 @@ pub fn family_files(
         let half = family
             .adjustments
             .iter()
-            .map(|a| 0.5 * a.travel_mm)
+            .map(|a| 0.5 * a.travel)
             .fold(0.0, f64::max);
         panels.push(plots::Panel {
             title: "adjustments set per patient (offset from each one's centre)".into(),
@@ -439,7 +445,12 @@ pub fn device_record(
     let mut adjustments = BTreeMap::new();
     for (j, a) in family.adjustments.iter().enumerate() {
         let mut r = adjustment_record(a, &outcome.device, used(&|s| s.offsets_mm[j]));
-        r.trend_mm = ends.map(|(lo, hi)| [lo.offsets_mm[j], hi.offsets_mm[j]]);
+        let trend = ends.map(|(lo, hi)| [lo.offsets_mm[j], hi.offsets_mm[j]]);
+        if a.kind == AdjustmentKind::Turn {
+            r.trend_deg = trend;
+        } else {
+            r.trend_mm = trend;
+        }
         adjustments.insert(a.name.clone(), r);
     }
     let trend_size_mm = ends
@@ -482,21 +493,11 @@ pub fn device_record(
 /// use (`off`: the lowest and highest setting among them, mm).
 fn adjustment_record(a: &Adjustment, device: &[f64], off: [f64; 2]) -> AdjustmentRecord {
     let (lo, hi) = a.setting_range();
-    let mut r = AdjustmentRecord {
-        kind: a.kind.name().into(),
-        travel_mm: a.travel_mm,
-        slot_deg: None,
-        slot_mm: None,
-        used_mm: None,
-        from: None,
-        to: None,
-        used_offsets_mm: None,
-        positions_mm: a
-            .positions
-            .as_ref()
-            .map(|p| p.iter().map(|o| o - lo).collect()),
-        trend_mm: None,
-    };
+    let mut r = AdjustmentRecord::new(a.kind.name(), a.travel);
+    let positions = a
+        .positions
+        .as_ref()
+        .map(|p| p.iter().map(|o| o - lo).collect());
     match a.kind {
         AdjustmentKind::Slot { slot_deg } => {
             let c = [device[a.moves[0].0], device[a.moves[1].0]];
@@ -505,11 +506,16 @@ fn adjustment_record(a: &Adjustment, device: &[f64], off: [f64; 2]) -> Adjustmen
             r.from = Some(end(lo));
             r.to = Some(end(hi));
             r.used_offsets_mm = Some(off);
+            r.positions_mm = positions;
         }
         _ => {
             let c = device[a.moves[0].0];
-            r.slot_mm = Some([c + lo, c + hi]);
-            r.used_mm = Some([c + off[0], c + off[1]]);
+            r.set(
+                positions,
+                Some([c + lo, c + hi]),
+                Some([c + off[0], c + off[1]]),
+                None,
+            );
         }
     }
     r
@@ -536,7 +542,15 @@ pub fn family_manifest(
         adjustments: family
             .adjustments
             .iter()
-            .map(|a| format!("{} {} {} mm", a.name, a.kind.name(), a.travel_mm))
+            .map(|a| {
+                format!(
+                    "{} {} {} {}",
+                    a.name,
+                    a.kind.name(),
+                    a.travel,
+                    a.kind.unit()
+                )
+            })
             .collect(),
         seed: p.budget.seed,
         evaluations_budget: p.budget.evaluations,

@@ -465,9 +465,14 @@ pub fn fit_table(
         );
     }
     for (a, off) in d.adjustments.iter().zip(&st.offsets_mm) {
-        let h = 0.5 * a.travel_mm;
+        let h = 0.5 * a.travel;
         let at = position(a.positions.as_deref(), *off);
         let _ = match a.kind {
+            AdjustmentKind::Turn => writeln!(
+                s,
+                "  {:<4} {:<19} {:>8.2} deg  centre {off:+.2} deg of +-{h} deg{at}",
+                a.name, "clamped angle", v[a.moves[0].0]
+            ),
             AdjustmentKind::Slot { slot_deg } => writeln!(
                 s,
                 "  {:<4} {:<19} {off:>+8.2} mm   on its {slot_deg} deg slot of +-{h} mm: ({:.2}, {:.2}){at}",

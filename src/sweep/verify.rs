@@ -213,8 +213,11 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
         }
     }
     for (name, a) in &d.adjustments {
-        let key = format!("adjustments.{name}.positions_mm");
-        match (&a.positions_mm, a.slot_mm, a.from, a.to, a.slot_deg) {
+        let key = format!(
+            "adjustments.{name}.positions_{}",
+            if a.kind == "turn" { "deg" } else { "mm" }
+        );
+        match (a.positions(), a.ends(), a.from, a.to, a.slot_deg) {
             (Some(p), Some(slot), ..) => {
                 on_position(
                     &format!("{name} from its low end"),
@@ -240,12 +243,19 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
         }
     }
     for (name, a) in &d.adjustments {
-        if let Some(slot) = a.slot_mm {
+        if let Some(ends) = a.ends() {
             within(
                 name,
                 value(name),
-                slot,
-                &format!("adjustments.{name}.slot_mm"),
+                ends,
+                &format!(
+                    "adjustments.{name}.{}",
+                    if a.kind == "turn" {
+                        "range_deg"
+                    } else {
+                        "slot_mm"
+                    }
+                ),
             );
         }
         if let (Some(deg), Some(from), Some(to)) = (a.slot_deg, a.from, a.to) {
@@ -257,7 +267,7 @@ fn outside_device(file: &Path, named: &[(String, f64)], d: &DeviceRecord) -> Vec
                 value(&format!("{name}.x")) - centre[0],
                 value(&format!("{name}.y")) - centre[1],
             );
-            let h = 0.5 * a.travel_mm;
+            let h = 0.5 * a.travel().unwrap_or(0.0);
             within(
                 &format!("{name}'s offset on its slot"),
                 dx * cs + dy * sn,
