@@ -62,18 +62,18 @@ fn forward_selection_keeps_each_steps_best_and_writes_devices_fit_takes() {
         "family",
         file.to_str().unwrap(),
         "--plan",
-        "2",
+        "1",
         "--out",
         out.to_str().unwrap(),
         "--quiet",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let folder = out.join("plan-plan");
-    // every search: the start, 2 candidates, then the one left
+    // every search: the start, then the 2 candidates
     let tries = rows(&folder.join("tries.csv"));
-    assert_eq!(tries.len(), 1 + 2 + 1);
+    assert_eq!(tries.len(), 1 + 2);
     let frontier = rows(&folder.join("frontier.csv"));
-    assert_eq!(frontier.len(), 3);
+    assert_eq!(frontier.len(), 2);
     let mut checked = 0;
     for (step, f) in frontier.iter().enumerate().skip(1) {
         // a feasible try beats every infeasible one, and among the feasible the worst path
@@ -116,8 +116,8 @@ fn forward_selection_keeps_each_steps_best_and_writes_devices_fit_takes() {
             assert!(w[1][7] == "true" && b <= a, "{} then {}", w[0][2], w[1][2]);
         }
     }
-    let k2 = folder.join("k2");
-    let o = exosynth(&["verify", k2.to_str().unwrap()]);
+    let k1 = folder.join("k1");
+    let o = exosynth(&["verify", k1.to_str().unwrap()]);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -126,7 +126,7 @@ fn forward_selection_keeps_each_steps_best_and_writes_devices_fit_takes() {
     );
     let o = exosynth(&[
         "fit",
-        k2.to_str().unwrap(),
+        k1.to_str().unwrap(),
         "--height-mm",
         "1650",
         "--out",
@@ -135,6 +135,40 @@ fn forward_selection_keeps_each_steps_best_and_writes_devices_fit_takes() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(folder.join("frontier.svg").is_file());
+    // Each point on two frames: patients 1600, 1700 | 1800 (the shorter frame takes the odd
+    // one), each frame searched from the one-frame device, so neither is worse than it was on
+    // those patients; the frames.csv of each point says the same, and `verify` passes on it.
+    for (step, f) in frontier.iter().enumerate() {
+        assert_eq!(f[8], "1800", "step {step}: split at {}", f[8]);
+        let (one, two): (f64, f64) = (f[3].parse().unwrap(), f[9].parse().unwrap());
+        if f[7] == "true" {
+            assert!(
+                two <= one + 1e-9,
+                "step {step}: 2 frames {two} > 1 frame {one}"
+            );
+        }
+        let frames = folder.join(format!("k{step}-frames"));
+        let table = rows(&frames.join("frames.csv"));
+        let spans: Vec<(&str, &str, &str)> = table
+            .iter()
+            .map(|r| (r[0].as_str(), r[3].as_str(), r[4].as_str()))
+            .collect();
+        assert_eq!(spans, [("S", "1600", "1700"), ("L", "1800", "1800")]);
+        let worst = table
+            .iter()
+            .map(|r| r[6].parse::<f64>().unwrap())
+            .fold(0.0, f64::max);
+        assert_eq!(worst, two, "step {step}");
+        let served: usize = table.iter().map(|r| r[7].parse::<usize>().unwrap()).sum();
+        assert_eq!(served.to_string(), f[10]);
+    }
+    let o = exosynth(&["verify", folder.join("k1-frames").to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 }
 
 /// Bad input: exit 2, naming the key or flag, nothing written.

@@ -148,7 +148,8 @@ pub(super) fn plan_command(
     let started = Instant::now();
     // one family search per candidate left at each step, and the starting family
     let n = family.plan_candidates.len();
-    let searches: usize = 1 + (0..k.min(n)).map(|i| n - i).sum::<usize>();
+    // then each frontier point on two frames
+    let searches: usize = 1 + (0..k.min(n)).map(|i| n - i).sum::<usize>() + 2 * (k.min(n) + 1);
     let bar = shown(quiet).then(|| {
         let b = progress_bar(
             family.problem.budget.evaluations,
@@ -172,12 +173,35 @@ pub(super) fn plan_command(
             }
             base.store(run.evaluations(), Ordering::Relaxed);
         })
+        .and_then(|plan| {
+            let two = exosynth::optimise::two_frames(&family, &plan, run, |chosen, f| {
+                count += 1;
+                let line = format!(
+                    "{chosen} adjustments, frame {}: worst {:.2} mm, {} of {} served",
+                    f.label,
+                    f.outcome.worst_mm(),
+                    f.outcome.served(family.threshold_mm),
+                    f.family.patients.len()
+                );
+                match &bar {
+                    Some(b) => {
+                        b.println(line);
+                        b.set_message(format!("search {} of {searches}", count + 1));
+                    }
+                    None if !quiet => eprintln!("{line}"),
+                    None => {}
+                }
+                base.store(run.evaluations(), Ordering::Relaxed);
+            })?;
+            Ok((plan, two))
+        })
     })?;
+    let (plan, two) = plan;
     let provenance = Provenance::new(
         family_line(file, &format!(" --plan {k}"), evaluations),
         text.as_bytes(),
     );
-    let mut files = report::plan_files(&family, &plan, &provenance)?;
+    let mut files = report::plan_files(&family, &plan, &two, &provenance)?;
     files.push(ResultFile::new(
         "manifest.json",
         report::plan_manifest(
@@ -192,8 +216,23 @@ pub(super) fn plan_command(
     write_files(&dir, &files)?;
     if !quiet {
         say!("{}: adjustments chosen by forward selection", family.name);
-        for step in &plan.frontier {
+        for (step, frames) in plan.frontier.iter().zip(&two) {
             say!("  {}", report::plan_try_line(&family, plan.kept(step)));
+            if let Some(([short, tall], _)) = frames {
+                say!(
+                    "    on 2 frames ({} from {} mm): worst {:.2} mm, {} of {} served",
+                    tall.label,
+                    tall.family
+                        .patients
+                        .first()
+                        .and_then(|p| p.height_mm)
+                        .unwrap_or(0.0),
+                    short.outcome.worst_mm().max(tall.outcome.worst_mm()),
+                    short.outcome.served(family.threshold_mm)
+                        + tall.outcome.served(family.threshold_mm),
+                    family.patients.len()
+                );
+            }
         }
         say!("results: {}", dir.display());
     }

@@ -82,7 +82,7 @@ pub fn labels(count: usize) -> Vec<String> {
 }
 
 /// The family restricted to patients `first..=last`.
-fn sub_family(family: &Family, first: usize, last: usize) -> Family {
+pub(crate) fn sub_family(family: &Family, first: usize, last: usize) -> Family {
     let r = first..last + 1;
     Family {
         name: family.name.clone(),

@@ -48,7 +48,7 @@ pub use family::{
 };
 pub use global::RestartStops;
 pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
-pub use plan::{Plan, PlanStep, PlanTry, plan, with_adjustments};
+pub use plan::{Plan, PlanStep, PlanTry, TwoFrames, plan, two_frames, with_adjustments};
 pub use restarts::{RunResult, Schedule};
 pub use run::{RunContext, Termination};
 pub use search::{

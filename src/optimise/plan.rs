@@ -8,8 +8,12 @@
 //! centre, so the frontier never rises. Forward selection is greedy: a pair that helps only
 //! together is found only if one of the two helps alone. Each step costs one family search
 //! per remaining candidate.
+//!
+//! [`two_frames`] then runs each frontier point's set on two frames, the patients split at the
+//! middle of their height order.
 
 use super::family::{FamilyOutcome, optimise_family, optimise_family_from};
+use super::frames::{Frame, Try, labels, sub_family};
 use super::run::RunContext;
 use crate::Error;
 use crate::fit::Rank;
@@ -144,4 +148,92 @@ pub fn plan(
         });
     }
     Ok(Plan { tries, frontier })
+}
+
+/// One frontier point's adjustments on two frames: its patients split at the middle of their
+/// height order (the shorter frame takes the odd one), each frame's device searched from the
+/// one-frame device with its settings for those patients, so that no frame ends worse than
+/// the one frame did on its patients. The frames and their two tries, shorter first.
+pub type TwoFrames = ([Frame; 2], [Try; 2]);
+
+/// Each frontier point of `plan` on two frames (see [`TwoFrames`]), in the frontier's order.
+/// `on_frame` hears of each frame's search as it ends. A point is `None` when the family
+/// cannot be split: fewer than two patients, a patient without a height, or patients out of
+/// height order; and every point after a stop (`ctx`).
+///
+/// ```no_run
+/// use exosynth::{optimise::{plan, two_frames}, problem::parse_family};
+/// let file = std::path::Path::new("problems/clinic-1500-1900-plan.toml");
+/// let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let p = plan(&family, 1, &Default::default(), |_| {}).unwrap();
+/// let two = two_frames(&family, &p, &Default::default(), |_, _| {}).unwrap();
+/// for (step, frames) in p.frontier.iter().zip(&two) {
+///     if let Some(([short, tall], _)) = frames {
+///         let worst = short.outcome.worst_mm().max(tall.outcome.worst_mm());
+///         assert!(worst <= p.kept(step).outcome.worst_mm() + 1e-9);
+///     }
+/// }
+/// ```
+pub fn two_frames(
+    family: &Family,
+    plan: &Plan,
+    ctx: &RunContext,
+    mut on_frame: impl FnMut(usize, &Frame),
+) -> Result<Vec<Option<TwoFrames>>, Error> {
+    let n = family.patients.len();
+    let heights: Option<Vec<f64>> = family.patients.iter().map(|p| p.height_mm).collect();
+    let ordered = heights.is_some_and(|h| h.windows(2).all(|w| w[0] <= w[1]));
+    let mut out = Vec::with_capacity(plan.frontier.len());
+    for step in &plan.frontier {
+        if n < 2 || !ordered || ctx.stop_requested() {
+            out.push(None);
+            continue;
+        }
+        let kept = plan.kept(step);
+        let chosen: Vec<Adjustment> = family
+            .plan_candidates
+            .iter()
+            .filter(|c| kept.adjustments.contains(&c.name))
+            .cloned()
+            .collect();
+        let f = with_adjustments(family, &chosen);
+        let split = n.div_ceil(2);
+        let names = labels(2);
+        let mut frames = Vec::with_capacity(2);
+        let mut tries = Vec::with_capacity(2);
+        for ((first, last), label) in [(0, split - 1), (split, n - 1)].into_iter().zip(names) {
+            let mut sub = sub_family(&f, first, last);
+            let carried = FamilyOutcome {
+                settings: kept.outcome.settings[first..=last].to_vec(),
+                tolerance: Vec::new(),
+                ..kept.outcome.clone()
+            };
+            let outcome = optimise_family_from(&sub, ctx, &carried, &f.adjustments)?;
+            sub.name = format!("{}-{label}", family.name);
+            tries.push(Try {
+                first,
+                last,
+                worst_mm: outcome.worst_mm(),
+                served: outcome.served(family.threshold_mm),
+            });
+            let frame = Frame {
+                label,
+                family: sub,
+                outcome,
+            };
+            on_frame(step.chosen, &frame);
+            frames.push(frame);
+        }
+        if ctx.stop_requested() {
+            out.push(None); // a frame cut short is not a result
+            continue;
+        }
+        let (Ok(frames), Ok(tries)) = (<[Frame; 2]>::try_from(frames), <[Try; 2]>::try_from(tries))
+        else {
+            out.push(None);
+            continue;
+        };
+        out.push(Some((frames, tries)));
+    }
+    Ok(out)
 }

@@ -763,12 +763,15 @@ fn mean_mm(o: &FamilyOutcome) -> f64 {
 }
 
 /// The files of `family --plan`: frontier.csv (per number of adjustments chosen: the set, the
-/// worst and mean path RMS, the patients served), tries.csv (every family search of the
-/// plan), frontier.svg, and each frontier point's family in k<i>/ (the files `family`
-/// writes, so that `fit` and `verify` take it).
+/// worst and mean path RMS, the patients served, and the same set on two frames), tries.csv
+/// (every family search of the plan), frontier.svg, each frontier point's family in k<i>/ (the
+/// files `family` writes, so that `fit` and `verify` take it) and its two frames in
+/// k<i>-frames/ (the files `family --frames` writes). `two` holds each frontier point's two
+/// frames, if any ([`crate::optimise::two_frames`]).
 pub fn plan_files(
     family: &Family,
     plan: &crate::optimise::Plan,
+    two: &[Option<crate::optimise::TwoFrames>],
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
     let row = |t: &crate::optimise::PlanTry| {
@@ -787,12 +790,23 @@ pub fn plan_files(
     let _ = writeln!(frontier, "# {}", provenance.line());
     let _ = writeln!(
         frontier,
-        "chosen,added,adjustments,worst_path_rms_mm,mean_path_rms_mm,served,served_share,feasible"
+        "chosen,added,adjustments,worst_path_rms_mm,mean_path_rms_mm,served,served_share,feasible,\
+         two_frames_split_mm,two_frames_worst_path_rms_mm,two_frames_served"
     );
-    for step in &plan.frontier {
+    // the taller frame's shortest patient, the worst over both frames, the patients served
+    let two_of = |i: usize| -> Option<(f64, f64, usize)> {
+        let ([short, tall], _) = two.get(i)?.as_ref()?;
+        let split = tall.family.patients.first()?.height_mm?;
+        let worst = short.outcome.worst_mm().max(tall.outcome.worst_mm());
+        let served =
+            short.outcome.served(family.threshold_mm) + tall.outcome.served(family.threshold_mm);
+        Some((split, worst, served))
+    };
+    for (i, step) in plan.frontier.iter().enumerate() {
         let t = plan.kept(step);
         let added = t.candidate.clone().unwrap_or_default();
-        let _ = writeln!(frontier, "{},{added},{}", step.chosen, row(t));
+        let frames = two_of(i).map_or(",,".to_string(), |(h, w, n)| format!("{h},{w:?},{n}"));
+        let _ = writeln!(frontier, "{},{added},{},{frames}", step.chosen, row(t));
     }
     let mut tries = String::new();
     let _ = writeln!(tries, "# {}", provenance.line());
@@ -824,6 +838,15 @@ pub fn plan_files(
         ("worst patient", line(&|o| o.worst_mm())),
         ("weighted mean", line(&mean_mm)),
     ];
+    let on_two: Vec<(f64, f64)> = plan
+        .frontier
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| two_of(i).map(|(_, w, _)| (s.chosen as f64, w)))
+        .collect();
+    if !on_two.is_empty() {
+        lines.push(("worst patient, 2 frames", on_two));
+    }
     if let Some(t) = family.threshold_mm {
         let n = plan.frontier.len().max(1) as f64;
         lines.push(("served threshold", vec![(0.0, t), (n - 1.0, t)]));
@@ -851,6 +874,17 @@ pub fn plan_files(
         for file in family_files(&f, &t.outcome, provenance)? {
             files.push(ResultFile {
                 name: format!("k{}/{}", step.chosen, file.name),
+                bytes: file.bytes,
+            });
+        }
+    }
+    for (step, frames) in plan.frontier.iter().zip(two) {
+        let Some((frames, tries)) = frames else {
+            continue;
+        };
+        for file in frames_files(family, frames, tries, provenance)? {
+            files.push(ResultFile {
+                name: format!("k{}-frames/{}", step.chosen, file.name),
                 bytes: file.bytes,
             });
         }
