@@ -28,7 +28,7 @@ fn family_text(plan: &str) -> String {
         r#"name = "plan"
 problem = "{}"
 path_rms_threshold_mm = 70.0
-evaluations = 20000
+evaluations = 10000
 [patients]
 heights_mm = {{ from = 1600.0, to = 1800.0, step = 100.0 }}
 {plan}
