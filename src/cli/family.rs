@@ -86,14 +86,7 @@ fn frames_command(
         fewest_frames(family, run, |t| {
             count += 1;
             let line = tables::try_line(count, family, t);
-            match &bar {
-                Some(b) => {
-                    b.println(line);
-                    b.set_message(format!("try {}", count + 1));
-                }
-                None if !quiet => eprintln!("{line}"),
-                None => {}
-            }
+            tell(bar.as_ref(), quiet, line, format!("try {}", count + 1));
             // the bar starts again at the next try
             base.store(run.evaluations(), Ordering::Relaxed);
         })
@@ -163,14 +156,12 @@ pub(super) fn plan_command(
         exosynth::optimise::plan(&family, k, run, |t| {
             count += 1;
             let line = format!("step {}: {}", t.step, report::plan_try_line(&family, t));
-            match &bar {
-                Some(b) => {
-                    b.println(line);
-                    b.set_message(format!("search {} of {searches}", count + 1));
-                }
-                None if !quiet => eprintln!("{line}"),
-                None => {}
-            }
+            tell(
+                bar.as_ref(),
+                quiet,
+                line,
+                format!("search {} of {searches}", count + 1),
+            );
             base.store(run.evaluations(), Ordering::Relaxed);
         })
         .and_then(|plan| {
@@ -183,14 +174,12 @@ pub(super) fn plan_command(
                     f.outcome.served(family.threshold_mm),
                     f.family.patients.len()
                 );
-                match &bar {
-                    Some(b) => {
-                        b.println(line);
-                        b.set_message(format!("search {} of {searches}", count + 1));
-                    }
-                    None if !quiet => eprintln!("{line}"),
-                    None => {}
-                }
+                tell(
+                    bar.as_ref(),
+                    quiet,
+                    line,
+                    format!("search {} of {searches}", count + 1),
+                );
                 base.store(run.evaluations(), Ordering::Relaxed);
             })?;
             Ok((plan, two))
@@ -237,4 +226,17 @@ pub(super) fn plan_command(
         say!("results: {}", dir.display());
     }
     Ok(())
+}
+
+/// One line of a long run's log: above the progress bar, with the bar's next message, or on
+/// stderr when there is no bar (unless quiet).
+fn tell(bar: Option<&indicatif::ProgressBar>, quiet: bool, line: String, next: String) {
+    match bar {
+        Some(b) => {
+            b.println(line);
+            b.set_message(next);
+        }
+        None if !quiet => eprintln!("{line}"),
+        None => {}
+    }
 }

@@ -55,7 +55,10 @@ impl Plan {
     /// The family search kept for one frontier point.
     ///
     /// ```no_run
-    /// # let plan: exosynth::optimise::Plan = unimplemented!();
+    /// use exosynth::problem::parse_family;
+    /// let file = std::path::Path::new("problems/clinic-1500-1900-plan.toml");
+    /// let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// let plan = exosynth::optimise::plan(&family, 1, &Default::default(), |_| {}).unwrap();
     /// for step in &plan.frontier {
     ///     println!("{}: {:.1} mm", step.chosen, plan.kept(step).outcome.worst_mm());
     /// }

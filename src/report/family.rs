@@ -725,8 +725,11 @@ pub fn frames_manifest(
 /// The line of one try of `family --plan`: its adjustments and what the device gives.
 ///
 /// ```no_run
-/// # let (family, t): (exosynth::problem::Family, exosynth::optimise::PlanTry) = unimplemented!();
-/// let line = exosynth::report::plan_try_line(&family, &t);
+/// use exosynth::{optimise::plan, problem::parse_family};
+/// let file = std::path::Path::new("problems/clinic-1500-1900-plan.toml");
+/// let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+/// let p = plan(&family, 1, &Default::default(), |_| {}).unwrap();
+/// let line = exosynth::report::plan_try_line(&family, &p.tries[0]);
 /// assert!(line.contains("worst"));
 /// ```
 pub fn plan_try_line(family: &Family, t: &crate::optimise::PlanTry) -> String {
