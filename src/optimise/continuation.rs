@@ -1,6 +1,7 @@
-//! A seed design as a family's device, every patient set by continuation: the middle patient
-//! first (the seed is scaled to it), then outwards one patient at a time, each starting from
-//! its neighbour's settings. A good single-patient design often serves the whole family once
+//! A seed design as a family's device, every patient set by continuation: one patient first
+//! (the middle one, with the seed scaled to it, or the one nearest the seed's own size, with
+//! the seed as it is), then outwards one patient at a time, each starting from its
+//! neighbour's settings. A good single-patient design often serves the whole family once
 //! set, but only along a narrow ridge of settings (a Stephenson leg's coupler length and
 //! frame pivots move together with the wearer's size): at the centres the other patients are
 //! hundreds of mm off, where no global stage looks, and the neighbour's settings are the
@@ -16,12 +17,13 @@ use crate::problem::{Aggregate, Dimension, Family};
 use std::f64::consts::TAU;
 
 /// Each patient's block (phase offset, then settings) for the device whose every value is
-/// `values` (the topology's order), by continuation from the middle patient; `None` when a
-/// patient's design does not build. `seed` seeds the inner searches.
+/// `values` (the topology's order), by continuation from patient `anchor` (clamped to the
+/// last); `None` when a patient's design does not build. `seed` seeds the inner searches.
 pub(crate) fn continued_blocks(
     s: &Scoring,
     start: &Start,
     values: &[f64],
+    anchor: usize,
     seed: u64,
 ) -> Option<Vec<Vec<f64>>> {
     let family = s.family;
@@ -34,7 +36,7 @@ pub(crate) fn continued_blocks(
             *d = Dimension::Fixed(*v);
         }
     }
-    let mid = n / 2;
+    let mid = anchor.min(n.saturating_sub(1));
     let mut order: Vec<usize> = vec![mid];
     for step in 1..n {
         if mid + step < n {
@@ -55,7 +57,7 @@ pub(crate) fn continued_blocks(
         };
         let targets = std::slice::from_ref(&s.targets[k]);
         let alone = Scoring::new(&one, targets).ok()?;
-        // the neighbour towards the middle, already set
+        // the neighbour towards the anchor, already set
         let from = if k > mid { k - 1 } else { k + 1 };
         let mut block = match blocks.get(from).cloned().flatten() {
             Some(b) if k != mid => b,

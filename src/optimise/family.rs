@@ -100,6 +100,20 @@ impl FamilyOutcome {
             .count()
     }
 
+    /// Whether every patient's settings meet every constraint (the served aggregate ranks a
+    /// device by the patients served, so its key does not say).
+    ///
+    /// ```no_run
+    /// # use exosynth::{optimise::optimise_family, problem::parse_family};
+    /// # let file = std::path::Path::new("problems/clinic-1500-1900.toml");
+    /// # let family = parse_family(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// let o = optimise_family(&family, &Default::default()).unwrap();
+    /// assert_eq!(o.feasible(), o.settings.iter().all(|s| s.violation <= 0.0));
+    /// ```
+    pub fn feasible(&self) -> bool {
+        self.settings.iter().all(|s| s.violation <= 0.0)
+    }
+
     /// The largest path RMS of any patient, mm (-inf with no patients).
     pub fn worst_mm(&self) -> f64 {
         self.settings
@@ -318,11 +332,15 @@ impl<'a> Scoring<'a> {
     }
 
     /// The family's rank of its patients' settings: the aggregate path RMS, or the total
-    /// shortfall when any patient misses a constraint.
+    /// shortfall when any patient misses a constraint. The served aggregate counts a patient
+    /// who misses a constraint as not served, and ranks by the share served first (see
+    /// [`served_key`]).
     pub(crate) fn key_of(&self, settings: &[Setting]) -> Rank {
         let total: f64 = settings.iter().map(|s| s.violation).sum();
         if settings.len() < self.targets.len() {
             Rank::UNEVALUATED
+        } else if let Aggregate::Served { threshold_mm } = self.family.aggregate {
+            served_key(settings, threshold_mm)
         } else if total > 0.0 {
             Rank::new(f64::INFINITY, total)
         } else {
@@ -346,6 +364,78 @@ impl<'a> Scoring<'a> {
             x,
             settings,
         }
+    }
+}
+
+/// The served aggregate's rank of a device: the weighted share of patients not served (a
+/// patient who misses a constraint is not served) times [`Aggregate::SERVED_SCALE`], then,
+/// at the same share, a device whose every patient meets the constraints by its worst path
+/// RMS, before one that has a patient missing them, by its total shortfall. The rank itself
+/// is never infeasible: a clinic would rather serve 7 of 9 patients with a device two of them
+/// cannot wear than none with one all of them can (a long-link Stephenson device on 5 mm
+/// positions: 5 of 9 served, each missing one only by fractions of a degree, where
+/// feasibility first chose a device that served none).
+fn served_key(settings: &[Setting], threshold_mm: f64) -> Rank {
+    served_rank(
+        settings
+            .iter()
+            .map(|s| (s.weight, s.metrics.path_rms_mm, s.violation)),
+        threshold_mm,
+    )
+}
+
+/// [`served_key`] of each patient's (weight, path RMS, shortfall).
+fn served_rank(patients: impl Iterator<Item = (f64, f64, f64)>, threshold_mm: f64) -> Rank {
+    let half = Aggregate::SERVED_SCALE / 2.0;
+    let (mut over, mut weight, mut shortfall, mut worst) = (0.0, 0.0, 0.0, f64::NEG_INFINITY);
+    for (w, rms, violation) in patients {
+        if violation > 0.0 || rms > threshold_mm {
+            over += w;
+        }
+        weight += w;
+        shortfall += violation.max(0.0);
+        worst = f64::max(worst, rms);
+    }
+    let tie = if shortfall > 0.0 {
+        half + shortfall.min(half * (1.0 - f64::EPSILON))
+    } else {
+        worst.min(half)
+    };
+    Rank::new(Aggregate::SERVED_SCALE * over / weight + tie, 0.0)
+}
+
+#[cfg(test)]
+mod served_tests {
+    use super::*;
+
+    #[test]
+    fn the_share_served_comes_before_feasibility() {
+        let scale = Aggregate::SERVED_SCALE;
+        // 2 of 3 served, the third misses a constraint by 0.5: a third of the scale, then the
+        // shortfall after half the scale
+        let some = served_rank(
+            [(1.0, 12.0, 0.0), (1.0, 15.0, 0.0), (1.0, 11.0, 0.5)].into_iter(),
+            20.0,
+        );
+        assert_eq!(some.objective, scale / 3.0 + scale / 2.0 + 0.5);
+        assert!(some.feasible());
+        // none served, every patient feasible at 90 mm or less: the whole scale plus 90
+        let none = served_rank(
+            [(1.0, 90.0, 0.0), (1.0, 80.0, 0.0), (1.0, 85.0, 0.0)].into_iter(),
+            20.0,
+        );
+        assert_eq!(none.objective, scale + 90.0);
+        assert!(some < none);
+        // at the same share, a device whose patients are all feasible comes first
+        let over = served_rank(
+            [(1.0, 12.0, 0.0), (1.0, 15.0, 0.0), (1.0, 400.0, 0.0)].into_iter(),
+            20.0,
+        );
+        assert_eq!(over.objective, scale / 3.0 + 400.0);
+        assert!(over < some);
+        // weights: the unserved patient holds a quarter of the weight
+        let weighted = served_rank([(3.0, 12.0, 0.0), (1.0, 30.0, 0.0)].into_iter(), 20.0);
+        assert_eq!(weighted.objective, 0.25 * scale + 30.0);
     }
 }
 
@@ -744,16 +834,44 @@ fn search_family(
             by.sort_unstable();
             by
         };
-        let continued: Vec<Option<Scored>> = nearest
+        // Each seed twice: scaled to the middle patient, and as it is from the patient nearest
+        // its own size, since scaling can move a seed off its basin (a long-link Stephenson
+        // design found at 1750 mm serves 8 of 9 patients as it is, none once scaled to
+        // 1700 mm).
+        let tasks: Vec<(usize, bool)> = nearest
+            .iter()
+            .flat_map(|&i| [(i, false), (i, true)])
+            .collect();
+        let continued: Vec<Option<Scored>> = tasks
             .par_iter()
-            .map(|&i| {
+            .map(|&(i, as_is)| {
                 let design = &seeds.designs[i];
                 let si = found
                     .starts
                     .iter()
                     .position(|st| st.modes == design.modes && st.direction == design.direction)?;
-                let scaled = design.scaled_to(&p.topology, mid.thigh_mm, mid.shank_mm);
-                let mut x: Vec<f64> = scaled
+                let (anchor, values) = if as_is {
+                    let own = p
+                        .topology
+                        .roles
+                        .map_or(0.0, |r| design.values[r.femur] + design.values[r.tibia]);
+                    let anchor = (0..n)
+                        .min_by(|&a, &b| {
+                            let off = |k: usize| {
+                                (family.sizes[k].thigh_mm + family.sizes[k].shank_mm - own).abs()
+                            };
+                            off(a).total_cmp(&off(b)).then(a.cmp(&b))
+                        })
+                        .unwrap_or(n / 2);
+                    (anchor, design.values.clone())
+                } else {
+                    (
+                        n / 2,
+                        design.scaled_to(&p.topology, mid.thigh_mm, mid.shank_mm),
+                    )
+                };
+                let at = family.sizes[anchor];
+                let mut x: Vec<f64> = values
                     .iter()
                     .zip(&p.dimensions)
                     .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
@@ -761,10 +879,12 @@ fn search_family(
                     .map(|((v, _), (lo, hi))| v.clamp(*lo, *hi))
                     .collect();
                 let mut values = vec![0.0; p.dimensions.len()];
-                p.write_values(&x, (mid.thigh_mm, mid.shank_mm), &mut values);
+                p.write_values(&x, (at.thigh_mm, at.shank_mm), &mut values);
                 let start = &found.starts[si];
-                let salt = p.budget.seed.wrapping_mul(0xA24B_AED4_963E_E407) ^ i as u64;
-                let blocks = continued_blocks(&s, start, &values, salt)?;
+                let salt = p.budget.seed.wrapping_mul(0xA24B_AED4_963E_E407)
+                    ^ i as u64
+                    ^ (u64::from(as_is) << 32);
+                let blocks = continued_blocks(&s, start, &values, anchor, salt)?;
                 x.extend(blocks.into_iter().flatten());
                 Some(s.score(start.clone(), x))
             })

@@ -730,8 +730,9 @@ pub enum Aggregate {
     /// The nearest-rank percentile (0 to 100).
     Percentile(f64),
     /// The weighted share of patients within the threshold, ties broken by the worst: the
-    /// share over it times [`Aggregate::SERVED_SCALE`], plus the worst path RMS (feasibility
-    /// comes first, as for every aggregate).
+    /// share over it times [`Aggregate::SERVED_SCALE`], plus the worst path RMS. In a family's
+    /// rank a patient who misses a constraint is not served, and the share served comes before
+    /// feasibility (for every other aggregate feasibility comes first).
     Served {
         /// A patient within this path RMS is served, mm.
         threshold_mm: f64,

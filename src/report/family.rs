@@ -747,7 +747,7 @@ pub fn plan_try_line(family: &Family, t: &crate::optimise::PlanTry) -> String {
         mean_mm(o),
         o.served(family.threshold_mm),
         o.settings.len(),
-        if o.key.feasible() {
+        if o.feasible() {
             ""
         } else {
             " (misses the constraints)"
@@ -786,7 +786,7 @@ pub fn plan_files(
             mean_mm(o),
             o.served(family.threshold_mm),
             o.served_share(family.threshold_mm),
-            o.key.feasible()
+            o.feasible()
         )
     };
     let mut frontier = String::new();
