@@ -1847,17 +1847,24 @@ fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
 /// budget beside the clinic's device: `verify` re-checks every one of its designs instead, and
 /// results/regenerate remakes it.
 #[test]
-fn shipped_frames_results_are_regenerated_bit_for_bit() {
-    family_regenerates(
-        "family-1500-1900",
-        &["--frames", "--evaluations", "1000000"],
-        "family-1500-1900-frames",
-    );
+fn shipped_frames_results_re_check() {
+    // Both frames folders are verified, not regenerated: a frames search is several family
+    // searches at 1,000,000 evaluations (about 2 minutes each on 2 cores), and the CI run
+    // must stay within its budget. The frames search itself is run by
+    // frames_split_the_patients_and_need_a_threshold and, on the Stephenson leg, by
+    // a_stephenson_family_takes_adjustments_frames_and_fit (tests/mechanism_family.rs); a
+    // family's determinism by family_settings_stay_in_their_ranges_and_runs_are_deterministic.
+    // results/regenerate remakes these folders.
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let folder = repo.join("results/family-1500-1900-adjustable-frames");
-    let o = exosynth(repo, &["verify", folder.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stdout(&o));
-    assert!(stdout(&o).contains("0 findings"), "{}", stdout(&o));
+    for name in [
+        "family-1500-1900-frames",
+        "family-1500-1900-adjustable-frames",
+    ] {
+        let folder = repo.join("results").join(name);
+        let o = exosynth(repo, &["verify", folder.to_str().unwrap()]);
+        assert!(o.status.success(), "{name}: {}", stdout(&o));
+        assert!(stdout(&o).contains("0 findings"), "{name}: {}", stdout(&o));
+    }
 }
 
 /// The README's table of exit codes, row by row: each code is reached by the case the table
