@@ -517,3 +517,30 @@ fn bad_turns_are_refused_naming_the_key_and_line() {
     );
     assert!(!out.exists());
 }
+
+/// A device carried into a family on positions (as `family --plan` carries each step's
+/// device, and its two frames the one-frame device) never ends worse: the carried device,
+/// already on positions, is a candidate again after the continuous steps. Checked with a
+/// second search of another seed and a tenth of the budget, which alone would end worse.
+#[test]
+fn a_carried_device_on_positions_never_ends_worse() {
+    use exosynth::optimise::{optimise_family, optimise_family_from};
+    use exosynth::problem::parse_family;
+    let file = Path::new("positions.toml");
+    let family = parse_family(file, &family_text("")).unwrap();
+    let first = optimise_family(&family, &Default::default()).unwrap();
+    let mut weak = family.clone();
+    weak.problem.budget.seed = 7;
+    weak.problem.budget.evaluations = 10_000;
+    let alone = optimise_family(&weak, &Default::default()).unwrap();
+    assert!(alone.key > first.key, "{:?} <= {:?}", alone.key, first.key);
+    let again =
+        optimise_family_from(&weak, &Default::default(), &first, &family.adjustments).unwrap();
+    assert!(
+        again.key <= first.key,
+        "{:?} after carrying {:?}",
+        again.key,
+        first.key
+    );
+    assert!(again.key <= alone.key, "{:?} > {:?}", again.key, alone.key);
+}

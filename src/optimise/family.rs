@@ -440,6 +440,7 @@ mod served_tests {
 }
 
 /// A candidate device with every patient's fit by the full metrics.
+#[derive(Clone)]
 struct Scored {
     key: Rank,
     start: Start,
@@ -783,7 +784,9 @@ fn search_family(
         scored.extend(more);
     }
     // A carried device as it is: its shared dimensions, and every patient's timing and
-    // settings (an adjustment it lacks at its centre).
+    // settings (an adjustment it lacks at its centre). Kept aside as well: on positions it is
+    // a candidate again after the continuous steps.
+    let mut carried_as_is: Option<Scored> = None;
     if let Some((o, theirs)) = carried
         && o.settings.len() == n
         && let Some(first) = o.settings.first()
@@ -806,7 +809,9 @@ fn search_family(
             }
         }
         if x.len() == s.bounds.len() {
-            scored.push(s.score(found.starts[si].clone(), x));
+            let c = s.score(found.starts[si].clone(), x);
+            carried_as_is = Some(c.clone());
+            scored.push(c);
         }
     }
     // Each seed design as the device, every patient set by continuation from the middle one.
@@ -1091,28 +1096,43 @@ fn search_family(
         scored.sort_by_key(|a| a.key);
     }
     // A device built with positions: each patient's settings by the search over them,
-    // around the continuous ones (which may be better, but cannot be made).
-    if family.discrete()
-        && let Some(best) = scored.first_mut().filter(|b| b.settings.len() == n)
-    {
-        let found: Vec<Option<OnPositions>> = (0..n)
-            .into_par_iter()
-            .map(|k| on_positions(&s, &best.start, &best.x, k))
-            .collect();
-        let mut all = Vec::with_capacity(n);
-        for (k, f) in found.into_iter().enumerate() {
-            let Some(f) = f else { break };
-            inner_evaluations += f.evaluations;
-            let at = s.block(k);
-            best.x[at..at + 1 + m].copy_from_slice(&f.block);
-            all.push(f.setting);
+    // around the continuous ones (which may be better, but cannot be made). The best devices
+    // and a carried one are each put on positions and the best of them kept: the continuous
+    // order need not survive the positions, and a carried device (already on positions) must
+    // not end worse (a plan's taller frame, started from a one-frame device that served one of
+    // its patients, served none when only the continuous best was put on positions).
+    if family.discrete() && !scored.is_empty() {
+        let picks = scored.len().min(p.settings.device_refined.max(1));
+        let mut pool: Vec<Scored> = scored.drain(..picks).collect();
+        pool.extend(carried_as_is);
+        let mut kept: Option<Scored> = None;
+        for mut cand in pool {
+            if cand.settings.len() < n {
+                continue;
+            }
+            let found: Vec<Option<OnPositions>> = (0..n)
+                .into_par_iter()
+                .map(|k| on_positions(&s, &cand.start, &cand.x, k))
+                .collect();
+            let mut all = Vec::with_capacity(n);
+            for (k, f) in found.into_iter().enumerate() {
+                let Some(f) = f else { break };
+                inner_evaluations += f.evaluations;
+                let at = s.block(k);
+                cand.x[at..at + 1 + m].copy_from_slice(&f.block);
+                all.push(f.setting);
+            }
+            if all.len() < n {
+                continue;
+            }
+            cand.settings = all;
+            cand.key = s.key_of(&cand.settings);
+            if kept.as_ref().is_none_or(|b| cand.key < b.key) {
+                kept = Some(cand);
+            }
         }
-        if all.len() == n {
-            best.settings = all;
-            best.key = s.key_of(&best.settings);
-        } else {
-            best.settings.truncate(0); // no setting on positions builds: refused below
-        }
+        // none builds on positions: refused below
+        scored = kept.into_iter().collect();
     }
     let evaluations = found.evaluations + ruled_evaluations + polish_evaluations;
     // Every kept candidate is a valid linkage for every patient unless the problem's lengths
