@@ -417,7 +417,7 @@ fn median(v: &mut [f64]) -> f64 {
 fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
     use exosynth::{optimise::optimise_family, problem::parse_family};
     let mut md = String::from(
-        "| family | design space | seeds | worst path RMS, best seed (mm) | median (mm) | worst seed (mm) | worst / best | all feasible | median wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| family | design space | seeds | worst path RMS, best seed (mm) | median (mm) | worst seed (mm) | worst / best | patients served, fewest-most | all feasible | median wall s |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     let nested = [
         ("family-1500-1900", "modules"),
@@ -428,7 +428,7 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
         ),
         (
             "clinic-1500-1900",
-            "Stephenson: modules + EC telescope, D and H slots",
+            "long-link Stephenson: modules + EC telescope, D and H slots, 5 mm positions, margin 0.5",
         ),
     ];
     let mut previous: Vec<exosynth::fit::Rank> =
@@ -441,6 +441,7 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
         let text = std::fs::read_to_string(&file).expect("a shipped family");
         let base = parse_family(&file, &text).expect("a valid family");
         let (mut worst, mut walls, mut feasible) = (Vec::new(), Vec::new(), true);
+        let mut served = Vec::new();
         for seed in 1..=o.family_seeds {
             let mut family = base.clone();
             family.problem.budget.seed = seed;
@@ -448,7 +449,8 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
             let out = optimise_family(&family, &Default::default()).expect("a family");
             walls.push(clock.elapsed().as_secs_f64());
             worst.push(out.worst_mm());
-            feasible &= out.key.feasible();
+            served.push(out.served(base.threshold_mm));
+            feasible &= out.feasible();
             let i = (seed - 1) as usize;
             if name.starts_with("family-") {
                 assert!(
@@ -460,18 +462,21 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
                 previous[i] = out.key;
             }
             eprintln!(
-                "{name} seed {seed}: worst {:.2} mm in {:.0} s",
-                worst[i], walls[i]
+                "{name} seed {seed}: worst {:.2} mm, {} served, in {:.0} s",
+                worst[i], served[i], walls[i]
             );
         }
         let best = worst.iter().copied().fold(f64::INFINITY, f64::min);
         let bad = worst.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let _ = writeln!(
             md,
-            "| {name} | {space} | {} | {best:.2} | {:.2} | {bad:.2} | {:.3} | {} | {:.0} |",
+            "| {name} | {space} | {} | {best:.2} | {:.2} | {bad:.2} | {:.3} | {}-{} of {} | {} | {:.0} |",
             worst.len(),
             median(&mut worst.clone()),
             bad / best,
+            served.iter().min().unwrap_or(&0),
+            served.iter().max().unwrap_or(&0),
+            base.patients.len(),
             if feasible { "yes" } else { "no" },
             median(&mut walls)
         );
@@ -484,7 +489,7 @@ fn families(o: &Options, table: &BTreeMap<(String, u32), Known>) {
             .collect();
         let _ = writeln!(
             md,
-            "| one design per size, {p} | best known | | {:.2} | | | | | |",
+            "| one design per size, {p} | best known | | {:.2} | | | | | | |",
             per_size.iter().copied().fold(0.0, f64::max),
         );
     }

@@ -279,14 +279,18 @@ fn the_shipped_topology_family_is_regenerated_bit_for_bit() {
 }
 
 /// The clinic's device regenerates bit for bit (the manifest's time aside), with the fit
-/// folders of its shortest and tallest new patients; `verify`
-/// finds them consistent; and it is what the study says: every patient within 20 mm and every
-/// constraint, measured here by `analyse` of each design file, not by the family's table.
+/// folders of its shortest and tallest new patients; `verify` finds them consistent (the
+/// positions included); and it is what the study says, measured here by `analyse` of each
+/// design file, not by the family's table: at least 6 of 9 patients within 20 mm with every
+/// constraint of the problem met, each of those still meeting them in 95 % of its devices
+/// built with +-0.1 mm. The seed designs it starts from are what their own problem gives.
 #[test]
 fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     let name = "clinic-1500-1900";
+    // 2 threads: a family's runs on one and two threads are compared by
+    // tests/cli.rs, adjustments_stay_on_their_slots_and_runs_match_on_one_and_two_threads
     ok(&exosynth(
         &repo(),
         &[
@@ -296,7 +300,7 @@ fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
             out,
             "--quiet",
         ],
-        1,
+        2,
     ));
     let same = |folder: &str| {
         let shipped = repo().join("results").join(folder);
@@ -337,19 +341,61 @@ fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
         ));
         same(&format!("{name}-fit-h{h}"));
     }
-    for h in (0..9).map(|i| 1500 + 50 * i) {
+    let table = |file: &str| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(repo().join("results").join(name).join(file)).unwrap();
+        text.lines()
+            .filter(|l| !l.starts_with('#'))
+            .skip(1)
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect()
+    };
+    let built = table("tolerance.csv");
+    let mut served = 0;
+    for (i, h) in (0..9).map(|i| (i, 1500 + 50 * i)) {
         let file = repo().join(format!("results/{name}/design-h{h}.toml"));
         let d = exosynth::problem::parse_design(&file, &std::fs::read_to_string(&file).unwrap())
             .unwrap();
         let a = exosynth::analysis::analyse(d, 360, &Default::default()).unwrap();
         let m = a.patient.unwrap().fit.metrics;
         let v = exosynth::fit::Constraints::default().violation(&m.constraint_values());
-        assert!(
-            m.path_rms_mm < 20.0 && v <= 0.0,
-            "h{h}: {} mm, shortfall {v}",
-            m.path_rms_mm
-        );
+        if m.path_rms_mm < 20.0 && v <= 0.0 {
+            served += 1;
+            assert_eq!(built[i][0], format!("h{h}"));
+            let share: f64 = built[i][6].parse().unwrap();
+            assert!(share >= 0.95, "h{h}: {share} of the built devices feasible");
+        }
     }
+    assert!(served >= 6, "{served} of 9 served");
+    // the family's own count, by constraints 0.5 stricter, is never more
+    let settings = table("settings.csv");
+    let strict = settings
+        .iter()
+        .filter(|r| r.last().unwrap() == "true")
+        .count();
+    assert!(strict <= served, "{strict} > {served}");
+    // the seed designs: the ranked designs of stephenson-long-links.toml
+    ok(&exosynth(
+        &repo(),
+        &[
+            "optimise",
+            "problems/stephenson-long-links.toml",
+            "--out",
+            out,
+            "--quiet",
+        ],
+        2,
+    ));
+    let rows = |text: &str| -> Vec<String> {
+        text.lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(String::from)
+            .collect()
+    };
+    let made =
+        std::fs::read_to_string(dir.path().join("stephenson-long-links/designs.csv")).unwrap();
+    let seeds =
+        std::fs::read_to_string(repo().join("problems/seeds/stephenson-long-links.csv")).unwrap();
+    assert_eq!(rows(&made), rows(&seeds));
 }
 
 /// A scratch copy of the shipped topology family's folder.
