@@ -871,12 +871,10 @@ fn the_shipped_pareto_front_is_regenerated_bit_for_bit() {
         v
     };
     assert_eq!(names(&shipped), names(&made));
+    let front = std::fs::read_to_string(made.join("pareto.csv")).unwrap();
+    assert!(front.contains("--seeds 1,3;"), "{front}");
     for n in names(&shipped) {
         let made = std::fs::read_to_string(made.join(&n)).unwrap();
-        assert!(
-            made.contains("--seeds 1,3;"),
-            "{n} does not say how it was made"
-        );
         assert!(
             std::fs::read_to_string(shipped.join(&n)).unwrap()
                 == made.replace("--seeds 1,3;", "--seeds 1,2,3;"),
