@@ -281,9 +281,8 @@ fn the_shipped_topology_family_is_regenerated_bit_for_bit() {
 /// The clinic's device regenerates bit for bit (the manifest's time aside), with the fit
 /// folders of its shortest and tallest new patients; `verify` finds them consistent (the
 /// positions included); and it is what the study says, measured here by `analyse` of each
-/// design file, not by the family's table: at least 6 of 9 patients within 20 mm with every
-/// constraint of the problem met, each of those still meeting them in 95 % of its devices
-/// built with +-0.1 mm. The seed designs it starts from are what their own problem gives.
+/// design file, not by the family's table: all 9 patients within 20 mm with every constraint
+/// of the problem met, each still meeting them in 95 % of its devices built with +-0.1 mm. The seed designs it starts from are what their own problem gives.
 #[test]
 fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
@@ -365,7 +364,7 @@ fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
             assert!(share >= 0.95, "h{h}: {share} of the built devices feasible");
         }
     }
-    assert!(served >= 6, "{served} of 9 served");
+    assert_eq!(served, 9, "{served} of 9 served");
     // the family's own count, by constraints 0.5 stricter, is never more
     let settings = table("settings.csv");
     let strict = settings
