@@ -814,7 +814,7 @@ fn search_family(
             scored.push(c);
         }
     }
-    // Each seed design as the device, every patient set by continuation from the middle one.
+    // Each seed design as the device, every patient set by continuation.
     if m > 0
         && let Some(seeds) = &p.seed_designs
     {
@@ -823,12 +823,13 @@ fn search_family(
         // is scaled to that patient, and the nearer its own size, the less the scaling moves
         // it off its basin. One seed per task: each continuation is sequential over the
         // patients.
+        // a seed's own size: its femur and tibia together
+        let size = |d: &crate::problem::Seed| {
+            p.topology
+                .roles
+                .map_or(0.0, |r| d.values[r.femur] + d.values[r.tibia])
+        };
         let nearest: Vec<usize> = {
-            let size = |d: &crate::problem::Seed| {
-                p.topology
-                    .roles
-                    .map_or(0.0, |r| d.values[r.femur] + d.values[r.tibia])
-            };
             let goal = mid.thigh_mm + mid.shank_mm;
             let mut by: Vec<usize> = (0..seeds.designs.len()).collect();
             by.sort_by(|&a, &b| {
@@ -841,8 +842,8 @@ fn search_family(
         };
         // Each seed twice: scaled to the middle patient, and as it is from the patient nearest
         // its own size, since scaling can move a seed off its basin (a long-link Stephenson
-        // design found at 1750 mm serves 8 of 9 patients as it is, none once scaled to
-        // 1700 mm).
+        // design found at 1750 mm, in a family whose middle patient is 1700 mm: worst patient
+        // 58.3 mm scaled only, 38.5 mm with it as it is too).
         let tasks: Vec<(usize, bool)> = nearest
             .iter()
             .flat_map(|&i| [(i, false), (i, true)])
@@ -856,10 +857,7 @@ fn search_family(
                     .iter()
                     .position(|st| st.modes == design.modes && st.direction == design.direction)?;
                 let (anchor, values) = if as_is {
-                    let own = p
-                        .topology
-                        .roles
-                        .map_or(0.0, |r| design.values[r.femur] + design.values[r.tibia]);
+                    let own = size(design);
                     let anchor = (0..n)
                         .min_by(|&a, &b| {
                             let off = |k: usize| {
