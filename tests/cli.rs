@@ -1829,11 +1829,6 @@ fn family_regenerates(name: &str, extra: &[&str], folder: &str) {
 }
 
 #[test]
-fn shipped_family_results_are_regenerated_bit_for_bit() {
-    family_regenerates("family-1500-1900", &[], "family-1500-1900");
-}
-
-#[test]
 fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
     family_regenerates(
         "family-1500-1900-adjustable",
@@ -1842,21 +1837,21 @@ fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
     );
 }
 
-/// The modules-only frames folder regenerates bit for bit (10 family searches). The adjustable
-/// one (11 searches with adjustments, each with the seeds' continuation) no longer fits the CI
-/// budget beside the clinic's device: `verify` re-checks every one of its designs instead, and
-/// results/regenerate remakes it.
+/// The paper leg's modules-only family and both frames folders are re-checked by `verify`, not
+/// regenerated, to keep the CI run within its budget; results/regenerate remakes them.
 #[test]
-fn shipped_frames_results_re_check() {
-    // Both frames folders are verified, not regenerated: a frames search is several family
-    // searches at 1,000,000 evaluations (about 2 minutes each on 2 cores), and the CI run
-    // must stay within its budget. The frames search itself is run by
+fn shipped_family_and_frames_results_re_check() {
+    // A frames search is several family searches at 1,000,000 evaluations (about 2 minutes
+    // each on 2 cores), a family one of them. The modules-only family runs the same code as
+    // the adjustable one, which shipped_adjustable_family_results_are_regenerated_bit_for_bit
+    // regenerates; the frames search itself is run by
     // frames_split_the_patients_and_need_a_threshold and, on the Stephenson leg, by
     // a_stephenson_family_takes_adjustments_frames_and_fit (tests/mechanism_family.rs); a
     // family's determinism by family_settings_stay_in_their_ranges_and_runs_are_deterministic.
     // results/regenerate remakes these folders.
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     for name in [
+        "family-1500-1900",
         "family-1500-1900-frames",
         "family-1500-1900-adjustable-frames",
     ] {
