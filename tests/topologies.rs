@@ -318,8 +318,73 @@ fn design_values(path: &Path) -> (toml::Table, f64) {
     (values, branch)
 }
 
-/// Both classic cases reach the best-known value within 1 %; the best design is re-checked
-/// by `analyse` and by the closed form.
+/// The published values of a case, from the shipped copy of fourbar-cases.json.
+fn published(case: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(repo().join("problems/fourbar/cases.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let map = v["cases"][case]["published"].as_object().unwrap();
+    map.values().map(|x| x.as_f64().unwrap()).collect()
+}
+
+/// A design file's four-bar vector (r1 r2 r3 r4 rcx rcy x0 y0 theta0, theta0 in rad), its
+/// branch, its points and each point's crank angle (rad).
+#[allow(clippy::type_complexity)]
+fn point_design(design: &Path) -> ([f64; 9], f64, Vec<(f64, f64)>, Vec<f64>) {
+    let (v, branch) = design_values(design);
+    let get = |k: &str| v[k].as_float().unwrap();
+    let x = [
+        get("r1"),
+        get("r2"),
+        get("r3"),
+        get("r4"),
+        get("rcx"),
+        get("rcy"),
+        get("O2.x"),
+        get("O2.y"),
+        get("theta0").to_radians(),
+    ];
+    let t: toml::Table = std::fs::read_to_string(design).unwrap().parse().unwrap();
+    let points: Vec<(f64, f64)> = t["target"]["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_float().unwrap(), p[1].as_float().unwrap()))
+        .collect();
+    let angles: Vec<f64> = t["target"]["crank_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_float().unwrap().to_radians())
+        .collect();
+    (x, branch, points, angles)
+}
+
+/// `exosynth analyse` of a point design: the sum of squares it prints.
+fn analysed_sum_sq(design: &Path, out: &Path) -> f64 {
+    let analysed = ok(&exosynth(
+        &[
+            "analyse",
+            design.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        1,
+    ));
+    let line = analysed
+        .lines()
+        .find(|l| l.starts_with("sum of squares"))
+        .unwrap();
+    line.trim_start_matches("sum of squares ").parse().unwrap()
+}
+
+/// The four classic cases, timed and untimed, as shipped (which
+/// shipped_mechanism_results_are_regenerated_bit_for_bit proves the code gives): each best
+/// design re-checked by `exosynth analyse` and by a textbook closed form of the four-bar
+/// written here (circle intersection, independent of the topology file and the dyad solver).
+/// The timed cases reach the best-known value within 1 %; the line below the best published
+/// value, with the crank the shortest link; the ellipse the best-known value within 1.5 %. The
+/// constraints hold: Grashof's condition, and the free angles in cyclic order within a turn
+/// (the ellipse's closing point exactly one turn after its first).
 #[test]
 fn the_point_target_benchmarks_reach_the_best_known_values() {
     let out = tempfile::tempdir().unwrap();
@@ -329,52 +394,20 @@ fn the_point_target_benchmarks_reach_the_best_known_values() {
             "fourbar-closed-18",
             "closed_curve_18_points_20_degree_steps",
         ),
+        ("fourbar-line-6", "vertical_line_6_points_free_timing"),
+        ("fourbar-ellipse-10", "ellipse_10_points_free_timing"),
     ] {
-        let o = out.path().to_str().unwrap();
-        ok(&exosynth(
-            &[
-                "optimise",
-                &format!("problems/{problem}.toml"),
-                "--out",
-                o,
-                "--quiet",
-            ],
-            2,
-        ));
-        let dir = out.path().join(problem);
-        let design = dir.join("design-1.toml");
-        let (v, branch) = design_values(&design);
-        let get = |k: &str| v[k].as_float().unwrap();
-        let x = [
-            get("r1"),
-            get("r2"),
-            get("r3"),
-            get("r4"),
-            get("rcx"),
-            get("rcy"),
-            get("O2.x"),
-            get("O2.y"),
-            get("theta0").to_radians(),
-        ];
-        let t: toml::Table = std::fs::read_to_string(&design).unwrap().parse().unwrap();
-        let points: Vec<(f64, f64)> = t["target"]["points"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|p| (p[0].as_float().unwrap(), p[1].as_float().unwrap()))
-            .collect();
-        let angles: Vec<f64> = t["target"]["crank_deg"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|a| a.as_float().unwrap().to_radians())
-            .collect();
+        let design = repo().join("results").join(problem).join("design-1.toml");
+        let (x, branch, points, angles) = point_design(&design);
         let hand = closed_form_sum_sq(&x, branch, &points, &angles);
-        let best = best_known(case);
-        assert!(
-            hand <= 1.01 * best,
-            "{problem}: {hand} against best known {best}"
-        );
+        let bound = match problem {
+            "fourbar-line-6" => published(case).into_iter().fold(f64::INFINITY, f64::min),
+            // seed 1 ends in the second of the ellipse's two basins, 1.45 % above the best
+            // (8 of seeds 1-10 reach the best: docs/formats.md, "Point targets")
+            "fourbar-ellipse-10" => 1.015 * best_known(case),
+            _ => 1.01 * best_known(case),
+        };
+        assert!(hand <= bound, "{problem}: {hand} against {bound}");
         let l = [x[0], x[1], x[2], x[3]];
         let mut s = l;
         s.sort_by(f64::total_cmp);
@@ -382,28 +415,106 @@ fn the_point_target_benchmarks_reach_the_best_known_values() {
             s[0] + s[3] <= s[1] + s[2] + 1e-12,
             "{problem}: not Grashof: {l:?}"
         );
-        // the angles of a prescribed case are the file's own
-        if problem == "fourbar-arc-5" {
-            let want = [30.0f64, 45.0, 60.0, 75.0, 90.0];
-            for (a, w) in angles.iter().zip(want) {
-                assert!((a.to_degrees() - w).abs() < 1e-9);
+        match problem {
+            // the angles of a prescribed case are the file's own
+            "fourbar-arc-5" => {
+                let want = [30.0f64, 45.0, 60.0, 75.0, 90.0];
+                for (a, w) in angles.iter().zip(want) {
+                    assert!((a.to_degrees() - w).abs() < 1e-9);
+                }
             }
+            "fourbar-line-6" | "fourbar-ellipse-10" => {
+                assert!(angles.windows(2).all(|w| w[1] >= w[0]), "{angles:?}");
+                let span = angles[angles.len() - 1] - angles[0];
+                assert!(span <= std::f64::consts::TAU + 1e-12, "{angles:?}");
+                if problem == "fourbar-line-6" {
+                    // the crank turns fully: the shortest of the four links
+                    assert_eq!(x[1], s[0], "{l:?}");
+                } else {
+                    assert_eq!(span, std::f64::consts::TAU, "the closing point");
+                }
+            }
+            _ => {}
         }
-        let analysed = ok(&exosynth(
-            &["analyse", design.to_str().unwrap(), "--out", o],
-            1,
-        ));
-        let line = analysed
-            .lines()
-            .find(|l| l.starts_with("sum of squares"))
-            .unwrap();
-        let printed: f64 = line.trim_start_matches("sum of squares ").parse().unwrap();
+        let printed = analysed_sum_sq(&design, out.path());
         assert!(
-            (printed - hand).abs() <= 1e-4 * hand,
+            (printed - hand).abs() <= 1e-4 * hand.max(1e-15),
             "{problem}: analyse {printed}, hand {hand}"
         );
     }
 }
+
+/// The published vector of the ellipse that fourbar-cases.json gives (as W.-Y. Lin's),
+/// re-evaluated by the four-bar topology through `exosynth analyse` of a design file holding
+/// it, at its own ten crank angles, and by the closed form: both give 4.76647e-3. That is the
+/// value published for MUMSA (4.7665e-3), not the 4.019922e-4 the file states for the vector:
+/// no permutation of its numbers, branch or sign convention we tried gives 4.0199e-4. The
+/// search itself reaches 4.01992e-4 (the_point_target_benchmarks_reach_the_best_known_values).
+#[test]
+fn the_published_ellipse_vector_re_evaluates_to_its_value() {
+    let text = std::fs::read_to_string(repo().join("problems/fourbar/cases.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let case = &v["cases"]["ellipse_10_points_free_timing"];
+    let x: Vec<f64> = case["best_known"]["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_f64().unwrap())
+        .collect();
+    let want = case["published"]["MUMSA"].as_f64().unwrap();
+    let points: Vec<(f64, f64)> = case["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    let angles = &x[9..];
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        repo().join("problems/topologies/four-bar.toml"),
+        dir.path().join("topology.toml"),
+    )
+    .unwrap();
+    let list = |v: Vec<String>| v.join(", ");
+    let design = format!(
+        "name = \"lin\"\ntopology = \"topology.toml\"\n[values]\nr1 = {}\nr2 = {}\nr3 = {}\nr4 = {}\nrcx = {}\nrcy = {}\n\"O2.x\" = {}\n\"O2.y\" = {}\ntheta0 = {}\n[modes]\nbranch = {}\n[target]\npoints = [{}]\ncrank_deg = [{}]\n",
+        x[0],
+        x[1],
+        x[2],
+        x[3],
+        x[4],
+        x[5],
+        x[6],
+        x[7],
+        x[8].to_degrees(),
+        BRANCH_OF_LIN,
+        list(
+            points
+                .iter()
+                .map(|p| format!("[{}, {}]", p.0, p.1))
+                .collect()
+        ),
+        list(angles.iter().map(|a| a.to_degrees().to_string()).collect()),
+    );
+    let file = dir.path().join("lin.toml");
+    std::fs::write(&file, design).unwrap();
+    let by_topology = analysed_sum_sq(&file, dir.path());
+    let x9: [f64; 9] = x[..9].try_into().unwrap();
+    let hand = closed_form_sum_sq(&x9, f64::from(BRANCH_OF_LIN), &points, angles);
+    // the published value has 5 digits
+    assert!(
+        (hand - want).abs() <= 1e-4 * want,
+        "closed form {hand} vs {want}"
+    );
+    // analyse prints 5 significant digits
+    assert!(
+        (by_topology - hand).abs() <= 1e-4 * hand,
+        "topology {by_topology} vs closed form {hand}"
+    );
+}
+
+/// The assembly of the published ellipse design (the json gives none; the other scores 1140).
+const BRANCH_OF_LIN: i32 = 1;
 
 /// The mechanism search on every leg topology, on 1 and on 2 threads: byte-identical files
 /// (manifest times aside), a feasible best design, and `analyse` of its design file gives the
@@ -752,6 +863,8 @@ fn shipped_mechanism_results_are_regenerated_bit_for_bit() {
     for p in [
         "fourbar-arc-5",
         "fourbar-closed-18",
+        "fourbar-line-6",
+        "fourbar-ellipse-10",
         "four-bar-leg-synthesis",
     ] {
         ok(&exosynth(
@@ -1116,4 +1229,104 @@ fn leg_design_files_name_the_built_in_paper_second() {
         (Some("topology"), Some(4)),
         "{e}"
     );
+}
+
+/// Bad free-timing targets exit 2 with one message naming the file, the key and the reason,
+/// and write nothing: a crank_deg column, fewer than 3 distinct points, a point equal to the
+/// one before it, a closing point that is not the first, `closes` on another timing, and a
+/// step with a free timing.
+#[test]
+fn bad_free_timing_targets_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    std::fs::create_dir_all(problems.join("topologies")).unwrap();
+    std::fs::create_dir_all(problems.join("fourbar")).unwrap();
+    std::fs::copy(
+        repo().join("problems/topologies/four-bar.toml"),
+        problems.join("topologies/four-bar.toml"),
+    )
+    .unwrap();
+    let line = std::fs::read_to_string(repo().join("problems/fourbar-line-6.toml")).unwrap();
+    let points = "x,y\n20,20\n20,25\n20,30\n20,35\n";
+    let closed = line.replace("timing = \"free\"", "timing = \"free\"\ncloses = true");
+    let cases: Vec<(&str, String, &str, &str, &str)> = vec![
+        (
+            "x,y,crank_deg\n20,20,0\n20,25,10\n20,30,20\n",
+            line.clone(),
+            "line-6-points.csv",
+            "crank_deg",
+            "searches the crank angles",
+        ),
+        (
+            "x,y\n20,20\n20,25\n",
+            line.clone(),
+            "line-6-points.csv",
+            "points",
+            "at least 3 distinct",
+        ),
+        (
+            "x,y\n20,20\n20,25\n20,25\n20,30\n",
+            line.clone(),
+            "line-6-points.csv:4",
+            "points",
+            "equals the one before",
+        ),
+        (
+            "x,y\n20,20\n20,25\n20,30\n20,20\n",
+            line.clone(),
+            "line-6-points.csv:5",
+            "points",
+            "closes = true",
+        ),
+        (
+            "x,y\n20,20\n20,25\n20,30\n20,35\n",
+            closed.clone(),
+            "line-6-points.csv:5",
+            "points",
+            "must repeat the first",
+        ),
+        (
+            "x,y\n20,20\n20,25\n20,20\n",
+            closed,
+            "line-6-points.csv",
+            "points",
+            "at least 3 distinct",
+        ),
+        (
+            points,
+            line.replace(
+                "timing = \"free\"",
+                "timing = \"uniform\"\nstep_deg = 10.0\ncloses = true",
+            ),
+            "p.toml",
+            "target.closes",
+            "only a \"free\" timing",
+        ),
+        (
+            points,
+            line.replace("timing = \"free\"", "timing = \"free\"\nstep_deg = 10.0"),
+            "p.toml",
+            "target.step_deg",
+            "remove step_deg",
+        ),
+    ];
+    for (csv, problem, file, key, reason) in cases {
+        std::fs::write(problems.join("fourbar/line-6-points.csv"), csv).unwrap();
+        std::fs::write(problems.join("p.toml"), &problem).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_exosynth"))
+            .args(["optimise", "problems/p.toml", "--out", "out", "--quiet"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(&format!("`{key}`")), "{key}: {err}");
+        assert!(err.contains(reason), "{key}: {err}");
+        assert!(err.contains(file), "{file}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            !dir.path().join("out").exists(),
+            "{key}: something was written"
+        );
+    }
 }

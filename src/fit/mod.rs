@@ -15,7 +15,7 @@ mod shape;
 mod tolerance;
 
 pub use phase::{PhaseFit, best_phase, crank_dirs, phase_units};
-pub use points::{PointScore, PointTarget};
+pub use points::{PointScore, PointTarget, PointTiming, ROTATION_SAMPLES, Rotation};
 pub use quick::{QuickFit, QuickScore};
 pub use rank::Rank;
 pub use shape::{mean_closest_distance, shape_distance};

@@ -43,10 +43,9 @@ pub(super) enum Prepared<'a> {
         /// wearer, as the modules do.
         rule: Option<Vec<f64>>,
     },
-    Points {
-        target: PointTarget,
-        uniform: bool,
-    },
+    /// The points; the searched vector's numbers after the free dimensions are the target's
+    /// timing tail ([`crate::fit::PointTiming`]).
+    Points { target: PointTarget },
 }
 
 impl Prepared<'_> {
@@ -163,7 +162,6 @@ impl<'a> Cost<'a> {
             .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
             .collect();
         self.counter.fetch_add(1, Ordering::Relaxed);
-        let last = clamped.get(nfree).copied().unwrap_or(0.0);
         match self.goal {
             Prepared::Leg {
                 cases,
@@ -218,17 +216,16 @@ impl<'a> Cost<'a> {
                 let n = cases.len();
                 Rank::new(aggregate.of_weighted(&objectives[..n], weights), violation)
             }
-            Prepared::Points { target, uniform } => {
+            Prepared::Points { target } => {
                 self.problem
                     .write_values(&clamped[..nfree], (0.0, 0.0), &mut mechanism.values);
                 mechanism.retune(linkage);
-                let start = if *uniform { last } else { 0.0 };
                 target
                     .score(
                         linkage,
                         self.problem.topology.trace,
                         &mechanism.values,
-                        start,
+                        &clamped[nfree..],
                     )
                     .rank()
             }

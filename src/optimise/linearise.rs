@@ -6,7 +6,7 @@
 //! space of more variables is linearised in passes of `NV` columns each, so that no refinement
 //! is capped by its variable count.
 
-use crate::fit::Constraints;
+use crate::fit::{Constraints, PointTarget, PointTiming};
 use crate::gait::Target;
 use crate::linkage::Mechanism;
 use crate::linkage::human::{Forward, flexion_deg, hip_flexion_deg, knee_flexion_deg};
@@ -356,5 +356,124 @@ pub(super) fn patient_linearisation(
         }
     }
     rows.retain(|row| row.grad.iter().all(|g| g.is_finite()));
+    (r, jac, rows)
+}
+
+/// A point goal's local model at `x` (the free dimensions, then the target's timing tail):
+/// the traced point's residuals against each target point and their Jacobian, and the rows of
+/// its constraints -- each dyad's assembly margin at each point, and with a crank that must
+/// turn, at its local minima over the turn; Grashof's condition and the crank shortest, at the
+/// current order of the lengths; the free timing's increments within a turn. The crank angles
+/// come from the tail by the target's own rule ([`PointTarget`]), so that their derivatives
+/// do too. An empty model where the design does not build.
+pub(super) fn point_linearisation(
+    problem: &Problem,
+    mechanism: &Mechanism,
+    target: &PointTarget,
+    x: &[f64],
+) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
+    let Ok(linkage) = mechanism.linkage() else {
+        return (Vec::new(), Vec::new(), Vec::new());
+    };
+    let n = x.len();
+    let nfree = problem.free_bounds().len();
+    let trace = problem.topology.trace;
+    let n_dyads = linkage.dyad_apexes().len();
+    // the turn's local minima of each dyad's margin, found once in f64
+    let turn_minima: Vec<(usize, f64)> = if target.checks_turn() {
+        (0..n_dyads)
+            .flat_map(|d| {
+                local_minima(TURN, &|t| linkage.pose_at_angle(t).dyads[d].margin)
+                    .into_iter()
+                    .map(move |(t, _)| (d, t))
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // the free dimensions' positions among the values, for the length rows
+    let free_dims: Vec<usize> = (problem.dimensions.iter().enumerate())
+        .filter(|(_, d)| matches!(d, Dimension::Free { .. }))
+        .map(|(i, _)| i)
+        .collect();
+    let (grashof, shortest) = target.length_checks(&mechanism.values);
+    let (mut r, mut jac, mut rows) = (Vec::new(), Vec::<Vec<f64>>::new(), Vec::<Row>::new());
+    for first in (0..n.max(1)).step_by(NV) {
+        let width = NV.min(n - first);
+        let seed = |var: usize, v: f64| -> Dual {
+            let base = Dual::from_re(v);
+            if (first..first + width).contains(&var) {
+                base + Dual::from_re(0.0).derivative(var - first)
+            } else {
+                base
+            }
+        };
+        let mut values: Vec<Dual> = mechanism.values.iter().map(|v| Dual::from_re(*v)).collect();
+        for (k, &i) in free_dims.iter().enumerate() {
+            values[i] = seed(k, mechanism.values[i]);
+        }
+        let tail: Vec<Dual> = (nfree..n).map(|j| seed(j, x[j])).collect();
+        let chain = Chain {
+            linkage: &linkage,
+            dual: Program::compile(&problem.topology.steps(&values, &mechanism.modes)),
+            // a point goal has no wearer: only the dual pose is used
+            at: Aligned {
+                hip: trace,
+                knee: trace,
+                ankle: trace,
+                knee_band: 0,
+            },
+            forward: mechanism.forward,
+        };
+        let (mut rp, mut jp, mut rows_p) = (Vec::new(), Vec::new(), Vec::new());
+        let push_row = |c: Dual, rows_p: &mut Vec<Row>| {
+            rows_p.push(Row {
+                value: c.re,
+                grad: gradient(&c, width),
+            })
+        };
+        target.each_angle(&tail, Dual::from_re(0.0), |i, theta| {
+            let (j, d) = chain.dual_pose(theta);
+            let e = j[trace] - target.points()[i].map(Dual::from_re);
+            for c in [e.x, e.y] {
+                rp.push(c.re);
+                jp.push(gradient(&c, width));
+            }
+            for m in &d[..n_dyads] {
+                push_row(-m.margin, &mut rows_p);
+            }
+        });
+        for &(d, t) in &turn_minima {
+            let (_, dy) = chain.dual_pose(Dual::from_re(t));
+            push_row(-dy[d].margin, &mut rows_p);
+        }
+        if let Some([s, l, p, q]) = grashof {
+            push_row(values[s] + values[l] - values[p] - values[q], &mut rows_p);
+        }
+        if let Some((crank, others)) = shortest {
+            for o in others {
+                push_row(values[crank] - values[o], &mut rows_p);
+            }
+        }
+        if matches!(target.timing(), PointTiming::Free { .. }) {
+            let sum = tail.iter().skip(1).fold(Dual::from_re(-TAU), |a, d| a + *d);
+            push_row(sum, &mut rows_p);
+        }
+        if first == 0 {
+            (r, jac, rows) = (rp, jp, rows_p);
+        } else {
+            for (row, more) in jac.iter_mut().zip(jp) {
+                row.extend(more);
+            }
+            for (row, more) in rows.iter_mut().zip(rows_p) {
+                row.grad.extend(more.grad);
+            }
+        }
+    }
+    // a singular pose would poison the QP
+    rows.retain(|row| row.value.is_finite() && row.grad.iter().all(|g| g.is_finite()));
+    if r.iter().chain(jac.iter().flatten()).any(|v| !v.is_finite()) {
+        return (Vec::new(), Vec::new(), Vec::new());
+    }
     (r, jac, rows)
 }

@@ -1,13 +1,13 @@
-//! The SQP refinement of a leg design of any topology ([`super::sqp`], [`super::linearise`]).
+//! The SQP refinement of a leg design, or of a point design, of any topology ([`super::sqp`], [`super::linearise`]).
 //! The variables are the problem's free dimensions, then one phase offset per patient (rad);
 //! each patient's model comes from [`patient_linearisation`] in its own variables and is
 //! scattered into the shared vector, and a step is kept only when the full score of
 //! [`super::mechanism`] (metrics, constraints and any force limits) improves.
 
 use super::cost::Cost;
-use super::linearise::{Row, patient_linearisation};
+use super::linearise::{Row, patient_linearisation, point_linearisation};
 use super::sqp::{Model, Sqp, sqp};
-use crate::fit::{Constraints, Rank};
+use crate::fit::{Constraints, PointTarget, Rank};
 use crate::gait::Target;
 use crate::linkage::Aligned;
 
@@ -75,5 +75,35 @@ pub(super) fn refine_design(model: &DesignModel, x0: &[f64], max_iterations: usi
     let mut bounds = model.cost.problem().free_bounds();
     let phase = (f64::NEG_INFINITY, f64::INFINITY);
     bounds.extend(std::iter::repeat_n(phase, model.targets.len()));
+    sqp(model, x0, &bounds, max_iterations)
+}
+
+/// A point goal's design space as a refinement's [`Model`]: the free dimensions, then the
+/// target's timing tail; the full score of one start ranks the designs.
+pub(super) struct PointModel<'a> {
+    pub cost: &'a Cost<'a>,
+    pub target: &'a PointTarget,
+}
+
+impl Model for PointModel<'_> {
+    fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
+        let mechanism = self.cost.design_for(x, 0);
+        point_linearisation(self.cost.problem(), &mechanism, self.target, x)
+    }
+
+    fn rank(&self, x: &[f64]) -> Rank {
+        self.cost.rank(x)
+    }
+}
+
+/// Refines a point design `x0` by at most `max_iterations` QPs. The first point's angle
+/// wraps round the turn (no bounds); a free timing's increments keep theirs.
+pub(super) fn refine_points(model: &PointModel, x0: &[f64], max_iterations: usize) -> Sqp {
+    let mut bounds = model.cost.problem().free_bounds();
+    let (mut tail, periodic) = model.target.timing().bounds(model.target.len());
+    for i in periodic {
+        tail[i] = (f64::NEG_INFINITY, f64::INFINITY);
+    }
+    bounds.extend(tail);
     sqp(model, x0, &bounds, max_iterations)
 }

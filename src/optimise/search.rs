@@ -17,10 +17,10 @@
 
 use super::cost::{Cost, Prepared, design_of, leg_case, leg_goal};
 use super::global::{Restart, summarise};
-use super::refine::{DesignModel, refine_design};
+use super::refine::{DesignModel, PointModel, refine_design, refine_points};
 use super::{RunContext, RunResult, Termination, near, pick_distinct};
 use crate::Error;
-use crate::fit::{Metrics, PointTarget, Rank, evaluate_aligned};
+use crate::fit::{Metrics, PointTarget, Rank, Rotation, evaluate_aligned};
 use crate::gait::Target;
 use crate::linkage::{AssemblyMode, Mechanism};
 use crate::problem::{Aggregate, Dimension, Goal, Problem, Timing};
@@ -65,19 +65,19 @@ impl Start {
 /// How a mechanism design scores.
 ///
 /// ```
-/// let s = exosynth::optimise::Score::Points { sum_sq: 1e-3, start_rad: 0.5 };
+/// let s = exosynth::optimise::Score::Points { sum_sq: 1e-3, crank_rad: vec![0.5, 1.0] };
 /// assert!(matches!(s, exosynth::optimise::Score::Points { .. }));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum Score {
     /// A leg's full metrics.
     Leg(Metrics),
-    /// A point target's score, and the crank angle of the first point (rad).
+    /// A point target's score, and the crank angle of each point (rad).
     Points {
         /// Sum of squared distances.
         sum_sq: f64,
-        /// Crank angle of the first point, rad.
-        start_rad: f64,
+        /// Crank angle of each point, rad, in the target's order.
+        crank_rad: Vec<f64>,
     },
 }
 
@@ -100,7 +100,7 @@ impl RankedDesign {
     /// # let text = std::fs::read_to_string("problems/topologies/four-bar.toml").unwrap();
     /// # let t = exosynth::problem::parse_topology("four-bar.toml", &text).unwrap();
     /// let mechanism = exosynth::linkage::Mechanism::example(std::sync::Arc::new(t)).unwrap();
-    /// let d = RankedDesign { mechanism, score: Score::Points { sum_sq: 1e-6, start_rad: 0.0 }, violation: 0.0 };
+    /// let d = RankedDesign { mechanism, score: Score::Points { sum_sq: 1e-6, crank_rad: vec![0.0] }, violation: 0.0 };
     /// assert_eq!(d.objective(), 1e-6);
     /// assert!(d.feasible() && d.rank().feasible());
     /// ```
@@ -295,7 +295,6 @@ pub fn optimise_with(
         .map(|(si, x, rank)| {
             let start = &found.starts[si];
             let mut mechanism = design_of(problem, &goal, start, &x, 0);
-            let last = x.get(nfree).copied().unwrap_or(0.0);
             let score = match &goal {
                 Prepared::Leg { cases, at, .. } => {
                     let linkage = mechanism
@@ -305,9 +304,9 @@ pub fn optimise_with(
                         evaluate_aligned(&linkage, *at, mechanism.forward, cases[0].target).metrics,
                     )
                 }
-                Prepared::Points { uniform, .. } => Score::Points {
+                Prepared::Points { target } => Score::Points {
                     sum_sq: rank.objective,
-                    start_rad: if *uniform { last } else { 0.0 },
+                    crank_rad: target.angles(&x[nfree..]),
                 },
             };
             mechanism.modes = start.modes.clone();
@@ -351,33 +350,59 @@ fn prepare<'a>(problem: &Problem, target: Option<&'a Target>) -> Result<Prepared
                 "a leg goal needs its patient's target".into(),
             ));
         }
-        (
-            Goal::Points {
-                points,
-                timing,
-                grashof,
-                ..
-            },
-            _,
-        ) => {
-            let (t, uniform) = match timing {
-                Timing::Prescribed(a) => {
-                    (PointTarget::prescribed(points.clone(), a.clone()), false)
-                }
-                Timing::Uniform { step_rad } => {
-                    bounds.push((0.0, TAU));
-                    (PointTarget::uniform(points.clone(), *step_rad), true)
-                }
-            };
-            let t = match grashof {
-                Some(g) => t.with_grashof(*g),
-                None => t,
-            };
-            let periodic = if uniform { vec![nfree] } else { vec![] };
-            (Prepared::Points { target: t, uniform }, periodic)
+        (Goal::Points { .. }, _) => {
+            let target = point_target(problem)?;
+            let (tail, periodic) = target.timing().bounds(target.len());
+            bounds.extend(tail);
+            let periodic = periodic.into_iter().map(|i| nfree + i).collect();
+            (Prepared::Points { target }, periodic)
         }
     };
     Ok((goal, bounds, periodic))
+}
+
+/// A point goal's target as the scorer takes it: its timing, and the Grashof and crank
+/// rotation checks it asks for. A crank that must turn fully is checked in closed form where
+/// the Grashof links include the crank (a four-bar: the crank is the shortest), else over the
+/// turn.
+pub(super) fn point_target(problem: &Problem) -> Result<PointTarget, Error> {
+    let Goal::Points {
+        points,
+        timing,
+        grashof,
+        crank_rotates,
+        ..
+    } = &problem.goal
+    else {
+        return Err(Error::Solver("not a point goal".into()));
+    };
+    let t = match timing {
+        Timing::Prescribed(a) => PointTarget::prescribed(points.clone(), a.clone()),
+        Timing::Uniform { step_rad } => PointTarget::uniform(points.clone(), *step_rad),
+        Timing::Free { closes } => PointTarget::free(points.clone(), *closes),
+    };
+    let t = match grashof {
+        Some(g) => t.with_grashof(*g),
+        None => t,
+    };
+    if !crank_rotates {
+        return Ok(t);
+    }
+    let crank = problem.topology.steps.iter().find_map(|s| match s {
+        crate::linkage::StepSpec::Crank { length, .. } => length.as_dim(),
+        _ => None,
+    });
+    let rotation = match (grashof, crank) {
+        (Some(g), Some(c)) if g.contains(&c) => {
+            let mut others = [0; 3];
+            for (o, i) in others.iter_mut().zip(g.iter().filter(|&&i| i != c)) {
+                *o = *i;
+            }
+            Rotation::Shortest { crank: c, others }
+        }
+        _ => Rotation::Turn,
+    };
+    Ok(t.with_rotation(rotation))
 }
 
 /// Plain random search with the global stage's objective and feasibility rules, as a baseline
@@ -592,7 +617,9 @@ pub(super) fn search(
             // A leg design is first refined by the SQP, in the timing its full metrics chose.
             let (start, x, report) = match goal {
                 Prepared::Leg { .. } => refined(problem, goal, &starts[*si], x, bounds, &counter)?,
-                Prepared::Points { .. } => (starts[*si].clone(), x.clone(), None),
+                Prepared::Points { target } => {
+                    refined_points(problem, goal, target, &starts[*si], x, bounds, &counter)?
+                }
             };
             let cost = Cost::new(problem, goal, start.clone(), bounds, true, &counter)?;
             // The full score times each patient itself, so a family's phase offsets are held
@@ -755,6 +782,39 @@ fn refined(
     Ok((timed, out.x, Some(report)))
 }
 
+/// A point candidate refined by the SQP in its own start; returns the start, the refined
+/// vector and what the SQP did.
+fn refined_points(
+    problem: &Problem,
+    goal: &Prepared,
+    target: &PointTarget,
+    start: &Start,
+    x: &[f64],
+    bounds: &[(f64, f64)],
+    counter: &AtomicU64,
+) -> Result<(Start, Vec<f64>, Option<RefinementReport>), Error> {
+    let cost = Cost::new(problem, goal, start.clone(), bounds, true, counter)?;
+    let model = PointModel {
+        cost: &cost,
+        target,
+    };
+    let out = refine_points(&model, x, problem.settings.refine_iterations);
+    let mut design = cost.design_for(&out.x, 0);
+    design.modes = start.modes.clone();
+    let report = RefinementReport {
+        design,
+        start: start.clone(),
+        iterations: out.iterations,
+        accepted: out.accepted,
+        kkt_residual: out.kkt_residual,
+        stopped: out.stopped,
+        key_before: out.key_before,
+        key_after: out.key_after,
+        history: out.history,
+    };
+    Ok((start.clone(), out.x, Some(report)))
+}
+
 /// The problem's seed designs for its patient, as searched vectors of the start whose modes
 /// and direction they have (free dimensions clipped into their bounds, then the phase offset);
 /// a seed whose modes no start searches is left out.
@@ -792,4 +852,79 @@ fn seed_candidates(
             Some((si, x))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimise::linearise::point_linearisation;
+
+    /// The point model the SQP solves, on the shipped best ellipse design: its residuals are
+    /// the scorer's (their squares sum to the f64 score), and its Jacobian and constraint
+    /// gradients, the crank angles' included, match central differences of its own values.
+    #[test]
+    fn the_point_model_s_derivatives_match_central_differences() {
+        let path = "problems/fourbar-ellipse-10.toml";
+        let p =
+            crate::problem::parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+        let (goal, bounds, _) = prepare(&p, None).unwrap();
+        let Prepared::Points { target } = &goal else {
+            panic!("a point goal")
+        };
+        // the shipped design as a searched vector: free dimensions, first angle, increments
+        let file = "results/fourbar-ellipse-10/design-1.toml";
+        let d =
+            crate::problem::parse_design(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+        let crate::problem::DesignGoal::Points { crank_rad, .. } = &d.goal else {
+            panic!("a point design")
+        };
+        let mut x: Vec<f64> = (p.dimensions.iter().zip(&d.mechanism.values))
+            .filter(|(dim, _)| matches!(dim, Dimension::Free { .. }))
+            .map(|(_, v)| *v)
+            .collect();
+        // the values are in the file's units (theta0 in degrees), as the search holds them
+        x.push(crank_rad[0]);
+        x.extend(
+            crank_rad
+                .windows(2)
+                .take(crank_rad.len() - 2)
+                .map(|w| w[1] - w[0]),
+        );
+        assert_eq!(x.len(), bounds.len());
+        let start = Start {
+            modes: d.mechanism.modes.clone(),
+            direction: 1,
+            seed: 0,
+        };
+        let counter = AtomicU64::new(0);
+        let cost = Cost::new(&p, &goal, start, &bounds, true, &counter).unwrap();
+        let model = |x: &[f64]| point_linearisation(&p, &cost.design_for(x, 0), target, x);
+        let (r, jac, rows) = model(&x);
+        let sum: f64 = r.iter().map(|v| v * v).sum();
+        let score = cost.rank(&x).objective;
+        assert!((sum - score).abs() <= 1e-12 * score, "{sum} vs {score}");
+        let mut checked = 0;
+        for j in 0..x.len() {
+            let h = 1e-6 * (bounds[j].1 - bounds[j].0);
+            let (mut lo, mut hi) = (x.clone(), x.clone());
+            lo[j] -= h;
+            hi[j] += h;
+            let ((r_lo, _, rows_lo), (r_hi, _, rows_hi)) = (model(&lo), model(&hi));
+            assert_eq!((rows_lo.len(), rows_hi.len()), (rows.len(), rows.len()));
+            let pairs = (r_lo.iter().zip(&r_hi).zip(jac.iter().map(|row| row[j]))).chain(
+                (rows_lo.iter().zip(&rows_hi))
+                    .map(|(a, b)| (&a.value, &b.value))
+                    .zip(rows.iter().map(|row| row.grad[j])),
+            );
+            for ((a, b), exact) in pairs {
+                let fd = (b - a) / (2.0 * h);
+                assert!(
+                    (fd - exact).abs() <= 1e-5 * (1.0 + exact.abs()),
+                    "variable {j}: central difference {fd}, dual {exact}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 18 * 20, "{checked}");
+    }
 }

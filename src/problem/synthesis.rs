@@ -25,9 +25,11 @@
 //! ```
 //!
 //! A point goal replaces `[patient]`, `[modules]` and `[constraints]` by `[target]`:
-//! `points` (a CSV of x, y and, for prescribed timing, crank_deg), `timing` ("prescribed" or
-//! "uniform" with `step_deg`, the first point's crank angle then searched) and the
-//! constraints it has (`grashof = [four lengths]`).
+//! `points` (a CSV of x, y and, for prescribed timing, crank_deg), `timing` ("prescribed",
+//! "uniform" with `step_deg`, the first point's crank angle then searched, or "free", every
+//! point's crank angle searched in cyclic order, with `closes = true` where the last point
+//! repeats the first one turn later) and the constraints it has (`grashof = [four lengths]`,
+//! `crank_rotates = true`).
 
 use super::sections::{Ctx, RawBudget, RawConstraints, RawDynamics, RawPatientSection};
 use super::{PatientSpec, ProblemError, Seeds, line_of, toml_error};
@@ -138,6 +140,12 @@ pub enum Timing {
         /// The step, rad.
         step_rad: f64,
     },
+    /// At searched crank angles, in cyclic increasing order around one turn.
+    Free {
+        /// The last point is the first one turn later (a closed curve listed with its
+        /// closing point).
+        closes: bool,
+    },
 }
 
 /// What a mechanism problem asks of its designs.
@@ -173,6 +181,8 @@ pub enum Goal {
         /// Grashof's condition on these four lengths (indices into the dimensions), if the
         /// problem asks for it: shortest + longest <= the sum of the other two.
         grashof: Option<[usize; 4]>,
+        /// The crank must turn fully (`crank_rotates = true`).
+        crank_rotates: bool,
         /// The points' file, as the problem names it.
         file: PathBuf,
     },
@@ -360,6 +370,8 @@ struct RawTarget {
     timing: Spanned<String>,
     step_deg: Option<Spanned<f64>>,
     grashof: Option<Spanned<Vec<String>>>,
+    closes: Option<Spanned<bool>>,
+    crank_rotates: Option<bool>,
 }
 
 /// The name of the paper's leg among the built-in topologies: what a file means that names no
@@ -666,17 +678,27 @@ fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<G
             format!("cannot read {}: {e}", path.display()),
         )
     })?;
-    let prescribed = match raw.timing.get_ref().as_str() {
-        "prescribed" => true,
-        "uniform" => false,
-        other => {
-            return Err(cx.err(
-                raw.timing.span(),
-                "target.timing",
-                format!("\"prescribed\" (a crank_deg column) or \"uniform\" (with step_deg), got {other:?}"),
-            ));
-        }
-    };
+    let kind = raw.timing.get_ref().as_str();
+    if !matches!(kind, "prescribed" | "uniform" | "free") {
+        return Err(cx.err(
+            raw.timing.span(),
+            "target.timing",
+            format!(
+                "\"prescribed\" (a crank_deg column), \"uniform\" (with step_deg) or \"free\" (angles searched), got {kind:?}"
+            ),
+        ));
+    }
+    let prescribed = kind == "prescribed";
+    if let Some(c) = &raw.closes
+        && kind != "free"
+    {
+        return Err(cx.err(
+            c.span(),
+            "target.closes",
+            format!("only a \"free\" timing takes closes (this one is {kind:?})"),
+        ));
+    }
+    let closes = raw.closes.as_ref().is_some_and(|c| *c.get_ref());
     let bad = |line: usize, key: &str, reason: String| {
         ProblemError::new(&path, Some(line), Some(key), reason)
     };
@@ -693,7 +715,15 @@ fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<G
             "prescribed timing needs a crank_deg column".into(),
         ));
     }
-    let (mut points, mut cranks) = (Vec::new(), Vec::new());
+    // (a uniform timing has always ignored the column)
+    if kind == "free" && ci.is_some() {
+        return Err(bad(
+            1,
+            "crank_deg",
+            "a \"free\" timing searches the crank angles; remove the crank_deg column or use timing = \"prescribed\"".into(),
+        ));
+    }
+    let (mut points, mut cranks, mut lines) = (Vec::new(), Vec::new(), Vec::new());
     for row in reader.records() {
         let row = row.map_err(|e| {
             let line = e.position().map_or(0, |p| p.line() as usize);
@@ -708,6 +738,7 @@ fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<G
                 .ok_or_else(|| bad(line, key, format!("not a finite number: {s:?}")))
         };
         points.push(Point2::new(num(xi, "x")?, num(yi, "y")?));
+        lines.push(line);
         if let (true, Some(c)) = (prescribed, ci) {
             cranks.push(num(c, "crank_deg")?.to_radians());
         }
@@ -719,7 +750,19 @@ fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<G
             format!("give at least 2 points, got {}", points.len()),
         ));
     }
-    let timing = if prescribed {
+    if kind == "free" {
+        free_points(&points, &lines, closes, &bad)?;
+    }
+    let timing = if kind == "free" {
+        if raw.step_deg.is_some() {
+            return Err(cx.err(
+                t.span(),
+                "target.step_deg",
+                "a free timing searches every point's crank angle; remove step_deg".into(),
+            ));
+        }
+        Timing::Free { closes }
+    } else if prescribed {
         if raw.step_deg.is_some() {
             return Err(cx.err(
                 t.span(),
@@ -785,6 +828,70 @@ fn points_goal(cx: Ctx, t: &Spanned<RawTarget>, topology: &Topology) -> Result<G
         points,
         timing,
         grashof,
+        crank_rotates: raw.crank_rotates.unwrap_or(false),
         file: PathBuf::from(raw.points.get_ref()),
     })
+}
+
+/// The points of a free timing, checked: at least 3 distinct, no point equal to the one
+/// before it (the searched increments could not tell them apart), and with `closes` the last
+/// equal to the first.
+fn free_points(
+    points: &[Point2<f64>],
+    lines: &[usize],
+    closes: bool,
+    bad: &dyn Fn(usize, &str, String) -> ProblemError,
+) -> Result<(), ProblemError> {
+    let distinct = points.len() - usize::from(closes);
+    if distinct < 3 {
+        return Err(bad(
+            1,
+            "points",
+            format!(
+                "a free timing needs at least 3 distinct points, got {distinct}{}",
+                if closes { " and the closing one" } else { "" }
+            ),
+        ));
+    }
+    for (i, w) in points.windows(2).enumerate() {
+        let closing = closes && i + 2 == points.len();
+        if w[0] == w[1] && !closing {
+            return Err(bad(
+                lines[i + 1],
+                "points",
+                format!(
+                    "point {} equals the one before it; list each point once{}",
+                    i + 2,
+                    if closes {
+                        ""
+                    } else {
+                        " (a closed curve's repeated first point needs closes = true)"
+                    }
+                ),
+            ));
+        }
+    }
+    // the last point is the first's neighbour round the turn
+    if let (false, Some(first), Some(last)) = (closes, points.first(), points.last())
+        && first == last
+    {
+        return Err(bad(
+            lines[points.len() - 1],
+            "points",
+            "the last point equals the first, its neighbour round the turn; a closed curve's repeated first point needs closes = true".into(),
+        ));
+    }
+    if let (true, Some(first), Some(last)) = (closes, points.first(), points.last())
+        && first != last
+    {
+        return Err(bad(
+            lines[points.len() - 1],
+            "points",
+            format!(
+                "closes = true: the last point ({}, {}) must repeat the first ({}, {})",
+                last.x, last.y, first.x, first.y
+            ),
+        ));
+    }
+    Ok(())
 }

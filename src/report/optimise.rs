@@ -44,6 +44,17 @@ pub fn designs_csv(problem: &Problem, outcome: &Outcome, provenance: &Provenance
     if !leg {
         header.extend(["sum_sq", "start_deg"]);
     }
+    // a free timing's angles are searched: each point's is a column of its own
+    let free = match &problem.goal {
+        Goal::Points {
+            timing: Timing::Free { .. },
+            points,
+            ..
+        } => points.len(),
+        _ => 0,
+    };
+    let angle_columns: Vec<String> = (1..=free).map(|i| format!("crank_deg_{i}")).collect();
+    header.extend(angle_columns.iter().map(String::as_str));
     header.extend(t.dimension_names());
     header.extend(t.modes.iter().map(String::as_str));
     if leg {
@@ -61,9 +72,13 @@ pub fn designs_csv(problem: &Problem, outcome: &Outcome, provenance: &Provenance
             d.feasible().to_string(),
             format!("{:?}", d.violation),
         ];
-        if let Score::Points { start_rad, .. } = d.score {
+        if let Score::Points { crank_rad, .. } = &d.score {
             row.push(format!("{:?}", d.objective()));
-            row.push(format!("{:?}", start_rad.to_degrees()));
+            let first = crank_rad.first().copied().unwrap_or(0.0);
+            row.push(format!("{:?}", first.to_degrees()));
+            if free > 0 {
+                row.extend(crank_rad.iter().map(|a| format!("{:?}", a.to_degrees())));
+            }
         }
         row.extend(
             d.mechanism
@@ -153,14 +168,14 @@ pub(crate) fn design_toml(
                 let _ = writeln!(s, "mass_kg = {}", toml_float(problem.dynamics.mass_kg));
             }
         }
-        (Goal::Points { points, timing, .. }, Score::Points { start_rad, .. }) => {
+        (Goal::Points { points, .. }, Score::Points { crank_rad, .. }) => {
             let _ = writeln!(s, "\n[target]   # the points and the crank angle of each");
             let pts: Vec<String> = points
                 .iter()
                 .map(|p| format!("[{}, {}]", toml_float(p.x), toml_float(p.y)))
                 .collect();
             let _ = writeln!(s, "points = [{}]", pts.join(", "));
-            let angles: Vec<String> = point_angles(timing, points.len(), *start_rad)
+            let angles: Vec<String> = crank_rad
                 .iter()
                 .map(|a| toml_float(a.to_degrees()))
                 .collect();
@@ -197,14 +212,6 @@ fn dynamics_toml(d: &crate::dynamics::DynamicsSpec) -> String {
         }
     }
     s
-}
-
-/// The crank angle of each point, rad.
-fn point_angles(timing: &Timing, n: usize, start_rad: f64) -> Vec<f64> {
-    match timing {
-        Timing::Prescribed(a) => a.clone(),
-        Timing::Uniform { step_rad } => (0..n).map(|i| start_rad + i as f64 * step_rad).collect(),
-    }
 }
 
 #[derive(Serialize)]

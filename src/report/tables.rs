@@ -353,7 +353,8 @@ pub fn ranked_table(
                     modes.join(" ")
                 );
             }
-            Score::Points { sum_sq, start_rad } => {
+            Score::Points { sum_sq, crank_rad } => {
+                let start_rad = crank_rad.first().copied().unwrap_or(0.0);
                 let _ = writeln!(
                     s,
                     "  {:>2}. sum of squares {:.6e}  first crank angle {:>6.2} deg  modes {}  {state}",
