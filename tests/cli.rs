@@ -1800,58 +1800,22 @@ fn frames_refuse_patients_they_cannot_order_by_height() {
     }
 }
 
-/// Runs a shipped family file with `extra` arguments and compares every file it writes but the
-/// manifest with results/<folder>.
-fn family_regenerates(name: &str, extra: &[&str], folder: &str) {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = synthesis_dir(SYNTHESIS);
-    std::fs::copy(
-        repo.join(format!("problems/{name}.toml")),
-        dir.path().join(format!("problems/{name}.toml")),
-    )
-    .unwrap();
-    let file = format!("problems/{name}.toml");
-    let mut args = vec!["family", file.as_str(), "--quiet"];
-    args.extend_from_slice(extra);
-    let o = exosynth(dir.path(), &args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let (made, shipped) = (
-        sweep_files(&dir.path().join("results").join(folder)),
-        sweep_files(&repo.join("results").join(folder)),
-    );
-    assert_eq!(
-        made.iter().map(|f| &f.0).collect::<Vec<_>>(),
-        shipped.iter().map(|f| &f.0).collect::<Vec<_>>()
-    );
-    for ((n, a), (_, b)) in made.iter().zip(&shipped) {
-        assert!(a == b, "{folder}/{n} differs from the shipped results");
-    }
-}
-
-#[test]
-fn shipped_adjustable_family_results_are_regenerated_bit_for_bit() {
-    family_regenerates(
-        "family-1500-1900-adjustable",
-        &[],
-        "family-1500-1900-adjustable",
-    );
-}
-
-/// The paper leg's modules-only family and both frames folders are re-checked by `verify`, not
-/// regenerated, to keep the CI run within its budget; results/regenerate remakes them.
+/// The paper leg's families (modules only, adjustable) and both frames folders are
+/// re-checked by `verify`, not regenerated, to keep the CI run within its budget;
+/// results/regenerate remakes them.
 #[test]
 fn shipped_family_and_frames_results_re_check() {
-    // A frames search is several family searches at 1,000,000 evaluations (about 2 minutes
-    // each on 2 cores), a family one of them. The modules-only family runs the same code as
-    // the adjustable one, which shipped_adjustable_family_results_are_regenerated_bit_for_bit
-    // regenerates; the frames search itself is run by
-    // frames_split_the_patients_and_need_a_threshold and, on the Stephenson leg, by
-    // a_stephenson_family_takes_adjustments_frames_and_fit (tests/mechanism_family.rs); a
-    // family's determinism by family_settings_stay_in_their_ranges_and_runs_are_deterministic.
-    // results/regenerate remakes these folders.
+    // A family search is about 2 minutes on 2 cores at 1,000,000 evaluations, a frames search
+    // several of them. A family's determinism is checked on a small budget by
+    // family_settings_stay_in_their_ranges_and_runs_are_deterministic and, with adjustments,
+    // on 1 and 2 threads by adjustments_stay_on_their_slots_and_runs_match_on_one_and_two_threads;
+    // the clinic's device (tests/mechanism_family.rs) is regenerated. The frames search itself
+    // is run by frames_split_the_patients_and_need_a_threshold and, on the Stephenson leg, by
+    // a_stephenson_family_takes_adjustments_frames_and_fit (tests/mechanism_family.rs).
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     for name in [
         "family-1500-1900",
+        "family-1500-1900-adjustable",
         "family-1500-1900-frames",
         "family-1500-1900-adjustable-frames",
     ] {
@@ -1874,7 +1838,7 @@ fn every_exit_code_the_readme_lists_is_reachable() {
         .take_while(|l| l.starts_with('|'))
         .map(|l| l.split('|').nth(1).unwrap().trim().parse().unwrap())
         .collect();
-    assert_eq!(codes, [0, 1, 2, 3], "the README's table changed");
+    assert_eq!(codes, [0, 1, 2, 3, 4], "the README's table changed");
     let dir = tempfile::tempdir().unwrap();
     repo_like(dir.path());
     // 0: done
@@ -1907,6 +1871,28 @@ fn every_exit_code_the_readme_lists_is_reachable() {
         stderr(&o)
     );
     assert!(!dir.path().join("merged").exists());
+    // 4: a merge of shards that miss a job
+    let shards = sweep_dir(SMALL_SWEEP);
+    let o = exosynth(
+        shards.path(),
+        &[
+            "sweep",
+            "problems/s.toml",
+            "--quiet",
+            "--shard",
+            "1/3",
+            "--out",
+            "one",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = exosynth(shards.path(), &["merge", "one/s", "-o", "merged"]);
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("incomplete: 2 of 3 jobs missing"),
+        "{}",
+        stderr(&o)
+    );
     // 3: a sweep whose second patient's gait table cannot be used
     let dir = sweep_with_a_bad_gait_table(2000);
     let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--quiet"]);
@@ -2155,4 +2141,227 @@ fn a_closed_stdout_ends_quietly() {
             .join("results/four-bar-leg-topology/mechanism.svg")
             .is_file()
     );
+}
+
+/// A merge of shards 1 and 3 of 3 refuses with exit code 4, names shard 2 and its job, and
+/// writes nothing; `sweep status` of the cluster layout says the same, and once shard 2 has
+/// run both are satisfied.
+#[test]
+fn a_merge_of_an_incomplete_set_exits_4_naming_the_missing_shard_and_job() {
+    let dir = sweep_dir(SMALL_SWEEP);
+    let run = |i: usize| {
+        let out = format!("c/s/shards/{i}");
+        let o = exosynth(
+            dir.path(),
+            &[
+                "sweep",
+                "problems/s.toml",
+                "--quiet",
+                "--shard",
+                &format!("{i}/3"),
+                "--out",
+                &out,
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    run(1);
+    run(3);
+    let o = exosynth(
+        dir.path(),
+        &["merge", "c/s/shards/1/s", "c/s/shards/3/s", "-o", "merged"],
+    );
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("merged: incomplete: 1 of 3 jobs missing"),
+        "{err}"
+    );
+    assert!(
+        err.contains("no folder for shard 2") && err.contains("h1700/v (job 2, shard 2)"),
+        "{err}"
+    );
+    assert!(!dir.path().join("merged").exists());
+    let o = exosynth(dir.path(), &["sweep", "status", "c/s"]);
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("shard 1/3: 1 jobs done, 0 failed, finished"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        stdout(&o).contains("s: 2 of 3 jobs committed (0 failed), 1 missing"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(stderr(&o).contains("h1700/v"), "{}", stderr(&o));
+    run(2);
+    let o = exosynth(dir.path(), &["sweep", "status", "c/s"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // the merge into the cluster layout's own folder, which verify then re-checks once
+    let o = exosynth(
+        dir.path(),
+        &[
+            "merge",
+            "c/s/shards/1/s",
+            "c/s/shards/2/s",
+            "c/s/shards/3/s",
+            "-o",
+            "c/s",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = exosynth(dir.path(), &["verify", "c/s"]);
+    assert!(
+        stdout(&o).contains("verified 3 designs: 0 findings"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+/// A second run on a folder another run holds is refused at once (exit 1), before it
+/// touches the folder; the lock goes with the run that held it.
+#[test]
+fn a_second_run_on_a_held_folder_is_refused() {
+    let dir = sweep_dir(SMALL_SWEEP);
+    std::fs::create_dir_all(dir.path().join("results")).unwrap();
+    let held = exosynth::store::lock_folder(&dir.path().join("results/s")).unwrap();
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--quiet"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("another exosynth run holds this folder"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("results/s/manifest.json").exists());
+    drop(held);
+    let o = exosynth(dir.path(), &["sweep", "problems/s.toml", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!dir.path().join("results/.s.lock").exists());
+}
+
+/// `sweep --slurm` writes the array, the merge and the submit script with absolute paths, the
+/// provenance line, the options and the sweep file's [slurm] lines; bash accepts each. Bad
+/// cluster input exits 2 naming the flag or the key, and writes nothing.
+#[test]
+fn sweep_slurm_writes_an_array_a_merge_and_a_submit_script() {
+    let dir = sweep_dir(&format!(
+        "{SMALL_SWEEP}[slurm]\nsbatch = [\"--account=gait-lab\"]\n"
+    ));
+    let o = exosynth(
+        dir.path(),
+        &[
+            "sweep",
+            "problems/s.toml",
+            "--slurm",
+            "--shards",
+            "2",
+            "--parallel",
+            "1",
+            "--time",
+            "0:30:00",
+            "--cpus-per-task",
+            "2",
+            "--out",
+            "c",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("3 jobs in 2 array tasks"),
+        "{}",
+        stdout(&o)
+    );
+    let slurm = dir.path().join("c/s/slurm");
+    let read = |f: &str| std::fs::read_to_string(slurm.join(f)).unwrap();
+    let (array, merge, submit) = (
+        read("array.sbatch"),
+        read("merge.sbatch"),
+        read("submit.sh"),
+    );
+    let root = std::fs::canonicalize(dir.path().join("c"))
+        .unwrap()
+        .join("s");
+    for line in [
+        "#SBATCH --array=1-2%1",
+        "#SBATCH --requeue",
+        "#SBATCH --time=0:30:00",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --account=gait-lab",
+        "--shard \"$SLURM_ARRAY_TASK_ID/2\" --resume",
+        "--out \"$ROOT/shards/$SLURM_ARRAY_TASK_ID\"",
+        "reproduce with: exosynth sweep s.toml --slurm --shards 2 --parallel 1",
+    ] {
+        assert!(array.contains(line), "{line}: {array}");
+    }
+    assert!(
+        array.contains(&format!("ROOT='{}'", root.display())),
+        "{array}"
+    );
+    let exe = std::fs::canonicalize(env!("CARGO_BIN_EXE_exosynth")).unwrap();
+    assert!(
+        array.contains(&format!("EXE='{}'", exe.display())),
+        "{array}"
+    );
+    assert!(
+        merge.contains("\"$EXE\" merge \"${dirs[@]}\" -o \"$ROOT\"")
+            && merge.contains("\"$EXE\" verify \"$ROOT\""),
+        "{merge}"
+    );
+    assert!(
+        submit.contains("--dependency=afterany:\"$array\""),
+        "{submit}"
+    );
+    for f in ["array.sbatch", "merge.sbatch", "submit.sh"] {
+        let o = Command::new("bash")
+            .arg("-n")
+            .arg(slurm.join(f))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{f}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    // a task on a node that sees another folder at the same path stops before writing
+    std::fs::write(slurm.join("shared-folder"), "another").unwrap();
+    let o = Command::new("bash")
+        .arg(slurm.join("array.sbatch"))
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("is not the folder these scripts were written in")
+    );
+    assert!(!dir.path().join("c/s/shards").exists());
+    // bad input
+    for (extra, sweep, what) in [
+        (vec!["--shards", "4"], SMALL_SWEEP.to_string(), "`--shards`"),
+        (
+            vec!["--partition", "a\"b"],
+            SMALL_SWEEP.to_string(),
+            "`--partition`",
+        ),
+        (
+            vec![],
+            format!("{SMALL_SWEEP}[slurm]\nsbatch = [\"account=x\"]\n"),
+            "`slurm.sbatch`",
+        ),
+        (
+            vec![],
+            SMALL_SWEEP.replace("name = \"v\"", "name = \"shards\""),
+            "`variants.name`",
+        ),
+    ] {
+        std::fs::write(dir.path().join("problems/s.toml"), &sweep).unwrap();
+        let mut args = vec!["sweep", "problems/s.toml", "--slurm", "--out", "bad"];
+        args.extend(extra);
+        let o = exosynth(dir.path(), &args);
+        assert_eq!(o.status.code(), Some(2), "{what}: {}", stderr(&o));
+        assert!(stderr(&o).contains(what), "{what}: {}", stderr(&o));
+        assert!(!dir.path().join("bad").exists(), "{what}");
+    }
 }
