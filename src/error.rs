@@ -38,6 +38,15 @@ pub enum Error {
     /// The search could not run (not the user's input: a fault of the solver or its setup).
     #[error("solver: {0}")]
     Solver(String),
+    /// A sweep's shards do not hold every job yet (a merge refused): which shards and jobs
+    /// are missing. Exit code 4.
+    #[error("{}: incomplete: {what}", path.display())]
+    Incomplete {
+        /// The folder that was to be merged into.
+        path: PathBuf,
+        /// What is missing.
+        what: String,
+    },
     /// A plot could not be drawn.
     #[error("plot {name}: {reason}")]
     Plot {
@@ -49,7 +58,8 @@ pub enum Error {
 }
 
 impl Error {
-    /// The process exit code the README gives for this error: 2 for bad input, 1 otherwise.
+    /// The process exit code the README gives for this error: 2 for bad input, 4 for a merge
+    /// of an incomplete sweep, 1 otherwise.
     ///
     /// ```
     /// use exosynth::Error;
@@ -60,6 +70,7 @@ impl Error {
     pub fn exit_code(&self) -> u8 {
         match self {
             Error::Input(_) => 2,
+            Error::Incomplete { .. } => 4,
             Error::Read { .. } | Error::Write { .. } | Error::Solver(_) | Error::Plot { .. } => 1,
         }
     }

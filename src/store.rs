@@ -38,6 +38,79 @@ impl ResultFile {
     }
 }
 
+/// The folders a sweep folder keeps for a cluster run (`sweep --slurm`): `shards/<i>/` holds
+/// each array task's own run and `slurm/` the scripts and logs. [`files_named`] and
+/// [`remove_leftovers`] never look into them, so that a merge into the sweep folder or a
+/// verify of it neither counts a task's jobs twice nor touches a running task's files.
+///
+/// ```
+/// assert!(exosynth::store::CLUSTER_FOLDERS.contains(&"shards"));
+/// ```
+pub const CLUSTER_FOLDERS: [&str; 2] = ["shards", "slurm"];
+
+fn is_cluster_folder(path: &Path) -> bool {
+    path.file_name()
+        .is_some_and(|n| CLUSTER_FOLDERS.iter().any(|c| n == *c))
+}
+
+/// Takes the lock of a results folder for one run: an exclusive advisory lock on a hidden
+/// file beside it (`.<folder>.lock`), held while the returned guard lives and removed with it.
+/// A second run on the same folder is refused at once instead of racing the first on its
+/// manifest and its jobs (two array tasks given one folder, or a requeued task whose first
+/// instance still runs). The file sits beside the folder, not in it, so that a results folder
+/// holds only results.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let folder = dir.path().join("sweep");
+/// let held = exosynth::store::lock_folder(&folder).unwrap();
+/// let e = exosynth::store::lock_folder(&folder).unwrap_err();
+/// assert!(e.to_string().contains("another exosynth run"));
+/// drop(held);
+/// assert!(exosynth::store::lock_folder(&folder).is_ok());
+/// ```
+pub fn lock_folder(dir: &Path) -> Result<FolderLock, Error> {
+    let leaf = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let path = dir.with_file_name(format!(".{leaf}.lock"));
+    if let Some(parent) = path.parent() {
+        fs::create_dir_all(parent).map_err(write_error(parent))?;
+    }
+    let file = fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(write_error(&path))?;
+    match file.try_lock() {
+        Ok(()) => Ok(FolderLock { path, _file: file }),
+        Err(fs::TryLockError::WouldBlock) => Err(Error::Write {
+            path,
+            source: std::io::Error::new(
+                std::io::ErrorKind::WouldBlock,
+                "another exosynth run holds this folder; wait for it, or give this run its own --out",
+            ),
+        }),
+        Err(fs::TryLockError::Error(source)) => Err(Error::Write { path, source }),
+    }
+}
+
+/// A results folder's lock ([`lock_folder`]): released, and its file removed, when dropped.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: PathBuf,
+    _file: fs::File,
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        // removed while still held: a run that opened the file before cannot lock it now
+        let _ = fs::remove_file(&self.path);
+    }
+}
+
 /// The marker every temporary name carries: `.<leaf>.tmp-<pid>`.
 const TEMPORARY: &str = ".tmp-";
 
@@ -189,14 +262,14 @@ pub fn remove_leftovers(dir: &Path) {
             } else {
                 fs::remove_file(&path)
             };
-        } else if path.is_dir() {
+        } else if path.is_dir() && !is_cluster_folder(&path) {
             remove_leftovers(&path);
         }
     }
 }
 
 /// Every committed file below `root` whose name is one of `names`, sorted by path
-/// (temporary folders of an interrupted run are not looked into).
+/// (temporary folders of an interrupted run and [`CLUSTER_FOLDERS`] are not looked into).
 ///
 /// ```
 /// let root = tempfile::tempdir().unwrap();
@@ -215,7 +288,7 @@ pub fn files_named(root: &Path, names: &[&str]) -> Vec<PathBuf> {
         for e in entries.flatten() {
             let p = e.path();
             if p.is_dir() {
-                if !is_temporary(&p) {
+                if !is_temporary(&p) && !is_cluster_folder(&p) {
                     stack.push(p);
                 }
             } else if names.iter().any(|n| e.file_name() == *n) {

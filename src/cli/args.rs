@@ -139,9 +139,16 @@ pub(super) enum Command {
     /// per job, SVG plots across sizes, and manifest.json (version, git commit, sha256 of every
     /// input, seeds, settings, threads, start and end time). Exit code 3 when some jobs failed
     /// (they are recorded with their reason and the sweep goes on).
+    ///
+    /// On a cluster, --slurm writes a Slurm job array instead of running (see --slurm), and
+    /// `exosynth sweep status DIR` says which shards and jobs are done, failed or missing.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Sweep {
+        #[command(subcommand)]
+        action: Option<SweepAction>,
         /// The sweep file (TOML, see problems/default-sweep.toml).
-        file: PathBuf,
+        #[arg(required = true)]
+        file: Option<PathBuf>,
         /// Keep the jobs already committed in the results folder and run the rest.
         #[arg(long)]
         resume: bool,
@@ -156,8 +163,38 @@ pub(super) enum Command {
         out: PathBuf,
         /// Run only the i-th of n deterministic slices of the jobs (job k is in slice
         /// k mod n + 1), for a cluster's job array; `exosynth merge` combines the slices.
-        #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+        #[arg(long, value_name = "I/N", value_parser = parse_shard, conflicts_with = "slurm")]
         shard: Option<(usize, usize)>,
+        /// Write a Slurm job array for the sweep instead of running it, into
+        /// <out>/<name>/slurm/: array.sbatch (one shard per array task, each into its own
+        /// folder <out>/<name>/shards/<i>/, requeueable, resuming), merge.sbatch (merge and
+        /// verify into <out>/<name>/ once the array has ended, --dependency=afterany) and
+        /// submit.sh. The binary, the sweep's files and <out> must be on a file system every
+        /// node sees; each task checks that before it writes. Extra #SBATCH options go in
+        /// the sweep file's [slurm] sbatch = ["--account=lab"].
+        #[arg(long)]
+        slurm: bool,
+        /// With --slurm: array tasks (default: one per 10 jobs, at least 1).
+        #[arg(long, requires = "slurm", value_parser = clap::value_parser!(u64).range(1..))]
+        shards: Option<u64>,
+        /// With --slurm: the partition.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// With --slurm: the time limit per task, as Slurm takes it (2:00:00).
+        #[arg(long, requires = "slurm")]
+        time: Option<String>,
+        /// With --slurm: the memory per task (4G).
+        #[arg(long, requires = "slurm")]
+        mem: Option<String>,
+        /// With --slurm: CPUs per task; each task's exosynth runs that many threads.
+        #[arg(long, requires = "slurm", value_parser = clap::value_parser!(u32).range(1..))]
+        cpus_per_task: Option<u32>,
+        /// With --slurm: at most K tasks at once (the array's %K).
+        #[arg(long, value_name = "K", requires = "slurm", value_parser = clap::value_parser!(u64).range(1..))]
+        parallel: Option<u64>,
+        /// With --slurm: submit the array and the merge (runs submit.sh) and print the job ids.
+        #[arg(long, requires = "slurm")]
+        submit: bool,
     },
     /// Design one frame of any topology for many patients: shared links; per patient the femur
     /// and tibia modules are set to the thigh and shank, and any adjustments the file declares
@@ -238,6 +275,9 @@ pub(super) enum Command {
         quiet: bool,
     },
     /// Combine the folders of a sweep's shards into the folder one run would have written.
+    ///
+    /// Refuses (exit code 4, nothing written) a set that misses a job, naming the missing
+    /// shards and jobs; run them with --resume and merge again.
     Merge {
         /// The shard folders (each a results/<sweep> folder).
         #[arg(required = true)]
@@ -332,6 +372,17 @@ pub(super) enum Command {
     Gait {
         #[command(subcommand)]
         command: GaitCommand,
+    },
+}
+
+#[derive(Subcommand)]
+pub(super) enum SweepAction {
+    /// Which shards and jobs of a sweep folder are done, failed or missing: of each array
+    /// task's folder under DIR/shards/ (a --slurm run), else of DIR's own run. Exit code 4
+    /// while a job is missing.
+    Status {
+        /// The sweep folder (<out>/<name>).
+        dir: PathBuf,
     },
 }
 

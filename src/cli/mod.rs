@@ -39,7 +39,7 @@ mod fit;
 mod gait;
 mod progress;
 
-use args::{Cli, Command, DEFAULT_SWEEP, GaitCommand, PatientArgs};
+use args::{Cli, Command, DEFAULT_SWEEP, GaitCommand, PatientArgs, SweepAction};
 use clap::Parser;
 use exosynth::Error;
 use exosynth::analysis::PatientOverrides;
@@ -121,13 +121,47 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             optimise_command(&file, json, &run, &out, quiet).map(|()| Done::All)
         }
         Some(Command::Sweep {
-            file,
+            action: Some(SweepAction::Status { dir }),
+            ..
+        }) => sweep_status_command(&dir),
+        Some(Command::Sweep {
+            action: None,
+            file: Some(file),
+            slurm: true,
+            out,
+            shards,
+            partition,
+            time,
+            mem,
+            cpus_per_task,
+            parallel,
+            submit,
+            quiet,
+            ..
+        }) => {
+            let options = exosynth::sweep::SlurmOptions {
+                shards: shards.map(|n| n as usize),
+                partition,
+                time,
+                mem,
+                cpus_per_task,
+                parallel: parallel.map(|k| k as usize),
+            };
+            slurm_command(&file, &out, &options, submit, quiet)
+        }
+        Some(Command::Sweep {
+            action: None,
+            file: Some(file),
             resume,
             force,
             quiet,
             out,
             shard,
+            ..
         }) => sweep_command(&file, resume, force, quiet, &out, shard),
+        Some(Command::Sweep { file: None, .. }) => {
+            unreachable!("clap requires the sweep file without a subcommand")
+        }
         Some(Command::Gait {
             command:
                 GaitCommand::Average {
@@ -570,6 +604,90 @@ fn search_command(
         say_raw!("{}", tables::ranked_table(&problem, &outcome, wall, &dir));
     }
     Ok(())
+}
+
+/// `sweep --slurm`: writes the job array's scripts and, with `submit`, submits them.
+fn slurm_command(
+    file: &Path,
+    out: &Path,
+    options: &exosynth::sweep::SlurmOptions,
+    submit: bool,
+    quiet: bool,
+) -> Result<Done, Error> {
+    let text = read_text(file)?;
+    let sweep = parse_sweep(file, &text)?;
+    let exe = std::env::current_exe().map_err(|source| Error::Read {
+        path: std::path::PathBuf::from("the running exosynth binary"),
+        source,
+    })?;
+    let s = exosynth::sweep::slurm_scripts(&sweep, file, out, &exe, options)?;
+    if !quiet {
+        say!(
+            "wrote {} ({} jobs in {} array tasks): array.sbatch, merge.sbatch, submit.sh",
+            s.dir.display(),
+            sweep.jobs().len(),
+            s.shards
+        );
+    }
+    if !submit {
+        if !quiet {
+            say!("submit with: {}", s.submit.display());
+        }
+        return Ok(Done::All);
+    }
+    let o = std::process::Command::new("bash")
+        .arg(&s.submit)
+        .output()
+        .map_err(|source| Error::Read {
+            path: s.submit.clone(),
+            source,
+        })?;
+    if !o.status.success() {
+        return Err(Error::Solver(format!(
+            "{} failed: {}",
+            s.submit.display(),
+            String::from_utf8_lossy(&o.stderr).trim()
+        )));
+    }
+    say_raw!("{}", String::from_utf8_lossy(&o.stdout));
+    Ok(Done::All)
+}
+
+/// `sweep status DIR`: each run's state, then what is missing (exit 4 while a job is).
+fn sweep_status_command(dir: &Path) -> Result<Done, Error> {
+    let s = exosynth::sweep::sweep_status(dir)?;
+    for r in &s.runs {
+        let shard = r
+            .shard
+            .map_or(String::new(), |(i, n)| format!("shard {i}/{n}: "));
+        let state = if r.finished {
+            "finished"
+        } else {
+            "not finished (running, or stopped)"
+        };
+        say!(
+            "{shard}{} jobs done, {} failed, {state}: {}",
+            r.done,
+            r.failed,
+            r.dir.display()
+        );
+    }
+    let failed = s.committed.iter().filter(|r| !r.done()).count();
+    say!(
+        "{}: {} of {} jobs committed ({} failed), {} missing",
+        s.name,
+        s.committed.len(),
+        s.jobs,
+        failed,
+        s.missing.len()
+    );
+    if s.missing.is_empty() {
+        return Ok(Done::All);
+    }
+    Err(Error::Incomplete {
+        path: dir.to_path_buf(),
+        what: s.what_is_missing(),
+    })
 }
 
 fn sweep_command(

@@ -22,7 +22,8 @@ fn committed_jobs(root: &Path) -> Result<Vec<(PathBuf, JobRecord)>, Error> {
 
 /// Combines the folders of a sweep's shards into `out`, the folder one run would have written:
 /// the same job folders, summary and plots byte for byte; the manifest lists every shard's run.
-/// Refuses folders of different sweeps, and a job that two shards wrote differently.
+/// Refuses folders of different sweeps, a job that two shards wrote differently, and a set
+/// that misses a job ([`Error::Incomplete`], naming the shards and jobs).
 ///
 /// ```no_run
 /// use std::path::PathBuf;
@@ -73,6 +74,23 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport, Error> {
     let Some(first) = runs.first().cloned() else {
         return Err(ProblemError::new(out, None, None, "no folders to merge").into());
     };
+    // every job of the sweep, or nothing: a merge of a partial set would look finished
+    let status = super::status::status_of(
+        dirs.iter()
+            .map(|d| super::status::read_run(d))
+            .collect::<Result<_, _>>()?,
+    );
+    if !status.missing.is_empty() {
+        return Err(Error::Incomplete {
+            path: out.to_path_buf(),
+            what: format!(
+                "{}; run the missing shards (with --resume) and merge again",
+                status.what_is_missing()
+            ),
+        });
+    }
+    // a merge into a folder a sweep is writing would race it
+    let _lock = crate::store::lock_folder(out)?;
     std::fs::create_dir_all(out).map_err(|source| Error::Write {
         path: out.to_path_buf(),
         source,

@@ -20,11 +20,14 @@
 //!
 //! The module is the sweep's life: [`parse_sweep`] reads the file, [`run_sweep`] runs and
 //! commits the jobs, [`merge`] combines the folders of shards, [`verify`] re-checks any result
-//! folder from its own files.
+//! folder from its own files, [`slurm_scripts`] writes a cluster's job array and
+//! [`sweep_status`] says what a run holds so far.
 
 mod merge;
 mod parse;
 mod run;
+mod slurm;
+mod status;
 mod verify;
 
 pub use crate::problem::SweepPatient;
@@ -32,4 +35,6 @@ pub use crate::report::records::{JobRecord, JobStatus};
 pub use merge::merge;
 pub use parse::{Job, Sweep, Variant, parse_sweep};
 pub use run::{SweepOptions, SweepReport, run_job, run_sweep, summary_csv};
+pub use slurm::{SlurmOptions, SlurmScripts, default_shards, slurm_scripts};
+pub use status::{MissingJob, RunStatus, SweepStatus, sweep_status};
 pub use verify::{Finding, verify};

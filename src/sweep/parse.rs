@@ -34,6 +34,8 @@ pub struct Sweep {
     pub seeds: Vec<u64>,
     /// Every input file (sweep, problems, patient list, gait tables), for hashing.
     pub inputs: Vec<PathBuf>,
+    /// Extra `#SBATCH` options for `sweep --slurm` (`[slurm] sbatch = ["--account=lab"]`).
+    pub slurm_sbatch: Vec<String>,
 }
 
 /// One job: a patient, a variant and a seed.
@@ -115,6 +117,13 @@ struct RawSweep {
     evaluations: Option<Spanned<i64>>,
     patients: RawPatients,
     variants: Option<Vec<RawVariant>>,
+    slurm: Option<RawSlurm>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSlurm {
+    sbatch: Option<Spanned<Vec<String>>>,
 }
 
 #[derive(Deserialize)]
@@ -198,6 +207,14 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
     let mut names = BTreeSet::new();
     for v in &raw_variants {
         let name = v.name.get_ref().clone();
+        if crate::store::CLUSTER_FOLDERS.contains(&name.as_str()) {
+            return Err(ProblemError::new(
+                file,
+                at(v.name.span()),
+                Some("variants.name"),
+                format!("{name:?} is the name of a cluster run's folder; choose another"),
+            ));
+        }
         if !valid_name(&name) || !names.insert(name.clone()) {
             return Err(ProblemError::new(
                 file,
@@ -230,6 +247,38 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
         }
     }
     let patients = patients_of(file, text, &raw.patients, &dir, &mut inputs)?;
+    if let Some(p) = patients
+        .iter()
+        .find(|p| crate::store::CLUSTER_FOLDERS.contains(&p.id.as_str()))
+    {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("patients"),
+            format!(
+                "a patient's id {:?} is the name of a cluster run's folder; choose another",
+                p.id
+            ),
+        ));
+    }
+    let slurm_sbatch = match raw.slurm.as_ref().and_then(|s| s.sbatch.as_ref()) {
+        None => Vec::new(),
+        Some(lines) => {
+            for l in lines.get_ref() {
+                if !l.starts_with("--") || l.contains(['\n', '\r']) {
+                    return Err(ProblemError::new(
+                        file,
+                        at(lines.span()),
+                        Some("slurm.sbatch"),
+                        format!(
+                            "each entry is one sbatch option such as \"--account=lab\", got {l:?}"
+                        ),
+                    ));
+                }
+            }
+            lines.get_ref().clone()
+        }
+    };
     // every variant's modules must hold every patient
     for p in &patients {
         for v in &variants {
@@ -271,6 +320,7 @@ pub fn parse_sweep(file: &Path, text: &str) -> Result<Sweep, ProblemError> {
         variants,
         seeds,
         inputs,
+        slurm_sbatch,
     })
 }
 

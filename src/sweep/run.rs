@@ -125,6 +125,8 @@ pub fn run_sweep(
     let root = out.join(&sweep.name);
     let sweep_sha = sha256_hex(&crate::store::read(sweep_file)?);
     let manifest_path = root.join("manifest.json");
+    // One run per folder: a second one is refused before it touches anything.
+    let _lock = crate::store::lock_folder(&root)?;
     if resume {
         if manifest_path.is_file() {
             let old: SweepManifest = read_json(&manifest_path)?;
