@@ -2211,9 +2211,10 @@ fn a_merge_of_an_incomplete_set_exits_4_naming_the_missing_shard_and_job() {
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    // 3 jobs of 10 designs each; the shards' copies below c/s/shards are not counted again
     let o = exosynth(dir.path(), &["verify", "c/s"]);
     assert!(
-        stdout(&o).contains("verified 3 designs: 0 findings"),
+        stdout(&o).contains("verified 30 designs: 0 findings"),
         "{}",
         stdout(&o)
     );

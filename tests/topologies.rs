@@ -1330,3 +1330,32 @@ fn bad_free_timing_targets_exit_2() {
         );
     }
 }
+
+/// `verify` re-checks a free timing's crank angles: a changed `crank_deg_3` in designs.csv is
+/// found, against the design file's angles.
+#[test]
+fn verify_re_checks_each_points_crank_angle() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("fourbar-line-6");
+    std::fs::create_dir_all(&folder).unwrap();
+    for e in std::fs::read_dir(repo().join("results/fourbar-line-6")).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), folder.join(e.file_name())).unwrap();
+    }
+    let check = |expect: &str| {
+        let o = exosynth(&["verify", folder.to_str().unwrap()], 1);
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(out.contains(expect), "{out}");
+    };
+    check("verified 5 designs: 0 findings");
+    let csv = std::fs::read_to_string(folder.join("designs.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let header: Vec<&str> = lines[1].split(',').collect();
+    let i = header.iter().position(|h| *h == "crank_deg_3").unwrap();
+    let mut row: Vec<String> = lines[2].split(',').map(String::from).collect();
+    row[i] = format!("{:?}", row[i].parse::<f64>().unwrap() + 0.5);
+    let changed = csv.replacen(lines[2], &row.join(","), 1);
+    std::fs::write(folder.join("designs.csv"), changed).unwrap();
+    check("crank_deg_3: recomputed");
+    check("1 findings");
+}

@@ -99,8 +99,11 @@ fn verify_table(csv_path: &Path) -> Result<(usize, Vec<Finding>), Error> {
             Ok(fresh) => {
                 for (k, v) in fresh {
                     named.push((k.clone(), v));
-                    // force and walking figures are in the tables that bound them
-                    if FORCE_COLUMNS.contains(&k.as_str()) && col(&k).is_none() {
+                    // force and walking figures are in the tables that bound them, and each
+                    // point's angle in the tables of a free timing
+                    if (FORCE_COLUMNS.contains(&k.as_str()) || k.starts_with("crank_deg_"))
+                        && col(&k).is_none()
+                    {
                         continue;
                     }
                     // a family's device holds what its patients share
@@ -312,7 +315,18 @@ fn mechanism_columns(file: &Path, text: &str) -> Result<Vec<(String, f64)>, Stri
                     .map(|(k, v)| (k.to_string(), *v)),
             );
         }
-        None => out.push(("sum_sq".into(), a.sum_sq())),
+        None => {
+            out.push(("sum_sq".into(), a.sum_sq()));
+            // each point's crank angle, as designs.csv gives it (the first for every timing,
+            // every one for a free timing)
+            let angles: Vec<f64> = a.points.iter().map(|p| p.crank_rad.to_degrees()).collect();
+            if let Some(first) = angles.first() {
+                out.push(("start_deg".into(), *first));
+            }
+            for (i, v) in angles.iter().enumerate() {
+                out.push((format!("crank_deg_{}", i + 1), *v));
+            }
+        }
     }
     let Some(forces) = &a.forces else {
         return Ok(out);
