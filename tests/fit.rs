@@ -694,8 +694,11 @@ fn a_nine_patient_family_of_an_eleven_dimension_topology_is_refined() {
     };
     let text = "problem = \"stephenson-leg-synthesis.toml\"\naggregate = \"worst\"\nevaluations = 20000\n[patients]\nheights_mm = { from = 1700.0, to = 1800.0, step = 12.5 }\n";
     let file = std::path::Path::new("problems/f-nine.toml");
-    let family = parse_family(file, text).unwrap();
+    let mut family = parse_family(file, text).unwrap();
     assert_eq!(family.patients.len(), 9);
+    // a short Nelder-Mead polish (400 by default): most of the run's time at this budget, and
+    // the claim is the SQP's
+    family.problem.settings.polish_iterations = 50;
     let free = family.problem.dimensions.iter();
     let free = free.filter(|d| matches!(d, exosynth::problem::Dimension::Free { .. }));
     assert_eq!(free.count(), 11);

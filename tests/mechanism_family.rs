@@ -43,12 +43,32 @@ fn copy_tree(from: &Path, to: &Path) {
     }
 }
 
-/// A scratch folder with a copy of problems/ and a family file `f.toml` in it.
+/// A scratch folder with a copy of problems/ and a family file `f.toml` in it, and
+/// `stephenson-quick.toml`: the Stephenson problem with a Nelder-Mead polish of 50 iterations
+/// (400 by default), for the tests of a family's structure and determinism rather than its
+/// quality. At a small budget the polish is most of a family's time (21.8 s against 7.3 s for
+/// 3 patients at 30,000 evaluations).
 fn with_family(family: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     copy_tree(&repo().join("problems"), &dir.path().join("problems"));
     std::fs::write(dir.path().join("problems/f.toml"), family).unwrap();
+    let problem =
+        std::fs::read_to_string(repo().join("problems/stephenson-leg-synthesis.toml")).unwrap();
+    assert!(!problem.contains("[search]"));
+    std::fs::write(
+        dir.path().join("problems/stephenson-quick.toml"),
+        format!("{problem}\n[search]\npolish_iterations = 50\n"),
+    )
+    .unwrap();
     dir
+}
+
+/// A family of the quick Stephenson problem (see [`with_family`]).
+fn quick_family_file(heights: &str, evaluations: u64) -> String {
+    family_file(heights, evaluations).replace(
+        "problem = \"stephenson-leg-synthesis.toml\"",
+        "problem = \"stephenson-quick.toml\"",
+    )
 }
 
 fn family_file(heights: &str, evaluations: u64) -> String {
@@ -133,7 +153,7 @@ fn a_topology_family_of_one_patient_matches_that_patients_search() {
 /// changed shared value is found.
 #[test]
 fn a_topology_family_shares_all_but_the_modules_and_re_checks() {
-    let dir = with_family(&family_file(
+    let dir = with_family(&quick_family_file(
         "{ from = 1700.0, to = 1800.0, step = 50.0 }",
         30000,
     ));
@@ -602,7 +622,7 @@ fn a_stephenson_family_takes_adjustments_frames_and_fit() {
     // the threshold is a top-level key, so it goes before [patients]; the adjustments after
     let family = format!(
         "{}[adjustments]\nEB = {{ kind = \"telescope\", travel_mm = 30.0 }}\nHB = {{ kind = \"slide\", travel_mm = 20.0 }}\nH = {{ slot_deg = 90.0, travel_mm = 20.0 }}\n",
-        family_file(grid, 20000).replacen(
+        quick_family_file(grid, 20000).replacen(
             "[patients]",
             "path_rms_threshold_mm = 200.0\n[patients]",
             1
@@ -618,6 +638,9 @@ fn a_stephenson_family_takes_adjustments_frames_and_fit() {
         .parse()
         .unwrap();
     let shared = device["dimensions"].as_table().unwrap();
+    // the problem's own search settings go with the device, and `fit` below reads them (it
+    // refused the key before)
+    assert_eq!(device["search"]["polish_iterations"].as_integer(), Some(50));
     let adjustments = device["adjustments"].as_table().unwrap();
     assert_eq!(
         adjustments.keys().collect::<Vec<_>>(),

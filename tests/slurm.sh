@@ -15,10 +15,11 @@ if [ "$(uname -s)" != Linux ] || [ "$(id -u)" != 0 ]; then
   exit 0
 fi
 started=$(date +%s)
-EXE=${EXOSYNTH:-$PWD/target/release/exosynth}
+EXE=${EXOSYNTH:-${CARGO_TARGET_DIR:-$PWD/target}/release/exosynth}
 if [ ! -x "$EXE" ]; then
   cargo build --release --quiet
 fi
+[ -x "$EXE" ] || { echo "tests/slurm.sh: FAILED: no exosynth binary at $EXE" >&2; exit 1; }
 EXE=$(readlink -f "$EXE")
 
 if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v munged >/dev/null; then

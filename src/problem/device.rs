@@ -522,6 +522,10 @@ struct RawDevice {
     /// Read through the record: where a fit starts, never a check.
     #[allow(dead_code)]
     trend_size_mm: Option<[f64; 2]>,
+    /// Read and validated through the record: the search settings the device was made with
+    /// (written where they differ from the defaults).
+    #[allow(dead_code)]
+    search: Option<toml::Value>,
 }
 
 /// Parses and checks device.toml and the topology it names: every shared dimension of the
