@@ -29,6 +29,7 @@ mod inner;
 mod linearise;
 mod pareto;
 mod plan;
+mod points;
 mod positions;
 mod qp;
 mod refine;
