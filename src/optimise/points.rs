@@ -72,20 +72,8 @@ pub(super) fn refined_points(
         target,
     };
     let out = refine_points(&model, x, problem.settings.refine_iterations);
-    let mut design = cost.design_for(&out.x, 0);
-    design.modes = start.modes.clone();
-    let report = RefinementReport {
-        design,
-        start: start.clone(),
-        iterations: out.iterations,
-        accepted: out.accepted,
-        kkt_residual: out.kkt_residual,
-        stopped: out.stopped,
-        key_before: out.key_before,
-        key_after: out.key_after,
-        history: out.history,
-    };
-    Ok((start.clone(), out.x, Some(report)))
+    let (x, report) = RefinementReport::of(&cost, start, out);
+    Ok((start.clone(), x, Some(report)))
 }
 
 #[cfg(test)]

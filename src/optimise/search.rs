@@ -169,6 +169,27 @@ pub struct RefinementReport {
     pub design: Mechanism,
 }
 
+impl RefinementReport {
+    /// What the SQP run `out` from `start` did, the design the cost's at the refined vector
+    /// (in the start's modes); returns that vector and the report.
+    pub(super) fn of(cost: &Cost, start: &Start, out: super::sqp::Sqp) -> (Vec<f64>, Self) {
+        let mut design = cost.design_for(&out.x, 0);
+        design.modes = start.modes.clone();
+        let report = RefinementReport {
+            design,
+            start: start.clone(),
+            iterations: out.iterations,
+            accepted: out.accepted,
+            kkt_residual: out.kkt_residual,
+            stopped: out.stopped,
+            key_before: out.key_before,
+            key_after: out.key_after,
+            history: out.history,
+        };
+        (out.x, report)
+    }
+}
+
 /// Everything a mechanism search produced.
 ///
 /// ```
@@ -731,20 +752,8 @@ fn refined(
         at: *at,
     };
     let out = refine_design(&model, &x, problem.settings.refine_iterations);
-    let mut design = cost.design_for(&out.x, 0);
-    design.modes = timed.modes.clone();
-    let report = RefinementReport {
-        design,
-        start: timed.clone(),
-        iterations: out.iterations,
-        accepted: out.accepted,
-        kkt_residual: out.kkt_residual,
-        stopped: out.stopped,
-        key_before: out.key_before,
-        key_after: out.key_after,
-        history: out.history,
-    };
-    Ok((timed, out.x, Some(report)))
+    let (x, report) = RefinementReport::of(&cost, &timed, out);
+    Ok((timed, x, Some(report)))
 }
 
 /// The problem's seed designs for its patient, as searched vectors of the start whose modes

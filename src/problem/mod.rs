@@ -10,6 +10,7 @@ mod design;
 mod device;
 pub mod family;
 mod patient;
+mod point_goal;
 mod sections;
 mod seeds;
 mod settings;
