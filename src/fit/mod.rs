@@ -377,25 +377,12 @@ pub fn evaluate(design: &Mechanism, target: &Target) -> Result<Fit, LinkageError
 /// ```
 pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target: &Target) -> Fit {
     let (hip_j, knee_j, ankle_j) = (at.hip, at.knee, at.ankle);
-    let grid = CrankGrid::uniform(TURN_SAMPLES);
-    let mut cycle = Cycle::default();
-    linkage.simulate_into(&grid, &mut cycle);
-    let turn = linkage.check_turn_counting(&grid, &cycle, at.knee_band);
-    let path: Vec<Point2<f64>> = (0..cycle.len())
-        .map(|i| forward.to_human(cycle.joint(i, ankle_j)))
-        .collect();
-    let phase = best_phase(
-        &target.phase,
-        &target.ankle,
-        &path,
-        COARSE_OFFSETS,
-        |dirs, out| {
-            linkage.trace(dirs, ankle_j, out);
-            for p in out.iter_mut() {
-                *p = forward.to_human(*p);
-            }
-        },
-    );
+    let Timed {
+        path,
+        phase,
+        turn,
+        extremes: [(hip_min, hip_max), (knee_min, knee_max)],
+    } = timed(linkage, at, forward, target);
     // The samples at the best timing.
     let mut dirs = Vec::new();
     crank_dirs(
@@ -415,8 +402,6 @@ pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target
         .iter()
         .map(|p| knee_flexion_deg(p[hip_j], p[knee_j], p[ankle_j], forward))
         .collect();
-    let [(hip_min, hip_max), (knee_min, knee_max)] =
-        turn_flexion_extremes(linkage, at, forward, &grid, &cycle);
     // A whole number of points per sample interval, so the target's polyline passes through
     // its own samples (and the shape metric does not depend on where the table starts) --
     // exact for uniformly spaced tables.
@@ -451,4 +436,83 @@ pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target
         path,
         turn,
     }
+}
+
+/// What a design's rank needs from a turn: M's path, its best timing, the assembly and
+/// transmission check, and the hip and knee flexion extremes.
+struct Timed {
+    path: Vec<Point2<f64>>,
+    phase: PhaseFit,
+    turn: TurnCheck,
+    extremes: [(f64, f64); 2],
+}
+
+/// The part of [`evaluate_aligned`] a rank reads; both go through it, so that the search's
+/// full score and the reported metrics agree to the bit.
+fn timed(linkage: &Linkage, at: Aligned, forward: Forward, target: &Target) -> Timed {
+    let grid = CrankGrid::uniform(TURN_SAMPLES);
+    let mut cycle = Cycle::default();
+    linkage.simulate_into(&grid, &mut cycle);
+    let turn = linkage.check_turn_counting(&grid, &cycle, at.knee_band);
+    let path: Vec<Point2<f64>> = (0..cycle.len())
+        .map(|i| forward.to_human(cycle.joint(i, at.ankle)))
+        .collect();
+    let phase = best_phase(
+        &target.phase,
+        &target.ankle,
+        &path,
+        COARSE_OFFSETS,
+        |dirs, out| {
+            linkage.trace(dirs, at.ankle, out);
+            for p in out.iter_mut() {
+                *p = forward.to_human(*p);
+            }
+        },
+    );
+    let extremes = turn_flexion_extremes(linkage, at, forward, &grid, &cycle);
+    Timed {
+        path,
+        phase,
+        turn,
+        extremes,
+    }
+}
+
+/// A design's path RMS (mm) and constraint values, exactly as [`evaluate_aligned`] gives them,
+/// without the figures only a report reads (the shape distance, the flexion RMS, the samples
+/// at the best timing): the search's full score calls this thousands of times in its polish.
+///
+/// ```
+/// use exosynth::fit::{evaluate_aligned, rank_aligned};
+/// use exosynth::gait::{GaitTable, Patient, Target, ThighReference};
+/// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+/// let target = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+/// let d = exosynth::problem::paper_leg();
+/// let (at, linkage) = (d.topology.aligned().unwrap(), d.linkage().unwrap());
+/// let m = evaluate_aligned(&linkage, at, d.forward, &target).metrics;
+/// assert_eq!(rank_aligned(&linkage, at, d.forward, &target), (m.path_rms_mm, m.constraint_values()));
+/// ```
+pub fn rank_aligned(
+    linkage: &Linkage,
+    at: Aligned,
+    forward: Forward,
+    target: &Target,
+) -> (f64, ConstraintValues) {
+    let Timed {
+        phase,
+        turn,
+        extremes: [hip, knee],
+        ..
+    } = timed(linkage, at, forward, target);
+    (
+        phase.rms_mm,
+        ConstraintValues {
+            hip_rom_error_deg: (hip.1 - hip.0) - target.hip_rom_deg(),
+            knee_rom_error_deg: (knee.1 - knee.0) - target.knee_rom_deg(),
+            min_transmission_deg: turn.transmission.value,
+            assembly_margin_mm: turn.margin.value,
+            hip_flexion_deg: hip,
+            knee_flexion_deg: knee,
+        },
+    )
 }

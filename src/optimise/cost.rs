@@ -6,7 +6,7 @@
 use super::search::Start;
 use crate::Error;
 use crate::dynamics::{Drive, limit_violation};
-use crate::fit::{Metrics, PointTarget, QuickFit, Rank, evaluate_aligned};
+use crate::fit::{ConstraintValues, PointTarget, QuickFit, Rank, rank_aligned};
 use crate::gait::Target;
 use crate::linkage::{Aligned, Linkage, Mechanism};
 use crate::problem::{Adjustment, Aggregate, Goal, MAX_PATIENTS, Problem};
@@ -100,7 +100,8 @@ pub(super) struct Cost<'a> {
     goal: &'a Prepared<'a>,
     start: Start,
     bounds: &'a [(f64, f64)],
-    linkage: RefCell<(Linkage, Mechanism)>,
+    /// The linkage every candidate is written into, its design, and the clamped vector.
+    linkage: RefCell<(Linkage, Mechanism, Vec<f64>)>,
     full: bool,
     counter: &'a AtomicU64,
 }
@@ -129,7 +130,7 @@ impl<'a> Cost<'a> {
             goal,
             start,
             bounds,
-            linkage: RefCell::new((linkage, mechanism)),
+            linkage: RefCell::new((linkage, mechanism, Vec::with_capacity(bounds.len()))),
             full,
             counter,
         })
@@ -154,13 +155,16 @@ impl<'a> Cost<'a> {
     /// The rank of a searched vector (clamped into the bounds, as Nelder-Mead may step out).
     pub(super) fn rank(&self, x: &[f64]) -> Rank {
         let mut cell = self.linkage.borrow_mut();
-        let (linkage, mechanism) = &mut *cell;
-        let nfree = self.problem.free_bounds().len();
-        let clamped: Vec<f64> = x
-            .iter()
-            .zip(self.bounds)
-            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
-            .collect();
+        let (linkage, mechanism, clamped) = &mut *cell;
+        let nfree = self.problem.free_count();
+        // into a buffer the cost keeps: the global stage scores millions of designs
+        clamped.clear();
+        clamped.extend(
+            x.iter()
+                .zip(self.bounds)
+                .map(|(v, (lo, hi))| v.clamp(*lo, *hi)),
+        );
+        let clamped: &[f64] = clamped;
         self.counter.fetch_add(1, Ordering::Relaxed);
         match self.goal {
             Prepared::Leg {
@@ -183,16 +187,14 @@ impl<'a> Cost<'a> {
                     for (j, a) in adjustments.iter().enumerate() {
                         a.apply(
                             &mut mechanism.values,
-                            self.goal.setting(&clamped, nfree, k, j),
+                            self.goal.setting(clamped, nfree, k, j),
                         );
                     }
                     mechanism.retune(linkage);
                     let rank = if self.full {
-                        let fit = evaluate_aligned(linkage, *at, mechanism.forward, case.target);
-                        Rank::new(
-                            fit.metrics.path_rms_mm,
-                            leg_violation(self.problem, &fit.metrics),
-                        )
+                        let (path_rms_mm, values) =
+                            rank_aligned(linkage, *at, mechanism.forward, case.target);
+                        Rank::new(path_rms_mm, leg_violation(self.problem, &values))
                     } else {
                         let phase = clamped.get(b).copied().unwrap_or(0.0);
                         let (forward, direction) = (mechanism.forward, self.start.direction);
@@ -269,10 +271,10 @@ impl CostFunction for Cost<'_> {
     }
 }
 
-/// A leg design's shortfall by its full metrics and the problem's constraints.
-fn leg_violation(problem: &Problem, m: &Metrics) -> f64 {
+/// A leg design's shortfall by its full constraint values and the problem's constraints.
+fn leg_violation(problem: &Problem, values: &ConstraintValues) -> f64 {
     match &problem.goal {
-        Goal::Leg { constraints, .. } => constraints.violation(&m.constraint_values()),
+        Goal::Leg { constraints, .. } => constraints.violation(values),
         Goal::Points { .. } => 0.0,
     }
 }

@@ -248,6 +248,22 @@ impl Problem {
             .collect()
     }
 
+    /// How many dimensions are free: the length of [`Problem::free_bounds`], without building
+    /// it (the search's cost asks for every design it scores).
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_problem;
+    /// # let path = "problems/four-bar-leg-synthesis.toml";
+    /// let p = parse_problem(path, &std::fs::read_to_string(path).unwrap()).unwrap();
+    /// assert_eq!(p.free_count(), p.free_bounds().len());
+    /// ```
+    pub fn free_count(&self) -> usize {
+        self.dimensions
+            .iter()
+            .filter(|d| matches!(d, Dimension::Free { .. }))
+            .count()
+    }
+
     /// A leg goal's patient, to change.
     ///
     /// ```
