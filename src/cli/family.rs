@@ -2,7 +2,7 @@
 //! fewest frames).
 
 use super::progress::{counted, follow, progress_bar, shown};
-use super::{file_name, stdout_closed, tables};
+use super::{stdout_closed, tables};
 use exosynth::Error;
 use exosynth::optimise::{frames::fewest_frames, optimise_family};
 use exosynth::problem::{Family, parse_family, read_text};
@@ -13,13 +13,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// The command line that reproduces a family run, for its result files.
-fn family_line(file: &Path, flags: &str, evaluations: Option<u64>) -> String {
-    let mut command = format!("exosynth family {}{flags}", file_name(file));
-    if let Some(e) = evaluations {
-        command.push_str(&format!(" --evaluations {e}"));
-    }
-    command
-}
+use exosynth::report::family_command as family_line;
 
 /// `family FILE`: the search, its files and its table.
 pub(super) fn family_command(

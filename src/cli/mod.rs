@@ -283,11 +283,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
     }
 }
 
-pub(super) fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map(|f| f.to_string_lossy().into_owned())
-        .unwrap_or_default()
-}
+pub(super) use exosynth::report::file_name;
 
 /// The command line that reproduces an `analyse` run, for its result files.
 fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> String {
@@ -442,16 +438,7 @@ fn optimise_command(
 
 /// The command that reproduces an `optimise` run, for its result files.
 fn optimise_line(file: &Path, run: &RunFlags) -> String {
-    let mut command = format!("exosynth optimise {}", file_name(file));
-    if let Some(s) = run.seed {
-        command.push_str(&format!(" --seed {s}"));
-    }
-    if let Some(e) = run.evaluations {
-        command.push_str(&format!(" --evaluations {e}"));
-    }
-    if run.no_seeds {
-        command.push_str(" --no-seeds");
-    }
+    let mut command = report::optimise_command(file, run.seed, run.evaluations, run.no_seeds);
     command.push_str(&patient_flags(&run.patient));
     command
 }

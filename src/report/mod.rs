@@ -83,6 +83,60 @@ impl Provenance {
     }
 }
 
+/// The command that reproduces an `optimise` run of `file` (the CLI adds its patient flags):
+/// result files carry it, whether the CLI or the Python package made them.
+///
+/// ```
+/// use exosynth::report::optimise_command;
+/// let line = optimise_command(std::path::Path::new("problems/leg-synthesis.toml"), Some(2), None, false);
+/// assert_eq!(line, "exosynth optimise leg-synthesis.toml --seed 2");
+/// ```
+pub fn optimise_command(
+    file: &std::path::Path,
+    seed: Option<u64>,
+    evaluations: Option<u64>,
+    no_seeds: bool,
+) -> String {
+    let mut command = format!("exosynth optimise {}", file_name(file));
+    if let Some(s) = seed {
+        command.push_str(&format!(" --seed {s}"));
+    }
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    if no_seeds {
+        command.push_str(" --no-seeds");
+    }
+    command
+}
+
+/// The command that reproduces a `family` run of `file`, `flags` (" --frames", " --plan K")
+/// and the budget override included.
+///
+/// ```
+/// use exosynth::report::family_command;
+/// let line = family_command(std::path::Path::new("problems/family-1500-1900.toml"), "", Some(5000));
+/// assert_eq!(line, "exosynth family family-1500-1900.toml --evaluations 5000");
+/// ```
+pub fn family_command(file: &std::path::Path, flags: &str, evaluations: Option<u64>) -> String {
+    let mut command = format!("exosynth family {}{flags}", file_name(file));
+    if let Some(e) = evaluations {
+        command.push_str(&format!(" --evaluations {e}"));
+    }
+    command
+}
+
+/// A path's last component, as the reproducing commands name their files.
+///
+/// ```
+/// assert_eq!(exosynth::report::file_name(std::path::Path::new("problems/p.toml")), "p.toml");
+/// ```
+pub fn file_name(path: &std::path::Path) -> String {
+    path.file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
 /// A patient's own gait table goes into the result folder as gait.csv, so that the design files
 /// that name it can be re-checked there; returns the name design files give it.
 fn copy_gait(
