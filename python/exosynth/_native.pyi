@@ -37,8 +37,9 @@ class Design:
         shank_mm: Optional[float] = None,
         gait: Optional[Sequence[_Path]] = None,
         side: Optional[str] = None,
+        patient: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]:
-        """`metrics` (the CLI's --json), `crank_deg`, `t_s`, `trace` (n x 2), `hip_deg`,
+        """`patient` may give the sizes as a dict ({"height_mm": 1750}). `metrics` (the CLI's --json), `crank_deg`, `t_s`, `trace` (n x 2), `hip_deg`,
         `knee_deg`, `transmission_deg` (n x dyads), `crank_torque_nm`, and for a leg with a
         patient `ankle` and `target_ankle` (gait samples x 2)."""
         ...
@@ -90,6 +91,7 @@ class Device:
         gait: Optional[Sequence[_Path]] = None,
         side: Optional[str] = None,
         seed: int = 1,
+        patient: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]:
         """`frame`, `values`, `offsets_mm`, `metrics`, `violation`, `centre` (the same with
         every adjustment at its centre), and the fitted design's `ankle`, `target_ankle`,

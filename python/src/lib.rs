@@ -110,6 +110,37 @@ fn within(key: &str, v: usize, lo: usize, hi: usize) -> PyResult<()> {
     }
 }
 
+/// The sizes of a `patient={...}` dict (`height_mm`, `thigh_mm`, `shank_mm`), under the
+/// keywords given beside it; an unknown key is refused by name.
+fn sizes_of(
+    patient: Option<&Bound<'_, PyDict>>,
+    height_mm: Option<f64>,
+    thigh_mm: Option<f64>,
+    shank_mm: Option<f64>,
+) -> PyResult<(Option<f64>, Option<f64>, Option<f64>)> {
+    let Some(d) = patient else {
+        return Ok((height_mm, thigh_mm, shank_mm));
+    };
+    let (mut h, mut t, mut s) = (None, None, None);
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let value: f64 = v
+            .extract()
+            .map_err(|_| InputError::new_err(format!("patient.{key}: a size is a number in mm")))?;
+        match key.as_str() {
+            "height_mm" => h = Some(value),
+            "thigh_mm" => t = Some(value),
+            "shank_mm" => s = Some(value),
+            other => {
+                return Err(InputError::new_err(format!(
+                    "patient.{other}: unknown key (a patient is height_mm, or thigh_mm and shank_mm)"
+                )));
+            }
+        }
+    }
+    Ok((height_mm.or(h), thigh_mm.or(t), shank_mm.or(s)))
+}
+
 /// The patient a call names, as the CLI's patient flags.
 fn overrides(
     height_mm: Option<f64>,
@@ -213,7 +244,7 @@ impl Design {
     /// `trace` (n x 2, mm), `hip_deg`, `knee_deg`, `transmission_deg` (n x dyads),
     /// `crank_torque_nm`; for a leg with a patient, `ankle` and `target_ankle` at the gait
     /// samples (n x 2, human frame, mm).
-    #[pyo3(signature = (samples=360, height_mm=None, thigh_mm=None, shank_mm=None, gait=None, side=None))]
+    #[pyo3(signature = (samples=360, height_mm=None, thigh_mm=None, shank_mm=None, gait=None, side=None, patient=None))]
     #[allow(clippy::too_many_arguments)]
     fn analyse<'py>(
         &self,
@@ -224,9 +255,11 @@ impl Design {
         shank_mm: Option<f64>,
         gait: Option<Vec<PathBuf>>,
         side: Option<&str>,
+        patient: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         guarded(|| {
             within("samples", samples, 8, 1_000_000)?;
+            let (height_mm, thigh_mm, shank_mm) = sizes_of(patient, height_mm, thigh_mm, shank_mm)?;
             let o = overrides(height_mm, thigh_mm, shank_mm, gait, side)?;
             let design = self.design.clone();
             let a = py
@@ -649,7 +682,7 @@ impl Device {
     /// for every adjustment at its centre under `centre`, and the fitted design's curves:
     /// `ankle` and `target_ankle` at the gait samples and `path` over a turn (n x 2, human
     /// frame, mm), `hip_deg` and `knee_deg`.
-    #[pyo3(signature = (height_mm=None, thigh_mm=None, shank_mm=None, gait=None, side=None, seed=1))]
+    #[pyo3(signature = (height_mm=None, thigh_mm=None, shank_mm=None, gait=None, side=None, seed=1, patient=None))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
@@ -660,8 +693,10 @@ impl Device {
         gait: Option<Vec<PathBuf>>,
         side: Option<&str>,
         seed: u64,
+        patient: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         guarded(|| {
+            let (height_mm, thigh_mm, shank_mm) = sizes_of(patient, height_mm, thigh_mm, shank_mm)?;
             let o = overrides(height_mm, thigh_mm, shank_mm, gait, side)?;
             let mut spec = o.apply(None).map_err(|e| to_py(py, e))?.ok_or_else(|| {
                 InputError::new_err(

@@ -135,6 +135,7 @@ def test_fit_gives_the_cli_settings(tmp_path):
     for name in ["AF", "FM", "AB", "FG", "D.x", "D.y"]:
         assert float(row[name]) == f["values"][name], name
     assert f["frame"] is None
+    assert exosynth.load_device(device).fit(patient={"height_mm": 1725})["values"] == f["values"]
     # the curves returned give the path RMS again, recomputed here from the arrays
     d = np.linalg.norm(f["ankle"] - f["target_ankle"], axis=1)
     assert np.sqrt(np.mean(d**2)) == pytest.approx(f["metrics"]["path_rms_mm"], rel=1e-12)
@@ -222,6 +223,10 @@ def test_every_input_error_path():
         design.analyse(height_mm=1e6)
     with pytest.raises(exosynth.InputError, match="samples"):
         design.analyse(samples=2)
+    with pytest.raises(exosynth.InputError, match="patient.weight_kg"):
+        design.analyse(patient={"weight_kg": 70})
+    with pytest.raises(exosynth.InputError, match="patient.height_mm"):
+        design.analyse(patient={"height_mm": "tall"})
 
 
 def test_a_solver_failure_and_a_panic_raise_solver_error(tmp_path):
