@@ -232,11 +232,7 @@ impl Design {
     /// Every dimension by its topology name (angles in degrees).
     #[getter]
     fn values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for (k, v) in self.design.mechanism.named_values() {
-            d.set_item(k, v)?;
-        }
-        Ok(d)
+        values_dict(py, &self.design.mechanism)
     }
 
     /// Analyses the design as `exosynth analyse` does; returns a dict: `metrics` (the CLI's
@@ -297,11 +293,8 @@ impl Design {
                 out.set_item("crank_torque_nm", PyArray1::from_vec(py, f.crank.totals()))?;
             }
             if let Some(p) = &a.patient {
-                let xy = |v: &[nalgebra::Point2<f64>]| -> Vec<Vec<f64>> {
-                    v.iter().map(|q| vec![q.x, q.y]).collect()
-                };
-                out.set_item("ankle", array2(py, &xy(&p.fit.ankle))?)?;
-                out.set_item("target_ankle", array2(py, &xy(&p.target.ankle))?)?;
+                out.set_item("ankle", points(py, &p.fit.ankle)?)?;
+                out.set_item("target_ankle", points(py, &p.target.ankle)?)?;
             }
             Ok(out)
         })
@@ -310,6 +303,41 @@ impl Design {
 
 fn array2<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyArray2<f64>>> {
     PyArray2::from_vec2(py, rows).map_err(|e| SolverError::new_err(e.to_string()))
+}
+
+/// Points as an n x 2 array (x, y in mm).
+fn points<'py>(
+    py: Python<'py>,
+    v: &[nalgebra::Point2<f64>],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = v.iter().map(|q| vec![q.x, q.y]).collect();
+    array2(py, &rows)
+}
+
+/// A design's dimensions by their topology names (angles in degrees).
+fn values_dict<'py>(
+    py: Python<'py>,
+    m: &exosynth::linkage::Mechanism,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in m.named_values() {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
+/// A patient's settings on a device, as `fit` and a family's rows give them: `values`,
+/// `offsets_mm`, `metrics` and `violation`.
+fn setting_dict<'py>(
+    py: Python<'py>,
+    s: &exosynth::optimise::Setting,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("values", values_dict(py, &s.mechanism)?)?;
+    d.set_item("offsets_mm", s.offsets_mm.clone())?;
+    d.set_item("metrics", to_object(py, &s.metrics)?)?;
+    d.set_item("violation", s.violation)?;
+    Ok(d)
 }
 
 /// Reads a design file.
@@ -521,19 +549,11 @@ impl FamilyRun {
         let list = PyList::empty(py);
         let threshold = self.family.threshold_mm;
         for s in &self.outcome.settings {
-            let d = PyDict::new(py);
+            let d = setting_dict(py, s)?;
             d.set_item("patient", s.patient.id.clone())?;
             d.set_item("height_mm", s.patient.height_mm)?;
             d.set_item("weight", s.weight)?;
             d.set_item("served", s.served(threshold))?;
-            d.set_item("violation", s.violation)?;
-            d.set_item("offsets_mm", s.offsets_mm.clone())?;
-            let values = PyDict::new(py);
-            for (k, v) in s.mechanism.named_values() {
-                values.set_item(k, v)?;
-            }
-            d.set_item("values", values)?;
-            d.set_item("metrics", to_object(py, &s.metrics)?)?;
             list.append(d)?;
         }
         Ok(list)
@@ -721,19 +741,7 @@ impl Device {
                 .detach(|| exosynth::optimise::fit_frames(frames, &who, &spec, seed))
                 .map_err(|e| to_py(py, e))?;
             let best = choice.best();
-            let setting = |s: &exosynth::optimise::Setting| -> PyResult<Bound<'py, PyDict>> {
-                let d = PyDict::new(py);
-                let values = PyDict::new(py);
-                for (k, v) in s.mechanism.named_values() {
-                    values.set_item(k, v)?;
-                }
-                d.set_item("values", values)?;
-                d.set_item("offsets_mm", s.offsets_mm.clone())?;
-                d.set_item("metrics", to_object(py, &s.metrics)?)?;
-                d.set_item("violation", s.violation)?;
-                Ok(d)
-            };
-            let out = setting(&best.setting)?;
+            let out = setting_dict(py, &best.setting)?;
             out.set_item("frame", best.frame.clone())?;
             // the settled design's curves against the patient, as analyse gives them
             let target = spec.target().map_err(|e| to_py(py, e))?;
@@ -741,15 +749,12 @@ impl Device {
                 exosynth::fit::evaluate(&best.setting.mechanism, &target).map_err(|e| {
                     SolverError::new_err(format!("the fitted design does not build: {e}"))
                 })?;
-            let xy = |v: &[nalgebra::Point2<f64>]| -> Vec<Vec<f64>> {
-                v.iter().map(|q| vec![q.x, q.y]).collect()
-            };
-            out.set_item("ankle", array2(py, &xy(&curves.ankle))?)?;
-            out.set_item("target_ankle", array2(py, &xy(&target.ankle))?)?;
-            out.set_item("path", array2(py, &xy(&curves.path))?)?;
+            out.set_item("ankle", points(py, &curves.ankle)?)?;
+            out.set_item("target_ankle", points(py, &target.ankle)?)?;
+            out.set_item("path", points(py, &curves.path)?)?;
             out.set_item("hip_deg", PyArray1::from_vec(py, curves.hip_deg))?;
             out.set_item("knee_deg", PyArray1::from_vec(py, curves.knee_deg))?;
-            out.set_item("centre", setting(&best.centre)?)?;
+            out.set_item("centre", setting_dict(py, &best.centre)?)?;
             Ok(out)
         })
     }
@@ -784,19 +789,7 @@ fn import_lab<'py>(
             labels: Default::default(),
             samples,
         };
-        for f in &paths {
-            if !exosynth::gait::lab::is_lab_file(f) {
-                return Err(input_error(
-                    py,
-                    &ProblemError::new(
-                        f,
-                        None,
-                        None,
-                        "cannot import this file: import_lab reads C3D (.c3d) and OpenSim .mot and .sto files",
-                    ),
-                ));
-            }
-        }
+        exosynth::gait::lab::only_lab_files(&paths).map_err(|e| input_error(py, &e))?;
         let lab = py
             .detach(|| exosynth::gait::lab::import_lab(&paths, &options))
             .map_err(|e| to_py(py, e))?;

@@ -211,8 +211,9 @@ def test_every_input_error_path():
         exosynth.gait.import_lab(TRIAL, side="left", samples=3)
     with pytest.raises(exosynth.InputError, match="side"):
         exosynth.gait.import_lab(TRIAL, side="middle")
-    with pytest.raises(exosynth.InputError, match="C3D"):
-        exosynth.gait.import_lab(ROOT / "problems" / "leg-synthesis.toml")
+    with pytest.raises(exosynth.InputError, match="C3D") as e:
+        exosynth.gait.import_lab([TRIAL, ROOT / "problems" / "leg-synthesis.toml"])
+    assert e.value.file.endswith("leg-synthesis.toml")
     device = exosynth.load_device(ROOT / "results" / "family-1500-1900")
     with pytest.raises(exosynth.InputError, match="patient"):
         device.fit()

@@ -82,17 +82,7 @@ pub(super) fn gait_import(
         args::KneeSignArg::Positive => (KneeSign::FlexionPositive, "positive"),
         args::KneeSignArg::Negative => (KneeSign::FlexionNegative, "negative"),
     };
-    for f in files {
-        if !exosynth::gait::lab::is_lab_file(f) {
-            return Err(exosynth::problem::ProblemError::new(
-                f,
-                None,
-                None,
-                "cannot import this file: gait import reads C3D (.c3d) and OpenSim .mot and .sto files",
-            )
-            .into());
-        }
-    }
+    exosynth::gait::lab::only_lab_files(files)?;
     let options = exosynth::gait::lab::LabOptions {
         side,
         knee,

@@ -30,6 +30,26 @@ pub fn is_lab_file(path: &Path) -> bool {
     )
 }
 
+/// Refuses the first file that is not a lab file (by [`is_lab_file`]): what `gait import` and
+/// the Python package's `import_lab` check before reading anything.
+///
+/// ```
+/// use exosynth::gait::lab::only_lab_files;
+/// assert!(only_lab_files(&["a.c3d".into(), "b.mot".into()]).is_ok());
+/// assert!(only_lab_files(&["a.c3d".into(), "mean.csv".into()]).unwrap_err().to_string().starts_with("mean.csv"));
+/// ```
+pub fn only_lab_files(files: &[PathBuf]) -> Result<(), ProblemError> {
+    match files.iter().find(|f| !is_lab_file(f)) {
+        Some(f) => Err(ProblemError::new(
+            f,
+            None,
+            None,
+            "cannot import this file: gait import reads C3D (.c3d) and OpenSim .mot and .sto files",
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Lab files imported: the pooled mean cycle, what each file gave, and the patient's own
 /// measurements where the C3D files have them.
 #[derive(Debug, Clone, PartialEq)]
