@@ -173,6 +173,7 @@ fn mechanism(p: &Problem, all: &[f64; 11], modes: (i8, i8)) -> Mechanism {
         modes: vec![mode(modes.0), mode(modes.1)],
         forward: p.forward,
         omega_rad_s: p.omega_rad_s,
+        schedule: Default::default(),
     }
 }
 

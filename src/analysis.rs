@@ -294,6 +294,69 @@ pub struct Analysis {
     /// Crank torque (and, for a leg, walking) on `grid` (`None` for an odd number of
     /// samples: the other leg is half a turn away).
     pub forces: Option<Forces>,
+    /// A leg's drive on its crank schedule, where its file gives one.
+    pub drive: Option<DriveOnSchedule>,
+}
+
+/// A crank schedule as the drive sees it: the shaft of both legs (one motor, the cranks half
+/// a turn apart) over one gait cycle, at the file's crank speed and at the patient's cadence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriveOnSchedule {
+    /// The schedule.
+    pub schedule: crate::gait::CrankSchedule,
+    /// At the file's mean crank speed.
+    pub at_file_speed: crate::dynamics::ScheduledTorque,
+    /// The same instants at constant speed, for comparison.
+    pub constant_at_file_speed: crate::dynamics::ScheduledTorque,
+    /// At the cadence's mean crank speed, where a cadence is known.
+    pub at_cadence: Option<crate::dynamics::ScheduledTorque>,
+}
+
+/// Time samples of a gait cycle in a drive's schedule.
+pub const DRIVE_SAMPLES: usize = 200;
+
+impl DriveOnSchedule {
+    /// The shaft of `forces` (both legs) on `schedule`, the crank at `offset_rad` at gait
+    /// phase 0 and turning `direction` (the patient's fit gives both); `None` for a constant
+    /// speed or an empty curve.
+    ///
+    /// ```
+    /// use exosynth::analysis::DriveOnSchedule;
+    /// use exosynth::dynamics::{analyse_forces, Drive, DynamicsSpec};
+    /// let d = exosynth::problem::paper_leg();
+    /// let f = analyse_forces(&d.linkage().unwrap(), d.topology.aligned(), Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 }, &DynamicsSpec::default(), None, 90).unwrap();
+    /// let s = exosynth::gait::CrankSchedule { cos: vec![0.0, 0.01], sin: vec![0.0, 0.0] };
+    /// let on = DriveOnSchedule::new(&f, &s, 0.0, 1).unwrap();
+    /// assert!(on.at_cadence.is_none() && on.at_file_speed.time_s.len() == exosynth::analysis::DRIVE_SAMPLES);
+    /// assert!(DriveOnSchedule::new(&f, &Default::default(), 0.0, 1).is_none());
+    /// ```
+    pub fn new(
+        forces: &Forces,
+        schedule: &crate::gait::CrankSchedule,
+        offset_rad: f64,
+        direction: i8,
+    ) -> Option<Self> {
+        if schedule.terms() == 0 {
+            return None;
+        }
+        let shaft = &forces.shaft;
+        let constant = crate::gait::CrankSchedule::constant();
+        Some(DriveOnSchedule {
+            schedule: schedule.clone(),
+            at_file_speed: shaft.on_schedule(schedule, offset_rad, direction, DRIVE_SAMPLES)?,
+            constant_at_file_speed: shaft.on_schedule(
+                &constant,
+                offset_rad,
+                direction,
+                DRIVE_SAMPLES,
+            )?,
+            at_cadence: forces.at_cadence.as_ref().and_then(|(omega, _)| {
+                shaft
+                    .at_speed(*omega)
+                    .on_schedule(schedule, offset_rad, direction, DRIVE_SAMPLES)
+            }),
+        })
+    }
 }
 
 impl Analysis {
@@ -486,6 +549,8 @@ pub fn analyse(
     let flexion = at.map(|at| flexion_curves(&cycle, at, design.mechanism.forward));
     let patient = match (spec, target, at) {
         (Some(spec), Some(target), Some(at)) => {
+            // the crank on the design's schedule (constant speed unless its file gives one)
+            let target = target.with_schedule(design.mechanism.schedule.clone());
             let fit = evaluate_aligned(&linkage, at, design.mechanism.forward, &target);
             Some(PatientFit { spec, target, fit })
         }
@@ -521,6 +586,15 @@ pub fn analyse(
         cadence(&design.dynamics, patient.as_ref().map(|p| &p.spec.gait)),
         samples,
     );
+    let drive = match (&forces, &patient) {
+        (Some(f), Some(p)) => DriveOnSchedule::new(
+            f,
+            &design.mechanism.schedule,
+            p.fit.metrics.phase_offset_deg.to_radians(),
+            p.fit.metrics.direction,
+        ),
+        _ => None,
+    };
     Ok(Analysis {
         design,
         modes,
@@ -532,6 +606,7 @@ pub fn analyse(
         patient,
         points,
         forces,
+        drive,
     })
 }
 

@@ -2366,3 +2366,112 @@ fn sweep_slurm_writes_an_array_a_merge_and_a_submit_script() {
         assert!(!dir.path().join("bad").exists(), "{what}");
     }
 }
+
+/// leg-synthesis.toml with `section` put before its `[budget]`.
+fn with_section(section: &str) -> String {
+    assert!(SYNTHESIS.contains("\n[budget]"));
+    SYNTHESIS.replace("\n[budget]", &format!("\n{section}\n\n[budget]"))
+}
+
+#[test]
+fn bad_crank_schedules_are_refused() {
+    optimise_refuses(
+        &with_section("[schedule]\nterms = -2"),
+        &["`schedule.terms`", "whole number of harmonics"],
+    );
+    optimise_refuses(
+        &with_section("[schedule]\nterms = 40"),
+        &["`schedule.terms`", "to 16"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace(
+            "[constraints]\n",
+            "[constraints]\nspeed_ratio = [1.2, 1.5]\n",
+        ),
+        &["`constraints.speed_ratio`", "excludes 1"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace(
+            "[constraints]\n",
+            "[constraints]\nspeed_ratio = [0.0, 1.5]\n",
+        ),
+        &["`constraints.speed_ratio`", "lo must be > 0"],
+    );
+    optimise_refuses(
+        &SYNTHESIS.replace(
+            "[constraints]\n",
+            "[constraints]\nspeed_ratio = [-0.5, 1.5]\n",
+        ),
+        &["`constraints.speed_ratio`", "lo must be > 0"],
+    );
+    optimise_refuses(
+        &with_section("[schedule]\nterms = 2\nharmonics = 3"),
+        &["harmonics"],
+    );
+}
+
+#[test]
+fn a_schedule_on_a_point_goal_is_refused() {
+    let text = include_str!("../problems/fourbar-arc-5.toml");
+    assert!(text.contains("\n[budget]"));
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    std::fs::create_dir_all(problems.join("topologies")).unwrap();
+    std::fs::write(
+        problems.join("topologies/four-bar.toml"),
+        include_str!("../problems/topologies/four-bar.toml"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(problems.join("fourbar")).unwrap();
+    std::fs::write(
+        problems.join("fourbar/arc-5-points.csv"),
+        include_str!("../problems/fourbar/arc-5-points.csv"),
+    )
+    .unwrap();
+    let bad = text.replace("\n[budget]", "\n[schedule]\nterms = 2\n\n[budget]");
+    std::fs::write(problems.join("fourbar-arc-5.toml"), bad).unwrap();
+    let o = exosynth(dir.path(), &["optimise", "problems/fourbar-arc-5.toml"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("fourbar-arc-5.toml") && err.contains("`schedule`"),
+        "{err}"
+    );
+    assert!(err.contains("point goal"), "{err}");
+    assert!(files_below(&dir.path().join("results")).is_empty());
+}
+
+#[test]
+fn bad_design_schedules_are_refused() {
+    let design = include_str!("../results/leg-synthesis/design-1.toml");
+    let topology = include_str!("../results/leg-synthesis/topology.toml");
+    let gait = include_str!("../results/leg-synthesis/gait.csv");
+    let check = |schedule: &str, expected: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("topology.toml"), topology).unwrap();
+        std::fs::write(dir.path().join("gait.csv"), gait).unwrap();
+        std::fs::write(
+            dir.path().join("design.toml"),
+            format!("{design}\n[schedule]\n{schedule}\n"),
+        )
+        .unwrap();
+        let o = exosynth(dir.path(), &["analyse", "design.toml"]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{schedule}: {err}");
+        assert!(
+            err.contains("design.toml") && err.contains("`schedule`"),
+            "{err}"
+        );
+        for e in expected {
+            assert!(err.contains(e), "message lacks {e:?}: {err}");
+        }
+        assert!(files_below(&dir.path().join("results")).is_empty());
+    };
+    check(
+        "cos = [0.01, 0.0]\nsin = [0.0]",
+        &["as many sines as cosines"],
+    );
+    // speed ratio 1 - 2 pi * 0.2 < 0: the crank would turn back
+    check("cos = [0.0]\nsin = [0.2]", &["turn back"]);
+    check("cos = [nan]\nsin = [0.0]", &["finite"]);
+}

@@ -1064,6 +1064,7 @@ fn a_seed_design_is_where_a_small_search_starts() {
             modes: seed.modes.clone(),
             forward: p.forward,
             omega_rad_s: p.omega_rad_s,
+            schedule: Default::default(),
         };
         let at = p.topology.aligned().unwrap();
         let seed_rms = evaluate_aligned(&seed_design.linkage().unwrap(), at, p.forward, &target)

@@ -267,6 +267,14 @@ pub(super) enum Command {
         /// Seed of the inner searches.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Fit the patient a crank schedule of this many harmonics too (0: constant speed).
+        /// The drive then follows it; design-<id>.toml carries it in [schedule].
+        #[arg(long, default_value_t = 0)]
+        schedule_terms: i64,
+        /// The schedule's speed ratio range LO,HI (crank speed over its mean), 0 < LO <= 1 <=
+        /// HI.
+        #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.5, 1.5])]
+        speed_ratio: Vec<f64>,
         /// Folder that receives <out>/<device>-fit-<id>.
         #[arg(long, default_value = "results")]
         out: PathBuf,

@@ -31,10 +31,25 @@ pub(super) fn fit_command(
     overrides: &PatientOverrides,
     id: Option<&str>,
     seed: u64,
+    (terms, speed_ratio): (i64, &[f64]),
     out: &Path,
     quiet: bool,
 ) -> Result<(), Error> {
     let started = Instant::now();
+    let flag =
+        |key: &str, reason: String| ProblemError::new("command line", None, Some(key), reason);
+    let schedule = exosynth::gait::CrankScheduleSpec {
+        terms: exosynth::gait::CrankScheduleSpec::terms_from(terms)
+            .map_err(|r| flag("--schedule-terms", r))?,
+        speed_ratio: match speed_ratio {
+            [lo, hi] => {
+                exosynth::gait::CrankScheduleSpec::check_speed_ratio(*lo, *hi)
+                    .map_err(|r| flag("--speed-ratio", r))?;
+                (*lo, *hi)
+            }
+            _ => return Err(flag("--speed-ratio", "two numbers LO,HI".into()).into()),
+        },
+    };
     let mut spec = overrides.apply(None)?.ok_or_else(|| {
         ProblemError::new(
             "command line",
@@ -65,7 +80,10 @@ pub(super) fn fit_command(
     };
     let mut command = format!("exosynth fit {}", device.display());
     command.push_str(&patient_flags(overrides));
-    let frames = read_devices(device)?;
+    let mut frames = read_devices(device)?;
+    for f in &mut frames {
+        f.device.set_schedule(schedule);
+    }
     // the device's gait and thigh reference unless the flags say otherwise
     if overrides.gait.is_empty() {
         spec.gait = frames[0].device.gait.clone();
@@ -84,6 +102,13 @@ pub(super) fn fit_command(
     }
     if given {
         command.push_str(&format!(" --id {id}"));
+    }
+    if schedule.is_scheduled() {
+        let (lo, hi) = schedule.speed_ratio;
+        command.push_str(&format!(
+            " --schedule-terms {} --speed-ratio {lo},{hi}",
+            schedule.terms
+        ));
     }
     let provenance = Provenance::new(command, &bytes);
     let files = report::fit_files(

@@ -232,6 +232,8 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             patient,
             id,
             seed,
+            schedule_terms,
+            speed_ratio,
             out,
             quiet,
         }) => fit::fit_command(
@@ -239,6 +241,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             &patient.overrides(),
             id.as_deref(),
             seed,
+            (schedule_terms, &speed_ratio),
             &out,
             quiet,
         )

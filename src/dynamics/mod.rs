@@ -21,5 +21,5 @@ pub use forces::{
     limit_violation,
 };
 pub use mass::{Body, BodyKind, DynamicsSpec, bodies};
-pub use torque::{TorqueCurve, TorqueSummary, crank_torque};
+pub use torque::{ScheduledTorque, TorqueCurve, TorqueSummary, crank_torque};
 pub use walking::{Walking, walk};

@@ -37,6 +37,10 @@ pub struct TorqueCurve {
     pub inertia_nm: Vec<f64>,
     /// Against the external load at the ankle: `-F . dp_M/dphi`.
     pub load_nm: Vec<f64>,
+    /// The chain's inertia about the crank, `J(phi) = sum m |dp/dphi|^2 + I (dpsi/dphi)^2`,
+    /// kg m^2: what an angular acceleration of the crank costs (`J phi''`), which a crank on a
+    /// schedule has and a crank at constant speed does not.
+    pub inertia_kg_m2: Vec<f64>,
 }
 
 /// A torque curve's figures for a motor (one crank, or the shaft of both legs).
@@ -44,7 +48,8 @@ pub struct TorqueCurve {
 /// ```
 /// use exosynth::dynamics::TorqueCurve;
 /// let t = TorqueCurve { crank_rad: vec![0.0, 1.0], omega_rad_s: 2.0,
-///     gravity_nm: vec![1.0, -3.0], inertia_nm: vec![0.0, 0.0], load_nm: vec![0.0, 0.0] };
+///     gravity_nm: vec![1.0, -3.0], inertia_nm: vec![0.0, 0.0], load_nm: vec![0.0, 0.0],
+///     inertia_kg_m2: vec![0.0, 0.0] };
 /// let s = t.summary();
 /// assert_eq!((s.peak_crank_torque_nm, s.peak_at_crank_deg), (3.0, 1f64.to_degrees()));
 /// assert_eq!((s.peak_crank_power_w, s.min_crank_power_w), (2.0, -6.0));
@@ -86,7 +91,7 @@ impl TorqueCurve {
     /// ```
     /// use exosynth::dynamics::TorqueCurve;
     /// let t = TorqueCurve { crank_rad: vec![0.0], omega_rad_s: 2.0,
-    ///     gravity_nm: vec![1.0], inertia_nm: vec![0.5], load_nm: vec![0.0] };
+    ///     gravity_nm: vec![1.0], inertia_nm: vec![0.5], load_nm: vec![0.0], inertia_kg_m2: vec![0.1] };
     /// assert_eq!(t.at_speed(4.0).inertia_nm, vec![2.0]);
     /// ```
     pub fn at_speed(&self, omega_rad_s: f64) -> TorqueCurve {
@@ -106,7 +111,8 @@ impl TorqueCurve {
     /// ```
     /// use exosynth::dynamics::TorqueCurve;
     /// let t = TorqueCurve { crank_rad: vec![0.0, 1.0, 2.0, 3.0], omega_rad_s: 1.0,
-    ///     gravity_nm: vec![1.0, 2.0, 3.0, 4.0], inertia_nm: vec![0.0; 4], load_nm: vec![0.0; 4] };
+    ///     gravity_nm: vec![1.0, 2.0, 3.0, 4.0], inertia_nm: vec![0.0; 4], load_nm: vec![0.0; 4],
+    ///     inertia_kg_m2: vec![0.0; 4] };
     /// assert_eq!(t.shaft(&t).unwrap().gravity_nm, vec![4.0, 6.0, 4.0, 6.0]);
     /// ```
     pub fn shaft(&self, other: &TorqueCurve) -> Option<TorqueCurve> {
@@ -121,6 +127,7 @@ impl TorqueCurve {
             gravity_nm: half(&self.gravity_nm, &other.gravity_nm),
             inertia_nm: half(&self.inertia_nm, &other.inertia_nm),
             load_nm: half(&self.load_nm, &other.load_nm),
+            inertia_kg_m2: half(&self.inertia_kg_m2, &other.inertia_kg_m2),
         })
     }
 
@@ -158,6 +165,133 @@ impl TorqueCurve {
         }
         s.rms_crank_torque_nm = (sum_sq / n).sqrt();
         s
+    }
+}
+
+/// A torque curve driven on a crank schedule, sampled uniformly in time over one gait cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScheduledTorque {
+    /// Time from the cycle's start, s.
+    pub time_s: Vec<f64>,
+    /// The crank angle, rad.
+    pub crank_rad: Vec<f64>,
+    /// The crank's speed, rad/s (> 0: in its turning direction).
+    pub crank_speed_rad_s: Vec<f64>,
+    /// The crank's angular acceleration in its turning direction, rad/s^2.
+    pub crank_acceleration_rad_s2: Vec<f64>,
+    /// The torque in the turning direction, N m.
+    pub torque_nm: Vec<f64>,
+    /// The mean crank speed, rad/s.
+    pub omega_rad_s: f64,
+}
+
+impl ScheduledTorque {
+    /// Peak and RMS torque over time, and power at the local crank speed. The gravity and
+    /// inertia peaks are left 0: on a schedule the parts no longer separate by speed.
+    pub fn summary(&self) -> TorqueSummary {
+        let n = self.time_s.len().max(1) as f64;
+        let mut s = TorqueSummary {
+            omega_rad_s: self.omega_rad_s,
+            peak_crank_torque_nm: 0.0,
+            peak_at_crank_deg: 0.0,
+            rms_crank_torque_nm: 0.0,
+            peak_crank_power_w: 0.0,
+            min_crank_power_w: 0.0,
+            gravity_peak_crank_torque_nm: 0.0,
+            inertia_peak_crank_torque_nm: 0.0,
+        };
+        let mut sum_sq = 0.0;
+        for (i, &t) in self.torque_nm.iter().enumerate() {
+            if t.abs() > s.peak_crank_torque_nm {
+                s.peak_crank_torque_nm = t.abs();
+                s.peak_at_crank_deg = self.crank_rad[i].to_degrees();
+            }
+            sum_sq += t * t;
+            let power = t * self.crank_speed_rad_s[i];
+            if i == 0 {
+                (s.peak_crank_power_w, s.min_crank_power_w) = (power, power);
+            }
+            s.peak_crank_power_w = s.peak_crank_power_w.max(power);
+            s.min_crank_power_w = s.min_crank_power_w.min(power);
+        }
+        s.rms_crank_torque_nm = (sum_sq / n).sqrt();
+        s
+    }
+}
+
+impl TorqueCurve {
+    /// This curve (on a uniform grid, in the turning direction, at mean speed `omega_rad_s`)
+    /// with the crank on `schedule`: at gait phase `p` the crank is at
+    /// `offset_rad + direction * 2 pi * u(p)`, turning at `omega * u'(p)` and accelerating at
+    /// `omega^2 * u''(p) / (2 pi)`. One degree of freedom, so the torque in the turning direction is
+    ///
+    /// `tau = G(phi) + L(phi) + u'^2 * I(phi) + J(phi) * omega^2 * u''/(2 pi)`,
+    ///
+    /// with `I` the constant-speed inertia part (it scales with the speed squared) and `J`
+    /// the chain's inertia about the crank; each is interpolated linearly between the
+    /// grid's angles. `samples` instants of the cycle; `None` for an empty curve.
+    ///
+    /// ```
+    /// use exosynth::dynamics::{Body, crank_torque};
+    /// use exosynth::gait::CrankSchedule;
+    /// use exosynth::linkage::{CrankGrid, LinkageBuilder};
+    /// use nalgebra::Point2;
+    /// // a 200 mm, 1 kg bar as the crank, without gravity: only J phi'' is left, with
+    /// // J = m L^2 / 3 about its end
+    /// let l = LinkageBuilder::new().fixed("O", Point2::origin()).unwrap()
+    ///     .crank("P", "O", 200.0, 0.0).unwrap().build().unwrap();
+    /// let t = crank_torque(&l, &[Body::bar(1, 0, 1, 0.2, 5.0)], &CrankGrid::uniform(360), 3.0, 0.0, None);
+    /// let s = CrankSchedule { cos: vec![0.0], sin: vec![0.03] };
+    /// let on = t.on_schedule(&s, 0.0, 1, 100).unwrap();
+    /// let j = 1.0 * 0.2f64.powi(2) / 3.0;
+    /// for k in [0, 17, 60] {
+    ///     assert!((on.torque_nm[k] - j * on.crank_acceleration_rad_s2[k]).abs() < 1e-9);
+    /// }
+    /// ```
+    pub fn on_schedule(
+        &self,
+        schedule: &crate::gait::CrankSchedule,
+        offset_rad: f64,
+        direction: i8,
+        samples: usize,
+    ) -> Option<ScheduledTorque> {
+        let n = self.crank_rad.len();
+        if n == 0 || samples == 0 {
+            return None;
+        }
+        let dir = if direction < 0 { -1.0 } else { 1.0 };
+        let w = self.omega_rad_s;
+        let period_s = std::f64::consts::TAU / w;
+        let at = |v: &[f64], phi: f64| {
+            let x = phi.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU * n as f64;
+            let i = (x.floor() as usize).min(n - 1);
+            let f = x - i as f64;
+            v[i] * (1.0 - f) + v[(i + 1) % n] * f
+        };
+        let mut out = ScheduledTorque {
+            time_s: Vec::with_capacity(samples),
+            crank_rad: Vec::with_capacity(samples),
+            crank_speed_rad_s: Vec::with_capacity(samples),
+            crank_acceleration_rad_s2: Vec::with_capacity(samples),
+            torque_nm: Vec::with_capacity(samples),
+            omega_rad_s: w,
+        };
+        for k in 0..samples {
+            let p = k as f64 / samples as f64;
+            let phi = offset_rad + dir * std::f64::consts::TAU * schedule.crank_fraction(p);
+            let speed = schedule.speed_ratio(p);
+            let accel = w * w * schedule.acceleration_ratio(p);
+            let tau = at(&self.gravity_nm, phi)
+                + at(&self.load_nm, phi)
+                + speed * speed * at(&self.inertia_nm, phi)
+                + at(&self.inertia_kg_m2, phi) * accel;
+            out.time_s.push(p * period_s);
+            out.crank_rad.push(phi.rem_euclid(std::f64::consts::TAU));
+            out.crank_speed_rad_s.push(w * speed);
+            out.crank_acceleration_rad_s2.push(accel);
+            out.torque_nm.push(tau);
+        }
+        Some(out)
     }
 }
 
@@ -278,14 +412,15 @@ pub fn crank_torque(
     let mut poser = DualPoser::new(linkage);
     let w2 = omega_rad_s * omega_rad_s;
     let n = grid.len();
-    let (mut gravity_nm, mut inertia_nm, mut load_nm) = (
+    let (mut gravity_nm, mut inertia_nm, mut load_nm, mut inertia_kg_m2) = (
+        Vec::with_capacity(n),
         Vec::with_capacity(n),
         Vec::with_capacity(n),
         Vec::with_capacity(n),
     );
     for (i, &phi) in grid.angles().iter().enumerate() {
         let joints = poser.pose(phi);
-        let (mut g, mut a) = (0.0, 0.0);
+        let (mut g, mut a, mut j) = (0.0, 0.0, 0.0);
         for b in bodies {
             let (p, q) = (joints[b.from], joints[b.to]);
             let cx = p.x + (q.x - p.x) * b.com;
@@ -295,13 +430,16 @@ pub fn crank_torque(
             let (ddx, ddy) = (cx.v2 * 1e-3, cy.v2 * 1e-3);
             g += b.mass_kg * gravity_m_s2 * dy;
             a += b.mass_kg * w2 * (ddx * dx + ddy * dy);
+            j += b.mass_kg * (dx * dx + dy * dy);
             if b.inertia_kg_m2 > 0.0 {
                 let (d1, d2) = angle_rates(q.x - p.x, q.y - p.y);
                 a += b.inertia_kg_m2 * w2 * d2 * d1;
+                j += b.inertia_kg_m2 * d1 * d1;
             }
         }
         gravity_nm.push(g);
         inertia_nm.push(a);
+        inertia_kg_m2.push(j);
         load_nm.push(match load {
             Some((j, force)) => -force.get(i).copied().unwrap_or(0.0) * joints[j].y.v1 * 1e-3,
             None => 0.0,
@@ -313,5 +451,6 @@ pub fn crank_torque(
         gravity_nm,
         inertia_nm,
         load_nm,
+        inertia_kg_m2,
     }
 }

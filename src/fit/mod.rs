@@ -358,7 +358,7 @@ pub fn evaluate(design: &Mechanism, target: &Target) -> Result<Fit, LinkageError
         &design.linkage()?,
         at,
         design.forward,
-        target,
+        &target.scheduled(&design.schedule),
     ))
 }
 
@@ -386,7 +386,7 @@ pub fn evaluate_aligned(linkage: &Linkage, at: Aligned, forward: Forward, target
     // The samples at the best timing.
     let mut dirs = Vec::new();
     crank_dirs(
-        &phase_units(&target.phase),
+        &phase_units(&target.timing),
         phase.offset_rad,
         phase.direction,
         &mut dirs,
@@ -458,7 +458,7 @@ fn timed(linkage: &Linkage, at: Aligned, forward: Forward, target: &Target) -> T
         .map(|i| forward.to_human(cycle.joint(i, at.ankle)))
         .collect();
     let phase = best_phase(
-        &target.phase,
+        &target.timing,
         &target.ankle,
         &path,
         COARSE_OFFSETS,

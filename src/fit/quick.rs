@@ -185,7 +185,7 @@ impl QuickFit {
     /// ```
     pub fn new(target: &Target, constraints: Constraints) -> Self {
         QuickFit {
-            units: phase_units(&target.phase),
+            units: phase_units(&target.timing),
             ankle: target.ankle.clone(),
             hip_rom: target.hip_rom_deg(),
             knee_rom: target.knee_rom_deg(),

@@ -126,7 +126,7 @@ pub fn tolerance_study(
 ) -> Option<ToleranceStudy> {
     let fit = |m: &Mechanism| -> Option<Metrics> {
         let linkage = m.linkage().ok()?;
-        Some(evaluate_aligned(&linkage, at, m.forward, target).metrics)
+        Some(evaluate_aligned(&linkage, at, m.forward, &target.scheduled(&m.schedule)).metrics)
     };
     let nominal = fit(mechanism)?;
     let kinds: Vec<DimensionKind> = mechanism.topology.dimensions.iter().map(|d| d.1).collect();

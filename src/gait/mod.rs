@@ -6,11 +6,13 @@ pub mod lab;
 pub mod opensim;
 mod patient;
 pub mod recording;
+pub mod schedule;
 mod spline;
 mod table;
 mod target;
 
 pub use patient::{Patient, SHANK_PER_HEIGHT, THIGH_PER_HEIGHT, limits};
+pub use schedule::{CrankSchedule, CrankScheduleSpec};
 pub use spline::PeriodicSpline;
 pub use table::GaitTable;
 pub use target::{Target, ThighReference, ankle_position};

@@ -1,6 +1,7 @@
 //! The human target of one patient: the ankle path relative to the hip and the hip and knee
 //! curves, at the gait table's own samples.
 
+use super::CrankSchedule;
 use super::{GaitTable, Patient, PeriodicSpline};
 use crate::input::ProblemError;
 use nalgebra::Point2;
@@ -86,6 +87,12 @@ pub struct Target {
     pub reference: ThighReference,
     /// Phase of each sample, fraction of the cycle.
     pub phase: Vec<f64>,
+    /// The fraction of its turn the crank has made at each sample, from its offset: the phase
+    /// itself at constant speed, `schedule`'s crank fraction otherwise. Every timed fit reads
+    /// this, never `phase`.
+    pub timing: Vec<f64>,
+    /// The crank's schedule over the cycle ([`Target::with_schedule`]).
+    pub schedule: CrankSchedule,
     /// Hip flexion at each sample, deg (after the reference is applied).
     pub hip_deg: Vec<f64>,
     /// Knee flexion at each sample, deg.
@@ -150,6 +157,8 @@ impl Target {
             patient,
             reference,
             phase: table.phase.clone(),
+            timing: table.phase.clone(),
+            schedule: CrankSchedule::constant(),
             hip: spline(&hip_deg)?,
             knee: spline(&table.knee_deg)?,
             hip_deg,
@@ -158,6 +167,48 @@ impl Target {
             knee_spread_deg: table.knee_spread_deg.clone(),
             ankle,
         })
+    }
+
+    /// The same target with the crank on `schedule`: the ankle must be where it is at each
+    /// phase, the crank reaches each sample at the schedule's crank fraction.
+    ///
+    /// ```
+    /// use exosynth::gait::{CrankSchedule, GaitTable, Patient, Target, ThighReference};
+    /// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// assert_eq!(t.clone().with_schedule(CrankSchedule::zeros(2)).timing, t.phase);
+    /// let s = CrankSchedule { cos: vec![0.02], sin: vec![0.0] };
+    /// let w = t.clone().with_schedule(s.clone());
+    /// assert_eq!(w.timing[7], s.crank_fraction(t.phase[7]));
+    /// assert_eq!((w.ankle, w.phase), (t.ankle, t.phase));
+    /// ```
+    pub fn with_schedule(mut self, schedule: CrankSchedule) -> Target {
+        self.timing = self
+            .phase
+            .iter()
+            .map(|&p| schedule.crank_fraction(p))
+            .collect();
+        self.schedule = schedule;
+        self
+    }
+
+    /// This target with the crank on `schedule`: itself where that is its schedule already
+    /// (no copy), a scheduled copy otherwise.
+    ///
+    /// ```
+    /// use exosynth::gait::{CrankSchedule, GaitTable, Patient, Target, ThighReference};
+    /// let table = GaitTable::from_path("problems/gait/normative.csv").unwrap();
+    /// let t = Target::new(Patient::from_height("p", 1750.0).unwrap(), &table, ThighReference::Pelvis).unwrap();
+    /// assert!(matches!(t.scheduled(&CrankSchedule::constant()), std::borrow::Cow::Borrowed(_)));
+    /// let s = CrankSchedule { cos: vec![0.01], sin: vec![0.0] };
+    /// assert_eq!(t.scheduled(&s).schedule, s);
+    /// ```
+    pub fn scheduled(&self, schedule: &CrankSchedule) -> std::borrow::Cow<'_, Target> {
+        if *schedule == self.schedule {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            std::borrow::Cow::Owned(self.clone().with_schedule(schedule.clone()))
+        }
     }
 
     /// Number of samples.

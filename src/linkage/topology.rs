@@ -435,8 +435,10 @@ pub struct Mechanism {
     pub modes: Vec<AssemblyMode>,
     /// Which way the wearer walks in the problem's frame.
     pub forward: Forward,
-    /// Crank speed, rad/s.
+    /// Crank speed, rad/s: the mean speed under a schedule.
     pub omega_rad_s: f64,
+    /// The drive's crank schedule over the gait cycle (constant speed by default).
+    pub schedule: crate::gait::CrankSchedule,
 }
 
 impl Mechanism {
@@ -456,6 +458,7 @@ impl Mechanism {
             modes: e.modes,
             forward: Forward::PlusX,
             omega_rad_s: 3.0,
+            schedule: Default::default(),
         })
     }
 

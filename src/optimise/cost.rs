@@ -299,6 +299,14 @@ pub(super) fn design_of(
         modes: start.modes.clone(),
         forward: problem.forward,
         omega_rad_s: problem.omega_rad_s,
+        // the crank on the schedule its patient's target is timed by
+        schedule: match goal {
+            Prepared::Leg { cases, .. } => cases
+                .get(k)
+                .map(|c| c.target.schedule.clone())
+                .unwrap_or_default(),
+            Prepared::Points { .. } => Default::default(),
+        },
     }
 }
 

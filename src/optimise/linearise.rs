@@ -49,7 +49,7 @@ pub(super) struct Chain<'a> {
 
 impl Chain<'_> {
     /// One pose in dual numbers: the joints and the dyads.
-    fn dual_pose(&self, theta: Dual) -> (Vec<Point2<Dual>>, Vec<DyadSolution<Dual>>) {
+    pub(super) fn dual_pose(&self, theta: Dual) -> (Vec<Point2<Dual>>, Vec<DyadSolution<Dual>>) {
         let zero = Dual::from_re(0.0);
         let origin = Point2::new(zero, zero);
         let mut joints = vec![origin; self.linkage.joint_count()];
@@ -262,7 +262,7 @@ pub(super) fn chain_residuals(
     };
     let fwd = chain.forward.sign();
     let (mut r, mut jac) = (Vec::new(), Vec::new());
-    for (p, a) in target.phase.iter().zip(&target.ankle) {
+    for (p, a) in target.timing.iter().zip(&target.ankle) {
         let m = chain.dual_pose(psi + direction * TAU * p).0[chain.at.ankle];
         let ex = m.x * fwd - a.x;
         let ey = m.y - a.y;

@@ -36,6 +36,7 @@ mod refine;
 mod refine_device;
 mod restarts;
 mod run;
+mod schedule;
 mod search;
 mod sqp;
 
@@ -52,6 +53,7 @@ pub use pareto::{DEFAULT_LEVELS, ParetoPoint, design_forces, pareto};
 pub use plan::{Plan, PlanStep, PlanTry, TwoFrames, plan, two_frames, with_adjustments};
 pub use restarts::{RunResult, Schedule};
 pub use run::{RunContext, Termination};
+pub use schedule::{ScheduleFit, fit_schedule};
 pub use search::{
     Outcome, RankedDesign, RefinementReport, Score, StageReport, Stages, Start, optimise,
     optimise_with, random_search, starts_of,

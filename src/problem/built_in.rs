@@ -76,6 +76,7 @@ pub fn paper_leg() -> crate::linkage::Mechanism {
         modes,
         forward: crate::linkage::human::Forward::MinusX,
         omega_rad_s: 3.0,
+        schedule: Default::default(),
     }
 }
 

@@ -199,6 +199,7 @@ pub(crate) fn leg_design(file: &Path, text: &str) -> Result<Design, ProblemError
         modes,
         forward,
         omega_rad_s: omega,
+        schedule: Default::default(),
     };
     mechanism
         .linkage()

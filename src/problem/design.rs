@@ -78,6 +78,7 @@ struct RawDesign {
     patient: Option<RawPatientSection>,
     target: Option<Spanned<RawTargetPoints>>,
     dynamics: Option<RawDynamics>,
+    schedule: Option<Spanned<crate::gait::CrankSchedule>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -196,6 +197,10 @@ pub fn parse_design(file: impl AsRef<Path>, text: &str) -> Result<Design, Proble
         modes,
         forward: cx.forward(&raw.forward)?,
         omega_rad_s: cx.omega(&raw.omega_rad_s)?,
+        schedule: match &raw.schedule {
+            None => Default::default(),
+            Some(s) => cx.crank_schedule(s, matches!(goal, DesignGoal::Patient(_)))?,
+        },
     };
     mechanism.linkage().map_err(|e| {
         ProblemError::new(

@@ -397,6 +397,24 @@ pub struct Device {
 }
 
 impl Device {
+    /// Fits each new patient's crank schedule as `spec` says (constant speed by default).
+    ///
+    /// ```
+    /// # use exosynth::problem::parse_device;
+    /// let file = std::path::Path::new("results/family-stephenson-1700-1800/device.toml");
+    /// let mut d = parse_device(file, &std::fs::read_to_string(file).unwrap()).unwrap();
+    /// d.set_schedule(exosynth::gait::CrankScheduleSpec { terms: 2, ..Default::default() });
+    /// assert_eq!(d.schedule().terms, 2);
+    /// ```
+    pub fn set_schedule(&mut self, spec: crate::gait::CrankScheduleSpec) {
+        self.problem.schedule = spec;
+    }
+
+    /// What each new patient's crank schedule is fitted with.
+    pub fn schedule(&self) -> crate::gait::CrankScheduleSpec {
+        self.problem.schedule
+    }
+
     /// The path RMS a patient is served under, mm.
     pub fn threshold_mm(&self) -> Option<f64> {
         self.record.path_rms_threshold_mm
@@ -854,6 +872,8 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         limits,
         seed_designs: None,
         settings: record.search.unwrap_or_default(),
+        // a new patient's crank schedule is `fit`'s choice (its --schedule-terms)
+        schedule: Default::default(),
     };
     Ok(Device {
         name,

@@ -84,6 +84,14 @@ pub(super) struct RawConstraints {
     hip_flexion_deg: Option<Spanned<Vec<f64>>>,
     pub(super) max_peak_torque_nm: Option<Spanned<f64>>,
     pub(super) max_hip_vertical_excursion_mm: Option<Spanned<f64>>,
+    pub(super) speed_ratio: Option<Spanned<Vec<f64>>>,
+}
+
+/// `[schedule]`: the crank's freedom over the gait cycle.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSchedule {
+    terms: Spanned<i64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -374,6 +382,76 @@ impl Ctx<'_> {
                 "a contact tolerance is a finite number >= 0 (mm)",
             )?,
         })
+    }
+
+    /// `[schedule] terms` and `[constraints] speed_ratio`: a whole number of harmonics from 0
+    /// to [`crate::gait::schedule::MAX_TERMS`], and a range `0 < lo <= 1 <= hi` (a crank that stops, turns
+    /// back, or can never run at its mean speed is no schedule). `leg` is whether the goal
+    /// is a leg's: a point goal gives each point's crank angle itself.
+    pub(super) fn schedule(
+        &self,
+        raw: Option<&Spanned<RawSchedule>>,
+        constraints: Option<&RawConstraints>,
+        leg: bool,
+    ) -> Result<crate::gait::CrankScheduleSpec, ProblemError> {
+        let mut spec = crate::gait::CrankScheduleSpec::default();
+        if let Some(r) = raw {
+            let t = &r.get_ref().terms;
+            if !leg {
+                return Err(self.err(
+                    r.span(),
+                    "schedule",
+                    "a crank schedule times a leg's gait cycle: a point goal gives each point's crank angle itself".into(),
+                ));
+            }
+            spec.terms = crate::gait::CrankScheduleSpec::terms_from(*t.get_ref())
+                .map_err(|reason| self.err(t.span(), "schedule.terms", reason))?;
+        }
+        if let Some(v) = constraints.and_then(|c| c.speed_ratio.as_ref()) {
+            let key = "constraints.speed_ratio";
+            let (lo, hi) = self.pair(key, v)?;
+            crate::gait::CrankScheduleSpec::check_speed_ratio(lo, hi)
+                .map_err(|reason| self.err(v.span(), key, reason))?;
+            spec.speed_ratio = (lo, hi);
+        }
+        Ok(spec)
+    }
+
+    /// A design's `[schedule]`: as many sines as cosines, at most [`crate::gait::schedule::MAX_TERMS`],
+    /// every one finite, and the crank's speed ratio > 0 over the whole cycle (a crank that
+    /// stops or turns back is no schedule). Only a leg's (`leg`) has a gait cycle to time.
+    pub(super) fn crank_schedule(
+        &self,
+        s: &Spanned<crate::gait::CrankSchedule>,
+        leg: bool,
+    ) -> Result<crate::gait::CrankSchedule, ProblemError> {
+        let (c, span) = (s.get_ref(), s.span());
+        let reason = if !leg {
+            Some("a crank schedule times a leg's gait cycle; this design has no patient".into())
+        } else if c.cos.len() != c.sin.len() {
+            Some(format!(
+                "as many sines as cosines: {} cos, {} sin",
+                c.cos.len(),
+                c.sin.len()
+            ))
+        } else if c.cos.len() > crate::gait::schedule::MAX_TERMS {
+            Some(format!(
+                "at most {} harmonics, got {}",
+                crate::gait::schedule::MAX_TERMS,
+                c.cos.len()
+            ))
+        } else if c.cos.iter().chain(&c.sin).any(|v| !v.is_finite()) {
+            Some("every coefficient must be a finite number".into())
+        } else {
+            let (lo, _) = c.speed_ratio_range();
+            (c.terms() > 0 && lo <= 0.0).then(|| {
+                format!("the crank's speed ratio falls to {lo:.3}: it would stop or turn back (it must stay > 0)")
+            })
+        };
+        match reason {
+            Some(r) => Err(self.err(span, "schedule", r)),
+            None => Ok(c.clone()),
+        }
     }
 
     /// The force and walking limits of `[constraints]`: each a finite number > 0.

@@ -227,6 +227,9 @@ pub struct Problem {
     /// Known designs the search starts from, scaled to the patient (`seed_designs`, a leg's
     /// only).
     pub seed_designs: Option<Seeds>,
+    /// The crank's schedule: harmonics and speed ratio range (`[schedule]`, constant speed by
+    /// default).
+    pub schedule: crate::gait::CrankScheduleSpec,
 }
 
 impl Problem {
@@ -375,6 +378,7 @@ struct RawMechanism {
     dynamics: Option<RawDynamics>,
     budget: RawBudget,
     search: Option<Spanned<super::SearchSettings>>,
+    schedule: Option<Spanned<super::sections::RawSchedule>>,
     /// Read only to be refused: earlier files had one, and it chose nothing.
     objective: Option<toml::Value>,
 }
@@ -646,6 +650,11 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
             Some(Seeds::from_path(&path, &topology)?)
         }
     };
+    let schedule = cx.schedule(
+        raw.schedule.as_ref(),
+        raw.constraints.as_ref().map(|c| c.get_ref()),
+        matches!(goal, Goal::Leg { .. }),
+    )?;
     let name = super::folder_name(file, text, raw.name, "mechanism")?;
     Ok(Problem {
         name,
@@ -664,5 +673,6 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
         limits: cx.limits(raw.constraints.as_ref().map(|c| c.get_ref()))?,
         seed_designs,
         settings: cx.settings(raw.search.as_ref())?,
+        schedule,
     })
 }

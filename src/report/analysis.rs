@@ -131,6 +131,7 @@ pub fn analysis_json(a: &Analysis) -> String {
         "fit": fit,
         "points": points,
         "forces": a.forces.as_ref().map(super::forces::forces_json),
+        "schedule": a.drive.as_ref().map(super::schedule::schedule_json),
     });
     // Serialising plain numbers and strings cannot fail.
     serde_json::to_string_pretty(&json).unwrap_or_default()
@@ -242,6 +243,9 @@ pub fn analysis_table(a: &Analysis) -> String {
             a.patient.as_ref().map(|p| &p.fit.metrics),
         )),
         None => s.push_str("no forces or walking: they need an even number of --samples\n"),
+    }
+    if let (Some(d), Some(f)) = (&a.drive, &a.forces) {
+        s.push_str(&super::schedule::schedule_table(d, f));
     }
     s
 }
@@ -554,6 +558,13 @@ pub fn analysis_files(a: &Analysis, provenance: &Provenance) -> Result<Vec<Resul
             &a.design.name,
             f,
             g,
+            provenance,
+        )?);
+    }
+    if let Some(d) = &a.drive {
+        files.extend(super::schedule::schedule_files(
+            &a.design.name,
+            d,
             provenance,
         )?);
     }

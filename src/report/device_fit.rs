@@ -129,8 +129,32 @@ pub fn fit_files(
         .topology
         .aligned()
         .ok_or_else(|| Error::Solver(format!("{} has no [roles]", device.topology.name)))?;
+    let target = target.scheduled(&s.mechanism.schedule).into_owned();
     let fit = crate::fit::evaluate_aligned(&linkage, at, s.mechanism.forward, &target);
     files.extend(device_fit_plots(&name, &target, &fit, provenance)?);
+    // a patient's crank schedule, for the drive: the device's mass model, the patient's cadence
+    if s.mechanism.schedule.terms() > 0 {
+        let dynamics = family.problem.dynamics;
+        let drive = crate::dynamics::Drive {
+            forward: s.mechanism.forward,
+            omega_rad_s: s.mechanism.omega_rad_s,
+            direction: fit.metrics.direction,
+        };
+        let cadence = crate::analysis::cadence(&dynamics, Some(&spec.gait));
+        let on =
+            crate::dynamics::analyse_forces(&linkage, Some(at), drive, &dynamics, cadence, 360)
+                .and_then(|f| {
+                    crate::analysis::DriveOnSchedule::new(
+                        &f,
+                        &s.mechanism.schedule,
+                        fit.metrics.phase_offset_deg.to_radians(),
+                        fit.metrics.direction,
+                    )
+                });
+        if let Some(on) = on {
+            files.extend(super::schedule::schedule_files(&name, &on, provenance)?);
+        }
+    }
     files.push(ResultFile::new(
         "settings.svg",
         settings_svg(device, s, &linkage, provenance).map_err(|reason| Error::Plot {

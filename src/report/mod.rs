@@ -13,6 +13,7 @@ mod optimise;
 mod pareto;
 pub mod plots;
 pub mod records;
+mod schedule;
 pub mod tables;
 mod tolerance;
 mod topology;
@@ -30,6 +31,7 @@ pub use forces::{
 pub use gait::gait_average_files;
 pub use optimise::{TOPOLOGY_FILE, designs_csv, optimise_files, ranked_json};
 pub use pareto::{pareto_files, pareto_table};
+pub use schedule::schedule_csv;
 pub use tolerance::{tolerance_files, tolerance_table};
 pub use topology::topology_files;
 

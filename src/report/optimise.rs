@@ -183,8 +183,28 @@ pub(crate) fn design_toml(
         }
         (Goal::Points { .. }, Score::Leg(_)) => {}
     }
+    s.push_str(&schedule_toml(&m.schedule));
     s.push_str(&dynamics_toml(&problem.dynamics));
     s
+}
+
+/// A `[schedule]` section for a design file: the crank's harmonics, where it has any.
+pub(crate) fn schedule_toml(schedule: &crate::gait::CrankSchedule) -> String {
+    if schedule.terms() == 0 {
+        return String::new();
+    }
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| toml_float(*x))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (lo, hi) = schedule.speed_ratio_range();
+    format!(
+        "\n[schedule]   # crank turn fraction u(p) = p + sum a_k cos(2 pi k p) + b_k sin(2 pi k p); speed ratio {lo:.3} to {hi:.3}\ncos = [{}]\nsin = [{}]\n",
+        list(&schedule.cos),
+        list(&schedule.sin)
+    )
 }
 
 /// A `[dynamics]` section for a design file, where any number differs from its default
@@ -362,6 +382,7 @@ fn best_plots(
         ResultFile::new("best-path.svg", path),
     ];
     if let (Some(target), Some(at)) = (target, t.aligned()) {
+        let target = &*target.scheduled(&m.schedule);
         let fit = crate::fit::evaluate_aligned(&linkage, at, m.forward, target);
         let mut plots = super::fit_plots::fit_plots(
             &format!("{} design 1", problem.name),

@@ -512,6 +512,15 @@ pub fn fit_table(
         m.min_transmission_deg,
         m.assembly_margin_mm
     );
+    let schedule = &st.mechanism.schedule;
+    if schedule.terms() > 0 {
+        let (lo, hi) = schedule.speed_ratio_range();
+        let _ = writeln!(
+            s,
+            "crank schedule: {} harmonics, speed {lo:.3} to {hi:.3} of the mean (schedule.csv for the drive; design file [schedule])",
+            schedule.terms()
+        );
+    }
     let _ = writeln!(
         s,
         "{}",

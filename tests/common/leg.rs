@@ -161,6 +161,7 @@ impl Leg {
             modes: vec![self.mode_b, self.mode_g],
             forward: self.forward,
             omega_rad_s: self.omega_rad_s,
+            schedule: Default::default(),
         }
     }
 }
