@@ -2,6 +2,8 @@
 //! paper-leg patient: thigh 450 mm, shank 440 mm, normative gait), including the continuous
 //! phase search, and its parts.
 //!
+//! And a patient's crank schedule fitted to a shipped design.
+//!
 //! Run: `cargo bench --bench fit`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -133,6 +135,42 @@ fn fit(c: &mut Criterion) {
     c.bench_function("shape metric alone (360 vs 400 points)", |b| {
         b.iter(|| black_box(shape_distance(black_box(&path), &dense)))
     });
+    // a patient's crank schedule on a built design: the SQP over the harmonics, one harmonic
+    // added at a time (what `fit --schedule-terms` adds to a new patient's fit)
+    let stephenson = "results/stephenson-leg-synthesis/design-1.toml";
+    let d = exosynth::problem::parse_design(
+        stephenson,
+        &std::fs::read_to_string(stephenson).expect("shipped design"),
+    )
+    .expect("valid design");
+    let t = match &d.goal {
+        exosynth::problem::DesignGoal::Patient(p) => p.target().expect("its target"),
+        _ => unreachable!("a leg design has a patient"),
+    };
+    for (terms, drive) in [
+        (2, exosynth::gait::ScheduleDrive::Shaft),
+        (2, exosynth::gait::ScheduleDrive::PerLeg),
+        (4, exosynth::gait::ScheduleDrive::PerLeg),
+    ] {
+        let spec = exosynth::gait::CrankScheduleSpec {
+            terms,
+            drive,
+            ..Default::default()
+        };
+        c.bench_function(
+            &format!("crank schedule fit, {} K={terms}", drive.as_str()),
+            |b| {
+                b.iter(|| {
+                    black_box(exosynth::optimise::fit_schedule(
+                        &d.mechanism,
+                        &t,
+                        &Default::default(),
+                        spec,
+                    ))
+                })
+            },
+        );
+    }
 }
 
 criterion_group!(benches, fit);

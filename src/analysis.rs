@@ -298,12 +298,16 @@ pub struct Analysis {
     pub drive: Option<DriveOnSchedule>,
 }
 
-/// A crank schedule as the drive sees it: the shaft of both legs (one motor, the cranks half
-/// a turn apart) over one gait cycle, at the file's crank speed and at the patient's cadence.
+/// A crank schedule as the drive sees it over one gait cycle, at the file's crank speed and
+/// at the patient's cadence: the shaft of both legs (one motor, the cranks half a turn apart)
+/// where the schedule allows one ([`crate::gait::CrankSchedule::shaft_compatible`]), else one
+/// leg's own motor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DriveOnSchedule {
     /// The schedule.
     pub schedule: crate::gait::CrankSchedule,
+    /// Whether one shaft drives both legs (else a motor per leg).
+    pub shared_shaft: bool,
     /// At the file's mean crank speed.
     pub at_file_speed: crate::dynamics::ScheduledTorque,
     /// The same instants at constant speed, for comparison.
@@ -339,10 +343,16 @@ impl DriveOnSchedule {
         if schedule.terms() == 0 {
             return None;
         }
-        let shaft = &forces.shaft;
+        let shared_shaft = schedule.shaft_compatible();
+        let shaft = if shared_shaft {
+            &forces.shaft
+        } else {
+            &forces.crank
+        };
         let constant = crate::gait::CrankSchedule::constant();
         Some(DriveOnSchedule {
             schedule: schedule.clone(),
+            shared_shaft,
             at_file_speed: shaft.on_schedule(schedule, offset_rad, direction, DRIVE_SAMPLES)?,
             constant_at_file_speed: shaft.on_schedule(
                 &constant,

@@ -2475,3 +2475,25 @@ fn bad_design_schedules_are_refused() {
     check("cos = [0.0]\nsin = [0.2]", &["turn back"]);
     check("cos = [nan]\nsin = [0.0]", &["finite"]);
 }
+
+#[test]
+fn a_scheduled_search_writes_its_schedule_and_verify_rechecks_it() {
+    let dir = synthesis_dir(&with_section("[schedule]\nterms = 1"));
+    let o = optimise_with_threads(dir.path(), "2", "20000");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("results/leg-synthesis");
+    let design = std::fs::read_to_string(out.join("design-1.toml")).unwrap();
+    // a shaft's schedule: the first harmonic is zero, the second carries the correction
+    assert!(design.contains("\n[schedule]"), "{design}");
+    let cos_line = design.lines().find(|l| l.starts_with("cos = ")).unwrap();
+    assert!(cos_line.starts_with("cos = [0.0, "), "{cos_line}");
+    let v = exosynth(dir.path(), &["verify", "results/leg-synthesis"]);
+    assert!(v.status.success(), "{}{}", stdout(&v), stderr(&v));
+    // a schedule changed after the fact no longer gives designs.csv's figures
+    let tampered = design.replacen("\ncos = [0.0, ", "\ncos = [0.01, ", 1);
+    std::fs::write(out.join("design-1.toml"), tampered).unwrap();
+    let v = exosynth(dir.path(), &["verify", "results/leg-synthesis"]);
+    assert!(!v.status.success());
+    let said = format!("{}{}", stdout(&v), stderr(&v));
+    assert!(said.contains("path_rms_mm"), "{said}");
+}

@@ -3,7 +3,7 @@
 //! dense sampling of the speed ratio.
 
 use exosynth::dynamics::{DynamicsSpec, bodies, crank_torque};
-use exosynth::gait::{CrankSchedule, CrankScheduleSpec, Target};
+use exosynth::gait::{CrankSchedule, CrankScheduleSpec, ScheduleDrive, Target};
 use exosynth::linkage::CrankGrid;
 use exosynth::problem::{Design, DesignGoal, parse_design};
 use std::f64::consts::TAU;
@@ -33,6 +33,7 @@ fn a_fitted_schedule_lowers_the_path_rms_the_metrics_report_and_stays_in_its_ran
     let spec = CrankScheduleSpec {
         terms: 3,
         speed_ratio: (0.7, 1.3),
+        drive: ScheduleDrive::PerLeg,
     };
     let fit =
         exosynth::optimise::fit_schedule(&d.mechanism, &target, &Default::default(), spec).unwrap();
@@ -147,4 +148,41 @@ fn a_scheduled_crank_torque_balances_the_kinetic_energy() {
             "at {k}: power {power} W, dE/dt {rate} W (peak {peak})"
         );
     }
+}
+
+#[test]
+fn on_a_shaft_the_other_leg_follows_the_same_schedule_half_a_cycle_later() {
+    let (d, target) = design("results/paper-second-synthesis/design-1.toml");
+    let spec = CrankScheduleSpec {
+        terms: 2,
+        ..Default::default()
+    };
+    let fit =
+        exosynth::optimise::fit_schedule(&d.mechanism, &target, &Default::default(), spec).unwrap();
+    let s = &fit.schedule;
+    assert!(fit.after < fit.before && s.shaft_compatible());
+    assert!(s.cos.iter().chain(&s.sin).any(|c| *c != 0.0));
+    // the left crank is half a turn from the right at every instant; at its own gait phase
+    // p + 1/2 its schedule must put it there
+    for i in 0..200 {
+        let p = i as f64 / 200.0;
+        let left = by_hand(s, p) + 0.5;
+        assert!((by_hand(s, p + 0.5) - left).abs() < 1e-12, "at {p}");
+    }
+    // one motor per leg may use the odd harmonics, and gains from them here
+    let per_leg = CrankScheduleSpec {
+        drive: ScheduleDrive::PerLeg,
+        terms: 4,
+        ..spec
+    };
+    let free =
+        exosynth::optimise::fit_schedule(&d.mechanism, &target, &Default::default(), per_leg)
+            .unwrap();
+    assert!(!free.schedule.shaft_compatible());
+    assert!(
+        free.after < fit.after,
+        "{:?} vs {:?}",
+        free.after,
+        fit.after
+    );
 }

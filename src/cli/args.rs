@@ -275,6 +275,11 @@ pub(super) enum Command {
         /// HI.
         #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.5, 1.5])]
         speed_ratio: Vec<f64>,
+        /// What turns the cranks: "shaft", one motor for both legs half a turn apart (even
+        /// harmonics only, so both legs follow one schedule), or "per-leg", a motor each
+        /// (every harmonic).
+        #[arg(long, default_value = "shaft", value_parser = ["shaft", "per-leg"])]
+        schedule_drive: String,
         /// Folder that receives <out>/<device>-fit-<id>.
         #[arg(long, default_value = "results")]
         out: PathBuf,

@@ -31,7 +31,7 @@ pub(super) fn fit_command(
     overrides: &PatientOverrides,
     id: Option<&str>,
     seed: u64,
-    (terms, speed_ratio): (i64, &[f64]),
+    (terms, speed_ratio, drive): (i64, &[f64], &str),
     out: &Path,
     quiet: bool,
 ) -> Result<(), Error> {
@@ -48,6 +48,11 @@ pub(super) fn fit_command(
                 (*lo, *hi)
             }
             _ => return Err(flag("--speed-ratio", "two numbers LO,HI".into()).into()),
+        },
+        drive: if drive == "per-leg" {
+            exosynth::gait::ScheduleDrive::PerLeg
+        } else {
+            exosynth::gait::ScheduleDrive::Shaft
         },
     };
     let mut spec = overrides.apply(None)?.ok_or_else(|| {
@@ -106,8 +111,9 @@ pub(super) fn fit_command(
     if schedule.is_scheduled() {
         let (lo, hi) = schedule.speed_ratio;
         command.push_str(&format!(
-            " --schedule-terms {} --speed-ratio {lo},{hi}",
-            schedule.terms
+            " --schedule-terms {} --speed-ratio {lo},{hi} --schedule-drive {}",
+            schedule.terms,
+            schedule.drive.as_str()
         ));
     }
     let provenance = Provenance::new(command, &bytes);

@@ -234,6 +234,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             seed,
             schedule_terms,
             speed_ratio,
+            schedule_drive,
             out,
             quiet,
         }) => fit::fit_command(
@@ -241,7 +242,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             &patient.overrides(),
             id.as_deref(),
             seed,
-            (schedule_terms, &speed_ratio),
+            (schedule_terms, &speed_ratio, &schedule_drive),
             &out,
             quiet,
         )

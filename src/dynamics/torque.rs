@@ -133,39 +133,56 @@ impl TorqueCurve {
 
     /// Peak, RMS, power and the gravity and inertia peaks.
     pub fn summary(&self) -> TorqueSummary {
-        let n = self.crank_rad.len().max(1) as f64;
-        let mut s = TorqueSummary {
-            omega_rad_s: self.omega_rad_s,
-            peak_crank_torque_nm: 0.0,
-            peak_at_crank_deg: 0.0,
-            rms_crank_torque_nm: 0.0,
-            peak_crank_power_w: f64::NEG_INFINITY,
-            min_crank_power_w: f64::INFINITY,
-            gravity_peak_crank_torque_nm: 0.0,
-            inertia_peak_crank_torque_nm: 0.0,
-        };
-        let mut sum_sq = 0.0;
-        for (i, &phi) in self.crank_rad.iter().enumerate() {
-            let t = self.total(i);
-            if t.abs() > s.peak_crank_torque_nm {
-                s.peak_crank_torque_nm = t.abs();
-                s.peak_at_crank_deg = phi.to_degrees();
-            }
-            sum_sq += t * t;
-            let power = t * self.omega_rad_s;
-            s.peak_crank_power_w = s.peak_crank_power_w.max(power);
-            s.min_crank_power_w = s.min_crank_power_w.min(power);
-            s.gravity_peak_crank_torque_nm =
-                s.gravity_peak_crank_torque_nm.max(self.gravity_nm[i].abs());
-            s.inertia_peak_crank_torque_nm =
-                s.inertia_peak_crank_torque_nm.max(self.inertia_nm[i].abs());
+        let mut s = summarise(
+            self.omega_rad_s,
+            &self.crank_rad,
+            |i| self.total(i),
+            |_| self.omega_rad_s,
+        );
+        for (g, a) in self.gravity_nm.iter().zip(&self.inertia_nm) {
+            s.gravity_peak_crank_torque_nm = s.gravity_peak_crank_torque_nm.max(g.abs());
+            s.inertia_peak_crank_torque_nm = s.inertia_peak_crank_torque_nm.max(a.abs());
         }
-        if self.crank_rad.is_empty() {
-            (s.peak_crank_power_w, s.min_crank_power_w) = (0.0, 0.0);
-        }
-        s.rms_crank_torque_nm = (sum_sq / n).sqrt();
         s
     }
+}
+
+/// Peak |torque| and its crank angle, RMS and the power's extremes over samples `i` at crank
+/// angles `crank_rad[i]`, torque `torque(i)` and crank speed `speed(i)`; the parts' peaks 0.
+fn summarise(
+    omega_rad_s: f64,
+    crank_rad: &[f64],
+    torque: impl Fn(usize) -> f64,
+    speed: impl Fn(usize) -> f64,
+) -> TorqueSummary {
+    let n = crank_rad.len().max(1) as f64;
+    let mut s = TorqueSummary {
+        omega_rad_s,
+        peak_crank_torque_nm: 0.0,
+        peak_at_crank_deg: 0.0,
+        rms_crank_torque_nm: 0.0,
+        peak_crank_power_w: f64::NEG_INFINITY,
+        min_crank_power_w: f64::INFINITY,
+        gravity_peak_crank_torque_nm: 0.0,
+        inertia_peak_crank_torque_nm: 0.0,
+    };
+    let mut sum_sq = 0.0;
+    for (i, &phi) in crank_rad.iter().enumerate() {
+        let t = torque(i);
+        if t.abs() > s.peak_crank_torque_nm {
+            s.peak_crank_torque_nm = t.abs();
+            s.peak_at_crank_deg = phi.to_degrees();
+        }
+        sum_sq += t * t;
+        let power = t * speed(i);
+        s.peak_crank_power_w = s.peak_crank_power_w.max(power);
+        s.min_crank_power_w = s.min_crank_power_w.min(power);
+    }
+    if crank_rad.is_empty() {
+        (s.peak_crank_power_w, s.min_crank_power_w) = (0.0, 0.0);
+    }
+    s.rms_crank_torque_nm = (sum_sq / n).sqrt();
+    s
 }
 
 /// A torque curve driven on a crank schedule, sampled uniformly in time over one gait cycle.
@@ -189,33 +206,12 @@ impl ScheduledTorque {
     /// Peak and RMS torque over time, and power at the local crank speed. The gravity and
     /// inertia peaks are left 0: on a schedule the parts no longer separate by speed.
     pub fn summary(&self) -> TorqueSummary {
-        let n = self.time_s.len().max(1) as f64;
-        let mut s = TorqueSummary {
-            omega_rad_s: self.omega_rad_s,
-            peak_crank_torque_nm: 0.0,
-            peak_at_crank_deg: 0.0,
-            rms_crank_torque_nm: 0.0,
-            peak_crank_power_w: 0.0,
-            min_crank_power_w: 0.0,
-            gravity_peak_crank_torque_nm: 0.0,
-            inertia_peak_crank_torque_nm: 0.0,
-        };
-        let mut sum_sq = 0.0;
-        for (i, &t) in self.torque_nm.iter().enumerate() {
-            if t.abs() > s.peak_crank_torque_nm {
-                s.peak_crank_torque_nm = t.abs();
-                s.peak_at_crank_deg = self.crank_rad[i].to_degrees();
-            }
-            sum_sq += t * t;
-            let power = t * self.crank_speed_rad_s[i];
-            if i == 0 {
-                (s.peak_crank_power_w, s.min_crank_power_w) = (power, power);
-            }
-            s.peak_crank_power_w = s.peak_crank_power_w.max(power);
-            s.min_crank_power_w = s.min_crank_power_w.min(power);
-        }
-        s.rms_crank_torque_nm = (sum_sq / n).sqrt();
-        s
+        summarise(
+            self.omega_rad_s,
+            &self.crank_rad,
+            |i| self.torque_nm[i],
+            |i| self.crank_speed_rad_s[i],
+        )
     }
 }
 

@@ -12,7 +12,7 @@ mod table;
 mod target;
 
 pub use patient::{Patient, SHANK_PER_HEIGHT, THIGH_PER_HEIGHT, limits};
-pub use schedule::{CrankSchedule, CrankScheduleSpec};
+pub use schedule::{CrankSchedule, CrankScheduleSpec, ScheduleDrive};
 pub use spline::PeriodicSpline;
 pub use table::GaitTable;
 pub use target::{Target, ThighReference, ankle_position};

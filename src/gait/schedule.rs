@@ -127,16 +127,63 @@ impl CrankSchedule {
     /// assert!((s[0] + std::f64::consts::TAU).abs() < 1e-12 && s[1].abs() < 1e-12);
     /// ```
     pub fn basis(terms: usize, p: f64) -> (Vec<f64>, Vec<f64>) {
-        let (mut u, mut s) = (vec![0.0; 2 * terms], vec![0.0; 2 * terms]);
-        for k in 1..=terms {
+        let harmonics: Vec<usize> = (1..=terms).collect();
+        Self::basis_of(&harmonics, p)
+    }
+
+    /// [`CrankSchedule::basis`] of the given harmonics only: the cosines of each, then the
+    /// sines of each.
+    ///
+    /// ```
+    /// let (u, _) = exosynth::gait::CrankSchedule::basis_of(&[2], 0.125);
+    /// assert!(u[0].abs() < 1e-15 && (u[1] - 1.0).abs() < 1e-15); // cos, sin of pi/2
+    /// ```
+    pub fn basis_of(harmonics: &[usize], p: f64) -> (Vec<f64>, Vec<f64>) {
+        let n = harmonics.len();
+        let (mut u, mut s) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
+        for (j, &k) in harmonics.iter().enumerate() {
             let w = TAU * k as f64;
             let (sn, cs) = (w * p).sin_cos();
-            u[k - 1] = cs;
-            u[terms + k - 1] = sn;
-            s[k - 1] = -w * sn;
-            s[terms + k - 1] = w * cs;
+            u[j] = cs;
+            u[n + j] = sn;
+            s[j] = -w * sn;
+            s[n + j] = w * cs;
         }
         (u, s)
+    }
+
+    /// The schedule whose harmonics `harmonics` have the coefficients `c` (their cosines, then
+    /// their sines), every other harmonic zero.
+    ///
+    /// ```
+    /// let s = exosynth::gait::CrankSchedule::of_harmonics(&[2, 4], &[0.1, 0.2, 0.3, 0.4]);
+    /// assert_eq!((s.cos, s.sin), (vec![0.0, 0.1, 0.0, 0.2], vec![0.0, 0.3, 0.0, 0.4]));
+    /// ```
+    pub fn of_harmonics(harmonics: &[usize], c: &[f64]) -> Self {
+        let n = harmonics.len();
+        let top = harmonics.iter().copied().max().unwrap_or(0);
+        let mut s = CrankSchedule::zeros(top);
+        for (j, &k) in harmonics.iter().enumerate() {
+            s.cos[k - 1] = c[j];
+            s.sin[k - 1] = c[n + j];
+        }
+        s
+    }
+
+    /// Whether one shaft can drive both legs on this schedule, the cranks half a turn apart:
+    /// the other leg's crank is then at `u(p) + 1/2` when its own gait phase is `p + 1/2`,
+    /// which is its schedule `u(p + 1/2)` only if `f(p + 1/2) = f(p)`, that is, every odd
+    /// harmonic zero.
+    ///
+    /// ```
+    /// use exosynth::gait::CrankSchedule;
+    /// assert!(CrankSchedule { cos: vec![0.0, 0.02], sin: vec![0.0, 0.01] }.shaft_compatible());
+    /// assert!(!CrankSchedule { cos: vec![0.01], sin: vec![0.0] }.shaft_compatible());
+    /// ```
+    pub fn shaft_compatible(&self) -> bool {
+        (0..self.terms())
+            .step_by(2)
+            .all(|i| self.cos[i] == 0.0 && self.sin[i] == 0.0)
     }
 
     /// The fraction of its turn the crank has made at gait phase `p`: `p + f(p)`. Exactly `p`
@@ -239,8 +286,46 @@ impl CrankSchedule {
     }
 }
 
+/// What drives the cranks, which decides the harmonics a schedule may have.
+///
+/// ```
+/// use exosynth::gait::ScheduleDrive;
+/// assert_eq!(ScheduleDrive::Shaft.harmonics(2), vec![2, 4]);
+/// assert_eq!(ScheduleDrive::PerLeg.harmonics(3), vec![1, 2, 3]);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScheduleDrive {
+    /// One motor turns both cranks half a turn apart through a shaft (the paper's drive):
+    /// even harmonics only, so the other leg follows the same schedule half a cycle later
+    /// ([`CrankSchedule::shaft_compatible`]).
+    #[default]
+    Shaft,
+    /// A motor per leg: every harmonic.
+    PerLeg,
+}
+
+impl ScheduleDrive {
+    /// The harmonics of a schedule of `terms` terms: 2, 4, .., 2K on a shaft, 1..K per leg.
+    pub fn harmonics(self, terms: usize) -> Vec<usize> {
+        match self {
+            ScheduleDrive::Shaft => (1..=terms).map(|k| 2 * k).collect(),
+            ScheduleDrive::PerLeg => (1..=terms).collect(),
+        }
+    }
+
+    /// As a file writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ScheduleDrive::Shaft => "shaft",
+            ScheduleDrive::PerLeg => "per-leg",
+        }
+    }
+}
+
 /// What a problem asks of the crank's schedule: `[schedule] terms = K` harmonics (0, the
-/// default, is constant speed) and `[constraints] speed_ratio = [lo, hi]`.
+/// default, is constant speed), `drive` (which harmonics) and `[constraints] speed_ratio =
+/// [lo, hi]`.
 ///
 /// ```
 /// let s = exosynth::gait::CrankScheduleSpec::default();
@@ -249,10 +334,12 @@ impl CrankSchedule {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CrankScheduleSpec {
-    /// Harmonics of the crank's correction.
+    /// Terms (harmonics) of the crank's correction.
     pub terms: usize,
     /// The speed ratio's range.
     pub speed_ratio: (f64, f64),
+    /// What drives the cranks.
+    pub drive: ScheduleDrive,
 }
 
 impl Default for CrankScheduleSpec {
@@ -260,6 +347,7 @@ impl Default for CrankScheduleSpec {
         CrankScheduleSpec {
             terms: 0,
             speed_ratio: DEFAULT_SPEED_RATIO,
+            drive: ScheduleDrive::Shaft,
         }
     }
 }
@@ -316,12 +404,22 @@ impl CrankScheduleSpec {
         self.terms > 0
     }
 
+    /// The harmonics the schedule is fitted with.
+    ///
+    /// ```
+    /// let s = exosynth::gait::CrankScheduleSpec { terms: 2, ..Default::default() };
+    /// assert_eq!(s.harmonics(), vec![2, 4]); // a shaft drives both legs
+    /// ```
+    pub fn harmonics(&self) -> Vec<usize> {
+        self.drive.harmonics(self.terms)
+    }
+
     /// The bound on each coefficient of harmonic `k` (1-based) that the speed ratio's range
     /// implies: `|a_k|, |b_k| <= 2 d / (2 pi k)`, with `d` the range's larger excursion from 1
     /// (a Fourier coefficient of `f'` is at most twice its largest value).
     ///
     /// ```
-    /// let s = exosynth::gait::CrankScheduleSpec { terms: 2, speed_ratio: (0.5, 1.5) };
+    /// let s = exosynth::gait::CrankScheduleSpec { terms: 2, speed_ratio: (0.5, 1.5), ..Default::default() };
     /// assert!((s.coefficient_bound(1) - 1.0 / std::f64::consts::TAU).abs() < 1e-15);
     /// ```
     pub fn coefficient_bound(&self, k: usize) -> f64 {
@@ -334,7 +432,7 @@ impl CrankScheduleSpec {
     ///
     /// ```
     /// use exosynth::gait::{CrankSchedule, CrankScheduleSpec};
-    /// let spec = CrankScheduleSpec { terms: 1, speed_ratio: (0.9, 1.1) };
+    /// let spec = CrankScheduleSpec { terms: 1, speed_ratio: (0.9, 1.1), ..Default::default() };
     /// let s = CrankSchedule { cos: vec![0.0], sin: vec![0.2 / std::f64::consts::TAU] }; // 0.8 to 1.2
     /// assert!((spec.speed_excess(&s) - 0.2).abs() < 1e-12);
     /// ```

@@ -8,9 +8,9 @@ use super::family::{Scoring, Setting, family_targets};
 use super::inner::settle;
 use super::positions::on_positions;
 use super::refine_device::refine_device;
+use super::schedule::scheduled_setting;
 use super::search::Start;
 use crate::Error;
-use crate::gait::Target;
 use crate::problem::{Device, DeviceFrame, PatientSpec, ProblemError, SweepPatient};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
@@ -170,7 +170,7 @@ pub fn fit_device(
     if !family.discrete() {
         return Ok(DeviceFit {
             frame: None,
-            setting: scheduled(best, &family.problem, &targets[0]),
+            setting: scheduled_setting(best, &family.problem, &targets[0]),
             centre: found.centre,
             inner_evaluations: evaluations,
         });
@@ -188,33 +188,10 @@ pub fn fit_device(
     })?;
     Ok(DeviceFit {
         frame: None,
-        setting: scheduled(on.setting, &family.problem, &targets[0]),
+        setting: scheduled_setting(on.setting, &family.problem, &targets[0]),
         centre: found.centre,
         inner_evaluations: evaluations + on.evaluations,
     })
-}
-
-/// A patient's setting with its crank schedule, where the problem asks for one
-/// ([`crate::problem::Device::set_schedule`]): fitted to the set device's geometry and kept
-/// only where it lowers the path RMS. The kinematic constraints do not depend on the
-/// schedule; the shortfall stays as the setting's.
-fn scheduled(mut setting: Setting, problem: &crate::problem::Problem, target: &Target) -> Setting {
-    if !problem.schedule.is_scheduled() {
-        return setting;
-    }
-    let constraints = problem.constraints();
-    if let Some(fit) =
-        super::fit_schedule(&setting.mechanism, target, &constraints, problem.schedule)
-        && fit.after < fit.before
-    {
-        let mut mechanism = setting.mechanism.clone();
-        mechanism.schedule = fit.schedule;
-        if let Ok(f) = crate::fit::evaluate(&mechanism, target) {
-            setting.metrics = f.metrics;
-            setting.mechanism = mechanism;
-        }
-    }
-    setting
 }
 
 /// What [`fit_settings`] found for one patient.

@@ -8,6 +8,7 @@
 //! the QP. The harmonics are added one at a time, each fit starting from the last
 //! (continuation: the first harmonic carries most of the gain, and a good start for the next).
 
+use super::family::Setting;
 use super::linearise::{Chain, Dual, Row, gradient};
 use super::sqp::{Model, sqp};
 use crate::fit::{Constraints, Rank, evaluate_aligned, rank_aligned};
@@ -33,7 +34,7 @@ const SPEED_WEIGHT: f64 = 100.0;
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScheduleFit {
-    /// The schedule (with the spec's number of terms).
+    /// The schedule (up to the spec's highest harmonic).
     pub schedule: CrankSchedule,
     /// The design's rank at constant speed.
     pub before: Rank,
@@ -45,24 +46,24 @@ struct ScheduleModel<'a> {
     chain: &'a Chain<'a>,
     target: &'a Target,
     spec: CrankScheduleSpec,
-    terms: usize,
+    harmonics: &'a [usize],
     direction: f64,
     constraints: Constraints,
 }
 
 impl ScheduleModel<'_> {
     fn schedule(&self, x: &[f64]) -> CrankSchedule {
-        CrankSchedule::from_coefficients(&x[1..])
+        CrankSchedule::of_harmonics(self.harmonics, &x[1..])
     }
 }
 
 impl Model for ScheduleModel<'_> {
     fn linearise(&self, x: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Row>) {
-        let (k, n) = (self.terms, x.len());
+        let (k, n) = (self.harmonics, x.len());
         let fwd = self.chain.forward.sign();
         let (mut r, mut jac) = (Vec::new(), Vec::new());
         for (&p, a) in self.target.phase.iter().zip(&self.target.ankle) {
-            let (u_basis, _) = CrankSchedule::basis(k, p);
+            let (u_basis, _) = CrankSchedule::basis_of(k, p);
             let u = p + u_basis.iter().zip(&x[1..]).map(|(b, c)| b * c).sum::<f64>();
             let theta = Dual::from_re(x[0] + self.direction * TAU * u).derivative(0);
             let m = self.chain.dual_pose(theta).0[self.chain.at.ankle];
@@ -82,7 +83,7 @@ impl Model for ScheduleModel<'_> {
         let (lo, hi) = self.spec.speed_ratio;
         let mut rows = Vec::with_capacity(2 * SPEED_SAMPLES);
         for g in 0..SPEED_SAMPLES {
-            let (_, s_basis) = CrankSchedule::basis(k, g as f64 / SPEED_SAMPLES as f64);
+            let (_, s_basis) = CrankSchedule::basis_of(k, g as f64 / SPEED_SAMPLES as f64);
             let s = 1.0 + s_basis.iter().zip(&x[1..]).map(|(b, c)| b * c).sum::<f64>();
             let mut up = vec![0.0; n];
             up[1..].copy_from_slice(&s_basis);
@@ -116,7 +117,7 @@ impl Model for ScheduleModel<'_> {
     }
 }
 
-/// The crank schedule of `spec.terms` harmonics within `spec.speed_ratio` that brings
+/// The crank schedule of `spec`'s harmonics within `spec.speed_ratio` that brings
 /// `mechanism` (its geometry held, its crank direction the one its constant-speed fit
 /// chose) closest to `target`'s ankle path, starting from constant speed. `None` where the
 /// design does not build or is not a leg; with no terms, constant speed.
@@ -151,7 +152,9 @@ pub fn fit_schedule(
     let mut coefficients: Vec<f64> = Vec::new();
     let mut offset = m.phase_offset_deg.to_radians().rem_euclid(TAU);
     let mut after = before;
-    for terms in 1..=spec.terms {
+    let harmonics = spec.harmonics();
+    for terms in 1..=harmonics.len() {
+        let free = &harmonics[..terms];
         // the last fit's harmonics, and the new one at zero
         let mut x = vec![offset];
         let half = coefficients.len() / 2;
@@ -161,7 +164,7 @@ pub fn fit_schedule(
         x.push(0.0);
         let mut bounds = vec![(f64::NEG_INFINITY, f64::INFINITY)];
         for _ in 0..2 {
-            bounds.extend((1..=terms).map(|k| {
+            bounds.extend(free.iter().map(|&k| {
                 let b = spec.coefficient_bound(k);
                 (-b, b)
             }));
@@ -170,7 +173,7 @@ pub fn fit_schedule(
             chain: &chain,
             target,
             spec,
-            terms,
+            harmonics: free,
             direction: f64::from(m.direction),
             constraints: *constraints,
         };
@@ -179,14 +182,40 @@ pub fn fit_schedule(
         coefficients = out.x[1..].to_vec();
         after = out.key_after;
     }
-    let schedule = if spec.terms == 0 {
+    let schedule = if harmonics.is_empty() {
         CrankSchedule::constant()
     } else {
-        CrankSchedule::from_coefficients(&coefficients)
+        CrankSchedule::of_harmonics(&harmonics, &coefficients)
     };
     Some(ScheduleFit {
         schedule,
         before,
         after,
     })
+}
+
+/// A patient's setting with its crank schedule, where the problem asks for one
+/// ([`crate::problem::Device::set_schedule`]): fitted to the set device's geometry and kept
+/// only where it lowers the path RMS. The kinematic constraints do not depend on the
+/// schedule; the shortfall stays as the setting's.
+pub(super) fn scheduled_setting(
+    mut setting: Setting,
+    problem: &crate::problem::Problem,
+    target: &Target,
+) -> Setting {
+    if !problem.schedule.is_scheduled() {
+        return setting;
+    }
+    let constraints = problem.constraints();
+    if let Some(fit) = fit_schedule(&setting.mechanism, target, &constraints, problem.schedule)
+        && fit.after < fit.before
+    {
+        let mut mechanism = setting.mechanism.clone();
+        mechanism.schedule = fit.schedule;
+        if let Ok(f) = crate::fit::evaluate(&mechanism, target) {
+            setting.metrics = f.metrics;
+            setting.mechanism = mechanism;
+        }
+    }
+    setting
 }

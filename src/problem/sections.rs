@@ -92,6 +92,7 @@ pub(super) struct RawConstraints {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawSchedule {
     terms: Spanned<i64>,
+    drive: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -406,6 +407,19 @@ impl Ctx<'_> {
             }
             spec.terms = crate::gait::CrankScheduleSpec::terms_from(*t.get_ref())
                 .map_err(|reason| self.err(t.span(), "schedule.terms", reason))?;
+            if let Some(d) = &r.get_ref().drive {
+                spec.drive = match d.get_ref().as_str() {
+                    "shaft" => crate::gait::ScheduleDrive::Shaft,
+                    "per-leg" => crate::gait::ScheduleDrive::PerLeg,
+                    other => {
+                        return Err(self.err(
+                            d.span(),
+                            "schedule.drive",
+                            format!("\"shaft\" (one motor, both legs) or \"per-leg\" (a motor each), got {other:?}"),
+                        ));
+                    }
+                };
+            }
         }
         if let Some(v) = constraints.and_then(|c| c.speed_ratio.as_ref()) {
             let key = "constraints.speed_ratio";

@@ -1,6 +1,6 @@
 //! A crank schedule for the drive: the table's rows, schedule.csv (what a motor controller
 //! loads: time, crank angle and speed over one gait cycle) and schedule.svg (the speed ratio
-//! and the shaft torque over the cycle, against constant speed).
+//! and the drive's torque over the cycle, against constant speed).
 
 use super::{Provenance, ResultFile, plots};
 use crate::analysis::DriveOnSchedule;
@@ -13,32 +13,39 @@ use std::fmt::Write as _;
 pub(crate) fn schedule_table(d: &DriveOnSchedule, f: &Forces) -> String {
     let mut s = String::new();
     let (lo, hi) = d.schedule.speed_ratio_range();
+    let what = if d.shared_shaft {
+        "one shaft drives both legs (even harmonics only)"
+    } else {
+        "a motor per leg (odd harmonics: one shaft cannot drive both legs on it)"
+    };
     let _ = writeln!(
         s,
-        "\ncrank schedule: {} harmonics, speed ratio {lo:.3} to {hi:.3} of the mean",
+        "\ncrank schedule: harmonics up to {}, speed ratio {lo:.3} to {hi:.3} of the mean; {what}",
         d.schedule.terms()
     );
+    let part = if d.shared_shaft { "shaft" } else { "motor" };
     let mut row = |label: &str, on: &ScheduledTorque, constant: &crate::dynamics::TorqueSummary| {
         let o = on.summary();
         let _ = writeln!(
             s,
-            "  {label:<28} peak shaft torque {:7.3} N m (constant speed {:7.3}), peak power {:7.2} W ({:7.2})",
+            "  {label:<28} peak {part} torque {:7.3} N m (constant speed {:7.3}), peak power {:7.2} W ({:7.2})",
             o.peak_crank_torque_nm,
             constant.peak_crank_torque_nm,
             o.peak_crank_power_w,
             constant.peak_crank_power_w
         );
     };
+    let pick = |f: &crate::dynamics::SpeedFigures| if d.shared_shaft { f.shaft } else { f.crank };
     row(
         &format!("at {:.2} rad/s (file)", on_speed(&d.at_file_speed)),
         &d.at_file_speed,
-        &f.at_file_speed.shaft,
+        &pick(&f.at_file_speed),
     );
     if let (Some(on), Some((_, c))) = (&d.at_cadence, &f.at_cadence) {
         row(
             &format!("at {:.2} rad/s (cadence)", on_speed(on)),
             on,
-            &c.shaft,
+            &pick(c),
         );
     }
     s
@@ -56,13 +63,14 @@ pub(crate) fn schedule_json(d: &DriveOnSchedule) -> serde_json::Value {
         "sin": d.schedule.sin,
         "speed_ratio_min": lo,
         "speed_ratio_max": hi,
+        "shared_shaft": d.shared_shaft,
         "at_file_speed": d.at_file_speed.summary(),
         "at_cadence": d.at_cadence.as_ref().map(|t| t.summary()),
     })
 }
 
 /// schedule.csv for one speed: per instant of the cycle its time, gait phase, crank angle,
-/// speed and acceleration, and the shaft torque there.
+/// speed and acceleration, and the drive's torque there (the shaft's, or one leg's motor's).
 ///
 /// ```
 /// use exosynth::dynamics::ScheduledTorque;
@@ -76,7 +84,7 @@ pub(crate) fn schedule_json(d: &DriveOnSchedule) -> serde_json::Value {
 pub fn schedule_csv(t: &ScheduledTorque, provenance: &Provenance) -> String {
     let mut s = format!("# {}\n", provenance.line());
     s.push_str(
-        "time_s,gait_phase,crank_deg,crank_speed_rad_s,crank_acceleration_rad_s2,shaft_torque_nm\n",
+        "time_s,gait_phase,crank_deg,crank_speed_rad_s,crank_acceleration_rad_s2,torque_nm\n",
     );
     let period = std::f64::consts::TAU / t.omega_rad_s;
     for i in 0..t.time_s.len() {
@@ -118,13 +126,13 @@ pub(crate) fn schedule_files(
         .collect();
     let c = &d.constant_at_file_speed;
     let mut torque = vec![(
-        "shaft torque on the schedule (N m)",
+        "torque on the schedule (N m)",
         (0..on.time_s.len())
             .map(|i| (pct(i), on.torque_nm[i]))
             .collect::<Vec<_>>(),
     )];
     torque.push((
-        "shaft torque at constant speed (N m)",
+        "torque at constant speed (N m)",
         (0..c.time_s.len())
             .map(|i| (pct(i), c.torque_nm[i]))
             .collect(),
@@ -138,7 +146,15 @@ pub(crate) fn schedule_files(
             lines: vec![("speed ratio".into(), ratio)],
         },
         plots::Panel {
-            title: format!("shaft torque at {:.2} rad/s mean", on.omega_rad_s),
+            title: format!(
+                "{} torque at {:.2} rad/s mean",
+                if d.shared_shaft {
+                    "shaft (both legs)"
+                } else {
+                    "one leg's motor"
+                },
+                on.omega_rad_s
+            ),
             y_desc: "torque (N m)".into(),
             band: None,
             thin: None,

@@ -732,11 +732,26 @@ fn search_family(
         Some(b) if b.settings.len() == n => {
             let mut device = vec![0.0; p.dimensions.len()];
             p.write_values(&b.x[..nfree], (0.0, 0.0), &mut device);
+            // each patient's crank schedule, where the family asks for one: a setting like
+            // the modules, fitted on the device as found (the device search keeps constant
+            // speed)
+            let (settings, key) = if p.schedule.is_scheduled() {
+                let settings: Vec<Setting> = b
+                    .settings
+                    .into_par_iter()
+                    .zip(&targets)
+                    .map(|(st, t)| super::schedule::scheduled_setting(st, p, t))
+                    .collect();
+                let key = s.key_of(&settings);
+                (settings, key)
+            } else {
+                (b.settings, b.key)
+            };
             Ok(FamilyOutcome {
                 device,
                 direction: b.start.direction,
-                settings: b.settings,
-                key: b.key,
+                settings,
+                key,
                 stages: found.stages,
                 evaluations,
                 inner_evaluations,
