@@ -360,6 +360,32 @@ fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
         ));
         same(&format!("{name}-fit-h{h}"));
     }
+    // and the shipped fit with a crank schedule, which carries it and its schedule.csv
+    ok(&exosynth(
+        &repo(),
+        &[
+            "fit",
+            &format!("results/{name}"),
+            "--height-mm",
+            "1725",
+            "--id",
+            "h1725-schedule",
+            "--schedule-terms",
+            "4",
+            "--schedule-drive",
+            "per-leg",
+            "--out",
+            out,
+            "--quiet",
+        ],
+        2,
+    ));
+    same(&format!("{name}-fit-h1725-schedule"));
+    let scheduled = std::fs::read_to_string(
+        repo().join(format!("results/{name}-fit-h1725-schedule/design-h1725-schedule.toml")),
+    )
+    .unwrap();
+    assert!(scheduled.contains("\n[schedule]"), "{scheduled}");
     let table = |file: &str| -> Vec<Vec<String>> {
         let text = std::fs::read_to_string(repo().join("results").join(name).join(file)).unwrap();
         text.lines()
