@@ -381,9 +381,9 @@ fn the_clinic_device_and_its_fits_are_regenerated_bit_for_bit() {
         2,
     ));
     same(&format!("{name}-fit-h1725-schedule"));
-    let scheduled = std::fs::read_to_string(
-        repo().join(format!("results/{name}-fit-h1725-schedule/design-h1725-schedule.toml")),
-    )
+    let scheduled = std::fs::read_to_string(repo().join(format!(
+        "results/{name}-fit-h1725-schedule/design-h1725-schedule.toml"
+    )))
     .unwrap();
     assert!(scheduled.contains("\n[schedule]"), "{scheduled}");
     let table = |file: &str| -> Vec<Vec<String>> {
