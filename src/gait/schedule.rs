@@ -88,55 +88,16 @@ impl CrankSchedule {
         self.cos.iter().chain(&self.sin).all(|&c| c == 0.0)
     }
 
-    /// The coefficients as one vector: the cosines, then the sines.
+    /// The basis functions of the given harmonics at phase `p`: the derivative of the crank
+    /// fraction by each coefficient (the cosines of each harmonic, then the sines), and of the
+    /// speed ratio by each.
     ///
     /// ```
-    /// let s = exosynth::gait::CrankSchedule { cos: vec![1.0, 2.0], sin: vec![3.0, 4.0] };
-    /// assert_eq!(s.coefficients(), vec![1.0, 2.0, 3.0, 4.0]);
-    /// assert_eq!(exosynth::gait::CrankSchedule::from_coefficients(&s.coefficients()), s);
-    /// ```
-    pub fn coefficients(&self) -> Vec<f64> {
-        let k = self.terms();
-        self.cos[..k]
-            .iter()
-            .chain(&self.sin[..k])
-            .copied()
-            .collect()
-    }
-
-    /// The schedule of [`CrankSchedule::coefficients`] (an odd trailing value is ignored).
-    ///
-    /// ```
-    /// let s = exosynth::gait::CrankSchedule::from_coefficients(&[0.1, 0.2]);
-    /// assert_eq!((s.cos[0], s.sin[0]), (0.1, 0.2));
-    /// ```
-    pub fn from_coefficients(c: &[f64]) -> Self {
-        let k = c.len() / 2;
-        CrankSchedule {
-            cos: c[..k].to_vec(),
-            sin: c[k..2 * k].to_vec(),
-        }
-    }
-
-    /// The basis functions at phase `p`: the derivative of the crank fraction by each
-    /// coefficient (in [`CrankSchedule::coefficients`] order), and of the speed ratio by each.
-    ///
-    /// ```
-    /// let (u, s) = exosynth::gait::CrankSchedule::basis(1, 0.25);
-    /// assert!((u[0] - 0.0).abs() < 1e-15 && (u[1] - 1.0).abs() < 1e-15); // cos, sin of pi/2
-    /// assert!((s[0] + std::f64::consts::TAU).abs() < 1e-12 && s[1].abs() < 1e-12);
-    /// ```
-    pub fn basis(terms: usize, p: f64) -> (Vec<f64>, Vec<f64>) {
-        let harmonics: Vec<usize> = (1..=terms).collect();
-        Self::basis_of(&harmonics, p)
-    }
-
-    /// [`CrankSchedule::basis`] of the given harmonics only: the cosines of each, then the
-    /// sines of each.
-    ///
-    /// ```
-    /// let (u, _) = exosynth::gait::CrankSchedule::basis_of(&[2], 0.125);
+    /// let (u, s) = exosynth::gait::CrankSchedule::basis_of(&[1], 0.25);
     /// assert!(u[0].abs() < 1e-15 && (u[1] - 1.0).abs() < 1e-15); // cos, sin of pi/2
+    /// assert!((s[0] + std::f64::consts::TAU).abs() < 1e-12 && s[1].abs() < 1e-12);
+    /// let (u, _) = exosynth::gait::CrankSchedule::basis_of(&[2], 0.125);
+    /// assert!(u[0].abs() < 1e-15 && (u[1] - 1.0).abs() < 1e-15);
     /// ```
     pub fn basis_of(harmonics: &[usize], p: f64) -> (Vec<f64>, Vec<f64>) {
         let n = harmonics.len();

@@ -8,14 +8,20 @@
 //! the QP. The harmonics are added one at a time, each fit starting from the last
 //! (continuation: the first harmonic carries most of the gain, and a good start for the next).
 
+use super::cost::{Cost, design_of};
 use super::family::Setting;
 use super::linearise::{Chain, Dual, Row, gradient};
+use super::search::{Searched, Start, prepare, refined};
 use super::sqp::{Model, sqp};
+use crate::Error;
 use crate::fit::{Constraints, Rank, evaluate_aligned, rank_aligned};
 use crate::gait::schedule::SPEED_SAMPLES;
 use crate::gait::{CrankSchedule, CrankScheduleSpec, Target};
 use crate::linkage::{Linkage, Mechanism, Program};
+use crate::problem::{Goal, Problem};
+use rayon::prelude::*;
 use std::f64::consts::TAU;
+use std::sync::atomic::AtomicU64;
 
 /// SQP iterations per harmonic added.
 const ITERATIONS_PER_TERM: usize = 25;
@@ -218,4 +224,83 @@ pub(super) fn scheduled_setting(
         }
     }
     setting
+}
+
+/// A kept design of a search: its start's index, its vector, its rank.
+type Kept = (usize, Vec<f64>, Rank);
+
+/// The schedule stage of a scheduled problem's search: each kept design of `found` gets its
+/// patient's schedule and its geometry refined on it ([`scheduled_design`], in parallel), and
+/// the list is ranked again. Returns each kept design's target on its schedule, in the new
+/// order.
+pub(super) fn schedule_kept(
+    problem: &Problem,
+    target: &Target,
+    found: &mut Searched,
+    bounds: &[(f64, f64)],
+) -> Result<Vec<Option<Target>>, Error> {
+    let scheduled: Vec<(Vec<f64>, Rank, Target)> = found
+        .kept
+        .par_iter()
+        .map(|(si, x, rank)| {
+            scheduled_design(problem, target, &found.starts[*si], x, *rank, bounds)
+        })
+        .collect::<Result<_, Error>>()?;
+    let mut kept: Vec<(Kept, Target)> = found
+        .kept
+        .drain(..)
+        .zip(scheduled)
+        .map(|((si, _, _), (x, rank, t))| ((si, x, rank), t))
+        .collect();
+    // stable: equal ranks keep the search's order
+    kept.sort_by_key(|(k, _)| k.2);
+    let (list, targets): (Vec<_>, Vec<_>) = kept.into_iter().map(|(k, t)| (k, Some(t))).unzip();
+    found.kept = list;
+    Ok(targets)
+}
+
+/// Rounds of the schedule stage: fit the crank schedule to the design, refine the design on it.
+const SCHEDULE_ROUNDS: usize = 3;
+
+/// One kept design of a scheduled problem: its crank schedule fitted
+/// ([`super::fit_schedule`]), its geometry refined by the SQP with the target on that
+/// schedule, and so on for [`SCHEDULE_ROUNDS`] while the rank improves. Returns the design's
+/// vector, its rank on its schedule and the target on it.
+fn scheduled_design(
+    problem: &Problem,
+    target: &Target,
+    start: &Start,
+    x: &[f64],
+    rank: Rank,
+    bounds: &[(f64, f64)],
+) -> Result<(Vec<f64>, Rank, Target), Error> {
+    let Goal::Leg { constraints, .. } = &problem.goal else {
+        return Ok((x.to_vec(), rank, target.clone()));
+    };
+    let counter = AtomicU64::new(0);
+    let (mut best_x, mut best_rank, mut best_target) = (x.to_vec(), rank, target.clone());
+    for _ in 0..SCHEDULE_ROUNDS {
+        let goal = prepare(problem, Some(&best_target))?.0;
+        let mechanism = design_of(problem, &goal, start, &best_x, 0);
+        let Some(fit) = super::fit_schedule(&mechanism, target, constraints, problem.schedule)
+        else {
+            break;
+        };
+        let on = target.clone().with_schedule(fit.schedule);
+        let goal = prepare(problem, Some(&on))?.0;
+        let (timed, x, _) = refined(problem, &goal, start, &best_x, bounds, &counter)?;
+        let cost = Cost::new(problem, &goal, timed, bounds, true, &counter)?;
+        let (fit_rank, refined_rank) = (cost.rank(&best_x), cost.rank(&x));
+        let (x, r) = if refined_rank < fit_rank {
+            (x, refined_rank)
+        } else {
+            (best_x.clone(), fit_rank)
+        };
+        if r < best_rank {
+            (best_x, best_rank, best_target) = (x, r, on);
+        } else {
+            break;
+        }
+    }
+    Ok((best_x, best_rank, best_target))
 }

@@ -310,40 +310,21 @@ pub fn optimise_with(
     let nfree = problem.free_bounds().len();
     let (goal, bounds, periodic) = prepare(problem, target)?;
     let mut found = search(problem, &goal, &bounds, &periodic, &[], ctx, run)?;
-    // With a crank schedule, each kept design is given its patient's schedule, its geometry
-    // refined on it, and its schedule fitted again (the global stage keeps constant speed).
-    let mut schedules = vec![None; found.kept.len()];
-    if let (Some(target), true) = (target, problem.schedule.is_scheduled() && run.refine) {
-        let scheduled: Vec<(Vec<f64>, Rank, Target)> = found
-            .kept
-            .par_iter()
-            .map(|(si, x, rank)| {
-                scheduled_design(problem, target, &found.starts[*si], x, *rank, &bounds)
-            })
-            .collect::<Result<_, Error>>()?;
-        for (k, (x, rank, t)) in scheduled.into_iter().enumerate() {
-            found.kept[k].1 = x;
-            found.kept[k].2 = rank;
-            schedules[k] = Some(t);
+    // With a crank schedule, each kept design gets its patient's (the global stage keeps
+    // constant speed).
+    let schedules = match target {
+        Some(target) if problem.schedule.is_scheduled() && run.refine => {
+            super::schedule::schedule_kept(problem, target, &mut found, &bounds)?
         }
-        let mut order: Vec<usize> = (0..found.kept.len()).collect();
-        order.sort_by_key(|&k| found.kept[k].2);
-        let (kept, s): (Vec<_>, Vec<_>) = order
-            .into_iter()
-            .map(|k| (found.kept[k].clone(), schedules[k].take()))
-            .unzip();
-        (found.kept, schedules) = (kept, s);
-    }
+        _ => vec![None; found.kept.len()],
+    };
     let designs = found
         .kept
         .into_iter()
         .zip(schedules)
         .map(|((si, x, rank), scheduled)| {
             let start = &found.starts[si];
-            let goal = match &scheduled {
-                Some(t) => prepare(problem, Some(t))?.0,
-                None => prepare(problem, target)?.0,
-            };
+            let goal = prepare(problem, scheduled.as_ref().or(target))?.0;
             let mut mechanism = design_of(problem, &goal, start, &x, 0);
             let score = match &goal {
                 Prepared::Leg { cases, at, .. } => {
@@ -374,52 +355,6 @@ pub fn optimise_with(
         refinements: found.refinements,
         termination: found.termination,
     })
-}
-
-/// Rounds of the schedule stage: fit the crank schedule to the design, refine the design on it.
-const SCHEDULE_ROUNDS: usize = 3;
-
-/// One kept design of a scheduled problem: its crank schedule fitted
-/// ([`super::fit_schedule`]), its geometry refined by the SQP with the target on that
-/// schedule, and so on for [`SCHEDULE_ROUNDS`] while the rank improves. Returns the design's
-/// vector, its rank on its schedule and the target on it.
-fn scheduled_design(
-    problem: &Problem,
-    target: &Target,
-    start: &Start,
-    x: &[f64],
-    rank: Rank,
-    bounds: &[(f64, f64)],
-) -> Result<(Vec<f64>, Rank, Target), Error> {
-    let Goal::Leg { constraints, .. } = &problem.goal else {
-        return Ok((x.to_vec(), rank, target.clone()));
-    };
-    let counter = AtomicU64::new(0);
-    let (mut best_x, mut best_rank, mut best_target) = (x.to_vec(), rank, target.clone());
-    for _ in 0..SCHEDULE_ROUNDS {
-        let goal = prepare(problem, Some(&best_target))?.0;
-        let mechanism = design_of(problem, &goal, start, &best_x, 0);
-        let Some(fit) = super::fit_schedule(&mechanism, target, constraints, problem.schedule)
-        else {
-            break;
-        };
-        let on = target.clone().with_schedule(fit.schedule);
-        let goal = prepare(problem, Some(&on))?.0;
-        let (timed, x, _) = refined(problem, &goal, start, &best_x, bounds, &counter)?;
-        let cost = Cost::new(problem, &goal, timed, bounds, true, &counter)?;
-        let (fit_rank, refined_rank) = (cost.rank(&best_x), cost.rank(&x));
-        let (x, r) = if refined_rank < fit_rank {
-            (x, refined_rank)
-        } else {
-            (best_x.clone(), fit_rank)
-        };
-        if r < best_rank {
-            (best_x, best_rank, best_target) = (x, r, on);
-        } else {
-            break;
-        }
-    }
-    Ok((best_x, best_rank, best_target))
 }
 
 /// A goal prepared for scoring, the searched vector's bounds and which of them are angles.
@@ -783,7 +718,7 @@ fn polish(
 /// and crank direction), then refined in that timing; a family's patients in one SQP. Returns
 /// the timed start, the refined vector and what the SQP did; a design that does not build
 /// comes back as it was.
-fn refined(
+pub(super) fn refined(
     problem: &Problem,
     goal: &Prepared,
     start: &Start,

@@ -37,22 +37,18 @@ pub(crate) fn schedule_table(d: &DriveOnSchedule, f: &Forces) -> String {
     };
     let pick = |f: &crate::dynamics::SpeedFigures| if d.shared_shaft { f.shaft } else { f.crank };
     row(
-        &format!("at {:.2} rad/s (file)", on_speed(&d.at_file_speed)),
+        &format!("at {:.2} rad/s (file)", d.at_file_speed.omega_rad_s),
         &d.at_file_speed,
         &pick(&f.at_file_speed),
     );
     if let (Some(on), Some((_, c))) = (&d.at_cadence, &f.at_cadence) {
         row(
-            &format!("at {:.2} rad/s (cadence)", on_speed(on)),
+            &format!("at {:.2} rad/s (cadence)", on.omega_rad_s),
             on,
             &pick(c),
         );
     }
     s
-}
-
-fn on_speed(t: &ScheduledTorque) -> f64 {
-    t.omega_rad_s
 }
 
 /// The drive's JSON: the schedule, its speed range and, at each speed, the shaft's figures.
