@@ -520,8 +520,10 @@ fn bad_turns_are_refused_naming_the_key_and_line() {
 
 /// A device carried into a family on positions (as `family --plan` carries each step's
 /// device, and its two frames the one-frame device) never ends worse: the carried device,
-/// already on positions, is a candidate again after the continuous steps. Checked with a
-/// second search of another seed and a tenth of the budget, which alone would end worse.
+/// already on positions, is a candidate again after the continuous steps. Two searches of
+/// the same family (another seed, 500 evaluations and no seed designs for the second) end
+/// at different devices; the better one is carried into the other's search, which alone
+/// ended worse.
 #[test]
 fn a_carried_device_on_positions_never_ends_worse() {
     use exosynth::optimise::{optimise_family, optimise_family_from};
@@ -529,18 +531,25 @@ fn a_carried_device_on_positions_never_ends_worse() {
     let file = Path::new("positions.toml");
     let family = parse_family(file, &family_text("")).unwrap();
     let first = optimise_family(&family, &Default::default()).unwrap();
-    let mut weak = family.clone();
-    weak.problem.budget.seed = 7;
-    weak.problem.budget.evaluations = 10_000;
-    let alone = optimise_family(&weak, &Default::default()).unwrap();
-    assert!(alone.key > first.key, "{:?} <= {:?}", alone.key, first.key);
+    let mut other = family.clone();
+    other.problem.budget.seed = 7;
+    other.problem.budget.evaluations = 500;
+    other.problem.seed_designs = None;
+    let second = optimise_family(&other, &Default::default()).unwrap();
+    assert_ne!(first.key, second.key, "the two searches must differ");
+    let (better, searched, alone) = if second.key < first.key {
+        (&second, &family, &first)
+    } else {
+        (&first, &other, &second)
+    };
+    assert!(alone.key > better.key);
     let again =
-        optimise_family_from(&weak, &Default::default(), &first, &family.adjustments).unwrap();
+        optimise_family_from(searched, &Default::default(), better, &family.adjustments).unwrap();
     assert!(
-        again.key <= first.key,
-        "{:?} after carrying {:?}",
+        again.key <= better.key,
+        "{:?} after carrying {:?} (alone {:?})",
         again.key,
-        first.key
+        better.key,
+        alone.key
     );
-    assert!(again.key <= alone.key, "{:?} > {:?}", again.key, alone.key);
 }

@@ -10,9 +10,8 @@
 use super::device_fit::FIT_MARGINS;
 use super::family::{Scoring, Setting};
 use super::inner::settle;
-use super::refine_device::refine_device;
+use super::refine_device::{Settings, refine_device};
 use super::search::Start;
-use crate::fit::Rank;
 use crate::problem::{Aggregate, Dimension, Family};
 use std::f64::consts::TAU;
 
@@ -75,9 +74,7 @@ pub(crate) fn continued_blocks(
                 best = (st, y);
             }
         }
-        let key_at = |y: &[f64]| -> Rank {
-            alone.key_of(&alone.setting(start, y, 0).into_iter().collect::<Vec<_>>())
-        };
+        let key_at = |y: &[f64]| alone.key_at(start, y);
         let r = refine_device(
             &alone,
             &family.adjustments,
@@ -86,6 +83,7 @@ pub(crate) fn continued_blocks(
             &best.1,
             &key_at,
             family.problem.settings.device_iterations,
+            Settings::Free,
         );
         if let Some(st) = alone.setting(start, &r.x, 0)
             && st.rank() < best.0.rank()

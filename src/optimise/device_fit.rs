@@ -7,7 +7,7 @@ use super::SAMPLING_SLACK;
 use super::family::{Scoring, Setting, family_targets};
 use super::inner::settle;
 use super::positions::on_positions;
-use super::refine_device::refine_device;
+use super::refine_device::{Settings, refine_device};
 use super::schedule::scheduled_setting;
 use super::search::Start;
 use crate::Error;
@@ -122,9 +122,7 @@ pub fn fit_device(
     let (mut best, mut block) = (found.best, found.block);
     let mut evaluations = found.evaluations;
     if !device.adjustments.is_empty() {
-        let key_at = |y: &[f64]| -> crate::fit::Rank {
-            s.key_of(&s.setting(&start, y, 0).into_iter().collect::<Vec<_>>())
-        };
+        let key_at = |y: &[f64]| s.key_at(&start, y);
         let refined = |from: &[f64], direction: i8| -> Option<(Setting, Vec<f64>)> {
             let r = refine_device(
                 &s,
@@ -134,6 +132,7 @@ pub fn fit_device(
                 from,
                 &key_at,
                 family.problem.settings.device_iterations,
+                Settings::Free,
             );
             s.setting(&start, &r.x, 0).map(|st| (st, r.x))
         };

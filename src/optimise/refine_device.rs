@@ -45,6 +45,15 @@ pub(crate) struct DeviceRefinement {
     pub accepted: usize,
 }
 
+/// Whether the device refinement moves each patient's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Settings {
+    /// Settings are variables within their ranges.
+    Free,
+    /// Settings stay where the start puts them.
+    Held,
+}
+
 /// One patient's linearisation: residuals, their Jacobian and the constraint rows, in the
 /// patient's local variables, with where each local variable sits in the family's vector.
 struct Local {
@@ -58,7 +67,9 @@ struct Local {
 /// modules-only layout; else the family's): the shared dimensions, then per patient its phase
 /// offset and settings. Patient k runs its crank in `directions[k]` (each patient's timing is
 /// its own, as the full metrics choose it). `key_of` is the family's key by the full metrics
-/// (the same rules that rank the candidates).
+/// (the same rules that rank the candidates). With `hold` [`Settings::Held`], every
+/// patient's settings stay where `x0` puts them (a device on positions: only the shared
+/// dimensions and the phase offsets move).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn refine_device(
     s: &Scoring,
@@ -68,6 +79,7 @@ pub(crate) fn refine_device(
     x0: &[f64],
     key_of: &(dyn Fn(&[f64]) -> Rank + Sync),
     max_iterations: usize,
+    hold: Settings,
 ) -> DeviceRefinement {
     let problem = &s.family.problem;
     let nf = s.nfree;
@@ -94,9 +106,14 @@ pub(crate) fn refine_device(
     let block = |k: usize| goal.block(nf, k);
     // Spans (the variables' scale) and bounds, in the layout.
     let mut bounds: Vec<(f64, f64)> = problem.free_bounds();
-    for _ in 0..patients {
+    for k in 0..patients {
         bounds.push((f64::NEG_INFINITY, f64::INFINITY));
-        bounds.extend(adjustments.iter().map(|a| a.setting_range()));
+        let at = block(k) + 1;
+        bounds.extend(adjustments.iter().enumerate().map(|(j, a)| match hold {
+            Settings::Free => a.setting_range(),
+            // a zero-width box: the step's bound rows hold the setting to 0
+            Settings::Held => x0.get(at + j).map_or((0.0, 0.0), |&v| (v, v)),
+        }));
     }
     let spans = spans_of(&bounds);
     let mut x = x0.to_vec();
@@ -250,6 +267,10 @@ pub(crate) fn refine_device(
         for k in 0..patients {
             let b = block(k);
             trial[b] = trial[b].rem_euclid(TAU);
+            if hold == Settings::Held {
+                // exactly on their positions, whatever the QP's tolerance left
+                trial[b + 1..b + 1 + m].copy_from_slice(&x[b + 1..b + 1 + m]);
+            }
         }
         let trial_key = key_of(&trial);
         let kept = trial_key < key;

@@ -332,6 +332,16 @@ impl<'a> Scoring<'a> {
         }
     }
 
+    /// The family's key of the device and settings in `x` (adjustable layout): every
+    /// patient's [`Scoring::setting`] ranked by [`Scoring::key_of`].
+    pub(crate) fn key_at(&self, start: &Start, x: &[f64]) -> Rank {
+        self.key_of(
+            &(0..self.targets.len())
+                .filter_map(|k| self.setting(start, x, k))
+                .collect::<Vec<_>>(),
+        )
+    }
+
     pub(super) fn score(&self, start: Start, x: Vec<f64>) -> Scored {
         let settings: Vec<Setting> = (0..self.targets.len())
             .filter_map(|k| self.setting(&start, &x, k))
