@@ -233,6 +233,87 @@ pub fn limit_violation(
     if samples == 0 || samples % 2 == 1 {
         return f64::INFINITY;
     }
+    let f = limited_figures(linkage, at, drive, spec, limits, samples);
+    let peak = match f.shaft {
+        Some(shaft) => shaft.map_or(f64::INFINITY, |s| s.summary().peak_crank_torque_nm),
+        None => 0.0,
+    };
+    let hip = f
+        .walking
+        .as_ref()
+        .map_or(0.0, |w| w.hip_vertical_excursion_mm);
+    limits.violation(peak, hip)
+}
+
+/// The figures `limits` bound, each as a constraint value `c <= 0` when met, for a refinement
+/// to linearise: per crank sample the shaft torque's magnitude less the torque limit, then the
+/// hip excursion less its limit (each where declared). `None` for an odd or zero grid or a
+/// walk that cannot be computed; empty without limits.
+///
+/// ```
+/// use exosynth::dynamics::{Drive, DynamicsSpec, Limits, limit_values, limit_violation};
+/// let d = exosynth::problem::paper_leg();
+/// let (l, at) = (d.linkage().unwrap(), d.topology.aligned().unwrap());
+/// let drive = Drive { forward: d.forward, omega_rad_s: 3.0, direction: 1 };
+/// let spec = DynamicsSpec::default();
+/// let limits = Limits { max_peak_torque_nm: Some(0.5), max_hip_vertical_excursion_mm: None };
+/// let c = limit_values(&l, at, drive, &spec, &limits, 90).unwrap();
+/// assert_eq!(c.len(), 90);
+/// // the largest is the peak's shortfall, what the violation sums
+/// let worst = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+/// let v = limit_violation(&l, at, drive, &spec, &limits, 90);
+/// assert!((worst.max(0.0) - v).abs() < 1e-9 * (1.0 + v), "{worst} {v}");
+/// ```
+pub fn limit_values(
+    linkage: &Linkage,
+    at: Aligned,
+    drive: Drive,
+    spec: &DynamicsSpec,
+    limits: &Limits,
+    samples: usize,
+) -> Option<Vec<f64>> {
+    if limits.is_empty() {
+        return Some(Vec::new());
+    }
+    if samples == 0 || samples % 2 == 1 {
+        return None;
+    }
+    let f = limited_figures(linkage, at, drive, spec, limits, samples);
+    if f.walk_failed {
+        return None;
+    }
+    let mut out = Vec::new();
+    if let (Some(limit), Some(shaft)) = (limits.max_peak_torque_nm, f.shaft) {
+        let shaft = shaft?;
+        out.extend((0..samples).map(|i| shaft.total(i).abs() - limit));
+    }
+    if let (Some(limit), Some(w)) = (limits.max_hip_vertical_excursion_mm, &f.walking) {
+        out.push(w.hip_vertical_excursion_mm - limit);
+    }
+    Some(out)
+}
+
+/// What a design's limits need of it, computed once for [`limit_violation`] and
+/// [`limit_values`].
+struct LimitedFigures {
+    /// The walk, where a hip limit or a stance load needs it (`None` also when it could not be
+    /// computed, which `walk_failed` tells).
+    walking: Option<Walking>,
+    walk_failed: bool,
+    /// The shaft's torque curve where a torque limit is set (`None` inside for an odd grid).
+    shaft: Option<Option<TorqueCurve>>,
+}
+
+/// The walk for a hip limit (and for the torque where a stance load needs the ground
+/// contact), and the shaft's torque for a torque limit.
+fn limited_figures(
+    linkage: &Linkage,
+    at: Aligned,
+    drive: Drive,
+    spec: &DynamicsSpec,
+    limits: &Limits,
+    samples: usize,
+) -> LimitedFigures {
     let walk_needed = limits.max_hip_vertical_excursion_mm.is_some()
         || (limits.max_peak_torque_nm.is_some() && spec.stance_load_share > 0.0);
     let walking = if walk_needed {
@@ -240,28 +321,24 @@ pub fn limit_violation(
     } else {
         None
     };
-    let peak = match limits.max_peak_torque_nm {
-        Some(_) => {
-            let bodies = bodies(linkage, Some(at), spec);
-            let crank = torque_of(
-                linkage,
-                &bodies,
-                Some(at),
-                walking.as_ref(),
-                drive,
-                spec,
-                samples,
-            );
-            crank
-                .shaft(&crank)
-                .map_or(f64::INFINITY, |s| s.summary().peak_crank_torque_nm)
-        }
-        None => 0.0,
-    };
-    let hip = walking
-        .as_ref()
-        .map_or(0.0, |w| w.hip_vertical_excursion_mm);
-    limits.violation(peak, hip)
+    let shaft = limits.max_peak_torque_nm.map(|_| {
+        let bodies = bodies(linkage, Some(at), spec);
+        let crank = torque_of(
+            linkage,
+            &bodies,
+            Some(at),
+            walking.as_ref(),
+            drive,
+            spec,
+            samples,
+        );
+        crank.shaft(&crank)
+    });
+    LimitedFigures {
+        walk_failed: walk_needed && walking.is_none(),
+        walking,
+        shaft,
+    }
 }
 
 /// The crank sample at time step `k` of `n`, the crank turning `direction`; its own inverse.

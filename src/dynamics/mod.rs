@@ -18,7 +18,7 @@ mod walking;
 
 pub use forces::{
     Drive, Forces, Limits, NORMATIVE_CADENCE_STRIDES_PER_MIN, SpeedFigures, analyse_forces,
-    limit_violation,
+    limit_values, limit_violation,
 };
 pub use mass::{Body, BodyKind, DynamicsSpec, bodies};
 pub use torque::{ScheduledTorque, TorqueCurve, TorqueSummary, crank_torque};

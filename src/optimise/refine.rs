@@ -60,12 +60,101 @@ impl Model for DesignModel<'_> {
                 value: row.value,
                 grad: scatter(row.grad, k),
             }));
+            rows.extend(self.limit_rows(x, k, nfree));
         }
         (r, jac, rows)
     }
 
     fn rank(&self, x: &[f64]) -> Rank {
         self.cost.rank(x)
+    }
+}
+
+/// How near its bound (a share of the limit) a sampled limit figure is taken into the QP.
+const LIMIT_ACTIVE: f64 = 0.15;
+
+impl DesignModel<'_> {
+    /// Patient `k`'s force and walking limits as linearised rows over the free dimensions:
+    /// every crank sample whose shaft torque is within [`LIMIT_ACTIVE`] of the limit, and the
+    /// hip excursion, each with its gradient by central differences (the figures come from
+    /// the second-order duals of the crank angle, not of the dimensions). Empty without
+    /// limits, or where a neighbour does not build.
+    fn limit_rows(&self, x: &[f64], k: usize, nfree: usize) -> Vec<Row> {
+        let problem = self.cost.problem();
+        let limits = &problem.limits;
+        if limits.is_empty() {
+            return Vec::new();
+        }
+        let samples = problem.settings.force_samples;
+        let spans = problem.free_bounds();
+        let values = |y: &[f64]| -> Option<Vec<f64>> {
+            let m = self.cost.design_for(y, k);
+            let linkage = m.linkage().ok()?;
+            let drive = crate::dynamics::Drive {
+                forward: m.forward,
+                omega_rad_s: m.omega_rad_s,
+                direction: self.cost.direction(),
+            };
+            // a dead point's figures are not finite: no row from them
+            crate::dynamics::limit_values(
+                &linkage,
+                self.at,
+                drive,
+                &problem.dynamics,
+                limits,
+                samples,
+            )
+            .filter(|c| c.iter().all(|v| v.is_finite()))
+        };
+        let Some(base) = values(x) else {
+            return Vec::new();
+        };
+        // each figure's bound, to judge nearness: the torque's per sample, the hip's last
+        let bound = |i: usize| -> f64 {
+            match (
+                limits.max_peak_torque_nm,
+                limits.max_hip_vertical_excursion_mm,
+            ) {
+                (Some(t), _) if i < samples => t,
+                (_, Some(h)) => h,
+                (Some(t), None) => t,
+                (None, None) => 1.0,
+            }
+        };
+        let active: Vec<usize> = (0..base.len())
+            .filter(|&i| base[i] > -LIMIT_ACTIVE * bound(i))
+            .collect();
+        if active.is_empty() {
+            return Vec::new();
+        }
+        let n = x.len();
+        let mut grads = vec![vec![0.0; n]; active.len()];
+        for j in 0..nfree {
+            let h = 1e-6 * (spans[j].1 - spans[j].0).max(1.0);
+            let mut y = x.to_vec();
+            y[j] = x[j] + h;
+            let Some(up) = values(&y) else {
+                return Vec::new();
+            };
+            y[j] = x[j] - h;
+            let Some(down) = values(&y) else {
+                return Vec::new();
+            };
+            if up.len() != base.len() || down.len() != base.len() {
+                return Vec::new();
+            }
+            for (g, &i) in grads.iter_mut().zip(&active) {
+                g[j] = (up[i] - down[i]) / (2.0 * h);
+            }
+        }
+        active
+            .iter()
+            .zip(grads)
+            .map(|(&i, grad)| Row {
+                value: base[i],
+                grad,
+            })
+            .collect()
     }
 }
 
