@@ -848,3 +848,50 @@ fn the_shipped_pareto_front_re_checks() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success() && out.contains("0 findings"), "{out}");
 }
+
+/// Under a tight torque limit the search carries its unlimited designs onto the limit
+/// (src/optimise/search.rs, continued_under_limits): paper-second at 1750 mm under 3.0 N m
+/// of shaft torque, seed 1, its full budget. Before the continuation this run ended at
+/// 62.42 mm (seeds 1-5: 34.3-67.3 mm); the unlimited optimum is 17.00 mm at 4.66 N m and a
+/// 3.0 N m design at 19.36 mm was found from the shipped front's 3.26 N m point. Checked by
+/// `analyse` of the design file, not the search's own figures: within 25 mm and within the
+/// limit.
+#[test]
+fn a_torque_limited_search_finds_the_design_along_the_limit() {
+    let dir = problems_copy();
+    let text = std::fs::read_to_string(repo().join("problems/paper-second-synthesis.toml"))
+        .unwrap()
+        .replace(
+            "hip_flexion_deg = [-30.0, 90.0]",
+            "hip_flexion_deg = [-30.0, 90.0]\nmax_peak_torque_nm = 3.0",
+        );
+    std::fs::write(dir.path().join("problems/limited.toml"), text).unwrap();
+    let o = exosynth_in(
+        dir.path(),
+        &["optimise", "problems/limited.toml", "--quiet"],
+        2,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let design = dir
+        .path()
+        .join("results/paper-second-synthesis/design-1.toml");
+    let o = exosynth_in(
+        dir.path(),
+        &[
+            "analyse",
+            design.to_str().unwrap(),
+            "--json",
+            "--out",
+            dir.path().join("a").to_str().unwrap(),
+        ],
+        1,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rms = v["fit"]["path_rms_mm"].as_f64().unwrap();
+    let peak = v["forces"]["at_file_speed"]["shaft"]["peak_crank_torque_nm"]
+        .as_f64()
+        .unwrap();
+    assert!(rms < 25.0, "{rms} mm under 3.0 N m");
+    assert!(peak <= 3.0 + 1e-9, "{peak} N m over the 3.0 N m limit");
+}
