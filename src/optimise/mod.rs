@@ -26,6 +26,7 @@ mod family;
 pub mod frames;
 mod global;
 mod inner;
+mod limits;
 mod linearise;
 mod pareto;
 mod plan;
