@@ -691,7 +691,7 @@ fn pareto_keeps_the_non_dominated_designs_each_within_its_torque_limit() {
                 "--evaluations",
                 "20000",
                 "--levels",
-                "4.5,3.5,0.2",
+                "4.5,0.2",
                 "--seeds",
                 "1,2",
                 "--out",
@@ -749,9 +749,11 @@ fn pareto_keeps_the_non_dominated_designs_each_within_its_torque_limit() {
         .skip(2)
         .map(|l| l.split(',').map(String::from).collect())
         .collect();
-    assert_eq!(rows.len(), 4); // unconstrained and three limits
+    // unconstrained and two limits (a third, 3.5 N m, cost CI 25 s since limited searches
+    // carry their unlimited designs onto the limit)
+    assert_eq!(rows.len(), 3);
     // 0.2 N m cannot even hold the leg up: nothing feasible
-    assert_eq!(rows[3][2], "false");
+    assert_eq!(rows[2][2], "false");
     let pairs: Vec<Option<(f64, f64)>> = rows
         .iter()
         .map(|r| (r[2] == "true").then(|| (r[4].parse().unwrap(), r[5].parse().unwrap())))
