@@ -85,6 +85,57 @@ pub(super) enum Command {
         #[arg(long, default_value_t = 1, requires = "tolerance_mm")]
         tolerance_seed: u64,
     },
+    /// Let a design walk on the ground: forward dynamics of the whole exoskeleton, as the
+    /// paper's ADAMS model (its section 5 and Table 1).
+    ///
+    /// Two legs hang from one frame free in the plane (x, y, pitch); the motor holds the crank
+    /// speed (or, with --motor-max-torque-nm, gives at most that and lets the crank lag); each
+    /// foot is rigid with its tibia and touches the ground at heel and toe by the IMPACT law
+    /// (1200 N/mm, exponent 1.2, damping 400 N s/mm in full at 0.1 mm) with Coulomb friction
+    /// 0.4. Masses: steel bars of 0.78 kg/m (20 x 5 mm), the frame's own 2 kg at the hip, no
+    /// wearer; a --ground file changes any of it (docs/formats.md, problems/ground-paper.toml).
+    /// The walk starts with the right foot on the ground and the left in swing, settles for a
+    /// turn, and is measured over the next ten: it FALLS if the frame pitches past 45 deg or
+    /// a joint other than the ankle touches the ground, and WALKS if it advances on every
+    /// measured turn. Prints the figures beside the kinematic walk's and writes
+    /// results/<name>-walk/: walk.csv (time_s, the frame, the motor, each foot's normal and
+    /// tangential ground force, hip and knee on the ground), walk.json, ground-forces.svg,
+    /// motor.svg, frame.svg, angles.svg and walk-animation.svg (plays in a browser).
+    Simulate {
+        /// The design file (as `analyse` takes it).
+        file: PathBuf,
+        /// The ground, feet, masses and time (a TOML file with a [ground] table).
+        #[arg(long, value_name = "FILE")]
+        ground: Option<PathBuf>,
+        /// Crank turns to measure (after the settling turn).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        turns: Option<u32>,
+        /// Crank speed, rad/s (default: the design's).
+        #[arg(long, value_name = "W")]
+        omega_rad_s: Option<f64>,
+        /// The motor's torque limit on the shaft, N m: the crank becomes free when it is
+        /// reached.
+        #[arg(long, value_name = "T")]
+        motor_max_torque_nm: Option<f64>,
+        /// Carry the wearer's thigh, shank and foot (the design's [dynamics] mass_kg).
+        #[arg(long)]
+        wearer: bool,
+        /// Hold the frame level (as the wearer's trunk or a harness would) instead of letting
+        /// it pitch; the holding torque is reported. Writes <out>/<name>-walk-held.
+        #[arg(long)]
+        pitch_held: bool,
+        /// Print the figures as JSON instead.
+        #[arg(long)]
+        json: bool,
+        /// Folder that receives <out>/<name>-walk.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+        #[command(flatten)]
+        patient: PatientArgs,
+    },
     /// Search a synthesis problem's link lengths for the patient: a ranked list of designs.
     ///
     /// Runs many short differential-evolution restarts per assembly mode and crank direction

@@ -38,6 +38,7 @@ mod family;
 mod fit;
 mod gait;
 mod progress;
+mod simulate;
 
 use args::{Cli, Command, DEFAULT_SWEEP, GaitCommand, PatientArgs, SweepAction};
 use clap::Parser;
@@ -102,6 +103,34 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             });
             analyse(&file, json, samples as usize, &out, &patient, tolerance).map(|()| Done::All)
         }
+        Some(Command::Simulate {
+            file,
+            ground,
+            turns,
+            omega_rad_s,
+            motor_max_torque_nm,
+            wearer,
+            pitch_held,
+            json,
+            out,
+            quiet,
+            patient,
+        }) => simulate::simulate_command(
+            &file,
+            ground.as_deref(),
+            &simulate::Overrides {
+                turns,
+                omega_rad_s,
+                motor_max_torque_nm,
+                wearer,
+                pitch_held,
+            },
+            json,
+            &out,
+            quiet,
+            &patient,
+        )
+        .map(|()| Done::All),
         Some(Command::Optimise {
             file,
             json,
@@ -290,7 +319,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
 pub(super) use exosynth::report::file_name;
 
 /// The command line that reproduces an `analyse` run, for its result files.
-fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> String {
+pub(super) fn analyse_line(file: &Path, samples: usize, overrides: &PatientOverrides) -> String {
     format!(
         "exosynth analyse {} --samples {samples}{}",
         file_name(file),

@@ -195,7 +195,7 @@ pub fn bodies(linkage: &Linkage, aligned: Option<Aligned>, spec: &DynamicsSpec) 
 
 /// Prim's minimum spanning tree over a link's joints: its edges in the order added. For three
 /// joints, the two shorter sides; ties go to the earlier joint, so the tree is reproducible.
-fn spanning_tree(
+pub(crate) fn spanning_tree(
     joints: &[JointId],
     dist: &impl Fn(JointId, JointId) -> f64,
 ) -> Vec<(JointId, JointId)> {

@@ -12,6 +12,7 @@
 //! ```
 
 mod forces;
+pub mod ground;
 mod mass;
 mod torque;
 mod walking;

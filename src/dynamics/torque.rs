@@ -373,7 +373,7 @@ impl DualPoser {
 /// The first and second derivatives of the angle of the vector `(x, y)`, from its own:
 /// `psi' = (x y' - y x') / r^2` and its derivative (num-dual's atan2 divides by x, which
 /// vanishes where the vector is vertical).
-fn angle_rates(x: Dual2_64, y: Dual2_64) -> (f64, f64) {
+pub(crate) fn angle_rates(x: Dual2_64, y: Dual2_64) -> (f64, f64) {
     let r2 = x.re * x.re + y.re * y.re;
     let n = x.re * y.v1 - y.re * x.v1;
     let dn = x.re * y.v2 - y.re * x.v2;

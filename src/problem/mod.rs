@@ -9,6 +9,7 @@ mod compat;
 mod design;
 mod device;
 pub mod family;
+mod ground;
 mod patient;
 mod point_goal;
 mod sections;
@@ -28,6 +29,7 @@ pub use device::{
     parse_device, read_device_record, read_devices,
 };
 pub use family::{Aggregate, Family, MAX_PATIENTS, WorkshopTolerance, parse_family};
+pub use ground::{check_ground, parse_ground};
 pub use patient::{GaitSource, LAB_SAMPLES, PatientSpec, modules_hold};
 pub use seeds::{Seed, Seeds};
 pub use settings::SearchSettings;

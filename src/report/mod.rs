@@ -14,6 +14,7 @@ mod pareto;
 pub mod plots;
 pub mod records;
 mod schedule;
+mod simulate;
 pub mod tables;
 mod tolerance;
 mod topology;
@@ -32,6 +33,7 @@ pub use gait::gait_average_files;
 pub use optimise::{TOPOLOGY_FILE, designs_csv, optimise_files, ranked_json};
 pub use pareto::{pareto_files, pareto_table};
 pub use schedule::schedule_csv;
+pub use simulate::{LegJoints, simulation_files, simulation_json, simulation_table, walk_csv};
 pub use tolerance::{tolerance_files, tolerance_table};
 pub use topology::topology_files;
 

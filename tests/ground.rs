@@ -1,0 +1,210 @@
+//! The walk on the ground (forward dynamics with contact) against independent results: the
+//! inverse dynamics of `src/dynamics`, the energy the motor gives, a tighter tolerance, and the
+//! command line's refusals.
+
+use exosynth::dynamics::ground::{GroundSpec, Pitch, held_torque, simulate};
+use exosynth::dynamics::{Drive, DynamicsSpec, bodies, crank_torque};
+use exosynth::linkage::CrankGrid;
+use std::process::Command;
+
+fn paper() -> (
+    exosynth::linkage::Linkage,
+    exosynth::linkage::Aligned,
+    Drive,
+) {
+    let d = exosynth::problem::paper_leg();
+    let drive = Drive {
+        forward: d.forward,
+        omega_rad_s: 3.0,
+        direction: 1,
+    };
+    (d.linkage().unwrap(), d.topology.aligned().unwrap(), drive)
+}
+
+#[test]
+fn with_the_frame_held_off_the_ground_the_motor_torque_is_the_inverse_dynamics() {
+    let (leg, at, drive) = paper();
+    // no foot of its own: the inverse dynamics carries the bars and the wearer's segments
+    let spec = GroundSpec {
+        foot_mass_kg: Some(0.0),
+        wearer: true,
+        ..GroundSpec::default()
+    };
+    let dynamics = DynamicsSpec {
+        link_kg_per_m: spec.bar_kg_per_m,
+        ..DynamicsSpec::default()
+    };
+    for (direction, omega) in [(1, 3.0), (-1, 5.0)] {
+        let drive = Drive {
+            direction,
+            omega_rad_s: omega,
+            ..drive
+        };
+        let n = 360;
+        let held = held_torque(&leg, at, drive, &dynamics, &spec, n).unwrap();
+        let one = crank_torque(
+            &leg,
+            &bodies(&leg, Some(at), &dynamics),
+            &CrankGrid::uniform(n),
+            omega,
+            dynamics.gravity_m_s2,
+            None,
+        );
+        let shaft = one.shaft(&one).unwrap();
+        let peak = shaft.summary().peak_crank_torque_nm;
+        assert!(peak > 0.3, "{peak}");
+        for (i, t) in held.iter().enumerate() {
+            // the crank angle of sample i, in the turning direction
+            let expected = f64::from(direction) * shaft.total(i);
+            assert!(
+                (t - expected).abs() <= 0.01 * peak,
+                "sample {i}: {t} N m on the frame, {expected} N m by src/dynamics"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_motor_work_is_the_motion_height_and_ground_losses_to_one_percent() {
+    let (leg, at, drive) = paper();
+    for pitch in [Pitch::Free, Pitch::Held] {
+        let spec = GroundSpec {
+            turns: 1,
+            settle_turns: 0,
+            pitch,
+            ..GroundSpec::default()
+        };
+        let sim = simulate(
+            &leg,
+            at,
+            drive,
+            &DynamicsSpec::default(),
+            &spec,
+            &mut |_| {},
+        )
+        .unwrap();
+        let e = sim.energy;
+        // the ground took work: the balance is not trivially 0 = 0
+        assert!(e.damping_j + e.friction_j > 0.1, "{e:?}");
+        assert!(e.relative_residual() < 0.01, "{pitch:?}: {e:?}");
+    }
+}
+
+#[test]
+fn a_tenth_of_the_tolerance_moves_the_advance_by_less_than_half_a_percent() {
+    let (leg, at, drive) = paper();
+    let advance = |tolerance: f64| {
+        let spec = GroundSpec {
+            turns: 1,
+            settle_turns: 1,
+            pitch: Pitch::Held,
+            tolerance,
+            ..GroundSpec::default()
+        };
+        let sim = simulate(
+            &leg,
+            at,
+            drive,
+            &DynamicsSpec::default(),
+            &spec,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert!(sim.figures.walks, "{:?}", sim.fell);
+        sim.figures.mean_advance_per_turn_mm
+    };
+    let (coarse, fine) = (advance(GroundSpec::default().tolerance), advance(1e-8));
+    assert!(fine > 100.0, "{fine}");
+    assert!(
+        (coarse - fine).abs() < 0.005 * fine,
+        "{coarse} mm at the default tolerance, {fine} mm at 1e-8"
+    );
+}
+
+#[test]
+fn with_the_pitch_free_the_paper_design_falls_in_its_first_turn_and_says_why() {
+    let (leg, at, drive) = paper();
+    let spec = GroundSpec::default();
+    let sim = simulate(
+        &leg,
+        at,
+        drive,
+        &DynamicsSpec::default(),
+        &spec,
+        &mut |_| {},
+    )
+    .unwrap();
+    let (t, why) = sim.fell.clone().unwrap();
+    assert!(t < sim.turn_s, "{t}");
+    assert!(why.contains("pitched"), "{why}");
+    assert!(!sim.figures.walks);
+    // the fall is the pitch limit, reached at the last sample
+    let last = sim.samples.last().unwrap();
+    assert!(last.pitch_deg.abs() > 45.0, "{}", last.pitch_deg);
+}
+
+fn exosynth(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_exosynth"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn bad_ground_numbers_exit_2_naming_the_key_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/paper-leg.toml");
+    for (text, key) in [
+        ("stiffness_n_per_mm = 0.0", "ground.stiffness_n_per_mm"),
+        ("stiffness_n_per_mm = -5.0", "ground.stiffness_n_per_mm"),
+        ("exponent = 0.8", "ground.exponent"),
+        ("damping_n_s_per_mm = -1.0", "ground.damping_n_s_per_mm"),
+        ("friction = -0.1", "ground.friction"),
+        ("output_step_s = 0.0", "ground.output_step_s"),
+        ("turns = 0", "ground.turns"),
+        ("heel_mm = 0.0\ntoe_mm = 0.0", "ground.toe_mm"),
+        ("toe_mm = -10.0", "ground.toe_mm"),
+        ("tolerance = 0.0", "ground.tolerance"),
+        ("stifness_n_per_mm = 10.0", "stifness_n_per_mm"),
+    ] {
+        let g = dir.path().join("g.toml");
+        std::fs::write(&g, format!("[ground]\n{text}\n")).unwrap();
+        let out = dir.path().join("out");
+        let o = exosynth(
+            dir.path(),
+            &[
+                "simulate",
+                paper,
+                "--ground",
+                g.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
+        assert!(err.contains(key) && err.contains("g.toml"), "{text}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(!out.exists(), "{text}: wrote results");
+    }
+    // a design that does not assemble, and a zero crank speed on the command line
+    std::fs::create_dir_all(dir.path().join("gait")).unwrap();
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gait/normative.csv"),
+        dir.path().join("gait/normative.csv"),
+    )
+    .unwrap();
+    let broken = dir.path().join("broken.toml");
+    let text = std::fs::read_to_string(paper).unwrap();
+    assert!(text.contains("CE = 120.0"));
+    std::fs::write(&broken, text.replace("CE = 120.0", "CE = 2000.0")).unwrap();
+    let o = exosynth(dir.path(), &["simulate", broken.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("assembl"), "{err}");
+    let o = exosynth(dir.path(), &["simulate", paper, "--omega-rad-s", "0"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--omega-rad-s"), "{err}");
+}
