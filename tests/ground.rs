@@ -113,11 +113,11 @@ fn a_tenth_of_the_tolerance_moves_the_advance_by_less_than_half_a_percent() {
         assert!(sim.figures.walks, "{:?}", sim.fell);
         sim.figures.mean_advance_per_turn_mm
     };
-    let (coarse, fine) = (advance(GroundSpec::default().tolerance), advance(1e-8));
+    let (coarse, fine) = (advance(GroundSpec::default().tolerance), advance(1e-10));
     assert!(fine > 100.0, "{fine}");
     assert!(
         (coarse - fine).abs() < 0.005 * fine,
-        "{coarse} mm at the default tolerance, {fine} mm at 1e-8"
+        "{coarse} mm at the default tolerance, {fine} mm at 1e-10"
     );
 }
 
@@ -207,4 +207,54 @@ fn bad_ground_numbers_exit_2_naming_the_key_and_write_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--omega-rad-s"), "{err}");
+}
+
+#[test]
+fn the_shipped_walk_of_the_paper_design_is_regenerated_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let o = exosynth(
+        std::path::Path::new(root),
+        &[
+            "simulate",
+            "problems/paper-leg.toml",
+            "--quiet",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let shipped = std::path::Path::new(root).join("results/paper-leg-walk");
+    let mut names: Vec<_> = std::fs::read_dir(&shipped)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 7, "{names:?}");
+    for name in names {
+        let a = std::fs::read(shipped.join(&name)).unwrap();
+        let b = std::fs::read(dir.path().join("paper-leg-walk").join(&name)).unwrap();
+        assert!(a == b, "{name:?} differs from the shipped file");
+    }
+}
+
+#[test]
+fn the_shipped_ground_file_holds_every_default() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/ground-paper.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let spec = exosynth::problem::parse_ground(path, &text).unwrap();
+    assert_eq!(spec, GroundSpec::default());
+    // and it sets every key (the file documents them all)
+    let json = serde_json::to_value(GroundSpec::default()).unwrap();
+    for key in json.as_object().unwrap().keys() {
+        assert!(
+            text.contains(&format!("\n{key} = ")),
+            "{key} is not in the file"
+        );
+    }
 }

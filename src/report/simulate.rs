@@ -164,6 +164,12 @@ pub fn simulation_table(title: &str, sim: &Simulation, kin: &KinematicWalk) -> S
         e.friction_j,
         e.relative_residual()
     );
+    if e.relative_residual() > 0.01 {
+        let _ = writeln!(
+            s,
+            "WARNING: the energy balance misses by more than 1 %: the integration is not accurate enough; give a smaller [ground] tolerance"
+        );
+    }
     let _ = writeln!(
         s,
         "integrator: {} evaluations, {} steps accepted, {} rejected",
@@ -243,6 +249,9 @@ right_hip_flexion_deg,right_knee_flexion_deg,left_hip_flexion_deg,left_knee_flex
     s
 }
 
+/// The most samples a plotted line shows.
+const PLOT_POINTS: usize = 1500;
+
 fn plot(name: &str) -> impl Fn(plots::PlotError) -> Error + '_ {
     move |e| Error::Plot {
         name: name.to_string(),
@@ -259,8 +268,14 @@ pub fn simulation_files(
     legs: LegJoints,
     provenance: &Provenance,
 ) -> Result<Vec<ResultFile>, Error> {
+    // the plots show at most PLOT_POINTS samples a line (walk.csv has them all)
+    let every = sim.samples.len().div_ceil(PLOT_POINTS).max(1);
     let series = |f: &dyn Fn(&crate::dynamics::ground::GroundSample) -> f64| -> Vec<Xy> {
-        sim.samples.iter().map(|x| (x.time_s, f(x))).collect()
+        sim.samples
+            .iter()
+            .step_by(every)
+            .map(|x| (x.time_s, f(x)))
+            .collect()
     };
     let forces = plots::line_chart(
         &format!("{title}: ground forces on each foot"),
@@ -303,20 +318,30 @@ pub fn simulation_files(
         provenance,
     )
     .map_err(plot("frame.svg"))?;
-    let ang: Vec<[(f64, f64); 2]> = (0..sim.samples.len())
-        .map(|k| angles(sim, k, legs.hip, legs.knee, legs.ankle))
+    let picked: Vec<usize> = (0..sim.samples.len()).step_by(every).collect();
+    let ang: Vec<(f64, [(f64, f64); 2])> = picked
+        .iter()
+        .map(|&k| {
+            (
+                sim.samples[k].time_s,
+                angles(sim, k, legs.hip, legs.knee, legs.ankle),
+            )
+        })
         .collect();
-    let t = |k: usize| sim.samples[k].time_s;
-    let n = ang.len();
+    let curve = |leg: usize, knee: bool| -> Vec<Xy> {
+        ang.iter()
+            .map(|(t, a)| (*t, if knee { a[leg].1 } else { a[leg].0 }))
+            .collect()
+    };
     let angles_svg = plots::line_chart(
         &format!("{title}: hip and knee flexion on the ground (hip from the vertical)"),
         "time (s)",
         "angle (deg)",
         &[
-            ("right hip", (0..n).map(|k| (t(k), ang[k][0].0)).collect()),
-            ("right knee", (0..n).map(|k| (t(k), ang[k][0].1)).collect()),
-            ("left hip", (0..n).map(|k| (t(k), ang[k][1].0)).collect()),
-            ("left knee", (0..n).map(|k| (t(k), ang[k][1].1)).collect()),
+            ("right hip", curve(0, false)),
+            ("right knee", curve(0, true)),
+            ("left hip", curve(1, false)),
+            ("left knee", curve(1, true)),
         ],
         provenance,
     )

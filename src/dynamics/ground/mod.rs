@@ -135,7 +135,7 @@ impl Default for GroundSpec {
             turns: 10,
             settle_turns: 1,
             output_step_s: 0.002,
-            tolerance: 1e-7,
+            tolerance: 1e-9,
         }
     }
 }
@@ -511,6 +511,7 @@ fn build(
         });
     }
     model.free = [true, true, spec.pitch == Pitch::Free];
+    model.names = linkage.joint_names().to_vec();
     model.guard = (0..linkage.joint_count())
         .filter(|&j| j != at.ankle)
         .collect();

@@ -87,6 +87,8 @@ pub(crate) struct Model {
     pub free: [bool; 3],
     /// Joints that must not touch the ground (all but the ankle).
     pub guard: Vec<JointId>,
+    /// The joints' names, for the reason of a fall.
+    pub names: Vec<String>,
     /// When and why the walk fell, once it has (set while integrating).
     pub fell: Option<(f64, String)>,
 }
@@ -136,6 +138,7 @@ impl Model {
             },
             free: [true; 3],
             guard: Vec::new(),
+            names: Vec::new(),
             fell: None,
         }
     }
@@ -357,7 +360,11 @@ impl Model {
             for &j in &self.guard {
                 if joints[j].y < 0.0 {
                     let side = if leg == 0 { "right" } else { "left" };
-                    return Some(format!("joint {j} of the {side} leg touched the ground"));
+                    let name = self.names.get(j).map_or("?", String::as_str);
+                    return Some(format!(
+                        "joint {name} of the {side} leg touched the ground ({:.0} mm below it)",
+                        -joints[j].y
+                    ));
                 }
             }
         }
