@@ -258,3 +258,106 @@ fn the_shipped_ground_file_holds_every_default() {
         );
     }
 }
+
+/// Copies the folders a problem in problems/ names into `dir`.
+fn problems_like(dir: &std::path::Path) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
+    for sub in ["topologies", "seeds", "gait"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        for e in std::fs::read_dir(root.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, dir.join(sub).join(p.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+}
+
+#[test]
+fn a_slip_limit_is_checked_by_walking_the_kept_designs_as_simulate_walks_them() {
+    let dir = tempfile::tempdir().unwrap();
+    problems_like(dir.path());
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/problems/paper-second-synthesis.toml"
+    ))
+    .unwrap();
+    let anchor = "hip_flexion_deg = [-30.0, 90.0]\n";
+    assert!(text.contains(anchor));
+    // 1 mm a step, with the pitch held: only a design that walks and barely slips meets it
+    let limit = 1.0;
+    let ground = "[ground]\npitch = \"held\"\nturns = 1\n";
+    let problem =
+        text.replace(anchor, &format!("{anchor}max_slip_mm = {limit:?}\n")) + "\n" + ground;
+    std::fs::write(dir.path().join("walk.toml"), &problem).unwrap();
+    std::fs::write(dir.path().join("g.toml"), ground).unwrap();
+    let o = exosynth(
+        dir.path(),
+        &[
+            "optimise",
+            "walk.toml",
+            "--evaluations",
+            "20000",
+            "--quiet",
+            "--out",
+            "out",
+        ],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let folder = dir.path().join("out/paper-second-synthesis");
+    let csv = std::fs::read_to_string(folder.join("designs.csv")).unwrap();
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    let mut infeasible_by_the_walk = 0;
+    for (k, row) in rows.iter().enumerate().take(3) {
+        let feasible = row[col("feasible")] == "true";
+        let violation: f64 = row[col("violation")].parse().unwrap();
+        // the design file walked by the command line, on the same ground
+        let design = folder.join(format!("design-{}.toml", k + 1));
+        let o = exosynth(
+            dir.path(),
+            &[
+                "simulate",
+                design.to_str().unwrap(),
+                "--ground",
+                "g.toml",
+                "--json",
+                "--quiet",
+                "--out",
+                "sim",
+            ],
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let walks = json["figures"]["walks"].as_bool().unwrap();
+        let slip = json["figures"]["max_slip_per_step_mm"].as_f64().unwrap();
+        // a walk that falls misses the limit by the limit itself besides its excess
+        let shortfall = (slip - limit).max(0.0) + if walks { 0.0 } else { limit };
+        if feasible {
+            assert!(walks && slip <= limit, "design {}: {json}", k + 1);
+        } else {
+            assert!(
+                violation >= shortfall - 1e-9,
+                "design {}: violation {violation}, walk shortfall {shortfall}",
+                k + 1
+            );
+            infeasible_by_the_walk += usize::from(shortfall > 0.0);
+        }
+    }
+    // the limit bit: some kept design misses it by its walk
+    assert!(infeasible_by_the_walk > 0, "{csv}");
+}

@@ -40,6 +40,7 @@ mod run;
 mod schedule;
 mod search;
 mod sqp;
+mod walk;
 
 pub use crate::problem::Aggregate;
 pub use compare::{CompareRun, compare};

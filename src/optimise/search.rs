@@ -650,6 +650,9 @@ pub(super) fn search(
         refinements.extend(report);
     }
     ranked.sort_by_key(|a| a.2);
+    // the walking limits, by simulation: the refined designs and the best of the rest
+    let walked = problem.budget.keep + to_polish.len();
+    let ranked = super::walk::walk_checked(problem, goal, &starts, ranked, walked, same);
     let kept = pick(ranked, problem.budget.keep);
     Ok(Searched {
         starts,

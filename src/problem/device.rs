@@ -870,6 +870,8 @@ pub fn parse_device(file: &Path, text: &str) -> Result<Device, ProblemError> {
         },
         dynamics,
         limits,
+        walk_limits: Default::default(),
+        ground: Default::default(),
         seed_designs: None,
         settings: record.search.unwrap_or_default(),
         // a new patient's crank schedule is `fit`'s choice (its --schedule-terms)

@@ -84,6 +84,8 @@ pub(super) struct RawConstraints {
     hip_flexion_deg: Option<Spanned<Vec<f64>>>,
     pub(super) max_peak_torque_nm: Option<Spanned<f64>>,
     pub(super) max_hip_vertical_excursion_mm: Option<Spanned<f64>>,
+    pub(super) max_slip_mm: Option<Spanned<f64>>,
+    pub(super) min_advance_per_turn_mm: Option<Spanned<f64>>,
     pub(super) speed_ratio: Option<Spanned<Vec<f64>>>,
 }
 
@@ -487,6 +489,33 @@ impl Ctx<'_> {
             max_hip_vertical_excursion_mm: positive(
                 "constraints.max_hip_vertical_excursion_mm",
                 &c.max_hip_vertical_excursion_mm,
+            )?,
+        })
+    }
+
+    /// The walking limits of `[constraints]` (checked by simulation on the refined designs):
+    /// each a finite number > 0.
+    pub(super) fn walk_limits(
+        &self,
+        raw: Option<&RawConstraints>,
+    ) -> Result<crate::dynamics::ground::WalkLimits, ProblemError> {
+        let Some(c) = raw else {
+            return Ok(Default::default());
+        };
+        let positive = |key: &str, v: &Option<Spanned<f64>>| match v {
+            None => Ok(None),
+            Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(Some(*s.get_ref())),
+            Some(s) => Err(self.err(
+                s.span(),
+                key,
+                format!("a limit is a finite number > 0, got {}", s.get_ref()),
+            )),
+        };
+        Ok(crate::dynamics::ground::WalkLimits {
+            max_slip_mm: positive("constraints.max_slip_mm", &c.max_slip_mm)?,
+            min_advance_per_turn_mm: positive(
+                "constraints.min_advance_per_turn_mm",
+                &c.min_advance_per_turn_mm,
             )?,
         })
     }

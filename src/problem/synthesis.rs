@@ -224,6 +224,12 @@ pub struct Problem {
     pub dynamics: DynamicsSpec,
     /// Force and walking limits of `[constraints]` (a leg's only).
     pub limits: Limits,
+    /// Limits on the walk on the ground (`[constraints]` max_slip_mm and
+    /// min_advance_per_turn_mm), checked by simulation on the designs the search refines and
+    /// keeps, never in its global stage.
+    pub walk_limits: crate::dynamics::ground::WalkLimits,
+    /// The ground those are checked on (`[ground]`, as `simulate --ground` reads it).
+    pub ground: crate::dynamics::ground::GroundSpec,
     /// Known designs the search starts from, scaled to the patient (`seed_designs`, a leg's
     /// only).
     pub seed_designs: Option<Seeds>,
@@ -379,6 +385,8 @@ struct RawMechanism {
     budget: RawBudget,
     search: Option<Spanned<super::SearchSettings>>,
     schedule: Option<Spanned<super::sections::RawSchedule>>,
+    /// The walk on the ground that `max_slip_mm` and `min_advance_per_turn_mm` are checked in.
+    ground: Option<crate::dynamics::ground::GroundSpec>,
     /// Read only to be refused: earlier files had one, and it chose nothing.
     objective: Option<toml::Value>,
 }
@@ -655,6 +663,17 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
         raw.constraints.as_ref().map(|c| c.get_ref()),
         matches!(goal, Goal::Leg { .. }),
     )?;
+    let walk_limits = cx.walk_limits(raw.constraints.as_ref().map(|c| c.get_ref()))?;
+    if !walk_limits.is_empty() && !matches!(goal, Goal::Leg { .. }) {
+        return Err(ProblemError::new(
+            file,
+            None,
+            Some("constraints"),
+            "walking limits are a leg's: a point goal does not walk",
+        ));
+    }
+    let ground = raw.ground.clone().unwrap_or_default();
+    super::check_ground(file, text, &ground)?;
     let name = super::folder_name(file, text, raw.name, "mechanism")?;
     Ok(Problem {
         name,
@@ -671,6 +690,8 @@ pub fn parse_problem(file: impl AsRef<Path>, text: &str) -> Result<Problem, Prob
             raw.patient.as_ref().and_then(|p| p.mass_kg()),
         )?,
         limits: cx.limits(raw.constraints.as_ref().map(|c| c.get_ref()))?,
+        walk_limits,
+        ground,
         seed_designs,
         settings: cx.settings(raw.search.as_ref())?,
         schedule,

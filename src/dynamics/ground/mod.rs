@@ -272,6 +272,53 @@ pub enum Pitch {
     Held,
 }
 
+/// Bounds on a simulated walk, as search constraints (`[constraints]` max_slip_mm and
+/// min_advance_per_turn_mm), each off by default. Both presume a walk: one that fell, or did
+/// not finish its turns, advanced 0 mm a turn and misses the slip limit by the limit itself
+/// besides any excess (a design that falls at once slips little, and must not pass for one
+/// that walks).
+///
+/// ```
+/// use exosynth::dynamics::ground::{GroundFigures, WalkLimits};
+/// let l = WalkLimits { max_slip_mm: Some(10.0), min_advance_per_turn_mm: Some(500.0) };
+/// let f = GroundFigures { walks: true, max_slip_per_step_mm: 12.5, min_advance_per_turn_mm: 450.0, ..Default::default() };
+/// assert_eq!(l.violation(&f), 2.5 + 50.0);
+/// let fell = GroundFigures { walks: false, max_slip_per_step_mm: 3.0, min_advance_per_turn_mm: 450.0, ..Default::default() };
+/// assert_eq!(l.violation(&fell), 10.0 + 500.0);
+/// assert!(WalkLimits::default().is_empty());
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WalkLimits {
+    /// The worst step's slip on the ground, mm.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub max_slip_mm: Option<f64>,
+    /// The least advance of a measured turn, mm.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub min_advance_per_turn_mm: Option<f64>,
+}
+
+impl WalkLimits {
+    /// True when neither is set: the search never simulates.
+    pub fn is_empty(&self) -> bool {
+        self.max_slip_mm.is_none() && self.min_advance_per_turn_mm.is_none()
+    }
+
+    /// The summed shortfall of a walk, mm.
+    pub fn violation(&self, f: &GroundFigures) -> f64 {
+        let advance = if f.walks {
+            f.min_advance_per_turn_mm
+        } else {
+            0.0
+        };
+        let fell = if f.walks { 0.0 } else { 1.0 };
+        self.max_slip_mm
+            .map_or(0.0, |l| (f.max_slip_per_step_mm - l).max(0.0) + fell * l)
+            + self
+                .min_advance_per_turn_mm
+                .map_or(0.0, |l| (l - advance).max(0.0))
+    }
+}
+
 /// Why a design cannot be simulated (bad numbers are refused by [`GroundSpec::check`] first).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GroundError {
