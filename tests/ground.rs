@@ -361,3 +361,77 @@ fn a_slip_limit_is_checked_by_walking_the_kept_designs_as_simulate_walks_them() 
     // the limit bit: some kept design misses it by its walk
     assert!(infeasible_by_the_walk > 0, "{csv}");
 }
+
+#[test]
+fn a_torque_limited_motor_never_exceeds_its_limit_and_lets_the_crank_lag() {
+    let (leg, at, drive) = paper();
+    let limit = 1.0;
+    let spec = GroundSpec {
+        turns: 1,
+        settle_turns: 0,
+        pitch: Pitch::Held,
+        motor_max_torque_nm: Some(limit),
+        ..GroundSpec::default()
+    };
+    let sim = simulate(
+        &leg,
+        at,
+        drive,
+        &DynamicsSpec::default(),
+        &spec,
+        &mut |_| {},
+    )
+    .unwrap();
+    // the held-speed walk needs 2.2 N m at its peak: this motor saturates and the crank slows
+    let peak = sim
+        .samples
+        .iter()
+        .fold(0.0f64, |m, s| m.max(s.motor_torque_nm.abs()));
+    assert!(peak <= limit + 1e-12, "{peak}");
+    assert!((peak - limit).abs() < 1e-9, "it never saturated: {peak}");
+    let slowest = sim
+        .samples
+        .iter()
+        .fold(f64::INFINITY, |m, s| m.min(s.crank_speed_rad_s));
+    assert!(slowest < 0.99 * 3.0, "{slowest}");
+    // the free crank's energy still balances
+    assert!(sim.energy.relative_residual() < 0.01, "{:?}", sim.energy);
+}
+
+#[test]
+fn bad_walking_limits_and_a_bad_ground_in_a_problem_are_refused_naming_the_key() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/problems/paper-second-synthesis.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let anchor = "hip_flexion_deg = [-30.0, 90.0]\n";
+    assert!(text.contains(anchor));
+    for (extra, ground, key) in [
+        ("max_slip_mm = -1.0\n", "", "constraints.max_slip_mm"),
+        (
+            "min_advance_per_turn_mm = 0.0\n",
+            "",
+            "constraints.min_advance_per_turn_mm",
+        ),
+        (
+            "max_slip_mm = 10.0\n",
+            "[ground]\nfriction = -0.5\n",
+            "ground.friction",
+        ),
+        ("", "[ground]\nturns = 0\n", "ground.turns"),
+    ] {
+        let t = text.replace(anchor, &format!("{anchor}{extra}")) + "\n" + ground;
+        let e = exosynth::problem::parse_problem(path, &t).unwrap_err();
+        assert!(
+            e.to_string().contains(&format!("`{key}`")),
+            "{extra}{ground}: {e}"
+        );
+    }
+    // and a good one carries its limits and ground
+    let t = text.replace(anchor, &format!("{anchor}max_slip_mm = 10.0\n"))
+        + "\n[ground]\npitch = \"held\"\n";
+    let p = exosynth::problem::parse_problem(path, &t).unwrap();
+    assert_eq!(p.walk_limits.max_slip_mm, Some(10.0));
+    assert_eq!(p.ground.pitch, Pitch::Held);
+}

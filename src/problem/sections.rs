@@ -470,12 +470,9 @@ impl Ctx<'_> {
         }
     }
 
-    /// The force and walking limits of `[constraints]`: each a finite number > 0.
-    pub(super) fn limits(&self, raw: Option<&RawConstraints>) -> Result<Limits, ProblemError> {
-        let Some(c) = raw else {
-            return Ok(Limits::default());
-        };
-        let positive = |key: &str, v: &Option<Spanned<f64>>| match v {
+    /// One limit of `[constraints]`, where given: a finite number > 0.
+    fn limit(&self, key: &str, v: &Option<Spanned<f64>>) -> Result<Option<f64>, ProblemError> {
+        match v {
             None => Ok(None),
             Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(Some(*s.get_ref())),
             Some(s) => Err(self.err(
@@ -483,7 +480,15 @@ impl Ctx<'_> {
                 key,
                 format!("a limit is a finite number > 0, got {}", s.get_ref()),
             )),
+        }
+    }
+
+    /// The force and walking limits of `[constraints]`: each a finite number > 0.
+    pub(super) fn limits(&self, raw: Option<&RawConstraints>) -> Result<Limits, ProblemError> {
+        let Some(c) = raw else {
+            return Ok(Limits::default());
         };
+        let positive = |key: &str, v: &Option<Spanned<f64>>| self.limit(key, v);
         Ok(Limits {
             max_peak_torque_nm: positive("constraints.max_peak_torque_nm", &c.max_peak_torque_nm)?,
             max_hip_vertical_excursion_mm: positive(
@@ -502,15 +507,7 @@ impl Ctx<'_> {
         let Some(c) = raw else {
             return Ok(Default::default());
         };
-        let positive = |key: &str, v: &Option<Spanned<f64>>| match v {
-            None => Ok(None),
-            Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(Some(*s.get_ref())),
-            Some(s) => Err(self.err(
-                s.span(),
-                key,
-                format!("a limit is a finite number > 0, got {}", s.get_ref()),
-            )),
-        };
+        let positive = |key: &str, v: &Option<Spanned<f64>>| self.limit(key, v);
         Ok(crate::dynamics::ground::WalkLimits {
             max_slip_mm: positive("constraints.max_slip_mm", &c.max_slip_mm)?,
             min_advance_per_turn_mm: positive(
