@@ -10,7 +10,13 @@
 //! cargo bench --bench robustness -- --families        # the families over 5 seeds, each no worse
 //! cargo bench --bench robustness -- --families --family clinic-1500-1900 --family-seeds 5
 //! cargo bench --bench robustness -- --harvest RUNS.csv # a pass's runs into the table
+//! cargo bench --bench robustness -- --limits          # the search under force limits
 //! ```
+//! `--limits`: paper-second and stephenson-leg synthesis (or `--problems`) at 1500, 1750 and
+//! 1900 mm (or `--heights`), each under torque limits of 0.9, 0.7 and 0.6 times the unlimited
+//! design's peak shaft torque and a hip-excursion limit of 0.8 times its excursion, `--seeds`
+//! each; per cell the feasible runs, best, median and worst path RMS, worst/best and the wall
+//! time against the unlimited run's (target/robustness/limits-<budget>.csv and .md).
 //! Options: `--seeds N` (10), `--heights 1500,1600`, `--problems leg-synthesis`, `--out DIR`
 //! (target/robustness), `--update` (write any run better than the stored best-known back into
 //! benches/robustness/best-known.csv), `--no-seeds` (the search alone: the problems' seed
@@ -81,6 +87,9 @@ struct Options {
     family: Option<String>,
     no_seeds: bool,
     harvest: Option<PathBuf>,
+    limits: bool,
+    heights_given: bool,
+    problems_given: bool,
 }
 
 fn options() -> Options {
@@ -97,6 +106,9 @@ fn options() -> Options {
         family: None,
         no_seeds: false,
         harvest: None,
+        limits: false,
+        heights_given: false,
+        problems_given: false,
     };
     let args: Vec<String> = std::env::args().collect();
     let value = |i: usize| args.get(i + 1).cloned().unwrap_or_default();
@@ -104,8 +116,15 @@ fn options() -> Options {
         match a.as_str() {
             "--budget" => o.budget = value(i).parse().ok(),
             "--seeds" => o.seeds = value(i).parse().unwrap_or(10),
-            "--heights" => o.heights = value(i).split(',').filter_map(|s| s.parse().ok()).collect(),
-            "--problems" => o.problems = value(i).split(',').map(String::from).collect(),
+            "--heights" => {
+                o.heights = value(i).split(',').filter_map(|s| s.parse().ok()).collect();
+                o.heights_given = true;
+            }
+            "--problems" => {
+                o.problems = value(i).split(',').map(String::from).collect();
+                o.problems_given = true;
+            }
+            "--limits" => o.limits = true,
             "--out" => o.out = value(i).into(),
             "--reference" => o.reference = true,
             "--update" => o.update = true,
@@ -505,6 +524,10 @@ fn main() {
         families(&o, &read_table());
         return;
     }
+    if o.limits {
+        limits(&o);
+        return;
+    }
     if let Some(file) = &o.harvest {
         harvest(file, &o);
         return;
@@ -706,4 +729,138 @@ fn main() {
     std::fs::write(o.out.join(format!("summary-{tag}.md")), &md).expect("writable");
     print!("{md}");
     let _ = Path::new(TABLE);
+}
+
+/// `--limits`: the search's distribution under force limits, per problem, height and limit.
+fn limits(o: &Options) {
+    use exosynth::dynamics::Limits;
+    use exosynth::optimise::design_forces;
+    let problems: Vec<String> = if o.problems_given {
+        o.problems.clone()
+    } else {
+        vec![
+            "paper-second-synthesis".into(),
+            "stephenson-leg-synthesis".into(),
+        ]
+    };
+    let heights = if o.heights_given {
+        o.heights.clone()
+    } else {
+        vec![1500.0, 1750.0, 1900.0]
+    };
+    let mut csv = String::from(
+        "problem,height_mm,limit,limit_value,seed,evaluations,path_rms_mm,feasible,peak_torque_nm,hip_excursion_mm,wall_s\n",
+    );
+    let mut md = String::from(
+        "| problem | height mm | limit | feasible runs | best mm | median mm | worst mm | worst/best | median wall s (unlimited) |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    let mut budget_used = 0;
+    for name in &problems {
+        let (base, _) = load(name);
+        for &h in &heights {
+            let (mut p, t) = at_height(&base, h);
+            if let Some(b) = o.budget {
+                p.budget.evaluations = b;
+            }
+            budget_used = p.budget.evaluations;
+            p.budget.seed = 1;
+            let clock = Instant::now();
+            let free = optimise(&p, Some(&t), &Default::default()).expect("a run");
+            let free_wall = clock.elapsed().as_secs_f64();
+            let f = design_forces(&p, &free.designs[0]).expect("forces");
+            let peak = f.at_file_speed.shaft.peak_crank_torque_nm;
+            let hip = f
+                .walking
+                .as_ref()
+                .map_or(f64::NAN, |w| w.hip_vertical_excursion_mm);
+            eprintln!(
+                "{name} {h} mm unlimited: {:.3} mm, {peak:.3} N m, hip {hip:.1} mm, {free_wall:.1} s",
+                free.designs[0].objective()
+            );
+            let cells = [
+                (
+                    "torque 0.9",
+                    Limits {
+                        max_peak_torque_nm: Some(0.9 * peak),
+                        ..Default::default()
+                    },
+                ),
+                (
+                    "torque 0.7",
+                    Limits {
+                        max_peak_torque_nm: Some(0.7 * peak),
+                        ..Default::default()
+                    },
+                ),
+                (
+                    "torque 0.6",
+                    Limits {
+                        max_peak_torque_nm: Some(0.6 * peak),
+                        ..Default::default()
+                    },
+                ),
+                (
+                    "hip 0.8",
+                    Limits {
+                        max_hip_vertical_excursion_mm: Some(0.8 * hip),
+                        ..Default::default()
+                    },
+                ),
+            ];
+            for (label, limits) in cells {
+                let value = limits
+                    .max_peak_torque_nm
+                    .or(limits.max_hip_vertical_excursion_mm)
+                    .unwrap_or(f64::NAN);
+                let mut rms = Vec::new();
+                let mut walls = Vec::new();
+                for seed in 1..=o.seeds {
+                    let mut q = p.clone();
+                    q.limits = limits;
+                    q.budget.seed = seed;
+                    let clock = Instant::now();
+                    let out = optimise(&q, Some(&t), &Default::default()).expect("a run");
+                    let wall = clock.elapsed().as_secs_f64();
+                    let best = &out.designs[0];
+                    // the limits re-checked by the forces of the kept design, not the search's word
+                    let f = design_forces(&q, best).expect("forces");
+                    let torque = f.at_file_speed.shaft.peak_crank_torque_nm;
+                    let excursion = f
+                        .walking
+                        .as_ref()
+                        .map_or(f64::NAN, |w| w.hip_vertical_excursion_mm);
+                    let feasible = best.feasible() && f.violation(&limits) <= 0.0;
+                    let r = if feasible {
+                        best.objective()
+                    } else {
+                        f64::INFINITY
+                    };
+                    let _ = writeln!(
+                        csv,
+                        "{name},{h},{label},{value},{seed},{},{},{feasible},{torque},{excursion},{wall:.3}",
+                        q.budget.evaluations,
+                        best.objective()
+                    );
+                    eprintln!("{name} {h} mm {label} seed {seed}: {r:.3} mm in {wall:.1} s");
+                    rms.push(r);
+                    walls.push(wall);
+                }
+                let ok: Vec<f64> = rms.iter().copied().filter(|r| r.is_finite()).collect();
+                let best = ok.iter().copied().fold(f64::INFINITY, f64::min);
+                let worst = rms.iter().copied().fold(0.0, f64::max);
+                let _ = writeln!(
+                    md,
+                    "| {name} | {h} | {label} ({value:.3}) | {} of {} | {best:.2} | {:.2} | {worst:.2} | {:.3} | {:.1} ({free_wall:.1}) |",
+                    ok.len(),
+                    rms.len(),
+                    median(&mut rms.clone()),
+                    worst / best,
+                    median(&mut walls),
+                );
+            }
+        }
+    }
+    std::fs::write(o.out.join(format!("limits-{budget_used}.csv")), &csv).expect("writable");
+    std::fs::write(o.out.join(format!("limits-{budget_used}.md")), &md).expect("writable");
+    print!("{md}");
 }
