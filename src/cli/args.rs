@@ -101,41 +101,7 @@ pub(super) enum Command {
     /// results/<name>-walk/: walk.csv (time_s, the frame, the motor, each foot's normal and
     /// tangential ground force, hip and knee on the ground), walk.json, ground-forces.svg,
     /// motor.svg, frame.svg, angles.svg and walk-animation.svg (plays in a browser).
-    Simulate {
-        /// The design file (as `analyse` takes it).
-        file: PathBuf,
-        /// The ground, feet, masses and time (a TOML file with a [ground] table).
-        #[arg(long, value_name = "FILE")]
-        ground: Option<PathBuf>,
-        /// Crank turns to measure (after the settling turn).
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
-        turns: Option<u32>,
-        /// Crank speed, rad/s (default: the design's).
-        #[arg(long, value_name = "W")]
-        omega_rad_s: Option<f64>,
-        /// The motor's torque limit on the shaft, N m: the crank becomes free when it is
-        /// reached.
-        #[arg(long, value_name = "T")]
-        motor_max_torque_nm: Option<f64>,
-        /// Carry the wearer's thigh, shank and foot (the design's [dynamics] mass_kg).
-        #[arg(long)]
-        wearer: bool,
-        /// Hold the frame level (as the wearer's trunk or a harness would) instead of letting
-        /// it pitch; the holding torque is reported. Writes <out>/<name>-walk-held.
-        #[arg(long)]
-        pitch_held: bool,
-        /// Print the figures as JSON instead.
-        #[arg(long)]
-        json: bool,
-        /// Folder that receives <out>/<name>-walk.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
-        #[command(flatten)]
-        patient: PatientArgs,
-    },
+    Simulate(SimulateArgs),
     /// Search a synthesis problem's link lengths for the patient: a ranked list of designs.
     ///
     /// Runs many short differential-evolution restarts per assembly mode and crank direction
@@ -527,6 +493,44 @@ pub(super) enum KneeSignArg {
     Positive,
     /// Flexion negative (gait2392).
     Negative,
+}
+
+/// `simulate`'s arguments (see [`Command::Simulate`]).
+#[derive(Args)]
+pub(super) struct SimulateArgs {
+    /// The design file (as `analyse` takes it).
+    pub(super) file: PathBuf,
+    /// The ground, feet, masses and time (a TOML file with a [ground] table).
+    #[arg(long, value_name = "FILE")]
+    pub(super) ground: Option<PathBuf>,
+    /// Crank turns to measure (after the settling turn).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub(super) turns: Option<u32>,
+    /// Crank speed, rad/s (default: the design's).
+    #[arg(long, value_name = "W")]
+    pub(super) omega_rad_s: Option<f64>,
+    /// The motor's torque limit on the shaft, N m: the crank becomes free when it is
+    /// reached.
+    #[arg(long, value_name = "T")]
+    pub(super) motor_max_torque_nm: Option<f64>,
+    /// Carry the wearer's thigh, shank and foot (the design's [dynamics] mass_kg).
+    #[arg(long)]
+    pub(super) wearer: bool,
+    /// Hold the frame level (as the wearer's trunk or a harness would) instead of letting
+    /// it pitch; the holding torque is reported. Writes <out>/<name>-walk-held.
+    #[arg(long)]
+    pub(super) pitch_held: bool,
+    /// Print the figures as JSON instead.
+    #[arg(long)]
+    pub(super) json: bool,
+    /// Folder that receives <out>/<name>-walk.
+    #[arg(long, default_value = "results")]
+    pub(super) out: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub(super) quiet: bool,
+    #[command(flatten)]
+    pub(super) patient: PatientArgs,
 }
 
 #[derive(Args)]

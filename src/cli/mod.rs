@@ -103,34 +103,7 @@ fn run(command: Option<Command>) -> Result<Done, Error> {
             });
             analyse(&file, json, samples as usize, &out, &patient, tolerance).map(|()| Done::All)
         }
-        Some(Command::Simulate {
-            file,
-            ground,
-            turns,
-            omega_rad_s,
-            motor_max_torque_nm,
-            wearer,
-            pitch_held,
-            json,
-            out,
-            quiet,
-            patient,
-        }) => simulate::simulate_command(
-            &file,
-            ground.as_deref(),
-            &simulate::Overrides {
-                turns,
-                omega_rad_s,
-                motor_max_torque_nm,
-                wearer,
-                pitch_held,
-            },
-            json,
-            &out,
-            quiet,
-            &patient,
-        )
-        .map(|()| Done::All),
+        Some(Command::Simulate(args)) => simulate::simulate_command(&args).map(|()| Done::All),
         Some(Command::Optimise {
             file,
             json,

@@ -1,6 +1,7 @@
 //! `simulate`: a design walking on the ground.
 
-use super::{PatientArgs, file_name, patient_flags, progress, stdout_closed};
+use super::args::SimulateArgs;
+use super::{file_name, patient_flags, progress, stdout_closed};
 use exosynth::Error;
 use exosynth::dynamics::Drive;
 use exosynth::dynamics::ground::{GroundError, KinematicWalk, Pitch, held_torque, simulate};
@@ -9,25 +10,11 @@ use exosynth::report::{self, LegJoints, Provenance};
 use exosynth::store::write_files;
 use std::path::Path;
 
-/// The command line's changes to the [ground] table.
-pub(super) struct Overrides {
-    pub turns: Option<u32>,
-    pub omega_rad_s: Option<f64>,
-    pub motor_max_torque_nm: Option<f64>,
-    pub wearer: bool,
-    pub pitch_held: bool,
-}
-
-#[allow(clippy::too_many_arguments)]
-pub(super) fn simulate_command(
-    file: &Path,
-    ground: Option<&Path>,
-    overrides: &Overrides,
-    json: bool,
-    out: &Path,
-    quiet: bool,
-    patient: &PatientArgs,
-) -> Result<(), Error> {
+/// `simulate`: the ground (the file's, with the command line's changes), the design's walk,
+/// its files and its table.
+pub(super) fn simulate_command(args: &SimulateArgs) -> Result<(), Error> {
+    let (file, ground, overrides) = (args.file.as_path(), args.ground.as_deref(), args);
+    let (json, out, quiet, patient) = (args.json, args.out.as_path(), args.quiet, &args.patient);
     for (flag, v) in [
         ("--omega-rad-s", overrides.omega_rad_s),
         ("--motor-max-torque-nm", overrides.motor_max_torque_nm),
