@@ -31,6 +31,7 @@ mod linearise;
 mod pareto;
 mod plan;
 mod points;
+mod polish;
 mod positions;
 mod qp;
 mod refine;

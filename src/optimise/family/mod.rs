@@ -17,6 +17,7 @@ use super::continuation::continued_blocks;
 use super::cost::Cost;
 use super::device_fit::{Settled, fit_settings};
 use super::inner::{polish_device, settle};
+use super::polish::{Held, polish};
 use super::refine_device::{Settings, refine_device};
 use super::run::RunContext;
 use super::search::{Stages, Start, search};
@@ -24,8 +25,6 @@ use crate::Error;
 use crate::fit::Rank;
 use crate::linkage::DimensionKind;
 use crate::problem::{Dimension, Family, ProblemError};
-use argmin::core::{CostFunction, Error as ArgminError, Executor};
-use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::sync::atomic::AtomicU64;
@@ -207,23 +206,6 @@ fn search_nested(
     Ok(outcome)
 }
 
-/// A cost over the leading part of a vector, the rest held (the patients' phase offsets, whose
-/// directions the full score makes flat).
-struct Held<'a> {
-    cost: Cost<'a>,
-    tail: Vec<f64>,
-}
-
-impl CostFunction for Held<'_> {
-    type Param = Vec<f64>;
-    type Output = f64;
-
-    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
-        let whole: Vec<f64> = x.iter().chain(&self.tail).copied().collect();
-        Ok(self.cost.rank(&whole).key())
-    }
-}
-
 /// Nelder-Mead on the family's full rank over the shared dimensions of a modules-only vector,
 /// the phase offsets held; its first simplex 5 % of each span around `x`. Returns the best
 /// vertex clamped into the bounds, with the offsets after it.
@@ -242,41 +224,16 @@ fn polish_narrow(s: &Scoring, start: &Start, x: &[f64]) -> Result<Vec<f64>, Erro
         true,
         &counter,
     )?;
-    let bounds = &s.narrow_bounds[..nfree];
-    let mut simplex = vec![x[..nfree].to_vec()];
-    for (i, (lo, hi)) in bounds.iter().enumerate() {
-        let mut v = x[..nfree].to_vec();
-        let step = 0.05 * (hi - lo);
-        v[i] = if v[i] + step <= *hi {
-            v[i] + step
-        } else {
-            v[i] - step
-        };
-        simplex.push(v);
-    }
     let held = Held {
         cost,
         tail: x[nfree..].to_vec(),
     };
-    let solver = NelderMead::new(simplex)
-        .with_sd_tolerance(1e-14)
-        .map_err(|e| Error::Solver(e.to_string()))?;
-    let res = Executor::new(held, solver)
-        .configure(|c| c.max_iters(p.settings.polish_iterations))
-        .timer(false)
-        .run()
-        .map_err(|e| Error::Solver(e.to_string()))?;
-    let best = res
-        .state()
-        .best_param
-        .clone()
-        .unwrap_or_else(|| x[..nfree].to_vec());
-    Ok(best
-        .iter()
-        .zip(bounds)
-        .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
-        .chain(x[nfree..].iter().copied())
-        .collect())
+    polish(
+        held,
+        &x[..nfree],
+        &s.narrow_bounds[..nfree],
+        p.settings.polish_iterations,
+    )
 }
 
 /// One family search; `from` is a device of a design space inside this one, which seeds the
